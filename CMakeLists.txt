@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.22)
+project(felt VERSION 0.1.0 LANGUAGES CXX)
+
+# felt: image -> 3D felt object (O'Donovan and Mould, NPAR 2006). See src/felt.h for the pipeline.
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+option(FELT_NATIVE "Tune for this CPU (-march=native)" OFF)
+option(FELT_TESTS "Build the tests" ON)
+option(FELT_BENCH "Build the benchmark" ON)
+
+# Debian 12 packages. OpenVDB ships its Find module outside CMake's default search path.
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+find_package(TBB REQUIRED)
+find_package(glm REQUIRED)
+# Debian's OpenImageIO CMake config names /usr/include/opencv4 (absent without OpenCV) in its include
+# path, which CMake rejects; pkg-config describes the same library without it.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(TinyGLTF CONFIG REQUIRED)     # a shared library on Debian: never define TINYGLTF_IMPLEMENTATION
+find_package(draco CONFIG REQUIRED)
+find_package(meshoptimizer CONFIG REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wshadow)
+if(FELT_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+# The felt model and its stages (src/), and the exporters, the only code that includes tinygltf, Draco,
+# meshoptimizer and OpenVDB headers (exporters/).
+add_library(felt_core STATIC
+  src/felt.cpp src/options.cpp src/util.cpp src/image.cpp src/fibers.cpp src/shadow.cpp src/lighting.cpp
+  src/preview.cpp src/samples.cpp
+  exporters/gltf.cpp exporters/vdb.cpp exporters/image.cpp)
+target_include_directories(felt_core PUBLIC src exporters)
+target_link_libraries(felt_core PUBLIC glm::glm TBB::tbb PkgConfig::OIIO
+  PRIVATE OpenVDB::openvdb TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer)
+
+add_executable(felt src/main.cpp)
+target_link_libraries(felt PRIVATE felt_core)
+
+add_executable(felt-sample src/sample_main.cpp)
+target_link_libraries(felt-sample PRIVATE felt_core)
+
+if(FELT_BENCH)
+  add_executable(felt_bench bench/bench.cpp)
+  target_link_libraries(felt_bench PRIVATE felt_core)
+endif()
+
+if(FELT_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,111 @@
+// felt_bench: stage timings for the paper's configuration (256x256 input, 9 + 3 layers, 10 segments:
+// 786,432 strands, 8.65 million vertices, 1024x1024 preview). Speed lives here, not in the tests.
+//
+//   felt_bench [--size N] [--repeat N] [--threads N] [--out DIR]
+//
+// Each stage runs --repeat times; the minimum and median wall times are printed, with file sizes.
+#include "felt.h"
+#include "samples.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <thread>
+
+namespace fs = std::filesystem;
+using namespace felt;
+
+namespace {
+
+struct Timing { double min = 0, median = 0; };
+
+Timing timeIt(int repeat, const std::function<void()>& fn) {
+    std::vector<double> t;
+    for (int i = 0; i < repeat; ++i) {
+        auto t0 = std::chrono::steady_clock::now();
+        fn();
+        t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    std::sort(t.begin(), t.end());
+    return {t.front(), t[t.size() / 2]};
+}
+
+void row(const char* stage, Timing t, const std::string& extra = "") {
+    std::printf("%-26s %8.3f s  %8.3f s  %s\n", stage, t.min, t.median, extra.c_str());
+    std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    int size = 256, repeat = 3, threads = 0;
+    std::string outDir = fs::temp_directory_path() / "felt-bench";
+    for (int i = 1; i + 1 < argc; i += 2) {
+        if (!std::strcmp(argv[i], "--size")) size = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--repeat")) repeat = std::max(1, std::atoi(argv[i + 1]));
+        else if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--out")) outDir = argv[i + 1];
+        else { std::fprintf(stderr, "usage: felt_bench [--size N] [--repeat N] [--threads N] [--out DIR]\n"); return 2; }
+    }
+    fs::create_directories(outDir);
+    setThreadCount(threads);
+    try {
+        Settings s;
+        Image img = samples::photoLike(size, size);
+        std::printf("felt %s bench: %dx%d input, %d+%d layers, %d segments, scale %d, %u hardware threads%s\n", kVersion,
+                    size, size, s.fibers.undirectedLayers, s.fibers.directedLayers, s.fibers.segments, s.fibers.scale,
+                    std::thread::hardware_concurrency(), threads ? (", --threads " + std::to_string(threads)).c_str() : "");
+        std::printf("%-26s %10s  %10s\n", "stage", "min", "median");
+
+        FiberSet fibers;
+        row("fibers (Eq. 2-4)", timeIt(repeat, [&] { fibers = growFibers(img, s.fibers, s.seed); }));
+        std::printf("  %zu strands, %zu vertices, %zu segments\n", fibers.fiberCount(), fibers.vertexCount(), fibers.segmentCount());
+
+        ShadowGrid grid;
+        row("shadow grid (Eq. 1)", timeIt(repeat, [&] { grid = buildShadowGrid(fibers, s.shadow); }));
+        std::printf("  grid %d x %d x %d = %zu cells\n", grid.dims.x, grid.dims.y, grid.dims.z, size_t(grid.dims.x) * grid.dims.y * grid.dims.z);
+        LitFibers lit;
+        row("lighting (Eq. 5)", timeIt(repeat, [&] { lit = bakeLighting(fibers, grid, s.shadow, s.light); }));
+        Timing shadowPlusLight = timeIt(repeat, [&] {
+            grid = buildShadowGrid(fibers, s.shadow);
+            lit = bakeLighting(fibers, grid, s.shadow, s.light);
+        });
+        row("shadow + lighting", shadowPlusLight);
+
+        struct Mode { const char* name; Compression c; Geometry g; };
+        for (Mode m : {Mode{"glb draco", Compression::Draco, Geometry::Lines}, Mode{"glb meshopt", Compression::Meshopt, Geometry::Lines},
+                       Mode{"glb none", Compression::None, Geometry::Lines}, Mode{"glb draco ribbons", Compression::Draco, Geometry::Ribbons}}) {
+            ExportSettings e = s.exporter;
+            e.compress = m.c;
+            e.geometry = m.g;
+            std::string path = outDir + "/bench-" + std::string(m.name).substr(4) + ".glb";
+            for (char& c : path) if (c == ' ') c = '-';
+            GlbStats st;
+            Timing t = timeIt(repeat, [&] { st = writeGlb(path, fibers, lit, e, "bench"); });
+            char extra[128];
+            std::snprintf(extra, sizeof extra, "%zu bytes, %.2f bytes/vertex", st.bytes, double(st.bytes) / double(fibers.vertexCount()));
+            row(m.name, t, extra);
+        }
+        {
+            std::string path = outDir + "/bench.vdb";
+            Timing t = timeIt(repeat, [&] { writeVdb(path, grid, fibers, s); });
+            row("vdb", t, std::to_string(fs::file_size(path)) + " bytes");
+        }
+        Picture pic;
+        row("preview render", timeIt(repeat, [&] { pic = renderPreview(fibers, lit, s.preview); }),
+            std::to_string(pic.width) + "x" + std::to_string(pic.height));
+        {
+            std::string path = outDir + "/bench.png";
+            Timing t = timeIt(repeat, [&] { writeImage(path, pic); });
+            row("preview png write", t, std::to_string(fs::file_size(path)) + " bytes");
+        }
+    } catch (const Error& e) {
+        std::fprintf(stderr, "felt_bench: error: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}

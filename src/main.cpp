@@ -1,0 +1,34 @@
+// The CLI: parse, validate, run, report. Every failure ends as one line `felt: error: ...`.
+#include "felt.h"
+#include "options.h"
+
+#include <cstdio>
+#include <exception>
+
+int main(int argc, char** argv) {
+    using namespace felt;
+    try {
+        bool help = false, version = false;
+        Settings s = parseArgs(argc, argv, help, version);
+        if (help) { std::fputs(helpText().c_str(), stdout); return 0; }
+        if (version) { std::printf("felt %s\n", kVersion); return 0; }
+        if (std::string err = validate(s); !err.empty()) throw Error(Phase::Usage, err);
+        if (s.verbose) std::fprintf(stderr, "felt: %s\n", commandLine(s).c_str());
+        RunReport r = runFelt(s);
+        if (!s.quiet) {
+            double total = r.seconds.empty() ? 0.0 : r.seconds.back().seconds;
+            std::fprintf(stderr, "felt: %zu strands, %zu vertices in %.2f s\n", r.strands, r.vertices, total);
+            for (const OutputFile& f : r.files) std::fprintf(stderr, "felt: wrote %s (%zu bytes)\n", f.path.c_str(), f.bytes);
+        }
+        return 0;
+    } catch (const Error& e) {
+        std::fprintf(stderr, "felt: error: %s\n", e.what());
+        return int(e.phase);
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "felt: error: out of memory\n");
+        return int(Phase::Internal);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "felt: error: internal: %s\n", e.what());
+        return int(Phase::Internal);
+    }
+}

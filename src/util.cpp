@@ -1,0 +1,142 @@
+// Shared utilities: the one parallel-loop wrapper, the counter-based RNG, sRGB transfer, atomic outputs.
+#include "felt.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <random>
+
+namespace fs = std::filesystem;
+
+namespace felt {
+
+static std::unique_ptr<tbb::global_control> gThreads;
+
+void setThreadCount(int threads) {
+    gThreads.reset();
+    if (threads > 0)
+        gThreads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
+}
+
+void parallelFor(size_t begin, size_t end, const std::function<void(size_t, size_t)>& body, size_t grain) {
+    if (end <= begin) return;
+    tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, grain),
+                      [&](const tbb::blocked_range<size_t>& r) { body(r.begin(), r.end()); });
+}
+
+// SplitMix64 finaliser: a strong 64-bit mix, used to seed a stream from (seed, a, b) (pbrt-v4 style:
+// randomness comes from the work item, never from the thread that happens to run it).
+static uint64_t mix64(uint64_t z) {
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+}
+
+Rng::Rng(uint64_t seed, uint64_t a, uint64_t b)
+    : state(mix64(mix64(mix64(seed + 0x9e3779b97f4a7c15ULL) ^ a) + b * 0x9e3779b97f4a7c15ULL)) {}
+
+uint64_t Rng::next() {  // SplitMix64 stream
+    state += 0x9e3779b97f4a7c15ULL;
+    return mix64(state);
+}
+
+float Rng::uniform() { return float(next() >> 40) * (1.0f / 16777216.0f); }
+float Rng::uniformSigned() { return uniform() * 2.0f - 1.0f; }
+
+float Rng::normal() {
+    // Box-Muller with our own uniforms: std::normal_distribution is implementation-defined.
+    float u1 = (float(next() >> 40) + 0.5f) * (1.0f / 16777216.0f);
+    float u2 = uniform();
+    return std::sqrt(-2.0f * std::log(u1)) * std::cos(6.2831853f * u2);
+}
+
+glm::vec2 Rng::normal2() {
+    float u1 = (float(next() >> 40) + 0.5f) * (1.0f / 16777216.0f);
+    float u2 = uniform();
+    float r = std::sqrt(-2.0f * std::log(u1));
+    float a = 6.2831853f * u2;
+    return {r * std::cos(a), r * std::sin(a)};
+}
+
+uint32_t permutationElement(uint32_t i, uint32_t l, uint32_t p) {
+    // Kensler, "Correlated Multi-Jittered Sampling", 2013: cycle-walking hash permutation.
+    uint32_t w = l - 1;
+    w |= w >> 1; w |= w >> 2; w |= w >> 4; w |= w >> 8; w |= w >> 16;
+    do {
+        i ^= p; i *= 0xe170893d; i ^= p >> 16; i ^= (i & w) >> 4; i ^= p >> 8; i *= 0x0929eb3f;
+        i ^= p >> 23; i ^= (i & w) >> 1; i *= 1 | p >> 27; i *= 0x6935fa69; i ^= (i & w) >> 11;
+        i *= 0x74dcb303; i ^= (i & w) >> 2; i *= 0x9e501cc3; i ^= (i & w) >> 2; i *= 0xc860a3df;
+        i &= w; i ^= i >> 5;
+    } while (i >= l);
+    return (i + p) % l;
+}
+
+float srgbToLinear(float v) {
+    return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
+}
+
+float linearToSrgb(float v) {
+    v = std::fmin(std::fmax(v, 0.0f), 1.0f);
+    return v <= 0.0031308f ? v * 12.92f : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+OutputSet::OutputSet(std::string dir) : dir_(std::move(dir)) {}
+
+OutputSet::~OutputSet() {
+    if (committed_) return;
+    for (auto& f : files_) {
+        std::error_code ec;
+        fs::remove(f.temp, ec);
+    }
+}
+
+std::string OutputSet::add(const std::string& name) {
+    std::string fin = (fs::path(dir_) / name).string();
+    // The temporary keeps the real extension last: OIIO and OpenVDB pick the format from it.
+    fs::path p(fin);
+    std::string tmp = (p.parent_path() / ("." + p.stem().string() + ".tmp-" + std::to_string(getpid()) +
+                                          p.extension().string())).string();
+    files_.push_back({tmp, fin});
+    return tmp;
+}
+
+void OutputSet::commit() {
+    for (auto& f : files_) {
+        std::error_code ec;
+        fs::rename(f.temp, f.final, ec);
+        if (ec) throw Error(Phase::Output, "cannot write '" + f.final + "': " + ec.message());
+    }
+    committed_ = true;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+static bool gProgress = false;
+void setProgress(bool enabled) { gProgress = enabled; }
+
+Progress::Progress(const char* what, size_t total)
+    : what_(what), total_(total), enabled_(gProgress && isatty(2)) {}
+
+Progress::~Progress() {
+    if (enabled_ && lastPercent_ >= 0) std::fprintf(stderr, "\rfelt: %s 100%%\n", what_);
+}
+
+void Progress::add(size_t n) {
+    if (!enabled_ || total_ == 0) return;
+    size_t d = done_.fetch_add(n) + n;
+    int pct = int(100.0 * double(d) / double(total_));
+    int last = lastPercent_.load();
+    if (pct > last && lastPercent_.compare_exchange_strong(last, pct))
+        std::fprintf(stderr, "\rfelt: %s %3d%%", what_, pct);
+}
+
+}  // namespace felt
