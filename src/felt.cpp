@@ -89,6 +89,14 @@ RunReport runFelt(const Settings& s) {
     std::error_code ec;
     if (!fs::is_directory(s.outDir, ec)) throw Error(Phase::Output, "output folder '" + s.outDir + "' does not exist");
     if (access(s.outDir.c_str(), W_OK) != 0) throw Error(Phase::Output, "output folder '" + s.outDir + "' is not writable");
+    {
+        const std::string stem = stemOf(s.input);
+        const fs::path in = fs::weakly_canonical(s.input, ec);
+        for (const char* ext : {".glb", ".vdb", ".png", ".exr", ".json"})
+            if (fs::weakly_canonical(fs::path(s.outDir) / (stem + ext), ec) == in)
+                throw Error(Phase::Output, "output '" + (fs::path(s.outDir) / (stem + ext)).string() +
+                                               "' would overwrite the input; choose another -o folder");
+    }
     r.input = probeImage(s.input);
     const double need = estimateMemoryBytes(r.input.width, r.input.height, s);
     const double verts = double(r.input.width) * r.input.height *
