@@ -22,6 +22,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace felt {
@@ -118,6 +119,25 @@ std::string validate(const Settings& s);
 // ---------------------------------------------------------------------------------------------
 // Core data.
 
+// Storage for the big per-vertex arrays (hundreds of MB at the paper's size). Two things matter there:
+// resize() must not zero-fill serially (elements are default-initialised, so the parallel stage that
+// writes every element is also the one that first touches the pages), and large blocks ask for
+// transparent huge pages (on this kind of VM a 4 KiB page fault costs more than the work per vertex).
+// Only for arrays whose every element the producing stage writes.
+void* bigAlloc(size_t bytes);
+void bigFree(void* p);
+template <class T> struct BigAllocator {
+    using value_type = T;
+    BigAllocator() = default;
+    template <class U> BigAllocator(const BigAllocator<U>&) {}
+    T* allocate(size_t n) { return static_cast<T*>(bigAlloc(n * sizeof(T))); }
+    void deallocate(T* p, size_t) { bigFree(p); }
+    template <class U> void construct(U* p) { ::new (static_cast<void*>(p)) U; }  // default-init
+    template <class U, class... A> void construct(U* p, A&&... a) { ::new (static_cast<void*>(p)) U(std::forward<A>(a)...); }
+    template <class U> bool operator==(const BigAllocator<U>&) const { return true; }
+};
+template <class T> using BigArray = std::vector<T, BigAllocator<T>>;
+
 // Linear-light float RGBA, row-major, row 0 at the top of the picture.
 struct Image {
     int width = 0, height = 0;
@@ -130,7 +150,7 @@ struct Image {
 // so array order is the painter's order seen from the front; layer L owns fibers
 // [layerStart[L], layerStart[L+1]).
 struct FiberSet {
-    std::vector<glm::vec3> positions;   // world, metres
+    BigArray<glm::vec3> positions;      // world, metres
     std::vector<uint32_t> fiberStart;   // size fibers + 1
     std::vector<glm::vec3> color;       // per fiber, linear RGB of the source pixel
     std::vector<uint16_t> layer;        // per fiber
@@ -165,8 +185,8 @@ struct ShadowGrid {
 
 // Eq. 5 baked per vertex: linear RGB and the strand opacity as alpha.
 struct LitFibers {
-    std::vector<glm::vec4> color;       // per vertex
-    std::vector<float> transmittance;   // per vertex, Trans(P)
+    BigArray<glm::vec4> color;          // per vertex
+    BigArray<float> transmittance;      // per vertex, Trans(P)
 };
 
 // Float RGBA picture, linear, row 0 at the top.

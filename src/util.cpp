@@ -5,9 +5,11 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -16,6 +18,21 @@
 namespace fs = std::filesystem;
 
 namespace felt {
+
+void* bigAlloc(size_t bytes) {
+    constexpr size_t kHuge = size_t(2) << 20;
+    if (bytes < 4 * kHuge) {
+        void* p = std::malloc(bytes ? bytes : 1);
+        if (!p) throw std::bad_alloc();
+        return p;
+    }
+    void* p = std::aligned_alloc(kHuge, (bytes + kHuge - 1) / kHuge * kHuge);
+    if (!p) throw std::bad_alloc();
+    madvise(p, bytes, MADV_HUGEPAGE);  // a hint: without THP it is simply ignored
+    return p;
+}
+
+void bigFree(void* p) { std::free(p); }
 
 static std::unique_ptr<tbb::global_control> gThreads;
 
