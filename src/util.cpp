@@ -75,11 +75,15 @@ float Rng::normal() {
 }
 
 glm::vec2 Rng::normal2() {
-    float u1 = (float(next() >> 40) + 0.5f) * (1.0f / 16777216.0f);
-    float u2 = uniform();
-    float r = std::sqrt(-2.0f * std::log(u1));
-    float a = 6.2831853f * u2;
-    return {r * std::cos(a), r * std::sin(a)};
+    // Marsaglia's polar method: one log and one sqrt per pair, no trigonometry. The rejection loop
+    // draws from this stream only, so the result is still a pure function of (seed, a, b).
+    for (;;) {
+        float u = uniformSigned(), v = uniformSigned();
+        float q = u * u + v * v;
+        if (q >= 1.0f || q == 0.0f) continue;
+        float f = std::sqrt(-2.0f * std::log(q) / q);
+        return {u * f, v * f};
+    }
 }
 
 uint32_t permutationElement(uint32_t i, uint32_t l, uint32_t p) {
