@@ -1,10 +1,506 @@
-// glTF 2.0 export of the fibers. STUB: replaced by the glTF work (issue 4).
+// glTF 2.0 (.glb) export of the fibers: one primitive per felt layer, bottom to top (the painter's order
+// seen from the front), baked Eq. 5 lighting in COLOR_0, unlit blended material.
+//
+//   --compress draco    KHR_draco_mesh_compression. Lines go in Draco's *sequential triangular mesh* form:
+//                       the LINES index list taken three at a time as "faces" (padded with zero-length
+//                       segments). Outside the extension's letter (TRIANGLES/TRIANGLE_STRIP only) but the
+//                       one form that three.js, model-viewer, glTF-Transform and Blender decode; point
+//                       clouds, the kd-tree method (reorders points) and edgebreaker (drops degenerate
+//                       faces) all break. Every buffer is decoded once and checked before we return.
+//   --compress meshopt  EXT_meshopt_compression + KHR_mesh_quantization (spec-conformant for lines).
+//   --compress none     plain glTF.
+//   --geometry ribbons  each fiber a flat triangle strip facing +Z (as an indexed TRIANGLES list).
+//
+// The GLB is written by hand (gltfpack style): tinygltf cannot express meshopt's fallback buffer, and a
+// hand-written writer gives byte-exact, deterministic output for every mode.
 #include "felt.h"
+
+#include <draco/compression/config/compression_shared.h>
+#include <draco/compression/decode.h>
+#include <draco/compression/expert_encode.h>
+#include <draco/mesh/mesh.h>
+#include <meshoptimizer.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cfloat>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
 
 namespace felt {
 
-GlbStats writeGlb(const std::string& path, const FiberSet&, const LitFibers&, const ExportSettings&, const std::string&) {
-    throw Error(Phase::Internal, "cannot write '" + path + "': glTF export is not built yet");
+namespace {
+
+constexpr int kModeLines = 1, kModeTriangles = 4;
+constexpr int kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125, kFloat = 5126;
+
+// One layer's geometry as written: vertices local to the layer, indices into them.
+struct LayerGeom {
+    int layer = 0;
+    bool directed = false;
+    int mode = kModeLines;
+    std::vector<glm::vec3> pos;     // world metres
+    std::vector<uint32_t> rgba;     // RGBA8, r in the low byte (memory order r, g, b, a)
+    std::vector<uint32_t> idx;
+    glm::vec3 lo{FLT_MAX}, hi{-FLT_MAX};
+};
+
+uint32_t packColor(glm::vec4 c) {
+    // COLOR_0 is linear (glTF), so no transfer curve; Eq. 5 can exceed 1 under strong light: clamp.
+    auto b = [](float v) { return uint32_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)); };
+    return b(c.r) | b(c.g) << 8 | b(c.b) << 16 | b(c.a) << 24;
+}
+
+// Builds layer L. Lines: a fiber of n vertices gives n-1 segments (v, v+1). Ribbons: each vertex becomes
+// a pair offset by +-halfWidth across the strand in the XY plane, so the strip faces +Z; two
+// counter-clockwise (seen from +Z) triangles per segment.
+LayerGeom buildLayer(const FiberSet& f, const LitFibers& lit, size_t L, const ExportSettings& s) {
+    LayerGeom g;
+    g.layer = int(L);
+    g.directed = f.layerDirected[L] != 0;
+    const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1];
+    const uint32_t v0 = f.fiberStart[fb], v1 = f.fiberStart[fe];
+    const size_t nv = v1 - v0, segs = nv - (fe - fb);
+    if (s.geometry == Geometry::Lines) {
+        g.mode = kModeLines;
+        g.pos.assign(f.positions.begin() + v0, f.positions.begin() + v1);
+        g.rgba.resize(nv);
+        for (size_t v = 0; v < nv; ++v) g.rgba[v] = packColor(lit.color[v0 + v]);
+        g.idx.reserve(2 * segs + 4);
+        for (uint32_t fi = fb; fi < fe; ++fi)
+            for (uint32_t v = f.fiberStart[fi]; v + 1 < f.fiberStart[fi + 1]; ++v) {
+                g.idx.push_back(v - v0);
+                g.idx.push_back(v + 1 - v0);
+            }
+    } else {
+        g.mode = kModeTriangles;
+        const float h = 0.5f * s.ribbonWidth * f.outputPitch;
+        g.pos.resize(2 * nv);
+        g.rgba.resize(2 * nv);
+        g.idx.reserve(6 * segs);
+        for (uint32_t fi = fb; fi < fe; ++fi) {
+            const uint32_t a = f.fiberStart[fi], b = f.fiberStart[fi + 1];
+            glm::vec2 lastSide(0.0f, 1.0f);
+            for (uint32_t v = a; v < b; ++v) {
+                const glm::vec3 t = f.positions[std::min(v + 1, b - 1)] - f.positions[v > a ? v - 1 : a];
+                const float len = std::sqrt(t.x * t.x + t.y * t.y);
+                // side = Z x t: left of the strand; a strand running along Z keeps the previous side.
+                if (len > 1e-12f) lastSide = glm::vec2(-t.y, t.x) / len;
+                const glm::vec3 off(lastSide * h, 0.0f);
+                const size_t o = 2 * size_t(v - v0);
+                g.pos[o] = f.positions[v] - off;
+                g.pos[o + 1] = f.positions[v] + off;
+                g.rgba[o] = g.rgba[o + 1] = packColor(lit.color[v]);
+            }
+            for (uint32_t v = a; v + 1 < b; ++v) {
+                const uint32_t o = 2 * (v - v0);
+                const uint32_t tri[6] = {o, o + 2, o + 1, o + 1, o + 2, o + 3};
+                g.idx.insert(g.idx.end(), tri, tri + 6);
+            }
+        }
+    }
+    for (const glm::vec3& p : g.pos) {
+        g.lo = glm::min(g.lo, p);
+        g.hi = glm::max(g.hi, p);
+    }
+    return g;
+}
+
+// A shared quantisation grid over the whole object: q = round((p - origin) / step), q in [0, 2^bits - 1]
+// on every axis (one uniform step, so the dequantising node scale is uniform).
+struct Grid {
+    glm::vec3 origin{0.0f};
+    float range = 1.0f;   // extent of the longest axis
+    int bits = 14;
+    double step() const { return double(range) / double((1 << bits) - 1); }
+};
+
+// ------------------------------------------------------------------------------------------------
+// What one layer contributes to the file: its bytes in the BIN chunk and the accessor facts.
+
+struct Piece { size_t offset = 0, length = 0; };  // within the layer's blob
+
+struct LayerOut {
+    std::vector<uint8_t> blob;       // 4-byte aligned pieces
+    size_t vertices = 0, indices = 0;
+    int indexType = kUnsignedInt;
+    double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  // POSITION min/max as stored (decoded, or quantised)
+    // none: pos, col, idx. meshopt: the compressed pos, col, idx. draco: [0] is the Draco buffer.
+    Piece piece[3];
+    size_t rawLength[3] = {0, 0, 0}; // meshopt: uncompressed view lengths in the fallback buffer
+    int rawStride[3] = {0, 0, 0};
+    uint32_t dracoPosId = 0, dracoColId = 0;
+};
+
+size_t append(std::vector<uint8_t>& blob, const void* data, size_t n) {
+    const size_t at = blob.size();
+    blob.resize(at + ((n + 3) & ~size_t(3)), 0);
+    if (n) std::memcpy(blob.data() + at, data, n);
+    return at;
+}
+
+int indexTypeFor(size_t vertices) { return vertices <= 65535 ? kUnsignedShort : kUnsignedInt; }
+
+std::vector<uint8_t> indexBytes(const std::vector<uint32_t>& idx, int type) {
+    std::vector<uint8_t> out(idx.size() * (type == kUnsignedShort ? 2 : 4));
+    if (type == kUnsignedShort) {
+        uint16_t* o = reinterpret_cast<uint16_t*>(out.data());
+        for (size_t i = 0; i < idx.size(); ++i) o[i] = uint16_t(idx[i]);
+    } else if (!idx.empty()) {
+        std::memcpy(out.data(), idx.data(), out.size());
+    }
+    return out;
+}
+
+LayerOut encodeNone(const LayerGeom& g) {
+    LayerOut o;
+    o.vertices = g.pos.size();
+    o.indices = g.idx.size();
+    o.indexType = indexTypeFor(o.vertices);
+    for (int k = 0; k < 3; ++k) { o.lo[k] = g.lo[k]; o.hi[k] = g.hi[k]; }
+    const std::vector<uint8_t> ib = indexBytes(g.idx, o.indexType);
+    o.blob.reserve(g.pos.size() * 16 + ib.size() + 12);
+    o.piece[0] = {append(o.blob, g.pos.data(), g.pos.size() * 12), g.pos.size() * 12};
+    o.piece[1] = {append(o.blob, g.rgba.data(), g.rgba.size() * 4), g.rgba.size() * 4};
+    o.piece[2] = {append(o.blob, ib.data(), ib.size()), ib.size()};
+    return o;
+}
+
+// Meshopt: positions as uint16 integers on the shared grid (KHR_mesh_quantization; the node's
+// translation/scale maps them back to metres), padded to 8 bytes (attribute strides are multiples of 4,
+// as the meshopt vertex codec also requires).
+LayerOut encodeMeshopt(const LayerGeom& g, const Grid& grid) {
+    LayerOut o;
+    const size_t n = g.pos.size();
+    o.vertices = n;
+    o.indices = g.idx.size();
+    o.indexType = indexTypeFor(n);
+    const double inv = 1.0 / grid.step();
+    const int qmax = (1 << grid.bits) - 1;
+    std::vector<uint16_t> q(4 * n, 0);
+    int lo[3] = {qmax, qmax, qmax}, hi[3] = {0, 0, 0};
+    for (size_t v = 0; v < n; ++v)
+        for (int k = 0; k < 3; ++k) {
+            const int x = std::clamp(int(std::lround((double(g.pos[v][k]) - double(grid.origin[k])) * inv)), 0, qmax);
+            q[4 * v + k] = uint16_t(x);
+            lo[k] = std::min(lo[k], x);
+            hi[k] = std::max(hi[k], x);
+        }
+    for (int k = 0; k < 3; ++k) { o.lo[k] = lo[k]; o.hi[k] = hi[k]; }
+
+    std::vector<uint8_t> buf(meshopt_encodeVertexBufferBound(n, 8));
+    size_t len = meshopt_encodeVertexBuffer(buf.data(), buf.size(), q.data(), n, 8);
+    o.piece[0] = {append(o.blob, buf.data(), len), len};
+    o.rawLength[0] = n * 8;
+    o.rawStride[0] = 8;
+
+    buf.resize(meshopt_encodeVertexBufferBound(n, 4));
+    len = meshopt_encodeVertexBuffer(buf.data(), buf.size(), g.rgba.data(), n, 4);
+    o.piece[1] = {append(o.blob, buf.data(), len), len};
+    o.rawLength[1] = n * 4;
+    o.rawStride[1] = 4;
+
+    // Mode INDICES: the codec for index data that is not a triangle list (our LINES).
+    const int isz = o.indexType == kUnsignedShort ? 2 : 4;
+    buf.resize(meshopt_encodeIndexSequenceBound(g.idx.size(), n));
+    len = meshopt_encodeIndexSequence(buf.data(), buf.size(), g.idx.data(), g.idx.size());
+    if (len == 0 && !g.idx.empty()) throw Error(Phase::Internal, "meshopt index encoding failed");
+    o.piece[2] = {append(o.blob, buf.data(), len), len};
+    o.rawLength[2] = g.idx.size() * isz;
+    o.rawStride[2] = isz;
+    return o;
+}
+
+// Draco: see the file comment for why this exact form. Colours stay lossless (uint8 attribute, no
+// quantisation); positions use the shared grid through explicit quantisation.
+LayerOut encodeDraco(const LayerGeom& g, const Grid& grid, const std::string& path) {
+    auto fail = [&](const std::string& what) {
+        return Error(Phase::Internal, "cannot write '" + path + "': layer " + std::to_string(g.layer) + ": " + what);
+    };
+    const size_t n = g.pos.size();
+    std::vector<uint32_t> idx = g.idx;
+    while (idx.size() % 3) { idx.push_back(0); idx.push_back(0); }  // zero-length segments
+
+    draco::Mesh mesh;
+    mesh.set_num_points(uint32_t(n));
+    draco::GeometryAttribute pa;
+    pa.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
+    const int posId = mesh.AddAttribute(pa, true, uint32_t(n));
+    draco::GeometryAttribute ca;
+    ca.Init(draco::GeometryAttribute::COLOR, nullptr, 4, draco::DT_UINT8, true, 4, 0);
+    const int colId = mesh.AddAttribute(ca, true, uint32_t(n));
+    if (posId < 0 || colId < 0) throw fail("Draco attribute setup failed");
+    mesh.attribute(posId)->buffer()->Write(0, g.pos.data(), n * 12);
+    mesh.attribute(colId)->buffer()->Write(0, g.rgba.data(), n * 4);
+    const size_t faces = idx.size() / 3;
+    mesh.SetNumFaces(faces);
+    for (size_t t = 0; t < faces; ++t)
+        mesh.SetFace(draco::FaceIndex(uint32_t(t)), {draco::PointIndex(idx[3 * t]), draco::PointIndex(idx[3 * t + 1]),
+                                                     draco::PointIndex(idx[3 * t + 2])});
+
+    draco::ExpertEncoder enc(mesh);
+    enc.SetEncodingMethod(draco::MESH_SEQUENTIAL_ENCODING);  // keeps point order and degenerate faces
+    enc.options().SetGlobalBool("compress_connectivity", true);
+    enc.SetAttributeExplicitQuantization(posId, grid.bits, 3, &grid.origin.x, grid.range);
+    if (!enc.SetAttributePredictionScheme(posId, draco::PREDICTION_DIFFERENCE).ok() ||
+        !enc.SetAttributePredictionScheme(colId, draco::PREDICTION_DIFFERENCE).ok())
+        throw fail("Draco prediction setup failed");
+    draco::EncoderBuffer eb;
+    if (draco::Status st = enc.EncodeToBuffer(&eb); !st.ok()) throw fail(std::string("Draco encoding failed: ") + st.error_msg());
+
+    LayerOut o;
+    o.vertices = n;
+    o.indices = idx.size();
+    o.indexType = indexTypeFor(n);
+    o.dracoPosId = mesh.attribute(posId)->unique_id();
+    o.dracoColId = mesh.attribute(colId)->unique_id();
+    o.piece[0] = {append(o.blob, eb.data(), eb.size()), eb.size()};
+
+    // Decode what we wrote and hold it against the source: the accessors must describe the decoded data.
+    draco::DecoderBuffer db;
+    db.Init(eb.data(), eb.size());
+    draco::Decoder dec;
+    auto res = dec.DecodeMeshFromBuffer(&db);
+    if (!res.ok()) throw fail(std::string("Draco decode check failed: ") + res.status().error_msg());
+    const std::unique_ptr<draco::Mesh> m = std::move(res).value();
+    const draco::PointAttribute* dp = m->GetAttributeByUniqueId(o.dracoPosId);
+    const draco::PointAttribute* dc = m->GetAttributeByUniqueId(o.dracoColId);
+    if (m->num_points() != n || m->num_faces() != faces || !dp || !dc || dp->data_type() != draco::DT_FLOAT32 ||
+        dp->num_components() != 3 || dc->data_type() != draco::DT_UINT8 || dc->num_components() != 4)
+        throw fail("Draco decode check: decoded mesh has another shape than the source");
+    for (size_t t = 0; t < faces; ++t) {
+        const draco::Mesh::Face& fc = m->face(draco::FaceIndex(uint32_t(t)));
+        if (fc[0].value() != idx[3 * t] || fc[1].value() != idx[3 * t + 1] || fc[2].value() != idx[3 * t + 2])
+            throw fail("Draco decode check: index " + std::to_string(3 * t) + " differs");
+    }
+    const double tol = 0.5 * grid.step() + 8.0 * FLT_EPSILON * (std::fabs(double(grid.origin.x)) + std::fabs(double(grid.origin.y)) +
+                                                                std::fabs(double(grid.origin.z)) + grid.range);
+    float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
+    for (size_t v = 0; v < n; ++v) {
+        float p[3];
+        uint32_t c;
+        std::memcpy(p, dp->GetAddressOfMappedIndex(draco::PointIndex(uint32_t(v))), 12);
+        std::memcpy(&c, dc->GetAddressOfMappedIndex(draco::PointIndex(uint32_t(v))), 4);
+        for (int k = 0; k < 3; ++k) {
+            if (!(std::fabs(double(p[k]) - double(g.pos[v][k])) <= tol))
+                throw fail("Draco decode check: vertex " + std::to_string(v) + " moved more than half a quantisation step");
+            lo[k] = std::min(lo[k], p[k]);
+            hi[k] = std::max(hi[k], p[k]);
+        }
+        if (c != g.rgba[v]) throw fail("Draco decode check: colour of vertex " + std::to_string(v) + " differs");
+    }
+    for (int k = 0; k < 3; ++k) { o.lo[k] = lo[k]; o.hi[k] = hi[k]; }
+    return o;
+}
+
+// ------------------------------------------------------------------------------------------------
+// JSON, written by hand: compact, fixed key order, numbers that round-trip exactly.
+
+std::string num(double v) {
+    char b[32];
+    if (v == std::floor(v) && std::fabs(v) < 1e15) std::snprintf(b, sizeof b, "%.0f", v);
+    else std::snprintf(b, sizeof b, "%.17g", v);
+    return b;
+}
+std::string num(size_t v) { return std::to_string(v); }
+std::string num(int v) { return std::to_string(v); }
+
+std::string quote(const std::string& s) {
+    std::string o = "\"";
+    for (unsigned char c : s) {
+        if (c == '"' || c == '\\') { o += '\\'; o += char(c); }
+        else if (c < 0x20) { char b[8]; std::snprintf(b, sizeof b, "\\u%04x", c); o += b; }
+        else o += char(c);
+    }
+    return o + "\"";
+}
+
+std::string vec3(const double* v) { return "[" + num(v[0]) + "," + num(v[1]) + "," + num(v[2]) + "]"; }
+
+struct JsonList {
+    std::vector<std::string> items;
+    size_t add(std::string s) { items.push_back(std::move(s)); return items.size() - 1; }
+    std::string str() const {
+        std::string o = "[";
+        for (size_t i = 0; i < items.size(); ++i) o += (i ? "," : "") + items[i];
+        return o + "]";
+    }
+};
+
+std::string layerName(const LayerGeom& g) {
+    char b[64];
+    std::snprintf(b, sizeof b, "layer %02d %s", g.layer, g.directed ? "directed" : "undirected");
+    return b;
+}
+
+void writeFile(const std::string& path, const std::string& json, const std::vector<std::vector<uint8_t>*>& blobs, size_t binLength) {
+    std::string j = json;
+    while (j.size() % 4) j += ' ';
+    const uint32_t total = uint32_t(12 + 8 + j.size() + (binLength ? 8 + binLength : 0));
+    FILE* fp = std::fopen(path.c_str(), "wb");
+    if (!fp) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(errno));
+    const uint32_t header[3] = {0x46546C67u, 2u, total};              // "glTF", version 2
+    const uint32_t jsonChunk[2] = {uint32_t(j.size()), 0x4E4F534Au};  // "JSON"
+    const uint32_t binChunk[2] = {uint32_t(binLength), 0x004E4942u};  // "BIN\0"
+    bool ok = std::fwrite(header, 4, 3, fp) == 3 && std::fwrite(jsonChunk, 4, 2, fp) == 2 &&
+              std::fwrite(j.data(), 1, j.size(), fp) == j.size() && (!binLength || std::fwrite(binChunk, 4, 2, fp) == 2);
+    for (const std::vector<uint8_t>* b : blobs)
+        ok = ok && (b->empty() || std::fwrite(b->data(), 1, b->size(), fp) == b->size());
+    const int err = errno;
+    ok = (std::fclose(fp) == 0) && ok;
+    if (!ok) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(err ? err : EIO));
+}
+
+}  // namespace
+
+GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
+                  const std::string& sourceName) {
+    if (lit.color.size() != fibers.vertexCount())
+        throw Error(Phase::Internal, "cannot write '" + path + "': lighting has " + std::to_string(lit.color.size()) +
+                                         " colours for " + std::to_string(fibers.vertexCount()) + " vertices");
+    if (fibers.vertexCount() >= 0xFFFFFFFFull / 2)
+        throw Error(Phase::Output, "cannot write '" + path + "': too many vertices for 32-bit glTF indices");
+
+    // Layers with strands, bottom to top.
+    std::vector<size_t> layers;
+    for (size_t L = 0; L < fibers.layerCount(); ++L)
+        if (fibers.layerStart[L + 1] > fibers.layerStart[L]) layers.push_back(L);
+    const size_t nl = layers.size();
+
+    std::vector<LayerGeom> geom(nl);
+    parallelFor(0, nl, [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) geom[i] = buildLayer(fibers, lit, layers[i], s);
+    }, 1);
+
+    Grid grid;
+    grid.bits = s.positionBits;
+    {
+        glm::vec3 lo(FLT_MAX), hi(-FLT_MAX);
+        for (const LayerGeom& g : geom) { lo = glm::min(lo, g.lo); hi = glm::max(hi, g.hi); }
+        if (nl == 0) lo = hi = glm::vec3(0.0f);
+        grid.origin = lo;
+        const glm::vec3 ext = hi - lo;
+        // A hair over the extent so that float rounding in (p - origin) / step never lands past qmax.
+        grid.range = std::max({ext.x, ext.y, ext.z}) * (1.0f + 4.0f * FLT_EPSILON);
+        if (!(grid.range > 0.0f)) grid.range = 1.0f;
+    }
+
+    std::vector<LayerOut> out(nl);
+    parallelFor(0, nl, [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) {
+            switch (s.compress) {
+                case Compression::None: out[i] = encodeNone(geom[i]); break;
+                case Compression::Meshopt: out[i] = encodeMeshopt(geom[i], grid); break;
+                case Compression::Draco: out[i] = encodeDraco(geom[i], grid, path); break;
+            }
+            // Free the layer's source geometry as soon as it is encoded: peak memory stays one copy.
+            LayerGeom done;
+            done.layer = geom[i].layer;
+            done.directed = geom[i].directed;
+            done.mode = geom[i].mode;
+            std::swap(geom[i], done);
+        }
+    }, 1);
+
+    // Assemble the JSON: bufferViews over the concatenated layer blobs in buffer 0.
+    JsonList bufferViews, accessors, meshes, nodes;
+    std::vector<std::vector<uint8_t>*> blobs;
+    size_t bin = 0, fallback = 0;
+    GlbStats st;
+    std::vector<size_t> children;
+    const bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
+    for (size_t i = 0; i < nl; ++i) {
+        LayerOut& o = out[i];
+        const LayerGeom& g = geom[i];
+        blobs.push_back(&o.blob);
+        const size_t base = bin;
+        bin += o.blob.size();
+        const std::string posType = meshopt ? num(kUnsignedShort) : num(kFloat);
+        const std::string minmax = ",\"min\":" + vec3(o.lo) + ",\"max\":" + vec3(o.hi);
+        size_t posAcc, colAcc, idxAcc;
+        std::string prim;
+        if (draco) {
+            const size_t bv = bufferViews.add("{\"buffer\":0,\"byteOffset\":" + num(base + o.piece[0].offset) +
+                                              ",\"byteLength\":" + num(o.piece[0].length) + "}");
+            posAcc = accessors.add("{\"componentType\":" + posType + ",\"count\":" + num(o.vertices) + ",\"type\":\"VEC3\"" + minmax + "}");
+            colAcc = accessors.add("{\"componentType\":" + num(kUnsignedByte) + ",\"normalized\":true,\"count\":" + num(o.vertices) + ",\"type\":\"VEC4\"}");
+            idxAcc = accessors.add("{\"componentType\":" + num(o.indexType) + ",\"count\":" + num(o.indices) + ",\"type\":\"SCALAR\"}");
+            prim = ",\"extensions\":{\"KHR_draco_mesh_compression\":{\"bufferView\":" + num(bv) +
+                   ",\"attributes\":{\"POSITION\":" + num(size_t(o.dracoPosId)) + ",\"COLOR_0\":" + num(size_t(o.dracoColId)) + "}}}";
+        } else {
+            size_t bv[3];
+            const int targets[3] = {34962, 34962, 34963};
+            for (int k = 0; k < 3; ++k) {
+                std::string v;
+                if (meshopt) {
+                    fallback = (fallback + 3) & ~size_t(3);
+                    v = "{\"buffer\":1,\"byteOffset\":" + num(fallback) + ",\"byteLength\":" + num(o.rawLength[k]) +
+                        (k < 2 ? ",\"byteStride\":" + num(o.rawStride[k]) : "") + ",\"target\":" + num(targets[k]) +
+                        ",\"extensions\":{\"EXT_meshopt_compression\":{\"buffer\":0,\"byteOffset\":" + num(base + o.piece[k].offset) +
+                        ",\"byteLength\":" + num(o.piece[k].length) + ",\"byteStride\":" + num(o.rawStride[k]) +
+                        ",\"mode\":\"" + (k < 2 ? "ATTRIBUTES" : "INDICES") + "\",\"count\":" + num(k < 2 ? o.vertices : o.indices) + "}}}";
+                    fallback += o.rawLength[k];
+                } else {
+                    v = "{\"buffer\":0,\"byteOffset\":" + num(base + o.piece[k].offset) + ",\"byteLength\":" + num(o.piece[k].length) +
+                        (k == 0 ? ",\"byteStride\":12" : k == 1 ? ",\"byteStride\":4" : "") + ",\"target\":" + num(targets[k]) + "}";
+                }
+                bv[k] = bufferViews.add(v);
+            }
+            posAcc = accessors.add("{\"bufferView\":" + num(bv[0]) + ",\"componentType\":" + posType + ",\"count\":" +
+                                   num(o.vertices) + ",\"type\":\"VEC3\"" + minmax + "}");
+            colAcc = accessors.add("{\"bufferView\":" + num(bv[1]) + ",\"componentType\":" + num(kUnsignedByte) +
+                                   ",\"normalized\":true,\"count\":" + num(o.vertices) + ",\"type\":\"VEC4\"}");
+            idxAcc = accessors.add("{\"bufferView\":" + num(bv[2]) + ",\"componentType\":" + num(o.indexType) + ",\"count\":" +
+                                   num(o.indices) + ",\"type\":\"SCALAR\"}");
+        }
+        const size_t mesh = meshes.add("{\"name\":" + quote(layerName(g)) + ",\"primitives\":[{\"attributes\":{\"POSITION\":" +
+                                       num(posAcc) + ",\"COLOR_0\":" + num(colAcc) + "},\"indices\":" + num(idxAcc) +
+                                       ",\"material\":0,\"mode\":" + num(g.mode) + prim + "}]}");
+        std::string node = "{\"name\":" + quote(layerName(g)) + ",\"mesh\":" + num(mesh);
+        if (meshopt) {  // KHR_mesh_quantization: metres = origin + q * step
+            const double t[3] = {grid.origin.x, grid.origin.y, grid.origin.z};
+            const double sc = grid.step();
+            const double scale[3] = {sc, sc, sc};
+            node += ",\"translation\":" + vec3(t) + ",\"scale\":" + vec3(scale);
+        }
+        node += ",\"extras\":{\"layer\":" + num(g.layer) + ",\"directed\":" + (g.directed ? "true" : "false") + "}}";
+        children.push_back(nodes.add(node));
+        st.vertices += o.vertices;
+        st.indices += o.indices;
+        st.primitives += 1;
+    }
+    std::string kids = "[";
+    for (size_t i = 0; i < children.size(); ++i) kids += (i ? "," : "") + num(children[i]);
+    kids += "]";
+    const size_t root = nodes.add("{\"name\":\"felt\",\"children\":" + kids + "}");
+
+    std::string used = "\"KHR_materials_unlit\"", required;
+    if (draco) { used += ",\"KHR_draco_mesh_compression\""; required = "\"KHR_draco_mesh_compression\""; }
+    if (meshopt) {
+        used += ",\"EXT_meshopt_compression\",\"KHR_mesh_quantization\"";
+        required = "\"EXT_meshopt_compression\",\"KHR_mesh_quantization\"";
+    }
+    std::string buffers = "[{\"byteLength\":" + num(bin) + "}";
+    if (meshopt) buffers += ",{\"byteLength\":" + num(fallback) + ",\"extensions\":{\"EXT_meshopt_compression\":{\"fallback\":true}}}";
+    buffers += "]";
+
+    std::string json = std::string("{\"asset\":{\"version\":\"2.0\",\"generator\":\"felt ") + kVersion +
+                       "\",\"extras\":{\"source\":" + quote(sourceName) + "}}";
+    json += ",\"extensionsUsed\":[" + used + "]";
+    if (!required.empty()) json += ",\"extensionsRequired\":[" + required + "]";
+    json += ",\"scene\":0,\"scenes\":[{\"name\":" + quote(sourceName) + ",\"nodes\":[" + num(root) + "]}]";
+    json += ",\"nodes\":" + nodes.str();
+    if (nl) json += ",\"meshes\":" + meshes.str() + ",\"accessors\":" + accessors.str() + ",\"bufferViews\":" + bufferViews.str();
+    json += ",\"materials\":[{\"name\":\"felt strands\",\"pbrMetallicRoughness\":{\"baseColorFactor\":[1,1,1,1],"
+            "\"metallicFactor\":0,\"roughnessFactor\":1},\"alphaMode\":\"BLEND\",\"doubleSided\":true,"
+            "\"extensions\":{\"KHR_materials_unlit\":{}}}]";
+    if (bin) json += ",\"buffers\":" + buffers;
+    json += "}";
+
+    writeFile(path, json, blobs, bin);
+    st.bytes = 12 + 8 + ((json.size() + 3) & ~size_t(3)) + (bin ? 8 + bin : 0);
+    return st;
 }
 
 }  // namespace felt
