@@ -185,6 +185,8 @@ Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
         std::string a = argv[i];
         if (a == "-h" || a == "--help") { wantHelp = true; return s; }
         if (a == "--version") { wantVersion = true; return s; }
+        if (a == "-q") a = "--quiet";
+        if (a == "-v") a = "--verbose";
         if (a == "-o" || a == "--out") {
             if (i + 1 >= argc) throw Error(Phase::Usage, a + " needs a folder");
             s.outDir = argv[++i];
@@ -251,7 +253,8 @@ std::string helpText() {
         if (o.kind != Kind::Flag) h += " [" + valueText(d, o) + "]";
         out += left + h + "\n";
     }
-    out += "  -h, --help             this text\n"
+    out += "  -q, -v                 short for --quiet, --verbose\n"
+           "  -h, --help             this text\n"
            "      --version          print the version\n";
     return out;
 }

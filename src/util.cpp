@@ -131,10 +131,15 @@ std::string OutputSet::add(const std::string& name) {
 }
 
 void OutputSet::commit() {
-    for (auto& f : files_) {
+    // All or nothing: if one rename fails, the outputs this commit already moved into place are removed
+    // again (the destructor removes the remaining temporaries), so no run leaves a partial set.
+    for (size_t i = 0; i < files_.size(); ++i) {
         std::error_code ec;
-        fs::rename(f.temp, f.final, ec);
-        if (ec) throw Error(Phase::Output, "cannot write '" + f.final + "': " + ec.message());
+        fs::rename(files_[i].temp, files_[i].final, ec);
+        if (ec) {
+            for (size_t j = 0; j < i; ++j) fs::remove(files_[j].final, ec);
+            throw Error(Phase::Output, "cannot write '" + files_[i].final + "': " + ec.message());
+        }
     }
     committed_ = true;
 }

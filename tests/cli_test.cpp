@@ -1,0 +1,227 @@
+// The command line: option parsing, validation, help, and whole-tool runs on bad input. Every failure
+// must be one line `felt: error: ...` on stderr, a non-zero exit, and no output file left behind.
+#include "options.h"
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace fs = std::filesystem;
+using namespace felt;
+using namespace felt::test;
+
+namespace {
+
+Settings parse(std::vector<std::string> args) {
+    std::vector<char*> argv;
+    static std::string prog = "felt";
+    argv.push_back(prog.data());
+    for (auto& a : args) argv.push_back(a.data());
+    bool h, v;
+    return parseArgs(int(argv.size()), argv.data(), h, v);
+}
+
+size_t filesIn(const std::string& dir) {
+    size_t n = 0;
+    for ([[maybe_unused]] auto& e : fs::directory_iterator(dir)) ++n;
+    return n;
+}
+
+// Exactly one line, starting "felt: error: ".
+void expectOneErrorLine(const std::string& err) {
+    EXPECT_EQ(err.rfind("felt: error: ", 0), 0u) << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+}
+
+}  // namespace
+
+TEST(Options, DefaultsAreThePapers) {
+    Settings s = parse({"in.png"});
+    EXPECT_EQ(s.fibers.undirectedLayers, 9);
+    EXPECT_EQ(s.fibers.directedLayers, 3);
+    EXPECT_EQ(s.fibers.segments, 10);
+    EXPECT_FLOAT_EQ(s.fibers.sigma, 0.2f);
+    EXPECT_FLOAT_EQ(s.fibers.opacity, 0.1f);
+    EXPECT_EQ(s.fibers.scale, 4);
+    EXPECT_EQ(validate(s), "");
+}
+
+TEST(Options, ParsesEveryKind) {
+    Settings s = parse({"in.png", "-o", "out", "--seed", "7", "--sigma=0.5", "--light", "1,2,3", "--no-shadow",
+                        "--compress", "meshopt", "--geometry", "ribbons", "--background", "0.1,0.2,0.3,0", "--view", "30,20"});
+    EXPECT_EQ(s.input, "in.png");
+    EXPECT_EQ(s.outDir, "out");
+    EXPECT_EQ(s.seed, 7u);
+    EXPECT_FLOAT_EQ(s.fibers.sigma, 0.5f);
+    EXPECT_EQ(s.shadow.lightDir, glm::vec3(1, 2, 3));
+    EXPECT_FALSE(s.shadow.enabled);
+    EXPECT_EQ(s.exporter.compress, Compression::Meshopt);
+    EXPECT_EQ(s.exporter.geometry, Geometry::Ribbons);
+    EXPECT_EQ(s.preview.background, glm::vec4(0.1f, 0.2f, 0.3f, 0.0f));
+    EXPECT_FLOAT_EQ(s.preview.azimuth, 30);
+    EXPECT_FLOAT_EQ(s.preview.elevation, 20);
+}
+
+TEST(Options, CommandLineEchoReproducesTheSettings) {
+    Settings s = parse({"in.png", "-o", "out", "--seed", "9", "--segments", "5", "--no-shadow", "--compress", "none",
+                        "--light", "0.25,0.5,1", "--view", "10,-5"});
+    std::string echo = commandLine(s);
+    std::vector<std::string> words;
+    std::stringstream ss(echo);
+    for (std::string w; ss >> w;) words.push_back(w);
+    ASSERT_EQ(words.front(), "felt");
+    Settings back = parse(std::vector<std::string>(words.begin() + 1, words.end()));
+    EXPECT_EQ(commandLine(back), echo);
+    EXPECT_EQ(back.fibers.segments, 5);
+    EXPECT_FALSE(back.shadow.enabled);
+    EXPECT_EQ(back.exporter.compress, Compression::None);
+}
+
+TEST(Options, HelpPrintsTheDefaultsOfTheCode) {
+    std::string h = helpText();
+    const Settings d;
+    EXPECT_NE(h.find("--sigma X"), std::string::npos);
+    EXPECT_NE(h.find("[" + std::to_string(d.fibers.segments) + "]"), std::string::npos);
+    EXPECT_NE(h.find("[0.2]"), std::string::npos);
+    EXPECT_NE(h.find("draco, meshopt, none [draco]"), std::string::npos);
+}
+
+TEST(Options, BadValuesNameTheOption) {
+    auto err = [](std::vector<std::string> a) {
+        try { parse(a); } catch (const Error& e) { EXPECT_EQ(e.phase, Phase::Usage); return std::string(e.what()); }
+        return std::string("no error");
+    };
+    EXPECT_NE(err({"in.png", "--sigma", "abc"}).find("--sigma"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--segments", "1.5"}).find("--segments"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--light", "1,2"}).find("--light"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--compress", "zip"}).find("draco, meshopt, none"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--frobnicate"}).find("unknown option '--frobnicate'"), std::string::npos);
+    EXPECT_NE(err({}).find("no input image"), std::string::npos);
+    EXPECT_NE(err({"a.png", "b.png"}).find("more than one input"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--sigma"}).find("needs a value"), std::string::npos);
+}
+
+TEST(Options, ValidateRejectsAbsurdSettings) {
+    auto bad = [](auto mutate) {
+        Settings s;
+        mutate(s);
+        return validate(s);
+    };
+    EXPECT_NE(bad([](Settings& s) { s.fibers.segments = 0; }).find("--segments"), std::string::npos);
+    EXPECT_NE(bad([](Settings& s) { s.fibers.sigma = -0.1f; }).find("--sigma"), std::string::npos);
+    EXPECT_NE(bad([](Settings& s) { s.fibers.opacity = 0; }).find("--opacity"), std::string::npos);
+    EXPECT_NE(bad([](Settings& s) { s.fibers.scale = 0; }).find("--scale"), std::string::npos);
+    EXPECT_NE(bad([](Settings& s) { s.shadow.lightDir = glm::vec3(0); }).find("--light"), std::string::npos);
+    EXPECT_NE(bad([](Settings& s) { s.fibers.undirectedLayers = s.fibers.directedLayers = 0; }).find("layer"), std::string::npos);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Whole-tool runs.
+
+TEST(Tool, HelpAndVersion) {
+    std::string out, err;
+    EXPECT_EQ(runTool("--help", &err, &out), 0);
+    EXPECT_NE(out.find("usage: felt INPUT -o DIR"), std::string::npos);
+    EXPECT_EQ(runTool("--version", &err, &out), 0);
+    EXPECT_EQ(out, std::string("felt ") + kVersion + "\n");
+}
+
+TEST(Tool, WritesTheReportWithCountsAndFileSizes) {
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(20, 16));
+    fs::create_directory(d.file("out"));
+    std::string err;
+    ASSERT_EQ(runTool(d.file("in.png") + " -o " + d.file("out") + " --no-glb --no-vdb --no-preview -q --seed 5", &err), 0) << err;
+    std::string json = readFile(d.file("out/in.json"));
+    EXPECT_NE(json.find("\"strands\": " + std::to_string(20 * 16 * 12)), std::string::npos) << json;
+    EXPECT_NE(json.find("\"vertices\": " + std::to_string(20 * 16 * 12 * 11)), std::string::npos);
+    EXPECT_NE(json.find("\"segments\": " + std::to_string(20 * 16 * 12 * 10)), std::string::npos);
+    EXPECT_NE(json.find("\"undirected\": 9, \"directed\": 3"), std::string::npos);
+    EXPECT_NE(json.find("\"seed\": 5"), std::string::npos);
+    EXPECT_NE(json.find("\"total\": "), std::string::npos);
+    EXPECT_NE(json.find(std::string("\"version\": \"") + kVersion + "\""), std::string::npos);
+    // The report's own listed size is its real size.
+    EXPECT_NE(json.find("\"bytes\": " + std::to_string(json.size()) + "}"), std::string::npos) << json;
+    EXPECT_EQ(filesIn(d.file("out")), 1u);
+}
+
+struct BadInput { const char* name; std::string args; int code; const char* mention; };
+
+TEST(Tool, BadInputEndsWithOneLineNonZeroExitAndNoFiles) {
+    TempDir d;
+    writePng(d.file("ok.png"), samples::photoLike(8, 8));
+    { std::ofstream(d.file("junk.png")) << "this is not an image\n"; }
+    { std::ofstream(d.file("empty.png")); }
+    fs::create_directory(d.file("out"));
+    fs::create_directory(d.file("ro"));
+    fs::permissions(d.file("ro"), fs::perms::owner_read | fs::perms::owner_exec);
+    const std::string ok = d.file("ok.png"), out = " -o " + d.file("out");
+    std::vector<BadInput> cases = {
+        {"missing file", d.file("nope.png") + out, 3, "nope.png"},
+        {"not an image", d.file("junk.png") + out, 3, "junk.png"},
+        {"empty file", d.file("empty.png") + out, 3, "empty.png"},
+        {"segments 0", ok + out + " --segments 0", 2, "--segments"},
+        {"negative sigma", ok + out + " --sigma -1", 2, "--sigma"},
+        {"unknown option", ok + out + " --bogus", 2, "--bogus"},
+        {"bad number", ok + out + " --opacity lots", 2, "--opacity"},
+        {"missing output folder", ok + " -o " + d.file("absent"), 4, "absent"},
+        {"absurd size", ok + out + " --scale 4 --segments 1000 --undirected 1000 --max-memory 0.001", 3, "GiB"},
+    };
+    // Root ignores permission bits, so the read-only folder is a real case only for other users.
+    if (geteuid() != 0) cases.push_back({"unwritable output folder", ok + " -o " + d.file("ro"), 4, "ro"});
+    for (const BadInput& c : cases) {
+        std::string err;
+        int code = runTool(c.args, &err);
+        EXPECT_EQ(code, c.code) << c.name << ": " << err;
+        expectOneErrorLine(err);
+        EXPECT_NE(err.find(c.mention), std::string::npos) << c.name << ": " << err;
+        EXPECT_EQ(filesIn(d.file("out")), 0u) << c.name << " left a file behind";
+    }
+    fs::permissions(d.file("ro"), fs::perms::owner_all);
+}
+
+TEST(Tool, ZeroSizeAndHugeImagesAreRefusedUpFront) {
+    TempDir d;
+    fs::create_directory(d.file("out"));
+    // A 60000 x 60000 PNG header (a few hundred bytes on disk, 3.6e9 pixels): refused with the memory
+    // estimate from the header alone, before any pixel is read.
+    writePng(d.file("big.png"), samples::flatImage(2, 2, glm::vec3(0.5f)));
+    {
+        std::string png = readFile(d.file("big.png"));
+        // IHDR width/height live at bytes 16..23; patch them and fix the chunk CRC.
+        auto put32 = [&](size_t at, uint32_t v) { for (int k = 0; k < 4; ++k) png[at + k] = char((v >> (24 - 8 * k)) & 0xff); };
+        put32(16, 60000);
+        put32(20, 60000);
+        uint32_t crc = 0xffffffffu;
+        for (size_t i = 12; i < 29; ++i) {
+            crc ^= uint8_t(png[i]);
+            for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
+        }
+        put32(29, crc ^ 0xffffffffu);
+        std::ofstream(d.file("big.png"), std::ios::binary) << png;
+    }
+    std::string err;
+    EXPECT_EQ(runTool(d.file("big.png") + " -o " + d.file("out"), &err), 3) << err;
+    expectOneErrorLine(err);
+    EXPECT_NE(err.find("60000x60000"), std::string::npos) << err;
+    EXPECT_NE(err.find("GiB"), std::string::npos) << err;
+    EXPECT_EQ(filesIn(d.file("out")), 0u);
+}
+
+TEST(Tool, FailedExportLeavesNoHalfFile) {
+    // A run that fails after some outputs were written (here: the output folder vanishes mid-run is hard
+    // to arrange, so use an exporter error: an output name that exists as a directory) leaves nothing.
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(8, 8));
+    fs::create_directory(d.file("out"));
+    fs::create_directory(d.file("out/in.json"));  // the report cannot be renamed onto a directory
+    std::string err;
+    int code = runTool(d.file("in.png") + " -o " + d.file("out") + " --no-glb --no-vdb -q", &err);
+    EXPECT_NE(code, 0);
+    expectOneErrorLine(err);
+    size_t n = 0;
+    for (auto& e : fs::directory_iterator(d.file("out"))) n += e.path().filename() != "in.json";
+    EXPECT_EQ(n, 0u) << "a temporary or partial output was left behind";
+}
