@@ -1,0 +1,166 @@
+#!/usr/bin/env node
+// three.js check of a felt .glb: opens viewer_samples/ in headless Debian Chromium (playwright-core; WebGL
+// through SwiftShader) on GLB and compares what three.js's GLTFLoader built with felt's own report.
+//
+//   node tests/js/three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS]
+//
+// JSON defaults to <stem>.json next to GLB. Exit 0: every check passed; 1: a check failed (one line
+// "three_check: FAIL <file>: <what>" on stderr); 77: cannot run here (no Chromium / node_modules).
+import http from 'node:http';
+import fs from 'node:fs';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const SKIP = 77;
+const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
+const chromiumPath = process.env.FELT_CHROMIUM || '/usr/bin/chromium';
+
+function usage() {
+  console.error('usage: three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS]');
+  process.exit(2);
+}
+
+const args = process.argv.slice(2);
+let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180;
+for (let i = 0; i < args.length; i++) {
+  const a = args[i];
+  if (a === '--report') reportPath = args[++i];
+  else if (a === '--screenshot') shotPath = args[++i];
+  else if (a === '--timeout') timeoutS = Number(args[++i]);
+  else if (a.startsWith('--') || glbPath) usage();
+  else glbPath = a;
+}
+if (!glbPath) usage();
+glbPath = path.resolve(glbPath);
+reportPath = path.resolve(reportPath || glbPath.replace(/\.glb$/i, '') + '.json');
+const label = path.basename(glbPath);
+
+function fail(msg) {
+  console.error(`three_check: FAIL ${label}: ${msg}`);
+  process.exit(1);
+}
+
+if (!fs.existsSync(chromiumPath)) { console.error(`three_check: SKIP: ${chromiumPath} not found (scripts/setup --test installs chromium)`); process.exit(SKIP); }
+if (!fs.existsSync(path.join(root, 'node_modules/three/build/three.module.js'))) {
+  console.error(`three_check: SKIP: ${root}/node_modules/three missing (run scripts/setup --test)`); process.exit(SKIP);
+}
+let chromium;
+try { ({ chromium } = await import('playwright-core')); } catch (e) {
+  console.error(`three_check: SKIP: playwright-core not importable (${e.message}); run scripts/setup --test`); process.exit(SKIP);
+}
+if (!fs.existsSync(glbPath)) fail(`no such file ${glbPath}`);
+if (!fs.existsSync(reportPath)) fail(`no report ${reportPath}`);
+const report = JSON.parse(fs.readFileSync(reportPath, 'utf8'));
+
+// A static server on a free port of 127.0.0.1: the repo root (page, node_modules) and /input/<name>, the file.
+const types = { '.html': 'text/html', '.js': 'text/javascript', '.mjs': 'text/javascript', '.wasm': 'application/wasm',
+  '.glb': 'model/gltf-binary', '.json': 'application/json', '.png': 'image/png', '.css': 'text/css' };
+const inputUrl = '/input/' + encodeURIComponent(path.basename(glbPath));
+const server = http.createServer((req, res) => {
+  const url = decodeURIComponent(new URL(req.url, 'http://x').pathname);
+  let file = url === decodeURIComponent(inputUrl) ? glbPath : path.join(root, path.normalize(url));
+  if (file !== glbPath && !file.startsWith(root + path.sep)) { res.writeHead(403); res.end(); return; }
+  fs.stat(file, (err, st) => {
+    if (!err && st.isDirectory()) { file = path.join(file, 'index.html'); }
+    fs.readFile(file, (err2, data) => {
+      if (err2) { res.writeHead(404); res.end('not found'); return; }
+      res.writeHead(200, { 'Content-Type': types[path.extname(file)] || 'application/octet-stream', 'Cache-Control': 'no-store' });
+      res.end(data);
+    });
+  });
+});
+await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
+const port = server.address().port;
+
+const browser = await chromium.launch({
+  executablePath: chromiumPath,
+  headless: true,
+  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+         '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+});
+let exitMsg = null;
+try {
+  const page = await browser.newPage({ viewport: { width: 640, height: 640 } });
+  const pageErrors = [];
+  page.on('pageerror', (e) => pageErrors.push(e.message));
+  page.on('console', (m) => { if (m.type() === 'error' && !/Failed to load resource/.test(m.text())) pageErrors.push(m.text()); });
+  page.on('response', (r) => { if (r.status() >= 400) pageErrors.push(`HTTP ${r.status()} for ${r.url()}`); });
+  await page.goto(`http://127.0.0.1:${port}/viewer_samples/?src=${inputUrl}`);
+  try {
+    await page.waitForFunction(() => window.feltViewer && window.feltViewer.ready, null, { timeout: timeoutS * 1000 });
+  } catch {
+    throw new Error(`viewer not ready after ${timeoutS} s${pageErrors.length ? ': ' + pageErrors[0] : ''}`);
+  }
+  const v = await page.evaluate(() => window.feltViewer);
+  if (v.error) throw new Error(`viewer error: ${v.error}`);
+  if (pageErrors.length) throw new Error(`page error: ${pageErrors[0]}`);
+
+  // Counts: what three.js built must equal what felt says it wrote.
+  const eq = (what, got, want) => { if (got !== want) throw new Error(`${what}: viewer ${got}, report ${want}`); };
+  const ribbons = report.settings && report.settings.geometry === 'ribbons';
+  const compress = report.settings && report.settings.compress;
+  eq('primitives', v.primitives, report.glb.primitives);
+  eq('layers', v.primitives, report.layers.total);
+  eq('glb vertices', v.vertices, report.glb.vertices);
+  eq('glb indices', v.indices, report.glb.indices);
+  eq('file bytes', v.bytes, report.glb.bytes);
+  const wantType = ribbons ? 'Mesh' : 'LineSegments';
+  for (const o of v.objects) {
+    if (o.type !== wantType) throw new Error(`object '${o.name}' is ${o.type}, expected ${wantType}`);
+    // COLOR_0: normalized RGBA8, alpha = strand opacity, used by the material.
+    if (o.colorItemSize !== 4) throw new Error(`object '${o.name}' colour has ${o.colorItemSize} components, expected 4 (RGBA)`);
+    if (!o.vertexColors) throw new Error(`object '${o.name}' material does not use vertex colours`);
+    if (!o.transparent) throw new Error(`object '${o.name}' material is not transparent (alphaMode BLEND)`);
+    if (!o.doubleSided) throw new Error(`object '${o.name}' material is not double-sided`);
+    const opacity = report.settings.opacity;
+    // RGBA8 alpha: within half a step of the opacity (plus float slack).
+    if (typeof opacity === 'number' && !(Math.abs(o.minAlpha - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(o.maxAlpha - opacity) <= 0.5 / 255 + 1e-6))
+      throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the strand opacity ${opacity}`);
+  }
+  if (ribbons) {
+    // A ribbon strip has two triangles per fiber segment.
+    eq('ribbon triangles', v.triangles, 2 * report.segments);
+  } else {
+    eq('vertices', v.vertices, report.vertices);
+    eq('segments', v.segments, report.segments);
+  }
+  const ext = { draco: 'KHR_draco_mesh_compression', meshopt: 'EXT_meshopt_compression' };
+  for (const [mode, name] of Object.entries(ext)) {
+    if ((mode === compress) !== v.extensionsUsed.includes(name))
+      throw new Error(`--compress ${compress} but extensionsUsed is [${v.extensionsUsed.join(', ')}]`);
+  }
+
+  // Front-view screenshot of the canvas: the felt fills the framed view, so many pixels differ from the
+  // background, and their centroid sits near the centre (the camera is framed on the bounding box).
+  // The panel floats over the canvas: hide it, or its text would count as lit pixels.
+  await page.evaluate(() => { document.getElementById('panel').style.display = 'none'; });
+  const png = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
+  const s = await page.evaluate(async ([b64, bg]) => {
+    const blob = await (await fetch('data:image/png;base64,' + b64)).blob();
+    const bmp = await createImageBitmap(blob);
+    const c = new OffscreenCanvas(bmp.width, bmp.height);
+    const g = c.getContext('2d');
+    g.drawImage(bmp, 0, 0);
+    const d = g.getImageData(0, 0, bmp.width, bmp.height).data;
+    let n = 0, sx = 0, sy = 0;
+    for (let y = 0; y < bmp.height; y++) for (let x = 0; x < bmp.width; x++) {
+      const i = 4 * (y * bmp.width + x);
+      if (Math.abs(d[i] - bg[0]) > 4 || Math.abs(d[i + 1] - bg[1]) > 4 || Math.abs(d[i + 2] - bg[2]) > 4) { n++; sx += x; sy += y; }
+    }
+    return { w: bmp.width, h: bmp.height, n, cx: n ? sx / n / bmp.width : 0, cy: n ? sy / n / bmp.height : 0 };
+  }, [png.toString('base64'), v.background]);
+  const frac = s.n / (s.w * s.h);
+  if (frac < 0.05) throw new Error(`screenshot nearly blank: ${(100 * frac).toFixed(2)}% of ${s.w}x${s.h} pixels differ from the background (need >= 5%)`);
+  if (Math.abs(s.cx - 0.5) > 0.1 || Math.abs(s.cy - 0.5) > 0.1)
+    throw new Error(`felt not centred: non-background centroid at (${s.cx.toFixed(2)}, ${s.cy.toFixed(2)}) of the canvas`);
+
+  console.log(`three_check: ok ${label}: ${v.primitives} ${wantType} layers, ${v.vertices} vertices, ` +
+    (ribbons ? `${v.triangles} triangles` : `${v.segments} segments (+${v.padding} padding)`) +
+    `, ${v.bytes} bytes, extensions [${v.extensionsUsed.join(', ')}], ${(100 * frac).toFixed(1)}% of pixels lit, loaded in ${v.loadMs.toFixed(0)} ms`);
+} catch (e) {
+  exitMsg = e.message;
+} finally {
+  await browser.close();
+  server.close();
+}
+if (exitMsg) fail(exitMsg);
