@@ -68,7 +68,10 @@ struct ShadowSettings {
     // Direction toward the light (normalised on use): a raking light from the upper left front.
     glm::vec3 lightDir = {-0.5f, 0.6f, 0.6f};
     float voxelSize = 2.0f;    // in output pixels: fine enough to resolve a layer, coarse enough to be cheap
-    float densityScale = 1.0f; // f of Eq. 1
+    // f of Eq. 1, in output pixels: the absorbing width of one strand. 0.1 output pixels (30 um at the
+    // paper's 0.3 m / 1024 px, about a wool fibre's diameter) leaves the bottom of the paper's 12-layer
+    // felt at a mean T of about 0.45 under the default light: a visible self-shadow, not a black one.
+    float densityScale = 0.1f;
     double maxMemoryGiB = 4.0; // refuse a grid larger than this up front
 };
 
@@ -168,19 +171,24 @@ struct FiberSet {
     size_t layerCount() const { return layerDirected.size(); }
 };
 
-// Light-aligned dense voxel grid (Bertails et al. 2005). Index space (i, j, k): k runs along the light's
-// travel, k = 0 the slice nearest the light. world = origin + (i+0.5)*axisU*voxel + (j+0.5)*axisV*voxel
-// + (k+0.5)*axisW*voxel is the centre of cell (i, j, k); see worldFromIndex().
+// Light-aligned voxel grid (Bertails et al. 2005) on a regular lattice (i, j, K): K runs along the light's
+// travel. world = origin + (i+0.5)*axisU*voxel + (j+0.5)*axisV*voxel + (K+0.5)*axisW*voxel is the centre
+// of lattice cell (i, j, K); see worldFromIndex(). The felt is a thin slab seen obliquely, so a dense
+// light-aligned box would be ~98% empty: each row j of light columns stores only the dims.z cells
+// K = rowOffset[j] + k, k in [0, dims.z), that hold fibers (plus one empty cell at each end). Lattice cells
+// before a row's window have T = 1, cells after it the value of its last cell; storage (i, j, k) is at
+// index(i, j, k), k = 0 the stored slice nearest the light.
 struct ShadowGrid {
     glm::ivec3 dims{0};
-    glm::vec3 origin{0.0f};             // world position of the corner of cell (0,0,0)
+    glm::vec3 origin{0.0f};             // world position of the corner of lattice cell (0,0,0)
     glm::vec3 axisU{1, 0, 0}, axisV{0, 1, 0}, axisW{0, 0, 1}; // orthonormal, right-handed; axisW = -lightDir
     float voxel = 0.0f;                 // cell width ds, metres
-    float densityScale = 1.0f;          // f of Eq. 1
-    std::vector<float> density;         // fiber length per cell volume, 1/m^2
-    std::vector<float> transmittance;   // T of Eq. 1 (corrected), at cell centres
+    float densityScale = 1.0f;          // f of Eq. 1, metres (an absorbing fiber width)
+    std::vector<int32_t> rowOffset;     // per row j: lattice K of storage k = 0
+    BigArray<float> density;            // fiber length per cell volume, 1/m^2
+    BigArray<float> transmittance;      // T of Eq. 1 (corrected), at cell centres
     size_t index(int i, int j, int k) const { return size_t(i) + size_t(dims.x) * (size_t(j) + size_t(dims.y) * size_t(k)); }
-    glm::mat4 worldFromIndex() const;   // maps index-space point (i,j,k) to world (cell centre at i+0.5 ...)
+    glm::mat4 worldFromIndex() const;   // maps lattice point (i,j,K) to world (cell centre at i+0.5 ...)
 };
 
 // Eq. 5 baked per vertex: linear RGB and the strand opacity as alpha.

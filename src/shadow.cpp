@@ -1,14 +1,339 @@
-// Self-shadowing: light-aligned voxel grid (Bertails et al. 2005; paper Section 3, Eq. 1).
-// STUB: replaced by the shadow-grid work (issue 3).
+// Self-shadowing: a light-aligned voxel grid of fiber density, swept into transmittance along the light
+// (Bertails et al. 2005; paper Section 3, Eq. 1).
+//
+// Eq. 1 as printed, T_ijk = sum_m exp(-d_mjk f ds), is a typo: a sum of exponentials is not a
+// transmittance (it grows with depth and exceeds 1). Beer-Lambert along the row gives the product of the
+// per-cell factors, i.e. the exponential of the sum:
+//     T_ijk = exp(-f ds sum_{m = m_min}^{k} d_mij)            (Eq. 1, corrected)
+// Cell values are taken at cell centres, so the light reaching cell k has crossed the cells before it and
+// half of cell k itself: the sum counts d_k with weight 1/2. With that, a uniform slab of density rho gives
+// exactly exp(-f rho depth) at every cell centre, whatever the light's angle (tests/shadow_test.cpp).
 #include "felt.h"
+
+#include "shadow_lookup.h"
+
+#include <algorithm>
+#include <atomic>
+#include <climits>
+#include <cmath>
+#include <cstdio>
 
 namespace felt {
 
-glm::mat4 ShadowGrid::worldFromIndex() const { return glm::mat4(1.0f); }
+namespace {
 
-ShadowGrid buildShadowGrid(const FiberSet&, const ShadowSettings&) { return {}; }
-void splatDensity(const FiberSet&, ShadowGrid&) {}
-void sweepTransmittance(ShadowGrid&) {}
-float sampleTransmittance(const ShadowGrid&, glm::vec3) { return 1.0f; }
+using detail::LatticeMap;
+
+// Longest step between density samples along a segment, in cells. The trilinear tent is two cells wide,
+// so samples at most 3/4 of a cell apart deposit a segment smoothly; each sample carries length / n, so a
+// fiber deposits its full length whatever its vertex count. One sample per default segment (1.06 output
+// pixels, cells of 2).
+constexpr float kMaxStep = 0.75f;
+
+// Light frame: axisW along the light's travel. axisV is world +Z (the felt's normal) made orthogonal to
+// it, so axisU = V x W lies in the felt's plane: along a light column's row j the felt's depth does not
+// change with i, which keeps each row's window of non-empty cells short.
+void setFrame(ShadowGrid& g, glm::vec3 lightDir) {
+    const glm::vec3 w = -glm::normalize(lightDir);
+    glm::vec3 ref(0, 0, 1);
+    if (std::fabs(w.z) > 0.999f) ref = glm::vec3(0, 1, 0);
+    const glm::vec3 v = glm::normalize(ref - glm::dot(ref, w) * w);
+    g.axisW = w;
+    g.axisV = v;
+    g.axisU = glm::cross(v, w);  // right-handed: U x V = W
+}
+
+std::string gib(double bytes) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.2f", bytes / 1073741824.0);
+    return b;
+}
+
+void refuseIfTooBig(double cells, const ShadowSettings& s, const std::string& dims) {
+    const double bytes = cells * 2.0 * sizeof(float);
+    if (bytes > s.maxMemoryGiB * 1073741824.0 || cells > 4.0e9)
+        throw Error(Phase::Input, "the shadow grid (" + dims + " cells at --voxel " + std::to_string(s.voxelSize) +
+                                      ") would need " + gib(bytes) + " GiB; the limit is " + gib(s.maxMemoryGiB * 1073741824.0) +
+                                      " GiB: use a larger --voxel");
+}
+
+// What one pass over the fibers learns for the band partition: each fiber's row (that of its first vertex)
+// and how far the rows its splat touches reach from it. Max reductions: independent of the schedule.
+struct RowScan {
+    std::vector<int32_t> fiberRow;    // per fiber
+    int reachDown = 0, reachUp = 0;   // max over fibers of row - lowest touched row, highest touched - row
+    bool outside = false;             // a vertex lies outside the bounds the lattice was built from
+};
+
+void atomicMax(std::atomic<int>& a, int v) {
+    int cur = a.load(std::memory_order_relaxed);
+    while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {}
+}
+
+RowScan scanRows(const FiberSet& fibers, const ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
+    const LatticeMap m(g);
+    const size_t nf = fibers.fiberCount();
+    std::atomic<int> reachDown{0}, reachUp{0};
+    std::atomic<bool> outside{false};
+    RowScan out;
+    out.fiberRow.resize(nf);
+    const glm::vec3* P = fibers.positions.data();
+    const glm::vec3 v = m.v;
+    parallelFor(0, nf, [&](size_t b, size_t e) {
+        int down = 0, up = 0;
+        bool out_ = false;
+        for (size_t f = b; f < e; ++f) {
+            const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
+            if (v0 == v1) { out.fiberRow[f] = 0; continue; }
+            float ymin = INFINITY, ymax = -INFINITY;
+            for (uint32_t k = v0; k < v1; ++k) {
+                const glm::vec3 p = P[k];
+                out_ |= !(p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z);
+                const float y = glm::dot(p - m.origin, v);
+                ymin = std::min(ymin, y);
+                ymax = std::max(ymax, y);
+            }
+            if (out_) break;
+            // Samples lie between vertices, so the rows they touch are in [floor(ymin), floor(ymax) + 1].
+            const int row = int(std::floor(glm::dot(P[v0] - m.origin, v)));
+            out.fiberRow[f] = row;
+            down = std::max(down, row - int(std::floor(ymin)));
+            up = std::max(up, int(std::floor(ymax)) + 1 - row);
+        }
+        if (out_) { outside = true; return; }
+        atomicMax(reachDown, down);
+        atomicMax(reachUp, up);
+    }, 2048);
+    out.outside = outside;
+    out.reachDown = reachDown;
+    out.reachUp = reachUp;
+    return out;
+}
+
+// Per row j the lattice window of K that the splat can touch: row j receives samples with lattice
+// coordinate y in (j - 1, j + 1), and a sample at K touches K and K + 1. Over the fiber bounds box, the
+// K range of {y in [j - 1, j + 1]} is a small linear programme: its extremes lie at box corners inside the
+// band or where box edges cross the band's two planes. Conservative, exact for the felt's slab, and it
+// needs no pass over the vertices.
+void setRowWindows(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
+    const LatticeMap m(g);
+    glm::vec3 corner[8];
+    for (int c = 0; c < 8; ++c) corner[c] = m(glm::vec3((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z));
+    const int ny = g.dims.y;
+    std::vector<int> kmin(size_t(std::max(ny, 0)), INT_MAX), kmax(size_t(std::max(ny, 0)), INT_MIN);
+    for (int j = 0; j < ny; ++j) {
+        const float y0 = float(j) - 1.0f, y1 = float(j) + 1.0f;
+        float zlo = INFINITY, zhi = -INFINITY;
+        auto take = [&](float z) { zlo = std::min(zlo, z); zhi = std::max(zhi, z); };
+        for (int c = 0; c < 8; ++c)
+            if (corner[c].y >= y0 && corner[c].y <= y1) take(corner[c].z);
+        for (int a = 0; a < 8; ++a)
+            for (int bit = 1; bit < 8; bit <<= 1) {
+                if (a & bit) continue;  // each of the 12 edges once: a -> a | bit
+                const glm::vec3 p = corner[a], q = corner[a | bit];
+                for (float y : {y0, y1}) {
+                    if ((p.y - y) * (q.y - y) > 0.0f || p.y == q.y) continue;
+                    take(p.z + (q.z - p.z) * ((y - p.y) / (q.y - p.y)));
+                }
+            }
+        if (zlo > zhi) continue;
+        // A little slack for rounding in the lattice map.
+        kmin[j] = int(std::floor(zlo - 1e-3f));
+        kmax[j] = int(std::floor(zhi + 1e-3f)) + 1;
+    }
+    // Each row's window: the touchable cells plus one empty cell before (T = 1 there) and after (T of the
+    // whole column), so clamping k at lookup is exact.
+    int depth = 1;
+    g.rowOffset.assign(size_t(std::max(ny, 0)), 0);
+    for (int j = 0; j < ny; ++j) {
+        if (kmin[j] > kmax[j]) { g.rowOffset[j] = j > 0 ? g.rowOffset[j - 1] : 0; continue; }  // empty: T = 1
+        depth = std::max(depth, kmax[j] - kmin[j] + 1);
+        g.rowOffset[j] = kmin[j] - 1;
+    }
+    g.dims.z = depth + 2;
+}
+
+// The splat, deterministic at any thread count. Fibers are bucketed by row into bands of `bandRows` rows,
+// wide enough that no cell is reachable from two bands of the same parity; even bands run in parallel,
+// then odd bands. Each cell therefore receives its additions in one fixed order (band, then fiber
+// index, then position along the fiber): the same float sums on 1 thread or 64.
+void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
+    const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
+    const size_t nxy = size_t(nx) * size_t(ny);
+    g.density.resize(nxy * size_t(nz));
+    // Zeroed in parallel: BigArray leaves the pages untouched, so this is also the first touch.
+    float* D = g.density.data();
+    parallelFor(0, size_t(ny) * size_t(nz), [&](size_t b, size_t e) { std::fill(D + b * nx, D + e * nx, 0.0f); }, 64);
+
+    // Band height: a fiber of row r touches rows [r - reachDown, r + reachUp]; band b's rows and band
+    // b + 2's are then disjoint when bandRows >= reachDown + reachUp.
+    const int bandRows = std::max(1, scan.reachDown + scan.reachUp);
+    const int nb = (ny + bandRows - 1) / bandRows;
+    const size_t nf = fibers.fiberCount();
+    std::vector<uint32_t> start(size_t(nb) + 1, 0), order(nf);
+    for (size_t f = 0; f < nf; ++f) ++start[size_t(scan.fiberRow[f] / bandRows) + 1];
+    for (int b = 0; b < nb; ++b) start[b + 1] += start[b];
+    {
+        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+        for (size_t f = 0; f < nf; ++f) order[fill[size_t(scan.fiberRow[f] / bandRows)]++] = uint32_t(f);
+    }
+
+    const LatticeMap m(g);
+    const glm::vec3* P = fibers.positions.data();
+    const int32_t* off = g.rowOffset.data();
+    const float invVoxel2 = 1.0f / (g.voxel * g.voxel);
+    auto splatBand = [&](int band) {
+        for (uint32_t o = start[band]; o < start[band + 1]; ++o) {
+            const uint32_t f = order[o];
+            const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
+            if (v1 - v0 < 2) continue;
+            glm::vec3 a = m(P[v0]);
+            for (uint32_t v = v0 + 1; v < v1; ++v) {
+                const glm::vec3 c = m(P[v]);
+                const glm::vec3 d = c - a;
+                const float lenCells = glm::length(d);  // lattice units are cells: the map is a rotation / voxel
+                const int n = std::max(1, int(std::ceil(lenCells / kMaxStep)));
+                // Each sample deposits length / n (metres) over a cell volume: lenCells * voxel / n / voxel^3.
+                const float w = lenCells / float(n) * invVoxel2;
+                const glm::vec3 lo = glm::min(a, c), hi = glm::max(a, c);
+                for (int s = 0; s < n; ++s) {
+                    // Clamped between the ends so the footprint stays inside what scanSegments measured.
+                    const glm::vec3 q = glm::clamp(a + d * ((float(s) + 0.5f) / float(n)), lo, hi);
+                    const int i = int(q.x), j = int(q.y), K = int(q.z);  // all >= 1.5: int() is floor
+                    const float ax = q.x - float(i), ay = q.y - float(j), az = q.z - float(K);
+                    for (int r = 0; r < 2; ++r) {
+                        const float wy = w * (r ? ay : 1.0f - ay);
+                        // The clamps never bind for fibers inside the bounds the windows came from; they
+                        // only keep a wrong caller in memory.
+                        const int ii = std::min(i, nx - 2), jj = std::min(j + r, ny - 1);
+                        const int kk = std::clamp(K - off[jj], 0, nz - 2);
+                        float* cell = D + size_t(jj) * nx + size_t(kk) * nxy + size_t(ii);
+                        const float w0 = wy * (1.0f - az), w1 = wy * az;
+                        cell[0] += w0 * (1.0f - ax);
+                        cell[1] += w0 * ax;
+                        cell[nxy] += w1 * (1.0f - ax);
+                        cell[nxy + 1] += w1 * ax;
+                    }
+                }
+                a = c;
+            }
+        }
+    };
+    for (int parity = 0; parity < 2; ++parity) {
+        const int count = (nb - parity + 1) / 2;
+        parallelFor(0, size_t(std::max(count, 0)), [&](size_t b, size_t e) {
+            for (size_t t = b; t < e; ++t) splatBand(int(2 * t) + parity);
+        }, 1);
+    }
+}
+
+// Fiber bounds, recomputed when the FiberSet's own are unset or stale.
+void computeBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi) {
+    lo = glm::vec3(INFINITY);
+    hi = glm::vec3(-INFINITY);
+    for (const glm::vec3& p : f.positions) {
+        lo = glm::min(lo, p);
+        hi = glm::max(hi, p);
+    }
+}
+
+// Lateral lattice (i, j) and the global K range from world-space bounds; two empty cells of margin on each
+// side, so the trilinear footprint of any fiber point stays one cell inside the border.
+void setLattice(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s) {
+    glm::vec3 fmin(INFINITY), fmax(-INFINITY);
+    for (int c = 0; c < 8; ++c) {
+        const glm::vec3 p((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
+        const glm::vec3 q(glm::dot(p, g.axisU), glm::dot(p, g.axisV), glm::dot(p, g.axisW));
+        fmin = glm::min(fmin, q);
+        fmax = glm::max(fmax, q);
+    }
+    const double ext[3] = {double(fmax.x - fmin.x) / g.voxel, double(fmax.y - fmin.y) / g.voxel,
+                           double(fmax.z - fmin.z) / g.voxel};
+    const double nx = std::ceil(ext[0]) + 4, ny = std::ceil(ext[1]) + 4, nk = std::ceil(ext[2]) + 4;
+    // Up front: even the thinnest possible window (3 cells) must fit.
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%.0f x %.0f x 3+", nx, ny);
+    refuseIfTooBig(nx * ny * 3.0, s, buf);
+    if (nk > 1e8) refuseIfTooBig(1e30, s, buf);
+    g.dims = glm::ivec3(int(nx), int(ny), 0);
+    const glm::vec3 o = fmin - 2.0f * g.voxel;
+    g.origin = o.x * g.axisU + o.y * g.axisV + o.z * g.axisW;
+}
+
+}  // namespace
+
+glm::mat4 ShadowGrid::worldFromIndex() const {
+    glm::mat4 M(1.0f);
+    M[0] = glm::vec4(axisU * voxel, 0.0f);
+    M[1] = glm::vec4(axisV * voxel, 0.0f);
+    M[2] = glm::vec4(axisW * voxel, 0.0f);
+    M[3] = glm::vec4(origin, 1.0f);
+    return M;
+}
+
+ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s) {
+    ShadowGrid g;
+    g.voxel = s.voxelSize * fibers.outputPitch;
+    // f is given in output pixels (an absorbing strand width); the grid keeps it in metres. --no-shadow
+    // keeps the density (the VDB still shows the felt) and makes T = 1 everywhere.
+    g.densityScale = s.enabled ? s.densityScale * fibers.outputPitch : 0.0f;
+    setFrame(g, s.lightDir);
+    if (fibers.segmentCount() == 0 || !(g.voxel > 0.0f)) return g;
+
+    glm::vec3 lo = fibers.boundsMin, hi = fibers.boundsMax;
+    if (!(hi.x > lo.x || hi.y > lo.y || hi.z > lo.z)) computeBounds(fibers, lo, hi);
+    setLattice(g, lo, hi, s);
+    RowScan scan = scanRows(fibers, g, lo, hi);
+    if (scan.outside) {  // the FiberSet's bounds did not hold all its vertices
+        computeBounds(fibers, lo, hi);
+        setLattice(g, lo, hi, s);
+        scan = scanRows(fibers, g, lo, hi);
+    }
+    setRowWindows(g, lo, hi);
+    refuseIfTooBig(double(g.dims.x) * g.dims.y * g.dims.z, s,
+                   std::to_string(g.dims.x) + " x " + std::to_string(g.dims.y) + " x " + std::to_string(g.dims.z));
+    splatBands(fibers, g, scan);
+    sweepTransmittance(g);
+    return g;
+}
+
+void splatDensity(const FiberSet& fibers, ShadowGrid& grid) {
+    // For a grid whose lattice and windows buildShadowGrid has set (with the same fibers' bounds).
+    glm::vec3 lo, hi;
+    computeBounds(fibers, lo, hi);
+    const RowScan scan = scanRows(fibers, grid, lo, hi);
+    splatBands(fibers, grid, scan);
+}
+
+void sweepTransmittance(ShadowGrid& g) {
+    const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
+    const size_t nxy = size_t(nx) * size_t(ny);
+    g.transmittance.resize(nxy * size_t(nz));
+    const float fds = g.densityScale * g.voxel;  // f ds of Eq. 1
+    const float* D = g.density.data();
+    float* T = g.transmittance.data();
+    // Rows in parallel; within a row the light columns advance together slice by slice, so every access is
+    // a contiguous run of nx cells.
+    parallelFor(0, size_t(ny), [&](size_t b, size_t e) {
+        std::vector<float> sum(static_cast<size_t>(nx));
+        for (size_t j = b; j < e; ++j) {
+            std::fill(sum.begin(), sum.end(), 0.0f);
+            for (int k = 0; k < nz; ++k) {
+                const size_t base = j * nx + size_t(k) * nxy;
+                for (int i = 0; i < nx; ++i) {
+                    const float d = D[base + i];
+                    const float tau = fds * (sum[i] + 0.5f * d);  // Eq. 1 (corrected), half the own cell
+                    T[base + i] = tau > 0.0f ? std::exp(-tau) : 1.0f;
+                    sum[i] += d;
+                }
+            }
+        }
+    }, 4);
+}
+
+float sampleTransmittance(const ShadowGrid& grid, glm::vec3 world) {
+    if (grid.transmittance.empty()) return 1.0f;
+    return detail::lookupTransmittance(grid, detail::LatticeMap(grid), world);
+}
 
 }  // namespace felt
