@@ -1,29 +1,55 @@
 // Write a picture through OpenImageIO: PNG (and other 8-bit formats) sRGB-encoded, EXR linear half.
+//
+// Alpha: a Picture holds straight (unassociated) alpha. PNG stores straight alpha too, but OIIO assumes
+// in-memory pixels are premultiplied and divides by alpha on the way out unless told otherwise
+// ("oiio:UnassociatedAlpha" = 1), which would brighten every partly transparent pixel. EXR stores
+// premultiplied alpha, so the colour is multiplied by alpha here.
 #include "felt.h"
 
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 namespace felt {
 
 void writeImage(const std::string& path, const Picture& pic) {
-    const std::string ext = std::filesystem::path(path).extension().string();
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
     const bool linear = ext == ".exr" || ext == ".hdr";
+    if (pic.width <= 0 || pic.height <= 0 || pic.pixels.size() != size_t(pic.width) * pic.height)
+        throw Error(Phase::Internal, "cannot write '" + path + "': empty or malformed picture");
     auto out = OIIO::ImageOutput::create(path);
     if (!out) throw Error(Phase::Output, "cannot write '" + path + "': " + OIIO::geterror());
     OIIO::ImageSpec spec(pic.width, pic.height, 4, linear ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
+    spec.alpha_channel = 3;
     spec.attribute("oiio:ColorSpace", linear ? "Linear" : "sRGB");
     spec.attribute("Software", std::string("felt ") + kVersion);
-    std::vector<float> px(size_t(pic.width) * pic.height * 4);
-    for (size_t i = 0; i < pic.pixels.size(); ++i) {
-        const glm::vec4 c = pic.pixels[i];
-        for (int k = 0; k < 3; ++k) px[i * 4 + k] = linear ? c[k] : linearToSrgb(c[k]);
-        px[i * 4 + 3] = c.a;
+    const size_t n = pic.pixels.size();
+    bool ok;
+    if (linear) {
+        std::vector<float> px(n * 4);
+        for (size_t i = 0; i < n; ++i) {
+            const glm::vec4 c = pic.pixels[i];
+            for (int k = 0; k < 3; ++k) px[i * 4 + k] = c[k] * c.a;  // EXR: associated alpha
+            px[i * 4 + 3] = c.a;
+        }
+        ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data());
+    } else {
+        spec.attribute("oiio:UnassociatedAlpha", 1);
+        // Quantise here, rounding to nearest, so the bytes are exactly ours (no dither, no conversion).
+        auto q = [](float v) { return uint8_t(std::lround(std::clamp(std::isfinite(v) ? v : 0.0f, 0.0f, 1.0f) * 255.0f)); };
+        std::vector<uint8_t> px(n * 4);
+        for (size_t i = 0; i < n; ++i) {
+            const glm::vec4 c = pic.pixels[i];
+            for (int k = 0; k < 3; ++k) px[i * 4 + k] = q(linearToSrgb(std::clamp(c[k], 0.0f, 1.0f)));
+            px[i * 4 + 3] = q(c.a);
+        }
+        ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
     }
     // Deterministic bytes: no timestamp metadata is added by OIIO's PNG writer.
-    if (!out->open(path, spec) || !out->write_image(OIIO::TypeDesc::FLOAT, px.data()) || !out->close())
-        throw Error(Phase::Output, "cannot write '" + path + "': " + out->geterror());
+    if (!ok || !out->close()) throw Error(Phase::Output, "cannot write '" + path + "': " + out->geterror());
 }
 
 }  // namespace felt
