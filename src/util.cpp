@@ -67,23 +67,71 @@ uint64_t Rng::next() {  // SplitMix64 stream
 float Rng::uniform() { return float(next() >> 40) * (1.0f / 16777216.0f); }
 float Rng::uniformSigned() { return uniform() * 2.0f - 1.0f; }
 
-float Rng::normal() {
-    // Box-Muller with our own uniforms: std::normal_distribution is implementation-defined.
-    float u1 = (float(next() >> 40) + 0.5f) * (1.0f / 16777216.0f);
-    float u2 = uniform();
-    return std::sqrt(-2.0f * std::log(u1)) * std::cos(6.2831853f * u2);
+float Rng::normal() { return normal2().x; }
+
+// Marsaglia and Tsang's ziggurat (2000), 128 layers: the common case is one table lookup and one
+// multiply per normal, no log or sqrt (Eq. 2 draws three normals per segment, 23.6 million per felt).
+// Rejections draw from this stream only, so the result is still a pure function of (seed, a, b).
+namespace {
+struct Ziggurat {
+    uint32_t kn[128];
+    float wn[128], fn[128];
+    Ziggurat() {
+        const double m1 = 2147483648.0, vn = 9.91256303526217e-3;
+        double dn = 3.442619855899, tn = dn;
+        const double q = vn / std::exp(-0.5 * dn * dn);
+        kn[0] = uint32_t((dn / q) * m1);
+        kn[1] = 0;
+        wn[0] = float(q / m1);
+        wn[127] = float(dn / m1);
+        fn[0] = 1.0f;
+        fn[127] = float(std::exp(-0.5 * dn * dn));
+        for (int i = 126; i >= 1; --i) {
+            dn = std::sqrt(-2.0 * std::log(vn / dn + std::exp(-0.5 * dn * dn)));
+            kn[i + 1] = uint32_t((dn / tn) * m1);
+            tn = dn;
+            fn[i] = float(std::exp(-0.5 * dn * dn));
+            wn[i] = float(dn / m1);
+        }
+    }
+};
+const Ziggurat kZig;
+
+inline uint32_t absBits(int32_t h) { return h < 0 ? 0u - uint32_t(h) : uint32_t(h); }
+
+float zigTail(Rng& rng, int32_t hz) {
+    const Ziggurat& z = kZig;
+    const float r = 3.442620f;
+    for (;;) {
+        const uint32_t iz = uint32_t(hz) & 127u;
+        const float x = float(hz) * z.wn[iz];
+        if (iz == 0) {  // the base strip: sample the tail beyond r
+            float xt, y;
+            do {
+                xt = -std::log(1.0f - rng.uniform()) * (1.0f / r);
+                y = -std::log(1.0f - rng.uniform());
+            } while (y + y < xt * xt);
+            return hz > 0 ? r + xt : -r - xt;
+        }
+        if (z.fn[iz] + rng.uniform() * (z.fn[iz - 1] - z.fn[iz]) < std::exp(-0.5f * x * x)) return x;
+        hz = int32_t(uint32_t(rng.next() >> 32));
+        const uint32_t jz = uint32_t(hz) & 127u;
+        if (absBits(hz) < z.kn[jz]) return float(hz) * z.wn[jz];
+    }
 }
 
+inline float zigNormal(Rng& rng, int32_t hz) {
+    const uint32_t iz = uint32_t(hz) & 127u;
+    if (absBits(hz) < kZig.kn[iz]) return float(hz) * kZig.wn[iz];
+    return zigTail(rng, hz);
+}
+}  // namespace
+
 glm::vec2 Rng::normal2() {
-    // Marsaglia's polar method: one log and one sqrt per pair, no trigonometry. The rejection loop
-    // draws from this stream only, so the result is still a pure function of (seed, a, b).
-    for (;;) {
-        float u = uniformSigned(), v = uniformSigned();
-        float q = u * u + v * v;
-        if (q >= 1.0f || q == 0.0f) continue;
-        float f = std::sqrt(-2.0f * std::log(q) / q);
-        return {u * f, v * f};
-    }
+    const uint64_t bits = next();
+    const int32_t h0 = int32_t(uint32_t(bits)), h1 = int32_t(uint32_t(bits >> 32));
+    const float a = zigNormal(*this, h0);
+    return {a, zigNormal(*this, h1)};
 }
 
 uint32_t permutationElement(uint32_t i, uint32_t l, uint32_t p) {

@@ -256,17 +256,29 @@ TEST(Rng, PermutationIsABijection) {
     }
 }
 
-TEST(Rng, NormalHasUnitVarianceAndZeroMean) {
+TEST(Rng, NormalMatchesTheStandardNormalDistribution) {
+    // Moments and tail masses of N(0, 1): mean 0, variance 1, kurtosis 3, P(|z| > 1) = 0.3173,
+    // P(|z| > 2) = 0.0455, P(|z| > 3) = 0.0027 (the ziggurat's tail and wedge paths are exercised too).
     Rng r(1, 2, 3);
-    double m = 0, v = 0;
-    const int n = 200000;
+    double m = 0, v = 0, k4 = 0, over1 = 0, over2 = 0, over3 = 0;
+    const int n = 2000000;
     for (int i = 0; i < n / 2; ++i) {
         glm::vec2 z = r.normal2();
-        m += z.x + z.y;
-        v += z.x * z.x + z.y * z.y;
+        for (float x : {z.x, z.y}) {
+            m += x;
+            v += double(x) * x;
+            k4 += double(x) * x * x * x;
+            over1 += std::fabs(x) > 1;
+            over2 += std::fabs(x) > 2;
+            over3 += std::fabs(x) > 3;
+        }
     }
     m /= n;
     v = v / n - m * m;
-    EXPECT_NEAR(m, 0.0, 0.01);
-    EXPECT_NEAR(v, 1.0, 0.01);
+    EXPECT_NEAR(m, 0.0, 0.003);
+    EXPECT_NEAR(v, 1.0, 0.005);
+    EXPECT_NEAR(k4 / n, 3.0, 0.03);
+    EXPECT_NEAR(over1 / n, 0.3173, 0.002);
+    EXPECT_NEAR(over2 / n, 0.0455, 0.0008);
+    EXPECT_NEAR(over3 / n, 0.0027, 0.0002);
 }
