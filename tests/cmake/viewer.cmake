@@ -1,0 +1,50 @@
+# Real clients on felt's output: the web viewer (three.js in headless Debian Chromium) for every
+# --compress mode and for ribbons, and Blender on --compress none output.
+#   ctest --test-dir build-<you> -L browser     (or -L blender)
+# The client tests exit 77 (reported as skipped, with the reason in the output) when Chromium,
+# node_modules or Blender is missing: install them with scripts/setup --test (Blender: apt-get install
+# blender python3-numpy).
+# felt runs with --no-vdb for the three.js tests: the viewer shows only the .glb.
+
+set(VIEWER_DIR ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set(VIEWER_SKIP 77)
+# Test-time checks, so installing a client later needs no reconfigure.
+set(VIEWER_NEED_NODE "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit ${VIEWER_SKIP}; }")
+
+add_test(NAME viewer_sample_image
+  COMMAND sh -c "mkdir -p '${VIEWER_DIR}' && '$<TARGET_FILE:felt-sample>' photo '${VIEWER_DIR}/photo32.png' 32 && '$<TARGET_FILE:felt-sample>' photo '${VIEWER_DIR}/photo16.png' 16")
+set_tests_properties(viewer_sample_image PROPERTIES FIXTURES_SETUP viewer_image LABELS "browser;blender")
+
+# 32x32 input: 12 layers x 1024 strands x 11 vertices = 135168 vertices, 0.7-2.7 MB per .glb.
+foreach(mode draco meshopt none ribbons)
+  if(mode STREQUAL "ribbons")
+    set(flags --geometry ribbons)
+  else()
+    set(flags --compress ${mode})
+  endif()
+  set(out ${VIEWER_DIR}/${mode})
+  add_test(NAME viewer_felt_${mode}
+    COMMAND sh -c "rm -rf '${out}' && mkdir -p '${out}' && exec \"$0\" \"$@\"" $<TARGET_FILE:felt>
+      ${VIEWER_DIR}/photo32.png -o ${out} ${flags} --no-vdb --quiet)
+  set_tests_properties(viewer_felt_${mode} PROPERTIES
+    FIXTURES_REQUIRED viewer_image FIXTURES_SETUP viewer_glb_${mode} LABELS browser)
+
+  add_test(NAME viewer_three_${mode}
+    COMMAND sh -c "${VIEWER_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+      ${out}/photo32.glb --screenshot ${out}/three.png)
+  set_tests_properties(viewer_three_${mode} PROPERTIES
+    FIXTURES_REQUIRED viewer_glb_${mode} LABELS browser SKIP_RETURN_CODE ${VIEWER_SKIP} TIMEOUT 300)
+endforeach()
+
+# Blender 3.4 (Debian 12): --compress none only (no Draco library, no meshopt); lines become tubes.
+set(bl ${VIEWER_DIR}/blender)
+add_test(NAME viewer_felt_blender
+  COMMAND sh -c "rm -rf '${bl}' && mkdir -p '${bl}' && exec \"$0\" \"$@\"" $<TARGET_FILE:felt>
+    ${VIEWER_DIR}/photo16.png -o ${bl} --compress none --no-vdb --quiet)
+set_tests_properties(viewer_felt_blender PROPERTIES
+  FIXTURES_REQUIRED viewer_image FIXTURES_SETUP viewer_glb_blender LABELS blender)
+add_test(NAME viewer_blender
+  COMMAND sh -c "command -v blender >/dev/null || { echo 'SKIP: blender not on PATH (apt-get install blender python3-numpy)'; exit ${VIEWER_SKIP}; }; exec blender -b --factory-startup --python-exit-code 1 --python \"$0\" -- \"$@\""
+    ${PROJECT_SOURCE_DIR}/scripts/blender_felt.py ${bl}/photo16.glb - ${bl}/blender.png --samples 8 --size 320)
+set_tests_properties(viewer_blender PROPERTIES
+  FIXTURES_REQUIRED viewer_glb_blender LABELS blender SKIP_RETURN_CODE ${VIEWER_SKIP} TIMEOUT 600)
