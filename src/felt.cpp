@@ -64,14 +64,21 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Times one stage into the report. On a terminal (and not --quiet) it shows the stage while it runs;
+// with --verbose it prints each stage's seconds.
 struct Timer {
     RunReport& r;
     const char* name;
+    bool verbose, live;
     Clock::time_point t0 = Clock::now();
-    bool verbose;
+    Timer(RunReport& rep, const char* n, const Settings& s)
+        : r(rep), name(n), verbose(s.verbose), live(!s.quiet && isatty(2)) {
+        if (live) std::fprintf(stderr, "felt: %-8s ...", name);
+    }
     ~Timer() {
         double sec = std::chrono::duration<double>(Clock::now() - t0).count();
         r.seconds.push_back({name, sec});
+        if (live) std::fprintf(stderr, "\r\033[K");
         if (verbose) std::fprintf(stderr, "felt: %-8s %.3f s\n", name, sec);
     }
 };
@@ -114,24 +121,24 @@ RunReport runFelt(const Settings& s) {
     OutputSet out(s.outDir);
 
     Image img;
-    { Timer t{r, "read", Clock::now(), s.verbose}; img = readImage(s.input); }
+    { Timer t(r, "read", s); img = readImage(s.input); }
     FiberSet fibers;
-    { Timer t{r, "fibers", Clock::now(), s.verbose}; fibers = growFibers(img, s.fibers, s.seed); }
+    { Timer t(r, "fibers", s); fibers = growFibers(img, s.fibers, s.seed); }
     ShadowGrid grid;
-    { Timer t{r, "shadow", Clock::now(), s.verbose}; grid = buildShadowGrid(fibers, s.shadow); }
+    { Timer t(r, "shadow", s); grid = buildShadowGrid(fibers, s.shadow); }
     LitFibers lit;
-    { Timer t{r, "lighting", Clock::now(), s.verbose}; lit = bakeLighting(fibers, grid, s.shadow, s.light); }
+    { Timer t(r, "lighting", s); lit = bakeLighting(fibers, grid, s.shadow, s.light); }
 
     if (s.exporter.glb) {
-        Timer t{r, "glb", Clock::now(), s.verbose};
+        Timer t(r, "glb", s);
         r.glb = writeGlb(out.add(stem + ".glb"), fibers, lit, s.exporter, fs::path(s.input).filename().string());
     }
     if (s.exporter.vdb) {
-        Timer t{r, "vdb", Clock::now(), s.verbose};
+        Timer t(r, "vdb", s);
         writeVdb(out.add(stem + ".vdb"), grid, fibers, s);
     }
     if (s.preview.enabled) {
-        Timer t{r, "preview", Clock::now(), s.verbose};
+        Timer t(r, "preview", s);
         writeImage(out.add(stem + "." + s.preview.format), renderPreview(fibers, lit, s.preview));
     }
 

@@ -201,7 +201,7 @@ Progress::Progress(const char* what, size_t total)
     : what_(what), total_(total), enabled_(gProgress && isatty(2)) {}
 
 Progress::~Progress() {
-    if (enabled_ && lastPercent_ >= 0) std::fprintf(stderr, "\rfelt: %s 100%%\n", what_);
+    if (enabled_ && lastPercent_ >= 0) std::fprintf(stderr, "\r\033[K");  // the stage line is the Timer's
 }
 
 void Progress::add(size_t n) {
