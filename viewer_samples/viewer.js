@@ -68,7 +68,10 @@ function frame(object) {
   render();
 }
 
-window.addEventListener('keydown', (e) => { if (e.key === 'f' && current) frame(current); });
+window.addEventListener('keydown', (e) => {
+  if (e.key === 'f' && current) frame(current);
+  if (e.key === 'h') { const p = document.getElementById('panel'); p.style.display = p.style.display === 'none' ? '' : 'none'; }
+});
 
 // What one drawable holds. Lines: segments are index pairs with two different vertices; the Draco form
 // pads the index list with zero-length segments (a, a) to a multiple of 3, counted apart as padding.

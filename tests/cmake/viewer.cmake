@@ -36,6 +36,12 @@ foreach(mode draco meshopt none ribbons)
     FIXTURES_REQUIRED viewer_glb_${mode} LABELS browser SKIP_RETURN_CODE ${VIEWER_SKIP} TIMEOUT 300)
 endforeach()
 
+# The committed sample (viewer_samples/make-samples --committed) still loads and matches its report.
+add_test(NAME viewer_three_committed_sample
+  COMMAND sh -c "${VIEWER_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+    ${PROJECT_SOURCE_DIR}/viewer_samples/samples/sample.glb --screenshot ${VIEWER_DIR}/committed_sample.png)
+set_tests_properties(viewer_three_committed_sample PROPERTIES LABELS browser SKIP_RETURN_CODE ${VIEWER_SKIP} TIMEOUT 300)
+
 # Blender 3.4 (Debian 12): --compress none only (no Draco library, no meshopt); lines become tubes.
 set(bl ${VIEWER_DIR}/blender)
 add_test(NAME viewer_felt_blender
