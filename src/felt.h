@@ -68,10 +68,11 @@ struct ShadowSettings {
     // Direction toward the light (normalised on use): a raking light from the upper left front.
     glm::vec3 lightDir = {-0.5f, 0.6f, 0.6f};
     float voxelSize = 2.0f;    // in output pixels: fine enough to resolve a layer, coarse enough to be cheap
-    // f of Eq. 1, in output pixels: the absorbing width of one strand. 0.1 output pixels (30 um at the
-    // paper's 0.3 m / 1024 px, about a wool fibre's diameter) leaves the bottom of the paper's 12-layer
-    // felt at a mean T of about 0.45 under the default light: a visible self-shadow, not a black one.
-    float densityScale = 0.1f;
+    // f of Eq. 1, in output pixels: the absorbing width of one strand. 0.07 output pixels (20 um at the
+    // paper's 0.3 m / 1024 px, a fine wool fibre's diameter) leaves the bottom layer of the paper's
+    // 12-layer felt at a mean T of about 0.45 under the default light (the top layer at about 0.9): a
+    // visible self-shadow, not a black one.
+    float densityScale = 0.07f;
     double maxMemoryGiB = 4.0; // refuse a grid larger than this up front
 };
 

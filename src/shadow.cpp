@@ -24,12 +24,6 @@ namespace {
 
 using detail::LatticeMap;
 
-// Longest step between density samples along a segment, in cells. The trilinear tent is two cells wide,
-// so samples at most 3/4 of a cell apart deposit a segment smoothly; each sample carries length / n, so a
-// fiber deposits its full length whatever its vertex count. One sample per default segment (1.06 output
-// pixels, cells of 2).
-constexpr float kMaxStep = 0.75f;
-
 // Light frame: axisW along the light's travel. axisV is world +Z (the felt's normal) made orthogonal to
 // it, so axisU = V x W lies in the felt's plane: along a light column's row j the felt's depth does not
 // change with i, which keeps each row's window of non-empty cells short.
@@ -182,6 +176,40 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     const glm::vec3* P = fibers.positions.data();
     const int32_t* off = g.rowOffset.data();
     const float invVoxel2 = 1.0f / (g.voxel * g.voxel);
+    // One straight piece of a segment inside one dual cell (between 8 cell centres): there each trilinear
+    // weight is a product of three linear functions of the arc length, a cubic, so Simpson's rule
+    // integrates it exactly. The deposit is the exact integral of the segment against the trilinear
+    // kernel: no aliasing for fibers aligned with the grid, and a fiber deposits the same field whether
+    // it is cut into 1 segment or 100.
+    auto piece = [&](glm::vec3 p0, glm::vec3 p1, glm::vec3 lo, glm::vec3 hi, float w) {
+        const glm::vec3 mid = glm::clamp(0.5f * (p0 + p1), lo, hi);
+        const int i = int(mid.x), j = int(mid.y), K = int(mid.z);  // all >= 1.5: int() is floor
+        const glm::vec3 base = glm::vec3(float(i), float(j), float(K));
+        float W[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        auto add = [&](glm::vec3 q, float sw) {
+            const glm::vec3 f = glm::clamp(q - base, glm::vec3(0.0f), glm::vec3(1.0f));
+            const float y0z0 = sw * (1 - f.y) * (1 - f.z), y1z0 = sw * f.y * (1 - f.z);
+            const float y0z1 = sw * (1 - f.y) * f.z, y1z1 = sw * f.y * f.z;
+            W[0] += y0z0 * (1 - f.x); W[1] += y0z0 * f.x;
+            W[2] += y0z1 * (1 - f.x); W[3] += y0z1 * f.x;
+            W[4] += y1z0 * (1 - f.x); W[5] += y1z0 * f.x;
+            W[6] += y1z1 * (1 - f.x); W[7] += y1z1 * f.x;
+        };
+        add(p0, w * (1.0f / 6.0f));
+        add(mid, w * (4.0f / 6.0f));
+        add(p1, w * (1.0f / 6.0f));
+        for (int r = 0; r < 2; ++r) {
+            // The clamps never bind for fibers inside the bounds the windows came from; they only keep a
+            // wrong caller in memory.
+            const int ii = std::min(i, nx - 2), jj = std::min(j + r, ny - 1);
+            const int kk = std::clamp(K - off[jj], 0, nz - 2);
+            float* cell = D + size_t(jj) * nx + size_t(kk) * nxy + size_t(ii);
+            cell[0] += W[4 * r + 0];
+            cell[1] += W[4 * r + 1];
+            cell[nxy] += W[4 * r + 2];
+            cell[nxy + 1] += W[4 * r + 3];
+        }
+    };
     auto splatBand = [&](int band) {
         for (uint32_t o = start[band]; o < start[band + 1]; ++o) {
             const uint32_t f = order[o];
@@ -191,29 +219,37 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
             for (uint32_t v = v0 + 1; v < v1; ++v) {
                 const glm::vec3 c = m(P[v]);
                 const glm::vec3 d = c - a;
-                const float lenCells = glm::length(d);  // lattice units are cells: the map is a rotation / voxel
-                const int n = std::max(1, int(std::ceil(lenCells / kMaxStep)));
-                // Each sample deposits length / n (metres) over a cell volume: lenCells * voxel / n / voxel^3.
-                const float w = lenCells / float(n) * invVoxel2;
+                // Deposit: length in metres over a cell volume, lenCells * voxel / voxel^3 per unit t.
+                const float w = glm::length(d) * invVoxel2;
                 const glm::vec3 lo = glm::min(a, c), hi = glm::max(a, c);
-                for (int s = 0; s < n; ++s) {
-                    // Clamped between the ends so the footprint stays inside what scanSegments measured.
-                    const glm::vec3 q = glm::clamp(a + d * ((float(s) + 0.5f) / float(n)), lo, hi);
-                    const int i = int(q.x), j = int(q.y), K = int(q.z);  // all >= 1.5: int() is floor
-                    const float ax = q.x - float(i), ay = q.y - float(j), az = q.z - float(K);
-                    for (int r = 0; r < 2; ++r) {
-                        const float wy = w * (r ? ay : 1.0f - ay);
-                        // The clamps never bind for fibers inside the bounds the windows came from; they
-                        // only keep a wrong caller in memory.
-                        const int ii = std::min(i, nx - 2), jj = std::min(j + r, ny - 1);
-                        const int kk = std::clamp(K - off[jj], 0, nz - 2);
-                        float* cell = D + size_t(jj) * nx + size_t(kk) * nxy + size_t(ii);
-                        const float w0 = wy * (1.0f - az), w1 = wy * az;
-                        cell[0] += w0 * (1.0f - ax);
-                        cell[1] += w0 * ax;
-                        cell[nxy] += w1 * (1.0f - ax);
-                        cell[nxy + 1] += w1 * ax;
+                // Walk the dual cells the segment crosses (3D DDA over the integer planes through cell
+                // centres), one exact piece per cell.
+                float tNext[3], tStep[3];
+                for (int ax = 0; ax < 3; ++ax) {
+                    if (d[ax] > 0.0f) {
+                        tStep[ax] = 1.0f / d[ax];
+                        tNext[ax] = (std::floor(a[ax]) + 1.0f - a[ax]) * tStep[ax];
+                    } else if (d[ax] < 0.0f) {
+                        tStep[ax] = -1.0f / d[ax];
+                        tNext[ax] = (a[ax] - std::floor(a[ax])) * tStep[ax];
+                    } else {
+                        tStep[ax] = INFINITY;
+                        tNext[ax] = INFINITY;
                     }
+                }
+                float t0 = 0.0f;
+                glm::vec3 p0 = a;
+                for (;;) {
+                    const int ax = tNext[0] < tNext[1] ? (tNext[0] < tNext[2] ? 0 : 2) : (tNext[1] < tNext[2] ? 1 : 2);
+                    const float t1 = std::min(tNext[ax], 1.0f);
+                    if (t1 > t0) {
+                        const glm::vec3 p1 = t1 < 1.0f ? a + d * t1 : c;
+                        piece(p0, p1, lo, hi, w * (t1 - t0));
+                        p0 = p1;
+                        t0 = t1;
+                    }
+                    if (t1 >= 1.0f) break;
+                    tNext[ax] += tStep[ax];
                 }
                 a = c;
             }
