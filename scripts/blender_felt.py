@@ -1,6 +1,7 @@
 # Render a felt .glb (and its .vdb shadow grid) in Blender.
 #
 #   blender -b --python-exit-code 1 --python scripts/blender_felt.py -- IN.glb IN.vdb|- OUT.png [--samples N] [--size PX]
+#           [--volume-scale X]   (X times felt's own extinction, default 1: a faint haze; 5-10 shows it plainly)
 #
 # Tried with Debian 12's Blender 3.4.1 (apt-get install blender). Its glTF importer lacks the Draco library
 # and does not read EXT_meshopt_compression, so IN.glb must be `felt --compress none` output (lines or
@@ -41,19 +42,19 @@ def fail(msg):
 
 def parse_args():
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    opts = {"samples": 16, "size": 480}
+    opts = {"samples": 16, "size": 480, "volume-scale": 1.0}
     pos = []
     i = 0
     while i < len(argv):
         a = argv[i]
-        if a in ("--samples", "--size") and i + 1 < len(argv):
-            opts[a[2:]] = int(argv[i + 1])
+        if a in ("--samples", "--size", "--volume-scale") and i + 1 < len(argv):
+            opts[a[2:]] = (float if a == "--volume-scale" else int)(argv[i + 1])
             i += 2
             continue
         pos.append(a)
         i += 1
     if len(pos) != 3:
-        fail("usage: blender -b --python-exit-code 1 --python blender_felt.py -- IN.glb IN.vdb|- OUT.png [--samples N] [--size PX]")
+        fail("usage: blender -b --python-exit-code 1 --python blender_felt.py -- IN.glb IN.vdb|- OUT.png [--samples N] [--size PX] [--volume-scale X]")
     return pos[0], (None if pos[1] == "-" else pos[1]), pos[2], opts
 
 
@@ -207,7 +208,7 @@ def world_bounds(objs):
     return lo, hi
 
 
-def import_volume(vdb_path, glb_path):
+def import_volume(vdb_path, glb_path, volume_scale):
     before = set(bpy.data.objects)
     bpy.ops.object.volume_import(filepath=vdb_path, align="WORLD", location=(0, 0, 0))
     vol = [o for o in bpy.data.objects if o not in before and o.type == "VOLUME"]
@@ -236,7 +237,7 @@ def import_volume(vdb_path, glb_path):
         pv = mat.node_tree.nodes.new("ShaderNodeVolumePrincipled")
         mat.node_tree.links.new(pv.outputs[0], mat.node_tree.nodes["Material Output"].inputs["Volume"])
     pv.inputs["Color"].default_value = (0.55, 0.7, 1.0, 1.0)
-    pv.inputs["Density"].default_value = scale
+    pv.inputs["Density"].default_value = scale * volume_scale
     pv.inputs["Density Attribute"].default_value = "density"
     vol.data.materials.append(mat)
     return vol
@@ -304,7 +305,7 @@ def main():
     lo, hi = world_bounds(fibers)
     print("blender_felt: %d layers, fiber bounds %s .. %s" % (len(fibers), tuple(round(v, 4) for v in lo), tuple(round(v, 4) for v in hi)))
     if vdb:
-        vol = import_volume(os.path.abspath(vdb), os.path.abspath(glb))
+        vol = import_volume(os.path.abspath(vdb), os.path.abspath(glb), opts["volume-scale"])
         vlo, vhi = world_bounds([vol])
         print("blender_felt: volume bounds %s .. %s" % (tuple(round(v, 4) for v in vlo), tuple(round(v, 4) for v in vhi)))
         # Lined up: on every axis the fibers' box and the volume's overlap by most of the fibers' extent.
