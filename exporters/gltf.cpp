@@ -19,6 +19,7 @@
 #include <draco/compression/decode.h>
 #include <draco/compression/expert_encode.h>
 #include <draco/mesh/mesh.h>
+#include <malloc.h>
 #include <meshoptimizer.h>
 
 #include <algorithm>
@@ -27,6 +28,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <mutex>
 
 namespace felt {
 
@@ -35,28 +37,31 @@ namespace {
 constexpr int kModeLines = 1, kModeTriangles = 4;
 constexpr int kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125, kFloat = 5126;
 
-// One layer's geometry as written: vertices local to the layer, indices into them.
+// One layer's geometry as written: vertices local to the layer, indices into them. The big arrays are
+// BigArrays (no serial zero-fill, huge pages): on this kind of VM first-touch page faults cost more
+// than the encoding work per vertex.
 struct LayerGeom {
     int layer = 0;
     bool directed = false;
     int mode = kModeLines;
-    std::vector<glm::vec3> pos;     // world metres
-    std::vector<uint32_t> rgba;     // RGBA8, r in the low byte (memory order r, g, b, a)
-    std::vector<uint32_t> idx;
+    const glm::vec3* pos = nullptr; // world metres: lines point into FiberSet.positions, ribbons at ownPos
+    size_t n = 0;                   // vertices
+    BigArray<glm::vec3> ownPos;
+    BigArray<uint32_t> rgba;        // RGBA8, r in the low byte (memory order r, g, b, a)
+    BigArray<uint32_t> idx;
     glm::vec3 lo{FLT_MAX}, hi{-FLT_MAX};
 };
 
 uint32_t packColor(glm::vec4 c) {
     // COLOR_0 is linear (glTF), so no transfer curve; Eq. 5 can exceed 1 under strong light: clamp.
-    auto b = [](float v) { return uint32_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)); };
+    auto b = [](float v) { return uint32_t(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f); };
     return b(c.r) | b(c.g) << 8 | b(c.b) << 16 | b(c.a) << 24;
 }
 
 // Builds layer L. Lines: a fiber of n vertices gives n-1 segments (v, v+1). Ribbons: each vertex becomes
 // a pair offset by +-halfWidth across the strand in the XY plane, so the strip faces +Z; two
 // counter-clockwise (seen from +Z) triangles per segment.
-LayerGeom buildLayer(const FiberSet& f, const LitFibers& lit, size_t L, const ExportSettings& s) {
-    LayerGeom g;
+void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L, const ExportSettings& s) {
     g.layer = int(L);
     g.directed = f.layerDirected[L] != 0;
     const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1];
@@ -64,21 +69,26 @@ LayerGeom buildLayer(const FiberSet& f, const LitFibers& lit, size_t L, const Ex
     const size_t nv = v1 - v0, segs = nv - (fe - fb);
     if (s.geometry == Geometry::Lines) {
         g.mode = kModeLines;
-        g.pos.assign(f.positions.begin() + v0, f.positions.begin() + v1);
+        g.pos = f.positions.data() + v0;
+        g.n = nv;
         g.rgba.resize(nv);
         for (size_t v = 0; v < nv; ++v) g.rgba[v] = packColor(lit.color[v0 + v]);
-        g.idx.reserve(2 * segs + 4);
+        g.idx.resize(2 * segs);
+        size_t k = 0;
         for (uint32_t fi = fb; fi < fe; ++fi)
-            for (uint32_t v = f.fiberStart[fi]; v + 1 < f.fiberStart[fi + 1]; ++v) {
-                g.idx.push_back(v - v0);
-                g.idx.push_back(v + 1 - v0);
+            for (uint32_t v = f.fiberStart[fi] - v0; v + 1 < f.fiberStart[fi + 1] - v0; ++v) {
+                g.idx[k++] = v;
+                g.idx[k++] = v + 1;
             }
     } else {
         g.mode = kModeTriangles;
         const float h = 0.5f * s.ribbonWidth * f.outputPitch;
-        g.pos.resize(2 * nv);
+        g.ownPos.resize(2 * nv);
+        g.pos = g.ownPos.data();
+        g.n = 2 * nv;
         g.rgba.resize(2 * nv);
-        g.idx.reserve(6 * segs);
+        g.idx.resize(6 * segs);
+        size_t k = 0;
         for (uint32_t fi = fb; fi < fe; ++fi) {
             const uint32_t a = f.fiberStart[fi], b = f.fiberStart[fi + 1];
             glm::vec2 lastSide(0.0f, 1.0f);
@@ -89,22 +99,21 @@ LayerGeom buildLayer(const FiberSet& f, const LitFibers& lit, size_t L, const Ex
                 if (len > 1e-12f) lastSide = glm::vec2(-t.y, t.x) / len;
                 const glm::vec3 off(lastSide * h, 0.0f);
                 const size_t o = 2 * size_t(v - v0);
-                g.pos[o] = f.positions[v] - off;
-                g.pos[o + 1] = f.positions[v] + off;
+                g.ownPos[o] = f.positions[v] - off;
+                g.ownPos[o + 1] = f.positions[v] + off;
                 g.rgba[o] = g.rgba[o + 1] = packColor(lit.color[v]);
             }
             for (uint32_t v = a; v + 1 < b; ++v) {
                 const uint32_t o = 2 * (v - v0);
                 const uint32_t tri[6] = {o, o + 2, o + 1, o + 1, o + 2, o + 3};
-                g.idx.insert(g.idx.end(), tri, tri + 6);
+                for (uint32_t t : tri) g.idx[k++] = t;
             }
         }
     }
-    for (const glm::vec3& p : g.pos) {
-        g.lo = glm::min(g.lo, p);
-        g.hi = glm::max(g.hi, p);
+    for (size_t v = 0; v < g.n; ++v) {
+        g.lo = glm::min(g.lo, g.pos[v]);
+        g.hi = glm::max(g.hi, g.pos[v]);
     }
-    return g;
 }
 
 // A shared quantisation grid over the whole object: q = round((p - origin) / step), q in [0, 2^bits - 1]
@@ -117,110 +126,101 @@ struct Grid {
 };
 
 // ------------------------------------------------------------------------------------------------
-// What one layer contributes to the file: its bytes in the BIN chunk and the accessor facts.
-
-struct Piece { size_t offset = 0, length = 0; };  // within the layer's blob
+// What one layer contributes to the file: up to three byte runs in the BIN chunk (each padded to 4
+// bytes when written) and the accessor facts.
 
 struct LayerOut {
-    std::vector<uint8_t> blob;       // 4-byte aligned pieces
+    // none: pos, col, idx. meshopt: the compressed pos, col, idx. draco: [0] is the Draco buffer.
+    const uint8_t* data[3] = {nullptr, nullptr, nullptr};
+    size_t length[3] = {0, 0, 0};
+    int runs = 0;
+    BigArray<uint8_t> own[3];        // storage for runs that are not views of the layer's geometry
     size_t vertices = 0, indices = 0;
     int indexType = kUnsignedInt;
     double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  // POSITION min/max as stored (decoded, or quantised)
-    // none: pos, col, idx. meshopt: the compressed pos, col, idx. draco: [0] is the Draco buffer.
-    Piece piece[3];
     size_t rawLength[3] = {0, 0, 0}; // meshopt: uncompressed view lengths in the fallback buffer
     int rawStride[3] = {0, 0, 0};
     uint32_t dracoPosId = 0, dracoColId = 0;
+
+    void run(const void* p, size_t n) { data[runs] = static_cast<const uint8_t*>(p); length[runs++] = n; }
+    void ownRun(size_t n) { run(own[runs].data(), n); }   // own[runs] filled, then shrunk to n
 };
 
-size_t append(std::vector<uint8_t>& blob, const void* data, size_t n) {
-    const size_t at = blob.size();
-    blob.resize(at + ((n + 3) & ~size_t(3)), 0);
-    if (n) std::memcpy(blob.data() + at, data, n);
-    return at;
-}
+size_t padded(size_t n) { return (n + 3) & ~size_t(3); }
 
 int indexTypeFor(size_t vertices) { return vertices <= 65535 ? kUnsignedShort : kUnsignedInt; }
 
-std::vector<uint8_t> indexBytes(const std::vector<uint32_t>& idx, int type) {
-    std::vector<uint8_t> out(idx.size() * (type == kUnsignedShort ? 2 : 4));
-    if (type == kUnsignedShort) {
-        uint16_t* o = reinterpret_cast<uint16_t*>(out.data());
-        for (size_t i = 0; i < idx.size(); ++i) o[i] = uint16_t(idx[i]);
-    } else if (!idx.empty()) {
-        std::memcpy(out.data(), idx.data(), out.size());
-    }
-    return out;
-}
-
-LayerOut encodeNone(const LayerGeom& g) {
-    LayerOut o;
-    o.vertices = g.pos.size();
+void encodeNone(LayerOut& o, const LayerGeom& g) {
+    o.vertices = g.n;
     o.indices = g.idx.size();
     o.indexType = indexTypeFor(o.vertices);
     for (int k = 0; k < 3; ++k) { o.lo[k] = g.lo[k]; o.hi[k] = g.hi[k]; }
-    const std::vector<uint8_t> ib = indexBytes(g.idx, o.indexType);
-    o.blob.reserve(g.pos.size() * 16 + ib.size() + 12);
-    o.piece[0] = {append(o.blob, g.pos.data(), g.pos.size() * 12), g.pos.size() * 12};
-    o.piece[1] = {append(o.blob, g.rgba.data(), g.rgba.size() * 4), g.rgba.size() * 4};
-    o.piece[2] = {append(o.blob, ib.data(), ib.size()), ib.size()};
-    return o;
+    o.run(g.pos, g.n * 12);
+    o.run(g.rgba.data(), g.n * 4);
+    if (o.indexType == kUnsignedShort) {
+        o.own[2].resize(g.idx.size() * 2);
+        uint16_t* d = reinterpret_cast<uint16_t*>(o.own[2].data());
+        for (size_t i = 0; i < g.idx.size(); ++i) d[i] = uint16_t(g.idx[i]);
+        o.ownRun(o.own[2].size());
+    } else {
+        o.run(g.idx.data(), g.idx.size() * 4);
+    }
 }
 
 // Meshopt: positions as uint16 integers on the shared grid (KHR_mesh_quantization; the node's
 // translation/scale maps them back to metres), padded to 8 bytes (attribute strides are multiples of 4,
 // as the meshopt vertex codec also requires).
-LayerOut encodeMeshopt(const LayerGeom& g, const Grid& grid) {
-    LayerOut o;
-    const size_t n = g.pos.size();
+void encodeMeshopt(LayerOut& o, const LayerGeom& g, const Grid& grid) {
+    const size_t n = g.n;
     o.vertices = n;
     o.indices = g.idx.size();
     o.indexType = indexTypeFor(n);
     const double inv = 1.0 / grid.step();
     const int qmax = (1 << grid.bits) - 1;
-    std::vector<uint16_t> q(4 * n, 0);
+    BigArray<uint16_t> q(4 * n);
     int lo[3] = {qmax, qmax, qmax}, hi[3] = {0, 0, 0};
-    for (size_t v = 0; v < n; ++v)
+    for (size_t v = 0; v < n; ++v) {
         for (int k = 0; k < 3; ++k) {
-            const int x = std::clamp(int(std::lround((double(g.pos[v][k]) - double(grid.origin[k])) * inv)), 0, qmax);
+            const int x = std::clamp(int((double(g.pos[v][k]) - double(grid.origin[k])) * inv + 0.5), 0, qmax);
             q[4 * v + k] = uint16_t(x);
             lo[k] = std::min(lo[k], x);
             hi[k] = std::max(hi[k], x);
         }
+        q[4 * v + 3] = 0;
+    }
     for (int k = 0; k < 3; ++k) { o.lo[k] = lo[k]; o.hi[k] = hi[k]; }
 
-    std::vector<uint8_t> buf(meshopt_encodeVertexBufferBound(n, 8));
-    size_t len = meshopt_encodeVertexBuffer(buf.data(), buf.size(), q.data(), n, 8);
-    o.piece[0] = {append(o.blob, buf.data(), len), len};
+    o.own[0].resize(meshopt_encodeVertexBufferBound(n, 8));
+    o.ownRun(meshopt_encodeVertexBuffer(o.own[0].data(), o.own[0].size(), q.data(), n, 8));
     o.rawLength[0] = n * 8;
     o.rawStride[0] = 8;
 
-    buf.resize(meshopt_encodeVertexBufferBound(n, 4));
-    len = meshopt_encodeVertexBuffer(buf.data(), buf.size(), g.rgba.data(), n, 4);
-    o.piece[1] = {append(o.blob, buf.data(), len), len};
+    o.own[1].resize(meshopt_encodeVertexBufferBound(n, 4));
+    o.ownRun(meshopt_encodeVertexBuffer(o.own[1].data(), o.own[1].size(), g.rgba.data(), n, 4));
     o.rawLength[1] = n * 4;
     o.rawStride[1] = 4;
 
     // Mode INDICES: the codec for index data that is not a triangle list (our LINES).
     const int isz = o.indexType == kUnsignedShort ? 2 : 4;
-    buf.resize(meshopt_encodeIndexSequenceBound(g.idx.size(), n));
-    len = meshopt_encodeIndexSequence(buf.data(), buf.size(), g.idx.data(), g.idx.size());
+    o.own[2].resize(meshopt_encodeIndexSequenceBound(g.idx.size(), n));
+    const size_t len = meshopt_encodeIndexSequence(o.own[2].data(), o.own[2].size(), g.idx.data(), g.idx.size());
     if (len == 0 && !g.idx.empty()) throw Error(Phase::Internal, "meshopt index encoding failed");
-    o.piece[2] = {append(o.blob, buf.data(), len), len};
+    o.ownRun(len);
     o.rawLength[2] = g.idx.size() * isz;
     o.rawStride[2] = isz;
-    return o;
 }
 
 // Draco: see the file comment for why this exact form. Colours stay lossless (uint8 attribute, no
 // quantisation); positions use the shared grid through explicit quantisation.
-LayerOut encodeDraco(const LayerGeom& g, const Grid& grid, const std::string& path) {
+void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::string& path) {
     auto fail = [&](const std::string& what) {
         return Error(Phase::Internal, "cannot write '" + path + "': layer " + std::to_string(g.layer) + ": " + what);
     };
-    const size_t n = g.pos.size();
-    std::vector<uint32_t> idx = g.idx;
-    while (idx.size() % 3) { idx.push_back(0); idx.push_back(0); }  // zero-length segments
+    const size_t n = g.n;
+    // The index list taken three at a time, padded with zero-length segments (0, 0) to a multiple of 3.
+    const size_t nidx = g.idx.size() + 2 * (g.idx.size() % 3);
+    auto index = [&](size_t i) { return i < g.idx.size() ? g.idx[i] : 0u; };
+    const size_t faces = nidx / 3;
 
     draco::Mesh mesh;
     mesh.set_num_points(uint32_t(n));
@@ -231,13 +231,12 @@ LayerOut encodeDraco(const LayerGeom& g, const Grid& grid, const std::string& pa
     ca.Init(draco::GeometryAttribute::COLOR, nullptr, 4, draco::DT_UINT8, true, 4, 0);
     const int colId = mesh.AddAttribute(ca, true, uint32_t(n));
     if (posId < 0 || colId < 0) throw fail("Draco attribute setup failed");
-    mesh.attribute(posId)->buffer()->Write(0, g.pos.data(), n * 12);
+    mesh.attribute(posId)->buffer()->Write(0, g.pos, n * 12);
     mesh.attribute(colId)->buffer()->Write(0, g.rgba.data(), n * 4);
-    const size_t faces = idx.size() / 3;
     mesh.SetNumFaces(faces);
     for (size_t t = 0; t < faces; ++t)
-        mesh.SetFace(draco::FaceIndex(uint32_t(t)), {draco::PointIndex(idx[3 * t]), draco::PointIndex(idx[3 * t + 1]),
-                                                     draco::PointIndex(idx[3 * t + 2])});
+        mesh.SetFace(draco::FaceIndex(uint32_t(t)), {draco::PointIndex(index(3 * t)), draco::PointIndex(index(3 * t + 1)),
+                                                     draco::PointIndex(index(3 * t + 2))});
 
     draco::ExpertEncoder enc(mesh);
     enc.SetEncodingMethod(draco::MESH_SEQUENTIAL_ENCODING);  // keeps point order and degenerate faces
@@ -249,17 +248,23 @@ LayerOut encodeDraco(const LayerGeom& g, const Grid& grid, const std::string& pa
     draco::EncoderBuffer eb;
     if (draco::Status st = enc.EncodeToBuffer(&eb); !st.ok()) throw fail(std::string("Draco encoding failed: ") + st.error_msg());
 
-    LayerOut o;
     o.vertices = n;
-    o.indices = idx.size();
+    o.indices = nidx;
     o.indexType = indexTypeFor(n);
     o.dracoPosId = mesh.attribute(posId)->unique_id();
     o.dracoColId = mesh.attribute(colId)->unique_id();
-    o.piece[0] = {append(o.blob, eb.data(), eb.size()), eb.size()};
+    // Draco's sequential decoder refuses a buffer shorter than 3 bytes per face after the face count
+    // (an "unreasonably high" face count), which well-compressed regular connectivity (ribbons, low
+    // --position-bits) undercuts; trailing zero bytes satisfy it, and decoders ignore them.
+    const size_t len = std::max(eb.size(), 3 * faces + 64);
+    o.own[0].resize(len);
+    std::memcpy(o.own[0].data(), eb.data(), eb.size());
+    std::memset(o.own[0].data() + eb.size(), 0, len - eb.size());
+    o.ownRun(len);
 
     // Decode what we wrote and hold it against the source: the accessors must describe the decoded data.
     draco::DecoderBuffer db;
-    db.Init(eb.data(), eb.size());
+    db.Init(reinterpret_cast<const char*>(o.own[0].data()), len);
     draco::Decoder dec;
     auto res = dec.DecodeMeshFromBuffer(&db);
     if (!res.ok()) throw fail(std::string("Draco decode check failed: ") + res.status().error_msg());
@@ -271,8 +276,8 @@ LayerOut encodeDraco(const LayerGeom& g, const Grid& grid, const std::string& pa
         throw fail("Draco decode check: decoded mesh has another shape than the source");
     for (size_t t = 0; t < faces; ++t) {
         const draco::Mesh::Face& fc = m->face(draco::FaceIndex(uint32_t(t)));
-        if (fc[0].value() != idx[3 * t] || fc[1].value() != idx[3 * t + 1] || fc[2].value() != idx[3 * t + 2])
-            throw fail("Draco decode check: index " + std::to_string(3 * t) + " differs");
+        for (int j = 0; j < 3; ++j)
+            if (fc[j].value() != index(3 * t + j)) throw fail("Draco decode check: index " + std::to_string(3 * t + j) + " differs");
     }
     const double tol = 0.5 * grid.step() + 8.0 * FLT_EPSILON * (std::fabs(double(grid.origin.x)) + std::fabs(double(grid.origin.y)) +
                                                                 std::fabs(double(grid.origin.z)) + grid.range);
@@ -291,7 +296,6 @@ LayerOut encodeDraco(const LayerGeom& g, const Grid& grid, const std::string& pa
         if (c != g.rgba[v]) throw fail("Draco decode check: colour of vertex " + std::to_string(v) + " differs");
     }
     for (int k = 0; k < 3; ++k) { o.lo[k] = lo[k]; o.hi[k] = hi[k]; }
-    return o;
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -334,19 +338,26 @@ std::string layerName(const LayerGeom& g) {
     return b;
 }
 
-void writeFile(const std::string& path, const std::string& json, const std::vector<std::vector<uint8_t>*>& blobs, size_t binLength) {
+// The GLB container: 12-byte header, JSON chunk padded with spaces, BIN chunk of the layers' runs, each
+// padded with zeros to 4 bytes.
+void writeFile(const std::string& path, const std::string& json, const std::vector<LayerOut>& out, size_t binLength) {
     std::string j = json;
     while (j.size() % 4) j += ' ';
-    const uint32_t total = uint32_t(12 + 8 + j.size() + (binLength ? 8 + binLength : 0));
+    const uint64_t total = 12 + 8 + j.size() + (binLength ? 8 + binLength : 0);
+    if (total > 0xFFFFFFFFull)
+        throw Error(Phase::Output, "cannot write '" + path + "': " + std::to_string(total) + " bytes is past the 4 GiB a GLB can hold");
     FILE* fp = std::fopen(path.c_str(), "wb");
     if (!fp) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(errno));
-    const uint32_t header[3] = {0x46546C67u, 2u, total};              // "glTF", version 2
+    const uint32_t header[3] = {0x46546C67u, 2u, uint32_t(total)};     // "glTF", version 2
     const uint32_t jsonChunk[2] = {uint32_t(j.size()), 0x4E4F534Au};  // "JSON"
     const uint32_t binChunk[2] = {uint32_t(binLength), 0x004E4942u};  // "BIN\0"
     bool ok = std::fwrite(header, 4, 3, fp) == 3 && std::fwrite(jsonChunk, 4, 2, fp) == 2 &&
               std::fwrite(j.data(), 1, j.size(), fp) == j.size() && (!binLength || std::fwrite(binChunk, 4, 2, fp) == 2);
-    for (const std::vector<uint8_t>* b : blobs)
-        ok = ok && (b->empty() || std::fwrite(b->data(), 1, b->size(), fp) == b->size());
+    static const uint8_t zeros[4] = {0, 0, 0, 0};
+    for (const LayerOut& o : out)
+        for (int r = 0; r < o.runs && ok; ++r)
+            ok = (o.length[r] == 0 || std::fwrite(o.data[r], 1, o.length[r], fp) == o.length[r]) &&
+                 std::fwrite(zeros, 1, padded(o.length[r]) - o.length[r], fp) == padded(o.length[r]) - o.length[r];
     const int err = errno;
     ok = (std::fclose(fp) == 0) && ok;
     if (!ok) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(err ? err : EIO));
@@ -370,7 +381,7 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
 
     std::vector<LayerGeom> geom(nl);
     parallelFor(0, nl, [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) geom[i] = buildLayer(fibers, lit, layers[i], s);
+        for (size_t i = b; i < e; ++i) buildLayer(geom[i], fibers, lit, layers[i], s);
     }, 1);
 
     Grid grid;
@@ -386,26 +397,39 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
         if (!(grid.range > 0.0f)) grid.range = 1.0f;
     }
 
+    if (s.compress == Compression::Draco) {
+        // Draco allocates, zero-fills and frees tens of MB per layer in plain std::vectors; glibc hands
+        // blocks that large back to the kernel on free, so every layer faults its pages in afresh (on
+        // this kind of VM a fault costs more than the coding). Keeping freed memory in the heap for the
+        // next layer cut the export's CPU time by about a quarter. Process-wide, set once.
+        static std::once_flag once;
+        std::call_once(once, [] {
+            mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's ceiling on 64-bit
+            mallopt(M_TRIM_THRESHOLD, 1 << 30);
+        });
+    }
+
     std::vector<LayerOut> out(nl);
     parallelFor(0, nl, [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) {
             switch (s.compress) {
-                case Compression::None: out[i] = encodeNone(geom[i]); break;
-                case Compression::Meshopt: out[i] = encodeMeshopt(geom[i], grid); break;
-                case Compression::Draco: out[i] = encodeDraco(geom[i], grid, path); break;
+                case Compression::None: encodeNone(out[i], geom[i]); break;
+                case Compression::Meshopt: encodeMeshopt(out[i], geom[i], grid); break;
+                case Compression::Draco: encodeDraco(out[i], geom[i], grid, path); break;
             }
-            // Free the layer's source geometry as soon as it is encoded: peak memory stays one copy.
-            LayerGeom done;
-            done.layer = geom[i].layer;
-            done.directed = geom[i].directed;
-            done.mode = geom[i].mode;
-            std::swap(geom[i], done);
+            // The compressed modes own their bytes: free the layer's source arrays as soon as it is
+            // encoded, so peak memory holds one copy (none writes straight from them).
+            if (s.compress != Compression::None) {
+                geom[i].ownPos = {};
+                geom[i].rgba = {};
+                geom[i].idx = {};
+                geom[i].pos = nullptr;
+            }
         }
     }, 1);
 
     // Assemble the JSON: bufferViews over the concatenated layer blobs in buffer 0.
     JsonList bufferViews, accessors, meshes, nodes;
-    std::vector<std::vector<uint8_t>*> blobs;
     size_t bin = 0, fallback = 0;
     GlbStats st;
     std::vector<size_t> children;
@@ -413,16 +437,18 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     for (size_t i = 0; i < nl; ++i) {
         LayerOut& o = out[i];
         const LayerGeom& g = geom[i];
-        blobs.push_back(&o.blob);
-        const size_t base = bin;
-        bin += o.blob.size();
+        size_t at[3];
+        for (int r = 0; r < o.runs; ++r) {
+            at[r] = bin;
+            bin += padded(o.length[r]);
+        }
         const std::string posType = meshopt ? num(kUnsignedShort) : num(kFloat);
         const std::string minmax = ",\"min\":" + vec3(o.lo) + ",\"max\":" + vec3(o.hi);
         size_t posAcc, colAcc, idxAcc;
         std::string prim;
         if (draco) {
-            const size_t bv = bufferViews.add("{\"buffer\":0,\"byteOffset\":" + num(base + o.piece[0].offset) +
-                                              ",\"byteLength\":" + num(o.piece[0].length) + "}");
+            const size_t bv = bufferViews.add("{\"buffer\":0,\"byteOffset\":" + num(at[0]) +
+                                              ",\"byteLength\":" + num(o.length[0]) + "}");
             posAcc = accessors.add("{\"componentType\":" + posType + ",\"count\":" + num(o.vertices) + ",\"type\":\"VEC3\"" + minmax + "}");
             colAcc = accessors.add("{\"componentType\":" + num(kUnsignedByte) + ",\"normalized\":true,\"count\":" + num(o.vertices) + ",\"type\":\"VEC4\"}");
             idxAcc = accessors.add("{\"componentType\":" + num(o.indexType) + ",\"count\":" + num(o.indices) + ",\"type\":\"SCALAR\"}");
@@ -437,12 +463,12 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
                     fallback = (fallback + 3) & ~size_t(3);
                     v = "{\"buffer\":1,\"byteOffset\":" + num(fallback) + ",\"byteLength\":" + num(o.rawLength[k]) +
                         (k < 2 ? ",\"byteStride\":" + num(o.rawStride[k]) : "") + ",\"target\":" + num(targets[k]) +
-                        ",\"extensions\":{\"EXT_meshopt_compression\":{\"buffer\":0,\"byteOffset\":" + num(base + o.piece[k].offset) +
-                        ",\"byteLength\":" + num(o.piece[k].length) + ",\"byteStride\":" + num(o.rawStride[k]) +
+                        ",\"extensions\":{\"EXT_meshopt_compression\":{\"buffer\":0,\"byteOffset\":" + num(at[k]) +
+                        ",\"byteLength\":" + num(o.length[k]) + ",\"byteStride\":" + num(o.rawStride[k]) +
                         ",\"mode\":\"" + (k < 2 ? "ATTRIBUTES" : "INDICES") + "\",\"count\":" + num(k < 2 ? o.vertices : o.indices) + "}}}";
                     fallback += o.rawLength[k];
                 } else {
-                    v = "{\"buffer\":0,\"byteOffset\":" + num(base + o.piece[k].offset) + ",\"byteLength\":" + num(o.piece[k].length) +
+                    v = "{\"buffer\":0,\"byteOffset\":" + num(at[k]) + ",\"byteLength\":" + num(o.length[k]) +
                         (k == 0 ? ",\"byteStride\":12" : k == 1 ? ",\"byteStride\":4" : "") + ",\"target\":" + num(targets[k]) + "}";
                 }
                 bv[k] = bufferViews.add(v);
@@ -498,7 +524,7 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     if (bin) json += ",\"buffers\":" + buffers;
     json += "}";
 
-    writeFile(path, json, blobs, bin);
+    writeFile(path, json, out, bin);
     st.bytes = 12 + 8 + ((json.size() + 3) & ~size_t(3)) + (bin ? 8 + bin : 0);
     return st;
 }

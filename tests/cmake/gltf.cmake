@@ -1,0 +1,38 @@
+# glTF export, whole tool: felt writes a .glb for every --compress mode and for ribbons, and Khronos
+# glTF-Validator (npm gltf-validator, via tests/js/validate.mjs) must report 0 errors for each; its
+# warnings and infos are printed. (The validator does not decode Draco or meshopt payloads: the unit
+# tests in gltf_test.cpp decode those with Draco's and meshopt's own decoders.)
+#   ctest --test-dir build-<you> -L gltf
+# The validator tests exit 77 (skipped, reason printed) when node or node_modules/gltf-validator is missing:
+# scripts/setup --test installs them. felt runs with --no-vdb: the .vdb is not under test here.
+
+set(GLTF_DIR ${CMAKE_CURRENT_BINARY_DIR}/gltf)
+set(GLTF_NEED_VALIDATOR "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; [ -d '${PROJECT_SOURCE_DIR}/node_modules/gltf-validator' ] || { echo 'SKIP: node_modules/gltf-validator missing (scripts/setup --test)'; exit 77; }")
+
+add_test(NAME gltf_sample_image
+  COMMAND sh -c "mkdir -p '${GLTF_DIR}' && exec \"$0\" photo '${GLTF_DIR}/photo24.png' 24" $<TARGET_FILE:felt-sample>)
+set_tests_properties(gltf_sample_image PROPERTIES FIXTURES_SETUP gltf_image LABELS gltf)
+
+# 24x24 input: 12 layers x 576 strands x 11 vertices = 76032 vertices.
+foreach(mode draco meshopt none draco_ribbons meshopt_ribbons none_ribbons)
+  string(REPLACE "_ribbons" "" compress ${mode})
+  set(flags --compress ${compress})
+  if(mode MATCHES "_ribbons$")
+    list(APPEND flags --geometry ribbons)
+  endif()
+  set(out ${GLTF_DIR}/${mode})
+  add_test(NAME gltf_felt_${mode}
+    COMMAND sh -c "rm -rf '${out}' && mkdir -p '${out}' && exec \"$0\" \"$@\"" $<TARGET_FILE:felt>
+      ${GLTF_DIR}/photo24.png -o ${out} ${flags} --no-vdb --quiet)
+  set_tests_properties(gltf_felt_${mode} PROPERTIES
+    FIXTURES_REQUIRED gltf_image FIXTURES_SETUP gltf_glb_${mode} LABELS gltf)
+  add_test(NAME gltf_validator_${mode}
+    COMMAND sh -c "${GLTF_NEED_VALIDATOR}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${out}/photo24.glb)
+  set_tests_properties(gltf_validator_${mode} PROPERTIES
+    FIXTURES_REQUIRED gltf_glb_${mode} LABELS gltf SKIP_RETURN_CODE 77 TIMEOUT 120)
+endforeach()
+
+# Same seed, --threads 1 and 2: byte-identical .glb (draco, the mode with parallel encoding).
+add_test(NAME gltf_threads_identical
+  COMMAND sh -c "rm -rf '${GLTF_DIR}/t1' '${GLTF_DIR}/t2' && mkdir -p '${GLTF_DIR}/t1' '${GLTF_DIR}/t2' && \"$0\" '${GLTF_DIR}/photo24.png' -o '${GLTF_DIR}/t1' --threads 1 --no-vdb --quiet && \"$0\" '${GLTF_DIR}/photo24.png' -o '${GLTF_DIR}/t2' --threads 2 --no-vdb --quiet && cmp '${GLTF_DIR}/t1/photo24.glb' '${GLTF_DIR}/t2/photo24.glb'" $<TARGET_FILE:felt>)
+set_tests_properties(gltf_threads_identical PROPERTIES FIXTURES_REQUIRED gltf_image LABELS gltf)

@@ -1,0 +1,583 @@
+// glTF export: every mode is read back by an independent reader (tinygltf for plain glTF, Draco's and
+// meshopt's own decoders for the compressed payloads) and compared with the source fibers.
+#include "test_util.h"
+
+#include <draco/compression/decode.h>
+#include <gtest/gtest.h>
+#include <meshoptimizer.h>
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <memory>
+
+namespace felt {
+namespace {
+
+// ---- A minimal JSON reader (tinygltf cannot load meshopt's data-less fallback buffer). ---------------
+struct Json {
+    enum Kind { Null, Bool, Number, String, Array, Object } kind = Null;
+    bool b = false;
+    double n = 0;
+    std::string s;
+    std::vector<Json> a;
+    std::map<std::string, Json> o;
+    bool has(const std::string& k) const { return kind == Object && o.count(k); }
+    const Json& operator[](const std::string& k) const {
+        static const Json none;
+        auto it = o.find(k);
+        return it == o.end() ? none : it->second;
+    }
+    const Json& operator[](size_t i) const { return a.at(i); }
+    size_t size() const { return kind == Array ? a.size() : o.size(); }
+    size_t u() const { return size_t(n); }
+};
+
+struct JsonParser {
+    const std::string& t;
+    size_t i = 0;
+    void ws() { while (i < t.size() && std::isspace(static_cast<unsigned char>(t[i]))) ++i; }
+    Json value() {
+        ws();
+        Json j;
+        if (t[i] == '{') {
+            j.kind = Json::Object;
+            ++i;
+            ws();
+            if (t[i] == '}') { ++i; return j; }
+            for (;;) {
+                ws();
+                std::string k = value().s;
+                ws();
+                ++i;  // ':'
+                j.o[k] = value();
+                ws();
+                if (t[i++] == '}') return j;
+            }
+        }
+        if (t[i] == '[') {
+            j.kind = Json::Array;
+            ++i;
+            ws();
+            if (t[i] == ']') { ++i; return j; }
+            for (;;) {
+                j.a.push_back(value());
+                ws();
+                if (t[i++] == ']') return j;
+            }
+        }
+        if (t[i] == '"') {
+            j.kind = Json::String;
+            for (++i; t[i] != '"'; ++i) {
+                if (t[i] == '\\') ++i;
+                j.s += t[i];
+            }
+            ++i;
+            return j;
+        }
+        if (t.compare(i, 4, "true") == 0) { j.kind = Json::Bool; j.b = true; i += 4; return j; }
+        if (t.compare(i, 5, "false") == 0) { j.kind = Json::Bool; i += 5; return j; }
+        if (t.compare(i, 4, "null") == 0) { i += 4; return j; }
+        j.kind = Json::Number;
+        size_t used = 0;
+        j.n = std::stod(t.substr(i, 40), &used);
+        i += used;
+        return j;
+    }
+};
+
+struct Glb {
+    Json json;
+    std::string bin;
+    size_t fileBytes = 0;
+};
+
+Glb readGlb(const std::string& path) {
+    const std::string f = test::readFile(path);
+    Glb g;
+    g.fileBytes = f.size();
+    uint32_t h[5];
+    EXPECT_GE(f.size(), 20u);
+    std::memcpy(h, f.data(), 20);
+    EXPECT_EQ(h[0], 0x46546C67u);
+    EXPECT_EQ(h[1], 2u);
+    EXPECT_EQ(h[2], f.size());
+    EXPECT_EQ(h[4], 0x4E4F534Au);
+    EXPECT_EQ(h[3] % 4, 0u);
+    const std::string js = f.substr(20, h[3]);
+    JsonParser p{js};
+    g.json = p.value();
+    const size_t at = 20 + h[3];
+    if (at < f.size()) {
+        uint32_t c[2];
+        std::memcpy(c, f.data() + at, 8);
+        EXPECT_EQ(c[1], 0x004E4942u);
+        EXPECT_EQ(at + 8 + c[0], f.size());
+        EXPECT_EQ(c[0] % 4, 0u);
+        g.bin = f.substr(at + 8, c[0]);
+    }
+    return g;
+}
+
+// ---- The source, and what the exporter should have written for it. ---------------------------------
+struct Source {
+    FiberSet fibers;
+    LitFibers lit;
+};
+
+Source makeSource(int size, int undirected, int directed) {
+    Settings s = test::smallSettings();
+    s.fibers.undirectedLayers = undirected;
+    s.fibers.directedLayers = directed;
+    Source src;
+    src.fibers = growFibers(test::photoLike(size, size), s.fibers, 7);
+    src.lit = bakeLighting(src.fibers, buildShadowGrid(src.fibers, s.shadow), s.shadow, s.light);
+    return src;
+}
+
+uint8_t unorm8(float v) { return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)); }
+
+// Layer L as the exporter's contract describes it (lines): vertices [v0, v1) of the FiberSet in order,
+// segment (v, v+1) within each fiber.
+struct Expected {
+    std::vector<glm::vec3> pos;
+    std::vector<std::array<uint8_t, 4>> rgba;
+    std::vector<uint32_t> idx;
+    int mode = 1;
+};
+
+Expected expectedLayer(const Source& src, size_t L, bool ribbons, float ribbonWidth) {
+    const FiberSet& f = src.fibers;
+    Expected e;
+    const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1], v0 = f.fiberStart[fb];
+    for (uint32_t fi = fb; fi < fe; ++fi) {
+        for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
+            const glm::vec4 c = src.lit.color[v];
+            const std::array<uint8_t, 4> rgba = {unorm8(c.r), unorm8(c.g), unorm8(c.b), unorm8(c.a)};
+            const int copies = ribbons ? 2 : 1;
+            for (int k = 0; k < copies; ++k) {
+                e.pos.push_back(f.positions[v]);  // ribbons: the centre line, checked separately
+                e.rgba.push_back(rgba);
+            }
+            if (v + 1 < f.fiberStart[fi + 1]) {
+                const uint32_t l = v - v0;
+                if (ribbons) {
+                    const uint32_t o = 2 * l;
+                    for (uint32_t t : {o, o + 2, o + 1, o + 1, o + 2, o + 3}) e.idx.push_back(t);
+                } else {
+                    e.idx.push_back(l);
+                    e.idx.push_back(l + 1);
+                }
+            }
+        }
+    }
+    e.mode = ribbons ? 4 : 1;
+    (void)ribbonWidth;
+    return e;
+}
+
+const char* bufferViewBytes(const Glb& g, size_t view) {
+    const Json& bv = g.json["bufferViews"][view];
+    EXPECT_EQ(bv["buffer"].u(), 0u);
+    EXPECT_LE(bv["byteOffset"].u() + bv["byteLength"].u(), g.bin.size());
+    return g.bin.data() + bv["byteOffset"].u();
+}
+
+// Checks the structure every mode shares; returns the layer index of each primitive.
+std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats& st) {
+    const Json& j = g.json;
+    EXPECT_EQ(j["asset"]["version"].s, "2.0");
+    EXPECT_EQ(j["asset"]["generator"].s, std::string("felt ") + kVersion);
+    EXPECT_EQ(st.bytes, g.fileBytes);
+    const Json& mat = j["materials"][0];
+    EXPECT_EQ(mat["alphaMode"].s, "BLEND");
+    EXPECT_TRUE(mat["doubleSided"].b);
+    EXPECT_TRUE(mat["extensions"].has("KHR_materials_unlit"));
+    // The scene's root lists the layer nodes bottom to top, each naming its layer and kind.
+    const Json& root = j["nodes"][j["scenes"][0]["nodes"][0].u()];
+    std::vector<size_t> layers;
+    size_t vertices = 0, indices = 0;
+    EXPECT_EQ(root["children"].size(), src.fibers.layerCount());
+    for (size_t c = 0; c < root["children"].size(); ++c) {
+        const Json& node = j["nodes"][root["children"][c].u()];
+        const size_t L = node["extras"]["layer"].u();
+        layers.push_back(L);
+        if (c) {
+            EXPECT_GT(L, layers[c - 1]);
+        }
+        char name[64];
+        std::snprintf(name, sizeof name, "layer %02zu %s", L, src.fibers.layerDirected[L] ? "directed" : "undirected");
+        EXPECT_EQ(node["name"].s, name);
+        const Json& prims = j["meshes"][node["mesh"].u()]["primitives"];
+        EXPECT_EQ(prims.size(), 1u);
+        const Json& p = prims[0];
+        EXPECT_EQ(p["material"].u(), 0u);
+        vertices += j["accessors"][p["attributes"]["POSITION"].u()]["count"].u();
+        indices += j["accessors"][p["indices"].u()]["count"].u();
+        const Json& col = j["accessors"][p["attributes"]["COLOR_0"].u()];
+        EXPECT_EQ(col["componentType"].u(), 5121u);
+        EXPECT_TRUE(col["normalized"].b);
+        EXPECT_EQ(col["type"].s, "VEC4");
+    }
+    EXPECT_EQ(st.primitives, layers.size());
+    EXPECT_EQ(st.vertices, vertices);
+    EXPECT_EQ(st.indices, indices);
+    return layers;
+}
+
+uint32_t readIndex(const char* p, int type, size_t i) {
+    if (type == 5123) { uint16_t v; std::memcpy(&v, p + 2 * i, 2); return v; }
+    uint32_t v;
+    std::memcpy(&v, p + 4 * i, 4);
+    return v;
+}
+
+// The quantisation step of the shared grid: the longest extent of the written geometry over 2^bits - 1.
+double gridStep(const std::vector<glm::vec3>& all, int bits) {
+    glm::vec3 lo(FLT_MAX), hi(-FLT_MAX);
+    for (const glm::vec3& p : all) { lo = glm::min(lo, p); hi = glm::max(hi, p); }
+    const glm::vec3 e = hi - lo;
+    return double(std::max({e.x, e.y, e.z})) / double((1 << bits) - 1);
+}
+
+// ---- Tests ----------------------------------------------------------------------------------------
+
+class GltfTest : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        small = new Source(makeSource(20, 2, 1));   // < 65536 vertices per layer: 16-bit indices
+        large = new Source(makeSource(80, 1, 1));   // 70400 vertices per layer: 32-bit indices
+    }
+    static void TearDownTestSuite() { delete small; delete large; }
+    static Source* small;
+    static Source* large;
+    test::TempDir dir;
+};
+Source* GltfTest::small = nullptr;
+Source* GltfTest::large = nullptr;
+
+TEST_F(GltfTest, NoneReadsBackWithTinygltfExactly) {
+    for (const Source* src : {small, large}) {
+        ExportSettings e;
+        e.compress = Compression::None;
+        const std::string path = dir.file("none.glb");
+        const GlbStats st = writeGlb(path, src->fibers, src->lit, e, "photo \"q\".png");
+        const Glb g = readGlb(path);
+        const std::vector<size_t> layers = checkCommon(g, *src, st);
+        EXPECT_EQ(g.json["asset"]["extras"]["source"].s, "photo \"q\".png");
+        EXPECT_FALSE(g.json.has("extensionsRequired"));
+
+        tinygltf::Model m;
+        tinygltf::TinyGLTF loader;
+        std::string err, warn;
+        ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, path)) << err;
+        ASSERT_EQ(m.meshes.size(), layers.size());
+        size_t vertices = 0;
+        for (size_t i = 0; i < layers.size(); ++i) {
+            const Expected ex = expectedLayer(*src, layers[i], false, 0);
+            const tinygltf::Primitive& p = m.meshes[i].primitives.at(0);
+            EXPECT_EQ(p.mode, TINYGLTF_MODE_LINE);
+            auto data = [&](int acc) {
+                const tinygltf::Accessor& a = m.accessors[acc];
+                const tinygltf::BufferView& bv = m.bufferViews[a.bufferView];
+                return m.buffers[bv.buffer].data.data() + bv.byteOffset + a.byteOffset;
+            };
+            const tinygltf::Accessor& pa = m.accessors[p.attributes.at("POSITION")];
+            const tinygltf::Accessor& ca = m.accessors[p.attributes.at("COLOR_0")];
+            const tinygltf::Accessor& ia = m.accessors[p.indices];
+            ASSERT_EQ(pa.count, ex.pos.size());
+            ASSERT_EQ(ca.count, ex.pos.size());
+            ASSERT_EQ(ia.count, ex.idx.size());
+            EXPECT_EQ(pa.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
+            EXPECT_EQ(ia.componentType, ex.pos.size() <= 65535 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT);
+            EXPECT_EQ(std::memcmp(data(p.attributes.at("POSITION")), ex.pos.data(), ex.pos.size() * 12), 0);
+            EXPECT_EQ(std::memcmp(data(p.attributes.at("COLOR_0")), ex.rgba.data(), ex.rgba.size() * 4), 0);
+            const char* ip = reinterpret_cast<const char*>(data(p.indices));
+            size_t bad = 0;
+            for (size_t k = 0; k < ex.idx.size(); ++k) bad += readIndex(ip, ia.componentType, k) != ex.idx[k];
+            EXPECT_EQ(bad, 0u);
+            // min/max are exactly the data's (glTF requires them for POSITION).
+            for (int k = 0; k < 3; ++k) {
+                float lo = FLT_MAX, hi = -FLT_MAX;
+                for (const glm::vec3& q : ex.pos) { lo = std::min(lo, q[k]); hi = std::max(hi, q[k]); }
+                EXPECT_EQ(pa.minValues.at(k), double(lo));
+                EXPECT_EQ(pa.maxValues.at(k), double(hi));
+            }
+            vertices += pa.count;
+        }
+        EXPECT_EQ(vertices, src->fibers.vertexCount());
+    }
+}
+
+TEST_F(GltfTest, DracoDecodesBackWithinHalfAStep) {
+    for (const Source* src : {small, large}) {
+        for (int bits : {14, 8}) {   // 8 bits: the buffer compresses below Draco's 3-bytes-per-face floor
+            ExportSettings e;
+            e.compress = Compression::Draco;
+            e.positionBits = bits;
+            const std::string path = dir.file("draco.glb");
+            const GlbStats st = writeGlb(path, src->fibers, src->lit, e, "photo.png");
+            const Glb g = readGlb(path);
+            const std::vector<size_t> layers = checkCommon(g, *src, st);
+            const Json& j = g.json;
+            EXPECT_EQ(j["extensionsRequired"][0].s, "KHR_draco_mesh_compression");
+            const double halfStep = 0.5 * gridStep(std::vector<glm::vec3>(src->fibers.positions.begin(), src->fibers.positions.end()), bits);
+            for (size_t i = 0; i < layers.size(); ++i) {
+                const Expected ex = expectedLayer(*src, layers[i], false, 0);
+                const Json& p = j["meshes"][i]["primitives"][0];
+                EXPECT_EQ(p["mode"].u(), 1u);
+                const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
+                const Json& bv = j["bufferViews"][ext["bufferView"].u()];
+                draco::DecoderBuffer db;
+                db.Init(bufferViewBytes(g, ext["bufferView"].u()), bv["byteLength"].u());
+                draco::Decoder dec;
+                auto res = dec.DecodeMeshFromBuffer(&db);
+                ASSERT_TRUE(res.ok()) << res.status().error_msg();
+                std::unique_ptr<draco::Mesh> mesh = std::move(res).value();
+                const Json& pa = j["accessors"][p["attributes"]["POSITION"].u()];
+                const Json& ca = j["accessors"][p["attributes"]["COLOR_0"].u()];
+                const Json& ia = j["accessors"][p["indices"].u()];
+                EXPECT_FALSE(pa.has("bufferView"));
+                EXPECT_FALSE(ia.has("bufferView"));
+                // Accessor counts describe the decoded data.
+                ASSERT_EQ(mesh->num_points(), ex.pos.size());
+                EXPECT_EQ(pa["count"].u(), mesh->num_points());
+                EXPECT_EQ(ca["count"].u(), mesh->num_points());
+                EXPECT_EQ(ia["count"].u(), 3 * size_t(mesh->num_faces()));
+                // Faces are the LINES list three at a time, padded with zero-length segments.
+                ASSERT_EQ(3 * size_t(mesh->num_faces()), ex.idx.size() + 2 * (ex.idx.size() % 3));
+                size_t badIdx = 0;
+                for (uint32_t t = 0; t < mesh->num_faces(); ++t)
+                    for (int c = 0; c < 3; ++c) {
+                        const size_t k = 3 * size_t(t) + c;
+                        badIdx += mesh->face(draco::FaceIndex(t))[c].value() != (k < ex.idx.size() ? ex.idx[k] : 0u);
+                    }
+                EXPECT_EQ(badIdx, 0u);
+                const draco::PointAttribute* dp = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["POSITION"].u()));
+                const draco::PointAttribute* dc = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+                ASSERT_TRUE(dp && dc);
+                ASSERT_EQ(dc->data_type(), draco::DT_UINT8);
+                double worst = 0;
+                size_t badCol = 0;
+                float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
+                for (uint32_t v = 0; v < mesh->num_points(); ++v) {
+                    float q[3];
+                    uint8_t c[4];
+                    dp->GetMappedValue(draco::PointIndex(v), q);
+                    dc->GetMappedValue(draco::PointIndex(v), c);
+                    for (int k = 0; k < 3; ++k) {
+                        worst = std::max(worst, std::fabs(double(q[k]) - double(ex.pos[v][k])));
+                        lo[k] = std::min(lo[k], q[k]);
+                        hi[k] = std::max(hi[k], q[k]);
+                    }
+                    badCol += std::memcmp(c, ex.rgba[v].data(), 4) != 0;
+                }
+                // Half a step of the grid, plus float rounding of the dequantised value (~1e-8 m here).
+                EXPECT_LE(worst, halfStep * (1 + 1e-5) + 1e-7) << "bits " << bits;
+                EXPECT_EQ(badCol, 0u);  // colours are lossless
+                for (int k = 0; k < 3; ++k) {
+                    EXPECT_EQ(pa["min"][k].n, double(lo[k]));
+                    EXPECT_EQ(pa["max"][k].n, double(hi[k]));
+                }
+            }
+        }
+    }
+}
+
+TEST_F(GltfTest, MeshoptDecodesBackToTheQuantisedSource) {
+    for (const Source* src : {small, large}) {
+        ExportSettings e;
+        e.compress = Compression::Meshopt;
+        const std::string path = dir.file("meshopt.glb");
+        const GlbStats st = writeGlb(path, src->fibers, src->lit, e, "photo.png");
+        const Glb g = readGlb(path);
+        const std::vector<size_t> layers = checkCommon(g, *src, st);
+        const Json& j = g.json;
+        ASSERT_EQ(j["extensionsRequired"].size(), 2u);
+        EXPECT_EQ(j["extensionsRequired"][0].s, "EXT_meshopt_compression");
+        EXPECT_EQ(j["extensionsRequired"][1].s, "KHR_mesh_quantization");
+        const Json& fb = j["buffers"][1];
+        EXPECT_FALSE(fb.has("uri"));
+        EXPECT_TRUE(fb["extensions"]["EXT_meshopt_compression"]["fallback"].b);
+        const double step = gridStep(std::vector<glm::vec3>(src->fibers.positions.begin(), src->fibers.positions.end()), e.positionBits);
+        const Json& root = j["nodes"][j["scenes"][0]["nodes"][0].u()];
+        for (size_t i = 0; i < layers.size(); ++i) {
+            const Expected ex = expectedLayer(*src, layers[i], false, 0);
+            const Json& node = j["nodes"][root["children"][i].u()];
+            const Json& p = j["meshes"][node["mesh"].u()]["primitives"][0];
+            // Decodes the bufferView behind an accessor into its uncompressed layout.
+            auto decode = [&](const Json& acc, size_t& stride) {
+                const Json& bv = j["bufferViews"][acc["bufferView"].u()];
+                EXPECT_EQ(bv["buffer"].u(), 1u);
+                const Json& mx = bv["extensions"]["EXT_meshopt_compression"];
+                stride = mx["byteStride"].u();
+                const size_t count = mx["count"].u();
+                EXPECT_EQ(count, acc["count"].u());
+                EXPECT_EQ(bv["byteLength"].u(), count * stride);
+                std::vector<uint8_t> out(count * stride);
+                const auto* in = reinterpret_cast<const unsigned char*>(g.bin.data() + mx["byteOffset"].u());
+                const int rc = mx["mode"].s == "INDICES"
+                                   ? meshopt_decodeIndexSequence(out.data(), count, stride, in, mx["byteLength"].u())
+                                   : meshopt_decodeVertexBuffer(out.data(), count, stride, in, mx["byteLength"].u());
+                EXPECT_EQ(rc, 0) << mx["mode"].s;
+                return out;
+            };
+            const Json& pa = j["accessors"][p["attributes"]["POSITION"].u()];
+            const Json& ia = j["accessors"][p["indices"].u()];
+            EXPECT_EQ(pa["componentType"].u(), 5123u);  // KHR_mesh_quantization: unsigned short
+            EXPECT_EQ(j["bufferViews"][ia["bufferView"].u()]["extensions"]["EXT_meshopt_compression"]["mode"].s, "INDICES");
+            size_t ps, cs, is;
+            const std::vector<uint8_t> pos = decode(pa, ps), col = decode(j["accessors"][p["attributes"]["COLOR_0"].u()], cs),
+                                       idx = decode(ia, is);
+            ASSERT_EQ(pa["count"].u(), ex.pos.size());
+            ASSERT_EQ(ia["count"].u(), ex.idx.size());
+            EXPECT_EQ(ps, 8u);
+            EXPECT_EQ(cs, 4u);
+            // The node's transform maps the integers back to metres; the integers are the source on that
+            // grid, exactly, and the dequantised positions lie within half a step of the source.
+            const double scale = node["scale"][0].n;
+            EXPECT_NEAR(scale, step, step * 1e-5);
+            EXPECT_EQ(node["scale"][1].n, scale);
+            EXPECT_EQ(node["scale"][2].n, scale);
+            size_t badQ = 0, badCol = 0, badIdx = 0;
+            double worst = 0;
+            int lo[3] = {1 << 30, 1 << 30, 1 << 30}, hi[3] = {-1, -1, -1};
+            for (size_t v = 0; v < ex.pos.size(); ++v) {
+                uint16_t q[4];
+                std::memcpy(q, pos.data() + 8 * v, 8);
+                for (int k = 0; k < 3; ++k) {
+                    const double t = node["translation"][k].n;
+                    const long want = std::lround((double(ex.pos[v][k]) - t) / scale);
+                    badQ += q[k] != want;
+                    worst = std::max(worst, std::fabs(t + q[k] * scale - double(ex.pos[v][k])));
+                    lo[k] = std::min(lo[k], int(q[k]));
+                    hi[k] = std::max(hi[k], int(q[k]));
+                    EXPECT_LT(q[k], 1 << e.positionBits);
+                }
+                badCol += std::memcmp(col.data() + 4 * v, ex.rgba[v].data(), 4) != 0;
+            }
+            for (size_t k = 0; k < ex.idx.size(); ++k) badIdx += readIndex(reinterpret_cast<const char*>(idx.data()), int(ia["componentType"].u()), k) != ex.idx[k];
+            EXPECT_EQ(is, ia["componentType"].u() == 5123u ? 2u : 4u);
+            EXPECT_EQ(badQ, 0u);
+            EXPECT_EQ(badCol, 0u);
+            EXPECT_EQ(badIdx, 0u);
+            EXPECT_LE(worst, 0.5 * scale * (1 + 1e-6));
+            for (int k = 0; k < 3; ++k) {
+                EXPECT_EQ(pa["min"][k].n, lo[k]);
+                EXPECT_EQ(pa["max"][k].n, hi[k]);
+            }
+        }
+    }
+}
+
+// Ribbons: each vertex becomes a pair straddling the strand, ribbonWidth output pixels apart in the XY
+// plane at the strand's depth, two counter-clockwise triangles (seen from +Z) per segment.
+TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
+    const Source& src = *small;
+    ExportSettings e;
+    e.compress = Compression::None;
+    e.geometry = Geometry::Ribbons;
+    e.ribbonWidth = 0.8f;
+    const std::string path = dir.file("ribbons.glb");
+    const GlbStats st = writeGlb(path, src.fibers, src.lit, e, "photo.png");
+    const Glb g = readGlb(path);
+    const std::vector<size_t> layers = checkCommon(g, src, st);
+    EXPECT_EQ(st.vertices, 2 * src.fibers.vertexCount());
+    EXPECT_EQ(st.indices, 6 * src.fibers.segmentCount());
+    const double width = double(e.ribbonWidth) * src.fibers.outputPitch;
+    const Json& j = g.json;
+    for (size_t i = 0; i < layers.size(); ++i) {
+        const Expected ex = expectedLayer(src, layers[i], true, e.ribbonWidth);
+        const Json& p = j["meshes"][i]["primitives"][0];
+        EXPECT_EQ(p["mode"].u(), 4u);
+        const Json& pa = j["accessors"][p["attributes"]["POSITION"].u()];
+        const Json& ia = j["accessors"][p["indices"].u()];
+        ASSERT_EQ(pa["count"].u(), ex.pos.size());
+        ASSERT_EQ(ia["count"].u(), ex.idx.size());
+        const float* pos = reinterpret_cast<const float*>(bufferViewBytes(g, pa["bufferView"].u()));
+        const char* ip = bufferViewBytes(g, ia["bufferView"].u());
+        size_t badCentre = 0, badWidth = 0, badIdx = 0, clockwise = 0;
+        for (size_t v = 0; v < ex.pos.size(); v += 2) {
+            const glm::vec3 a(pos[3 * v], pos[3 * v + 1], pos[3 * v + 2]), b(pos[3 * v + 3], pos[3 * v + 4], pos[3 * v + 5]);
+            badCentre += glm::length(0.5f * (a + b) - ex.pos[v]) > 1e-6f;
+            badWidth += std::fabs(glm::length(b - a) - width) > 1e-3 * width || a.z != b.z;
+        }
+        for (size_t k = 0; k < ex.idx.size(); ++k) badIdx += readIndex(ip, int(ia["componentType"].u()), k) != ex.idx[k];
+        // A quad can fold (harmless: the material is double-sided) where the strand's XY projection is
+        // shorter than the ribbon is wide, or zigzags across the segment. Where the segment is at least a
+        // width long and both ends' sides stand within 60 degrees of square to it, it must not.
+        size_t folded = 0;
+        for (size_t t = 0; t < ex.idx.size(); t += 3) {
+            auto P = [&](uint32_t v) { return glm::vec2(pos[3 * v], pos[3 * v + 1]); };
+            auto cross2 = [](glm::vec2 x, glm::vec2 y) { return x.x * y.y - x.y * y.x; };
+            const bool cw = cross2(P(ex.idx[t + 1]) - P(ex.idx[t]), P(ex.idx[t + 2]) - P(ex.idx[t])) < 0.0f;
+            const uint32_t s0 = ex.idx[t] & ~1u, s1 = s0 + 2;  // the segment's two vertex pairs
+            const glm::vec2 d = 0.5f * (P(s1) + P(s1 + 1) - P(s0) - P(s0 + 1));
+            const glm::vec2 side0 = glm::normalize(P(s0 + 1) - P(s0)), side1 = glm::normalize(P(s1 + 1) - P(s1));
+            const bool square = glm::length(d) >= width && cross2(glm::normalize(d), side0) > 0.5f &&
+                                cross2(glm::normalize(d), side1) > 0.5f;
+            clockwise += cw && square;
+            folded += cw;
+        }
+        EXPECT_LE(folded, ex.idx.size() / 3 / 100);
+        EXPECT_EQ(badCentre, 0u);
+        EXPECT_EQ(badWidth, 0u);
+        EXPECT_EQ(badIdx, 0u);
+        EXPECT_EQ(clockwise, 0u);
+    }
+
+    // Draco ribbons (spec-conformant TRIANGLES) decode back too.
+    e.compress = Compression::Draco;
+    const GlbStats sd = writeGlb(path, src.fibers, src.lit, e, "photo.png");
+    EXPECT_EQ(sd.vertices, st.vertices);
+    EXPECT_EQ(sd.indices, st.indices);
+    const Glb d = readGlb(path);
+    for (size_t i = 0; i < layers.size(); ++i) {
+        const Json& p = d.json["meshes"][i]["primitives"][0];
+        EXPECT_EQ(p["mode"].u(), 4u);
+        const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
+        draco::DecoderBuffer db;
+        db.Init(bufferViewBytes(d, ext["bufferView"].u()), d.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
+        draco::Decoder dec;
+        auto res = dec.DecodeMeshFromBuffer(&db);
+        ASSERT_TRUE(res.ok()) << res.status().error_msg();
+        EXPECT_EQ(res.value()->num_points(), d.json["accessors"][p["attributes"]["POSITION"].u()]["count"].u());
+        EXPECT_EQ(3 * size_t(res.value()->num_faces()), d.json["accessors"][p["indices"].u()]["count"].u());
+    }
+}
+
+TEST_F(GltfTest, SameBytesAtOneAndTwoThreads) {
+    for (Compression c : {Compression::Draco, Compression::Meshopt, Compression::None})
+        for (Geometry geo : {Geometry::Lines, Geometry::Ribbons}) {
+            ExportSettings e;
+            e.compress = c;
+            e.geometry = geo;
+            setThreadCount(1);
+            writeGlb(dir.file("t1.glb"), large->fibers, large->lit, e, "photo.png");
+            setThreadCount(2);
+            writeGlb(dir.file("t2.glb"), large->fibers, large->lit, e, "photo.png");
+            setThreadCount(0);
+            const std::string a = test::readFile(dir.file("t1.glb")), b = test::readFile(dir.file("t2.glb"));
+            EXPECT_GT(a.size(), 0u);
+            EXPECT_TRUE(a == b) << "compress " << int(c) << " geometry " << int(geo);
+        }
+}
+
+TEST_F(GltfTest, UnwritablePathIsAnOutputError) {
+    ExportSettings e;
+    e.compress = Compression::None;
+    try {
+        writeGlb(dir.file("no/such/folder/x.glb"), small->fibers, small->lit, e, "photo.png");
+        FAIL() << "expected an error";
+    } catch (const Error& err) {
+        EXPECT_EQ(err.phase, Phase::Output);
+        EXPECT_NE(std::string(err.what()).find("x.glb"), std::string::npos);
+    }
+}
+
+}  // namespace
+}  // namespace felt
