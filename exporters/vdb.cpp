@@ -1,10 +1,132 @@
-// OpenVDB export of the shadow grid. STUB: replaced by the shadow-grid work (issue 3).
+// OpenVDB export of the shadow grid: `density` (fog volume) and `transmittance`, two float grids on one
+// affine transform, in the fibers' world frame (metres, +Y up), so the volume overlays the glTF exactly.
 #include "felt.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/io/File.h>
+#include <openvdb/tools/Prune.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <mutex>
 
 namespace felt {
 
-void writeVdb(const std::string& path, const ShadowGrid&, const FiberSet&, const Settings&) {
-    throw Error(Phase::Internal, "cannot write '" + path + "': VDB export is not built yet");
+namespace {
+
+// OpenVDB voxel (i, j, K) is centred on index point (i, j, K); our lattice cell (i, j, K) on (i+0.5, ...)
+// of worldFromIndex(). OpenVDB multiplies row vectors (p' = p M), so the axes are the matrix rows and the
+// translation its last row. A pure rotation x uniform scale + translation: an AffineMap, no frustum.
+openvdb::math::Transform::Ptr latticeTransform(const ShadowGrid& g) {
+    // Re-orthonormalised in double: the float axes are orthonormal to ~1e-7, and OpenVDB's ray tools
+    // (vdb_render) insist on a uniform scale to ~1e-8. The change moves voxels by well under a micrometre.
+    const glm::dvec3 W = glm::normalize(glm::dvec3(g.axisW));
+    const glm::dvec3 V = glm::normalize(glm::dvec3(g.axisV) - glm::dot(glm::dvec3(g.axisV), W) * W);
+    const glm::dvec3 U = glm::cross(V, W);
+    const glm::dvec3 o = glm::dvec3(g.origin) + 0.5 * double(g.voxel) * (U + V + W);
+    // AffineMap::hasUniformScale() normalises by cbrt(det) and then asks det == 1 within 1e-15: rounding
+    // can miss that by an ulp or two. Nudging the voxel size in its last bits (1e-14 relative at most,
+    // far below a float's resolution) until OpenVDB agrees is deterministic and invisible.
+    double voxel = double(g.voxel);
+    openvdb::math::Mat4d m;
+    for (int attempt = 0; attempt < 64; ++attempt, voxel = std::nextafter(voxel, 1.0)) {
+        const glm::dvec3 u = U * voxel, v = V * voxel, w = W * voxel;
+        m = openvdb::math::Mat4d(u.x, u.y, u.z, 0.0,
+                                 v.x, v.y, v.z, 0.0,
+                                 w.x, w.y, w.z, 0.0,
+                                 o.x, o.y, o.z, 1.0);
+        if (openvdb::math::AffineMap(m).hasUniformScale()) break;
+    }
+    return openvdb::math::Transform::createLinearTransform(m);
+}
+
+openvdb::Vec3d vec3d(glm::vec3 v) { return {double(v.x), double(v.y), double(v.z)}; }
+
+}  // namespace
+
+void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s) {
+    static std::once_flag once;
+    try {
+        std::call_once(once, [] { openvdb::initialize(); });
+
+        const auto xform = latticeTransform(grid);
+        openvdb::FloatGrid::Ptr density = openvdb::FloatGrid::create(0.0f);
+        openvdb::FloatGrid::Ptr trans = openvdb::FloatGrid::create(1.0f);
+        density->setTransform(xform);
+        trans->setTransform(xform);  // the same transform object: one lattice for both grids
+        density->setName("density");
+        trans->setName("transmittance");
+        density->setGridClass(openvdb::GRID_FOG_VOLUME);
+        trans->setGridClass(openvdb::GRID_UNKNOWN);
+
+        // Fog volumes hold values in [0, 1]: density is divided by its maximum, kept in the metadata.
+        const size_t cells = grid.density.size();
+        float dmax = 0.0f;
+        for (size_t c = 0; c < cells; ++c) dmax = std::max(dmax, grid.density[c]);
+        const float inv = dmax > 0.0f ? 1.0f / dmax : 0.0f;
+
+        // Sparse: only cells that differ from the background become active voxels. Transmittance is stored
+        // in each light column's window, i.e. where the felt is; the shadow the felt casts on empty space
+        // below the window is not (it reads as background 1 there).
+        constexpr float kTransTolerance = 1e-5f;
+        {
+            auto da = density->getAccessor();
+            auto ta = trans->getAccessor();
+            const bool withT = grid.transmittance.size() == cells;
+            for (int k = 0; k < grid.dims.z; ++k)
+                for (int j = 0; j < grid.dims.y; ++j) {
+                    const int K = grid.rowOffset[size_t(j)] + k;
+                    const size_t base = grid.index(0, j, k);
+                    for (int i = 0; i < grid.dims.x; ++i) {
+                        const openvdb::Coord ijk(i, j, K);
+                        const float d = grid.density[base + i];
+                        // Below 1e-6 of the maximum is the trilinear kernel's rounding dust: background.
+                        const float dn = std::min(d * inv, 1.0f);
+                        if (dn > 1e-6f) da.setValue(ijk, dn);
+                        if (withT) {
+                            const float t = grid.transmittance[base + i];
+                            if (t < 1.0f - kTransTolerance) ta.setValue(ijk, std::clamp(t, 0.0f, 1.0f));
+                        }
+                    }
+                }
+        }
+        // Tolerance pruning: uniform blocks (8^3 leaves and up) collapse to tiles.
+        openvdb::tools::prune(density->tree(), 0.0f);
+        openvdb::tools::prune(trans->tree(), kTransTolerance);
+
+        for (openvdb::FloatGrid::Ptr g : {density, trans}) {
+            g->setCreator(std::string("felt ") + kVersion);
+            g->insertMeta("units", openvdb::StringMetadata("metres"));
+            g->insertMeta("up_axis", openvdb::StringMetadata("+Y"));
+            g->insertMeta("light_direction", openvdb::Vec3DMetadata(vec3d(glm::normalize(s.shadow.lightDir))));
+            g->insertMeta("ambient", openvdb::Vec3DMetadata(vec3d(s.light.ambient)));
+            g->insertMeta("diffuse", openvdb::Vec3DMetadata(vec3d(s.light.diffuse)));
+            g->insertMeta("source_image", openvdb::StringMetadata(std::filesystem::path(s.input).filename().string()));
+            g->insertMeta("strand_count", openvdb::Int64Metadata(int64_t(fibers.fiberCount())));
+            g->insertMeta("self_shadow", openvdb::BoolMetadata(s.shadow.enabled));
+            // density (1/m^2, fiber length per volume) = stored value * density_scale
+            g->insertMeta("density_scale", openvdb::DoubleMetadata(double(dmax)));
+            g->insertMeta("density_units", openvdb::StringMetadata("fiber metres per cubic metre (1/m^2)"));
+            // T = exp(-f * integral of density along the light): Eq. 1 (corrected) with f in metres
+            g->insertMeta("extinction_f", openvdb::DoubleMetadata(double(grid.densityScale)));
+            g->insertMeta("voxel_size", openvdb::DoubleMetadata(double(grid.voxel)));
+            if (s.exporter.halfFloat) g->setSaveFloatAsHalf(true);
+        }
+
+        openvdb::io::File file(path);
+        uint32_t compression = openvdb::io::COMPRESS_ACTIVE_MASK;
+        compression |= openvdb::io::Archive::hasBloscCompression() ? openvdb::io::COMPRESS_BLOSC : openvdb::io::COMPRESS_ZIP;
+        file.setCompression(compression);
+        openvdb::GridPtrVec grids{density, trans};  // density first
+        file.write(grids);
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw Error(Phase::Output, "cannot write '" + path + "': " + e.what());
+    } catch (const std::exception& e) {
+        if (dynamic_cast<const Error*>(&e)) throw;
+        throw Error(Phase::Output, "cannot write '" + path + "': " + e.what());
+    }
 }
 
 }  // namespace felt
