@@ -69,6 +69,15 @@ View makeView(const FiberSet& f, const PreviewSettings& s, int W, int H) {
     return v;
 }
 
+// floor() for values clamped to [-2, limit]: baseline x86-64 (SSE2) has no rounding instruction, and a
+// libm call per row and pixel span was the renderer's largest cost.
+inline int floorClamped(float v, float limit) { return int(std::clamp(v, -2.0f, limit) + 16.0f) - 16; }
+inline int ceilClamped(float v, float limit) {
+    v = std::clamp(v, -2.0f, limit);
+    const int f = int(v + 16.0f) - 16;
+    return float(f) < v ? f + 1 : f;
+}
+
 // A fiber's rows, as the band range [lo, hi] it touches; lo > hi when it misses the picture.
 struct BandRange { uint16_t lo, hi; };
 
@@ -82,24 +91,42 @@ inline void drawSegment(glm::vec4* px, int W, int rowLo, int rowHi, glm::vec2 p0
     const float dx = p1.x - p0.x, dy = p1.y - p0.y;
     const float len2 = dx * dx + dy * dy;
     if (!(len2 > 1e-12f)) return;  // seen end-on: no length on screen
-    const float invLen2 = 1.0f / len2, invLen = std::sqrt(invLen2);
-    // Pixel centres within distance 1 of the segment. Clamp before converting: a stray vertex far off
-    // screen must not overflow int.
-    auto lo = [](float v, float lim) { return int(std::floor(std::clamp(v - 1.5f, -2.0f, lim))) + 1; };
-    auto hi = [](float v, float lim) { return int(std::floor(std::clamp(v + 0.5f, -2.0f, lim))); };
-    const int xa = std::max(0, lo(std::min(p0.x, p1.x), float(W))), xb = std::min(W - 1, hi(std::max(p0.x, p1.x), float(W)));
-    const int ya = std::max(rowLo, lo(std::min(p0.y, p1.y), float(rowHi))), yb = std::min(rowHi - 1, hi(std::max(p0.y, p1.y), float(rowHi)));
+    const float invLen2 = 1.0f / len2, len = std::sqrt(len2), invLen = 1.0f / len;
+    // Rows whose centres lie within distance 1 of the segment. Clamp before converting: a stray vertex
+    // far off screen must not overflow int.
+    const int ya = std::max(rowLo, floorClamped(std::min(p0.y, p1.y) - 1.5f, float(rowHi)) + 1);
+    const int yb = std::min(rowHi - 1, floorClamped(std::max(p0.y, p1.y) + 0.5f, float(rowHi)));
+    const float xMin = std::min(p0.x, p1.x) - 1.0f, xMax = std::max(p0.x, p1.x) + 1.0f;
+    // Each row's pixels are found from the two slabs that bound the footprint, 0 <= t < 1 and
+    // |distance| < 1, both linear in x: no pixel outside the footprint is visited (a segment covers about
+    // 2 pixels, its bounding box about 7). The per-pixel test below still decides exactly.
+    const bool useX = std::fabs(dx) > 1e-6f, useY = std::fabs(dy) > 1e-6f;
+    const float idx = useX ? 1.0f / dx : 0.0f, idy = useY ? 1.0f / dy : 0.0f;
     const glm::vec4 dc = c1 - c0;
     for (int y = ya; y <= yb; ++y) {
         const float py = float(y) + 0.5f - p0.y;
+        float lo = xMin - p0.x, hi = xMax - p0.x;  // in qx = x + 0.5 - p0.x
+        if (useX) {
+            const float e0 = -py * dy * idx, e1 = (len2 - py * dy) * idx;
+            lo = std::max(lo, std::min(e0, e1));
+            hi = std::min(hi, std::max(e0, e1));
+        }
+        if (useY) {
+            const float e0 = (py * dx - len) * idy, e1 = (py * dx + len) * idy;
+            lo = std::max(lo, std::min(e0, e1));
+            hi = std::min(hi, std::max(e0, e1));
+        }
+        // Pixel x is in the span when lo <= x + 0.5 - p0.x <= hi; widened by 1e-3 px so rounding in the
+        // span never drops a pixel the exact test would take.
+        const int xa = std::max(0, ceilClamped(lo + p0.x - 0.5f - 1e-3f, float(W)));
+        const int xb = std::min(W - 1, floorClamped(hi + p0.x - 0.5f + 1e-3f, float(W)));
         glm::vec4* row = px + size_t(y) * W;
         for (int x = xa; x <= xb; ++x) {
             const float qx = float(x) + 0.5f - p0.x;
             const float t = (qx * dx + py * dy) * invLen2;
-            if (t < 0.0f || t >= 1.0f) continue;
             const float cov = 1.0f - std::fabs(qx * dy - py * dx) * invLen;
-            if (cov <= 0.0f) continue;
-            const float a = cov * (c0.a + dc.a * t);
+            const bool inside = (t >= 0.0f) & (t < 1.0f) & (cov > 0.0f);
+            const float a = inside ? cov * (c0.a + dc.a * t) : 0.0f;  // a = 0 leaves the pixel exactly as is
             const float k = 1.0f - a;
             glm::vec4& d = row[x];
             d.r = (c0.r + dc.r * t) * a + d.r * k;  // "over", premultiplied
