@@ -37,18 +37,18 @@ namespace {
 constexpr int kModeLines = 1, kModeTriangles = 4;
 constexpr int kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125, kFloat = 5126;
 
-// One layer's geometry as written: vertices local to the layer, indices into them. The big arrays are
-// BigArrays (no serial zero-fill, huge pages): on this kind of VM first-touch page faults cost more
-// than the encoding work per vertex.
+// One layer's geometry as written: vertices local to the layer, indices into them. Built, encoded and
+// freed layer by layer in plain (malloc) vectors, so that the next layer on the same thread reuses the
+// pages: on this kind of VM a first-touch page fault costs more than the encoding work per vertex.
 struct LayerGeom {
     int layer = 0;
     bool directed = false;
     int mode = kModeLines;
     const glm::vec3* pos = nullptr; // world metres: lines point into FiberSet.positions, ribbons at ownPos
     size_t n = 0;                   // vertices
-    BigArray<glm::vec3> ownPos;
-    BigArray<uint32_t> rgba;        // RGBA8, r in the low byte (memory order r, g, b, a)
-    BigArray<uint32_t> idx;
+    std::vector<glm::vec3> ownPos;
+    std::vector<uint32_t> rgba;     // RGBA8, r in the low byte (memory order r, g, b, a)
+    std::vector<uint32_t> idx;
     glm::vec3 lo{FLT_MAX}, hi{-FLT_MAX};
 };
 
@@ -56,6 +56,41 @@ uint32_t packColor(glm::vec4 c) {
     // COLOR_0 is linear (glTF), so no transfer curve; Eq. 5 can exceed 1 under strong light: clamp.
     auto b = [](float v) { return uint32_t(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f); };
     return b(c.r) | b(c.g) << 8 | b(c.b) << 16 | b(c.a) << 24;
+}
+
+// The two ribbon vertices of each vertex v of the fiber [a, b): offset by +-h across the strand in the
+// XY plane (side = Z x tangent, central differences), so the strip faces +Z. A strand running along Z
+// keeps the previous side.
+template <class Sink>
+void ribbonFiber(const FiberSet& f, uint32_t a, uint32_t b, float h, Sink&& sink) {
+    glm::vec2 lastSide(0.0f, 1.0f);
+    for (uint32_t v = a; v < b; ++v) {
+        const glm::vec3 t = f.positions[std::min(v + 1, b - 1)] - f.positions[v > a ? v - 1 : a];
+        const float len = std::sqrt(t.x * t.x + t.y * t.y);
+        if (len > 1e-12f) lastSide = glm::vec2(-t.y, t.x) / len;
+        const glm::vec3 off(lastSide * h, 0.0f);
+        sink(v, f.positions[v] - off, f.positions[v] + off);
+    }
+}
+
+// Bounds of what layer L will write (the shared quantisation grid needs them before any layer encodes).
+void layerBounds(const FiberSet& f, size_t L, const ExportSettings& s, glm::vec3& lo, glm::vec3& hi) {
+    const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1];
+    lo = glm::vec3(FLT_MAX);
+    hi = glm::vec3(-FLT_MAX);
+    if (s.geometry == Geometry::Lines) {
+        for (uint32_t v = f.fiberStart[fb]; v < f.fiberStart[fe]; ++v) {
+            lo = glm::min(lo, f.positions[v]);
+            hi = glm::max(hi, f.positions[v]);
+        }
+        return;
+    }
+    const float h = 0.5f * s.ribbonWidth * f.outputPitch;
+    for (uint32_t fi = fb; fi < fe; ++fi)
+        ribbonFiber(f, f.fiberStart[fi], f.fiberStart[fi + 1], h, [&](uint32_t, glm::vec3 r, glm::vec3 l) {
+            lo = glm::min(lo, glm::min(r, l));
+            hi = glm::max(hi, glm::max(r, l));
+        });
 }
 
 // Builds layer L. Lines: a fiber of n vertices gives n-1 segments (v, v+1). Ribbons: each vertex becomes
@@ -91,18 +126,12 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
         size_t k = 0;
         for (uint32_t fi = fb; fi < fe; ++fi) {
             const uint32_t a = f.fiberStart[fi], b = f.fiberStart[fi + 1];
-            glm::vec2 lastSide(0.0f, 1.0f);
-            for (uint32_t v = a; v < b; ++v) {
-                const glm::vec3 t = f.positions[std::min(v + 1, b - 1)] - f.positions[v > a ? v - 1 : a];
-                const float len = std::sqrt(t.x * t.x + t.y * t.y);
-                // side = Z x t: left of the strand; a strand running along Z keeps the previous side.
-                if (len > 1e-12f) lastSide = glm::vec2(-t.y, t.x) / len;
-                const glm::vec3 off(lastSide * h, 0.0f);
+            ribbonFiber(f, a, b, h, [&](uint32_t v, glm::vec3 right, glm::vec3 left) {
                 const size_t o = 2 * size_t(v - v0);
-                g.ownPos[o] = f.positions[v] - off;
-                g.ownPos[o + 1] = f.positions[v] + off;
+                g.ownPos[o] = right;
+                g.ownPos[o + 1] = left;
                 g.rgba[o] = g.rgba[o + 1] = packColor(lit.color[v]);
-            }
+            });
             for (uint32_t v = a; v + 1 < b; ++v) {
                 const uint32_t o = 2 * (v - v0);
                 const uint32_t tri[6] = {o, o + 2, o + 1, o + 1, o + 2, o + 3};
@@ -177,7 +206,7 @@ void encodeMeshopt(LayerOut& o, const LayerGeom& g, const Grid& grid) {
     o.indexType = indexTypeFor(n);
     const double inv = 1.0 / grid.step();
     const int qmax = (1 << grid.bits) - 1;
-    BigArray<uint16_t> q(4 * n);
+    std::vector<uint16_t> q(4 * n);
     int lo[3] = {qmax, qmax, qmax}, hi[3] = {0, 0, 0};
     for (size_t v = 0; v < n; ++v) {
         for (int k = 0; k < 3; ++k) {
@@ -379,16 +408,16 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
         if (fibers.layerStart[L + 1] > fibers.layerStart[L]) layers.push_back(L);
     const size_t nl = layers.size();
 
-    std::vector<LayerGeom> geom(nl);
+    std::vector<glm::vec3> layerLo(nl), layerHi(nl);
     parallelFor(0, nl, [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) buildLayer(geom[i], fibers, lit, layers[i], s);
+        for (size_t i = b; i < e; ++i) layerBounds(fibers, layers[i], s, layerLo[i], layerHi[i]);
     }, 1);
 
     Grid grid;
     grid.bits = s.positionBits;
     {
         glm::vec3 lo(FLT_MAX), hi(-FLT_MAX);
-        for (const LayerGeom& g : geom) { lo = glm::min(lo, g.lo); hi = glm::max(hi, g.hi); }
+        for (size_t i = 0; i < nl; ++i) { lo = glm::min(lo, layerLo[i]); hi = glm::max(hi, layerHi[i]); }
         if (nl == 0) lo = hi = glm::vec3(0.0f);
         grid.origin = lo;
         const glm::vec3 ext = hi - lo;
@@ -397,11 +426,11 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
         if (!(grid.range > 0.0f)) grid.range = 1.0f;
     }
 
-    if (s.compress == Compression::Draco) {
-        // Draco allocates, zero-fills and frees tens of MB per layer in plain std::vectors; glibc hands
-        // blocks that large back to the kernel on free, so every layer faults its pages in afresh (on
-        // this kind of VM a fault costs more than the coding). Keeping freed memory in the heap for the
-        // next layer cut the export's CPU time by about a quarter. Process-wide, set once.
+    {
+        // Each layer (and Draco inside) allocates, zero-fills and frees tens of MB in plain vectors;
+        // glibc hands blocks that large back to the kernel on free, so every layer would fault its pages
+        // in afresh (on this kind of VM a fault costs more than the coding). Keeping freed memory in the
+        // heap for the next layer cut Draco's CPU time by about a quarter. Process-wide, set once.
         static std::once_flag once;
         std::call_once(once, [] {
             mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's ceiling on 64-bit
@@ -410,21 +439,20 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     }
 
     std::vector<LayerOut> out(nl);
+    std::vector<LayerGeom> geom(nl);  // none writes straight from the geometry: kept until written
     parallelFor(0, nl, [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) {
+            LayerGeom g;
+            buildLayer(g, fibers, lit, layers[i], s);
             switch (s.compress) {
-                case Compression::None: encodeNone(out[i], geom[i]); break;
-                case Compression::Meshopt: encodeMeshopt(out[i], geom[i], grid); break;
-                case Compression::Draco: encodeDraco(out[i], geom[i], grid, path); break;
+                case Compression::None: encodeNone(out[i], g); break;
+                case Compression::Meshopt: encodeMeshopt(out[i], g, grid); break;
+                case Compression::Draco: encodeDraco(out[i], g, grid, path); break;
             }
-            // The compressed modes own their bytes: free the layer's source arrays as soon as it is
-            // encoded, so peak memory holds one copy (none writes straight from them).
-            if (s.compress != Compression::None) {
-                geom[i].ownPos = {};
-                geom[i].rgba = {};
-                geom[i].idx = {};
-                geom[i].pos = nullptr;
-            }
+            geom[i].layer = g.layer;
+            geom[i].directed = g.directed;
+            geom[i].mode = g.mode;
+            if (s.compress == Compression::None) geom[i] = std::move(g);
         }
     }, 1);
 
