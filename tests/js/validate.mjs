@@ -2,6 +2,9 @@
 //
 //   node tests/js/validate.mjs FILE.glb [FILE.glb ...]
 //
+// When felt's report <stem>.json sits beside a file, the validator's own counts must match it: draw calls
+// = glb.primitives, total vertex count (from the accessors) = glb.vertices, file size = glb.bytes.
+//
 // The validator does not decode Draco or meshopt payloads: it checks the JSON, the extension objects and
 // the uncompressed data; the Draco/meshopt payloads are checked by the unit tests' own decoders.
 import { createRequire } from 'node:module';
@@ -32,7 +35,21 @@ for (const file of files) {
     const severity = ['error', 'warning', 'info', 'hint'];
     for (const m of i.messages) console.log(`  ${severity[m.severity]} ${m.code} ${m.pointer ?? ''}: ${m.message}`);
     const info = report.info ?? {};
-    console.log(`  extensionsUsed: ${(info.extensionsUsed ?? []).join(', ')}; primitives ${info.totalPrimitiveCount ?? '?'}`);
+    console.log(`  extensionsUsed: ${(info.extensionsUsed ?? []).join(', ')}; ${info.drawCallCount} draw calls, ${info.totalVertexCount} vertices`);
     if (i.numErrors > 0) failed = true;
+    const reportPath = file.replace(/\.glb$/, '.json');
+    let felt = null;
+    try { felt = JSON.parse(await readFile(reportPath, 'utf8')); } catch { /* no report: nothing to compare */ }
+    if (felt?.glb) {
+        const want = { draws: felt.glb.primitives, vertices: felt.glb.vertices, bytes: felt.glb.bytes };
+        const got = { draws: info.drawCallCount, vertices: info.totalVertexCount, bytes: bytes.length };
+        for (const k of Object.keys(want)) {
+            if (want[k] !== got[k]) {
+                console.log(`  MISMATCH ${k}: report ${want[k]}, file ${got[k]}`);
+                failed = true;
+            }
+        }
+        if (!failed) console.log(`  matches ${path.basename(reportPath)}: ${want.draws} primitives, ${want.vertices} vertices, ${want.bytes} bytes`);
+    }
 }
 process.exit(failed ? 1 : 0);
