@@ -16,9 +16,11 @@
 #     colour, mixed with transparency by the strand opacity (COLOR_0 alpha).
 #   - imports the .vdb as a volume object. The VDB importer does not convert axes, and felt's VDB is in
 #     the glTF frame (+Y up), so the volume is rotated +90 degrees about X to overlay the fibers. The
-#     'density' grid times f * pitch (from <stem>.json) is the extinction felt's own shadow pass used.
-#   - renders a still with Cycles on the CPU, then checks the picture is not blank and the volume's
-#     bounds overlap the fibers' (exit 1 with one line otherwise).
+#     'density' grid times its density_scale and extinction_f metadata (read with vdb_print) is the
+#     extinction felt's own shadow pass used.
+#   - checks the volume lines up: rendered alone from the front, its silhouette's box and the fibers'
+#     overlap (IoU >= 0.6); then renders the still with Cycles on the CPU and checks it is not blank
+#     (exit 1 with one line otherwise).
 import json
 import math
 import os
@@ -208,6 +210,23 @@ def world_bounds(objs):
     return lo, hi
 
 
+def vdb_metadata(vdb_path, grid):
+    """name -> value text of one grid's metadata, from `vdb_print -m` (libopenvdb-tools); {} without it."""
+    import subprocess
+    try:
+        text = subprocess.run(["vdb_print", "-m", vdb_path], capture_output=True, text=True, timeout=60).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {}
+    meta, current = {}, None
+    for line in text.splitlines():
+        if line and not line[0].isspace():
+            current = line.split()[0]
+        elif current == grid and ":" in line:
+            k, v = line.strip().split(":", 1)
+            meta[k.strip()] = v.strip()
+    return meta
+
+
 def import_volume(vdb_path, glb_path, volume_scale):
     before = set(bpy.data.objects)
     bpy.ops.object.volume_import(filepath=vdb_path, align="WORLD", location=(0, 0, 0))
@@ -221,15 +240,16 @@ def import_volume(vdb_path, glb_path, volume_scale):
     names = [g.name for g in grids]
     if "density" not in names:
         fail("%s has no 'density' grid (grids: %s)" % (vdb_path, ", ".join(names) or "none"))
-    # Extinction per unit density: felt's shadow pass uses f * pitch (metres per output pixel) * density.
-    scale = 1.0
-    report = os.path.splitext(glb_path)[0] + ".json"
-    if os.path.exists(report):
-        with open(report) as f:
-            r = json.load(f)
-        s = r.get("settings", {})
-        pitch = float(s.get("size", 0.3)) / max(r.get("output_size", [1024, 1024]))
-        scale = float(s.get("density-scale", 1.0)) * pitch
+    # Extinction (1/m) = stored density * density_scale (its maximum: a fog volume holds 0..1) *
+    # extinction_f (f of Eq. 1, metres): the attenuation felt's own shadow pass used. Blender 3.4 does not
+    # expose grid metadata to Python, so it is read with vdb_print.
+    meta = vdb_metadata(vdb_path, "density")
+    try:
+        scale = float(meta["density_scale"]) * float(meta["extinction_f"])
+    except (KeyError, ValueError):
+        scale = 100.0
+        print("blender_felt: note: no density_scale/extinction_f metadata (is vdb_print installed?); "
+              "using extinction 100/m per unit density")
     mat = bpy.data.materials.new("felt shadow grid")
     mat.use_nodes = True
     pv = mat.node_tree.nodes.get("Principled Volume")
@@ -286,6 +306,53 @@ def setup_render(out_png, size, samples, fibers_lo, fibers_hi):
     scene.camera = cam
 
 
+def silhouette(show, every, lo, hi, res=96):
+    """Bounding box (x0, y0, x1, y1, in 0..1 of the frame) of what `show` covers, rendered alone from the
+    front (Blender -Y, glTF +Z) with an orthographic camera framing the fibers."""
+    scene = bpy.context.scene
+    saved = (scene.camera, scene.render.resolution_x, scene.render.resolution_y, scene.cycles.samples,
+             scene.render.filepath)
+    for o in every:
+        o.hide_render = o not in show
+    centre = (lo + hi) / 2
+    cam = bpy.data.objects.new("felt front", bpy.data.cameras.new("felt front"))
+    cam.data.type = "ORTHO"
+    cam.data.ortho_scale = 1.2 * max(hi.x - lo.x, hi.z - lo.z)
+    cam.location = centre + Vector((0.0, -(hi - lo).length * 2, 0.0))
+    cam.rotation_euler = (math.radians(90.0), 0.0, 0.0)   # looks along +Y, Z up
+    cam.data.clip_end = (hi - lo).length * 10
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    scene.render.resolution_x = scene.render.resolution_y = res
+    scene.cycles.samples = 4
+    path = os.path.join(bpy.app.tempdir or "/tmp", "felt_silhouette_%d.png" % os.getpid())
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    img = bpy.data.images.load(path)
+    px = np.empty(res * res * 4, np.float32)
+    img.pixels.foreach_get(px)
+    bpy.data.images.remove(img)
+    os.remove(path)
+    px = px.reshape(res, res, 4)[:, :, :3]
+    mask = np.abs(px - px[0, 0]).max(axis=2) > 3.0 / 255.0
+    for o in every:
+        o.hide_render = False
+    bpy.data.objects.remove(cam)
+    scene.camera, scene.render.resolution_x, scene.render.resolution_y, scene.cycles.samples, scene.render.filepath = saved
+    if not mask.any():
+        fail("nothing visible in the front silhouette of " + ", ".join(o.name for o in show[:2]))
+    ys, xs = np.nonzero(mask)
+    return (xs.min() / res, ys.min() / res, (xs.max() + 1) / res, (ys.max() + 1) / res)
+
+
+def box_iou(a, b):
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    area = lambda r: (r[2] - r[0]) * (r[3] - r[1])
+    return inter / (area(a) + area(b) - inter)
+
+
 def check_picture(out_png):
     img = bpy.data.images.load(out_png)
     w, h = img.size
@@ -308,12 +375,18 @@ def main():
         vol = import_volume(os.path.abspath(vdb), os.path.abspath(glb), opts["volume-scale"])
         vlo, vhi = world_bounds([vol])
         print("blender_felt: volume bounds %s .. %s" % (tuple(round(v, 4) for v in vlo), tuple(round(v, 4) for v in vhi)))
-        # Lined up: on every axis the fibers' box and the volume's overlap by most of the fibers' extent.
-        for k, axis in enumerate("XYZ"):
-            overlap = min(hi[k], vhi[k]) - max(lo[k], vlo[k])
-            if overlap < 0.5 * (hi[k] - lo[k]):
-                fail("volume does not line up with the fibers on %s: fibers %.4f..%.4f, volume %.4f..%.4f"
-                     % (axis, lo[k], hi[k], vlo[k], vhi[k]))
+    setup_render(out_png, opts["size"], opts["samples"], lo, hi)
+    if vdb:
+        # Lined up: seen from the front, the volume alone and the fibers alone cover the same region.
+        # (The grid is light-aligned, so its bounding box says little; the rendered silhouettes do.)
+        f_box = silhouette(fibers, fibers + [vol], lo, hi)
+        v_box = silhouette([vol], fibers + [vol], lo, hi)
+        iou = box_iou(f_box, v_box)
+        print("blender_felt: front silhouettes: fibers %s, volume %s, IoU %.2f" % (
+            tuple(round(v, 3) for v in f_box), tuple(round(v, 3) for v in v_box), iou))
+        if iou < 0.6:
+            fail("volume does not line up with the fibers: front silhouettes overlap by IoU %.2f (fibers %s, volume %s)"
+                 % (iou, tuple(round(v, 3) for v in f_box), tuple(round(v, 3) for v in v_box)))
     setup_render(out_png, opts["size"], opts["samples"], lo, hi)
     bpy.ops.render.render(write_still=True)
     if not os.path.exists(out_png):

@@ -42,15 +42,16 @@ add_test(NAME viewer_three_committed_sample
     ${PROJECT_SOURCE_DIR}/viewer_samples/samples/sample.glb --screenshot ${VIEWER_DIR}/committed_sample.png)
 set_tests_properties(viewer_three_committed_sample PROPERTIES LABELS browser SKIP_RETURN_CODE ${VIEWER_SKIP} TIMEOUT 300)
 
-# Blender 3.4 (Debian 12): --compress none only (no Draco library, no meshopt); lines become tubes.
+# Blender 3.4 (Debian 12): --compress none only (no Draco library, no meshopt); lines become tubes, the
+# .vdb is overlaid (the script fails unless the volume's front silhouette matches the fibers').
 set(bl ${VIEWER_DIR}/blender)
 add_test(NAME viewer_felt_blender
   COMMAND sh -c "rm -rf '${bl}' && mkdir -p '${bl}' && exec \"$0\" \"$@\"" $<TARGET_FILE:felt>
-    ${VIEWER_DIR}/photo16.png -o ${bl} --compress none --no-vdb --quiet)
+    ${VIEWER_DIR}/photo16.png -o ${bl} --compress none --quiet)
 set_tests_properties(viewer_felt_blender PROPERTIES
   FIXTURES_REQUIRED viewer_image FIXTURES_SETUP viewer_glb_blender LABELS blender)
 add_test(NAME viewer_blender
   COMMAND sh -c "command -v blender >/dev/null || { echo 'SKIP: blender not on PATH (apt-get install blender python3-numpy)'; exit ${VIEWER_SKIP}; }; exec blender -b --factory-startup --python-exit-code 1 --python \"$0\" -- \"$@\""
-    ${PROJECT_SOURCE_DIR}/scripts/blender_felt.py ${bl}/photo16.glb - ${bl}/blender.png --samples 8 --size 320)
+    ${PROJECT_SOURCE_DIR}/scripts/blender_felt.py ${bl}/photo16.glb ${bl}/photo16.vdb ${bl}/blender.png --samples 8 --size 320)
 set_tests_properties(viewer_blender PROPERTIES
   FIXTURES_REQUIRED viewer_glb_blender LABELS blender SKIP_RETURN_CODE ${VIEWER_SKIP} TIMEOUT 600)
