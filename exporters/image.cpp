@@ -38,6 +38,9 @@ void writeImage(const std::string& path, const Picture& pic) {
         ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data());
     } else {
         spec.attribute("oiio:UnassociatedAlpha", 1);
+        // zlib level 1: a felt texture is noise to zlib; level 6 (the default) was 3x slower (0.43 s
+        // against 0.14 s at 1024 x 1024) for a file only 4% smaller.
+        spec.attribute("png:compressionLevel", 1);
         // Quantise here, rounding to nearest, so the bytes are exactly ours (no dither, no conversion).
         auto q = [](float v) { return uint8_t(std::lround(std::clamp(std::isfinite(v) ? v : 0.0f, 0.0f, 1.0f) * 255.0f)); };
         std::vector<uint8_t> px(n * 4);
