@@ -11,6 +11,11 @@
 //   --compress none     plain glTF.
 //   --geometry ribbons  each fiber a flat triangle strip facing +Z (as an indexed TRIANGLES list).
 //
+// GlbStats, as written: primitives = one per non-empty layer; vertices = the sum of the POSITION
+// accessors' counts (what a decoder hands the GPU: for Draco the decoded point count; ribbons have two
+// per fiber vertex); indices = the sum of the index accessors' counts (Draco lines include the zero-length
+// padding pairs, at most 4 per layer); bytes = the file's size.
+//
 // The GLB is written by hand (gltfpack style): tinygltf cannot express meshopt's fallback buffer, and a
 // hand-written writer gives byte-exact, deterministic output for every mode.
 #include "felt.h"

@@ -315,7 +315,7 @@ TEST_F(GltfTest, NoneReadsBackWithTinygltfExactly) {
 
 TEST_F(GltfTest, DracoDecodesBackWithinHalfAStep) {
     for (const Source* src : {small, large}) {
-        for (int bits : {14, 8}) {   // 8 bits: the buffer compresses below Draco's 3-bytes-per-face floor
+        for (int bits : {14, 8}) {
             ExportSettings e;
             e.compress = Compression::Draco;
             e.positionBits = bits;
@@ -530,8 +530,10 @@ TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
         EXPECT_EQ(clockwise, 0u);
     }
 
-    // Draco ribbons (spec-conformant TRIANGLES) decode back too.
+    // Draco ribbons (spec-conformant TRIANGLES) decode back too. At 8 bits their regular connectivity
+    // compresses below the 3 bytes per face that Draco's sequential decoder insists on: the exporter pads.
     e.compress = Compression::Draco;
+    e.positionBits = 8;
     const GlbStats sd = writeGlb(path, src.fibers, src.lit, e, "photo.png");
     EXPECT_EQ(sd.vertices, st.vertices);
     EXPECT_EQ(sd.indices, st.indices);
@@ -545,6 +547,7 @@ TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
         draco::Decoder dec;
         auto res = dec.DecodeMeshFromBuffer(&db);
         ASSERT_TRUE(res.ok()) << res.status().error_msg();
+        EXPECT_GE(d.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u(), 3 * size_t(res.value()->num_faces()));
         EXPECT_EQ(res.value()->num_points(), d.json["accessors"][p["attributes"]["POSITION"].u()]["count"].u());
         EXPECT_EQ(3 * size_t(res.value()->num_faces()), d.json["accessors"][p["indices"].u()]["count"].u());
     }
