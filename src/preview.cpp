@@ -88,14 +88,15 @@ struct BandRange { uint16_t lo, hi; };
 // joint without drawing it twice.
 inline void drawSegment(glm::vec4* px, int W, int rowLo, int rowHi, glm::vec2 p0, glm::vec2 p1, const glm::vec4& c0,
                         const glm::vec4& c1) {
+    // Rows whose centres lie within distance 1 of the segment. Clamp before converting: a stray vertex
+    // far off screen must not overflow int. A fiber crossing bands sends its other segments here too.
+    const int ya = std::max(rowLo, floorClamped(std::min(p0.y, p1.y) - 1.5f, float(rowHi)) + 1);
+    const int yb = std::min(rowHi - 1, floorClamped(std::max(p0.y, p1.y) + 0.5f, float(rowHi)));
+    if (ya > yb) return;
     const float dx = p1.x - p0.x, dy = p1.y - p0.y;
     const float len2 = dx * dx + dy * dy;
     if (!(len2 > 1e-12f)) return;  // seen end-on: no length on screen
     const float invLen2 = 1.0f / len2, len = std::sqrt(len2), invLen = 1.0f / len;
-    // Rows whose centres lie within distance 1 of the segment. Clamp before converting: a stray vertex
-    // far off screen must not overflow int.
-    const int ya = std::max(rowLo, floorClamped(std::min(p0.y, p1.y) - 1.5f, float(rowHi)) + 1);
-    const int yb = std::min(rowHi - 1, floorClamped(std::max(p0.y, p1.y) + 0.5f, float(rowHi)));
     const float xMin = std::min(p0.x, p1.x) - 1.0f, xMax = std::max(p0.x, p1.x) + 1.0f;
     // Each row's pixels are found from the two slabs that bound the footprint, 0 <= t < 1 and
     // |distance| < 1, both linear in x: no pixel outside the footprint is visited (a segment covers about
