@@ -4,9 +4,12 @@
 //   --compress draco    KHR_draco_mesh_compression. Lines go in Draco's *sequential triangular mesh* form:
 //                       the LINES index list taken three at a time as "faces" (padded with zero-length
 //                       segments). Outside the extension's letter (TRIANGLES/TRIANGLE_STRIP only) but the
-//                       one form that three.js, model-viewer, glTF-Transform and Blender decode; point
-//                       clouds, the kd-tree method (reorders points) and edgebreaker (drops degenerate
-//                       faces) all break. Every buffer is decoded once and checked before we return.
+//                       form that three.js, model-viewer, glTF-Transform and Blender were found to decode
+//                       (three.js is checked here by tests/js/three_check.mjs); point clouds, the kd-tree
+//                       method (reorders points) and edgebreaker (drops degenerate faces) all break.
+//                       Babylon.js rejects Draco on non-triangle primitives. glTF-Validator does not decode
+//                       Draco, so it cannot judge these buffers: every buffer is decoded once here and
+//                       checked against the source before we return.
 //   --compress meshopt  EXT_meshopt_compression + KHR_mesh_quantization (spec-conformant for lines).
 //   --compress none     plain glTF.
 //   --geometry ribbons  each fiber a flat triangle strip facing +Z (as an indexed TRIANGLES list).
