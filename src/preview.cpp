@@ -97,26 +97,33 @@ inline void drawSegment(glm::vec4* px, int W, int rowLo, int rowHi, glm::vec2 p0
     const float len2 = dx * dx + dy * dy;
     if (!(len2 > 1e-12f)) return;  // seen end-on: no length on screen
     const float invLen2 = 1.0f / len2, len = std::sqrt(len2), invLen = 1.0f / len;
-    const float xMin = std::min(p0.x, p1.x) - 1.0f, xMax = std::max(p0.x, p1.x) + 1.0f;
     // Each row's pixels are found from the two slabs that bound the footprint, 0 <= t < 1 and
     // |distance| < 1, both linear in x: no pixel outside the footprint is visited (a segment covers about
-    // 2 pixels, its bounding box about 7). The per-pixel test below still decides exactly.
-    const bool useX = std::fabs(dx) > 1e-6f, useY = std::fabs(dy) > 1e-6f;
-    const float idx = useX ? 1.0f / dx : 0.0f, idy = useY ? 1.0f / dy : 0.0f;
+    // 2 pixels, its bounding box about 7). In qx = x + 0.5 - p0.x and py, the slabs' edges on a row are
+    // qx = base + slope * py, their order fixed by the signs of dx and dy. A slab parallel to the rows
+    // bounds no x; the per-pixel test below decides exactly in every case.
+    const float big = 1e30f;
+    float tLo = -big, tHi = big, tSlope = 0.0f, dLo = -big, dHi = big, dSlope = 0.0f;
+    if (std::fabs(dx) > 1e-6f) {
+        const float idx = 1.0f / dx;
+        tSlope = -dy * idx;
+        tLo = 0.0f;
+        tHi = len2 * idx;
+        if (dx < 0.0f) std::swap(tLo, tHi);
+    }
+    if (std::fabs(dy) > 1e-6f) {
+        const float idy = 1.0f / dy;
+        dSlope = dx * idy;
+        dLo = -len * idy;
+        dHi = len * idy;
+        if (dy < 0.0f) std::swap(dLo, dHi);
+    }
+    const float xMin = std::min(p0.x, p1.x) - 1.0f - p0.x, xMax = std::max(p0.x, p1.x) + 1.0f - p0.x;
     const glm::vec4 dc = c1 - c0;
     for (int y = ya; y <= yb; ++y) {
         const float py = float(y) + 0.5f - p0.y;
-        float lo = xMin - p0.x, hi = xMax - p0.x;  // in qx = x + 0.5 - p0.x
-        if (useX) {
-            const float e0 = -py * dy * idx, e1 = (len2 - py * dy) * idx;
-            lo = std::max(lo, std::min(e0, e1));
-            hi = std::min(hi, std::max(e0, e1));
-        }
-        if (useY) {
-            const float e0 = (py * dx - len) * idy, e1 = (py * dx + len) * idy;
-            lo = std::max(lo, std::min(e0, e1));
-            hi = std::min(hi, std::max(e0, e1));
-        }
+        const float lo = std::max(xMin, std::max(tLo + tSlope * py, dLo + dSlope * py));
+        const float hi = std::min(xMax, std::min(tHi + tSlope * py, dHi + dSlope * py));
         // Pixel x is in the span when lo <= x + 0.5 - p0.x <= hi; widened by 1e-3 px so rounding in the
         // span never drops a pixel the exact test would take.
         const int xa = std::max(0, ceilClamped(lo + p0.x - 0.5f - 1e-3f, float(W)));
