@@ -96,8 +96,8 @@ int main(int argc, char** argv) {
             row("vdb", t, std::to_string(fs::file_size(path)) + " bytes");
         }
         Picture pic;
-        row("preview render", timeIt(repeat, [&] { pic = renderPreview(fibers, lit, s.preview); }),
-            std::to_string(pic.width) + "x" + std::to_string(pic.height));
+        Timing previewTime = timeIt(repeat, [&] { pic = renderPreview(fibers, lit, s.preview); });
+        row("preview render", previewTime, std::to_string(pic.width) + "x" + std::to_string(pic.height));
         {
             std::string path = outDir + "/bench.png";
             Timing t = timeIt(repeat, [&] { writeImage(path, pic); });

@@ -77,8 +77,10 @@ struct ShadowSettings {
 };
 
 struct LightSettings {
-    glm::vec3 ambient = {0.35f, 0.35f, 0.35f};  // phi_Ambient of Eq. 5
-    glm::vec3 diffuse = {0.9f, 0.9f, 0.9f};     // phi_Diffuse of Eq. 5
+    // phi_Ambient and phi_Diffuse of Eq. 5. They sum to 1, so a fully lit strand (T = 1) shows exactly
+    // its source pixel's colour and nothing clips; a fully shadowed one keeps 30% of it.
+    glm::vec3 ambient = {0.3f, 0.3f, 0.3f};
+    glm::vec3 diffuse = {0.7f, 0.7f, 0.7f};
 };
 
 enum class Compression : int { Draco, Meshopt, None };
