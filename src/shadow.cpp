@@ -54,7 +54,7 @@ void refuseIfTooBig(double cells, const ShadowSettings& s, const std::string& di
 // What one pass over the fibers learns for the band partition: each fiber's row (that of its first vertex)
 // and how far the rows its splat touches reach from it. Max reductions: independent of the schedule.
 struct RowScan {
-    std::vector<int32_t> fiberRow;    // per fiber
+    std::vector<int32_t> fiberRow;    // per fiber: row of its first vertex
     int reachDown = 0, reachUp = 0;   // max over fibers of row - lowest touched row, highest touched - row
     bool outside = false;             // a vertex lies outside the bounds the lattice was built from
 };
@@ -147,10 +147,16 @@ void setRowWindows(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
     g.dims.z = depth + 2;
 }
 
-// The splat, deterministic at any thread count. Fibers are bucketed by row into bands of `bandRows` rows,
-// wide enough that no cell is reachable from two bands of the same parity; even bands run in parallel,
-// then odd bands. Each cell therefore receives its additions in one fixed order (band, then fiber
-// index, then position along the fiber): the same float sums on 1 thread or 64.
+// Segments shorter than this (cells, per axis) are deposited at their midpoint, longer ones exactly.
+constexpr float kShort = 0.75f;
+
+// The splat, deterministic at any thread count. Fibers are sorted by the lattice row of their first vertex
+// (a stable counting sort, so a row keeps fiber order): a row's fibers then hit a few rows of cells that
+// stay in cache, where the fiber array's own order (layer by layer) would sweep the whole grid per layer.
+// The sorted fibers are cut into bands of `bandRows` rows, wide enough that no cell is reachable from two
+// bands of the same parity; even bands run in parallel, then odd bands. Each cell therefore receives its
+// additions in one fixed order (band, then sorted position, then position along the fiber): the same
+// float sums on 1 thread or 64.
 void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
     const size_t nxy = size_t(nx) * size_t(ny);
@@ -164,13 +170,17 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     const int bandRows = std::max(1, scan.reachDown + scan.reachUp);
     const int nb = (ny + bandRows - 1) / bandRows;
     const size_t nf = fibers.fiberCount();
-    std::vector<uint32_t> start(size_t(nb) + 1, 0), order(nf);
-    for (size_t f = 0; f < nf; ++f) ++start[size_t(scan.fiberRow[f] / bandRows) + 1];
-    for (int b = 0; b < nb; ++b) start[b + 1] += start[b];
+    std::vector<uint32_t> rowStart(size_t(ny) + 1, 0);
+    for (size_t f = 0; f < nf; ++f) ++rowStart[size_t(scan.fiberRow[f]) + 1];
+    for (int r = 0; r < ny; ++r) rowStart[r + 1] += rowStart[r];
+    g.fiberOrder.resize(nf);
     {
-        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-        for (size_t f = 0; f < nf; ++f) order[fill[size_t(scan.fiberRow[f] / bandRows)]++] = uint32_t(f);
+        std::vector<uint32_t> fill(rowStart.begin(), rowStart.end() - 1);
+        for (size_t f = 0; f < nf; ++f) g.fiberOrder[fill[size_t(scan.fiberRow[f])]++] = uint32_t(f);
     }
+    const uint32_t* order = g.fiberOrder.data();
+    std::vector<uint32_t> start(size_t(nb) + 1);
+    for (int b = 0; b <= nb; ++b) start[b] = rowStart[std::min(size_t(b) * size_t(bandRows), size_t(ny))];
 
     const LatticeMap m(g);
     const glm::vec3* P = fibers.positions.data();
@@ -181,7 +191,7 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     // integrates it exactly. The deposit is the exact integral of the segment against the trilinear
     // kernel: no aliasing for fibers aligned with the grid, and a fiber deposits the same field whether
     // it is cut into 1 segment or 100.
-    auto piece = [&](glm::vec3 p0, glm::vec3 p1, glm::vec3 lo, glm::vec3 hi, float w) {
+    auto piece = [&](glm::vec3 p0, glm::vec3 p1, glm::vec3 lo, glm::vec3 hi, float w, bool midpointOnly) {
         const glm::vec3 mid = glm::clamp(0.5f * (p0 + p1), lo, hi);
         const int i = int(mid.x), j = int(mid.y), K = int(mid.z);  // all >= 1.5: int() is floor
         const glm::vec3 base = glm::vec3(float(i), float(j), float(K));
@@ -195,9 +205,13 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
             W[4] += y1z0 * (1 - f.x); W[5] += y1z0 * f.x;
             W[6] += y1z1 * (1 - f.x); W[7] += y1z1 * f.x;
         };
-        add(p0, w * (1.0f / 6.0f));
-        add(mid, w * (4.0f / 6.0f));
-        add(p1, w * (1.0f / 6.0f));
+        if (midpointOnly) {
+            add(mid, w);
+        } else {
+            add(p0, w * (1.0f / 6.0f));
+            add(mid, w * (4.0f / 6.0f));
+            add(p1, w * (1.0f / 6.0f));
+        }
         for (int r = 0; r < 2; ++r) {
             // The clamps never bind for fibers inside the bounds the windows came from; they only keep a
             // wrong caller in memory.
@@ -213,6 +227,10 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     auto splatBand = [&](int band) {
         for (uint32_t o = start[band]; o < start[band + 1]; ++o) {
             const uint32_t f = order[o];
+            // Spatial order visits fibers all over the position array: fetch a few fibers ahead.
+            // Two stages: the offset 16 fibers ahead, then the positions 8 ahead (whose offset is cached).
+            if (o + 16 < start[band + 1]) __builtin_prefetch(&fibers.fiberStart[order[o + 16]]);
+            if (o + 8 < start[band + 1]) __builtin_prefetch(P + fibers.fiberStart[order[o + 8]]);
             const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
             if (v1 - v0 < 2) continue;
             glm::vec3 a = m(P[v0]);
@@ -222,6 +240,14 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
                 // Deposit: length in metres over a cell volume, lenCells * voxel / voxel^3 per unit t.
                 const float w = glm::length(d) * invVoxel2;
                 const glm::vec3 lo = glm::min(a, c), hi = glm::max(a, c);
+                const glm::vec3 ad = glm::abs(d);
+                if (ad.x < kShort && ad.y < kShort && ad.z < kShort) {
+                    // Short segment (the felt's own: ~0.5 cell at the default voxel): one piece at its
+                    // midpoint. Mass is exact; the weights differ from the exact integral by O(L^2 / 8).
+                    piece(a, c, lo, hi, w, true);
+                    a = c;
+                    continue;
+                }
                 // Walk the dual cells the segment crosses (3D DDA over the integer planes through cell
                 // centres), one exact piece per cell.
                 float tNext[3], tStep[3];
@@ -244,7 +270,7 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
                     const float t1 = std::min(tNext[ax], 1.0f);
                     if (t1 > t0) {
                         const glm::vec3 p1 = t1 < 1.0f ? a + d * t1 : c;
-                        piece(p0, p1, lo, hi, w * (t1 - t0));
+                        piece(p0, p1, lo, hi, w * (t1 - t0), false);
                         p0 = p1;
                         t0 = t1;
                     }
