@@ -54,7 +54,9 @@ double estimateMemoryBytes(int width, int height, const Settings& s) {
     const double image = pixels * (16 + 4 * 4 + 8);             // linear RGBA, raw read, gradient
     const double fibers = vertices * 12 + strands * (4 + 12 + 2 + 8);
     const double lit = vertices * (16 + 4);
-    double exportBytes = s.exporter.glb ? vertices * 24 : 0;    // quantised + encoder working copies
+    // glTF: quantised copies and encoder working memory; ribbons write two vertices per fiber vertex and
+    // hold about 54 bytes per fiber vertex until written (measured with --compress none).
+    const double exportBytes = !s.exporter.glb ? 0 : vertices * (s.exporter.geometry == Geometry::Ribbons ? 56 : 24);
     const double outPixels = pixels * s.fibers.scale * s.fibers.scale;
     const double preview = s.preview.enabled ? outPixels * 16 * 2 : 0;
     return image + fibers + lit + exportBytes + preview;
