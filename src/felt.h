@@ -67,7 +67,11 @@ struct ShadowSettings {
     bool enabled = true;       // --no-shadow: T = 1 everywhere (paper, Fig. 14 comparison)
     // Direction toward the light (normalised on use): a raking light from the upper left front.
     glm::vec3 lightDir = {-0.5f, 0.6f, 0.6f};
-    float voxelSize = 2.0f;    // in output pixels: fine enough to resolve a layer, coarse enough to be cheap
+    // Shadow grid cell, in output pixels. 3 (0.9 mm at the paper's size; the felt is ~33 px thick with its
+    // outlying strands, 12 cells along the light): the baked shading looks the same as with 2 on the
+    // preview, for 1/3.4 of the cells (3.9 M instead of 11.7 M at the paper's size; on this kind of VM
+    // the page faults of fresh grid memory cost as much as the splat).
+    float voxelSize = 3.0f;
     // f of Eq. 1, in output pixels: the absorbing width of one strand. 0.07 output pixels (20 um at the
     // paper's 0.3 m / 1024 px, a fine wool fibre's diameter) leaves the bottom layer of the paper's
     // 12-layer felt at a mean T of about 0.45 under the default light (the top layer at about 0.9): a

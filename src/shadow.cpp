@@ -239,15 +239,31 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
                 const glm::vec3 d = c - a;
                 // Deposit: length in metres over a cell volume, lenCells * voxel / voxel^3 per unit t.
                 const float w = glm::length(d) * invVoxel2;
-                const glm::vec3 lo = glm::min(a, c), hi = glm::max(a, c);
                 const glm::vec3 ad = glm::abs(d);
                 if (ad.x < kShort && ad.y < kShort && ad.z < kShort) {
-                    // Short segment (the felt's own: ~0.5 cell at the default voxel): one piece at its
+                    // Short segment (the felt's own: ~0.5 cell at the default voxel): one sample at its
                     // midpoint. Mass is exact; the weights differ from the exact integral by O(L^2 / 8).
-                    piece(a, c, lo, hi, w, true);
+                    // The midpoint of two floats lies between them, so the footprint is inside the
+                    // windows without clamping (the hot path: 7.9 M segments at the paper's size).
+                    const glm::vec3 q = 0.5f * (a + c);
+                    const int i = int(q.x), j = int(q.y), K = int(q.z);  // all >= 1: int() is floor
+                    const float fx = q.x - float(i), fy = q.y - float(j), fz = q.z - float(K);
+                    const float w00 = w * (1 - fy) * (1 - fz), w01 = w * (1 - fy) * fz;
+                    const float w10 = w * fy * (1 - fz), w11 = w * fy * fz;
+                    float* c0 = D + size_t(j) * nx + size_t(K - off[j]) * nxy + size_t(i);
+                    float* c1 = D + size_t(j + 1) * nx + size_t(K - off[j + 1]) * nxy + size_t(i);
+                    c0[0] += w00 * (1 - fx);
+                    c0[1] += w00 * fx;
+                    c0[nxy] += w01 * (1 - fx);
+                    c0[nxy + 1] += w01 * fx;
+                    c1[0] += w10 * (1 - fx);
+                    c1[1] += w10 * fx;
+                    c1[nxy] += w11 * (1 - fx);
+                    c1[nxy + 1] += w11 * fx;
                     a = c;
                     continue;
                 }
+                const glm::vec3 lo = glm::min(a, c), hi = glm::max(a, c);
                 // Walk the dual cells the segment crosses (3D DDA over the integer planes through cell
                 // centres), one exact piece per cell.
                 float tNext[3], tStep[3];

@@ -29,6 +29,21 @@ struct LatticeMap {
 inline float lookupTransmittance(const ShadowGrid& g, const LatticeMap& m, glm::vec3 p) {
     // Clamped first so that float -> int stays defined for far-away points (the clamps below are exact).
     const glm::vec3 c = glm::clamp(m(p), glm::vec3(-1e7f), glm::vec3(1e7f));
+    // Fast path, every fiber vertex of the grid's own fibers: all eight taps inside, no clamps.
+    if (c.x >= 0.0f && c.y >= 0.0f && c.z >= 0.0f && c.x < float(g.dims.x - 1) && c.y < float(g.dims.y - 1)) {
+        const int i = int(c.x), j = int(c.y), K = int(c.z);
+        const int k0 = K - g.rowOffset[size_t(j)], k1 = K - g.rowOffset[size_t(j) + 1];
+        if (k0 >= 0 && k1 >= 0 && k0 < g.dims.z - 1 && k1 < g.dims.z - 1) {
+            const float ax = c.x - float(i), ay = c.y - float(j), az = c.z - float(K);
+            const size_t sxy = size_t(g.dims.x) * size_t(g.dims.y);
+            const float* t0 = g.transmittance.data() + size_t(j) * size_t(g.dims.x) + size_t(k0) * sxy + size_t(i);
+            const float* t1 = g.transmittance.data() + size_t(j + 1) * size_t(g.dims.x) + size_t(k1) * sxy + size_t(i);
+            const float a0 = t0[0] + ax * (t0[1] - t0[0]), b0 = t0[sxy] + ax * (t0[sxy + 1] - t0[sxy]);
+            const float a1 = t1[0] + ax * (t1[1] - t1[0]), b1 = t1[sxy] + ax * (t1[sxy + 1] - t1[sxy]);
+            const float r0 = a0 + az * (b0 - a0), r1 = a1 + az * (b1 - a1);
+            return r0 + ay * (r1 - r0);
+        }
+    }
     const float fi = std::floor(c.x), fj = std::floor(c.y), fk = std::floor(c.z);
     const float ax = c.x - fi, ay = c.y - fj, az = c.z - fk;
     const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
