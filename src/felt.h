@@ -192,7 +192,7 @@ struct ShadowGrid {
     float voxel = 0.0f;                 // cell width ds, metres
     float densityScale = 1.0f;          // f of Eq. 1, metres (an absorbing fiber width)
     std::vector<int32_t> rowOffset;     // per row j: lattice K of storage k = 0
-    std::vector<uint32_t> fiberOrder;   // fiber indices sorted by the lattice row of their first vertex
+    std::vector<uint32_t> fiberOrder;   // fibers in the splat's order: bands of world y, index order within
     BigArray<float> density;            // fiber length per cell volume, 1/m^2
     BigArray<float> transmittance;      // T of Eq. 1 (corrected), at cell centres
     size_t index(int i, int j, int k) const { return size_t(i) + size_t(dims.x) * (size_t(j) + size_t(dims.y) * size_t(k)); }

@@ -18,23 +18,14 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Sha
     glm::vec4* C = lit.color.data();
     float* Tout = lit.transmittance.data();
     // The trilinear lookup is inlined here (not a call per vertex into shadow.cpp): 8.65 M vertices.
-    // Fibers are visited in the grid's spatial order when it has one: the fiber array runs layer by
-    // layer, each layer sweeping the whole grid, so index order would miss the cache on every lookup.
+    // Fibers are visited in the grid's band order when it has one (bands of world y, fiber order within
+    // a band): the fiber array runs layer by layer, each layer sweeping the whole grid, so plain index
+    // order would miss the cache on most lookups.
     const bool ordered = useGrid && grid.fiberOrder.size() == fibers.fiberCount();
     const uint32_t* order = grid.fiberOrder.data();
-    const uint32_t* fs = fibers.fiberStart.data();
     parallelFor(0, fibers.fiberCount(), [&](size_t b, size_t e) {
         for (size_t o = b; o < e; ++o) {
             const size_t f = ordered ? order[o] : o;
-            if (ordered) {  // fibers all over the arrays: fetch ahead (offsets 16, positions 8)
-                if (o + 16 < e) __builtin_prefetch(&fs[order[o + 16]]);
-                if (o + 8 < e) {
-                    const uint32_t g8 = order[o + 8];
-                    __builtin_prefetch(P + fs[g8]);
-                    __builtin_prefetch(&fibers.color[g8]);
-                    __builtin_prefetch(C + fs[g8], 1);
-                }
-            }
             const glm::vec3 strand = fibers.color[f];
             const glm::vec3 amb = strand * light.ambient, dif = strand * light.diffuse;
             for (uint32_t v = fibers.fiberStart[f]; v < fibers.fiberStart[f + 1]; ++v) {

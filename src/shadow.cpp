@@ -51,48 +51,44 @@ void refuseIfTooBig(double cells, const ShadowSettings& s, const std::string& di
                                       " GiB: use a larger --voxel");
 }
 
-// What one pass over the fibers learns for the band partition: each fiber's row (that of its first vertex)
-// and how far the rows its splat touches reach from it. Max reductions: independent of the schedule.
+// What one pass over the fibers learns for the band partition: each fiber's world y (image row direction)
+// at its first vertex, and how far its vertices reach from it in y. Max reductions: independent of the
+// schedule.
 struct RowScan {
-    std::vector<int32_t> fiberRow;    // per fiber: row of its first vertex
-    int reachDown = 0, reachUp = 0;   // max over fibers of row - lowest touched row, highest touched - row
-    bool outside = false;             // a vertex lies outside the bounds the lattice was built from
+    std::vector<float> fiberY;              // per fiber: world y of its first vertex
+    float reachDown = 0.0f, reachUp = 0.0f; // max over fibers of yFirst - ymin, ymax - yFirst (metres)
+    bool outside = false;                   // a vertex lies outside the bounds the lattice was built from
 };
 
-void atomicMax(std::atomic<int>& a, int v) {
-    int cur = a.load(std::memory_order_relaxed);
+void atomicMax(std::atomic<float>& a, float v) {
+    float cur = a.load(std::memory_order_relaxed);
     while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {}
 }
 
-RowScan scanRows(const FiberSet& fibers, const ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
-    const LatticeMap m(g);
+RowScan scanRows(const FiberSet& fibers, glm::vec3 lo, glm::vec3 hi) {
     const size_t nf = fibers.fiberCount();
-    std::atomic<int> reachDown{0}, reachUp{0};
+    std::atomic<float> reachDown{0.0f}, reachUp{0.0f};
     std::atomic<bool> outside{false};
     RowScan out;
-    out.fiberRow.resize(nf);
+    out.fiberY.resize(nf);
     const glm::vec3* P = fibers.positions.data();
-    const glm::vec3 v = m.v;
     parallelFor(0, nf, [&](size_t b, size_t e) {
-        int down = 0, up = 0;
+        float down = 0.0f, up = 0.0f;
         bool out_ = false;
         for (size_t f = b; f < e; ++f) {
             const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
-            if (v0 == v1) { out.fiberRow[f] = 0; continue; }
+            if (v0 == v1) { out.fiberY[f] = lo.y; continue; }
             float ymin = INFINITY, ymax = -INFINITY;
             for (uint32_t k = v0; k < v1; ++k) {
                 const glm::vec3 p = P[k];
                 out_ |= !(p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z);
-                const float y = glm::dot(p - m.origin, v);
-                ymin = std::min(ymin, y);
-                ymax = std::max(ymax, y);
+                ymin = std::min(ymin, p.y);
+                ymax = std::max(ymax, p.y);
             }
             if (out_) break;
-            // Samples lie between vertices, so the rows they touch are in [floor(ymin), floor(ymax) + 1].
-            const int row = int(std::floor(glm::dot(P[v0] - m.origin, v)));
-            out.fiberRow[f] = row;
-            down = std::max(down, row - int(std::floor(ymin)));
-            up = std::max(up, int(std::floor(ymax)) + 1 - row);
+            out.fiberY[f] = P[v0].y;
+            down = std::max(down, P[v0].y - ymin);
+            up = std::max(up, ymax - P[v0].y);
         }
         if (out_) { outside = true; return; }
         atomicMax(reachDown, down);
@@ -150,37 +146,48 @@ void setRowWindows(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
 // Segments shorter than this (cells, per axis) are deposited at their midpoint, longer ones exactly.
 constexpr float kShort = 0.75f;
 
-// The splat, deterministic at any thread count. Fibers are sorted by the lattice row of their first vertex
-// (a stable counting sort, so a row keeps fiber order): a row's fibers then hit a few rows of cells that
-// stay in cache, where the fiber array's own order (layer by layer) would sweep the whole grid per layer.
-// The sorted fibers are cut into bands of `bandRows` rows, wide enough that no cell is reachable from two
-// bands of the same parity; even bands run in parallel, then odd bands. Each cell therefore receives its
-// additions in one fixed order (band, then sorted position, then position along the fiber): the same
-// float sums on 1 thread or 64.
+// The splat, deterministic at any thread count. Fibers are cut into bands of world y (a stable counting
+// sort, so a band keeps fiber order: one sequential run of the fiber array per layer, and a few rows of
+// cells that stay in cache), tall enough that no cell is reachable from two bands of the same parity;
+// even bands run in parallel, then odd bands. Each cell therefore receives its additions in one fixed
+// order (band, then fiber index, then position along the fiber): the same float sums on 1 thread or 64.
 void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
     const size_t nxy = size_t(nx) * size_t(ny);
     g.density.resize(nxy * size_t(nz));
-    // Zeroed in parallel: BigArray leaves the pages untouched, so this is also the first touch.
+    // Zeroed by one thread: this is also the first touch of fresh pages, and on this kind of VM page
+    // faults from two threads at once are several times slower than from one (measured: 19 ms vs 4 ms
+    // for the paper's 15 MB grid).
     float* D = g.density.data();
-    parallelFor(0, size_t(ny) * size_t(nz), [&](size_t b, size_t e) { std::fill(D + b * nx, D + e * nx, 0.0f); }, 64);
+    std::fill(D, D + nxy * size_t(nz), 0.0f);
 
-    // Band height: a fiber of row r touches rows [r - reachDown, r + reachUp]; band b's rows and band
-    // b + 2's are then disjoint when bandRows >= reachDown + reachUp.
-    const int bandRows = std::max(1, scan.reachDown + scan.reachUp);
-    const int nb = (ny + bandRows - 1) / bandRows;
+    // Bands of world y (the image's rows), so that a band's fibers are runs of the fiber array (one per
+    // layer, read in order). A fiber whose first vertex has world y = y0 has its points within
+    // [y0 - reachDown, y0 + reachUp], and a point touches only cells whose centres lie within
+    // voxel * (|U.y| + |V.y| + |W.y|) of it in y. Bands b and b + 2 then touch disjoint cells when the
+    // band height exceeds reachDown + reachUp + 2 * that (1% margin for rounding in the lattice map).
     const size_t nf = fibers.fiberCount();
-    std::vector<uint32_t> rowStart(size_t(ny) + 1, 0);
-    for (size_t f = 0; f < nf; ++f) ++rowStart[size_t(scan.fiberRow[f]) + 1];
-    for (int r = 0; r < ny; ++r) rowStart[r + 1] += rowStart[r];
+    const float spread = g.voxel * (std::fabs(g.axisU.y) + std::fabs(g.axisV.y) + std::fabs(g.axisW.y));
+    const float bandH = (scan.reachDown + scan.reachUp + 2.0f * spread) * 1.01f + 1e-9f;
+    float ylo = INFINITY, yhi = -INFINITY;
+    for (size_t f = 0; f < nf; ++f) {
+        ylo = std::min(ylo, scan.fiberY[f]);
+        yhi = std::max(yhi, scan.fiberY[f]);
+    }
+    const int nb = nf ? std::min(int((yhi - ylo) / bandH) + 1, 1 << 20) : 0;
+    std::vector<uint32_t> bandOf(nf);
+    parallelFor(0, nf, [&](size_t b, size_t e) {
+        for (size_t f = b; f < e; ++f) bandOf[f] = uint32_t(std::min(int((scan.fiberY[f] - ylo) / bandH), nb - 1));
+    }, 8192);
+    std::vector<uint32_t> start(size_t(nb) + 1, 0);
+    for (size_t f = 0; f < nf; ++f) ++start[bandOf[f] + 1];
+    for (int b = 0; b < nb; ++b) start[b + 1] += start[b];
     g.fiberOrder.resize(nf);
     {
-        std::vector<uint32_t> fill(rowStart.begin(), rowStart.end() - 1);
-        for (size_t f = 0; f < nf; ++f) g.fiberOrder[fill[size_t(scan.fiberRow[f])]++] = uint32_t(f);
+        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+        for (size_t f = 0; f < nf; ++f) g.fiberOrder[fill[bandOf[f]]++] = uint32_t(f);
     }
     const uint32_t* order = g.fiberOrder.data();
-    std::vector<uint32_t> start(size_t(nb) + 1);
-    for (int b = 0; b <= nb; ++b) start[b] = rowStart[std::min(size_t(b) * size_t(bandRows), size_t(ny))];
 
     const LatticeMap m(g);
     const glm::vec3* P = fibers.positions.data();
@@ -224,46 +231,70 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
             cell[nxy + 1] += W[4 * r + 3];
         }
     };
+    // Trilinear deposit of weight w at lattice point q, unclamped: q must lie within the bounds the
+    // windows came from (the hot path: millions of samples at the paper's size).
+    auto point = [&](glm::vec3 q, float w) {
+        const int i = int(q.x), j = int(q.y), K = int(q.z);  // all >= 1: int() is floor
+        const float fx = q.x - float(i), fy = q.y - float(j), fz = q.z - float(K);
+        const float w00 = w * (1 - fy) * (1 - fz), w01 = w * (1 - fy) * fz;
+        const float w10 = w * fy * (1 - fz), w11 = w * fy * fz;
+        float* c0 = D + size_t(j) * nx + size_t(K - off[j]) * nxy + size_t(i);
+        float* c1 = D + size_t(j + 1) * nx + size_t(K - off[j + 1]) * nxy + size_t(i);
+        c0[0] += w00 * (1 - fx);
+        c0[1] += w00 * fx;
+        c0[nxy] += w01 * (1 - fx);
+        c0[nxy + 1] += w01 * fx;
+        c1[0] += w10 * (1 - fx);
+        c1[1] += w10 * fx;
+        c1[nxy] += w11 * (1 - fx);
+        c1[nxy + 1] += w11 * fx;
+    };
     auto splatBand = [&](int band) {
         for (uint32_t o = start[band]; o < start[band + 1]; ++o) {
             const uint32_t f = order[o];
-            // Spatial order visits fibers all over the position array: fetch a few fibers ahead.
-            // Two stages: the offset 16 fibers ahead, then the positions 8 ahead (whose offset is cached).
-            if (o + 16 < start[band + 1]) __builtin_prefetch(&fibers.fiberStart[order[o + 16]]);
-            if (o + 8 < start[band + 1]) __builtin_prefetch(P + fibers.fiberStart[order[o + 8]]);
             const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
             if (v1 - v0 < 2) continue;
             glm::vec3 a = m(P[v0]);
+            // Runs of short segments (the felt's own are ~0.35 cell at the default voxel) are deposited
+            // as one sample per run, at most kShort cells across per axis: the run's whole length at
+            // its length-weighted centroid. Mass and first moment are exact; what differs from the exact
+            // integral is second order in a run's extent (< 0.75 cell), small beside the trilinear
+            // kernel's own spread. The centroid of points lies in their box, clamped against rounding.
+            float runLen = 0.0f;
+            glm::vec3 runMoment(0.0f), runLo = a, runHi = a;
+            auto flush = [&] {
+                if (runLen > 0.0f) point(glm::clamp(runMoment / runLen, runLo, runHi), runLen * invVoxel2);
+                runLen = 0.0f;
+                runMoment = glm::vec3(0.0f);
+            };
             for (uint32_t v = v0 + 1; v < v1; ++v) {
                 const glm::vec3 c = m(P[v]);
                 const glm::vec3 d = c - a;
-                // Deposit: length in metres over a cell volume, lenCells * voxel / voxel^3 per unit t.
-                const float w = glm::length(d) * invVoxel2;
-                const glm::vec3 ad = glm::abs(d);
-                if (ad.x < kShort && ad.y < kShort && ad.z < kShort) {
-                    // Short segment (the felt's own: ~0.5 cell at the default voxel): one sample at its
-                    // midpoint. Mass is exact; the weights differ from the exact integral by O(L^2 / 8).
-                    // The midpoint of two floats lies between them, so the footprint is inside the
-                    // windows without clamping (the hot path: 7.9 M segments at the paper's size).
-                    const glm::vec3 q = 0.5f * (a + c);
-                    const int i = int(q.x), j = int(q.y), K = int(q.z);  // all >= 1: int() is floor
-                    const float fx = q.x - float(i), fy = q.y - float(j), fz = q.z - float(K);
-                    const float w00 = w * (1 - fy) * (1 - fz), w01 = w * (1 - fy) * fz;
-                    const float w10 = w * fy * (1 - fz), w11 = w * fy * fz;
-                    float* c0 = D + size_t(j) * nx + size_t(K - off[j]) * nxy + size_t(i);
-                    float* c1 = D + size_t(j + 1) * nx + size_t(K - off[j + 1]) * nxy + size_t(i);
-                    c0[0] += w00 * (1 - fx);
-                    c0[1] += w00 * fx;
-                    c0[nxy] += w01 * (1 - fx);
-                    c0[nxy + 1] += w01 * fx;
-                    c1[0] += w10 * (1 - fx);
-                    c1[1] += w10 * fx;
-                    c1[nxy] += w11 * (1 - fx);
-                    c1[nxy + 1] += w11 * fx;
+                const float len = glm::length(d);  // cells: the lattice map is a rotation / voxel
+                const glm::vec3 rlo = glm::min(runLo, c), rhi = glm::max(runHi, c);
+                const glm::vec3 ext = rhi - rlo;
+                if (ext.x < kShort && ext.y < kShort && ext.z < kShort) {
+                    runLen += len;
+                    runMoment += len * (0.5f * (a + c));
+                    runLo = rlo;
+                    runHi = rhi;
                     a = c;
                     continue;
                 }
-                const glm::vec3 lo = glm::min(a, c), hi = glm::max(a, c);
+                flush();
+                runLo = glm::min(a, c);
+                runHi = glm::max(a, c);
+                const glm::vec3 ad = glm::abs(d);
+                if (ad.x < kShort && ad.y < kShort && ad.z < kShort) {  // starts a new run
+                    runLen = len;
+                    runMoment = len * (0.5f * (a + c));
+                    a = c;
+                    continue;
+                }
+                // Deposit: length in metres over a cell volume, lenCells * voxel / voxel^3 per unit t.
+                const float w = len * invVoxel2;
+                const glm::vec3 lo = runLo, hi = runHi;
+                runLo = runHi = c;
                 // Walk the dual cells the segment crosses (3D DDA over the integer planes through cell
                 // centres), one exact piece per cell.
                 float tNext[3], tStep[3];
@@ -295,6 +326,7 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
                 }
                 a = c;
             }
+            flush();
         }
     };
     for (int parity = 0; parity < 2; ++parity) {
@@ -361,11 +393,11 @@ ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s) {
     glm::vec3 lo = fibers.boundsMin, hi = fibers.boundsMax;
     if (!(hi.x > lo.x || hi.y > lo.y || hi.z > lo.z)) computeBounds(fibers, lo, hi);
     setLattice(g, lo, hi, s);
-    RowScan scan = scanRows(fibers, g, lo, hi);
+    RowScan scan = scanRows(fibers, lo, hi);
     if (scan.outside) {  // the FiberSet's bounds did not hold all its vertices
         computeBounds(fibers, lo, hi);
         setLattice(g, lo, hi, s);
-        scan = scanRows(fibers, g, lo, hi);
+        scan = scanRows(fibers, lo, hi);
     }
     setRowWindows(g, lo, hi);
     refuseIfTooBig(double(g.dims.x) * g.dims.y * g.dims.z, s,
@@ -379,7 +411,7 @@ void splatDensity(const FiberSet& fibers, ShadowGrid& grid) {
     // For a grid whose lattice and windows buildShadowGrid has set (with the same fibers' bounds).
     glm::vec3 lo, hi;
     computeBounds(fibers, lo, hi);
-    const RowScan scan = scanRows(fibers, grid, lo, hi);
+    const RowScan scan = scanRows(fibers, lo, hi);
     splatBands(fibers, grid, scan);
 }
 
@@ -387,6 +419,8 @@ void sweepTransmittance(ShadowGrid& g) {
     const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
     const size_t nxy = size_t(nx) * size_t(ny);
     g.transmittance.resize(nxy * size_t(nz));
+    // First touch by one thread (see splatBands), then the parallel sweep writes mapped pages.
+    std::fill(g.transmittance.begin(), g.transmittance.end(), 1.0f);
     const float fds = g.densityScale * g.voxel;  // f ds of Eq. 1
     const float* D = g.density.data();
     float* T = g.transmittance.data();

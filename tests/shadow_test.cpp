@@ -94,26 +94,32 @@ TEST(ShadowGrid, UniformSlabGivesBeerLambertAxisAligned) { expectSlabBeerLambert
 TEST(ShadowGrid, UniformSlabGivesBeerLambertOblique) { expectSlabBeerLambert({-0.5f, 0.6f, 0.6f}); }
 
 TEST(ShadowGrid, DepositDoesNotDependOnVertexCount) {
-    // The same straight fiber as 1 segment and as 13 segments: the same total length deposited and the
-    // same density field (the splat integrates each segment exactly against the trilinear kernel).
+    // The same straight fiber as 1, 13 and 150 segments: the same total length deposited and the same
+    // density field (long segments are integrated exactly against the trilinear kernel).
     auto grid = [](int segments) {
         Builder b(0.01f);
         b.line({-0.3f, -0.1f, 0.0f}, {0.35f, 0.2f, 0.07f}, segments);
         b.line({-0.3f, 0.3f, 0.0f}, {-0.3f, 0.3f, 0.0f + 1e-4f}, 1);  // a second fiber: same bounds both times
         return buildShadowGrid(b.done(), ShadowSettings{});
     };
-    const ShadowGrid a = grid(1), b = grid(13);
+    const ShadowGrid a = grid(1), b = grid(13), c = grid(150);  // 2.4 cells and 0.16 cell segments
     ASSERT_EQ(a.dims, b.dims);
+    ASSERT_EQ(a.dims, c.dims);
     const double cellVolume = double(a.voxel) * a.voxel * a.voxel;
-    double ma = 0, mb = 0, diff = 0;
+    double ma = 0, mb = 0, mc = 0, diff = 0, diffShort = 0;
     for (size_t i = 0; i < a.density.size(); ++i) {
         ma += a.density[i] * cellVolume;
         mb += b.density[i] * cellVolume;
+        mc += c.density[i] * cellVolume;
         diff += std::fabs(double(a.density[i]) - double(b.density[i])) * cellVolume;
+        diffShort += std::fabs(double(a.density[i]) - double(c.density[i])) * cellVolume;
     }
     const double length = glm::length(glm::vec3(0.65f, 0.3f, 0.07f)) + 1e-4;
     EXPECT_NEAR(ma / length, 1.0, 1e-4);
     EXPECT_NEAR(mb / length, 1.0, 1e-4);
+    EXPECT_NEAR(mc / length, 1.0, 1e-4);
+    // Short segments go in runs of < 0.75 cell, one sample per run at its centroid: close, not exact.
+    EXPECT_LT(diffShort / length, 0.05) << "L1 difference, 150 short segments vs the exact deposit";
     EXPECT_LT(diff / length, 1e-4) << "L1 difference of the two density fields, relative to the length";
 }
 
