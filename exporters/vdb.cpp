@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <vector>
 #include <filesystem>
 #include <mutex>
 
@@ -42,6 +44,39 @@ openvdb::math::Transform::Ptr latticeTransform(const ShadowGrid& g) {
 }
 
 openvdb::Vec3d vec3d(glm::vec3 v) { return {double(v.x), double(v.y), double(v.z)}; }
+
+// OpenVDB stamps every file with a random UUID (36 ASCII characters at byte 21 of the header, after the
+// magic, version numbers and grid-offsets flag), so two runs with the same seed would differ. Same seed
+// must mean same bytes: the UUID is replaced by one hashed from the rest of the file (RFC 9562 version 8,
+// "custom"), which still tells different files apart. Left alone if the header is not as expected.
+void makeUuidDeterministic(const std::string& path) {
+    FILE* fp = std::fopen(path.c_str(), "r+b");
+    if (!fp) throw Error(Phase::Output, "cannot reopen '" + path + "' to finish it");
+    std::vector<unsigned char> bytes;
+    unsigned char buf[1 << 16];
+    for (size_t n; (n = std::fread(buf, 1, sizeof buf, fp)) > 0;) bytes.insert(bytes.end(), buf, buf + n);
+    constexpr size_t kAt = 21, kLen = 36;
+    const bool looksLikeUuid = bytes.size() > kAt + kLen && bytes[kAt + 8] == '-' && bytes[kAt + 13] == '-' &&
+                               bytes[kAt + 18] == '-' && bytes[kAt + 23] == '-';
+    if (looksLikeUuid) {
+        uint64_t h1 = 0xcbf29ce484222325ULL, h2 = 0x84222325cbf29ce4ULL;  // two FNV-1a streams
+        for (size_t i = 0; i < bytes.size(); ++i) {
+            if (i >= kAt && i < kAt + kLen) continue;
+            h1 = (h1 ^ bytes[i]) * 0x100000001b3ULL;
+            h2 = (h2 ^ bytes[i]) * 0x100000001b3ULL + 0x9e3779b97f4a7c15ULL;
+        }
+        h1 = (h1 & ~0xf000ULL) | 0x8000ULL;                        // version nibble: 8
+        h2 = (h2 & 0x3fffffffffffffffULL) | 0x8000000000000000ULL;  // RFC variant
+        char uuid[40];
+        std::snprintf(uuid, sizeof uuid, "%08x-%04x-%04x-%04x-%012llx", unsigned(h1 >> 32), unsigned((h1 >> 16) & 0xffff),
+                      unsigned(h1 & 0xffff), unsigned(h2 >> 48), (unsigned long long)(h2 & 0xffffffffffffULL));
+        if (std::fseek(fp, long(kAt), SEEK_SET) != 0 || std::fwrite(uuid, 1, kLen, fp) != kLen) {
+            std::fclose(fp);
+            throw Error(Phase::Output, "cannot write '" + path + "'");
+        }
+    }
+    if (std::fclose(fp) != 0) throw Error(Phase::Output, "cannot write '" + path + "'");
+}
 
 }  // namespace
 
@@ -121,6 +156,7 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
         openvdb::GridPtrVec grids{density, trans};  // density first
         file.write(grids);
         file.close();
+        makeUuidDeterministic(path);
     } catch (const openvdb::Exception& e) {
         throw Error(Phase::Output, "cannot write '" + path + "': " + e.what());
     } catch (const std::exception& e) {

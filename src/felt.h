@@ -68,7 +68,7 @@ struct ShadowSettings {
     // Direction toward the light (normalised on use): a raking light from the upper left front.
     glm::vec3 lightDir = {-0.5f, 0.6f, 0.6f};
     // Shadow grid cell, in output pixels. 3 (0.9 mm at the paper's size; the felt is ~33 px thick with its
-    // outlying strands, 12 cells along the light): the baked shading looks the same as with 2 on the
+    // outlying strands, ~18 cells along the light): the baked shading looks the same as with 2 on the
     // preview, for 1/3.4 of the cells (3.9 M instead of 11.7 M at the paper's size; on this kind of VM
     // the page faults of fresh grid memory cost as much as the splat).
     float voxelSize = 3.0f;
@@ -181,7 +181,7 @@ struct FiberSet {
 // Light-aligned voxel grid (Bertails et al. 2005) on a regular lattice (i, j, K): K runs along the light's
 // travel. world = origin + (i+0.5)*axisU*voxel + (j+0.5)*axisV*voxel + (K+0.5)*axisW*voxel is the centre
 // of lattice cell (i, j, K); see worldFromIndex(). The felt is a thin slab seen obliquely, so a dense
-// light-aligned box would be ~98% empty: each row j of light columns stores only the dims.z cells
+// light-aligned box would be ~93% empty: each row j of light columns stores only the dims.z cells
 // K = rowOffset[j] + k, k in [0, dims.z), that hold fibers (plus one empty cell at each end). Lattice cells
 // before a row's window have T = 1, cells after it the value of its last cell; storage (i, j, k) is at
 // index(i, j, k), k = 0 the stored slice nearest the light.

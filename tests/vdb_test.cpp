@@ -148,3 +148,25 @@ TEST(Vdb, UnwritablePathIsAnOutputError) {
         EXPECT_NE(std::string(e.what()).find("/nonexistent-folder/x.vdb"), std::string::npos) << e.what();
     }
 }
+
+TEST(Vdb, SameGridSameBytes) {
+    // OpenVDB stamps files with a random UUID; felt replaces it with one hashed from the content, so the
+    // same seed gives the same bytes (and a different grid a different UUID), and OpenVDB still reads it.
+    TempDir dir;
+    const Settings s;
+    const FiberSet f = growFibers(photoLike(16, 12), s.fibers, 3);
+    const ShadowGrid g = buildShadowGrid(f, s.shadow);
+    writeVdb(dir.file("a.vdb"), g, f, s);
+    writeVdb(dir.file("b.vdb"), g, f, s);
+    const std::string a = readFile(dir.file("a.vdb")), b = readFile(dir.file("b.vdb"));
+    ASSERT_FALSE(a.empty());
+    EXPECT_TRUE(a == b);
+    Settings s2 = s;
+    s2.light.ambient = {0.1f, 0.2f, 0.3f};  // only metadata differs
+    writeVdb(dir.file("c.vdb"), g, f, s2);
+    EXPECT_NE(a.substr(21, 36), readFile(dir.file("c.vdb")).substr(21, 36)) << "the UUID follows the content";
+    openvdb::initialize();
+    openvdb::io::File file(dir.file("a.vdb"));
+    EXPECT_NO_THROW(file.open());
+    EXPECT_EQ(file.getUniqueTag().size(), 36u);
+}
