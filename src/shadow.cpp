@@ -8,6 +8,11 @@
 // Cell values are taken at cell centres, so the light reaching cell k has crossed the cells before it and
 // half of cell k itself: the sum counts d_k with weight 1/2. With that, a uniform slab of density rho gives
 // exactly exp(-f rho depth) at every cell centre, whatever the light's angle (tests/shadow_test.cpp).
+//
+// Density: each segment deposits its length with trilinear weights. Segments longer than 3/4 cell are
+// integrated exactly against the trilinear kernel (cut at the dual-cell planes, Simpson per piece); runs
+// of shorter ones (the felt's own, ~0.35 cell) go in as one sample per run at the run's centroid. Either
+// way a fiber deposits its whole length, however many vertices it has.
 #include "felt.h"
 
 #include "shadow_lookup.h"
@@ -143,7 +148,8 @@ void setRowWindows(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
     g.dims.z = depth + 2;
 }
 
-// Segments shorter than this (cells, per axis) are deposited at their midpoint, longer ones exactly.
+// Runs of segments spanning less than this (cells, per axis) are deposited as one centroid sample;
+// longer segments exactly.
 constexpr float kShort = 0.75f;
 
 // The splat, deterministic at any thread count. Fibers are cut into bands of world y (a stable counting
