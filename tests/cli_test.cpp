@@ -225,3 +225,23 @@ TEST(Tool, FailedExportLeavesNoHalfFile) {
     for (auto& e : fs::directory_iterator(d.file("out"))) n += e.path().filename() != "in.json";
     EXPECT_EQ(n, 0u) << "a temporary or partial output was left behind";
 }
+
+TEST(Tool, SameSeedSameBytesAtAnyThreadCount) {
+    // Every output file but the report (which records timings and the thread count) is byte-identical
+    // for the same seed at --threads 1 and --threads 2; another seed changes them.
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(24, 20));
+    for (const char* sub : {"t1", "t2", "s2"}) fs::create_directory(d.file(sub));
+    std::string err;
+    const std::string common = d.file("in.png") + " -q --compress draco";
+    ASSERT_EQ(runTool(common + " --threads 1 --seed 11 -o " + d.file("t1"), &err), 0) << err;
+    ASSERT_EQ(runTool(common + " --threads 2 --seed 11 -o " + d.file("t2"), &err), 0) << err;
+    ASSERT_EQ(runTool(common + " --threads 2 --seed 12 -o " + d.file("s2"), &err), 0) << err;
+    for (const char* ext : {".glb", ".vdb", ".png"}) {
+        std::string a = readFile(d.file(std::string("t1/in") + ext)), b = readFile(d.file(std::string("t2/in") + ext)),
+                    c = readFile(d.file(std::string("s2/in") + ext));
+        ASSERT_FALSE(a.empty()) << ext;
+        EXPECT_TRUE(a == b) << ext << " differs between --threads 1 and --threads 2";
+        EXPECT_FALSE(a == c) << ext << " does not depend on the seed";
+    }
+}

@@ -229,8 +229,9 @@ TEST(Preview, FlatColourCoversThePictureWithFibrousTexture) {
     for (size_t i = 0; i < p.pixels.size(); ++i) {
         alpha[i] = p.pixels[i].a;
         if (p.pixels[i].a >= 0.1f) ++covered;
-        if (p.pixels[i].a > 0.0f)
+        if (p.pixels[i].a > 0.0f) {
             ASSERT_LT(glm::length(glm::vec3(p.pixels[i]) - lit), 1e-4f) << "pixel " << i;
+        }
     }
     const double coverage = double(covered) / double(p.pixels.size());
     std::printf("[ flat ] coverage (alpha >= 0.1) %.4f, mean alpha %.3f\n", coverage, meanOf(alpha));

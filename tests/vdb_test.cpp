@@ -6,13 +6,21 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
 #include <openvdb/tools/Diagnostics.h>
+#include <openvdb/tools/Statistics.h>
 
 #include <filesystem>
+#include <tuple>
 
 using namespace felt;
 using namespace felt::test;
 
 namespace {
+
+// Minimum and maximum over the active values (tools::minMax replaces the deprecated evalMinMax).
+std::pair<float, float> minMaxOf(const openvdb::FloatGrid& g) {
+    const auto r = openvdb::tools::minMax(g.tree());
+    return {r.min(), r.max()};
+}
 
 struct Written {
     Settings s;
@@ -57,12 +65,11 @@ TEST(Vdb, TwoFloatGridsDensityFirstWithClassesAndBackgrounds) {
     EXPECT_TRUE(density->transform().isLinear());
     EXPECT_NEAR(density->voxelSize()[0], w.grid.voxel, 1e-9);
     // Values: density normalised to [0, 1] reaching 1, transmittance in [0, 1] with real shadow in it.
-    float lo, hi;
-    density->evalMinMax(lo, hi);
+    auto [lo, hi] = minMaxOf(*density);
     EXPECT_GT(lo, 0.0f);
     EXPECT_LE(hi, 1.0f);
     EXPECT_NEAR(hi, 1.0f, 1e-6f);
-    trans->evalMinMax(lo, hi);
+    std::tie(lo, hi) = minMaxOf(*trans);
     EXPECT_GE(lo, 0.0f);
     EXPECT_LT(lo, 0.8f);
     EXPECT_LE(hi, 1.0f);
@@ -130,8 +137,8 @@ TEST(Vdb, HalfFloatsStillReadBack) {
     auto density = openvdb::gridPtrCast<openvdb::FloatGrid>((*w.grids)[0]);
     ASSERT_TRUE(density);
     EXPECT_TRUE(density->saveFloatAsHalf());
-    float lo, hi;
-    density->evalMinMax(lo, hi);
+    auto [lo, hi] = minMaxOf(*density);
+    EXPECT_GT(lo, 0.0f);
     EXPECT_NEAR(hi, 1.0f, 1e-3f);
     EXPECT_EQ(openvdb::tools::checkFogVolume(*density), "");
 }
