@@ -112,15 +112,15 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
             for (int k = 0; k < grid.dims.z; ++k)
                 for (int j = 0; j < grid.dims.y; ++j) {
                     const int K = grid.rowOffset[size_t(j)] + k;
-                    const size_t base = grid.index(0, j, k);
                     for (int i = 0; i < grid.dims.x; ++i) {
                         const openvdb::Coord ijk(i, j, K);
-                        const float d = grid.density[base + i];
+                        const size_t cell = grid.index(i, j, k);
+                        const float d = grid.density[cell];
                         // Below 1e-6 of the maximum is the trilinear kernel's rounding dust: background.
                         const float dn = std::min(d * inv, 1.0f);
                         if (dn > 1e-6f) da.setValue(ijk, dn);
                         if (withT) {
-                            const float t = grid.transmittance[base + i];
+                            const float t = grid.transmittance[cell];
                             if (t < 1.0f - kTransTolerance) ta.setValue(ijk, std::clamp(t, 0.0f, 1.0f));
                         }
                     }

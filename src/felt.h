@@ -184,7 +184,7 @@ struct FiberSet {
 // light-aligned box would be ~93% empty: each row j of light columns stores only the dims.z cells
 // K = rowOffset[j] + k, k in [0, dims.z), that hold fibers (plus one empty cell at each end). Lattice cells
 // before a row's window have T = 1, cells after it the value of its last cell; storage (i, j, k) is at
-// index(i, j, k), k = 0 the stored slice nearest the light.
+// index(i, j, k), k = 0 the stored slice nearest the light; the index formula is written once, below.
 struct ShadowGrid {
     glm::ivec3 dims{0};
     glm::vec3 origin{0.0f};             // world position of the corner of lattice cell (0,0,0)
@@ -195,7 +195,11 @@ struct ShadowGrid {
     std::vector<uint32_t> fiberOrder;   // fibers in the splat's order: bands of world y, index order within
     BigArray<float> density;            // fiber length per cell volume, 1/m^2
     BigArray<float> transmittance;      // T of Eq. 1 (corrected), at cell centres
-    size_t index(int i, int j, int k) const { return size_t(i) + size_t(dims.x) * (size_t(j) + size_t(dims.y) * size_t(k)); }
+    // Storage order: k (along the light) fastest, then i, then j. A light column is contiguous, so the
+    // sweep of Eq. 1 runs down it, and a splat or lookup touches two cache lines per row, not four.
+    size_t strideI() const { return size_t(dims.z); }
+    size_t strideJ() const { return size_t(dims.z) * size_t(dims.x); }
+    size_t index(int i, int j, int k) const { return size_t(k) + strideI() * size_t(i) + strideJ() * size_t(j); }
     glm::mat4 worldFromIndex() const;   // maps lattice point (i,j,K) to world (cell centre at i+0.5 ...)
 };
 

@@ -199,6 +199,7 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     const glm::vec3* P = fibers.positions.data();
     const int32_t* off = g.rowOffset.data();
     const float invVoxel2 = 1.0f / (g.voxel * g.voxel);
+    const size_t sI = g.strideI();
     // One straight piece of a segment inside one dual cell (between 8 cell centres): there each trilinear
     // weight is a product of three linear functions of the arc length, a cubic, so Simpson's rule
     // integrates it exactly. The deposit is the exact integral of the segment against the trilinear
@@ -230,11 +231,11 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
             // wrong caller in memory.
             const int ii = std::min(i, nx - 2), jj = std::min(j + r, ny - 1);
             const int kk = std::clamp(K - off[jj], 0, nz - 2);
-            float* cell = D + size_t(jj) * nx + size_t(kk) * nxy + size_t(ii);
+            float* cell = D + g.index(ii, jj, kk);
             cell[0] += W[4 * r + 0];
-            cell[1] += W[4 * r + 1];
-            cell[nxy] += W[4 * r + 2];
-            cell[nxy + 1] += W[4 * r + 3];
+            cell[sI] += W[4 * r + 1];
+            cell[1] += W[4 * r + 2];
+            cell[sI + 1] += W[4 * r + 3];
         }
     };
     // Trilinear deposit of weight w at lattice point q, unclamped: q must lie within the bounds the
@@ -244,16 +245,16 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
         const float fx = q.x - float(i), fy = q.y - float(j), fz = q.z - float(K);
         const float w00 = w * (1 - fy) * (1 - fz), w01 = w * (1 - fy) * fz;
         const float w10 = w * fy * (1 - fz), w11 = w * fy * fz;
-        float* c0 = D + size_t(j) * nx + size_t(K - off[j]) * nxy + size_t(i);
-        float* c1 = D + size_t(j + 1) * nx + size_t(K - off[j + 1]) * nxy + size_t(i);
+        float* c0 = D + g.index(i, j, K - off[j]);
+        float* c1 = D + g.index(i, j + 1, K - off[j + 1]);
         c0[0] += w00 * (1 - fx);
-        c0[1] += w00 * fx;
-        c0[nxy] += w01 * (1 - fx);
-        c0[nxy + 1] += w01 * fx;
+        c0[sI] += w00 * fx;
+        c0[1] += w01 * (1 - fx);
+        c0[sI + 1] += w01 * fx;
         c1[0] += w10 * (1 - fx);
-        c1[1] += w10 * fx;
-        c1[nxy] += w11 * (1 - fx);
-        c1[nxy + 1] += w11 * fx;
+        c1[sI] += w10 * fx;
+        c1[1] += w11 * (1 - fx);
+        c1[sI + 1] += w11 * fx;
     };
     auto splatBand = [&](int band) {
         for (uint32_t o = start[band]; o < start[band + 1]; ++o) {
@@ -430,22 +431,19 @@ void sweepTransmittance(ShadowGrid& g) {
     const float fds = g.densityScale * g.voxel;  // f ds of Eq. 1
     const float* D = g.density.data();
     float* T = g.transmittance.data();
-    // Rows in parallel; within a row the light columns advance together slice by slice, so every access is
-    // a contiguous run of nx cells.
+    // Rows in parallel; each light column is contiguous in storage, walked from the light.
     parallelFor(0, size_t(ny), [&](size_t b, size_t e) {
-        std::vector<float> sum(static_cast<size_t>(nx));
-        for (size_t j = b; j < e; ++j) {
-            std::fill(sum.begin(), sum.end(), 0.0f);
-            for (int k = 0; k < nz; ++k) {
-                const size_t base = j * nx + size_t(k) * nxy;
-                for (int i = 0; i < nx; ++i) {
-                    const float d = D[base + i];
-                    const float tau = fds * (sum[i] + 0.5f * d);  // Eq. 1 (corrected), half the own cell
-                    T[base + i] = tau > 0.0f ? std::exp(-tau) : 1.0f;
-                    sum[i] += d;
+        for (size_t j = b; j < e; ++j)
+            for (int i = 0; i < nx; ++i) {
+                const size_t base = g.index(i, int(j), 0);
+                float sum = 0.0f;
+                for (int k = 0; k < nz; ++k) {
+                    const float d = D[base + size_t(k)];
+                    const float tau = fds * (sum + 0.5f * d);  // Eq. 1 (corrected), half the own cell
+                    T[base + size_t(k)] = tau > 0.0f ? std::exp(-tau) : 1.0f;
+                    sum += d;
                 }
             }
-        }
     }, 4);
 }
 
