@@ -223,6 +223,8 @@ Image readImage(const std::string& path);                  // throws Error(Input
 double estimateMemoryBytes(int width, int height, const Settings& s);
 
 FiberSet growFibers(const Image& img, const FiberSettings& s, uint64_t seed);
+// Min and max corner over all vertices (growFibers stores them in boundsMin / boundsMax).
+void positionBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi);
 
 ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s);   // splat + sweep
 void splatDensity(const FiberSet& fibers, ShadowGrid& grid);

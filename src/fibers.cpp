@@ -123,14 +123,17 @@ FiberSet growFibers(const Image& img, const FiberSettings& s, uint64_t seed) {
     }, 256);
     f.fiberStart[strands] = uint32_t(strands * vps);
 
-    glm::vec3 lo(INFINITY), hi(-INFINITY);
+    positionBounds(f, f.boundsMin, f.boundsMax);
+    return f;
+}
+
+void positionBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi) {
+    lo = glm::vec3(INFINITY);
+    hi = glm::vec3(-INFINITY);
     for (const glm::vec3& q : f.positions) {
         lo = glm::min(lo, q);
         hi = glm::max(hi, q);
     }
-    f.boundsMin = lo;
-    f.boundsMax = hi;
-    return f;
 }
 
 }  // namespace felt

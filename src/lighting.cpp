@@ -3,7 +3,6 @@
 
 #include "shadow_lookup.h"
 
-
 namespace felt {
 
 LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const ShadowSettings& shadow,

@@ -344,16 +344,6 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     }
 }
 
-// Fiber bounds, recomputed when the FiberSet's own are unset or stale.
-void computeBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi) {
-    lo = glm::vec3(INFINITY);
-    hi = glm::vec3(-INFINITY);
-    for (const glm::vec3& p : f.positions) {
-        lo = glm::min(lo, p);
-        hi = glm::max(hi, p);
-    }
-}
-
 // Lateral lattice (i, j) and the global K range from world-space bounds; two empty cells of margin on each
 // side, so the trilinear footprint of any fiber point stays one cell inside the border.
 void setLattice(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s) {
@@ -398,11 +388,12 @@ ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s) {
     if (fibers.segmentCount() == 0 || !(g.voxel > 0.0f)) return g;
 
     glm::vec3 lo = fibers.boundsMin, hi = fibers.boundsMax;
-    if (!(hi.x > lo.x || hi.y > lo.y || hi.z > lo.z)) computeBounds(fibers, lo, hi);
+    // Recomputed when the FiberSet's own bounds are unset (hand-made fibers) or stale.
+    if (!(hi.x > lo.x || hi.y > lo.y || hi.z > lo.z)) positionBounds(fibers, lo, hi);
     setLattice(g, lo, hi, s);
     RowScan scan = scanRows(fibers, lo, hi);
     if (scan.outside) {  // the FiberSet's bounds did not hold all its vertices
-        computeBounds(fibers, lo, hi);
+        positionBounds(fibers, lo, hi);
         setLattice(g, lo, hi, s);
         scan = scanRows(fibers, lo, hi);
     }
@@ -417,7 +408,7 @@ ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s) {
 void splatDensity(const FiberSet& fibers, ShadowGrid& grid) {
     // For a grid whose lattice and windows buildShadowGrid has set (with the same fibers' bounds).
     glm::vec3 lo, hi;
-    computeBounds(fibers, lo, hi);
+    positionBounds(fibers, lo, hi);
     const RowScan scan = scanRows(fibers, lo, hi);
     splatBands(fibers, grid, scan);
 }

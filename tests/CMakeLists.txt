@@ -11,6 +11,14 @@ add_dependencies(felt_tests felt)
 include(GoogleTest)
 gtest_discover_tests(felt_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
+# felt_add_run(NAME INPUT OUT [felt args...]): a test that runs felt on INPUT into a fresh folder OUT
+# (emptied first, so a stale output can never satisfy a later check).
+function(felt_add_run name input out)
+  add_test(NAME ${name}
+    COMMAND sh -c "rm -rf '${out}' && mkdir -p '${out}' && exec \"$0\" \"$@\"" $<TARGET_FILE:felt>
+      ${input} -o ${out} ${ARGN})
+endfunction()
+
 # Whole-tool runs: each area adds its own file here (cli.cmake, vdb.cmake, gltf.cmake, viewer.cmake, ...).
 file(GLOB FELT_TOOL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/*.cmake)
 foreach(f ${FELT_TOOL_TESTS})

@@ -21,9 +21,7 @@ foreach(mode draco meshopt none draco_ribbons meshopt_ribbons none_ribbons)
     list(APPEND flags --geometry ribbons)
   endif()
   set(out ${GLTF_DIR}/${mode})
-  add_test(NAME gltf_felt_${mode}
-    COMMAND sh -c "rm -rf '${out}' && mkdir -p '${out}' && exec \"$0\" \"$@\"" $<TARGET_FILE:felt>
-      ${GLTF_DIR}/photo24.png -o ${out} ${flags} --no-vdb --quiet)
+  felt_add_run(gltf_felt_${mode} ${GLTF_DIR}/photo24.png ${out} ${flags} --no-vdb --quiet)
   set_tests_properties(gltf_felt_${mode} PROPERTIES
     FIXTURES_REQUIRED gltf_image FIXTURES_SETUP gltf_glb_${mode} LABELS gltf)
   add_test(NAME gltf_validator_${mode}

@@ -13,9 +13,7 @@ add_test(NAME vdb_sample_image
   COMMAND sh -c "mkdir -p '${VDB_DIR}' && exec \"$0\" photo '${VDB_DIR}/photo64.png' 64" $<TARGET_FILE:felt-sample>)
 set_tests_properties(vdb_sample_image PROPERTIES FIXTURES_SETUP vdb_image LABELS vdb)
 
-add_test(NAME vdb_felt
-  COMMAND sh -c "rm -rf '${VDB_DIR}/out' && mkdir -p '${VDB_DIR}/out' && exec \"$0\" \"$@\"" $<TARGET_FILE:felt>
-    ${VDB_DIR}/photo64.png -o ${VDB_DIR}/out --no-glb --no-preview --quiet)
+felt_add_run(vdb_felt ${VDB_DIR}/photo64.png ${VDB_DIR}/out --no-glb --no-preview --quiet)
 set_tests_properties(vdb_felt PROPERTIES FIXTURES_REQUIRED vdb_image FIXTURES_SETUP vdb_file LABELS vdb)
 
 # vdb_print -l: both grids by name, density first and classed as a fog volume.

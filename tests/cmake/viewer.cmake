@@ -23,9 +23,7 @@ foreach(mode draco meshopt none ribbons)
     set(flags --compress ${mode})
   endif()
   set(out ${VIEWER_DIR}/${mode})
-  add_test(NAME viewer_felt_${mode}
-    COMMAND sh -c "rm -rf '${out}' && mkdir -p '${out}' && exec \"$0\" \"$@\"" $<TARGET_FILE:felt>
-      ${VIEWER_DIR}/photo32.png -o ${out} ${flags} --no-vdb --quiet)
+  felt_add_run(viewer_felt_${mode} ${VIEWER_DIR}/photo32.png ${out} ${flags} --no-vdb --quiet)
   set_tests_properties(viewer_felt_${mode} PROPERTIES
     FIXTURES_REQUIRED viewer_image FIXTURES_SETUP viewer_glb_${mode} LABELS browser)
 
@@ -45,9 +43,7 @@ set_tests_properties(viewer_three_committed_sample PROPERTIES LABELS browser SKI
 # Blender 3.4 (Debian 12): --compress none only (no Draco library, no meshopt); lines become tubes, the
 # .vdb is overlaid (the script fails unless the volume's front silhouette matches the fibers').
 set(bl ${VIEWER_DIR}/blender)
-add_test(NAME viewer_felt_blender
-  COMMAND sh -c "rm -rf '${bl}' && mkdir -p '${bl}' && exec \"$0\" \"$@\"" $<TARGET_FILE:felt>
-    ${VIEWER_DIR}/photo16.png -o ${bl} --compress none --quiet)
+felt_add_run(viewer_felt_blender ${VIEWER_DIR}/photo16.png ${bl} --compress none --quiet)
 set_tests_properties(viewer_felt_blender PROPERTIES
   FIXTURES_REQUIRED viewer_image FIXTURES_SETUP viewer_glb_blender LABELS blender)
 add_test(NAME viewer_blender
