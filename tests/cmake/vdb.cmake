@@ -29,10 +29,13 @@ set_tests_properties(vdb_print_lists_grids PROPERTIES FIXTURES_REQUIRED vdb_file
 # vdb_render: the felt is ~0.3 m square, centred on the origin in the XY plane, facing +Z. A camera 0.5 m
 # in front (44.8 degree field: a ~0.41 m frame) sees all of it with dark margins. The raking light is
 # felt's default. The picture must be neither empty nor all lit: between 5% and 95% of its bytes non-zero.
+# The output is named relative to VDB_DIR: vdb_render 10 mangles an output path with a '.' in a folder
+# name (given /tmp/a.b/render.ppm it writes /tmp/a.b/render, without the extension).
 add_test(NAME vdb_render_density
   COMMAND sh -c "command -v vdb_render >/dev/null || { echo 'SKIP: vdb_render not on PATH (libopenvdb-tools)'; exit 77; }
-    rm -f '${VDB_DIR}/render.ppm'
-    vdb_render '${VDB_FILE}' '${VDB_DIR}/render.ppm' -name density -res 256x256 -translate 0,0,0.5 -lookat 0,0,0 -up 0,1,0 -light -0.5,0.6,0.6,1,1,1 -scatter 2,2,2 -absorb 0.5,0.5,0.5 || exit 1
+    cd '${VDB_DIR}' || exit 1
+    rm -f render.ppm
+    vdb_render '${VDB_FILE}' render.ppm -name density -res 256x256 -translate 0,0,0.5 -lookat 0,0,0 -up 0,1,0 -light -0.5,0.6,0.6,1,1,1 -scatter 2,2,2 -absorb 0.5,0.5,0.5 || exit 1
     [ -s '${VDB_DIR}/render.ppm' ] || { echo 'no image'; exit 1; }
     total=$(tail -c 196608 '${VDB_DIR}/render.ppm' | wc -c)
     lit=$(tail -c 196608 '${VDB_DIR}/render.ppm' | tr -d '\\000' | wc -c)
