@@ -12,7 +12,6 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Sha
     lit.color.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
     lit.transmittance.resize(nv);
     const bool useGrid = shadow.enabled && !grid.transmittance.empty();
-    const detail::LatticeMap map(grid);
     const glm::vec3* P = fibers.positions.data();
     glm::vec4* C = lit.color.data();
     float* Tout = lit.transmittance.data();
@@ -22,15 +21,23 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Sha
     // order would miss the cache on most lookups.
     const bool ordered = useGrid && grid.fiberOrder.size() == fibers.fiberCount();
     const uint32_t* order = grid.fiberOrder.data();
-    parallelFor(0, fibers.fiberCount(), [&](size_t b, size_t e) {
+    const detail::TransmittanceLookup lookup(grid);
+    const uint32_t* start = fibers.fiberStart.data();
+    const glm::vec3* strandColor = fibers.color.data();
+    parallelFor(0, fibers.fiberCount(), [&, useGrid, ordered, order, start, strandColor, P, C, Tout](size_t b, size_t e) {
+        using simd::f4;
+        const detail::TransmittanceLookup L = lookup;  // by value, like the pointers: the stores cannot alias them
+        const f4 ambient = simd::load3(light.ambient, fibers.opacity), diffuse = simd::load3(light.diffuse);
         for (size_t o = b; o < e; ++o) {
             const size_t f = ordered ? order[o] : o;
-            const glm::vec3 strand = fibers.color[f];
-            const glm::vec3 amb = strand * light.ambient, dif = strand * light.diffuse;
-            for (uint32_t v = fibers.fiberStart[f]; v < fibers.fiberStart[f + 1]; ++v) {
-                const float T = useGrid ? detail::lookupTransmittance(grid, map, P[v]) : 1.0f;
-                // Eq. 5: phi_P = phi_strand * phi_Ambient + phi_strand * Trans(P) * phi_Diffuse
-                C[v] = glm::vec4(amb + T * dif, fibers.opacity);
+            const f4 strand = simd::load3(strandColor[f], 1.0f);
+            const f4 amb = strand * ambient, dif = strand * diffuse;  // alpha lanes: opacity, 0
+            for (uint32_t v = start[f]; v < start[f + 1]; ++v) {
+                const float T = useGrid ? L(P[v]) : 1.0f;
+                // Eq. 5: phi_P = phi_strand * phi_Ambient + phi_strand * Trans(P) * phi_Diffuse; alpha is
+                // the strand opacity.
+                const f4 c = amb + T * dif;
+                C[v] = glm::vec4(c[0], c[1], c[2], c[3]);
                 Tout[v] = T;
             }
         }

@@ -152,6 +152,111 @@ void setRowWindows(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
 // longer segments exactly.
 constexpr float kShort = 0.75f;
 
+// The splat's write side: trilinear deposits into the row windows of g.density (lattice coordinates).
+struct Splatter {
+    LatticeMap m;
+    float* D;
+    const int32_t* off;
+    size_t sI, sJ;
+    int nx, ny, nz;
+    float invVoxel2;
+
+    explicit Splatter(ShadowGrid& g)
+        : m(g), D(g.density.data()), off(g.rowOffset.data()), sI(g.strideI()), sJ(g.strideJ()), nx(g.dims.x),
+          ny(g.dims.y), nz(g.dims.z), invVoxel2(1.0f / (g.voxel * g.voxel)) {}
+
+    float* cell(int i, int j, int k) const { return D + size_t(k) + sI * size_t(i) + sJ * size_t(j); }  // = g.index
+
+    // Trilinear deposit of weight w at lattice point q, unclamped: q must lie within the bounds the
+    // windows came from (the hot path: millions of samples at the paper's size).
+    void point(glm::vec3 q, float w) const {
+        const int i = int(q.x), j = int(q.y), K = int(q.z);  // all >= 1: int() is floor
+        const float fx = q.x - float(i), fy = q.y - float(j), fz = q.z - float(K);
+        const float w00 = w * (1 - fy) * (1 - fz), w01 = w * (1 - fy) * fz;
+        const float w10 = w * fy * (1 - fz), w11 = w * fy * fz;
+        float* c0 = cell(i, j, K - off[j]);
+        float* c1 = cell(i, j + 1, K - off[j + 1]);
+        c0[0] += w00 * (1 - fx);
+        c0[sI] += w00 * fx;
+        c0[1] += w01 * (1 - fx);
+        c0[sI + 1] += w01 * fx;
+        c1[0] += w10 * (1 - fx);
+        c1[sI] += w10 * fx;
+        c1[1] += w11 * (1 - fx);
+        c1[sI + 1] += w11 * fx;
+    }
+
+    // One straight piece [p0, p1] of a segment inside one dual cell (between 8 cell centres): there each
+    // trilinear weight is a product of three linear functions of the arc length, a cubic, so Simpson's
+    // rule integrates it exactly. lo / hi: the segment's box (clamps the midpoint against rounding).
+    void piece(glm::vec3 p0, glm::vec3 p1, glm::vec3 lo, glm::vec3 hi, float w) const {
+        const glm::vec3 mid = glm::clamp(0.5f * (p0 + p1), lo, hi);
+        const int i = int(mid.x), j = int(mid.y), K = int(mid.z);  // all >= 1.5: int() is floor
+        const glm::vec3 base = glm::vec3(float(i), float(j), float(K));
+        float W[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        auto add = [&](glm::vec3 q, float sw) {
+            const glm::vec3 f = glm::clamp(q - base, glm::vec3(0.0f), glm::vec3(1.0f));
+            const float y0z0 = sw * (1 - f.y) * (1 - f.z), y1z0 = sw * f.y * (1 - f.z);
+            const float y0z1 = sw * (1 - f.y) * f.z, y1z1 = sw * f.y * f.z;
+            W[0] += y0z0 * (1 - f.x); W[1] += y0z0 * f.x;
+            W[2] += y0z1 * (1 - f.x); W[3] += y0z1 * f.x;
+            W[4] += y1z0 * (1 - f.x); W[5] += y1z0 * f.x;
+            W[6] += y1z1 * (1 - f.x); W[7] += y1z1 * f.x;
+        };
+        add(p0, w * (1.0f / 6.0f));
+        add(mid, w * (4.0f / 6.0f));
+        add(p1, w * (1.0f / 6.0f));
+        for (int r = 0; r < 2; ++r) {
+            // The clamps never bind for fibers inside the bounds the windows came from; they only keep a
+            // wrong caller in memory.
+            const int ii = std::min(i, nx - 2), jj = std::min(j + r, ny - 1);
+            const int kk = std::clamp(K - off[jj], 0, nz - 2);
+            float* c = cell(ii, jj, kk);
+            c[0] += W[4 * r + 0];
+            c[sI] += W[4 * r + 1];
+            c[1] += W[4 * r + 2];
+            c[sI + 1] += W[4 * r + 3];
+        }
+    }
+
+    // A segment a -> c (lattice coordinates, len cells long) deposited exactly against the trilinear
+    // kernel: walk the dual cells it crosses (3D DDA over the integer planes through cell centres), one
+    // exact piece per cell. No aliasing for fibers aligned with the grid, and a fiber deposits the same
+    // field whether it is cut into 1 segment or 100. Out of line: rare in the felt (segments ~0.35 cell).
+    [[gnu::noinline]] void exactSegment(glm::vec3 a, glm::vec3 c, float len, glm::vec3 lo, glm::vec3 hi) const {
+        // Length in metres over a cell volume, lenCells * voxel / voxel^3 per unit t.
+        const float w = len * invVoxel2;
+        const glm::vec3 d = c - a;
+        float tNext[3], tStep[3];
+        for (int ax = 0; ax < 3; ++ax) {
+            if (d[ax] > 0.0f) {
+                tStep[ax] = 1.0f / d[ax];
+                tNext[ax] = (std::floor(a[ax]) + 1.0f - a[ax]) * tStep[ax];
+            } else if (d[ax] < 0.0f) {
+                tStep[ax] = -1.0f / d[ax];
+                tNext[ax] = (a[ax] - std::floor(a[ax])) * tStep[ax];
+            } else {
+                tStep[ax] = INFINITY;
+                tNext[ax] = INFINITY;
+            }
+        }
+        float t0 = 0.0f;
+        glm::vec3 p0 = a;
+        for (;;) {
+            const int ax = tNext[0] < tNext[1] ? (tNext[0] < tNext[2] ? 0 : 2) : (tNext[1] < tNext[2] ? 1 : 2);
+            const float t1 = std::min(tNext[ax], 1.0f);
+            if (t1 > t0) {
+                const glm::vec3 p1 = t1 < 1.0f ? a + d * t1 : c;
+                piece(p0, p1, lo, hi, w * (t1 - t0));
+                p0 = p1;
+                t0 = t1;
+            }
+            if (t1 >= 1.0f) break;
+            tNext[ax] += tStep[ax];
+        }
+    }
+};
+
 // The splat, deterministic at any thread count. Fibers are cut into bands of world y (a stable counting
 // sort, so a band keeps fiber order: one sequential run of the fiber array per layer, and a few rows of
 // cells that stay in cache), tall enough that no cell is reachable from two bands of the same parity;
@@ -195,146 +300,70 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     }
     const uint32_t* order = g.fiberOrder.data();
 
-    const LatticeMap m(g);
+    const Splatter sp(g);
     const glm::vec3* P = fibers.positions.data();
-    const int32_t* off = g.rowOffset.data();
-    const float invVoxel2 = 1.0f / (g.voxel * g.voxel);
-    const size_t sI = g.strideI();
-    // One straight piece of a segment inside one dual cell (between 8 cell centres): there each trilinear
-    // weight is a product of three linear functions of the arc length, a cubic, so Simpson's rule
-    // integrates it exactly. The deposit is the exact integral of the segment against the trilinear
-    // kernel: no aliasing for fibers aligned with the grid, and a fiber deposits the same field whether
-    // it is cut into 1 segment or 100.
-    auto piece = [&](glm::vec3 p0, glm::vec3 p1, glm::vec3 lo, glm::vec3 hi, float w, bool midpointOnly) {
-        const glm::vec3 mid = glm::clamp(0.5f * (p0 + p1), lo, hi);
-        const int i = int(mid.x), j = int(mid.y), K = int(mid.z);  // all >= 1.5: int() is floor
-        const glm::vec3 base = glm::vec3(float(i), float(j), float(K));
-        float W[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-        auto add = [&](glm::vec3 q, float sw) {
-            const glm::vec3 f = glm::clamp(q - base, glm::vec3(0.0f), glm::vec3(1.0f));
-            const float y0z0 = sw * (1 - f.y) * (1 - f.z), y1z0 = sw * f.y * (1 - f.z);
-            const float y0z1 = sw * (1 - f.y) * f.z, y1z1 = sw * f.y * f.z;
-            W[0] += y0z0 * (1 - f.x); W[1] += y0z0 * f.x;
-            W[2] += y0z1 * (1 - f.x); W[3] += y0z1 * f.x;
-            W[4] += y1z0 * (1 - f.x); W[5] += y1z0 * f.x;
-            W[6] += y1z1 * (1 - f.x); W[7] += y1z1 * f.x;
-        };
-        if (midpointOnly) {
-            add(mid, w);
-        } else {
-            add(p0, w * (1.0f / 6.0f));
-            add(mid, w * (4.0f / 6.0f));
-            add(p1, w * (1.0f / 6.0f));
-        }
-        for (int r = 0; r < 2; ++r) {
-            // The clamps never bind for fibers inside the bounds the windows came from; they only keep a
-            // wrong caller in memory.
-            const int ii = std::min(i, nx - 2), jj = std::min(j + r, ny - 1);
-            const int kk = std::clamp(K - off[jj], 0, nz - 2);
-            float* cell = D + g.index(ii, jj, kk);
-            cell[0] += W[4 * r + 0];
-            cell[sI] += W[4 * r + 1];
-            cell[1] += W[4 * r + 2];
-            cell[sI + 1] += W[4 * r + 3];
-        }
-    };
-    // Trilinear deposit of weight w at lattice point q, unclamped: q must lie within the bounds the
-    // windows came from (the hot path: millions of samples at the paper's size).
-    auto point = [&](glm::vec3 q, float w) {
-        const int i = int(q.x), j = int(q.y), K = int(q.z);  // all >= 1: int() is floor
-        const float fx = q.x - float(i), fy = q.y - float(j), fz = q.z - float(K);
-        const float w00 = w * (1 - fy) * (1 - fz), w01 = w * (1 - fy) * fz;
-        const float w10 = w * fy * (1 - fz), w11 = w * fy * fz;
-        float* c0 = D + g.index(i, j, K - off[j]);
-        float* c1 = D + g.index(i, j + 1, K - off[j + 1]);
-        c0[0] += w00 * (1 - fx);
-        c0[sI] += w00 * fx;
-        c0[1] += w01 * (1 - fx);
-        c0[sI + 1] += w01 * fx;
-        c1[0] += w10 * (1 - fx);
-        c1[sI] += w10 * fx;
-        c1[1] += w11 * (1 - fx);
-        c1[sI + 1] += w11 * fx;
-    };
+    const uint32_t* fs = fibers.fiberStart.data();
+    // Runs of short segments (the felt's own are ~0.35 cell at the default voxel) are deposited as one
+    // sample per run, at most kShort cells across per axis: the run's whole length at its length-weighted
+    // centroid. Mass and first moment are exact; what differs from the exact integral is second order in
+    // a run's extent (< 0.75 cell), small beside the trilinear kernel's own spread. The centroid of points
+    // lies in their box, clamped against rounding.
+    //
+    // Two passes per batch of runs: the walk along the fibers decides where runs end without branching
+    // on it (a run ends after one, two or three segments, which no branch predictor guesses), queueing
+    // the finished runs; the queue is then deposited in order. Same deposits, same order as one pass.
+    using simd::f4;
+    struct Run { f4 moment, lo, hi; };  // moment: lanes x, y, z the first moment, w the run's length
+    constexpr int kQueue = 256;
+    const f4 shortV = simd::splat(kShort);
     auto splatBand = [&](int band) {
+        Run queue[kQueue];
+        int n = 0;
+        auto drain = [&] {
+            for (int r = 0; r < n; ++r) {
+                const Run& q = queue[r];
+                const float len = q.moment[3];
+                sp.point(simd::xyz(simd::min(simd::max(q.moment / len, q.lo), q.hi)), len * sp.invVoxel2);  // clamped centroid
+            }
+            n = 0;
+        };
         for (uint32_t o = start[band]; o < start[band + 1]; ++o) {
             const uint32_t f = order[o];
-            const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
+            const uint32_t v0 = fs[f], v1 = fs[f + 1];
             if (v1 - v0 < 2) continue;
-            glm::vec3 a = m(P[v0]);
-            // Runs of short segments (the felt's own are ~0.35 cell at the default voxel) are deposited
-            // as one sample per run, at most kShort cells across per axis: the run's whole length at
-            // its length-weighted centroid. Mass and first moment are exact; what differs from the exact
-            // integral is second order in a run's extent (< 0.75 cell), small beside the trilinear
-            // kernel's own spread. The centroid of points lies in their box, clamped against rounding.
-            float runLen = 0.0f;
-            glm::vec3 runMoment(0.0f), runLo = a, runHi = a;
-            auto flush = [&] {
-                if (runLen > 0.0f) point(glm::clamp(runMoment / runLen, runLo, runHi), runLen * invVoxel2);
-                runLen = 0.0f;
-                runMoment = glm::vec3(0.0f);
-            };
+            f4 a = sp.m(simd::load3(P[v0]));
+            f4 run = simd::splat(0.0f), runLo = a, runHi = a;
             for (uint32_t v = v0 + 1; v < v1; ++v) {
-                const glm::vec3 c = m(P[v]);
-                const glm::vec3 d = c - a;
-                const float len = glm::length(d);  // cells: the lattice map is a rotation / voxel
-                const glm::vec3 rlo = glm::min(runLo, c), rhi = glm::max(runHi, c);
-                const glm::vec3 ext = rhi - rlo;
-                if (ext.x < kShort && ext.y < kShort && ext.z < kShort) {
-                    runLen += len;
-                    runMoment += len * (0.5f * (a + c));
-                    runLo = rlo;
-                    runHi = rhi;
-                    a = c;
-                    continue;
-                }
-                flush();
-                runLo = glm::min(a, c);
-                runHi = glm::max(a, c);
-                const glm::vec3 ad = glm::abs(d);
-                if (ad.x < kShort && ad.y < kShort && ad.z < kShort) {  // starts a new run
-                    runLen = len;
-                    runMoment = len * (0.5f * (a + c));
-                    a = c;
-                    continue;
-                }
-                // Deposit: length in metres over a cell volume, lenCells * voxel / voxel^3 per unit t.
-                const float w = len * invVoxel2;
-                const glm::vec3 lo = runLo, hi = runHi;
-                runLo = runHi = c;
-                // Walk the dual cells the segment crosses (3D DDA over the integer planes through cell
-                // centres), one exact piece per cell.
-                float tNext[3], tStep[3];
-                for (int ax = 0; ax < 3; ++ax) {
-                    if (d[ax] > 0.0f) {
-                        tStep[ax] = 1.0f / d[ax];
-                        tNext[ax] = (std::floor(a[ax]) + 1.0f - a[ax]) * tStep[ax];
-                    } else if (d[ax] < 0.0f) {
-                        tStep[ax] = -1.0f / d[ax];
-                        tNext[ax] = (a[ax] - std::floor(a[ax])) * tStep[ax];
-                    } else {
-                        tStep[ax] = INFINITY;
-                        tNext[ax] = INFINITY;
-                    }
-                }
-                float t0 = 0.0f;
-                glm::vec3 p0 = a;
-                for (;;) {
-                    const int ax = tNext[0] < tNext[1] ? (tNext[0] < tNext[2] ? 0 : 2) : (tNext[1] < tNext[2] ? 1 : 2);
-                    const float t1 = std::min(tNext[ax], 1.0f);
-                    if (t1 > t0) {
-                        const glm::vec3 p1 = t1 < 1.0f ? a + d * t1 : c;
-                        piece(p0, p1, lo, hi, w * (t1 - t0), false);
-                        p0 = p1;
-                        t0 = t1;
-                    }
-                    if (t1 >= 1.0f) break;
-                    tNext[ax] += tStep[ax];
+                const f4 c = sp.m(simd::load3(P[v]));
+                const f4 d = c - a, dd = d * d;
+                const float len = std::sqrt((dd[0] + dd[1]) + dd[2]);  // cells: the lattice map is a rotation / voxel
+                f4 h = len * (0.5f * (a + c));                          // the segment's first moment, and
+                h[3] = len;                                             // its length
+                const f4 rlo = simd::min(runLo, c), rhi = simd::max(runHi, c);
+                const f4 slo = simd::min(a, c), shi = simd::max(a, c);
+                const bool extend = simd::all3(rhi - rlo < shortV), isShort = simd::all3(shi - slo < shortV);
+                // The open run ends here unless this segment extends it: queued (kept only if non-empty).
+                queue[n] = Run{run, runLo, runHi};
+                n += int(!extend & (run[3] > 0.0f));
+                if (!extend & !isShort) [[unlikely]] {
+                    // Long: exactly, after the runs before it (deposit order fixed), and no run open after it.
+                    drain();
+                    sp.exactSegment(simd::xyz(a), simd::xyz(c), len, simd::xyz(slo), simd::xyz(shi));
+                    run = simd::splat(0.0f);
+                    runLo = runHi = c;
+                } else {
+                    run = (extend ? 1.0f : 0.0f) * run + h;  // extend the run, or start a new one here
+                    runLo = simd::select(extend, rlo, slo);
+                    runHi = simd::select(extend, rhi, shi);
                 }
                 a = c;
+                if (n == kQueue) drain();
             }
-            flush();
+            queue[n] = Run{run, runLo, runHi};
+            n += int(run[3] > 0.0f);
+            if (n == kQueue) drain();
         }
+        drain();
     };
     for (int parity = 0; parity < 2; ++parity) {
         const int count = (nb - parity + 1) / 2;
@@ -427,12 +456,18 @@ void sweepTransmittance(ShadowGrid& g) {
         for (size_t j = b; j < e; ++j)
             for (int i = 0; i < nx; ++i) {
                 const size_t base = g.index(i, int(j), 0);
-                float sum = 0.0f;
+                float sum = 0.0f, last = 1.0f, dPrev = 0.0f;
                 for (int k = 0; k < nz; ++k) {
                     const float d = D[base + size_t(k)];
-                    const float tau = fds * (sum + 0.5f * d);  // Eq. 1 (corrected), half the own cell
-                    T[base + size_t(k)] = tau > 0.0f ? std::exp(-tau) : 1.0f;
+                    // Empty after empty: the same sum as the cell before, so the same T (bit for bit); most
+                    // of a window's cells lie before or after the felt, and this skips their exp().
+                    if (d != 0.0f || dPrev != 0.0f) {
+                        const float tau = fds * (sum + 0.5f * d);  // Eq. 1 (corrected), half the own cell
+                        last = tau > 0.0f ? std::exp(-tau) : 1.0f;
+                    }
+                    T[base + size_t(k)] = last;
                     sum += d;
+                    dPrev = d;
                 }
             }
     }, 4);
@@ -440,7 +475,7 @@ void sweepTransmittance(ShadowGrid& g) {
 
 float sampleTransmittance(const ShadowGrid& grid, glm::vec3 world) {
     if (grid.transmittance.empty()) return 1.0f;
-    return detail::lookupTransmittance(grid, detail::LatticeMap(grid), world);
+    return detail::TransmittanceLookup(grid)(world);
 }
 
 }  // namespace felt

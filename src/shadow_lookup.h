@@ -2,6 +2,7 @@
 // loop of bakeLighting() (lighting.cpp), which calls it 8.65 million times at the paper's size.
 #pragma once
 #include "felt.h"
+#include "simd.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,13 +13,17 @@ namespace felt::detail {
 struct LatticeMap {
     glm::vec3 u, v, w;   // axes divided by the voxel size
     glm::vec3 origin;    // world position of the centre of lattice cell (0, 0, 0)
+    simd::f4 cx, cy, cz, o4;  // the same as columns (lattice coordinates of world x, y, z) and origin
     explicit LatticeMap(const ShadowGrid& g)
         : u(g.axisU / g.voxel), v(g.axisV / g.voxel), w(g.axisW / g.voxel),
-          origin(g.origin + 0.5f * g.voxel * (g.axisU + g.axisV + g.axisW)) {}
-    glm::vec3 operator()(glm::vec3 p) const {
-        const glm::vec3 d = p - origin;
-        return {glm::dot(d, u), glm::dot(d, v), glm::dot(d, w)};
+          origin(g.origin + 0.5f * g.voxel * (g.axisU + g.axisV + g.axisW)),
+          cx{u.x, v.x, w.x, 0.0f}, cy{u.y, v.y, w.y, 0.0f}, cz{u.z, v.z, w.z, 0.0f}, o4(simd::load3(origin)) {}
+    // Lanes (dot(d, u), dot(d, v), dot(d, w), 0) for d = p - origin, each summed (x + y) + z as glm::dot.
+    simd::f4 operator()(simd::f4 p) const {
+        const simd::f4 d = p - o4;
+        return d[0] * cx + d[1] * cy + d[2] * cz;
     }
+    glm::vec3 operator()(glm::vec3 p) const { return simd::xyz((*this)(simd::load3(p))); }
 };
 
 // Trilinear filtering of the cell-centre transmittance (paper, Section 3: "transmittance values are
@@ -54,25 +59,44 @@ struct LatticeMap {
     return rows[0] + ay * (rows[1] - rows[0]);
 }
 
-[[gnu::always_inline]] inline float lookupTransmittance(const ShadowGrid& g, const LatticeMap& m, glm::vec3 p) {
-    // Clamped first so that float -> int stays defined for far-away points (the clamps below are exact).
-    const glm::vec3 c = glm::clamp(m(p), glm::vec3(-1e7f), glm::vec3(1e7f));
-    // Fast path, every fiber vertex of the grid's own fibers: all eight taps inside, no clamps.
-    if (c.x >= 0.0f && c.y >= 0.0f && c.z >= 0.0f && c.x < float(g.dims.x - 1) && c.y < float(g.dims.y - 1)) {
-        const int i = int(c.x), j = int(c.y), K = int(c.z);
-        const int k0 = K - g.rowOffset[size_t(j)], k1 = K - g.rowOffset[size_t(j) + 1];
-        if (k0 >= 0 && k1 >= 0 && k0 < g.dims.z - 1 && k1 < g.dims.z - 1) {
-            const float ax = c.x - float(i), ay = c.y - float(j), az = c.z - float(K);
-            const size_t sI = g.strideI();
-            const float* t0 = g.transmittance.data() + g.index(i, j, k0);
-            const float* t1 = g.transmittance.data() + g.index(i, j + 1, k1);
-            const float a0 = t0[0] + ax * (t0[sI] - t0[0]), b0 = t0[1] + ax * (t0[sI + 1] - t0[1]);
-            const float a1 = t1[0] + ax * (t1[sI] - t1[0]), b1 = t1[1] + ax * (t1[sI + 1] - t1[1]);
-            const float r0 = a0 + az * (b0 - a0), r1 = a1 + az * (b1 - a1);
-            return r0 + ay * (r1 - r0);
+// The fast path, every fiber vertex of the grid's own fibers: all eight taps inside, no clamps. The two
+// rows j and j + 1 are filtered together in the lanes of one vector (same operations, same order as
+// lookupTransmittanceClamped, so the same bits).
+struct TransmittanceLookup {
+    LatticeMap m;
+    const ShadowGrid* g;
+    const float* T;
+    const int32_t* off;
+    size_t sI, sJ;
+    int lastK;              // dims.z - 1: k0 and k1 must be below it (k + 1 is a tap)
+    simd::f4 fastHi;        // (nx - 1, ny - 1, inf, inf): c below it in x and y keeps the +1 taps inside
+    explicit TransmittanceLookup(const ShadowGrid& grid)
+        : m(grid), g(&grid), T(grid.transmittance.data()), off(grid.rowOffset.data()), sI(grid.strideI()),
+          sJ(grid.strideJ()), lastK(grid.dims.z - 1),
+          fastHi{float(grid.dims.x - 1), float(grid.dims.y - 1), INFINITY, INFINITY} {}
+
+    [[gnu::always_inline]] float operator()(simd::f4 p) const {
+        using namespace simd;
+        // Clamped first so that float -> int stays defined for far-away points (the clamps below are exact).
+        const f4 c = min(max(m(p), splat(-1e7f)), splat(1e7f));
+        if (all3((c >= splat(0.0f)) & (c < fastHi))) {
+            const i4 ic = toInt(c);
+            const int i = ic[0], j = ic[1], K = ic[2];
+            const int k0 = K - off[j], k1 = K - off[j + 1];
+            if ((k0 | k1) >= 0 && k0 < lastK && k1 < lastK) {
+                const f4 a = c - toFloat(ic);  // (ax, ay, az)
+                const float* t0 = T + size_t(k0) + sI * size_t(i) + sJ * size_t(j);      // = g.index
+                const float* t1 = T + size_t(k1) + sI * size_t(i) + sJ * size_t(j + 1);
+                const f4 lo{t0[0], t0[1], t1[0], t1[1]}, hi{t0[sI], t0[sI + 1], t1[sI], t1[sI + 1]};
+                const f4 x = lo + a[0] * (hi - lo);                      // along i: (a0, b0, a1, b1)
+                const f4 x0 = shuffle<0, 2, 0, 2>(x, x), x1 = shuffle<1, 3, 1, 3>(x, x);
+                const f4 r = x0 + a[2] * (x1 - x0);                      // along k: (r0, r1, ...)
+                return r[0] + a[1] * (r[1] - r[0]);                      // along j
+            }
         }
+        return lookupTransmittanceClamped(*g, xyz(c));
     }
-    return lookupTransmittanceClamped(g, c);
-}
+    float operator()(glm::vec3 p) const { return (*this)(simd::load3(p)); }
+};
 
 }  // namespace felt::detail
