@@ -27,9 +27,6 @@ find_package(draco CONFIG REQUIRED)
 find_package(meshoptimizer CONFIG REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wshadow)
-# felt never reads errno after maths: sqrt / floor compile to single instructions without an errno branch
-# (results unchanged, IEEE sqrt is exact either way).
-add_compile_options(-fno-math-errno)
 if(FELT_NATIVE)
   add_compile_options(-march=native)
 endif()

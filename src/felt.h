@@ -203,10 +203,12 @@ struct ShadowGrid {
     glm::mat4 worldFromIndex() const;   // maps lattice point (i,j,K) to world (cell centre at i+0.5 ...)
 };
 
-// Eq. 5 baked per vertex: linear RGB and the strand opacity as alpha.
+// Eq. 5 baked per vertex: linear RGB; alpha is the strand opacity, one value for all (the paper's strand
+// "transparency"). 12 bytes per vertex: at the paper's size this array is 104 MB, written once.
 struct LitFibers {
-    BigArray<glm::vec4> color;          // per vertex
-    BigArray<float> transmittance;      // per vertex, Trans(P)
+    BigArray<glm::vec3> color;          // per vertex
+    float opacity = 1.0f;               // alpha of every vertex
+    glm::vec4 rgba(size_t v) const { return glm::vec4(color[v], opacity); }
 };
 
 // Float RGBA picture, linear, row 0 at the top.

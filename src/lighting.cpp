@@ -10,11 +10,10 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Sha
     LitFibers lit;
     const size_t nv = fibers.vertexCount();
     lit.color.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
-    lit.transmittance.resize(nv);
+    lit.opacity = fibers.opacity;
     const bool useGrid = shadow.enabled && !grid.transmittance.empty();
     const glm::vec3* P = fibers.positions.data();
-    glm::vec4* C = lit.color.data();
-    float* Tout = lit.transmittance.data();
+    glm::vec3* C = lit.color.data();
     // The trilinear lookup is inlined here (not a call per vertex into shadow.cpp): 8.65 M vertices.
     // Fibers are visited in the grid's band order when it has one (bands of world y, fiber order within
     // a band): the fiber array runs layer by layer, each layer sweeping the whole grid, so plain index
@@ -24,21 +23,19 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Sha
     const detail::TransmittanceLookup lookup(grid);
     const uint32_t* start = fibers.fiberStart.data();
     const glm::vec3* strandColor = fibers.color.data();
-    parallelFor(0, fibers.fiberCount(), [&, useGrid, ordered, order, start, strandColor, P, C, Tout](size_t b, size_t e) {
+    parallelFor(0, fibers.fiberCount(), [&, useGrid, ordered, order, start, strandColor, P, C](size_t b, size_t e) {
         using simd::f4;
         const detail::TransmittanceLookup L = lookup;  // by value, like the pointers: the stores cannot alias them
-        const f4 ambient = simd::load3(light.ambient, fibers.opacity), diffuse = simd::load3(light.diffuse);
+        const f4 ambient = simd::load3(light.ambient), diffuse = simd::load3(light.diffuse);
         for (size_t o = b; o < e; ++o) {
             const size_t f = ordered ? order[o] : o;
-            const f4 strand = simd::load3(strandColor[f], 1.0f);
-            const f4 amb = strand * ambient, dif = strand * diffuse;  // alpha lanes: opacity, 0
+            const f4 strand = simd::load3(strandColor[f]);
+            const f4 amb = strand * ambient, dif = strand * diffuse;
             for (uint32_t v = start[f]; v < start[f + 1]; ++v) {
                 const float T = useGrid ? L(P[v]) : 1.0f;
-                // Eq. 5: phi_P = phi_strand * phi_Ambient + phi_strand * Trans(P) * phi_Diffuse; alpha is
-                // the strand opacity.
+                // Eq. 5: phi_P = phi_strand * phi_Ambient + phi_strand * Trans(P) * phi_Diffuse
                 const f4 c = amb + T * dif;
-                C[v] = glm::vec4(c[0], c[1], c[2], c[3]);
-                Tout[v] = T;
+                C[v] = simd::xyz(c);
             }
         }
     }, 1024);

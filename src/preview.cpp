@@ -238,7 +238,7 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Previe
                 glm::vec2 q0 = view.project(fibers.positions[v0]);
                 for (uint32_t v = v0 + 1; v < v1; ++v) {
                     const glm::vec2 q1 = view.project(fibers.positions[v]);
-                    drawSegment(px, W, rowLo, rowHi, q0, q1, lit.color[v - 1], lit.color[v]);
+                    drawSegment(px, W, rowLo, rowHi, q0, q1, lit.rgba(v - 1), lit.rgba(v));
                     q0 = q1;
                 }
             }

@@ -172,8 +172,9 @@ std::string OutputSet::add(const std::string& name) {
     std::string fin = (fs::path(dir_) / name).string();
     // The temporary keeps the real extension last: OIIO and OpenVDB pick the format from it.
     fs::path p(fin);
-    std::string tmp = (p.parent_path() / ("." + p.stem().string() + ".tmp-" + std::to_string(getpid()) +
-                                          p.extension().string())).string();
+    // (Built by append: GCC 12 warns falsely, -Wrestrict, about "literal" + std::string temporaries.)
+    const std::string hidden = std::string(".").append(p.stem().string()).append(".tmp-").append(std::to_string(getpid()));
+    std::string tmp = (p.parent_path() / (hidden + p.extension().string())).string();
     files_.push_back({tmp, fin});
     return tmp;
 }

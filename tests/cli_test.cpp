@@ -83,8 +83,7 @@ TEST(Options, HelpPrintsTheDefaultsOfTheCode) {
     std::string h = helpText();
     const Settings d;
     EXPECT_NE(h.find("--sigma X"), std::string::npos);
-    // (append, not "[" + std::string: GCC 12 warns falsely about that insert, bug 105329)
-    EXPECT_NE(h.find(std::string("[").append(std::to_string(d.fibers.segments)).append("]")), std::string::npos);
+    EXPECT_NE(h.find(std::string("[").append(std::to_string(d.fibers.segments)).append("]")), std::string::npos);  // append: GCC 12 -Wrestrict
     EXPECT_NE(h.find("[0.2]"), std::string::npos);
     EXPECT_NE(h.find("draco, meshopt, none [draco]"), std::string::npos);
 }

@@ -13,14 +13,14 @@ namespace {
 
 struct LayerMeans { double top = 0, bottom = 0, topLum = 0, bottomLum = 0; };
 
-LayerMeans layerMeans(const FiberSet& f, const LitFibers& lit) {
+LayerMeans layerMeans(const FiberSet& f, const ShadowGrid& g, const LitFibers& lit) {
     LayerMeans m;
     auto mean = [&](size_t L, double& t, double& lum) {
         size_t n = 0;
         for (uint32_t fi = f.layerStart[L]; fi < f.layerStart[L + 1]; ++fi)
             for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v, ++n) {
-                t += lit.transmittance[v];
-                const glm::vec4 c = lit.color[v];
+                t += sampleTransmittance(g, f.positions[v]);
+                const glm::vec3 c = lit.color[v];
                 lum += 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b;
             }
         t /= double(n);
@@ -38,7 +38,7 @@ TEST(Lighting, TopLayerGetsMoreLightThanBottomLayer) {
     const FiberSet f = growFibers(photoLike(64, 64), s.fibers, 5);
     const ShadowGrid g = buildShadowGrid(f, s.shadow);
     const LitFibers lit = bakeLighting(f, g, s.shadow, s.light);
-    const LayerMeans m = layerMeans(f, lit);
+    const LayerMeans m = layerMeans(f, g, lit);
     EXPECT_GT(m.top, m.bottom + 0.2) << "mean transmittance, top vs bottom layer";
     EXPECT_GT(m.topLum, m.bottomLum) << "mean lit luminance, top vs bottom layer";
     // The default f is meant to give a visible but not black self-shadow (see ShadowSettings).
@@ -57,11 +57,11 @@ TEST(Lighting, VertexColourIsEq5WithStrandOpacity) {
     for (size_t fi = 0; fi < f.fiberCount(); fi += 97)
         for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
             const float T = sampleTransmittance(g, f.positions[v]);
-            ASSERT_NEAR(lit.transmittance[v], T, 1e-6f);
             const glm::vec3 want = f.color[fi] * s.light.ambient + f.color[fi] * T * s.light.diffuse;  // Eq. 5
-            ASSERT_NEAR(glm::length(glm::vec3(lit.color[v]) - want), 0.0f, 1e-5f);
-            ASSERT_EQ(lit.color[v].a, f.opacity);
+            ASSERT_NEAR(glm::length(lit.color[v] - want), 0.0f, 1e-5f);
+            ASSERT_EQ(lit.rgba(v).a, f.opacity);
         }
+    EXPECT_EQ(lit.opacity, s.fibers.opacity);
 }
 
 TEST(Lighting, NoShadowGivesFullDiffuse) {
@@ -70,9 +70,10 @@ TEST(Lighting, NoShadowGivesFullDiffuse) {
     const FiberSet f = growFibers(photoLike(20, 20), s.fibers, 2);
     const ShadowGrid g = buildShadowGrid(f, s.shadow);
     const LitFibers lit = bakeLighting(f, g, s.shadow, s.light);
-    for (size_t v = 0; v < f.vertexCount(); ++v) ASSERT_EQ(lit.transmittance[v], 1.0f);
-    const glm::vec3 want = f.color[0] * (s.light.ambient + s.light.diffuse);
-    EXPECT_NEAR(glm::length(glm::vec3(lit.color[0]) - want), 0.0f, 1e-5f);
+    for (size_t fi = 0; fi < f.fiberCount(); ++fi) {
+        const glm::vec3 want = f.color[fi] * s.light.ambient + f.color[fi] * s.light.diffuse;  // Eq. 5, T = 1
+        for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) ASSERT_EQ(lit.color[v], want);
+    }
 }
 
 TEST(Lighting, SameColoursAtAnyThreadCount) {
@@ -84,6 +85,5 @@ TEST(Lighting, SameColoursAtAnyThreadCount) {
     const LitFibers b = bakeLighting(f, buildShadowGrid(f, s.shadow), s.shadow, s.light);
     setThreadCount(0);
     ASSERT_EQ(a.color.size(), b.color.size());
-    EXPECT_EQ(0, std::memcmp(a.color.data(), b.color.data(), a.color.size() * sizeof(glm::vec4)));
-    EXPECT_EQ(0, std::memcmp(a.transmittance.data(), b.transmittance.data(), a.transmittance.size() * sizeof(float)));
+    EXPECT_EQ(0, std::memcmp(a.color.data(), b.color.data(), a.color.size() * sizeof(glm::vec3)));
 }

@@ -88,7 +88,7 @@ double stddevOf(const std::vector<double>& v) {
 }
 
 // A hand-made felt: straight fibers in the XY plane, one per layer, given in output pixels of a W x H
-// picture (x right, y down, as the preview draws them), with the colour and alpha of every vertex.
+// picture (x right, y down, as the preview draws them), with the colour of every vertex and the alpha of all.
 struct Strand { glm::vec2 a, b; int segments; glm::vec4 color; };
 Felt handMade(int W, int H, const std::vector<Strand>& strands) {
     Felt f;
@@ -96,9 +96,11 @@ Felt handMade(int W, int H, const std::vector<Strand>& strands) {
     fs.outputWidth = W;
     fs.outputHeight = H;
     fs.outputPitch = 0.001f;
-    fs.opacity = 1.0f;
+    // One alpha for the whole felt, as LitFibers has it (the strand opacity).
+    fs.opacity = f.lit.opacity = strands.empty() ? 1.0f : strands[0].color.a;
     for (size_t L = 0; L < strands.size(); ++L) {
         const Strand& s = strands[L];
+        EXPECT_EQ(s.color.a, fs.opacity) << "handMade: every strand of one felt has the same alpha";
         fs.layerStart.push_back(uint32_t(L));
         fs.layerDirected.push_back(0);
         fs.fiberStart.push_back(uint32_t(fs.positions.size()));
@@ -108,8 +110,7 @@ Felt handMade(int W, int H, const std::vector<Strand>& strands) {
         for (int i = 0; i <= s.segments; ++i) {
             glm::vec2 p = s.a + (s.b - s.a) * (float(i) / float(s.segments));
             fs.positions.push_back({(p.x - 0.5f * W) * fs.outputPitch, (0.5f * H - p.y) * fs.outputPitch, float(L) * fs.outputPitch});
-            f.lit.color.push_back(s.color);
-            f.lit.transmittance.push_back(1.0f);
+            f.lit.color.push_back(glm::vec3(s.color));
         }
     }
     fs.layerStart.push_back(uint32_t(strands.size()));
@@ -377,8 +378,9 @@ TEST(Preview, SelfShadowChangesTheTexture) {
     Image img = flatImage(64, 64, glm::vec3(0.6f, 0.5f, 0.4f));
     Felt lit = makeFelt(img, {}, true);
     bool shadowed = false;
-    for (float t : lit.lit.transmittance) shadowed |= t < 0.999f;
-    if (!shadowed) GTEST_SKIP() << "the shadow stage gives T = 1 everywhere (sampleTransmittance is still the stub)";
+    const ShadowGrid grid = buildShadowGrid(lit.fibers, ShadowSettings{});
+    for (const glm::vec3& p : lit.fibers.positions) shadowed |= sampleTransmittance(grid, p) < 0.999f;
+    ASSERT_TRUE(shadowed) << "the shadow stage gives T = 1 everywhere";
     Felt flat = makeFelt(img, {}, false);
     Picture ps = renderPreview(lit.fibers, lit.lit, transparent());
     Picture pn = renderPreview(flat.fibers, flat.lit, transparent());
