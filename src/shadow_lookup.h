@@ -35,6 +35,8 @@ struct LatticeMap {
 // Points near the lattice's edges or outside a row's window: clamped taps (rare; kept out of line so the
 // fast path below stays small enough to inline into the per-vertex loop).
 [[gnu::noinline]] inline float lookupTransmittanceClamped(const ShadowGrid& g, glm::vec3 c) {
+    // Clamped first so that float -> int stays defined for far-away points (the clamps below are exact).
+    c = glm::clamp(c, glm::vec3(-1e7f), glm::vec3(1e7f));
     const float fi = std::floor(c.x), fj = std::floor(c.y), fk = std::floor(c.z);
     const float ax = c.x - fi, ay = c.y - fj, az = c.z - fk;
     const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
@@ -69,17 +71,16 @@ struct TransmittanceLookup {
     const int32_t* off;
     size_t sI, sJ;
     int lastK;              // dims.z - 1: k0 and k1 must be below it (k + 1 is a tap)
-    simd::f4 fastHi;        // (nx - 1, ny - 1, inf, inf): c below it in x and y keeps the +1 taps inside
+    simd::f4 fastHi;        // (nx - 1, ny - 1, 1e7, 1e7): below it the +1 taps in x, y are inside, int(z) defined
     explicit TransmittanceLookup(const ShadowGrid& grid)
         : m(grid), g(&grid), T(grid.transmittance.data()), off(grid.rowOffset.data()), sI(grid.strideI()),
           sJ(grid.strideJ()), lastK(grid.dims.z - 1),
-          fastHi{float(grid.dims.x - 1), float(grid.dims.y - 1), INFINITY, INFINITY} {}
+          fastHi{float(grid.dims.x - 1), float(grid.dims.y - 1), 1e7f, 1e7f} {}
 
     [[gnu::always_inline]] float operator()(simd::f4 p) const {
         using namespace simd;
-        // Clamped first so that float -> int stays defined for far-away points (the clamps below are exact).
-        const f4 c = min(max(m(p), splat(-1e7f)), splat(1e7f));
-        if (all3((c >= splat(0.0f)) & (c < fastHi))) {
+        const f4 c = m(p);
+        if (all3((c >= splat(0.0f)) & (c < fastHi))) {  // false for NaN too
             const i4 ic = toInt(c);
             const int i = ic[0], j = ic[1], K = ic[2];
             const int k0 = K - off[j], k1 = K - off[j + 1];
@@ -87,7 +88,7 @@ struct TransmittanceLookup {
                 const f4 a = c - toFloat(ic);  // (ax, ay, az)
                 const float* t0 = T + size_t(k0) + sI * size_t(i) + sJ * size_t(j);      // = g.index
                 const float* t1 = T + size_t(k1) + sI * size_t(i) + sJ * size_t(j + 1);
-                const f4 lo{t0[0], t0[1], t1[0], t1[1]}, hi{t0[sI], t0[sI + 1], t1[sI], t1[sI + 1]};
+                const f4 lo = pairs(t0, t1), hi = pairs(t0 + sI, t1 + sI);  // (t[k], t[k + 1]) of both rows
                 const f4 x = lo + a[0] * (hi - lo);                      // along i: (a0, b0, a1, b1)
                 const f4 x0 = shuffle<0, 2, 0, 2>(x, x), x1 = shuffle<1, 3, 1, 3>(x, x);
                 const f4 r = x0 + a[2] * (x1 - x0);                      // along k: (r0, r1, ...)

@@ -8,6 +8,7 @@
 #include <glm/glm.hpp>
 
 #include <cstdint>
+#include <cstring>
 
 namespace felt::simd {
 
@@ -21,7 +22,21 @@ inline f4 min(f4 a, f4 b) { return b < a ? b : a; }   // glm::min's order, NaN a
 inline f4 max(f4 a, f4 b) { return a < b ? b : a; }   // glm::max's order
 inline f4 select(bool c, f4 a, f4 b) { return c ? a : b; }
 // x, y and z of a lane mask all set (w ignored).
-inline bool all3(i4 m) { return (m[0] & m[1] & m[2]) != 0; }
+inline bool all3(i4 m) {
+#if defined(__SSE__)
+    return (__builtin_ia32_movmskps(f4(m)) & 7) == 7;  // one instruction instead of three lane moves
+#else
+    return (m[0] & m[1] & m[2]) != 0;
+#endif
+}
+// (a[0], a[1], b[0], b[1]): two adjacent pairs of floats, one 8-byte load each.
+inline f4 pairs(const float* a, const float* b) {
+    typedef float f2 __attribute__((vector_size(8)));
+    f2 x, y;
+    std::memcpy(&x, a, sizeof x);
+    std::memcpy(&y, b, sizeof y);
+    return __builtin_shufflevector(x, y, 0, 1, 2, 3);
+}
 // Truncation toward zero (floor for the non-negative lattice coordinates it is used on).
 inline i4 toInt(f4 v) { return __builtin_convertvector(v, i4); }
 inline f4 toFloat(i4 v) { return __builtin_convertvector(v, f4); }
