@@ -266,9 +266,9 @@ void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
     const size_t nxy = size_t(nx) * size_t(ny);
     g.density.resize(nxy * size_t(nz));
-    // Zeroed by one thread: this is also the first touch of fresh pages, and on this kind of VM page
-    // faults from two threads at once are several times slower than from one (measured: 19 ms vs 4 ms
-    // for the paper's 15 MB grid).
+    // Zeroed by one thread, which is also the first touch of the fresh pages (with 4 KB pages, faults
+    // from two threads at once were several times slower on this VM; with huge pages a parallel fill
+    // measured the same).
     float* D = g.density.data();
     std::fill(D, D + nxy * size_t(nz), 0.0f);
 
@@ -446,8 +446,7 @@ void sweepTransmittance(ShadowGrid& g) {
     const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
     const size_t nxy = size_t(nx) * size_t(ny);
     g.transmittance.resize(nxy * size_t(nz));
-    // First touch by one thread (see splatBands), then the parallel sweep writes mapped pages.
-    std::fill(g.transmittance.begin(), g.transmittance.end(), 1.0f);
+    // Every cell is written once by the sweep below, which is also the first touch of the fresh pages.
     const float fds = g.densityScale * g.voxel;  // f ds of Eq. 1
     const float* D = g.density.data();
     float* T = g.transmittance.data();
