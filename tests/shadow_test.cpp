@@ -1,5 +1,6 @@
 // Properties of the self-shadowing grid (paper Section 3, Eq. 1 corrected; Bertails et al. 2005).
 #include "test_util.h"
+#include "shadow_lookup.h"
 
 #include <gtest/gtest.h>
 
@@ -217,4 +218,30 @@ TEST(ShadowGrid, NoShadowMeansFullLight) {
     double mass = 0;
     for (float d : g.density) mass += d;
     EXPECT_GT(mass, 0.0) << "the density is still there for the VDB";
+}
+
+TEST(ShadowGrid, VectorLookupIsTheScalarTrilinearBitForBit) {
+    // The per-vertex lookup (4-wide lanes, no clamps) and the plain scalar trilinear with clamps must give
+    // the same float, bit for bit, wherever the fast path applies (all fiber vertices of the grid's own
+    // fibers), and agree anywhere else too (points off the felt and far away take the clamped path).
+    const FiberSet f = growFibers(photoLike(48, 40), FiberSettings{}, 11);
+    const ShadowGrid g = buildShadowGrid(f, ShadowSettings{});
+    const detail::LatticeMap m(g);
+    size_t shadowed = 0;
+    for (size_t v = 0; v < f.vertexCount(); v += 7) {
+        const glm::vec3 p = f.positions[v];
+        const float fast = sampleTransmittance(g, p), scalar = detail::lookupTransmittanceClamped(g, m(p));
+        ASSERT_EQ(fast, scalar) << "vertex " << v;
+        shadowed += fast < 0.99f;
+    }
+    EXPECT_GT(shadowed, f.vertexCount() / 7 / 4) << "the test must see shadowed vertices, not only T = 1";
+    glm::vec3 lo, hi;
+    positionBounds(f, lo, hi);
+    Rng rng(3, 0, 0);
+    for (int n = 0; n < 20000; ++n) {
+        const glm::vec3 t(rng.uniform(), rng.uniform(), rng.uniform());
+        const glm::vec3 p = lo - (hi - lo) + 3.0f * (hi - lo) * t;  // around the felt and well beyond it
+        ASSERT_EQ(sampleTransmittance(g, p), detail::lookupTransmittanceClamped(g, m(p))) << n;
+    }
+    EXPECT_EQ(sampleTransmittance(g, glm::vec3(1e30f)), 1.0f) << "far beyond the lattice: unshadowed";
 }
