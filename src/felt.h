@@ -199,7 +199,9 @@ struct ShadowGrid {
     // sweep of Eq. 1 runs down it, and a splat or lookup touches two cache lines per row, not four.
     size_t strideI() const { return size_t(dims.z); }
     size_t strideJ() const { return size_t(dims.z) * size_t(dims.x); }
-    size_t index(int i, int j, int k) const { return size_t(k) + strideI() * size_t(i) + strideJ() * size_t(j); }
+    size_t index(int i, int j, int k) const { return index(strideI(), strideJ(), i, j, k); }
+    // The same with the strides held by the caller (hot loops keep them in registers).
+    static size_t index(size_t sI, size_t sJ, int i, int j, int k) { return size_t(k) + sI * size_t(i) + sJ * size_t(j); }
     glm::mat4 worldFromIndex() const;   // maps lattice point (i,j,K) to world (cell centre at i+0.5 ...)
 };
 

@@ -165,7 +165,7 @@ struct Splatter {
         : m(g), D(g.density.data()), off(g.rowOffset.data()), sI(g.strideI()), sJ(g.strideJ()), nx(g.dims.x),
           ny(g.dims.y), nz(g.dims.z), invVoxel2(1.0f / (g.voxel * g.voxel)) {}
 
-    float* cell(int i, int j, int k) const { return D + size_t(k) + sI * size_t(i) + sJ * size_t(j); }  // = g.index
+    float* cell(int i, int j, int k) const { return D + ShadowGrid::index(sI, sJ, i, j, k); }
 
     // Trilinear deposit of weight w at lattice point q, unclamped: q must lie within the bounds the
     // windows came from (the hot path: millions of samples at the paper's size).

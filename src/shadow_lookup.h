@@ -86,8 +86,8 @@ struct TransmittanceLookup {
             const int k0 = K - off[j], k1 = K - off[j + 1];
             if ((k0 | k1) >= 0 && k0 < lastK && k1 < lastK) {
                 const f4 a = c - toFloat(ic);  // (ax, ay, az)
-                const float* t0 = T + size_t(k0) + sI * size_t(i) + sJ * size_t(j);      // = g.index
-                const float* t1 = T + size_t(k1) + sI * size_t(i) + sJ * size_t(j + 1);
+                const float* t0 = T + ShadowGrid::index(sI, sJ, i, j, k0);
+                const float* t1 = T + ShadowGrid::index(sI, sJ, i, j + 1, k1);
                 const f4 lo = pairs(t0, t1), hi = pairs(t0 + sI, t1 + sI);  // (t[k], t[k + 1]) of both rows
                 const f4 x = lo + a[0] * (hi - lo);                      // along i: (a0, b0, a1, b1)
                 const f4 x0 = shuffle<0, 2, 0, 2>(x, x), x1 = shuffle<1, 3, 1, 3>(x, x);
