@@ -57,7 +57,7 @@ struct LayerGeom {
     std::vector<glm::vec3> ownPos;
     std::vector<uint32_t> rgba;     // RGBA8, r in the low byte (memory order r, g, b, a)
     std::vector<uint32_t> idx;
-    glm::vec3 lo{FLT_MAX}, hi{-FLT_MAX};
+    glm::vec3 lo{FLT_MAX}, hi{-FLT_MAX};  // bounds of pos[0, n), from layerBounds
 };
 
 uint32_t packColor(glm::vec4 c) {
@@ -81,7 +81,8 @@ void ribbonFiber(const FiberSet& f, uint32_t a, uint32_t b, float h, Sink&& sink
     }
 }
 
-// Bounds of what layer L will write (the shared quantisation grid needs them before any layer encodes).
+// Bounds of what layer L will write (the shared quantisation grid needs them before any layer encodes;
+// buildLayer takes them as the layer's own).
 void layerBounds(const FiberSet& f, size_t L, const ExportSettings& s, glm::vec3& lo, glm::vec3& hi) {
     const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1];
     lo = glm::vec3(FLT_MAX);
@@ -103,9 +104,12 @@ void layerBounds(const FiberSet& f, size_t L, const ExportSettings& s, glm::vec3
 
 // Builds layer L. Lines: a fiber of n vertices gives n-1 segments (v, v+1). Ribbons: each vertex becomes
 // a pair offset by +-halfWidth across the strand in the XY plane, so the strip faces +Z; two
-// counter-clockwise (seen from +Z) triangles per segment.
-void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L, const ExportSettings& s) {
+// counter-clockwise (seen from +Z) triangles per segment. lo / hi: layerBounds of the same layer.
+void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L, const ExportSettings& s, glm::vec3 lo,
+                glm::vec3 hi) {
     g.layer = int(L);
+    g.lo = lo;
+    g.hi = hi;
     g.directed = f.layerDirected[L] != 0;
     const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1];
     const uint32_t v0 = f.fiberStart[fb], v1 = f.fiberStart[fe];
@@ -146,10 +150,6 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
                 for (uint32_t t : tri) g.idx[k++] = t;
             }
         }
-    }
-    for (size_t v = 0; v < g.n; ++v) {
-        g.lo = glm::min(g.lo, g.pos[v]);
-        g.hi = glm::max(g.hi, g.pos[v]);
     }
 }
 
@@ -451,7 +451,7 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     parallelFor(0, nl, [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) {
             LayerGeom g;
-            buildLayer(g, fibers, lit, layers[i], s);
+            buildLayer(g, fibers, lit, layers[i], s, layerLo[i], layerHi[i]);
             switch (s.compress) {
                 case Compression::None: encodeNone(out[i], g); break;
                 case Compression::Meshopt: encodeMeshopt(out[i], g, grid); break;
@@ -468,7 +468,7 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     JsonList bufferViews, accessors, meshes, nodes;
     size_t bin = 0, fallback = 0;
     GlbStats st;
-    std::vector<size_t> children;
+    JsonList children;  // the layer nodes' indices
     const bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
     for (size_t i = 0; i < nl; ++i) {
         LayerOut& o = out[i];
@@ -527,15 +527,12 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
             node += ",\"translation\":" + vec3(t) + ",\"scale\":" + vec3(scale);
         }
         node += ",\"extras\":{\"layer\":" + num(g.layer) + ",\"directed\":" + (g.directed ? "true" : "false") + "}}";
-        children.push_back(nodes.add(node));
+        children.add(num(nodes.add(node)));
         st.vertices += o.vertices;
         st.indices += o.indices;
         st.primitives += 1;
     }
-    std::string kids = "[";
-    for (size_t i = 0; i < children.size(); ++i) kids += (i ? "," : "") + num(children[i]);
-    kids += "]";
-    const size_t root = nodes.add("{\"name\":\"felt\",\"children\":" + kids + "}");
+    const size_t root = nodes.add("{\"name\":\"felt\",\"children\":" + children.str() + "}");
 
     std::string used = "\"KHR_materials_unlit\"", required;
     if (draco) { used += ",\"KHR_draco_mesh_compression\""; required = "\"KHR_draco_mesh_compression\""; }
