@@ -109,11 +109,11 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
             auto da = density->getAccessor();
             auto ta = trans->getAccessor();
             const bool withT = grid.transmittance.size() == cells;
-            for (int k = 0; k < grid.dims.z; ++k)
-                for (int j = 0; j < grid.dims.y; ++j) {
-                    const int K = grid.rowOffset[size_t(j)] + k;
-                    for (int i = 0; i < grid.dims.x; ++i) {
-                        const openvdb::Coord ijk(i, j, K);
+            // In storage order (k fastest): the grid is read once, front to back.
+            for (int j = 0; j < grid.dims.y; ++j)
+                for (int i = 0; i < grid.dims.x; ++i)
+                    for (int k = 0; k < grid.dims.z; ++k) {
+                        const openvdb::Coord ijk(i, j, grid.rowOffset[size_t(j)] + k);
                         const size_t cell = grid.index(i, j, k);
                         const float d = grid.density[cell];
                         // Below 1e-6 of the maximum is the trilinear kernel's rounding dust: background.
@@ -124,7 +124,6 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
                             if (t < 1.0f - kTransTolerance) ta.setValue(ijk, std::clamp(t, 0.0f, 1.0f));
                         }
                     }
-                }
         }
         // Tolerance pruning: uniform blocks (8^3 leaves and up) collapse to tiles.
         openvdb::tools::prune(density->tree(), 0.0f);
@@ -157,10 +156,9 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
         file.write(grids);
         file.close();
         makeUuidDeterministic(path);
-    } catch (const openvdb::Exception& e) {
-        throw Error(Phase::Output, "cannot write '" + path + "': " + e.what());
-    } catch (const std::exception& e) {
-        if (dynamic_cast<const Error*>(&e)) throw;
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception& e) {  // OpenVDB's exceptions too
         throw Error(Phase::Output, "cannot write '" + path + "': " + e.what());
     }
 }
