@@ -230,8 +230,8 @@ FiberSet growFibers(const Image& img, const FiberSettings& s, uint64_t seed);
 // Min and max corner over all vertices (growFibers stores them in boundsMin / boundsMax).
 void positionBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi);
 
-ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s);   // splat + sweep
-void splatDensity(const FiberSet& fibers, ShadowGrid& grid);
+// Lattice and windows from the fibers' bounds, then splatDensity (shadow.cpp) and sweepTransmittance.
+ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s);
 void sweepTransmittance(ShadowGrid& grid);
 float sampleTransmittance(const ShadowGrid& grid, glm::vec3 world);            // trilinear
 

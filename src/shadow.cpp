@@ -262,7 +262,7 @@ struct Splatter {
 // cells that stay in cache), tall enough that no cell is reachable from two bands of the same parity;
 // even bands run in parallel, then odd bands. Each cell therefore receives its additions in one fixed
 // order (band, then fiber index, then position along the fiber): the same float sums on 1 thread or 64.
-void splatBands(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
+void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
     const size_t nxy = size_t(nx) * size_t(ny);
     g.density.resize(nxy * size_t(nz));
@@ -429,17 +429,9 @@ ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s) {
     setRowWindows(g, lo, hi);
     refuseIfTooBig(double(g.dims.x) * g.dims.y * g.dims.z, s,
                    std::to_string(g.dims.x) + " x " + std::to_string(g.dims.y) + " x " + std::to_string(g.dims.z));
-    splatBands(fibers, g, scan);
+    splatDensity(fibers, g, scan);
     sweepTransmittance(g);
     return g;
-}
-
-void splatDensity(const FiberSet& fibers, ShadowGrid& grid) {
-    // For a grid whose lattice and windows buildShadowGrid has set (with the same fibers' bounds).
-    glm::vec3 lo, hi;
-    positionBounds(fibers, lo, hi);
-    const RowScan scan = scanRows(fibers, lo, hi);
-    splatBands(fibers, grid, scan);
 }
 
 void sweepTransmittance(ShadowGrid& g) {

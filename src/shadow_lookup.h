@@ -11,13 +11,14 @@ namespace felt::detail {
 
 // World -> lattice coordinates in cell-centre units: cell (i, j, K) has its centre at integer (i, j, K).
 struct LatticeMap {
-    glm::vec3 u, v, w;   // axes divided by the voxel size
-    glm::vec3 origin;    // world position of the centre of lattice cell (0, 0, 0)
-    simd::f4 cx, cy, cz, o4;  // the same as columns (lattice coordinates of world x, y, z) and origin
+    // Columns: the lattice coordinates of world x, y and z, i.e. (u.x, v.x, w.x, 0) ... for the axes u,
+    // v, w divided by the voxel size; and the world position of the centre of lattice cell (0, 0, 0).
+    simd::f4 cx, cy, cz, o4;
     explicit LatticeMap(const ShadowGrid& g)
-        : u(g.axisU / g.voxel), v(g.axisV / g.voxel), w(g.axisW / g.voxel),
-          origin(g.origin + 0.5f * g.voxel * (g.axisU + g.axisV + g.axisW)),
-          cx{u.x, v.x, w.x, 0.0f}, cy{u.y, v.y, w.y, 0.0f}, cz{u.z, v.z, w.z, 0.0f}, o4(simd::load3(origin)) {}
+        : LatticeMap(g.axisU / g.voxel, g.axisV / g.voxel, g.axisW / g.voxel,
+                     g.origin + 0.5f * g.voxel * (g.axisU + g.axisV + g.axisW)) {}
+    LatticeMap(glm::vec3 u, glm::vec3 v, glm::vec3 w, glm::vec3 origin)
+        : cx{u.x, v.x, w.x, 0.0f}, cy{u.y, v.y, w.y, 0.0f}, cz{u.z, v.z, w.z, 0.0f}, o4(simd::load3(origin)) {}
     // Lanes (dot(d, u), dot(d, v), dot(d, w), 0) for d = p - origin, each summed (x + y) + z as glm::dot.
     simd::f4 operator()(simd::f4 p) const {
         const simd::f4 d = p - o4;
