@@ -150,7 +150,7 @@ struct Expected {
     int mode = 1;
 };
 
-Expected expectedLayer(const Source& src, size_t L, bool ribbons, float ribbonWidth) {
+Expected expectedLayer(const Source& src, size_t L, bool ribbons) {
     const FiberSet& f = src.fibers;
     Expected e;
     const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1], v0 = f.fiberStart[fb];
@@ -176,7 +176,6 @@ Expected expectedLayer(const Source& src, size_t L, bool ribbons, float ribbonWi
         }
     }
     e.mode = ribbons ? 4 : 1;
-    (void)ribbonWidth;
     return e;
 }
 
@@ -229,6 +228,21 @@ std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats&
     return layers;
 }
 
+// Writes src with e to path, reads the file back and checks what every mode shares.
+struct Written {
+    GlbStats st;
+    Glb g;
+    std::vector<size_t> layers;  // checkCommon's: the layer of each primitive
+};
+Written writeAndRead(const Source& src, const ExportSettings& e, const std::string& path,
+                     const std::string& sourceName = "photo.png") {
+    Written w;
+    w.st = writeGlb(path, src.fibers, src.lit, e, sourceName);
+    w.g = readGlb(path);
+    w.layers = checkCommon(w.g, src, w.st);
+    return w;
+}
+
 uint32_t readIndex(const char* p, int type, size_t i) {
     if (type == 5123) { uint16_t v; std::memcpy(&v, p + 2 * i, 2); return v; }
     uint32_t v;
@@ -237,7 +251,7 @@ uint32_t readIndex(const char* p, int type, size_t i) {
 }
 
 // The quantisation step of the shared grid: the longest extent of the written geometry over 2^bits - 1.
-double gridStep(const std::vector<glm::vec3>& all, int bits) {
+double gridStep(const BigArray<glm::vec3>& all, int bits) {
     glm::vec3 lo(FLT_MAX), hi(-FLT_MAX);
     for (const glm::vec3& p : all) { lo = glm::min(lo, p); hi = glm::max(hi, p); }
     const glm::vec3 e = hi - lo;
@@ -265,9 +279,7 @@ TEST_F(GltfTest, NoneReadsBackWithTinygltfExactly) {
         ExportSettings e;
         e.compress = Compression::None;
         const std::string path = dir.file("none.glb");
-        const GlbStats st = writeGlb(path, src->fibers, src->lit, e, "photo \"q\".png");
-        const Glb g = readGlb(path);
-        const std::vector<size_t> layers = checkCommon(g, *src, st);
+        const auto [st, g, layers] = writeAndRead(*src, e, path, "photo \"q\".png");
         EXPECT_EQ(g.json["asset"]["extras"]["source"].s, "photo \"q\".png");
         EXPECT_FALSE(g.json.has("extensionsRequired"));
 
@@ -278,7 +290,7 @@ TEST_F(GltfTest, NoneReadsBackWithTinygltfExactly) {
         ASSERT_EQ(m.meshes.size(), layers.size());
         size_t vertices = 0;
         for (size_t i = 0; i < layers.size(); ++i) {
-            const Expected ex = expectedLayer(*src, layers[i], false, 0);
+            const Expected ex = expectedLayer(*src, layers[i], false);
             const tinygltf::Primitive& p = m.meshes[i].primitives.at(0);
             EXPECT_EQ(p.mode, TINYGLTF_MODE_LINE);
             auto data = [&](int acc) {
@@ -320,14 +332,12 @@ TEST_F(GltfTest, DracoDecodesBackWithinHalfAStep) {
             e.compress = Compression::Draco;
             e.positionBits = bits;
             const std::string path = dir.file("draco.glb");
-            const GlbStats st = writeGlb(path, src->fibers, src->lit, e, "photo.png");
-            const Glb g = readGlb(path);
-            const std::vector<size_t> layers = checkCommon(g, *src, st);
+            const auto [st, g, layers] = writeAndRead(*src, e, path);
             const Json& j = g.json;
             EXPECT_EQ(j["extensionsRequired"][0].s, "KHR_draco_mesh_compression");
-            const double halfStep = 0.5 * gridStep(std::vector<glm::vec3>(src->fibers.positions.begin(), src->fibers.positions.end()), bits);
+            const double halfStep = 0.5 * gridStep(src->fibers.positions, bits);
             for (size_t i = 0; i < layers.size(); ++i) {
-                const Expected ex = expectedLayer(*src, layers[i], false, 0);
+                const Expected ex = expectedLayer(*src, layers[i], false);
                 const Json& p = j["meshes"][i]["primitives"][0];
                 EXPECT_EQ(p["mode"].u(), 1u);
                 const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
@@ -393,9 +403,7 @@ TEST_F(GltfTest, MeshoptDecodesBackToTheQuantisedSource) {
         ExportSettings e;
         e.compress = Compression::Meshopt;
         const std::string path = dir.file("meshopt.glb");
-        const GlbStats st = writeGlb(path, src->fibers, src->lit, e, "photo.png");
-        const Glb g = readGlb(path);
-        const std::vector<size_t> layers = checkCommon(g, *src, st);
+        const auto [st, g, layers] = writeAndRead(*src, e, path);
         const Json& j = g.json;
         ASSERT_EQ(j["extensionsRequired"].size(), 2u);
         EXPECT_EQ(j["extensionsRequired"][0].s, "EXT_meshopt_compression");
@@ -403,10 +411,10 @@ TEST_F(GltfTest, MeshoptDecodesBackToTheQuantisedSource) {
         const Json& fb = j["buffers"][1];
         EXPECT_FALSE(fb.has("uri"));
         EXPECT_TRUE(fb["extensions"]["EXT_meshopt_compression"]["fallback"].b);
-        const double step = gridStep(std::vector<glm::vec3>(src->fibers.positions.begin(), src->fibers.positions.end()), e.positionBits);
+        const double step = gridStep(src->fibers.positions, e.positionBits);
         const Json& root = j["nodes"][j["scenes"][0]["nodes"][0].u()];
         for (size_t i = 0; i < layers.size(); ++i) {
-            const Expected ex = expectedLayer(*src, layers[i], false, 0);
+            const Expected ex = expectedLayer(*src, layers[i], false);
             const Json& node = j["nodes"][root["children"][i].u()];
             const Json& p = j["meshes"][node["mesh"].u()]["primitives"][0];
             // Decodes the bufferView behind an accessor into its uncompressed layout.
@@ -483,15 +491,13 @@ TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
     e.geometry = Geometry::Ribbons;
     e.ribbonWidth = 0.8f;
     const std::string path = dir.file("ribbons.glb");
-    const GlbStats st = writeGlb(path, src.fibers, src.lit, e, "photo.png");
-    const Glb g = readGlb(path);
-    const std::vector<size_t> layers = checkCommon(g, src, st);
+    const auto [st, g, layers] = writeAndRead(src, e, path);
     EXPECT_EQ(st.vertices, 2 * src.fibers.vertexCount());
     EXPECT_EQ(st.indices, 6 * src.fibers.segmentCount());
     const double width = double(e.ribbonWidth) * src.fibers.outputPitch;
     const Json& j = g.json;
     for (size_t i = 0; i < layers.size(); ++i) {
-        const Expected ex = expectedLayer(src, layers[i], true, e.ribbonWidth);
+        const Expected ex = expectedLayer(src, layers[i], true);
         const Json& p = j["meshes"][i]["primitives"][0];
         EXPECT_EQ(p["mode"].u(), 4u);
         const Json& pa = j["accessors"][p["attributes"]["POSITION"].u()];
