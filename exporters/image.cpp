@@ -26,6 +26,9 @@ void writeImage(const std::string& path, const Picture& pic) {
     spec.alpha_channel = 3;
     spec.attribute("oiio:ColorSpace", linear ? "Linear" : "sRGB");
     spec.attribute("Software", std::string("felt ") + kVersion);
+    // Same seed, same bytes: OpenImageIO stamps an EXR with the time of writing (its capDate) unless
+    // DateTime is given, so it is given empty.
+    spec.attribute("DateTime", "");
     const size_t n = pic.pixels.size();
     bool ok;
     if (linear) {
@@ -51,7 +54,7 @@ void writeImage(const std::string& path, const Picture& pic) {
         }
         ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
     }
-    // Deterministic bytes: no timestamp metadata is added by OIIO's PNG writer.
+    // Deterministic bytes: OIIO's PNG writer adds no timestamp, and the EXR's is set empty above.
     if (!ok || !out->close()) throw Error(Phase::Output, "cannot write '" + path + "': " + out->geterror());
 }
 

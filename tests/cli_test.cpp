@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <chrono>
 #include <fstream>
+#include <thread>
 
 namespace fs = std::filesystem;
 using namespace felt;
@@ -244,4 +246,14 @@ TEST(Tool, SameSeedSameBytesAtAnyThreadCount) {
         EXPECT_TRUE(a == b) << ext << " differs between --threads 1 and --threads 2";
         EXPECT_FALSE(a == c) << ext << " does not depend on the seed";
     }
+    // The EXR preview too. OpenImageIO stamps an EXR with the time of writing unless told otherwise: the
+    // runs are more than a second apart, so a stamp would show.
+    for (const char* sub : {"e1", "e2"}) fs::create_directory(d.file(sub));
+    const std::string exr = d.file("in.png") + " -q --no-glb --no-vdb --preview-format exr --seed 11";
+    ASSERT_EQ(runTool(exr + " --threads 1 -o " + d.file("e1"), &err), 0) << err;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+    ASSERT_EQ(runTool(exr + " --threads 2 -o " + d.file("e2"), &err), 0) << err;
+    const std::string e1 = readFile(d.file("e1/in.exr")), e2 = readFile(d.file("e2/in.exr"));
+    ASSERT_FALSE(e1.empty());
+    EXPECT_TRUE(e1 == e2) << ".exr differs between two runs with the same seed";
 }
