@@ -34,8 +34,8 @@ endif()
 # The felt model and its stages (src/), and the exporters, the only code that includes tinygltf, Draco,
 # meshoptimizer and OpenVDB headers (exporters/).
 add_library(felt_core STATIC
-  src/felt.cpp src/options.cpp src/util.cpp src/image.cpp src/fibers.cpp src/shadow.cpp src/lighting.cpp
-  src/preview.cpp src/samples.cpp
+  src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/fibers.cpp
+  src/shadow.cpp src/lighting.cpp src/preview.cpp src/samples.cpp
   exporters/gltf.cpp exporters/vdb.cpp exporters/image.cpp)
 target_include_directories(felt_core PUBLIC src exporters)
 target_link_libraries(felt_core PUBLIC glm::glm TBB::tbb PkgConfig::OIIO

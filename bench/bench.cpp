@@ -61,18 +61,21 @@ int main(int argc, char** argv) {
                     std::thread::hardware_concurrency(), threads ? (", --threads " + std::to_string(threads)).c_str() : "");
         std::printf("%-26s %10s  %10s\n", "stage", "min", "median");
 
+        const ImagePlane plane(img, {}, s.fibers);
+        StrandPlan plan;
+        row("strand plan", timeIt(repeat, [&] { plan = planStrands(plane, s.fibers, s.seed); }));
         FiberSet fibers;
-        row("fibers (Eq. 2-4)", timeIt(repeat, [&] { fibers = growFibers(img, s.fibers, s.seed); }));
+        row("fibers (Eq. 2-4)", timeIt(repeat, [&] { fibers = growFibers(plane, plan, s.fibers, s.seed); }));
         std::printf("  %zu strands, %zu vertices, %zu segments\n", fibers.fiberCount(), fibers.vertexCount(), fibers.segmentCount());
 
         ShadowGrid grid;
         row("shadow grid (Eq. 1)", timeIt(repeat, [&] { grid = buildShadowGrid(fibers, s.shadow); }));
         std::printf("  grid %d x %d x %d = %zu cells\n", grid.dims.x, grid.dims.y, grid.dims.z, size_t(grid.dims.x) * grid.dims.y * grid.dims.z);
         LitFibers lit;
-        row("lighting (Eq. 5)", timeIt(repeat, [&] { lit = bakeLighting(fibers, grid, s.shadow, s.light); }));
+        row("lighting (Eq. 5)", timeIt(repeat, [&] { lit = bakeLighting(fibers, grid, s.light); }));
         Timing shadowPlusLight = timeIt(repeat, [&] {
             grid = buildShadowGrid(fibers, s.shadow);
-            lit = bakeLighting(fibers, grid, s.shadow, s.light);
+            lit = bakeLighting(fibers, grid, s.light);
         });
         row("shadow + lighting", shadowPlusLight);
 
@@ -96,7 +99,8 @@ int main(int argc, char** argv) {
             row("vdb", t, std::to_string(fs::file_size(path)) + " bytes");
         }
         Picture pic;
-        Timing previewTime = timeIt(repeat, [&] { pic = renderPreview(fibers, lit, s.preview); });
+        const Framing frame = plane.framing(fibers);
+        Timing previewTime = timeIt(repeat, [&] { pic = renderPreview(fibers, lit, frame, s.preview); });
         row("preview render", previewTime, std::to_string(pic.width) + "x" + std::to_string(pic.height));
         {
             std::string path = outDir + "/bench.png";

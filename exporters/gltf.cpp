@@ -50,7 +50,7 @@ constexpr int kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125, 
 // pages: on this kind of VM a first-touch page fault costs more than the encoding work per vertex.
 struct LayerGeom {
     int layer = 0;
-    bool directed = false;
+    StrandKind kind = StrandKind::Undirected;
     int mode = kModeLines;
     const glm::vec3* pos = nullptr; // world metres: lines point into FiberSet.positions, ribbons at ownPos
     size_t n = 0;                   // vertices
@@ -66,17 +66,22 @@ uint32_t packColor(glm::vec4 c) {
     return b(c.r) | b(c.g) << 8 | b(c.b) << 16 | b(c.a) << 24;
 }
 
-// The two ribbon vertices of each vertex v of the fiber [a, b): offset by +-h across the strand in the
-// XY plane (side = Z x tangent, central differences), so the strip faces +Z. A strand running along Z
-// keeps the previous side.
+// The two ribbon vertices of each vertex v of fiber fi: offset by +-h across the strand in the plane of
+// its root's surface (side = N x tangent, central differences, the tangent projected onto that plane),
+// so the strip faces N. A strand running along N keeps the previous side.
 template <class Sink>
-void ribbonFiber(const FiberSet& f, uint32_t a, uint32_t b, float h, Sink&& sink) {
-    glm::vec2 lastSide(0.0f, 1.0f);
+void ribbonFiber(const FiberSet& f, uint32_t fi, float h, Sink&& sink) {
+    const uint32_t a = f.fiberStart[fi], b = f.fiberStart[fi + 1];
+    const glm::vec3 N = f.normalOf(fi);
+    glm::vec3 lastSide = glm::cross(N, glm::vec3(1, 0, 0));
+    if (!(glm::dot(lastSide, lastSide) > 0.25f)) lastSide = glm::cross(N, glm::vec3(0, 1, 0));
+    lastSide = glm::normalize(lastSide);
     for (uint32_t v = a; v < b; ++v) {
         const glm::vec3 t = f.positions[std::min(v + 1, b - 1)] - f.positions[v > a ? v - 1 : a];
-        const float len = std::sqrt(t.x * t.x + t.y * t.y);
-        if (len > 1e-12f) lastSide = glm::vec2(-t.y, t.x) / len;
-        const glm::vec3 off(lastSide * h, 0.0f);
+        const glm::vec3 tp = t - N * glm::dot(N, t);
+        const float len = std::sqrt(glm::dot(tp, tp));
+        if (len > 1e-12f) lastSide = glm::cross(N, tp) / len;
+        const glm::vec3 off = lastSide * h;
         sink(v, f.positions[v] - off, f.positions[v] + off);
     }
 }
@@ -94,23 +99,24 @@ void layerBounds(const FiberSet& f, size_t L, const ExportSettings& s, glm::vec3
         }
         return;
     }
-    const float h = 0.5f * s.ribbonWidth * f.outputPitch;
+    const float h = 0.5f * s.ribbonWidth * f.pitch;
     for (uint32_t fi = fb; fi < fe; ++fi)
-        ribbonFiber(f, f.fiberStart[fi], f.fiberStart[fi + 1], h, [&](uint32_t, glm::vec3 r, glm::vec3 l) {
+        ribbonFiber(f, fi, h, [&](uint32_t, glm::vec3 r, glm::vec3 l) {
             lo = glm::min(lo, glm::min(r, l));
             hi = glm::max(hi, glm::max(r, l));
         });
 }
 
 // Builds layer L. Lines: a fiber of n vertices gives n-1 segments (v, v+1). Ribbons: each vertex becomes
-// a pair offset by +-halfWidth across the strand in the XY plane, so the strip faces +Z; two
-// counter-clockwise (seen from +Z) triangles per segment. lo / hi: layerBounds of the same layer.
+// a pair offset by +-halfWidth across the strand in its surface's plane, so the strip faces the surface
+// normal N; two counter-clockwise (seen from N) triangles per segment. lo / hi: layerBounds of the same
+// layer.
 void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L, const ExportSettings& s, glm::vec3 lo,
                 glm::vec3 hi) {
     g.layer = int(L);
     g.lo = lo;
     g.hi = hi;
-    g.directed = f.layerDirected[L] != 0;
+    g.kind = f.layerKind[L];
     const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1];
     const uint32_t v0 = f.fiberStart[fb], v1 = f.fiberStart[fe];
     const size_t nv = v1 - v0, segs = nv - (fe - fb);
@@ -129,7 +135,7 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
             }
     } else {
         g.mode = kModeTriangles;
-        const float h = 0.5f * s.ribbonWidth * f.outputPitch;
+        const float h = 0.5f * s.ribbonWidth * f.pitch;
         g.ownPos.resize(2 * nv);
         g.pos = g.ownPos.data();
         g.n = 2 * nv;
@@ -138,7 +144,7 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
         size_t k = 0;
         for (uint32_t fi = fb; fi < fe; ++fi) {
             const uint32_t a = f.fiberStart[fi], b = f.fiberStart[fi + 1];
-            ribbonFiber(f, a, b, h, [&](uint32_t v, glm::vec3 right, glm::vec3 left) {
+            ribbonFiber(f, fi, h, [&](uint32_t v, glm::vec3 right, glm::vec3 left) {
                 const size_t o = 2 * size_t(v - v0);
                 g.ownPos[o] = right;
                 g.ownPos[o + 1] = left;
@@ -347,16 +353,6 @@ std::string num(double v) {
 std::string num(size_t v) { return std::to_string(v); }
 std::string num(int v) { return std::to_string(v); }
 
-std::string quote(const std::string& s) {
-    std::string o = "\"";
-    for (unsigned char c : s) {
-        if (c == '"' || c == '\\') { o += '\\'; o += char(c); }
-        else if (c < 0x20) { char b[8]; std::snprintf(b, sizeof b, "\\u%04x", c); o += b; }
-        else o += char(c);
-    }
-    return o + "\"";
-}
-
 std::string vec3(const double* v) { return "[" + num(v[0]) + "," + num(v[1]) + "," + num(v[2]) + "]"; }
 
 struct JsonList {
@@ -371,7 +367,7 @@ struct JsonList {
 
 std::string layerName(const LayerGeom& g) {
     char b[64];
-    std::snprintf(b, sizeof b, "layer %02d %s", g.layer, g.directed ? "directed" : "undirected");
+    std::snprintf(b, sizeof b, "layer %02d %s", g.layer, kindName(g.kind));
     return b;
 }
 
@@ -458,7 +454,7 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
                 case Compression::Draco: encodeDraco(out[i], g, grid, path); break;
             }
             geom[i].layer = g.layer;
-            geom[i].directed = g.directed;
+            geom[i].kind = g.kind;
             geom[i].mode = g.mode;
             if (s.compress == Compression::None) geom[i] = std::move(g);
         }
@@ -516,17 +512,17 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
             idxAcc = accessors.add("{\"bufferView\":" + num(bv[2]) + ",\"componentType\":" + num(o.indexType) + ",\"count\":" +
                                    num(o.indices) + ",\"type\":\"SCALAR\"}");
         }
-        const size_t mesh = meshes.add("{\"name\":" + quote(layerName(g)) + ",\"primitives\":[{\"attributes\":{\"POSITION\":" +
+        const size_t mesh = meshes.add("{\"name\":" + jsonQuote(layerName(g)) + ",\"primitives\":[{\"attributes\":{\"POSITION\":" +
                                        num(posAcc) + ",\"COLOR_0\":" + num(colAcc) + "},\"indices\":" + num(idxAcc) +
                                        ",\"material\":0,\"mode\":" + num(g.mode) + prim + "}]}");
-        std::string node = "{\"name\":" + quote(layerName(g)) + ",\"mesh\":" + num(mesh);
+        std::string node = "{\"name\":" + jsonQuote(layerName(g)) + ",\"mesh\":" + num(mesh);
         if (meshopt) {  // KHR_mesh_quantization: metres = origin + q * step
             const double t[3] = {grid.origin.x, grid.origin.y, grid.origin.z};
             const double sc = grid.step();
             const double scale[3] = {sc, sc, sc};
             node += ",\"translation\":" + vec3(t) + ",\"scale\":" + vec3(scale);
         }
-        node += ",\"extras\":{\"layer\":" + num(g.layer) + ",\"directed\":" + (g.directed ? "true" : "false") + "}}";
+        node += ",\"extras\":{\"layer\":" + num(g.layer) + ",\"directed\":" + (g.kind == StrandKind::Directed ? "true" : "false") + "}}";
         children.add(num(nodes.add(node)));
         st.vertices += o.vertices;
         st.indices += o.indices;
@@ -545,10 +541,10 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     buffers += "]";
 
     std::string json = std::string("{\"asset\":{\"version\":\"2.0\",\"generator\":\"felt ") + kVersion +
-                       "\",\"extras\":{\"source\":" + quote(sourceName) + "}}";
+                       "\",\"extras\":{\"source\":" + jsonQuote(sourceName) + "}}";
     json += ",\"extensionsUsed\":[" + used + "]";
     if (!required.empty()) json += ",\"extensionsRequired\":[" + required + "]";
-    json += ",\"scene\":0,\"scenes\":[{\"name\":" + quote(sourceName) + ",\"nodes\":[" + num(root) + "]}]";
+    json += ",\"scene\":0,\"scenes\":[{\"name\":" + jsonQuote(sourceName) + ",\"nodes\":[" + num(root) + "]}]";
     json += ",\"nodes\":" + nodes.str();
     if (nl) json += ",\"meshes\":" + meshes.str() + ",\"accessors\":" + accessors.str() + ",\"bufferViews\":" + bufferViews.str();
     json += ",\"materials\":[{\"name\":\"felt strands\",\"pbrMetallicRoughness\":{\"baseColorFactor\":[1,1,1,1],"

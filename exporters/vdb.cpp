@@ -95,11 +95,12 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
         density->setGridClass(openvdb::GRID_FOG_VOLUME);
         trans->setGridClass(openvdb::GRID_UNKNOWN);
 
-        // Fog volumes hold values in [0, 1]: density is divided by its maximum, kept in the metadata.
+        // Fog volumes hold values in [0, 1]: density is divided by its maximum, which the metadata keeps as
+        // density_scale (density = stored value x density_scale).
         const size_t cells = grid.density.size();
-        float dmax = 0.0f;
-        for (size_t c = 0; c < cells; ++c) dmax = std::max(dmax, grid.density[c]);
-        const float inv = dmax > 0.0f ? 1.0f / dmax : 0.0f;
+        float densityMax = 0.0f;
+        for (size_t c = 0; c < cells; ++c) densityMax = std::max(densityMax, grid.density[c]);
+        const float inv = densityMax > 0.0f ? 1.0f / densityMax : 0.0f;
 
         // Sparse: only cells that differ from the background become active voxels. Transmittance is stored
         // in each light column's window, i.e. where the felt is; the shadow the felt casts on empty space
@@ -140,10 +141,10 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
             g->insertMeta("strand_count", openvdb::Int64Metadata(int64_t(fibers.fiberCount())));
             g->insertMeta("self_shadow", openvdb::BoolMetadata(s.shadow.enabled));
             // density (1/m^2, fiber length per volume) = stored value * density_scale
-            g->insertMeta("density_scale", openvdb::DoubleMetadata(double(dmax)));
+            g->insertMeta("density_scale", openvdb::DoubleMetadata(double(densityMax)));
             g->insertMeta("density_units", openvdb::StringMetadata("fiber metres per cubic metre (1/m^2)"));
             // T = exp(-f * integral of density along the light): Eq. 1 (corrected) with f in metres
-            g->insertMeta("extinction_f", openvdb::DoubleMetadata(double(grid.densityScale)));
+            g->insertMeta("extinction_f", openvdb::DoubleMetadata(double(grid.extinction)));
             g->insertMeta("voxel_size", openvdb::DoubleMetadata(double(grid.voxel)));
             if (s.exporter.halfFloat) g->setSaveFloatAsHalf(true);
         }

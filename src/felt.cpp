@@ -1,7 +1,8 @@
-// The pipeline, top to bottom: image -> fibers -> shadow grid -> lighting -> exporters -> report.
+// The pipeline, top to bottom: image -> surface -> strand plan -> fibers -> shadow grid -> lighting ->
+// exporters -> report.
 #include "felt.h"
 
-#include "options.h"
+#include "settings.h"
 
 #include <chrono>
 #include <cmath>
@@ -13,75 +14,83 @@ namespace fs = std::filesystem;
 
 namespace felt {
 
-std::string validate(const Settings& s) {
+MemoryEstimate estimateMemory(int width, int height, const Settings& s) {
     const FiberSettings& f = s.fibers;
-    auto finite = [](float v) { return std::isfinite(v); };
-    if (f.undirectedLayers < 0 || f.undirectedLayers > 1000) return "--undirected must be 0..1000";
-    if (f.directedLayers < 0 || f.directedLayers > 1000) return "--directed must be 0..1000";
-    if (f.undirectedLayers + f.directedLayers < 1) return "at least one layer is needed (--undirected + --directed >= 1)";
-    if (f.segments < 1 || f.segments > 1000) return "--segments must be 1..1000";
-    if (!finite(f.sigma) || f.sigma < 0) return "--sigma must be >= 0";
-    if (!finite(f.opacity) || f.opacity <= 0 || f.opacity > 1) return "--opacity must be in (0, 1]";
-    if (!finite(f.alpha) || f.alpha < 0) return "--alpha must be >= 0";
-    if (!finite(f.beta) || f.beta < 0) return "--beta must be >= 0";
-    if (f.scale < 1 || f.scale > 64) return "--scale must be 1..64";
-    if (!finite(f.segmentLength) || f.segmentLength <= 0) return "--segment-length must be > 0";
-    if (!finite(f.layerSpacing) || f.layerSpacing < 0) return "--layer-spacing must be >= 0";
-    if (!finite(f.size) || f.size <= 0) return "--size must be > 0 metres";
-    if (s.threads < 0 || s.threads > 1024) return "--threads must be 0..1024";
-    if (!(glm::length(s.shadow.lightDir) > 1e-6f)) return "--light must be a non-zero direction";
-    for (int k = 0; k < 3; ++k) {
-        if (!(s.light.ambient[k] >= 0)) return "--ambient components must be >= 0";
-        if (!(s.light.diffuse[k] >= 0)) return "--diffuse components must be >= 0";
-    }
-    if (!finite(s.shadow.voxelSize) || s.shadow.voxelSize <= 0) return "--voxel must be > 0";
-    if (!finite(s.shadow.densityScale) || s.shadow.densityScale < 0) return "--density-scale must be >= 0";
-    if (s.exporter.positionBits < 8 || s.exporter.positionBits > 16) return "--position-bits must be 8..16";
-    if (!finite(s.exporter.ribbonWidth) || s.exporter.ribbonWidth <= 0) return "--ribbon-width must be > 0";
-    for (int k = 0; k < 4; ++k)
-        if (!(s.preview.background[k] >= 0)) return "--background components must be >= 0";
-    if (s.preview.background.a > 1) return "--background alpha must be <= 1";
-    if (!std::isfinite(s.preview.azimuth) || !std::isfinite(s.preview.elevation) || std::fabs(s.preview.elevation) > 90)
-        return "--view elevation must be -90..90 degrees";
-    if (!(s.maxMemoryGiB > 0)) return "--max-memory must be > 0";
-    return "";
-}
-
-double estimateMemoryBytes(int width, int height, const Settings& s) {
     const double pixels = double(width) * double(height);
-    const double strands = pixels * (s.fibers.undirectedLayers + s.fibers.directedLayers);
-    const double vertices = strands * (s.fibers.segments + 1);
-    const double image = pixels * (16 + 4 * 4 + 8);             // linear RGBA, raw read, gradient
-    const double fibers = vertices * 12 + strands * (4 + 12 + 2 + 8);
-    const double lit = vertices * (16 + 4);
+    const int layers = f.undirectedLayers + f.directedLayers;
+    const double strands = pixels * layers;  // every root grows every strand: the most a run can need
+    const double vertices = strands * (f.segments + 1);
+    // Input: the file's pixels as floats (up to 4 channels), the linear RGBA image, the plane's colour,
+    // coverage and gradient, the Sobel luminance; a mask's own pixels and its resampled copy.
+    const double image = pixels * (16 + 16 + 12 + 4 + 8 + 4) + (s.mask.empty() ? 0.0 : pixels * (16 + 4 + 4));
+    const double plan = strands * 8;                                   // PlannedStrand
+    const double fibers = vertices * 12 + strands * (4 + 12 + 4);      // positions; start, colour, root
+    const double lit = vertices * 12;
+    // The shadow grid: density and transmittance over the lattice of the fibers' largest possible box
+    // (the image's rectangle, grown by a strand's reach, over the layers), plus the splat's per-fiber
+    // order, band and row scan.
+    MemoryEstimate e;
+    const float pitchIn = f.size / float(std::max(width, height)), pitch = pitchIn / float(f.scale);
+    const float segLen = f.segmentLength * pitch;
+    // Per axis a strand moves at most segments x segment length along its unit direction, plus Eq. 2's
+    // noise: sigma sqrt(segments) standard deviations of a segment length, 6 of them at most in practice.
+    const float reach = segLen * (float(f.segments) + 6.0f * f.sigma * std::sqrt(float(f.segments)));
+    const float hw = 0.5f * float(width) * pitchIn + reach, hh = 0.5f * float(height) * pitchIn + reach;
+    const float top = float(std::max(layers - 1, 0)) * f.layerSpacing * pitch + reach;
+    const double cells = shadowGridCells({-hw, -hh, -reach}, {hw, hh, top}, s.shadow, pitch);
+    e.shadowGrid = cells * 8 + strands * 12;
     // glTF: quantised copies and encoder working memory; ribbons write two vertices per fiber vertex and
     // hold about 54 bytes per fiber vertex until written (measured with --compress none).
     const double exportBytes = !s.exporter.glb ? 0 : vertices * (s.exporter.geometry == Geometry::Ribbons ? 56 : 24);
-    const double outPixels = pixels * s.fibers.scale * s.fibers.scale;
-    const double preview = s.preview.enabled ? outPixels * 16 * 2 : 0;
-    return image + fibers + lit + exportBytes + preview;
+    const double preview = s.preview.enabled ? pixels * f.scale * f.scale * 16 * 2 : 0;
+    e.vertices = vertices;
+    e.total = image + plan + fibers + e.shadowGrid + lit + exportBytes + preview;
+    return e;
+}
+
+void checkMemory(const ImageInfo& info, const Settings& s) {
+    const MemoryEstimate e = estimateMemory(info.width, info.height, s);
+    const double limit = s.maxMemoryGiB * 1073741824.0, gib = 1073741824.0;
+    char buf[320];
+    if (!(e.total <= limit)) {
+        // Name the part to change when the shadow grid is most of it.
+        char grid[160] = "";
+        if (!std::isfinite(e.shadowGrid))
+            std::snprintf(grid, sizeof grid, " (the shadow grid at --voxel %g would be absurdly large: use a larger --voxel)",
+                          double(s.shadow.voxelSize));
+        else if (e.shadowGrid > 0.5 * e.total)
+            std::snprintf(grid, sizeof grid, ", %.1f GiB of it the shadow grid at --voxel %g (a larger --voxel makes it smaller)",
+                          e.shadowGrid / gib, double(s.shadow.voxelSize));
+        if (std::isfinite(e.total))
+            std::snprintf(buf, sizeof buf, "%dx%d input would need about %.1f GiB%s; the limit is %.1f GiB (--max-memory)",
+                          info.width, info.height, e.total / gib, grid, s.maxMemoryGiB);
+        else
+            std::snprintf(buf, sizeof buf, "%dx%d input cannot be felted%s", info.width, info.height, grid);
+        throw Error(Phase::Input, "'" + s.input + "': " + buf);
+    }
+    if (e.vertices >= 4294967295.0) {
+        std::snprintf(buf, sizeof buf, "%dx%d input would make %.3g vertices, past the 2^32 that 32-bit indices can name",
+                      info.width, info.height, e.vertices);
+        throw Error(Phase::Input, "'" + s.input + "': " + buf);
+    }
 }
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Times one stage into the report. On a terminal (and not --quiet) it shows the stage while it runs;
-// with --verbose it prints each stage's seconds.
+// Times one stage into the report, and tells the caller's hooks.
 struct Timer {
     RunReport& r;
+    const RunHooks& hooks;
     const char* name;
-    bool verbose, live;
     Clock::time_point t0 = Clock::now();
-    Timer(RunReport& rep, const char* n, const Settings& s)
-        : r(rep), name(n), verbose(s.verbose), live(!s.quiet && isatty(2)) {
-        if (live) std::fprintf(stderr, "felt: %-8s ...", name);
+    Timer(RunReport& rep, const RunHooks& h, const char* n) : r(rep), hooks(h), name(n) {
+        if (hooks.started) hooks.started(name);
     }
     ~Timer() {
-        double sec = std::chrono::duration<double>(Clock::now() - t0).count();
-        r.seconds.push_back({name, sec});
-        if (live) std::fprintf(stderr, "\r\033[K");
-        if (verbose) std::fprintf(stderr, "felt: %-8s %.3f s\n", name, sec);
+        r.seconds.push_back({name, std::chrono::duration<double>(Clock::now() - t0).count()});
+        if (hooks.finished) hooks.finished(r.seconds.back());
     }
 };
 
@@ -89,7 +98,7 @@ std::string stemOf(const std::string& path) { return fs::path(path).stem().strin
 
 }  // namespace
 
-RunReport runFelt(const Settings& s) {
+RunReport runFelt(const Settings& s, const RunHooks& hooks) {
     if (std::string err = validate(s); !err.empty()) throw Error(Phase::Usage, err);
     const auto t0 = Clock::now();
     RunReport r;
@@ -98,50 +107,59 @@ RunReport runFelt(const Settings& s) {
     std::error_code ec;
     if (!fs::is_directory(s.outDir, ec)) throw Error(Phase::Output, "output folder '" + s.outDir + "' does not exist");
     if (access(s.outDir.c_str(), W_OK) != 0) throw Error(Phase::Output, "output folder '" + s.outDir + "' is not writable");
-    {
-        const std::string stem = stemOf(s.input);
-        const fs::path in = fs::weakly_canonical(s.input, ec);
+    const std::string stem = stemOf(s.input);
+    for (const std::string& source : {s.input, s.mask}) {
+        if (source.empty()) continue;
+        const fs::path in = fs::weakly_canonical(source, ec);
         for (const char* ext : {".glb", ".vdb", ".png", ".exr", ".json"})
             if (fs::weakly_canonical(fs::path(s.outDir) / (stem + ext), ec) == in)
-                throw Error(Phase::Output, "output '" + (fs::path(s.outDir) / (stem + ext)).string() +
-                                               "' would overwrite the input; choose another -o folder");
+                throw Error(Phase::Output, "output '" + (fs::path(s.outDir) / (stem + ext)).string() + "' would overwrite '" +
+                                               source + "'; choose another -o folder");
     }
     r.input = probeImage(s.input);
-    const double need = estimateMemoryBytes(r.input.width, r.input.height, s);
-    const double verts = double(r.input.width) * r.input.height *
-                         (s.fibers.undirectedLayers + s.fibers.directedLayers) * (s.fibers.segments + 1);
-    if (need > s.maxMemoryGiB * 1073741824.0 || verts >= 4294967295.0) {
-        char buf[256];
-        std::snprintf(buf, sizeof buf, "%dx%d input would need about %.1f GiB (%.3g vertices); the limit is %.1f GiB (--max-memory)",
-                      r.input.width, r.input.height, need / 1073741824.0, verts, s.maxMemoryGiB);
-        throw Error(Phase::Input, "'" + s.input + "': " + buf);
-    }
-    setThreadCount(s.threads);
-    setProgress(!s.quiet);
+    if (!s.mask.empty()) probeImage(s.mask);
+    checkMemory(r.input, s);
 
-    const std::string stem = stemOf(s.input);
     OutputSet out(s.outDir);
 
     Image img;
-    { Timer t(r, "read", s); img = readImage(s.input); }
+    std::vector<float> mask;
+    {
+        Timer t(r, hooks, "read");
+        img = readImage(s.input);
+        if (!s.mask.empty()) mask = readMask(s.mask, img.width, img.height);
+    }
+    const ImagePlane plane(img, mask, s.fibers);
+    if (!(plane.coverageSum() > 0.0))
+        throw Error(Phase::Input, "nothing to grow: " +
+                                      (s.mask.empty() ? "every pixel of '" + s.input + "' is transparent (alpha 0)"
+                                                      : "'" + s.mask + "' masks out every visible pixel of '" + s.input + "'"));
     FiberSet fibers;
-    { Timer t(r, "fibers", s); fibers = growFibers(img, s.fibers, s.seed); }
+    {
+        Timer t(r, hooks, "fibers");
+        const StrandPlan plan = planStrands(plane, s.fibers, s.seed);
+        if (plan.strands.empty())
+            throw Error(Phase::Input, "nothing to grow: no strand of '" + s.input + "' grew (its alpha or mask is nearly 0 everywhere)");
+        r.candidates = plan.candidates;
+        fibers = growFibers(plane, plan, s.fibers, s.seed);
+    }
     ShadowGrid grid;
-    { Timer t(r, "shadow", s); grid = buildShadowGrid(fibers, s.shadow); }
+    { Timer t(r, hooks, "shadow"); grid = buildShadowGrid(fibers, s.shadow); }
     LitFibers lit;
-    { Timer t(r, "lighting", s); lit = bakeLighting(fibers, grid, s.shadow, s.light); }
+    { Timer t(r, hooks, "lighting"); lit = bakeLighting(fibers, grid, s.light); }
 
     if (s.exporter.glb) {
-        Timer t(r, "glb", s);
+        Timer t(r, hooks, "glb");
         r.glb = writeGlb(out.add(stem + ".glb"), fibers, lit, s.exporter, fs::path(s.input).filename().string());
     }
     if (s.exporter.vdb) {
-        Timer t(r, "vdb", s);
+        Timer t(r, hooks, "vdb");
         writeVdb(out.add(stem + ".vdb"), grid, fibers, s);
     }
+    const Framing frame = plane.framing(fibers);
     if (s.preview.enabled) {
-        Timer t(r, "preview", s);
-        writeImage(out.add(stem + "." + s.preview.format), renderPreview(fibers, lit, s.preview));
+        Timer t(r, hooks, "preview");
+        writeImage(out.add(stem + "." + s.preview.format), renderPreview(fibers, lit, frame, s.preview));
     }
 
     r.strands = fibers.fiberCount();
@@ -149,6 +167,7 @@ RunReport runFelt(const Settings& s) {
     r.segments = fibers.segmentCount();
     r.undirectedLayers = s.fibers.undirectedLayers;
     r.directedLayers = s.fibers.directedLayers;
+    r.outputSize = {frame.width, frame.height};
     r.gridDims = grid.dims;
 
     // The report lists every file with its size, itself included: it is written last, then all
@@ -173,38 +192,32 @@ RunReport runFelt(const Settings& s) {
     return r;
 }
 
-static std::string jsonString(const std::string& v) {
-    std::string o = "\"";
-    for (char c : v) {
-        if (c == '"' || c == '\\') { o += '\\'; o += c; }
-        else if (static_cast<unsigned char>(c) < 0x20) { char b[8]; std::snprintf(b, sizeof b, "\\u%04x", c); o += b; }
-        else o += c;
-    }
-    return o + "\"";
-}
-
 static std::string jsonValue(const std::string& v) {
     char* end = nullptr;
     std::strtod(v.c_str(), &end);
     bool number = !v.empty() && end == v.c_str() + v.size() && v.find_first_of("xXnN") == std::string::npos;
-    return number ? v : jsonString(v);
+    return number ? v : jsonQuote(v);
 }
 
 std::string reportJson(const Settings& s, const RunReport& r) {
     char buf[128];
     std::string o = "{\n";
-    o += "  \"tool\": \"felt\",\n  \"version\": " + jsonString(kVersion) + ",\n";
-    o += "  \"input\": {\"path\": " + jsonString(s.input) + ", \"width\": " + std::to_string(r.input.width) +
+    o += "  \"tool\": \"felt\",\n  \"version\": " + jsonQuote(kVersion) + ",\n";
+    o += "  \"input\": {\"path\": " + jsonQuote(s.input) + ", \"width\": " + std::to_string(r.input.width) +
          ", \"height\": " + std::to_string(r.input.height) + ", \"channels\": " + std::to_string(r.input.channels) +
-         ", \"format\": " + jsonString(r.input.format) + "},\n";
+         ", \"format\": " + jsonQuote(r.input.format) + "},\n";
+    if (!s.mask.empty()) o += "  \"mask\": " + jsonQuote(s.mask) + ",\n";
     o += "  \"seed\": " + std::to_string(s.seed) + ",\n";
     o += "  \"strands\": " + std::to_string(r.strands) + ",\n";
     o += "  \"vertices\": " + std::to_string(r.vertices) + ",\n";
     o += "  \"segments\": " + std::to_string(r.segments) + ",\n";
+    // What grew of what could: alpha and the mask thin the strands out.
+    std::snprintf(buf, sizeof buf, "%.6f", r.candidates ? double(r.strands) / double(r.candidates) : 0.0);
+    o += "  \"grown\": {\"strands\": " + std::to_string(r.strands) + ", \"of\": " + std::to_string(r.candidates) +
+         ", \"fraction\": " + buf + "},\n";
     o += "  \"layers\": {\"undirected\": " + std::to_string(r.undirectedLayers) + ", \"directed\": " +
          std::to_string(r.directedLayers) + ", \"total\": " + std::to_string(r.undirectedLayers + r.directedLayers) + "},\n";
-    o += "  \"output_size\": [" + std::to_string(r.input.width * s.fibers.scale) + ", " +
-         std::to_string(r.input.height * s.fibers.scale) + "],\n";
+    o += "  \"output_size\": [" + std::to_string(r.outputSize.x) + ", " + std::to_string(r.outputSize.y) + "],\n";
     o += "  \"shadow_grid\": [" + std::to_string(r.gridDims.x) + ", " + std::to_string(r.gridDims.y) + ", " +
          std::to_string(r.gridDims.z) + "],\n";
     if (s.exporter.glb)
@@ -214,21 +227,21 @@ std::string reportJson(const Settings& s, const RunReport& r) {
     o += "  \"settings\": {";
     bool first = true;
     for (auto& [k, v] : settingsList(s)) {
-        o += std::string(first ? "\n" : ",\n") + "    " + jsonString(k) + ": " + jsonValue(v);
+        o += std::string(first ? "\n" : ",\n") + "    " + jsonQuote(k) + ": " + jsonValue(v);
         first = false;
     }
     o += "\n  },\n  \"seconds\": {";
     first = true;
     for (auto& t : r.seconds) {
         std::snprintf(buf, sizeof buf, "%.4f", t.seconds);
-        o += std::string(first ? "" : ", ") + jsonString(t.name) + ": " + buf;
+        o += std::string(first ? "" : ", ") + jsonQuote(t.name) + ": " + buf;
         first = false;
     }
     o += "},\n  \"files\": [";
     first = true;
     for (auto& f : r.files) {
-        o += std::string(first ? "\n" : ",\n") + "    {\"kind\": " + jsonString(f.kind) + ", \"path\": " +
-             jsonString(f.path) + ", \"bytes\": " + std::to_string(f.bytes) + "}";
+        o += std::string(first ? "\n" : ",\n") + "    {\"kind\": " + jsonQuote(f.kind) + ", \"path\": " +
+             jsonQuote(f.path) + ", \"bytes\": " + std::to_string(f.bytes) + "}";
         first = false;
     }
     o += "\n  ]\n}\n";

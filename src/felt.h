@@ -2,27 +2,28 @@
 //
 // Read this file first: it is the whole architecture. The pipeline, in runFelt() (felt.cpp):
 //
-//   Image      img    = readImage(path)                    image.cpp     colours to linear
-//   FiberSet   fibers = growFibers(img, s.fibers, seed)    fibers.cpp    Section 3, Eq. 2-4
-//   ShadowGrid grid   = buildShadowGrid(fibers, s.shadow)  shadow.cpp    Eq. 1 (corrected), Bertails 2005
-//   LitFibers  lit    = bakeLighting(fibers, grid, s.light) lighting.cpp Eq. 5
-//   writeGlb / writeVdb / renderPreview + writeImage      exporters/, preview.cpp
-//   writeReport                                           report.cpp    <stem>.json
+//   Image      img    = readImage(path)                           image.cpp    colours to linear, straight alpha
+//   ImagePlane plane(img, mask, s.fibers)                         surface.cpp  the Surface the felt grows on
+//   StrandPlan plan   = planStrands(plane, s.fibers, seed)        fibers.cpp   which strands grow where
+//   FiberSet   fibers = growFibers(plane, plan, s.fibers, seed)   fibers.cpp   Section 3, Eq. 2-4
+//   ShadowGrid grid   = buildShadowGrid(fibers, s.shadow)         shadow.cpp   Eq. 1 (corrected), Bertails 2005
+//   LitFibers  lit    = bakeLighting(fibers, grid, s.light)       lighting.cpp Eq. 5
+//   writeGlb / writeVdb / renderPreview + writeImage              exporters/, preview.cpp
+//   reportJson                                                    felt.cpp     <stem>.json
 //
 // Data flows one way: each stage takes the previous stage's plain struct by const& and returns a new one.
 //
-// World frame, shared by every exporter: metres, right-handed, +Y up (as glTF expects). The image lies in
+// World frame, shared by every exporter: metres, right-handed, +Y up (as glTF expects). An image lies in
 // the XY plane facing +Z, centred on the origin, top of the image at +Y; layers stack toward +Z.
 #pragma once
 
+#include "util.h"
+
 #include <glm/glm.hpp>
 
-#include <atomic>
 #include <cstdint>
 #include <functional>
-#include <stdexcept>
 #include <string>
-#include <utility>
 #include <vector>
 
 namespace felt {
@@ -30,16 +31,8 @@ namespace felt {
 inline constexpr const char* kVersion = "0.1.0";
 
 // ---------------------------------------------------------------------------------------------
-// Errors. A user error is one line `felt: error: <what>` and an exit code per phase.
-enum class Phase : int { Usage = 2, Input = 3, Output = 4, Internal = 5 };
-
-struct Error : std::runtime_error {
-    Phase phase;
-    Error(Phase p, const std::string& what) : std::runtime_error(what), phase(p) {}
-};
-
-// ---------------------------------------------------------------------------------------------
-// Settings: one sub-struct per stage; the defaults here are the defaults the help text prints.
+// Settings: one sub-struct per stage; the defaults here are the defaults the help text prints
+// (the option table in settings.cpp is their schema).
 
 struct FiberSettings {
     int undirectedLayers = 9;  // paper, Section 3: "nine undirected layers ... followed by three directed"
@@ -75,9 +68,8 @@ struct ShadowSettings {
     // f of Eq. 1, in output pixels: the absorbing width of one strand. 0.07 output pixels (20 um at the
     // paper's 0.3 m / 1024 px, a fine wool fibre's diameter) leaves the bottom layer of the paper's
     // 12-layer felt at a mean T of about 0.45 under the default light (the top layer at about 0.9): a
-    // visible self-shadow, not a black one.
-    float densityScale = 0.07f;
-    double maxMemoryGiB = 4.0; // refuse a grid larger than this up front
+    // visible self-shadow, not a black one. (Its option is --density-scale.)
+    float fiberWidth = 0.07f;
 };
 
 struct LightSettings {
@@ -110,6 +102,7 @@ struct PreviewSettings {
 
 struct Settings {
     std::string input;
+    std::string mask;            // grey image: where strands grow (multiplies the input's alpha)
     std::string outDir = ".";
     uint64_t seed = 1;
     int threads = 0;             // 0: all cores
@@ -127,34 +120,106 @@ struct Settings {
 std::string validate(const Settings& s);
 
 // ---------------------------------------------------------------------------------------------
-// Core data.
+// Images.
 
-// Storage for the big per-vertex arrays (hundreds of MB at the paper's size). Two things matter there:
-// resize() must not zero-fill serially (elements are default-initialised, so the parallel stage that
-// writes every element is also the one that first touches the pages), and large blocks ask for
-// transparent huge pages (on this kind of VM a 4 KiB page fault costs more than the work per vertex).
-// Only for arrays whose every element the producing stage writes.
-void* bigAlloc(size_t bytes);
-void bigFree(void* p);
-template <class T> struct BigAllocator {
-    using value_type = T;
-    BigAllocator() = default;
-    template <class U> BigAllocator(const BigAllocator<U>&) {}
-    T* allocate(size_t n) { return static_cast<T*>(bigAlloc(n * sizeof(T))); }
-    void deallocate(T* p, size_t) { bigFree(p); }
-    template <class U> void construct(U* p) { ::new (static_cast<void*>(p)) U; }  // default-init
-    template <class U, class... A> void construct(U* p, A&&... a) { ::new (static_cast<void*>(p)) U(std::forward<A>(a)...); }
-    template <class U> bool operator==(const BigAllocator<U>&) const { return true; }
-};
-template <class T> using BigArray = std::vector<T, BigAllocator<T>>;
-
-// Linear-light float RGBA, row-major, row 0 at the top of the picture.
+// Linear-light float RGBA with straight (unassociated) alpha, row-major, row 0 at the top.
 struct Image {
     int width = 0, height = 0;
     std::vector<glm::vec4> pixels;
     const glm::vec4& at(int x, int y) const { return pixels[size_t(y) * width + x]; }
     glm::vec4& at(int x, int y) { return pixels[size_t(y) * width + x]; }
 };
+using Picture = Image;  // what the preview renders
+
+struct ImageInfo { int width = 0, height = 0, channels = 0; std::string format; };
+ImageInfo probeImage(const std::string& path);             // header only; throws Error(Input)
+Image readImage(const std::string& path);                  // colours to linear; throws Error(Input)
+// A grey image read as data (no transfer curve): grey x alpha, resampled bilinearly to w x h.
+std::vector<float> readMask(const std::string& path, int w, int h);
+
+// ---------------------------------------------------------------------------------------------
+// The surface the felt grows on (Section 3: "a single strand from each pixel of the image").
+
+// What a strand needs of the surface at its root.
+struct Root {
+    glm::vec3 T{1, 0, 0}, B{0, 1, 0}, N{0, 0, 1};  // tangent frame: T, B span the surface, N its normal
+    glm::vec3 color{0.0f};     // linear RGB, not premultiplied: the strand's colour (Section 3)
+    glm::vec2 gradient{0.0f};  // Sobel gradient in (T, B) coordinates; Eq. 4 turns it 90 degrees
+    float coverage = 1.0f;     // 0..1: each strand of this root grows with this probability (alpha x mask)
+};
+
+// A surface: roots, and where on it a strand of a root starts. Strands are grown in their root's frame
+// (Eq. 3 and 4 in T, B, N) and the layers stack along N.
+class Surface {
+public:
+    virtual ~Surface() = default;
+    virtual size_t rootCount() const = 0;
+    virtual Root root(size_t id) const = 0;
+    // The point of root id's footprint at j in [0, 1)^2: the random start offset of Section 3, which
+    // fills the gaps of an upscaled felt.
+    virtual glm::vec3 start(size_t id, glm::vec2 j) const = 0;
+    virtual bool flat() const { return false; }  // one plane: every root has the same frame
+    float pitch = 0.0f;        // metres per output pixel: the unit of FiberSettings' lengths
+    int footprint = 1;         // a root's footprint, in output pixels across (the image's --scale)
+};
+
+// What the preview shows: the world box to fit (the part of the surface that grew, over the fibres'
+// depth), the picture's size, and the normal the layers stack along (their painter's order).
+struct Framing {
+    int width = 0, height = 0;
+    glm::vec3 lo{0.0f}, hi{0.0f};
+    glm::vec3 stackNormal{0, 0, 1};
+};
+
+struct FiberSet;
+
+// An image on the XY plane, facing +Z, centred on the origin, its longer side FiberSettings::size long:
+// root y * width + x is pixel (x, y), and its footprint is the pixel's square.
+class ImagePlane final : public Surface {
+public:
+    // mask: empty, or one coverage factor per pixel (readMask). The Sobel gradient is computed only
+    // when directed layers will use it.
+    ImagePlane(const Image& img, const std::vector<float>& mask, const FiberSettings& s);
+    size_t rootCount() const override { return color_.size(); }
+    Root root(size_t id) const override;
+    glm::vec3 start(size_t id, glm::vec2 j) const override;
+    bool flat() const override { return true; }
+    glm::ivec2 pixelOf(size_t root) const { return {int(root % size_t(width)), int(root / size_t(width))}; }
+    // The output raster over the pixels whose roots grew strands.
+    Framing framing(const FiberSet& fibers) const;
+    double coverageSum() const;  // sum of the roots' coverage (the expected strands per layer)
+
+    int width = 0, height = 0;  // input pixels
+    float pitchIn = 0.0f;       // metres per input pixel
+private:
+    std::vector<glm::vec3> color_;
+    std::vector<glm::vec2> gradient_;  // empty without directed layers
+    std::vector<float> coverage_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Strands.
+
+enum class StrandKind : uint8_t { Undirected, Directed };  // Eq. 3, Eq. 4
+const char* kindName(StrandKind k);
+
+// Which strands grow: one entry per strand, in the FiberSet's order (layers bottom to top, roots in
+// order within a layer). The random stream of a strand is keyed by (seed, layer, root), never by thread
+// or position in this list, so a strand is the same whatever else grows.
+struct PlannedStrand {
+    uint32_t root = 0;
+    uint16_t layer = 0;
+    uint16_t segments = 0;
+};
+struct StrandPlan {
+    std::vector<PlannedStrand> strands;
+    std::vector<uint32_t> layerStart;     // size layers + 1
+    std::vector<StrandKind> layerKind;    // per layer
+    std::vector<float> layerHeight;       // per layer: metres above the surface where its strands start
+    size_t candidates = 0;                // strands that could grow (layers x roots)
+};
+// Partial coverage c grows each of a root's strands with probability c, drawn from (seed, layer, root).
+StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed);
 
 // All strands. Fiber i owns vertices [fiberStart[i], fiberStart[i+1]). Layers are stored bottom to top,
 // so array order is the painter's order seen from the front; layer L owns fibers
@@ -162,21 +227,28 @@ struct Image {
 struct FiberSet {
     BigArray<glm::vec3> positions;      // world, metres
     std::vector<uint32_t> fiberStart;   // size fibers + 1
-    std::vector<glm::vec3> color;       // per fiber, linear RGB of the source pixel
-    std::vector<uint16_t> layer;        // per fiber
+    std::vector<glm::vec3> color;       // per fiber, linear RGB of its root
+    std::vector<uint32_t> root;         // per fiber: the surface root it grew from
     std::vector<uint32_t> layerStart;   // size layers + 1
-    std::vector<uint8_t> layerDirected; // per layer: 1 for an Eq. 4 directed layer
-    std::vector<glm::ivec2> sourcePixel;// per fiber: the input pixel it grew from
+    std::vector<StrandKind> layerKind;  // per layer
+    std::vector<glm::vec3> normal;      // the surface normal at each fiber's root; one entry if all share it
     float opacity = 0.1f;               // strand alpha
-    float outputPitch = 0.0f;           // metres per output pixel
-    int outputWidth = 0, outputHeight = 0;
+    float pitch = 0.0f;                 // metres per output pixel (the settings' length unit)
     glm::vec3 boundsMin{0.0f}, boundsMax{0.0f};
 
     size_t fiberCount() const { return color.size(); }
     size_t vertexCount() const { return positions.size(); }
     size_t segmentCount() const { return positions.size() - color.size(); }
-    size_t layerCount() const { return layerDirected.size(); }
+    size_t layerCount() const { return layerKind.size(); }
+    glm::vec3 normalOf(size_t fiber) const { return normal.size() == 1 ? normal[0] : normal[fiber]; }
 };
+
+FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberSettings& s, uint64_t seed);
+// Min and max corner over all vertices (growFibers stores them in boundsMin / boundsMax).
+void positionBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi);
+
+// ---------------------------------------------------------------------------------------------
+// Self-shadowing and light.
 
 // Light-aligned voxel grid (Bertails et al. 2005) on a regular lattice (i, j, K): K runs along the light's
 // travel. world = origin + (i+0.5)*axisU*voxel + (j+0.5)*axisV*voxel + (K+0.5)*axisW*voxel is the centre
@@ -190,9 +262,11 @@ struct ShadowGrid {
     glm::vec3 origin{0.0f};             // world position of the corner of lattice cell (0,0,0)
     glm::vec3 axisU{1, 0, 0}, axisV{0, 1, 0}, axisW{0, 0, 1}; // orthonormal, right-handed; axisW = -lightDir
     float voxel = 0.0f;                 // cell width ds, metres
-    float densityScale = 1.0f;          // f of Eq. 1, metres (an absorbing fiber width)
+    float extinction = 0.0f;            // f of Eq. 1 in metres (an absorbing fibre width); 0: no shadow
     std::vector<int32_t> rowOffset;     // per row j: lattice K of storage k = 0
-    std::vector<uint32_t> fiberOrder;   // fibers in the splat's order: bands of world y, index order within
+    // Fibers in bands of the lattice's rows (fiber order within a band): the order in which a per-fiber
+    // pass over the grid stays in cache. The splat deposits in it; the lighting looks up in it.
+    std::vector<uint32_t> fiberOrder;
     BigArray<float> density;            // fiber length per cell volume, 1/m^2
     BigArray<float> transmittance;      // T of Eq. 1 (corrected), at cell centres
     // Storage order: k (along the light) fastest, then i, then j. A light column is contiguous, so the
@@ -203,7 +277,17 @@ struct ShadowGrid {
     // The same with the strides held by the caller (hot loops keep them in registers).
     static size_t index(size_t sI, size_t sJ, int i, int j, int k) { return size_t(k) + sI * size_t(i) + sJ * size_t(j); }
     glm::mat4 worldFromIndex() const;   // maps lattice point (i,j,K) to world (cell centre at i+0.5 ...)
+    size_t cellCount() const { return size_t(dims.x) * size_t(dims.y) * size_t(dims.z); }
 };
+
+// Lattice and windows from the fibers' bounds and the light, then splatDensity (shadow.cpp) and
+// sweepTransmittance. Without self-shadowing the density is still splatted (the VDB shows it) and
+// extinction is 0, so T = 1 everywhere.
+ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s);
+void sweepTransmittance(ShadowGrid& grid);
+float sampleTransmittance(const ShadowGrid& grid, glm::vec3 world);            // trilinear
+// Cells of the grid buildShadowGrid makes for fibers within the box [lo, hi] (no pass over any vertex).
+double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, float pitch);
 
 // Eq. 5 baked per vertex: linear RGB; alpha is the strand opacity, one value for all (the paper's strand
 // "transparency"). 12 bytes per vertex: at the paper's size this array is 104 MB, written once.
@@ -213,32 +297,12 @@ struct LitFibers {
     glm::vec4 rgba(size_t v) const { return glm::vec4(color[v], opacity); }
 };
 
-// Float RGBA picture, linear, row 0 at the top.
-using Picture = Image;
+LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light);
 
 // ---------------------------------------------------------------------------------------------
-// Stages.
+// Outputs.
 
-struct ImageInfo { int width = 0, height = 0, channels = 0; std::string format; };
-ImageInfo probeImage(const std::string& path);             // header only; throws Error(Input)
-Image readImage(const std::string& path);                  // throws Error(Input)
-
-// Bytes a run will need at its peak, estimated from the input size alone (refuse absurd runs up front).
-double estimateMemoryBytes(int width, int height, const Settings& s);
-
-FiberSet growFibers(const Image& img, const FiberSettings& s, uint64_t seed);
-// Min and max corner over all vertices (growFibers stores them in boundsMin / boundsMax).
-void positionBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi);
-
-// Lattice and windows from the fibers' bounds, then splatDensity (shadow.cpp) and sweepTransmittance.
-ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s);
-void sweepTransmittance(ShadowGrid& grid);
-float sampleTransmittance(const ShadowGrid& grid, glm::vec3 world);            // trilinear
-
-LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const ShadowSettings& shadow,
-                       const LightSettings& light);
-
-Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const PreviewSettings& s);
+Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s);
 
 // Exporters (exporters/): each writes `path` directly; the caller hands them a temporary path.
 struct GlbStats { size_t bytes = 0; size_t vertices = 0; size_t indices = 0; size_t primitives = 0; };
@@ -250,80 +314,37 @@ void writeImage(const std::string& path, const Picture& pic);    // png: sRGB 8-
 // ---------------------------------------------------------------------------------------------
 // The whole run.
 
+// Bytes a run will need at its peak, every stage included, from the input's size alone: checked before
+// any heavy work against --max-memory.
+struct MemoryEstimate {
+    double total = 0.0, shadowGrid = 0.0;
+    double vertices = 0.0;               // at most, if every root grows every strand
+};
+MemoryEstimate estimateMemory(int width, int height, const Settings& s);
+// Throws Error(Input) naming the input when the estimate passes --max-memory or 32-bit vertex indices.
+void checkMemory(const ImageInfo& info, const Settings& s);
+
 struct OutputFile { std::string kind, path; size_t bytes = 0; };
 struct StageTime { std::string name; double seconds = 0.0; };
 
 struct RunReport {
     ImageInfo input;
-    size_t strands = 0, vertices = 0, segments = 0;
+    size_t strands = 0, vertices = 0, segments = 0, candidates = 0;
     int undirectedLayers = 0, directedLayers = 0;
+    glm::ivec2 outputSize{0};                  // the preview raster: the output pixels that grew
     glm::ivec3 gridDims{0};
     GlbStats glb;
     std::vector<StageTime> seconds;
     std::vector<OutputFile> files;
 };
 
-RunReport runFelt(const Settings& s);                      // throws Error
+// What the caller (the CLI) hears of a run while it happens: a stage starts, a stage ends.
+struct RunHooks {
+    std::function<void(const char* stage)> started;
+    std::function<void(const StageTime&)> finished;
+};
+
+RunReport runFelt(const Settings& s, const RunHooks& hooks = {});    // throws Error
 std::string reportJson(const Settings& s, const RunReport& r);
-
-// ---------------------------------------------------------------------------------------------
-// Utilities shared by the stages (util.cpp).
-
-// Parallel loop over [begin, end) in chunks; the result must never depend on the schedule.
-void parallelFor(size_t begin, size_t end, const std::function<void(size_t, size_t)>& body, size_t grain = 1024);
-// Sets the worker count for the rest of the process (0: all cores).
-void setThreadCount(int threads);
-
-// Counter-based random stream: the same (seed, a, b) always gives the same numbers, on any thread.
-struct Rng {
-    uint64_t state;
-    Rng(uint64_t seed, uint64_t a, uint64_t b);
-    uint64_t next();
-    float uniform();          // [0, 1)
-    float uniformSigned();    // [-1, 1)
-    float normal();           // N(0, 1)
-    glm::vec2 normal2();      // two independent N(0, 1) for the price of one Box-Muller
-};
-
-// The element at position i of a pseudo-random permutation of [0, n) chosen by seed (Kensler 2013,
-// as in pbrt-v4): a bijection, so i = 0..n-1 visit every element once.
-uint32_t permutationElement(uint32_t i, uint32_t n, uint32_t seed);
-
-float srgbToLinear(float v);
-float linearToSrgb(float v);
-
-// Outputs go to a temporary file beside the target; commit() renames all of them at once on success,
-// the destructor removes whatever was not committed: a failed run leaves no half file.
-class OutputSet {
-public:
-    explicit OutputSet(std::string dir);
-    ~OutputSet();
-    OutputSet(const OutputSet&) = delete;
-    OutputSet& operator=(const OutputSet&) = delete;
-    std::string add(const std::string& name);   // returns the temporary path to write
-    void commit();                              // renames temp -> final; throws Error(Output)
-    struct File { std::string temp, final; };
-    const std::vector<File>& files() const { return files_; }
-private:
-    std::string dir_;
-    std::vector<File> files_;
-    bool committed_ = false;
-};
-
-// A progress line on stderr for long stages, only when stderr is a terminal and progress is on
-// (setProgress, like setThreadCount, is process-wide: it is the CLI's concern, not a stage's).
-void setProgress(bool enabled);
-class Progress {
-public:
-    Progress(const char* what, size_t total);
-    ~Progress();
-    void add(size_t n);
-private:
-    const char* what_;
-    size_t total_;
-    std::atomic<size_t> done_{0};
-    std::atomic<int> lastPercent_{-1};
-    bool enabled_;
-};
 
 }  // namespace felt

@@ -1,4 +1,4 @@
-// Grow the felt: layers of strands, one strand per input pixel per layer (paper, Section 3).
+// Grow the felt: layers of strands, one strand per root (an input pixel) per layer (paper, Section 3).
 #include "felt.h"
 
 #include <algorithm>
@@ -6,122 +6,171 @@
 
 namespace felt {
 
+const char* kindName(StrandKind k) {
+    switch (k) {
+        case StrandKind::Undirected: return "undirected";
+        case StrandKind::Directed: return "directed";
+    }
+    return "?";
+}
+
 namespace {
 
-// Sobel gradient of display-referred luminance (the paper worked on 8-bit images). Raw, un-normalised
-// kernels on values in [0, 1]: a full-contrast step gives |G| = 4, so along a strong edge the edge term of
-// Eq. 4 (|G|^2 = 16) dominates the uniform term (alpha = 1), and for a faint edge the uniform term does,
-// exactly as the paper describes ("If the magnitude is low, the random variable will dominate").
-struct Gradient { std::vector<glm::vec2> g; };  // world-frame gradient (x right, y up)
-
-Gradient sobel(const Image& img) {
-    const int w = img.width, h = img.height;
-    std::vector<float> lum(size_t(w) * h);
-    for (size_t p = 0; p < lum.size(); ++p) {
-        const glm::vec4& c = img.pixels[p];
-        lum[p] = linearToSrgb(0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b);
-    }
-    auto L = [&](int x, int y) {
-        x = std::clamp(x, 0, w - 1);
-        y = std::clamp(y, 0, h - 1);
-        return lum[size_t(y) * w + x];
-    };
-    Gradient out;
-    out.g.resize(lum.size());
-    parallelFor(0, size_t(h), [&](size_t y0, size_t y1) {
-        for (int y = int(y0); y < int(y1); ++y)
-            for (int x = 0; x < w; ++x) {
-                float gx = (L(x + 1, y - 1) + 2 * L(x + 1, y) + L(x + 1, y + 1)) -
-                           (L(x - 1, y - 1) + 2 * L(x - 1, y) + L(x - 1, y + 1));
-                float gyDown = (L(x - 1, y + 1) + 2 * L(x, y + 1) + L(x + 1, y + 1)) -
-                               (L(x - 1, y - 1) + 2 * L(x, y - 1) + L(x + 1, y - 1));
-                out.g[size_t(y) * w + x] = {gx, -gyDown};  // image rows run down, world +Y up
-            }
-    }, 16);
-    return out;
-}
+// Random streams besides a strand's own (seed, layer, root): the per-root permutation of its footprint's
+// cells, and the per-strand draw against partial coverage. Keys above any layer index.
+constexpr uint64_t kFootprintStream = 0xfe17;
+constexpr uint64_t kCoverageStream = uint64_t(0xc0fe) << 32;
 
 }  // namespace
 
-FiberSet growFibers(const Image& img, const FiberSettings& s, uint64_t seed) {
-    const int w = img.width, h = img.height;
+StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed) {
     const int layers = s.undirectedLayers + s.directedLayers;
-    const size_t pixels = size_t(w) * h;
-    const size_t strands = pixels * size_t(layers);
-    const int vps = s.segments + 1;  // vertices per strand
+    const size_t roots = surface.rootCount();
+    StrandPlan plan;
+    plan.layerKind.resize(size_t(layers));
+    plan.layerHeight.resize(size_t(layers));
+    for (int L = 0; L < layers; ++L) {
+        plan.layerKind[L] = L < s.undirectedLayers ? StrandKind::Undirected : StrandKind::Directed;
+        plan.layerHeight[L] = float(L) * s.layerSpacing * surface.pitch;  // "a small distance above the previous one"
+    }
+    plan.candidates = roots * size_t(layers);
 
+    std::vector<float> coverage(roots);
+    bool all = true;
+    parallelFor(0, roots, [&](size_t b, size_t e) {
+        for (size_t r = b; r < e; ++r) coverage[r] = surface.root(r).coverage;
+    }, 4096);
+    for (float c : coverage) all &= c >= 1.0f;
+
+    // A strand of root r in layer L grows when its coverage draw says so: always at coverage 1, never at
+    // 0, else with probability c, from a stream of its own (so the strand's shape does not depend on it).
+    auto grows = [&](int L, size_t r) {
+        const float c = coverage[r];
+        return c >= 1.0f || (c > 0.0f && Rng(seed, kCoverageStream + uint64_t(L), r).uniform() < c);
+    };
+    // Counted, prefix-summed and filled in chunks of (layer, roots): the list's order is (layer, root)
+    // whatever the schedule.
+    constexpr size_t kChunk = 16384;
+    const size_t chunksPerLayer = (roots + kChunk - 1) / kChunk, chunks = chunksPerLayer * size_t(layers);
+    std::vector<size_t> count(chunks + 1, 0);
+    auto chunkRange = [&](size_t c, int& L, size_t& r0, size_t& r1) {
+        L = int(c / chunksPerLayer);
+        r0 = (c % chunksPerLayer) * kChunk;
+        r1 = std::min(roots, r0 + kChunk);
+    };
+    if (!all)
+        parallelFor(0, chunks, [&](size_t b, size_t e) {
+            for (size_t c = b; c < e; ++c) {
+                int L; size_t r0, r1;
+                chunkRange(c, L, r0, r1);
+                size_t n = 0;
+                for (size_t r = r0; r < r1; ++r) n += grows(L, r);
+                count[c + 1] = n;
+            }
+        }, 1);
+    else
+        for (size_t c = 0; c < chunks; ++c) {
+            int L; size_t r0, r1;
+            chunkRange(c, L, r0, r1);
+            count[c + 1] = r1 - r0;
+        }
+    for (size_t c = 0; c < chunks; ++c) count[c + 1] += count[c];
+    plan.strands.resize(count[chunks]);
+    parallelFor(0, chunks, [&](size_t b, size_t e) {
+        for (size_t c = b; c < e; ++c) {
+            int L; size_t r0, r1;
+            chunkRange(c, L, r0, r1);
+            PlannedStrand* out = plan.strands.data() + count[c];
+            for (size_t r = r0; r < r1; ++r)
+                if (all || grows(L, r)) *out++ = {uint32_t(r), uint16_t(L), uint16_t(s.segments)};
+        }
+    }, 1);
+    plan.layerStart.resize(size_t(layers) + 1);
+    for (int L = 0; L <= layers; ++L) plan.layerStart[L] = uint32_t(count[size_t(L) * chunksPerLayer]);
+    return plan;
+}
+
+FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberSettings& s, uint64_t seed) {
+    const size_t strands = plan.strands.size();
     FiberSet f;
     f.opacity = s.opacity;
-    const float pitchIn = s.size / float(std::max(w, h));  // metres per input pixel
-    f.outputPitch = pitchIn / float(s.scale);
-    f.outputWidth = w * s.scale;
-    f.outputHeight = h * s.scale;
-    f.positions.resize(strands * vps);
-    f.fiberStart.resize(strands + 1);
-    f.color.resize(strands);
-    f.layer.resize(strands);
-    f.sourcePixel.resize(strands);
-    f.layerStart.resize(layers + 1);
-    f.layerDirected.resize(layers);
-    for (int L = 0; L <= layers; ++L) f.layerStart[L] = uint32_t(size_t(L) * pixels);
-    for (int L = 0; L < layers; ++L) f.layerDirected[L] = L >= s.undirectedLayers;
+    f.pitch = surface.pitch;
+    f.layerStart = plan.layerStart;
+    f.layerKind = plan.layerKind;
 
-    const Gradient grad = s.directedLayers > 0 ? sobel(img) : Gradient{};
-    const float segLen = s.segmentLength * f.outputPitch;
-    const uint32_t strata = uint32_t(s.scale) * uint32_t(s.scale);
+    // The counting pass: every strand's vertex range before any vertex exists.
+    f.fiberStart.resize(strands + 1);
+    size_t vertices = 0;
+    int maxSegments = 0;
+    for (size_t i = 0; i < strands; ++i) {
+        f.fiberStart[i] = uint32_t(vertices);
+        vertices += size_t(plan.strands[i].segments) + 1;
+        maxSegments = std::max(maxSegments, int(plan.strands[i].segments));
+    }
+    f.fiberStart[strands] = uint32_t(vertices);
+    f.positions.resize(vertices);
+    f.color.resize(strands);
+    f.root.resize(strands);
+    // A flat surface has one normal for all; any other, one per fiber.
+    const bool flat = surface.flat();
+    f.normal.resize(flat ? 1 : strands, surface.rootCount() ? surface.root(0).N : glm::vec3(0, 0, 1));
+
+    const float segLen = s.segmentLength * surface.pitch;
+    const uint32_t side = uint32_t(surface.footprint), strata = side * side;
 
     parallelFor(0, strands, [&](size_t b, size_t e) {
-        std::vector<glm::vec2> noise(size_t(s.segments) * 3 / 2 + 1);
+        std::vector<glm::vec2> noise(size_t(maxSegments) * 3 / 2 + 1);
         for (size_t fi = b; fi < e; ++fi) {
-            const int L = int(fi / pixels);
-            const size_t p = fi % pixels;
-            const int x = int(p % w), y = int(p / w);
+            const PlannedStrand& ps = plan.strands[fi];
+            const int L = ps.layer;
+            const size_t p = ps.root;
+            const Root root = surface.root(p);
             Rng rng(seed, uint64_t(L), p);
 
-            // Start: a random offset within the pixel's footprint fills the upscaled plane (Section 3).
-            // Offsets are stratified over the scale x scale output cells of the pixel: each layer takes
-            // another cell of a per-pixel permutation, jittered inside it, so the layers of one pixel
-            // spread over its footprint instead of clumping.
-            uint32_t cell = permutationElement(uint32_t(L) % strata, strata,
-                                               uint32_t(Rng(seed, 0xfe17, p).next()));
-            float sx = (float(cell % s.scale) + rng.uniform()) / float(s.scale);
-            float sy = (float(cell / s.scale) + rng.uniform()) / float(s.scale);
-            glm::vec3 pos((float(x) + sx - 0.5f * float(w)) * pitchIn,
-                          (0.5f * float(h) - (float(y) + sy)) * pitchIn,
-                          float(L) * s.layerSpacing * f.outputPitch);
+            // Start: a random offset within the root's footprint fills the upscaled plane (Section 3).
+            // Offsets are stratified over the footprint's side x side output cells: each layer takes
+            // another cell of a per-root permutation, jittered inside it, so the layers of one root spread
+            // over its footprint instead of clumping.
+            const uint32_t cell = permutationElement(uint32_t(L) % strata, strata,
+                                                     uint32_t(Rng(seed, kFootprintStream, p).next()));
+            const float sx = (float(cell % side) + rng.uniform()) / float(side);
+            const float sy = (float(cell / side) + rng.uniform()) / float(side);
+            glm::vec3 pos = surface.start(p, {sx, sy}) + root.N * plan.layerHeight[L];
 
-            // Overall strand direction, normalised so strand length does not depend on edge strength.
+            // Overall strand direction in the root's frame (T, B, N), normalised so strand length does
+            // not depend on edge strength.
             glm::vec3 D;
-            if (!f.layerDirected[L]) {
+            if (plan.layerKind[L] == StrandKind::Undirected) {
                 D = {s.alpha * rng.uniformSigned(), s.alpha * rng.uniformSigned(), s.beta * rng.uniformSigned()};  // Eq. 3
             } else {
-                glm::vec2 g = grad.g[p];
-                glm::vec2 t(-g.y, g.x);           // the gradient rotated 90 degrees: along the edge
-                float mag = glm::length(g);       // |G|
+                const glm::vec2 g = root.gradient;
+                const glm::vec2 t(-g.y, g.x);       // the gradient rotated 90 degrees: along the edge
+                const float mag = glm::length(g);   // |G|
                 D = {t.x * mag + s.alpha * rng.uniformSigned(), t.y * mag + s.alpha * rng.uniformSigned(),
                      s.beta * rng.uniformSigned()};  // Eq. 4
             }
-            float len = glm::length(D);
+            const float len = glm::length(D);
             D = len > 1e-12f ? D / len : glm::vec3(1, 0, 0);
+            // To the world. Eq. 2's noise is isotropic, so it is drawn in world axes: the same
+            // distribution as in the root's frame, for no work per segment.
+            D = root.T * D.x + root.B * D.y + root.N * D.z;
 
             // Eq. 2: each segment's direction is (N(Dx, sigma), N(Dy, sigma), N(Dz, sigma)).
-            for (size_t k = 0; k < noise.size(); ++k) noise[k] = rng.normal2();
+            const int segs = ps.segments;
+            for (size_t k = 0; k < size_t(segs) * 3 / 2 + 1; ++k) noise[k] = rng.normal2();
             const float* n = &noise[0].x;
-            glm::vec3* out = &f.positions[fi * vps];
+            glm::vec3* out = &f.positions[f.fiberStart[fi]];
             out[0] = pos;
-            for (int i = 0; i < s.segments; ++i) {
+            for (int i = 0; i < segs; ++i) {
                 glm::vec3 d(D.x + s.sigma * n[3 * i], D.y + s.sigma * n[3 * i + 1], D.z + s.sigma * n[3 * i + 2]);
                 pos += d * segLen;
                 out[i + 1] = pos;
             }
-            f.fiberStart[fi] = uint32_t(fi * vps);
-            const glm::vec4& c = img.pixels[p];
-            f.color[fi] = glm::vec3(c);  // the strand keeps its source pixel's colour along its length
-            f.layer[fi] = uint16_t(L);
-            f.sourcePixel[fi] = {x, y};
+            f.color[fi] = root.color;  // the strand keeps its root's colour along its length
+            f.root[fi] = uint32_t(p);
+            if (!flat) f.normal[fi] = root.N;
         }
     }, 256);
-    f.fiberStart[strands] = uint32_t(strands * vps);
 
     positionBounds(f, f.boundsMin, f.boundsMax);
     return f;

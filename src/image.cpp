@@ -1,24 +1,33 @@
-// Read any common image format through OpenImageIO; colours to linear light.
+// Read any common image format through OpenImageIO: colours to linear light, alpha straight; and masks,
+// read as data.
 #include "felt.h"
 
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 namespace felt {
 
-static std::string oiioError() {
+namespace {
+
+std::string oiioError() {
     std::string e = OIIO::geterror();
     while (!e.empty() && (e.back() == '\n' || e.back() == ' ')) e.pop_back();
     if (auto nl = e.find('\n'); nl != std::string::npos) e = e.substr(0, nl);
     return e.empty() ? "not a readable image" : e;
 }
 
-static std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path) {
+std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': no such file");
     if (std::filesystem::is_directory(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': is a directory");
-    auto in = OIIO::ImageInput::open(path);
+    // Straight alpha as the file has it: without this hint OpenImageIO premultiplies PNG and TIFF colours
+    // by alpha in their sRGB encoding on the way in.
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);
+    auto in = OIIO::ImageInput::open(path, &config);
     if (!in) throw Error(Phase::Input, "cannot read '" + path + "': " + oiioError());
     const OIIO::ImageSpec& spec = in->spec();
     if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
@@ -27,6 +36,40 @@ static std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path) {
     return in;
 }
 
+// The pixels as floats, nchannels per pixel, in the file's own encoding.
+struct Raw {
+    int w = 0, h = 0, nc = 0;
+    int alpha = -1;           // channel index, or -1
+    bool associated = false;  // colours premultiplied by alpha (EXR; or formats OIIO premultiplies)
+    bool linear = false;      // no transfer curve (float files, or said so)
+    std::vector<float> px;
+};
+
+Raw readRaw(const std::string& path) {
+    auto in = openImage(path);
+    const OIIO::ImageSpec& spec = in->spec();
+    Raw r;
+    r.w = spec.width;
+    r.h = spec.height;
+    r.nc = spec.nchannels;
+    r.px.resize(size_t(r.w) * r.h * r.nc);
+    if (!in->read_image(0, 0, 0, r.nc, OIIO::TypeDesc::FLOAT, r.px.data()))
+        throw Error(Phase::Input, "cannot read '" + path + "': " + oiioError());
+    // 8- and 16-bit integer files (PNG, JPEG, TIFF, ...) are sRGB-encoded unless they say otherwise;
+    // float files (EXR, HDR) are already linear.
+    const std::string cs = spec.get_string_attribute("oiio:ColorSpace");
+    r.linear = cs == "Linear" || cs == "linear" || cs == "scene_linear" ||
+               (cs.empty() && (spec.format == OIIO::TypeDesc::FLOAT || spec.format == OIIO::TypeDesc::HALF));
+    // The alpha channel OIIO names, when it is one of the channels read (its GIF reader names index 4 of
+    // 4), else the usual place: grey + alpha, or RGB + alpha.
+    r.alpha = spec.alpha_channel >= 0 && spec.alpha_channel < r.nc ? spec.alpha_channel
+                                                                   : (r.nc == 2 ? 1 : (r.nc >= 4 ? 3 : -1));
+    r.associated = r.alpha >= 0 && spec.get_int_attribute("oiio:UnassociatedAlpha", 0) == 0;
+    return r;
+}
+
+}  // namespace
+
 ImageInfo probeImage(const std::string& path) {
     auto in = openImage(path);
     const OIIO::ImageSpec& spec = in->spec();
@@ -34,35 +77,57 @@ ImageInfo probeImage(const std::string& path) {
 }
 
 Image readImage(const std::string& path) {
-    auto in = openImage(path);
-    const OIIO::ImageSpec& spec = in->spec();
-    const int w = spec.width, h = spec.height, nc = spec.nchannels;
-    std::vector<float> raw(size_t(w) * h * nc);
-    if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, raw.data()))
-        throw Error(Phase::Input, "cannot read '" + path + "': " + oiioError());
-
-    // 8- and 16-bit integer files (PNG, JPEG, TIFF, ...) are sRGB-encoded unless they say otherwise;
-    // float files (EXR, HDR) are already linear.
-    std::string cs = spec.get_string_attribute("oiio:ColorSpace");
-    bool linear = cs == "Linear" || cs == "linear" || cs == "scene_linear" ||
-                  (cs.empty() && (spec.format == OIIO::TypeDesc::FLOAT || spec.format == OIIO::TypeDesc::HALF));
-    const int alphaChannel = spec.alpha_channel >= 0 ? spec.alpha_channel : (nc == 2 ? 1 : (nc >= 4 ? 3 : -1));
-
+    const Raw r = readRaw(path);
     Image img;
-    img.width = w;
-    img.height = h;
-    img.pixels.resize(size_t(w) * h);
+    img.width = r.w;
+    img.height = r.h;
+    img.pixels.resize(size_t(r.w) * r.h);
     for (size_t p = 0; p < img.pixels.size(); ++p) {
-        const float* px = &raw[p * nc];
-        glm::vec4 c;
-        if (nc < 3) c = glm::vec4(px[0], px[0], px[0], 1.0f);
-        else c = glm::vec4(px[0], px[1], px[2], 1.0f);
-        if (alphaChannel >= 0) c.a = px[alphaChannel];
-        if (!linear)
+        const float* px = &r.px[p * r.nc];
+        glm::vec4 c = r.nc < 3 ? glm::vec4(px[0], px[0], px[0], 1.0f) : glm::vec4(px[0], px[1], px[2], 1.0f);
+        if (r.alpha >= 0) {
+            c.a = std::clamp(px[r.alpha], 0.0f, 1.0f);
+            // Strands take the colour of the wool, not of wool mixed with nothing: un-premultiply, in the
+            // file's own encoding, before its transfer curve is undone.
+            if (r.associated && c.a > 0.0f)
+                for (int k = 0; k < 3; ++k) c[k] /= c.a;
+        }
+        if (!r.linear)
             for (int k = 0; k < 3; ++k) c[k] = srgbToLinear(c[k]);
         img.pixels[p] = c;
     }
     return img;
+}
+
+std::vector<float> readMask(const std::string& path, int w, int h) {
+    const Raw r = readRaw(path);
+    // One value per mask pixel: grey (Rec. 709 luma of RGB) times alpha, as stored: a mask is data, so no
+    // transfer curve is undone. Premultiplied grey already holds its alpha.
+    std::vector<float> m(size_t(r.w) * r.h);
+    for (size_t p = 0; p < m.size(); ++p) {
+        const float* px = &r.px[p * r.nc];
+        float v = r.nc < 3 ? px[0] : 0.2126f * px[0] + 0.7152f * px[1] + 0.0722f * px[2];
+        if (r.alpha >= 0 && !r.associated) v *= px[r.alpha];
+        m[p] = std::isfinite(v) ? std::clamp(v, 0.0f, 1.0f) : 0.0f;
+    }
+    // Bilinear resampling to w x h, pixel centres onto pixel centres, edges clamped.
+    std::vector<float> out(size_t(w) * h);
+    const float sx = float(r.w) / float(w), sy = float(r.h) / float(h);
+    for (int y = 0; y < h; ++y) {
+        const float fy = std::clamp((float(y) + 0.5f) * sy - 0.5f, 0.0f, float(r.h - 1));
+        const int y0 = int(fy), y1 = std::min(y0 + 1, r.h - 1);
+        const float ty = fy - float(y0);
+        for (int x = 0; x < w; ++x) {
+            const float fx = std::clamp((float(x) + 0.5f) * sx - 0.5f, 0.0f, float(r.w - 1));
+            const int x0 = int(fx), x1 = std::min(x0 + 1, r.w - 1);
+            const float tx = fx - float(x0);
+            auto at = [&](int xx, int yy) { return m[size_t(yy) * r.w + xx]; };
+            const float top = at(x0, y0) + tx * (at(x1, y0) - at(x0, y0));
+            const float bottom = at(x0, y1) + tx * (at(x1, y1) - at(x0, y1));
+            out[size_t(y) * w + x] = top + ty * (bottom - top);
+        }
+    }
+    return out;
 }
 
 }  // namespace felt

@@ -5,19 +5,19 @@
 
 namespace felt {
 
-LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const ShadowSettings& shadow,
-                       const LightSettings& light) {
+LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light) {
     LitFibers lit;
     const size_t nv = fibers.vertexCount();
     lit.color.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
     lit.opacity = fibers.opacity;
-    const bool useGrid = shadow.enabled && !grid.transmittance.empty();
+    // A grid without extinction (no self-shadowing) has T = 1 everywhere: no lookups needed.
+    const bool useGrid = grid.extinction > 0.0f && !grid.transmittance.empty();
     const glm::vec3* P = fibers.positions.data();
     glm::vec3* C = lit.color.data();
     // The trilinear lookup is inlined here (not a call per vertex into shadow.cpp): 8.65 M vertices.
-    // Fibers are visited in the grid's band order when it has one (bands of world y, fiber order within
-    // a band): the fiber array runs layer by layer, each layer sweeping the whole grid, so plain index
-    // order would miss the cache on most lookups.
+    // Fibers are visited in the grid's fiberOrder (bands of its rows, fiber order within a band): the
+    // fiber array runs layer by layer, each layer sweeping the whole grid, so plain index order would miss
+    // the cache on most lookups.
     const bool ordered = useGrid && grid.fiberOrder.size() == fibers.fiberCount();
     const uint32_t* order = grid.fiberOrder.data();
     const detail::TransmittanceLookup lookup(grid);

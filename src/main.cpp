@@ -1,9 +1,11 @@
-// The CLI: parse, validate, run, report. Every failure ends as one line `felt: error: ...`.
+// The CLI: parse, validate, run, report. Every failure ends as one line `felt: error: ...`. Process-wide
+// state (worker threads, progress lines, what is printed while stages run) is set here, not in the core.
+#include "cli.h"
 #include "felt.h"
-#include "options.h"
 
 #include <cstdio>
 #include <exception>
+#include <unistd.h>
 
 int main(int argc, char** argv) {
     using namespace felt;
@@ -14,7 +16,21 @@ int main(int argc, char** argv) {
         if (version) { std::printf("felt %s\n", kVersion); return 0; }
         if (std::string err = validate(s); !err.empty()) throw Error(Phase::Usage, err);
         if (s.verbose) std::fprintf(stderr, "felt: %s\n", commandLine(s).c_str());
-        RunReport r = runFelt(s);
+        setThreadCount(s.threads);
+        setProgress(!s.quiet);
+
+        // On a terminal (and not --quiet) the running stage is shown while it runs; --verbose prints each
+        // stage's seconds.
+        const bool live = !s.quiet && isatty(2);
+        RunHooks hooks;
+        hooks.started = [&](const char* stage) {
+            if (live) std::fprintf(stderr, "felt: %-8s ...", stage);
+        };
+        hooks.finished = [&](const StageTime& t) {
+            if (live) std::fprintf(stderr, "\r\033[K");
+            if (s.verbose) std::fprintf(stderr, "felt: %-8s %.3f s\n", t.name.c_str(), t.seconds);
+        };
+        RunReport r = runFelt(s, hooks);
         if (!s.quiet) {
             double total = r.seconds.empty() ? 0.0 : r.seconds.back().seconds;
             std::fprintf(stderr, "felt: %zu strands, %zu vertices in %.2f s\n", r.strands, r.vertices, total);

@@ -35,23 +35,23 @@ struct View {
     }
 };
 
-View makeView(const FiberSet& f, const PreviewSettings& s, int W, int H) {
+View makeView(const Framing& fr, const PreviewSettings& s) {
     // The felt is rotated by the azimuth about +Y, then by the elevation about +X (paper, Fig. 3), and
     // looked at down -Z. Positive elevation tips the top toward the viewer: a view from above.
+    const int W = fr.width, H = fr.height;
     const float az = glm::radians(s.azimuth), el = glm::radians(s.elevation);
     const float ca = std::cos(az), sa = std::sin(az), ce = std::cos(el), se = std::sin(el);
     // R = Rx(el) * Ry(az), rows of R:
     const glm::vec3 r0(ca, 0.0f, sa);
     const glm::vec3 r1(sa * se, ce, -ca * se);
-    const float depthOfZ = ca * ce;  // (R * +Z).z: > 0 when the layers stack toward the viewer
+    const glm::vec3 r2(-sa * ce, se, ca * ce);
+    const float depthOfNormal = glm::dot(r2, fr.stackNormal);  // > 0 when the layers stack toward the viewer
 
-    // Fit the piece, the image rectangle times the layers' depth, in the frame. For the front view this
-    // is exactly the image plane at outputPitch, so preview pixel (x, y) lies over output cell (x, y).
-    const float hw = 0.5f * float(W) * f.outputPitch, hh = 0.5f * float(H) * f.outputPitch;
-    const float z0 = f.vertexCount() ? f.boundsMin.z : 0.0f, z1 = f.vertexCount() ? f.boundsMax.z : 0.0f;
+    // Fit the framed box in the picture. For the front view of an image this is exactly the image plane
+    // at its output pitch, so preview pixel (x, y) lies over output cell (x, y).
     float lox = INFINITY, hix = -INFINITY, loy = INFINITY, hiy = -INFINITY;
     for (int c = 0; c < 8; ++c) {
-        const glm::vec3 p(c & 1 ? hw : -hw, c & 2 ? hh : -hh, c & 4 ? z1 : z0);
+        const glm::vec3 p(c & 1 ? fr.hi.x : fr.lo.x, c & 2 ? fr.hi.y : fr.lo.y, c & 4 ? fr.hi.z : fr.lo.z);
         const float vx = glm::dot(r0, p), vy = glm::dot(r1, p);
         lox = std::min(lox, vx); hix = std::max(hix, vx);
         loy = std::min(loy, vy); hiy = std::max(hiy, vy);
@@ -65,7 +65,7 @@ View makeView(const FiberSet& f, const PreviewSettings& s, int W, int H) {
     v.ay = -r1 * k;                 // image rows run down, world +Y up
     v.ox = 0.5f * float(W) - cx * k;
     v.oy = 0.5f * float(H) + cy * k;
-    v.reverseLayers = depthOfZ < 0.0f;
+    v.reverseLayers = depthOfNormal < 0.0f;
     return v;
 }
 
@@ -147,16 +147,16 @@ inline void drawSegment(glm::vec4* px, int W, int rowLo, int rowHi, glm::vec2 p0
 
 }  // namespace
 
-Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const PreviewSettings& s) {
+Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s) {
     Picture pic;
-    const int W = fibers.outputWidth, H = fibers.outputHeight;
+    const int W = frame.width, H = frame.height;
     pic.width = W;
     pic.height = H;
     if (W <= 0 || H <= 0) return pic;
     if (lit.color.size() != fibers.vertexCount())
         throw Error(Phase::Internal, "preview: lit colours do not match the fibers");
     pic.pixels.resize(size_t(W) * H);
-    const View view = makeView(fibers, s, W, H);
+    const View view = makeView(frame, s);
 
     // Painter's order: layers back to front (reversed when seen from behind), fibers in order within one.
     const size_t nf = fibers.fiberCount();

@@ -1,5 +1,5 @@
 // felt-sample: writes a synthetic input image, so felt can be tried on a fresh machine without pictures.
-//   felt-sample photo|checker|flat OUT.png [SIZE]
+//   felt-sample photo|checker|flat|cutout OUT.png [SIZE]
 #include "samples.h"
 
 #include <cstdio>
@@ -7,7 +7,7 @@
 
 int main(int argc, char** argv) {
     if (argc < 3 || argc > 4) {
-        std::fprintf(stderr, "usage: felt-sample photo|checker|flat OUT.png [SIZE=256]\n");
+        std::fprintf(stderr, "usage: felt-sample photo|checker|flat|cutout OUT.png [SIZE=256]\n");
         return 2;
     }
     try {

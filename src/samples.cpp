@@ -2,6 +2,7 @@
 // be tried without shipping pictures in the repo.
 #include "samples.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace felt::samples {
@@ -39,11 +40,41 @@ Image photoLike(int w, int h) {
     return img;
 }
 
+Image cutout(int w, int h) {
+    Image img = flatImage(w, h, glm::vec3(1.0f));
+    for (glm::vec4& p : img.pixels) p.a = 0.0f;
+    constexpr int kSub = 4;  // 4 x 4 samples per pixel give the edge its partial alpha
+    const float s = float(std::min(w, h));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            int inPetal = 0, inHeart = 0;
+            for (int sy = 0; sy < kSub; ++sy)
+                for (int sx = 0; sx < kSub; ++sx) {
+                    const float u = (float(x) + (sx + 0.5f) / kSub - 0.5f * w) / s;
+                    const float v = (float(y) + (sy + 0.5f) / kSub - 0.5f * h) / s;
+                    const float r = std::sqrt(u * u + v * v), th = std::atan2(v, u);
+                    const bool heart = r < 0.1f;
+                    inHeart += heart;
+                    inPetal += !heart && r < 0.42f * (0.62f + 0.38f * std::cos(5.0f * th));
+                }
+            const int n = kSub * kSub, inside = inPetal + inHeart;
+            if (!inside) continue;
+            const float u = (x + 0.5f) / w, v = (y + 0.5f) / h;
+            // Petals: a warm gradient with a darker vein pattern; the heart: a deep yellow.
+            const glm::vec3 petal(0.85f - 0.25f * v, 0.25f + 0.3f * u, 0.35f + 0.2f * std::sin(12.0f * u));
+            const glm::vec3 heart(0.95f, 0.75f, 0.1f);
+            const glm::vec3 c = (petal * float(inPetal) + heart * float(inHeart)) / float(inside);
+            img.at(x, y) = glm::vec4(srgbToLinear(c.r), srgbToLinear(c.g), srgbToLinear(c.b), float(inside) / float(n));
+        }
+    return img;
+}
+
 Image byName(const std::string& name, int w, int h) {
     if (name == "checker") return checkerboard(w, h, std::max(1, w / 8), glm::vec3(0.6f, 0.05f, 0.04f), glm::vec3(0.9f, 0.75f, 0.3f));
     if (name == "flat") return flatImage(w, h, glm::vec3(0.45f, 0.2f, 0.5f));
     if (name == "photo") return photoLike(w, h);
-    throw Error(Phase::Usage, "unknown sample '" + name + "' (expected photo, checker or flat)");
+    if (name == "cutout") return cutout(w, h);
+    throw Error(Phase::Usage, "unknown sample '" + name + "' (expected photo, checker, flat or cutout)");
 }
 
 }  // namespace felt::samples

@@ -29,32 +29,22 @@ namespace {
 
 using detail::LatticeMap;
 
-// Light frame: axisW along the light's travel. axisV is world +Z (the felt's normal) made orthogonal to
-// it, so axisU = V x W lies in the felt's plane: along a light column's row j the felt's depth does not
-// change with i, which keeps each row's window of non-empty cells short.
-void setFrame(ShadowGrid& g, glm::vec3 lightDir) {
+// Light frame: axisW along the light's travel, axisV a reference axis made orthogonal to it, axisU = V x W.
+void setFrame(ShadowGrid& g, glm::vec3 lightDir, glm::vec3 ref) {
     const glm::vec3 w = -glm::normalize(lightDir);
-    glm::vec3 ref(0, 0, 1);
-    if (std::fabs(w.z) > 0.999f) ref = glm::vec3(0, 1, 0);
     const glm::vec3 v = glm::normalize(ref - glm::dot(ref, w) * w);
     g.axisW = w;
     g.axisV = v;
     g.axisU = glm::cross(v, w);  // right-handed: U x V = W
 }
 
-std::string gib(double bytes) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.2f", bytes / 1073741824.0);
-    return b;
+glm::vec3 fallbackReference(glm::vec3 lightDir) {
+    return std::fabs(glm::normalize(lightDir).z) > 0.999f ? glm::vec3(0, 1, 0) : glm::vec3(0, 0, 1);
 }
 
-void refuseIfTooBig(double cells, const ShadowSettings& s, const std::string& dims) {
-    const double bytes = cells * 2.0 * sizeof(float);
-    if (bytes > s.maxMemoryGiB * 1073741824.0 || cells > 4.0e9)
-        throw Error(Phase::Input, "the shadow grid (" + dims + " cells at --voxel " + std::to_string(s.voxelSize) +
-                                      ") would need " + gib(bytes) + " GiB; the limit is " + gib(s.maxMemoryGiB * 1073741824.0) +
-                                      " GiB: use a larger --voxel");
-}
+// Beyond these the lattice is not built (its row tables alone would not fit in memory); the run's memory
+// estimate refuses such grids up front, with the option to change.
+constexpr double kMaxCellsPerAxis = double(1 << 24), kMaxCells = 68719476736.0;  // 2^36
 
 // What one pass over the fibers learns for the band partition: each fiber's world y (image row direction)
 // at its first vertex, and how far its vertices reach from it in y. Max reductions: independent of the
@@ -374,8 +364,9 @@ void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
 }
 
 // Lateral lattice (i, j) and the global K range from world-space bounds; two empty cells of margin on each
-// side, so the trilinear footprint of any fiber point stays one cell inside the border.
-void setLattice(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s) {
+// side, so the trilinear footprint of any fiber point stays one cell inside the border. False when the
+// lattice would be absurdly large (see kMaxCells).
+bool setLattice(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
     glm::vec3 fmin(INFINITY), fmax(-INFINITY);
     for (int c = 0; c < 8; ++c) {
         const glm::vec3 p((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
@@ -386,14 +377,38 @@ void setLattice(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, const ShadowSettings&
     const double ext[3] = {double(fmax.x - fmin.x) / g.voxel, double(fmax.y - fmin.y) / g.voxel,
                            double(fmax.z - fmin.z) / g.voxel};
     const double nx = std::ceil(ext[0]) + 4, ny = std::ceil(ext[1]) + 4, nk = std::ceil(ext[2]) + 4;
-    // Up front: even the thinnest possible window (3 cells) must fit.
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "%.0f x %.0f x 3+", nx, ny);
-    refuseIfTooBig(nx * ny * 3.0, s, buf);
-    if (nk > 1e8) refuseIfTooBig(1e30, s, buf);
+    // Even the thinnest possible window (3 cells) must fit.
+    if (!(nx <= kMaxCellsPerAxis && ny <= kMaxCellsPerAxis && nk <= kMaxCellsPerAxis && nx * ny * 3.0 <= kMaxCells))
+        return false;
     g.dims = glm::ivec3(int(nx), int(ny), 0);
     const glm::vec3 o = fmin - 2.0f * g.voxel;
     g.origin = o.x * g.axisU + o.y * g.axisV + o.z * g.axisW;
+    return true;
+}
+
+// The frame is the light's; of its reference axes (world z, y, x, in that order of preference, unless
+// within 2.6 degrees of the light) the one whose lattice over [lo, hi] has the fewest cells. For a flat
+// piece that is its normal: along a light column's row j the felt's depth then does not change with i,
+// which keeps each row's window of non-empty cells short. Returns the cells (infinity: none fits).
+double chooseFrame(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, glm::vec3 lightDir) {
+    const glm::vec3 w = -glm::normalize(lightDir);
+    double best = INFINITY;
+    ShadowGrid b = g;
+    for (glm::vec3 ref : {glm::vec3(0, 0, 1), glm::vec3(0, 1, 0), glm::vec3(1, 0, 0)}) {
+        if (std::fabs(glm::dot(ref, w)) > 0.999f) continue;
+        ShadowGrid c = g;
+        setFrame(c, lightDir, ref);
+        if (!setLattice(c, lo, hi)) continue;
+        setRowWindows(c, lo, hi);
+        const double cells = double(c.dims.x) * double(c.dims.y) * double(c.dims.z);
+        if (cells < best) {
+            best = cells;
+            b = std::move(c);
+        }
+    }
+    g = std::move(b);
+    if (!(best < INFINITY)) setFrame(g, lightDir, fallbackReference(lightDir));
+    return best;
 }
 
 }  // namespace
@@ -409,29 +424,37 @@ glm::mat4 ShadowGrid::worldFromIndex() const {
 
 ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s) {
     ShadowGrid g;
-    g.voxel = s.voxelSize * fibers.outputPitch;
-    // f is given in output pixels (an absorbing strand width); the grid keeps it in metres. --no-shadow
-    // keeps the density (the VDB still shows the felt) and makes T = 1 everywhere.
-    g.densityScale = s.enabled ? s.densityScale * fibers.outputPitch : 0.0f;
-    setFrame(g, s.lightDir);
-    if (fibers.segmentCount() == 0 || !(g.voxel > 0.0f)) return g;
+    g.voxel = s.voxelSize * fibers.pitch;
+    // f is given in output pixels (an absorbing strand width); the grid keeps it in metres. Without
+    // self-shadowing it is 0: the density is still there (the VDB shows the felt) and T = 1 everywhere.
+    g.extinction = s.enabled ? s.fiberWidth * fibers.pitch : 0.0f;
+    if (fibers.segmentCount() == 0 || !(g.voxel > 0.0f)) {
+        setFrame(g, s.lightDir, fallbackReference(s.lightDir));
+        return g;
+    }
 
     glm::vec3 lo = fibers.boundsMin, hi = fibers.boundsMax;
     // Recomputed when the FiberSet's own bounds are unset (hand-made fibers) or stale.
     if (!(hi.x > lo.x || hi.y > lo.y || hi.z > lo.z)) positionBounds(fibers, lo, hi);
-    setLattice(g, lo, hi, s);
     RowScan scan = scanRows(fibers, lo, hi);
     if (scan.outside) {  // the FiberSet's bounds did not hold all its vertices
         positionBounds(fibers, lo, hi);
-        setLattice(g, lo, hi, s);
         scan = scanRows(fibers, lo, hi);
     }
-    setRowWindows(g, lo, hi);
-    refuseIfTooBig(double(g.dims.x) * g.dims.y * g.dims.z, s,
-                   std::to_string(g.dims.x) + " x " + std::to_string(g.dims.y) + " x " + std::to_string(g.dims.z));
+    const double cells = chooseFrame(g, lo, hi, s.lightDir);
+    if (!(cells <= kMaxCells))
+        throw Error(Phase::Input, "the shadow grid at --voxel " + std::to_string(s.voxelSize) +
+                                      " would have more than 2^36 cells: use a larger --voxel");
     splatDensity(fibers, g, scan);
     sweepTransmittance(g);
     return g;
+}
+
+double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, float pitch) {
+    ShadowGrid g;
+    g.voxel = s.voxelSize * pitch;
+    if (!(g.voxel > 0.0f)) return INFINITY;
+    return chooseFrame(g, lo, hi, s.lightDir);
 }
 
 void sweepTransmittance(ShadowGrid& g) {
@@ -439,7 +462,7 @@ void sweepTransmittance(ShadowGrid& g) {
     const size_t nxy = size_t(nx) * size_t(ny);
     g.transmittance.resize(nxy * size_t(nz));
     // Every cell is written once by the sweep below, which is also the first touch of the fresh pages.
-    const float fds = g.densityScale * g.voxel;  // f ds of Eq. 1
+    const float fds = g.extinction * g.voxel;  // f ds of Eq. 1
     const float* D = g.density.data();
     float* T = g.transmittance.data();
     // Rows in parallel; each light column is contiguous in storage, walked from the light.

@@ -1,5 +1,6 @@
-// Shared utilities: the one parallel-loop wrapper, the counter-based RNG, sRGB transfer, atomic outputs.
-#include "felt.h"
+// Shared utilities (util.h): the one parallel-loop wrapper, the counter-based RNG, sRGB transfer, atomic
+// outputs, progress lines.
+#include "util.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
@@ -66,8 +67,6 @@ uint64_t Rng::next() {  // SplitMix64 stream
 
 float Rng::uniform() { return float(next() >> 40) * (1.0f / 16777216.0f); }
 float Rng::uniformSigned() { return uniform() * 2.0f - 1.0f; }
-
-float Rng::normal() { return normal2().x; }
 
 // Marsaglia and Tsang's ziggurat (2000), 128 layers: the common case is one table lookup and one
 // multiply per normal, no log or sqrt (Eq. 2 draws three normals per segment, 23.6 million per felt).
@@ -191,6 +190,16 @@ void OutputSet::commit() {
         }
     }
     committed_ = true;
+}
+
+std::string jsonQuote(const std::string& s) {
+    std::string o = "\"";
+    for (unsigned char c : s) {
+        if (c == '"' || c == '\\') { o += '\\'; o += char(c); }
+        else if (c < 0x20) { char b[8]; std::snprintf(b, sizeof b, "\\u%04x", c); o += b; }
+        else o += char(c);
+    }
+    return o + "\"";
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,6 +1,6 @@
 // The command line: option parsing, validation, help, and whole-tool runs on bad input. Every failure
 // must be one line `felt: error: ...` on stderr, a non-zero exit, and no output file left behind.
-#include "options.h"
+#include "cli.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>

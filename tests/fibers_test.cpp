@@ -19,6 +19,9 @@ glm::vec2 strandChordXY(const FiberSet& f, size_t i) {
     return glm::vec2(b - a);
 }
 
+// The input pixel fiber i grew from, for an image of the given width (ImagePlane: root y * width + x).
+glm::ivec2 pixelOf(const FiberSet& f, size_t i, int width) { return {int(f.root[i] % width), int(f.root[i] / width)}; }
+
 float arcLength(const FiberSet& f, size_t i) {
     float len = 0;
     for (uint32_t v = f.fiberStart[i] + 1; v < f.fiberStart[i + 1]; ++v) len += glm::length(f.positions[v] - f.positions[v - 1]);
@@ -31,26 +34,32 @@ TEST(Fibers, CountsFollowLayersPixelsAndSegments) {
     Image img = photoLike(23, 17);
     FiberSettings s = paper();
     s.segments = 7;
-    FiberSet f = growFibers(img, s, 3);
-    const size_t layers = size_t(s.undirectedLayers + s.directedLayers);
-    EXPECT_EQ(f.fiberCount(), 23u * 17u * layers);
+    const ImagePlane plane(img, {}, s);
+    const StrandPlan plan = planStrands(plane, s, 3);
+    FiberSet f = growFibers(plane, plan, s, 3);
+    const size_t layers = size_t(s.undirectedLayers + s.directedLayers), pixels = 23u * 17u;
+    EXPECT_EQ(plan.candidates, pixels * layers);
+    EXPECT_EQ(f.fiberCount(), pixels * layers);
     EXPECT_EQ(f.vertexCount(), f.fiberCount() * 8);
     EXPECT_EQ(f.segmentCount(), f.fiberCount() * 7);
     ASSERT_EQ(f.layerCount(), layers);
     ASSERT_EQ(f.fiberStart.back(), f.vertexCount());
     for (size_t L = 0; L < layers; ++L) {
-        EXPECT_EQ(f.layerDirected[L], L >= size_t(s.undirectedLayers) ? 1 : 0);
-        for (uint32_t i = f.layerStart[L]; i < f.layerStart[L + 1]; ++i) ASSERT_EQ(f.layer[i], L);
+        EXPECT_EQ(f.layerKind[L], L >= size_t(s.undirectedLayers) ? StrandKind::Directed : StrandKind::Undirected);
+        // An opaque image: every pixel grows one strand per layer, in pixel order.
+        ASSERT_EQ(f.layerStart[L], L * pixels);
+        for (uint32_t i = f.layerStart[L]; i < f.layerStart[L + 1]; ++i) ASSERT_EQ(f.root[i], i - L * pixels);
     }
-    EXPECT_EQ(f.outputWidth, 23 * 4);
-    EXPECT_EQ(f.outputHeight, 17 * 4);
+    const Framing fr = plane.framing(f);
+    EXPECT_EQ(fr.width, 23 * 4);
+    EXPECT_EQ(fr.height, 17 * 4);
 }
 
 TEST(Fibers, StrandColourIsItsSourcePixel) {
     Image img = photoLike(16, 12);
-    FiberSet f = growFibers(img, paper(), 1);
+    FiberSet f = grow(img, paper(), 1);
     for (size_t i = 0; i < f.fiberCount(); ++i) {
-        glm::ivec2 p = f.sourcePixel[i];
+        glm::ivec2 p = pixelOf(f, i, img.width);
         ASSERT_EQ(f.color[i], glm::vec3(img.at(p.x, p.y)));
     }
 }
@@ -61,18 +70,18 @@ TEST(Fibers, WorldFrameIsCentredWithTopAtPlusY) {
     FiberSettings s = paper();
     s.undirectedLayers = 1;
     s.directedLayers = 0;
-    FiberSet f = growFibers(img, s, 1);
+    FiberSet f = grow(img, s, 1);
     const float pitch = 0.3f / 200;
     for (size_t i = 0; i < f.fiberCount(); ++i) {
         glm::vec3 start = f.positions[f.fiberStart[i]];
-        glm::ivec2 p = f.sourcePixel[i];
+        glm::ivec2 p = pixelOf(f, i, img.width);
         // the start lies within its pixel's footprint
         ASSERT_GE(start.x, (p.x - 100) * pitch - 1e-6f);
         ASSERT_LE(start.x, (p.x + 1 - 100) * pitch + 1e-6f);
         ASSERT_LE(start.y, (50 - p.y) * pitch + 1e-6f);
         ASSERT_GE(start.y, (50 - p.y - 1) * pitch - 1e-6f);
     }
-    EXPECT_NEAR(f.outputPitch, pitch / 4, 1e-9);
+    EXPECT_NEAR(f.pitch, pitch / 4, 1e-9);
 }
 
 TEST(Fibers, DirectedStrandsFollowEdgesUndirectedShowNoPreferredDirection) {
@@ -80,11 +89,13 @@ TEST(Fibers, DirectedStrandsFollowEdgesUndirectedShowNoPreferredDirection) {
     // away from the corners, where the edge has no single tangent) should run along the edge.
     const int n = 64, cell = 16;
     Image img = checkerboard(n, n, cell, glm::vec3(0.02f), glm::vec3(0.8f));
-    FiberSet f = growFibers(img, paper(), 7);
+    FiberSet f = grow(img, paper(), 7);
     double dirSum = 0, undSum = 0, cos2 = 0, sin2 = 0;
     size_t dirN = 0, undN = 0, allN = 0;
+    size_t L = 0;
     for (size_t i = 0; i < f.fiberCount(); ++i) {
-        glm::ivec2 p = f.sourcePixel[i];
+        while (i >= f.layerStart[L + 1]) ++L;
+        glm::ivec2 p = pixelOf(f, i, n);
         int dx = std::min(p.x % cell, cell - 1 - p.x % cell);  // pixels to the nearest vertical edge
         int dy = std::min(p.y % cell, cell - 1 - p.y % cell);
         bool nearV = dx == 0 && p.x > 0 && p.x < n - 1, nearH = dy == 0 && p.y > 0 && p.y < n - 1;
@@ -92,7 +103,7 @@ TEST(Fibers, DirectedStrandsFollowEdgesUndirectedShowNoPreferredDirection) {
         float len = glm::length(c);
         if (len <= 0) continue;
         c /= len;
-        bool directed = f.layerDirected[f.layer[i]];
+        bool directed = f.layerKind[L] == StrandKind::Directed;
         if (!directed) {
             float th = std::atan2(c.y, c.x);
             cos2 += std::cos(2 * th);
@@ -117,10 +128,12 @@ TEST(Fibers, DirectedStrandsFollowEdgesUndirectedShowNoPreferredDirection) {
 TEST(Fibers, FlatImageDirectedLayersAreUndirected) {
     // Eq. 4 with |G| = 0 reduces to Eq. 3: no edge, no preferred direction.
     Image img = flatImage(48, 48, glm::vec3(0.4f));
-    FiberSet f = growFibers(img, paper(), 2);
+    FiberSet f = grow(img, paper(), 2);
     double cos2 = 0, sin2 = 0;
     size_t k = 0;
-    for (size_t i = f.layerStart[9]; i < f.fiberCount(); ++i) {
+    ASSERT_GT(paper().directedLayers, 0);
+    ASSERT_EQ(f.layerKind[paper().undirectedLayers], StrandKind::Directed);
+    for (size_t i = f.layerStart[paper().undirectedLayers]; i < f.fiberCount(); ++i) {
         glm::vec2 c = strandChordXY(f, i);
         float th = std::atan2(c.y, c.x);
         cos2 += std::cos(2 * th);
@@ -136,7 +149,7 @@ TEST(Fibers, ZeroSigmaGivesStraightStrandsLargerSigmaLongerAndWigglier) {
     auto stats = [&](float sigma, double& meanLen, double& straightness) {
         FiberSettings s = paper();
         s.sigma = sigma;
-        FiberSet f = growFibers(img, s, 5);
+        FiberSet f = grow(img, s, 5);
         meanLen = straightness = 0;
         for (size_t i = 0; i < f.fiberCount(); ++i) {
             float arc = arcLength(f, i);
@@ -153,7 +166,7 @@ TEST(Fibers, ZeroSigmaGivesStraightStrandsLargerSigmaLongerAndWigglier) {
     stats(0.2f, len1, st1);
     stats(1.0f, len2, st2);
     // sigma = 0: every segment is the unit strand direction times the segment length.
-    const float seg = f0.outputPitch;
+    const float seg = f0.pitch;
     for (size_t i = 0; i < f0.fiberCount(); i += 7) {
         glm::vec3 d0 = f0.positions[f0.fiberStart[i] + 1] - f0.positions[f0.fiberStart[i]];
         for (uint32_t v = f0.fiberStart[i] + 1; v < f0.fiberStart[i + 1]; ++v) {
@@ -171,7 +184,7 @@ TEST(Fibers, ZeroSigmaGivesStraightStrandsLargerSigmaLongerAndWigglier) {
 
 TEST(Fibers, EachLayerLiesAboveThePrevious) {
     Image img = photoLike(32, 32);
-    FiberSet f = growFibers(img, paper(), 9);
+    FiberSet f = grow(img, paper(), 9);
     double prev = -1e9;
     for (size_t L = 0; L < f.layerCount(); ++L) {
         double z = 0, n = 0, startZ = 0;
@@ -181,8 +194,8 @@ TEST(Fibers, EachLayerLiesAboveThePrevious) {
         }
         z /= n;
         startZ /= (f.layerStart[L + 1] - f.layerStart[L]);
-        EXPECT_NEAR(startZ, L * f.outputPitch, 1e-7) << "layer " << L << " starts one spacing above the last";
-        EXPECT_GT(z, prev + 0.5 * f.outputPitch) << "layer " << L;
+        EXPECT_NEAR(startZ, L * f.pitch, 1e-7) << "layer " << L << " starts one spacing above the last";
+        EXPECT_GT(z, prev + 0.5 * f.pitch) << "layer " << L;
         prev = z;
     }
 }
@@ -195,12 +208,13 @@ struct Coverage {
     std::vector<uint8_t> hit;
     const FiberSet& f;
     float x0, y0;
-    Coverage(const FiberSet& fs) : w(fs.outputWidth), h(fs.outputHeight), hit(size_t(w) * h), f(fs) {
-        x0 = -0.5f * w * fs.outputPitch;
-        y0 = 0.5f * h * fs.outputPitch;
+    Coverage(const FiberSet& fs, const Image& img, int scale)
+        : w(img.width * scale), h(img.height * scale), hit(size_t(w) * h), f(fs) {
+        x0 = -0.5f * w * fs.pitch;
+        y0 = 0.5f * h * fs.pitch;
     }
     void mark(glm::vec3 p) {
-        int cx = int(std::floor((p.x - x0) / f.outputPitch)), cy = int(std::floor((y0 - p.y) / f.outputPitch));
+        int cx = int(std::floor((p.x - x0) / f.pitch)), cy = int(std::floor((y0 - p.y) / f.pitch));
         if (cx >= 0 && cy >= 0 && cx < w && cy < h) hit[size_t(cy) * w + cx] = 1;
     }
     size_t empty() const { return size_t(std::count(hit.begin(), hit.end(), 0)); }
@@ -213,8 +227,8 @@ TEST(Fibers, StartsAndStrandsFillTheUpscaledPlane) {
     FiberSettings s = paper();
     s.undirectedLayers = 13;
     s.directedLayers = 3;
-    FiberSet f16 = growFibers(img, s, 4);
-    Coverage starts(f16);
+    FiberSet f16 = grow(img, s, 4);
+    Coverage starts(f16, img, s.scale);
     for (size_t i = 0; i < f16.fiberCount(); ++i) starts.mark(f16.positions[f16.fiberStart[i]]);
     EXPECT_EQ(starts.empty(), 0u);
 
@@ -222,8 +236,8 @@ TEST(Fibers, StartsAndStrandsFillTheUpscaledPlane) {
     // strand crosses ~10 output cells, so a cell is crossed ~12 * 10 / 16 = 7.5 times on average; if
     // crossings were independent, e^-7.5 = 0.06% of cells would stay empty. Stratified starts do better
     // than independent ones, so fewer than 0.1% empty cells is the bound.
-    FiberSet f = growFibers(img, paper(), 4);
-    Coverage starts12(f), strands(f);
+    FiberSet f = grow(img, paper(), 4);
+    Coverage starts12(f, img, paper().scale), strands(f, img, paper().scale);
     for (size_t i = 0; i < f.fiberCount(); ++i) {
         starts12.mark(f.positions[f.fiberStart[i]]);
         for (uint32_t v = f.fiberStart[i] + 1; v < f.fiberStart[i + 1]; ++v)
@@ -236,11 +250,11 @@ TEST(Fibers, StartsAndStrandsFillTheUpscaledPlane) {
 TEST(Fibers, SameSeedSameFibersAtAnyThreadCountDifferentSeedDiffers) {
     Image img = photoLike(64, 48);
     setThreadCount(1);
-    FiberSet a = growFibers(img, paper(), 42);
+    FiberSet a = grow(img, paper(), 42);
     setThreadCount(2);
-    FiberSet b = growFibers(img, paper(), 42);
+    FiberSet b = grow(img, paper(), 42);
     setThreadCount(0);
-    FiberSet c = growFibers(img, paper(), 43);
+    FiberSet c = grow(img, paper(), 43);
     ASSERT_EQ(a.positions.size(), b.positions.size());
     EXPECT_EQ(std::memcmp(a.positions.data(), b.positions.data(), a.positions.size() * sizeof(glm::vec3)), 0);
     EXPECT_EQ(a.color, b.color);

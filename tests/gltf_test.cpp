@@ -133,10 +133,8 @@ Source makeSource(int size, int undirected, int directed) {
     Settings s = test::smallSettings();
     s.fibers.undirectedLayers = undirected;
     s.fibers.directedLayers = directed;
-    Source src;
-    src.fibers = growFibers(test::photoLike(size, size), s.fibers, 7);
-    src.lit = bakeLighting(src.fibers, buildShadowGrid(src.fibers, s.shadow), s.shadow, s.light);
-    return src;
+    test::Felt f = test::feltOf(test::photoLike(size, size), s, 7);
+    return {std::move(f.fibers), std::move(f.lit)};
 }
 
 uint8_t unorm8(float v) { return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)); }
@@ -209,7 +207,7 @@ std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats&
             EXPECT_GT(L, layers[c - 1]);
         }
         char name[64];
-        std::snprintf(name, sizeof name, "layer %02zu %s", L, src.fibers.layerDirected[L] ? "directed" : "undirected");
+        std::snprintf(name, sizeof name, "layer %02zu %s", L, kindName(src.fibers.layerKind[L]));
         EXPECT_EQ(node["name"].s, name);
         const Json& prims = j["meshes"][node["mesh"].u()]["primitives"];
         EXPECT_EQ(prims.size(), 1u);
@@ -494,7 +492,7 @@ TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
     const auto [st, g, layers] = writeAndRead(src, e, path);
     EXPECT_EQ(st.vertices, 2 * src.fibers.vertexCount());
     EXPECT_EQ(st.indices, 6 * src.fibers.segmentCount());
-    const double width = double(e.ribbonWidth) * src.fibers.outputPitch;
+    const double width = double(e.ribbonWidth) * src.fibers.pitch;
     const Json& j = g.json;
     for (size_t i = 0; i < layers.size(); ++i) {
         const Expected ex = expectedLayer(src, layers[i], true);

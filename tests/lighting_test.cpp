@@ -35,10 +35,8 @@ LayerMeans layerMeans(const FiberSet& f, const ShadowGrid& g, const LitFibers& l
 
 TEST(Lighting, TopLayerGetsMoreLightThanBottomLayer) {
     const Settings s;
-    const FiberSet f = growFibers(photoLike(64, 64), s.fibers, 5);
-    const ShadowGrid g = buildShadowGrid(f, s.shadow);
-    const LitFibers lit = bakeLighting(f, g, s.shadow, s.light);
-    const LayerMeans m = layerMeans(f, g, lit);
+    const Felt w = feltOf(photoLike(64, 64), s, 5);
+    const LayerMeans m = layerMeans(w.fibers, w.grid, w.lit);
     EXPECT_GT(m.top, m.bottom + 0.2) << "mean transmittance, top vs bottom layer";
     EXPECT_GT(m.topLum, m.bottomLum) << "mean lit luminance, top vs bottom layer";
     // The default f is meant to give a visible but not black self-shadow (see ShadowSettings).
@@ -50,9 +48,10 @@ TEST(Lighting, VertexColourIsEq5WithStrandOpacity) {
     Settings s;
     s.light.ambient = {0.2f, 0.3f, 0.4f};
     s.light.diffuse = {0.9f, 0.8f, 0.7f};
-    const FiberSet f = growFibers(photoLike(20, 20), s.fibers, 2);
-    const ShadowGrid g = buildShadowGrid(f, s.shadow);
-    const LitFibers lit = bakeLighting(f, g, s.shadow, s.light);
+    const Felt w = feltOf(photoLike(20, 20), s, 2);
+    const FiberSet& f = w.fibers;
+    const ShadowGrid& g = w.grid;
+    const LitFibers& lit = w.lit;
     ASSERT_EQ(lit.color.size(), f.vertexCount());
     for (size_t fi = 0; fi < f.fiberCount(); fi += 97)
         for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
@@ -67,9 +66,11 @@ TEST(Lighting, VertexColourIsEq5WithStrandOpacity) {
 TEST(Lighting, NoShadowGivesFullDiffuse) {
     Settings s;
     s.shadow.enabled = false;
-    const FiberSet f = growFibers(photoLike(20, 20), s.fibers, 2);
-    const ShadowGrid g = buildShadowGrid(f, s.shadow);
-    const LitFibers lit = bakeLighting(f, g, s.shadow, s.light);
+    const Felt w = feltOf(photoLike(20, 20), s, 2);
+    const FiberSet& f = w.fibers;
+    const LitFibers& lit = w.lit;
+    EXPECT_EQ(w.grid.extinction, 0.0f) << "no self-shadowing is a grid without extinction";
+    EXPECT_FALSE(w.grid.density.empty()) << "the density is still there for the VDB";
     for (size_t fi = 0; fi < f.fiberCount(); ++fi) {
         const glm::vec3 want = f.color[fi] * s.light.ambient + f.color[fi] * s.light.diffuse;  // Eq. 5, T = 1
         for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) ASSERT_EQ(lit.color[v], want);
@@ -78,11 +79,11 @@ TEST(Lighting, NoShadowGivesFullDiffuse) {
 
 TEST(Lighting, SameColoursAtAnyThreadCount) {
     const Settings s;
-    const FiberSet f = growFibers(photoLike(40, 32), s.fibers, 9);
+    const FiberSet f = grow(photoLike(40, 32), s.fibers, 9);
     setThreadCount(1);
-    const LitFibers a = bakeLighting(f, buildShadowGrid(f, s.shadow), s.shadow, s.light);
+    const LitFibers a = bakeLighting(f, buildShadowGrid(f, s.shadow), s.light);
     setThreadCount(2);
-    const LitFibers b = bakeLighting(f, buildShadowGrid(f, s.shadow), s.shadow, s.light);
+    const LitFibers b = bakeLighting(f, buildShadowGrid(f, s.shadow), s.light);
     setThreadCount(0);
     ASSERT_EQ(a.color.size(), b.color.size());
     EXPECT_EQ(0, std::memcmp(a.color.data(), b.color.data(), a.color.size() * sizeof(glm::vec3)));

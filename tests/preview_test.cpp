@@ -16,20 +16,21 @@ using namespace felt::test;
 
 namespace {
 
-struct Felt {
+// What the preview draws: lit fibers and their framing.
+struct Piece {
     FiberSet fibers;
     LitFibers lit;
+    Framing frame;
 };
 
 // The pipeline up to the lit fibers, with the self-shadow on or off (--no-shadow).
-Felt makeFelt(const Image& img, const FiberSettings& fs = {}, bool shadow = false, uint64_t seed = 1) {
-    Felt f;
-    f.fibers = growFibers(img, fs, seed);
-    ShadowSettings sh;
-    sh.enabled = shadow;
-    ShadowGrid grid = shadow ? buildShadowGrid(f.fibers, sh) : ShadowGrid{};
-    f.lit = bakeLighting(f.fibers, grid, sh, LightSettings{});
-    return f;
+Piece makeFelt(const Image& img, const FiberSettings& fs = {}, bool shadow = false, uint64_t seed = 1) {
+    Settings s;
+    s.fibers = fs;
+    s.shadow.enabled = shadow;
+    Felt f = feltOf(img, s, seed);
+    const Framing frame = f.frame();
+    return {std::move(f.fibers), std::move(f.lit), frame};
 }
 
 PreviewSettings transparent() {
@@ -90,26 +91,24 @@ double stddevOf(const std::vector<double>& v) {
 // A hand-made felt: straight fibers in the XY plane, one per layer, given in output pixels of a W x H
 // picture (x right, y down, as the preview draws them), with the colour of every vertex and the alpha of all.
 struct Strand { glm::vec2 a, b; int segments; glm::vec4 color; };
-Felt handMade(int W, int H, const std::vector<Strand>& strands) {
-    Felt f;
+Piece handMade(int W, int H, const std::vector<Strand>& strands) {
+    Piece f;
     FiberSet& fs = f.fibers;
-    fs.outputWidth = W;
-    fs.outputHeight = H;
-    fs.outputPitch = 0.001f;
+    fs.pitch = 0.001f;
+    fs.normal = {glm::vec3(0, 0, 1)};
     // One alpha for the whole felt, as LitFibers has it (the strand opacity).
     fs.opacity = f.lit.opacity = strands.empty() ? 1.0f : strands[0].color.a;
     for (size_t L = 0; L < strands.size(); ++L) {
         const Strand& s = strands[L];
         EXPECT_EQ(s.color.a, fs.opacity) << "handMade: every strand of one felt has the same alpha";
         fs.layerStart.push_back(uint32_t(L));
-        fs.layerDirected.push_back(0);
+        fs.layerKind.push_back(StrandKind::Undirected);
         fs.fiberStart.push_back(uint32_t(fs.positions.size()));
         fs.color.push_back(glm::vec3(s.color));
-        fs.layer.push_back(uint16_t(L));
-        fs.sourcePixel.push_back({0, 0});
+        fs.root.push_back(0);
         for (int i = 0; i <= s.segments; ++i) {
             glm::vec2 p = s.a + (s.b - s.a) * (float(i) / float(s.segments));
-            fs.positions.push_back({(p.x - 0.5f * W) * fs.outputPitch, (0.5f * H - p.y) * fs.outputPitch, float(L) * fs.outputPitch});
+            fs.positions.push_back({(p.x - 0.5f * W) * fs.pitch, (0.5f * H - p.y) * fs.pitch, float(L) * fs.pitch});
             f.lit.color.push_back(glm::vec3(s.color));
         }
     }
@@ -121,6 +120,7 @@ Felt handMade(int W, int H, const std::vector<Strand>& strands) {
         fs.boundsMin = glm::min(fs.boundsMin, p);
         fs.boundsMax = glm::max(fs.boundsMax, p);
     }
+    f.frame = rasterFraming(W, H, fs.pitch, fs);
     return f;
 }
 
@@ -137,8 +137,8 @@ double alphaSum(const Picture& p) {
 TEST(Preview, FrontViewMapsTheImagePlaneToThePicture) {
     // One opaque horizontal strand through the centres of row 5, from x = 2 to x = 12: the pixels it
     // passes through are fully covered (tent coverage 1 on the line), rows 2 away are untouched.
-    Felt f = handMade(16, 12, {{{2.0f, 5.5f}, {12.0f, 5.5f}, 10, {1, 1, 1, 1}}});
-    Picture p = renderPreview(f.fibers, f.lit, transparent());
+    Piece f = handMade(16, 12, {{{2.0f, 5.5f}, {12.0f, 5.5f}, 10, {1, 1, 1, 1}}});
+    Picture p = renderPreview(f.fibers, f.lit, f.frame, transparent());
     ASSERT_EQ(p.width, 16);
     ASSERT_EQ(p.height, 12);
     for (int x = 3; x <= 10; ++x) {
@@ -156,10 +156,10 @@ TEST(Preview, ALineDepositsItsLengthOnceAcrossJoints) {
     // 10 joined ones (a joint drawn twice would add about 0.25 per joint). Sampling at pixel centres
     // makes the discrete sum approximate: 4%.
     const glm::vec2 a(5.2f, 6.7f), b = a + 10.0f * glm::vec2(std::cos(0.5f), std::sin(0.5f));
-    Felt one = handMade(24, 24, {{a, b, 1, {1, 1, 1, 0.25f}}});
-    Felt ten = handMade(24, 24, {{a, b, 10, {1, 1, 1, 0.25f}}});
-    const double s1 = alphaSum(renderPreview(one.fibers, one.lit, transparent()));
-    const double s10 = alphaSum(renderPreview(ten.fibers, ten.lit, transparent()));
+    Piece one = handMade(24, 24, {{a, b, 1, {1, 1, 1, 0.25f}}});
+    Piece ten = handMade(24, 24, {{a, b, 10, {1, 1, 1, 0.25f}}});
+    const double s1 = alphaSum(renderPreview(one.fibers, one.lit, one.frame, transparent()));
+    const double s10 = alphaSum(renderPreview(ten.fibers, ten.lit, ten.frame, transparent()));
     EXPECT_NEAR(s1, 2.5, 0.1);
     EXPECT_NEAR(s10, 2.5, 0.1);
     EXPECT_NEAR(s10, s1, 0.02);
@@ -168,13 +168,13 @@ TEST(Preview, ALineDepositsItsLengthOnceAcrossJoints) {
 TEST(Preview, LayerOrderFollowsTheView) {
     // Two opaque strands over the same pixels: layer 0 red, layer 1 (nearer the front viewer) green.
     // From the front green is on top; from behind (azimuth 180) red is.
-    Felt f = handMade(16, 16, {{{2.0f, 8.5f}, {14.0f, 8.5f}, 6, {1, 0, 0, 1}}, {{2.0f, 8.5f}, {14.0f, 8.5f}, 6, {0, 1, 0, 1}}});
+    Piece f = handMade(16, 16, {{{2.0f, 8.5f}, {14.0f, 8.5f}, 6, {1, 0, 0, 1}}, {{2.0f, 8.5f}, {14.0f, 8.5f}, 6, {0, 1, 0, 1}}});
     PreviewSettings s = transparent();
-    Picture front = renderPreview(f.fibers, f.lit, s);
+    Picture front = renderPreview(f.fibers, f.lit, f.frame, s);
     EXPECT_NEAR(front.at(8, 8).g, 1.0f, 1e-4f);
     EXPECT_NEAR(front.at(8, 8).r, 0.0f, 1e-4f);
     s.azimuth = 180.0f;
-    Picture back = renderPreview(f.fibers, f.lit, s);
+    Picture back = renderPreview(f.fibers, f.lit, f.frame, s);
     EXPECT_NEAR(back.at(8, 8).r, 1.0f, 1e-4f);
     EXPECT_NEAR(back.at(8, 8).g, 0.0f, 1e-4f);
     // Seen from above, the strands no longer project onto the same pixels exactly; the nearer one still
@@ -186,10 +186,10 @@ TEST(Preview, LayerOrderFollowsTheView) {
     };
     s.azimuth = 0.0f;
     s.elevation = 30.0f;
-    Picture above = renderPreview(f.fibers, f.lit, s);
+    Picture above = renderPreview(f.fibers, f.lit, f.frame, s);
     EXPECT_GT(weight(above, 1), weight(above, 0));
     s.azimuth = 180.0f;
-    Picture aboveBehind = renderPreview(f.fibers, f.lit, s);
+    Picture aboveBehind = renderPreview(f.fibers, f.lit, f.frame, s);
     EXPECT_GT(weight(aboveBehind, 0), weight(aboveBehind, 1));
 }
 
@@ -197,15 +197,15 @@ TEST(Preview, BackgroundAndAlphaAreStraight) {
     // Straight alpha out: an untouched pixel is the background; under a half-transparent strand on a
     // transparent background the colour is the strand's own, alpha the strand's; on an opaque background
     // alpha is exactly 1 and the colour the "over" composite.
-    Felt f = handMade(16, 16, {{{2.0f, 8.5f}, {14.0f, 8.5f}, 6, {0.8f, 0.4f, 0.2f, 0.5f}}});
-    Picture clear = renderPreview(f.fibers, f.lit, transparent());
+    Piece f = handMade(16, 16, {{{2.0f, 8.5f}, {14.0f, 8.5f}, 6, {0.8f, 0.4f, 0.2f, 0.5f}}});
+    Picture clear = renderPreview(f.fibers, f.lit, f.frame, transparent());
     EXPECT_EQ(clear.at(1, 1), glm::vec4(0.0f));
     EXPECT_NEAR(clear.at(8, 8).a, 0.5f, 1e-5f);
     EXPECT_NEAR(clear.at(8, 8).r, 0.8f, 1e-5f);
     EXPECT_NEAR(clear.at(8, 8).b, 0.2f, 1e-5f);
     PreviewSettings blue;
     blue.background = {0.0f, 0.0f, 1.0f, 1.0f};
-    Picture opaque = renderPreview(f.fibers, f.lit, blue);
+    Picture opaque = renderPreview(f.fibers, f.lit, f.frame, blue);
     EXPECT_EQ(opaque.at(1, 1), glm::vec4(0, 0, 1, 1));
     EXPECT_EQ(opaque.at(8, 8).a, 1.0f);
     EXPECT_NEAR(opaque.at(8, 8).r, 0.4f, 1e-5f);
@@ -217,8 +217,8 @@ TEST(Preview, BackgroundAndAlphaAreStraight) {
 TEST(Preview, FlatColourCoversThePictureWithFibrousTexture) {
     // Paper defaults (scale 4, 9 + 3 layers, opacity 0.1) on a flat input.
     const glm::vec3 colour(0.5f, 0.3f, 0.2f);
-    Felt f = makeFelt(flatImage(64, 64, colour));
-    Picture p = renderPreview(f.fibers, f.lit, transparent());
+    Piece f = makeFelt(flatImage(64, 64, colour));
+    Picture p = renderPreview(f.fibers, f.lit, f.frame, transparent());
     ASSERT_EQ(p.width, 256);
     ASSERT_EQ(p.height, 256);
 
@@ -279,8 +279,8 @@ TEST(Preview, CheckerboardKeepsItsSquaresWithAFewPixelsOfSpill) {
     // The paper's Fig. 8: 64 x 64 input, 16-pixel cells, so 64-pixel squares in the 256 x 256 felt.
     const glm::vec3 ca(0.8f, 0.1f, 0.1f), cb(0.1f, 0.2f, 0.8f);
     const int cell = 16 * 4;
-    Felt f = makeFelt(checkerboard(64, 64, 16, ca, cb));
-    Picture p = renderPreview(f.fibers, f.lit, transparent());
+    Piece f = makeFelt(checkerboard(64, 64, 16, ca, cb));
+    Picture p = renderPreview(f.fibers, f.lit, f.frame, transparent());
     const glm::vec3 la = litUnshadowed(ca), lb = litUnshadowed(cb);
 
     // Distance of a pixel centre to the nearest interior border between squares, in output pixels.
@@ -334,8 +334,8 @@ TEST(Preview, DirectedStrandsRunAlongTheBorders) {
         const int cell = 64;
         // Light yellow against dark blue: a strong luminance edge (|G| about 2.8 in Eq. 4's units, so the
         // edge term, |G|^2 ~ 8, dominates the uniform term of weight 1).
-        Felt f = makeFelt(checkerboard(64, 64, 16, glm::vec3(0.9f, 0.8f, 0.2f), glm::vec3(0.02f, 0.03f, 0.3f)), fs);
-        Picture p = renderPreview(f.fibers, f.lit, transparent());
+        Piece f = makeFelt(checkerboard(64, 64, 16, glm::vec3(0.9f, 0.8f, 0.2f), glm::vec3(0.02f, 0.03f, 0.3f)), fs);
+        Picture p = renderPreview(f.fibers, f.lit, f.frame, transparent());
         double gx = 0, gy = 0;
         for (int bx = cell; bx < 256; bx += cell)
             for (int x = bx - 4; x < bx + 4; ++x)
@@ -361,8 +361,8 @@ TEST(Preview, DirectedStrandsRunAlongTheBorders) {
 TEST(Preview, PhotoStaysRecognisable) {
     // A 32 x 32 thumbnail of the felt correlates with the input's, per channel (default black background).
     Image img = photoLike(128, 128);
-    Felt f = makeFelt(img);
-    Picture p = renderPreview(f.fibers, f.lit, PreviewSettings{});
+    Piece f = makeFelt(img);
+    Picture p = renderPreview(f.fibers, f.lit, f.frame, PreviewSettings{});
     for (int c = 0; c < 3; ++c) {
         const double r = correlation(thumbnail(img, 32, 32, c), thumbnail(p, 32, 32, c));
         std::printf("[ photo ] channel %d thumbnail correlation %.4f\n", c, r);
@@ -376,14 +376,14 @@ TEST(Preview, SelfShadowChangesTheTexture) {
     // the felt are darker than the ones on top, so colour varies from strand to strand and the picture is
     // darker on average.
     Image img = flatImage(64, 64, glm::vec3(0.6f, 0.5f, 0.4f));
-    Felt lit = makeFelt(img, {}, true);
+    Piece lit = makeFelt(img, {}, true);
     bool shadowed = false;
     const ShadowGrid grid = buildShadowGrid(lit.fibers, ShadowSettings{});
     for (const glm::vec3& p : lit.fibers.positions) shadowed |= sampleTransmittance(grid, p) < 0.999f;
     ASSERT_TRUE(shadowed) << "the shadow stage gives T = 1 everywhere";
-    Felt flat = makeFelt(img, {}, false);
-    Picture ps = renderPreview(lit.fibers, lit.lit, transparent());
-    Picture pn = renderPreview(flat.fibers, flat.lit, transparent());
+    Piece flat = makeFelt(img, {}, false);
+    Picture ps = renderPreview(lit.fibers, lit.lit, lit.frame, transparent());
+    Picture pn = renderPreview(flat.fibers, flat.lit, flat.frame, transparent());
     std::vector<double> ls, ln, cs, cn;
     for (int y = 16; y < 240; ++y)
         for (int x = 16; x < 240; ++x) {
@@ -402,15 +402,15 @@ TEST(Preview, SelfShadowChangesTheTexture) {
 }
 
 TEST(Preview, SamePixelsAtAnyThreadCount) {
-    Felt f = makeFelt(photoLike(48, 40));
+    Piece f = makeFelt(photoLike(48, 40));
     for (glm::vec2 view : {glm::vec2(0, 0), glm::vec2(35, 25), glm::vec2(180, 0), glm::vec2(-120, -60)}) {
         PreviewSettings s = transparent();
         s.azimuth = view.x;
         s.elevation = view.y;
         setThreadCount(1);
-        Picture one = renderPreview(f.fibers, f.lit, s);
+        Picture one = renderPreview(f.fibers, f.lit, f.frame, s);
         setThreadCount(2);
-        Picture two = renderPreview(f.fibers, f.lit, s);
+        Picture two = renderPreview(f.fibers, f.lit, f.frame, s);
         setThreadCount(0);
         ASSERT_EQ(one.pixels.size(), two.pixels.size());
         EXPECT_EQ(std::memcmp(one.pixels.data(), two.pixels.data(), one.pixels.size() * sizeof(glm::vec4)), 0)
@@ -423,12 +423,12 @@ TEST(Preview, OtherViewsShowTheFeltFitInTheFrame) {
     // the parallelogram spanned by (cos az, sin az sin el) and (0, cos el): area cos az cos el, bounding box
     // cos az by sin az sin el + cos el, scaled up to the frame by the larger side. The covered fraction
     // matches that within a few percent (strands fray past the square's edges; the felt has depth).
-    Felt f = makeFelt(flatImage(48, 48, glm::vec3(0.5f)));
+    Piece f = makeFelt(flatImage(48, 48, glm::vec3(0.5f)));
     for (glm::vec2 view : {glm::vec2(40, 30), glm::vec2(-55, 15), glm::vec2(150, -45)}) {
         PreviewSettings s = transparent();
         s.azimuth = view.x;
         s.elevation = view.y;
-        Picture p = renderPreview(f.fibers, f.lit, s);
+        Picture p = renderPreview(f.fibers, f.lit, f.frame, s);
         ASSERT_EQ(p.width, 192);
         size_t covered = 0;
         for (const glm::vec4& c : p.pixels) covered += c.a >= 0.1f;
@@ -494,9 +494,9 @@ TEST(Preview, PngIsSrgbWithStraightAlphaAndExrLinearPremultiplied) {
 }
 
 TEST(Preview, RenderedPngReadsBackAtTheOutputSize) {
-    Felt f = makeFelt(photoLike(40, 24));
+    Piece f = makeFelt(photoLike(40, 24));
     TempDir dir;
-    writeImage(dir.file("felt.png"), renderPreview(f.fibers, f.lit, transparent()));
+    writeImage(dir.file("felt.png"), renderPreview(f.fibers, f.lit, f.frame, transparent()));
     auto in = OIIO::ImageInput::open(dir.file("felt.png"));
     ASSERT_TRUE(in);
     EXPECT_EQ(in->spec().width, 160);

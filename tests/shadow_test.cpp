@@ -16,19 +16,19 @@ namespace {
 struct Builder {
     FiberSet f;
     explicit Builder(float pitch) {
-        f.outputPitch = pitch;
+        f.pitch = pitch;
         f.fiberStart.push_back(0);
     }
     void line(glm::vec3 a, glm::vec3 b, int segments) {
         for (int s = 0; s <= segments; ++s) f.positions.push_back(a + (b - a) * (float(s) / float(segments)));
         f.fiberStart.push_back(uint32_t(f.positions.size()));
         f.color.push_back(glm::vec3(0.5f));
-        f.layer.push_back(0);
-        f.sourcePixel.push_back({0, 0});
+        f.root.push_back(0);
     }
     FiberSet done() {
         f.layerStart = {0, uint32_t(f.color.size())};
-        f.layerDirected = {0};
+        f.layerKind = {StrandKind::Undirected};
+        f.normal = {glm::vec3(0, 0, 1)};
         f.boundsMin = glm::vec3(INFINITY);
         f.boundsMax = glm::vec3(-INFINITY);
         for (const glm::vec3& p : f.positions) {
@@ -58,11 +58,11 @@ void expectSlabBeerLambert(glm::vec3 lightDir) {
     ShadowSettings s;
     s.lightDir = lightDir;
     s.voxelSize = 2.0f;           // 2 cm cells
-    s.densityScale = 0.0125f;     // f = 1.25e-4 m: f rho ds = 0.1 per cell, lookup error (0.1)^2 / 8
+    s.fiberWidth = 0.0125f;     // f = 1.25e-4 m: f rho ds = 0.1 per cell, lookup error (0.1)^2 / 8
     const ShadowGrid g = buildShadowGrid(slab, s);
     ASSERT_GT(g.dims.x * g.dims.y * g.dims.z, 0);
     const float rho = 1.0f / (kH * kH);
-    const float f = s.densityScale * kPitch;
+    const float f = s.fiberWidth * kPitch;
     const float cosine = std::fabs(glm::normalize(lightDir).z);  // path length = vertical depth / cosine
     for (float depth : {0.05f, 0.1f, 0.2f, 0.3f}) {
         const glm::vec3 p(0.0f, 0.0f, kTop - depth);
@@ -139,7 +139,7 @@ TEST(ShadowGrid, DensePatchShadowsWhatIsBehindItNotBeside) {
         }
     ShadowSettings s;
     s.voxelSize = 2.0f;       // 1 cm cells
-    s.densityScale = 0.1f;    // f = 5e-4 m; patch rho = 4e4 / m^2: optical depth ~ 1.6 across the patch
+    s.fiberWidth = 0.1f;    // f = 5e-4 m; patch rho = 4e4 / m^2: optical depth ~ 1.6 across the patch
     const ShadowGrid g = buildShadowGrid(b.done(), s);
     const glm::vec3 L = glm::normalize(s.lightDir);
     const glm::vec3 centre(0.0f, 0.0f, 0.025f);
@@ -154,7 +154,7 @@ TEST(ShadowGrid, DensePatchShadowsWhatIsBehindItNotBeside) {
 }
 
 TEST(ShadowGrid, SameGridAtAnyThreadCount) {
-    const FiberSet f = growFibers(photoLike(48, 40), FiberSettings{}, 7);
+    const FiberSet f = grow(photoLike(48, 40), FiberSettings{}, 7);
     setThreadCount(1);
     const ShadowGrid a = buildShadowGrid(f, ShadowSettings{});
     setThreadCount(2);
@@ -171,7 +171,7 @@ TEST(ShadowGrid, SameGridAtAnyThreadCount) {
 TEST(ShadowGrid, WindowsHoldAllDensityAndEndsAreEmpty) {
     // The per-row windows must hold every deposit, with an empty first and last cell, so that clamping a
     // lookup along the column is exact; and the lateral border cells are empty (T = 1 outside).
-    const FiberSet f = growFibers(photoLike(40, 40), FiberSettings{}, 3);
+    const FiberSet f = grow(photoLike(40, 40), FiberSettings{}, 3);
     const ShadowGrid g = buildShadowGrid(f, ShadowSettings{});
     const double cellVolume = double(g.voxel) * g.voxel * g.voxel;
     double mass = 0, length = 0;
@@ -195,8 +195,10 @@ TEST(ShadowGrid, WindowsHoldAllDensityAndEndsAreEmpty) {
     }
 }
 
-TEST(ShadowGrid, RefusesAnAbsurdGridUpFront) {
-    const FiberSet f = growFibers(photoLike(16, 16), FiberSettings{}, 1);
+TEST(ShadowGrid, RefusesAnAbsurdGridBeforeAllocatingIt) {
+    // The run refuses it up front from its memory estimate (run_test.cpp); a direct caller is still
+    // refused before any cell is allocated, with the option to change.
+    const FiberSet f = grow(photoLike(16, 16), FiberSettings{}, 1);
     ShadowSettings s;
     s.voxelSize = 0.002f;
     try {
@@ -204,13 +206,32 @@ TEST(ShadowGrid, RefusesAnAbsurdGridUpFront) {
         FAIL() << "expected an error";
     } catch (const Error& e) {
         EXPECT_EQ(e.phase, Phase::Input);
-        EXPECT_NE(std::string(e.what()).find("GiB"), std::string::npos) << e.what();
         EXPECT_NE(std::string(e.what()).find("--voxel"), std::string::npos) << e.what();
     }
 }
 
+TEST(ShadowGrid, FrameFollowsTheFeltNotTheWorld) {
+    // The same felt turned so that it faces +X instead of +Z, lit the same way relative to it: the grid
+    // picks the felt's normal as its reference axis, so it has the same number of cells (give or take
+    // rounding at the box's edges), not the hundreds of cells along the light a +Z reference would give.
+    FiberSet a = grow(photoLike(40, 40), FiberSettings{}, 3);
+    FiberSet b = a;
+    for (glm::vec3& p : b.positions) p = glm::vec3(p.z, p.y, -p.x);  // +Z -> +X, a rotation about +Y
+    positionBounds(b, b.boundsMin, b.boundsMax);
+    ShadowSettings sa, sb;
+    sb.lightDir = glm::vec3(sa.lightDir.z, sa.lightDir.y, -sa.lightDir.x);
+    const ShadowGrid ga = buildShadowGrid(a, sa), gb = buildShadowGrid(b, sb);
+    EXPECT_NEAR(double(gb.cellCount()) / double(ga.cellCount()), 1.0, 0.05);
+    EXPECT_NEAR(std::fabs(glm::dot(gb.axisV, glm::vec3(1, 0, 0))), std::fabs(glm::dot(ga.axisV, glm::vec3(0, 0, 1))), 1e-5);
+    // And transmittance at corresponding vertices agrees.
+    double diff = 0;
+    for (size_t v = 0; v < a.vertexCount(); v += 101)
+        diff = std::max(diff, double(std::fabs(sampleTransmittance(ga, a.positions[v]) - sampleTransmittance(gb, b.positions[v]))));
+    EXPECT_LT(diff, 0.02);
+}
+
 TEST(ShadowGrid, NoShadowMeansFullLight) {
-    const FiberSet f = growFibers(photoLike(24, 24), FiberSettings{}, 1);
+    const FiberSet f = grow(photoLike(24, 24), FiberSettings{}, 1);
     ShadowSettings s;
     s.enabled = false;
     const ShadowGrid g = buildShadowGrid(f, s);
@@ -224,7 +245,7 @@ TEST(ShadowGrid, VectorLookupIsTheScalarTrilinearBitForBit) {
     // The per-vertex lookup (4-wide lanes, no clamps) and the plain scalar trilinear with clamps must give
     // the same float, bit for bit, wherever the fast path applies (all fiber vertices of the grid's own
     // fibers), and agree anywhere else too (points off the felt and far away take the clamped path).
-    const FiberSet f = growFibers(photoLike(48, 40), FiberSettings{}, 11);
+    const FiberSet f = grow(photoLike(48, 40), FiberSettings{}, 11);
     const ShadowGrid g = buildShadowGrid(f, ShadowSettings{});
     const detail::LatticeMap m(g);
     size_t shadowed = 0;

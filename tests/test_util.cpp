@@ -47,6 +47,29 @@ Settings smallSettings() {
     return s;
 }
 
+FiberSet grow(const Image& img, const FiberSettings& s, uint64_t seed) {
+    const ImagePlane plane(img, {}, s);
+    return growFibers(plane, planStrands(plane, s, seed), s, seed);
+}
+
+Felt feltOf(const Image& img, const Settings& s, uint64_t seed) {
+    Felt f{ImagePlane(img, {}, s.fibers), {}, {}, {}};
+    f.fibers = growFibers(f.plane, planStrands(f.plane, s.fibers, seed), s.fibers, seed);
+    f.grid = buildShadowGrid(f.fibers, s.shadow);
+    f.lit = bakeLighting(f.fibers, f.grid, s.light);
+    return f;
+}
+
+Framing rasterFraming(int W, int H, float pitch, const FiberSet& f) {
+    Framing fr;
+    fr.width = W;
+    fr.height = H;
+    const float hw = 0.5f * float(W) * pitch, hh = 0.5f * float(H) * pitch;
+    fr.lo = {-hw, -hh, f.vertexCount() ? f.boundsMin.z : 0.0f};
+    fr.hi = {hw, hh, f.vertexCount() ? f.boundsMax.z : 0.0f};
+    return fr;
+}
+
 std::string readFile(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
     std::stringstream ss;

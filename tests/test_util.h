@@ -28,6 +28,23 @@ int runTool(const std::string& args, std::string* err = nullptr, std::string* ou
 // Paper-like settings scaled down for fast tests.
 Settings smallSettings();
 
+// The pipeline on an image, stage by stage as runFelt runs it: for the tests of one stage on real felt.
+struct Felt {
+    ImagePlane plane;
+    FiberSet fibers;
+    ShadowGrid grid;
+    LitFibers lit;
+    Framing frame() const { return plane.framing(fibers); }
+};
+// The image's plane, its plan and its fibers (no mask).
+FiberSet grow(const Image& img, const FiberSettings& s, uint64_t seed);
+// Fibers, shadow grid (s.shadow, --no-shadow included) and lighting.
+Felt feltOf(const Image& img, const Settings& s, uint64_t seed);
+
+// The front-view framing of a W x H output raster at pitch metres per pixel centred on the origin, as an
+// ImagePlane frames a whole image (for hand-made fibers).
+Framing rasterFraming(int W, int H, float pitch, const FiberSet& f);
+
 std::string readFile(const std::string& path);
 
 }  // namespace felt::test

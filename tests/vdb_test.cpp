@@ -34,7 +34,7 @@ Written writeAndRead(const TempDir& dir, bool half = false) {
     Written w;
     w.s.input = "/some/folder/photo.png";
     w.s.exporter.halfFloat = half;
-    w.fibers = growFibers(photoLike(32, 24), w.s.fibers, 4);
+    w.fibers = grow(photoLike(32, 24), w.s.fibers, 4);
     w.grid = buildShadowGrid(w.fibers, w.s.shadow);
     const std::string path = dir.file("felt.vdb");
     writeVdb(path, w.grid, w.fibers, w.s);
@@ -95,7 +95,7 @@ TEST(Vdb, MetadataDescribesTheRun) {
         EXPECT_NEAR(g->metaValue<openvdb::Vec3d>("ambient").x(), w.s.light.ambient.x, 1e-6);
         EXPECT_NEAR(g->metaValue<openvdb::Vec3d>("diffuse").y(), w.s.light.diffuse.y, 1e-6);
         EXPECT_GT(g->metaValue<double>("density_scale"), 0.0);
-        EXPECT_NEAR(g->metaValue<double>("extinction_f"), w.s.shadow.densityScale * w.fibers.outputPitch, 1e-12);
+        EXPECT_NEAR(g->metaValue<double>("extinction_f"), w.s.shadow.fiberWidth * w.fibers.pitch, 1e-12);
     }
 }
 
@@ -145,7 +145,7 @@ TEST(Vdb, HalfFloatsStillReadBack) {
 
 TEST(Vdb, UnwritablePathIsAnOutputError) {
     const Settings s;
-    const FiberSet f = growFibers(photoLike(8, 8), s.fibers, 1);
+    const FiberSet f = grow(photoLike(8, 8), s.fibers, 1);
     const ShadowGrid g = buildShadowGrid(f, s.shadow);
     try {
         writeVdb("/nonexistent-folder/x.vdb", g, f, s);
@@ -161,7 +161,7 @@ TEST(Vdb, SameGridSameBytes) {
     // same seed gives the same bytes (and a different grid a different UUID), and OpenVDB still reads it.
     TempDir dir;
     const Settings s;
-    const FiberSet f = growFibers(photoLike(16, 12), s.fibers, 3);
+    const FiberSet f = grow(photoLike(16, 12), s.fibers, 3);
     const ShadowGrid g = buildShadowGrid(f, s.shadow);
     writeVdb(dir.file("a.vdb"), g, f, s);
     writeVdb(dir.file("b.vdb"), g, f, s);

@@ -1,8 +1,7 @@
-// The CLI's option table (options.cpp): parse, help, and echo, all from one table.
+// The command line (cli.cpp): parse, help and the --verbose echo, all from the option table
+// (settings.h).
 #pragma once
-#include "felt.h"
-
-#include <utility>
+#include "settings.h"
 
 namespace felt {
 
@@ -11,6 +10,5 @@ namespace felt {
 Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion);
 std::string helpText();                       // generated from the default Settings
 std::string commandLine(const Settings& s);   // a command line that reproduces the run
-std::vector<std::pair<std::string, std::string>> settingsList(const Settings& s);  // option name -> value
 
 }  // namespace felt

@@ -1,7 +1,7 @@
-// The command line: one table of options bound to Settings fields. Help text, the --verbose echo and the
-// report's "settings" are all printed from this table and the default Settings, so they cannot disagree
-// with the code (after OpenVDB's vdb_render).
-#include "options.h"
+// The settings schema: one table of options bound to Settings fields (after OpenVDB's vdb_render). The
+// CLI parses, prints help and echoes from it (cli.cpp); the report lists the effective settings from it
+// (felt.cpp); validate() checks them. So help, echo and report cannot disagree with the code.
+#include "settings.h"
 
 #include <charconv>
 #include <cmath>
@@ -12,26 +12,19 @@ namespace felt {
 
 namespace {
 
-enum class Kind { Int, UInt64, Float, Double, Flag, Vec3, Color, Text, Choice };
-
-struct Option {
-    const char* name;      // without the leading --
-    const char* metavar;
-    const char* help;
-    Kind kind;
-    void* (*ref)(Settings&);  // the bound field
-    std::vector<std::string> choices = {};
-    bool flagValue = false;   // Flag: the value the flag sets
-};
+using Kind = OptionKind;
 
 template <class T> T& field(Settings& s, const Option& o) { return *static_cast<T*>(o.ref(s)); }
 
 #define FIELD(expr) [](Settings& s) -> void* { return &(expr); }
 
-const std::vector<Option>& table() {
+}  // namespace
+
+const std::vector<Option>& optionTable() {
     static const std::vector<Option> t = {
         {"seed", "N", "random seed; the same seed gives identical output at any thread count", Kind::UInt64, FIELD(s.seed)},
         {"threads", "N", "worker threads (0: all cores)", Kind::Int, FIELD(s.threads)},
+        {"mask", "FILE", "grey image (any size, read as data): strands grow where it is white, fade where grey", Kind::Path, FIELD(s.mask)},
         {"undirected", "N", "undirected layers, Eq. 3 (the felt's fuzzy base)", Kind::Int, FIELD(s.fibers.undirectedLayers)},
         {"directed", "N", "directed layers on top, Eq. 4 (strands follow image edges)", Kind::Int, FIELD(s.fibers.directedLayers)},
         {"segments", "N", "segments per strand", Kind::Int, FIELD(s.fibers.segments)},
@@ -47,7 +40,7 @@ const std::vector<Option>& table() {
         {"ambient", "R,G,B", "ambient light colour, Eq. 5", Kind::Vec3, FIELD(s.light.ambient)},
         {"diffuse", "R,G,B", "diffuse light colour, Eq. 5", Kind::Vec3, FIELD(s.light.diffuse)},
         {"voxel", "X", "shadow grid cell size, in output pixels", Kind::Float, FIELD(s.shadow.voxelSize)},
-        {"density-scale", "X", "f of Eq. 1: a strand's absorbing width, in output pixels", Kind::Float, FIELD(s.shadow.densityScale)},
+        {"density-scale", "X", "f of Eq. 1: a strand's absorbing width, in output pixels", Kind::Float, FIELD(s.shadow.fiberWidth)},
         {"no-shadow", "", "no self-shadowing, T = 1 (the paper's Fig. 14 comparison)", Kind::Flag, FIELD(s.shadow.enabled), {}, false},
         {"compress", "MODE", "glTF compression", Kind::Choice, FIELD(s.exporter.compress), {"draco", "meshopt", "none"}},
         {"geometry", "KIND", "glTF geometry (ribbons: flat triangle strips, for engines that draw no lines)", Kind::Choice, FIELD(s.exporter.geometry), {"lines", "ribbons"}},
@@ -59,7 +52,7 @@ const std::vector<Option>& table() {
         {"no-preview", "", "do not write the preview image", Kind::Flag, FIELD(s.preview.enabled), {}, false},
         {"preview-format", "EXT", "preview file format", Kind::Choice, FIELD(s.preview.format), {"png", "exr"}},
         {"background", "R,G,B[,A]", "preview background, linear (alpha 0: transparent)", Kind::Color, FIELD(s.preview.background)},
-        {"view", "AZ,EL", "preview view angles in degrees (0,0: front)", Kind::Text, nullptr},
+        {"view", "AZ,EL", "preview view angles in degrees (0,0: front)", Kind::Angles, nullptr},
         {"max-memory", "GIB", "refuse runs estimated to need more memory than this", Kind::Double, FIELD(s.maxMemoryGiB)},
         {"verbose", "", "print the effective options as a reproducing command line", Kind::Flag, FIELD(s.verbose), {}, true},
         {"quiet", "", "no progress lines", Kind::Flag, FIELD(s.quiet), {}, true},
@@ -67,6 +60,8 @@ const std::vector<Option>& table() {
     return t;
 }
 #undef FIELD
+
+namespace {
 
 std::string fmtFloat(double v) {
     char buf[64];
@@ -93,7 +88,9 @@ bool parseList(const std::string& t, int minN, int maxN, std::vector<double>& ou
     return int(out.size()) >= minN && int(out.size()) <= maxN && t.back() != ',';
 }
 
-std::string valueText(const Settings& cs, const Option& o) {
+}  // namespace
+
+std::string optionValue(const Settings& cs, const Option& o) {
     Settings& s = const_cast<Settings&>(cs);
     switch (o.kind) {
     case Kind::Int: return std::to_string(field<int>(s, o));
@@ -112,13 +109,14 @@ std::string valueText(const Settings& cs, const Option& o) {
     case Kind::Choice:
         if (std::string(o.name) == "preview-format") return s.preview.format;
         return o.choices[size_t(field<int>(s, o))];  // enums are int-sized, first choice = 0
-    case Kind::Text:
+    case Kind::Path: return field<std::string>(s, o);
+    case Kind::Angles:
         return fmtFloat(s.preview.azimuth) + "," + fmtFloat(s.preview.elevation);  // --view
     }
     return "";
 }
 
-std::string setValue(Settings& s, const Option& o, const std::string& v) {
+std::string setOption(Settings& s, const Option& o, const std::string& v) {
     const std::string bad = "bad value '" + v + "' for --" + o.name + ": expected ";
     double d;
     std::vector<double> list;
@@ -165,118 +163,60 @@ std::string setValue(Settings& s, const Option& o, const std::string& v) {
             for (auto& ch : o.choices) c += (c.empty() ? "" : ", ") + ch;
             return bad + "one of " + c;
         }
-    case Kind::Text:  // --view AZ,EL
+    case Kind::Path:
+        if (v.empty()) return "--" + std::string(o.name) + " needs a file name";
+        field<std::string>(s, o) = v;
+        return "";
+    case Kind::Angles:  // --view AZ,EL
         if (!parseList(v, 2, 2, list)) return bad + "two angles az,el in degrees";
         s.preview.azimuth = float(list[0]);
         s.preview.elevation = float(list[1]);
         return "";
-    case Kind::Flag: break;
+    case Kind::Flag:  // the value is ignored: a flag sets its one value
+        field<bool>(s, o) = o.flagValue;
+        return "";
     }
     return "internal: unhandled option kind";
 }
 
-}  // namespace
-
-Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
-    Settings s;
-    wantHelp = wantVersion = false;
-    bool haveInput = false;
-    for (int i = 1; i < argc; ++i) {
-        std::string a = argv[i];
-        if (a == "-h" || a == "--help") { wantHelp = true; return s; }
-        if (a == "--version") { wantVersion = true; return s; }
-        if (a == "-q") a = "--quiet";
-        if (a == "-v") a = "--verbose";
-        if (a == "-o" || a == "--out") {
-            if (i + 1 >= argc) throw Error(Phase::Usage, a + " needs a folder");
-            s.outDir = argv[++i];
-            continue;
-        }
-        if (a.size() > 1 && a[0] == '-' && !(a.size() > 2 && a[1] == '-'))
-            throw Error(Phase::Usage, "unknown option '" + a + "' (see felt --help)");
-        if (a.rfind("--", 0) == 0) {
-            std::string name = a.substr(2), value;
-            bool inlineValue = false;
-            if (auto eq = name.find('='); eq != std::string::npos) {
-                value = name.substr(eq + 1);
-                name = name.substr(0, eq);
-                inlineValue = true;
-            }
-            if (name == "out") { s.outDir = value; continue; }
-            const Option* opt = nullptr;
-            for (const Option& o : table())
-                if (name == o.name) opt = &o;
-            if (!opt) throw Error(Phase::Usage, "unknown option '--" + name + "' (see felt --help)");
-            if (opt->kind == Kind::Flag) {
-                if (inlineValue) throw Error(Phase::Usage, "--" + name + " takes no value");
-                field<bool>(s, *opt) = opt->flagValue;
-                continue;
-            }
-            if (!inlineValue) {
-                if (i + 1 >= argc) throw Error(Phase::Usage, "--" + name + " needs a value " + opt->metavar);
-                value = argv[++i];
-            }
-            std::string err = setValue(s, *opt, value);
-            if (!err.empty()) throw Error(Phase::Usage, err);
-            continue;
-        }
-        if (haveInput) throw Error(Phase::Usage, "more than one input image ('" + s.input + "', '" + a + "')");
-        s.input = a;
-        haveInput = true;
+std::string validate(const Settings& s) {
+    const FiberSettings& f = s.fibers;
+    auto finite = [](float v) { return std::isfinite(v); };
+    if (f.undirectedLayers < 0 || f.undirectedLayers > 1000) return "--undirected must be 0..1000";
+    if (f.directedLayers < 0 || f.directedLayers > 1000) return "--directed must be 0..1000";
+    if (f.undirectedLayers + f.directedLayers < 1) return "at least one layer is needed (--undirected + --directed >= 1)";
+    if (f.segments < 1 || f.segments > 1000) return "--segments must be 1..1000";
+    if (!finite(f.sigma) || f.sigma < 0) return "--sigma must be >= 0";
+    if (!finite(f.opacity) || f.opacity <= 0 || f.opacity > 1) return "--opacity must be in (0, 1]";
+    if (!finite(f.alpha) || f.alpha < 0) return "--alpha must be >= 0";
+    if (!finite(f.beta) || f.beta < 0) return "--beta must be >= 0";
+    if (f.scale < 1 || f.scale > 64) return "--scale must be 1..64";
+    if (!finite(f.segmentLength) || f.segmentLength <= 0) return "--segment-length must be > 0";
+    if (!finite(f.layerSpacing) || f.layerSpacing < 0) return "--layer-spacing must be >= 0";
+    if (!finite(f.size) || f.size <= 0) return "--size must be > 0 metres";
+    if (s.threads < 0 || s.threads > 1024) return "--threads must be 0..1024";
+    if (!(glm::length(s.shadow.lightDir) > 1e-6f)) return "--light must be a non-zero direction";
+    for (int k = 0; k < 3; ++k) {
+        if (!(s.light.ambient[k] >= 0)) return "--ambient components must be >= 0";
+        if (!(s.light.diffuse[k] >= 0)) return "--diffuse components must be >= 0";
     }
-    if (!haveInput) throw Error(Phase::Usage, "no input image (usage: felt INPUT -o DIR [options]; see felt --help)");
-    return s;
-}
-
-std::string helpText() {
-    const Settings d;
-    std::string out =
-        "felt " + std::string(kVersion) + ": turn an image into a 3D felt object (O'Donovan and Mould, NPAR 2006)\n\n"
-        "usage: felt INPUT -o DIR [options]\n\n"
-        "Reads INPUT (any format OpenImageIO reads) and writes into DIR, named after INPUT's stem:\n"
-        "  <stem>.glb   the fibers as glTF 2.0 lines with baked self-shadowed lighting\n"
-        "  <stem>.vdb   the shadow grid: 'density' and 'transmittance' OpenVDB float grids\n"
-        "  <stem>.png   a preview of the felt at the output resolution\n"
-        "  <stem>.json  a report of what was made\n\n"
-        "options (default in brackets):\n"
-        "  -o, --out DIR          output folder [.]\n";
-    for (const Option& o : table()) {
-        std::string left = std::string("  --").append(o.name);  // append: see OutputSet::add on GCC 12
-        if (o.metavar[0]) left.append(" ").append(o.metavar);
-        if (left.size() < 25) left.resize(25, ' ');
-        else left += "\n" + std::string(25, ' ');
-        std::string h = o.help;
-        if (o.kind == Kind::Choice) {
-            std::string c;
-            for (auto& ch : o.choices) c += (c.empty() ? "" : ", ") + ch;
-            h += ": " + c;
-        }
-        if (o.kind != Kind::Flag) h += " [" + valueText(d, o) + "]";
-        out += left + h + "\n";
-    }
-    out += "  -q, -v                 short for --quiet, --verbose\n"
-           "  -h, --help             this text\n"
-           "      --version          print the version\n";
-    return out;
-}
-
-std::string commandLine(const Settings& s) {
-    std::string out = "felt " + s.input + " -o " + s.outDir;
-    for (const Option& o : table()) {
-        if (o.kind == Kind::Flag) {
-            if (field<bool>(const_cast<Settings&>(s), o) == o.flagValue && std::string(o.name) != "verbose")
-                out += std::string(" --") + o.name;
-        } else {
-            out += std::string(" --") + o.name + " " + valueText(s, o);
-        }
-    }
-    return out;
+    if (!finite(s.shadow.voxelSize) || s.shadow.voxelSize <= 0) return "--voxel must be > 0";
+    if (!finite(s.shadow.fiberWidth) || s.shadow.fiberWidth < 0) return "--density-scale must be >= 0";
+    if (s.exporter.positionBits < 8 || s.exporter.positionBits > 16) return "--position-bits must be 8..16";
+    if (!finite(s.exporter.ribbonWidth) || s.exporter.ribbonWidth <= 0) return "--ribbon-width must be > 0";
+    for (int k = 0; k < 4; ++k)
+        if (!(s.preview.background[k] >= 0)) return "--background components must be >= 0";
+    if (s.preview.background.a > 1) return "--background alpha must be <= 1";
+    if (!std::isfinite(s.preview.azimuth) || !std::isfinite(s.preview.elevation) || std::fabs(s.preview.elevation) > 90)
+        return "--view elevation must be -90..90 degrees";
+    if (!(s.maxMemoryGiB > 0)) return "--max-memory must be > 0";
+    return "";
 }
 
 std::vector<std::pair<std::string, std::string>> settingsList(const Settings& s) {
     std::vector<std::pair<std::string, std::string>> out;
-    for (const Option& o : table())
-        if (std::string(o.name) != "verbose" && std::string(o.name) != "quiet") out.emplace_back(o.name, valueText(s, o));
+    for (const Option& o : optionTable())
+        if (std::string(o.name) != "verbose" && std::string(o.name) != "quiet") out.emplace_back(o.name, optionValue(s, o));
     return out;
 }
 

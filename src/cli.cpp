@@ -1,0 +1,105 @@
+// The command line: parse, help and the --verbose echo, all printed from the option table
+// (settings.cpp) and the default Settings, so they cannot disagree with the code.
+#include "cli.h"
+
+namespace felt {
+
+using Kind = OptionKind;
+
+Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
+    Settings s;
+    wantHelp = wantVersion = false;
+    bool haveInput = false;
+    for (int i = 1; i < argc; ++i) {
+        std::string a = argv[i];
+        if (a == "-h" || a == "--help") { wantHelp = true; return s; }
+        if (a == "--version") { wantVersion = true; return s; }
+        if (a == "-q") a = "--quiet";
+        if (a == "-v") a = "--verbose";
+        if (a == "-o" || a == "--out") {
+            if (i + 1 >= argc) throw Error(Phase::Usage, a + " needs a folder");
+            s.outDir = argv[++i];
+            continue;
+        }
+        if (a.size() > 1 && a[0] == '-' && !(a.size() > 2 && a[1] == '-'))
+            throw Error(Phase::Usage, "unknown option '" + a + "' (see felt --help)");
+        if (a.rfind("--", 0) == 0) {
+            std::string name = a.substr(2), value;
+            bool inlineValue = false;
+            if (auto eq = name.find('='); eq != std::string::npos) {
+                value = name.substr(eq + 1);
+                name = name.substr(0, eq);
+                inlineValue = true;
+            }
+            if (name == "out") { s.outDir = value; continue; }
+            const Option* opt = nullptr;
+            for (const Option& o : optionTable())
+                if (name == o.name) opt = &o;
+            if (!opt) throw Error(Phase::Usage, "unknown option '--" + name + "' (see felt --help)");
+            if (opt->kind == Kind::Flag) {
+                if (inlineValue) throw Error(Phase::Usage, "--" + name + " takes no value");
+                setOption(s, *opt, "");
+                continue;
+            }
+            if (!inlineValue) {
+                if (i + 1 >= argc) throw Error(Phase::Usage, "--" + name + " needs a value " + opt->metavar);
+                value = argv[++i];
+            }
+            std::string err = setOption(s, *opt, value);
+            if (!err.empty()) throw Error(Phase::Usage, err);
+            continue;
+        }
+        if (haveInput) throw Error(Phase::Usage, "more than one input image ('" + s.input + "', '" + a + "')");
+        s.input = a;
+        haveInput = true;
+    }
+    if (!haveInput) throw Error(Phase::Usage, "no input image (usage: felt INPUT -o DIR [options]; see felt --help)");
+    return s;
+}
+
+std::string helpText() {
+    const Settings d;
+    std::string out =
+        "felt " + std::string(kVersion) + ": turn an image into a 3D felt object (O'Donovan and Mould, NPAR 2006)\n\n"
+        "usage: felt INPUT -o DIR [options]\n\n"
+        "Reads INPUT (any format OpenImageIO reads) and writes into DIR, named after INPUT's stem:\n"
+        "  <stem>.glb   the fibers as glTF 2.0 lines with baked self-shadowed lighting\n"
+        "  <stem>.vdb   the shadow grid: 'density' and 'transmittance' OpenVDB float grids\n"
+        "  <stem>.png   a preview of the felt at the output resolution\n"
+        "  <stem>.json  a report of what was made\n\n"
+        "options (default in brackets):\n"
+        "  -o, --out DIR          output folder [.]\n";
+    for (const Option& o : optionTable()) {
+        std::string left = std::string("  --").append(o.name);  // append: see OutputSet::add on GCC 12
+        if (o.metavar[0]) left.append(" ").append(o.metavar);
+        if (left.size() < 25) left.resize(25, ' ');
+        else left += "\n" + std::string(25, ' ');
+        std::string h = o.help;
+        if (o.kind == Kind::Choice) {
+            std::string c;
+            for (auto& ch : o.choices) c += (c.empty() ? "" : ", ") + ch;
+            h += ": " + c;
+        }
+        if (o.kind != Kind::Flag) h += " [" + (optionValue(d, o).empty() ? std::string("none") : optionValue(d, o)) + "]";
+        out += left + h + "\n";
+    }
+    out += "  -q, -v                 short for --quiet, --verbose\n"
+           "  -h, --help             this text\n"
+           "      --version          print the version\n";
+    return out;
+}
+
+std::string commandLine(const Settings& s) {
+    std::string out = "felt " + s.input + " -o " + s.outDir;
+    for (const Option& o : optionTable()) {
+        if (o.kind == Kind::Flag) {
+            if (optionValue(s, o) == "on" && std::string(o.name) != "verbose")
+                out += std::string(" --") + o.name;
+        } else if (o.kind != Kind::Path || !optionValue(s, o).empty()) {
+            out += std::string(" --") + o.name + " " + optionValue(s, o);
+        }
+    }
+    return out;
+}
+
+}  // namespace felt

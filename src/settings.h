@@ -1,0 +1,29 @@
+// The settings schema (settings.cpp): every option of felt, bound to its Settings field. It sits below
+// both the core (the report lists the effective settings) and the CLI (parse, help, echo).
+#pragma once
+#include "felt.h"
+
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace felt {
+
+enum class OptionKind { Int, UInt64, Float, Double, Flag, Vec3, Color, Path, Angles, Choice };
+
+struct Option {
+    const char* name;          // without the leading --
+    const char* metavar;
+    const char* help;
+    OptionKind kind;
+    void* (*ref)(Settings&);   // the bound field
+    std::vector<std::string> choices = {};
+    bool flagValue = false;    // Flag: the value the flag sets
+};
+
+const std::vector<Option>& optionTable();
+std::string optionValue(const Settings& s, const Option& o);                       // as the CLI takes it
+std::string setOption(Settings& s, const Option& o, const std::string& value);     // "" or what is wrong
+std::vector<std::pair<std::string, std::string>> settingsList(const Settings& s);  // option name -> value
+
+}  // namespace felt

@@ -1,0 +1,103 @@
+// The surfaces felt grows on. ImagePlane: the paper's case, an image lying in a plane, one root per pixel.
+#include "felt.h"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+
+namespace felt {
+
+namespace {
+
+// Sobel gradient of display-referred luminance (the paper worked on 8-bit images) times coverage, so the
+// outline of a cut-out or a mask is an edge the directed layers follow. Raw, un-normalised kernels on
+// values in [0, 1]: a full-contrast step gives |G| = 4, so along a strong edge the edge term of Eq. 4
+// (|G|^2 = 16) dominates the uniform term (alpha = 1), and for a faint edge the uniform term does,
+// exactly as the paper describes ("If the magnitude is low, the random variable will dominate").
+std::vector<glm::vec2> sobel(const std::vector<glm::vec3>& color, const std::vector<float>& coverage, int w, int h) {
+    std::vector<float> lum(size_t(w) * h);
+    for (size_t p = 0; p < lum.size(); ++p) {
+        const glm::vec3& c = color[p];
+        lum[p] = linearToSrgb(0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b) * coverage[p];
+    }
+    auto L = [&](int x, int y) {
+        x = std::clamp(x, 0, w - 1);
+        y = std::clamp(y, 0, h - 1);
+        return lum[size_t(y) * w + x];
+    };
+    std::vector<glm::vec2> g(lum.size());
+    parallelFor(0, size_t(h), [&](size_t y0, size_t y1) {
+        for (int y = int(y0); y < int(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                float gx = (L(x + 1, y - 1) + 2 * L(x + 1, y) + L(x + 1, y + 1)) -
+                           (L(x - 1, y - 1) + 2 * L(x - 1, y) + L(x - 1, y + 1));
+                float gyDown = (L(x - 1, y + 1) + 2 * L(x, y + 1) + L(x + 1, y + 1)) -
+                               (L(x - 1, y - 1) + 2 * L(x, y - 1) + L(x + 1, y - 1));
+                g[size_t(y) * w + x] = {gx, -gyDown};  // image rows run down, world +Y up: (T, B) = (x, y)
+            }
+    }, 16);
+    return g;
+}
+
+}  // namespace
+
+ImagePlane::ImagePlane(const Image& img, const std::vector<float>& mask, const FiberSettings& s)
+    : width(img.width), height(img.height) {
+    pitchIn = s.size / float(std::max(width, height));  // metres per input pixel
+    pitch = pitchIn / float(s.scale);
+    footprint = s.scale;
+    const size_t n = size_t(width) * size_t(height);
+    if (!mask.empty() && mask.size() != n) throw Error(Phase::Internal, "mask size does not match the image");
+    color_.resize(n);
+    coverage_.resize(n);
+    for (size_t p = 0; p < n; ++p) {
+        const glm::vec4& c = img.pixels[p];
+        color_[p] = glm::vec3(c);
+        coverage_[p] = std::clamp(c.a * (mask.empty() ? 1.0f : mask[p]), 0.0f, 1.0f);
+    }
+    if (s.directedLayers > 0) gradient_ = sobel(color_, coverage_, width, height);
+}
+
+Root ImagePlane::root(size_t id) const {
+    Root r;  // T, B, N: the plane's +X, +Y, +Z
+    r.color = color_[id];
+    if (!gradient_.empty()) r.gradient = gradient_[id];
+    r.coverage = coverage_[id];
+    return r;
+}
+
+glm::vec3 ImagePlane::start(size_t id, glm::vec2 j) const {
+    const int x = int(id % size_t(width)), y = int(id / size_t(width));
+    return {(float(x) + j.x - 0.5f * float(width)) * pitchIn, (0.5f * float(height) - (float(y) + j.y)) * pitchIn, 0.0f};
+}
+
+double ImagePlane::coverageSum() const {
+    double sum = 0.0;
+    for (float c : coverage_) sum += c;
+    return sum;
+}
+
+Framing ImagePlane::framing(const FiberSet& f) const {
+    // The rectangle of input pixels that grew a strand, at the output scale. For a whole image that is
+    // the output raster, and preview pixel (x, y) lies over output cell (x, y).
+    int x0 = INT_MAX, y0 = INT_MAX, x1 = INT_MIN, y1 = INT_MIN;
+    for (uint32_t r : f.root) {
+        const glm::ivec2 p = pixelOf(r);
+        x0 = std::min(x0, p.x); x1 = std::max(x1, p.x);
+        y0 = std::min(y0, p.y); y1 = std::max(y1, p.y);
+    }
+    if (x0 > x1) x0 = y0 = 0, x1 = width - 1, y1 = height - 1;  // nothing grew: the whole image
+    Framing fr;
+    fr.width = (x1 - x0 + 1) * footprint;
+    fr.height = (y1 - y0 + 1) * footprint;
+    const float hw = 0.5f * float(fr.width) * pitch, hh = 0.5f * float(fr.height) * pitch;
+    const float cx = (0.5f * float(x0 + x1 + 1) - 0.5f * float(width)) * pitchIn;
+    const float cy = (0.5f * float(height) - 0.5f * float(y0 + y1 + 1)) * pitchIn;
+    const float z0 = f.vertexCount() ? f.boundsMin.z : 0.0f, z1 = f.vertexCount() ? f.boundsMax.z : 0.0f;
+    fr.lo = {cx - hw, cy - hh, z0};
+    fr.hi = {cx + hw, cy + hh, z1};
+    fr.stackNormal = {0, 0, 1};
+    return fr;
+}
+
+}  // namespace felt

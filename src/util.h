@@ -1,0 +1,104 @@
+// Utilities shared by the stages (util.cpp): storage for the big arrays, the one parallel loop, the
+// counter-based random stream, sRGB transfer, all-or-nothing outputs and progress lines. Nothing here
+// knows about felt's model (felt.h).
+#pragma once
+
+#include <glm/glm.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace felt {
+
+// Errors. A user error is one line `felt: error: <what>` and an exit code per phase.
+enum class Phase : int { Usage = 2, Input = 3, Output = 4, Internal = 5 };
+
+struct Error : std::runtime_error {
+    Phase phase;
+    Error(Phase p, const std::string& what) : std::runtime_error(what), phase(p) {}
+};
+
+// Storage for the big per-vertex arrays (hundreds of MB at the paper's size). Two things matter there:
+// resize() must not zero-fill serially (elements are default-initialised, so the parallel stage that
+// writes every element is also the one that first touches the pages), and large blocks ask for
+// transparent huge pages (on this kind of VM a 4 KiB page fault costs more than the work per vertex).
+// Only for arrays whose every element the producing stage writes.
+void* bigAlloc(size_t bytes);
+void bigFree(void* p);
+template <class T> struct BigAllocator {
+    using value_type = T;
+    BigAllocator() = default;
+    template <class U> BigAllocator(const BigAllocator<U>&) {}
+    T* allocate(size_t n) { return static_cast<T*>(bigAlloc(n * sizeof(T))); }
+    void deallocate(T* p, size_t) { bigFree(p); }
+    template <class U> void construct(U* p) { ::new (static_cast<void*>(p)) U; }  // default-init
+    template <class U, class... A> void construct(U* p, A&&... a) { ::new (static_cast<void*>(p)) U(std::forward<A>(a)...); }
+    template <class U> bool operator==(const BigAllocator<U>&) const { return true; }
+};
+template <class T> using BigArray = std::vector<T, BigAllocator<T>>;
+
+// Parallel loop over [begin, end) in chunks; the result must never depend on the schedule.
+void parallelFor(size_t begin, size_t end, const std::function<void(size_t, size_t)>& body, size_t grain = 1024);
+// Sets the worker count for the rest of the process (0: all cores). The CLI's call, not a stage's.
+void setThreadCount(int threads);
+
+// Counter-based random stream: the same (seed, a, b) always gives the same numbers, on any thread.
+struct Rng {
+    uint64_t state;
+    Rng(uint64_t seed, uint64_t a, uint64_t b);
+    uint64_t next();
+    float uniform();          // [0, 1)
+    float uniformSigned();    // [-1, 1)
+    glm::vec2 normal2();      // two independent N(0, 1)
+};
+
+// The element at position i of a pseudo-random permutation of [0, n) chosen by seed (Kensler 2013,
+// as in pbrt-v4): a bijection, so i = 0..n-1 visit every element once.
+uint32_t permutationElement(uint32_t i, uint32_t n, uint32_t seed);
+
+float srgbToLinear(float v);
+float linearToSrgb(float v);
+
+// Outputs go to a temporary file beside the target; commit() renames all of them at once on success,
+// the destructor removes whatever was not committed: a failed run leaves no half file.
+class OutputSet {
+public:
+    explicit OutputSet(std::string dir);
+    ~OutputSet();
+    OutputSet(const OutputSet&) = delete;
+    OutputSet& operator=(const OutputSet&) = delete;
+    std::string add(const std::string& name);   // returns the temporary path to write
+    void commit();                              // renames temp -> final; throws Error(Output)
+    struct File { std::string temp, final; };
+    const std::vector<File>& files() const { return files_; }
+private:
+    std::string dir_;
+    std::vector<File> files_;
+    bool committed_ = false;
+};
+
+// A progress line on stderr for long stages, only when stderr is a terminal and progress is on
+// (setProgress, like setThreadCount, is process-wide: the CLI sets it, stages only report).
+void setProgress(bool enabled);
+class Progress {
+public:
+    Progress(const char* what, size_t total);
+    ~Progress();
+    void add(size_t n);
+private:
+    const char* what_;
+    size_t total_;
+    std::atomic<size_t> done_{0};
+    std::atomic<int> lastPercent_{-1};
+    bool enabled_;
+};
+
+// JSON string literal: quotes, backslashes and control characters escaped.
+std::string jsonQuote(const std::string& s);
+
+}  // namespace felt
