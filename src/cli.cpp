@@ -62,10 +62,11 @@ std::string helpText() {
     std::string out =
         "felt " + std::string(kVersion) + ": turn an image into a 3D felt object (O'Donovan and Mould, NPAR 2006)\n\n"
         "usage: felt INPUT -o DIR [options]\n\n"
-        "Reads INPUT (any format OpenImageIO reads) and writes into DIR, named after INPUT's stem:\n"
+        "Reads INPUT (any format OpenImageIO reads; where it is transparent no strand grows, where partly\n"
+        "transparent fewer do) and writes into DIR, named after INPUT's stem:\n"
         "  <stem>.glb   the fibers as glTF 2.0 lines with baked self-shadowed lighting\n"
         "  <stem>.vdb   the shadow grid: 'density' and 'transmittance' OpenVDB float grids\n"
-        "  <stem>.png   a preview of the felt at the output resolution\n"
+        "  <stem>.png   a preview of the felt at the output resolution, framing the part that grew\n"
         "  <stem>.json  a report of what was made\n\n"
         "options (default in brackets):\n"
         "  -o, --out DIR          output folder [.]\n";

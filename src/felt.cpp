@@ -168,6 +168,7 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
     r.undirectedLayers = s.fibers.undirectedLayers;
     r.directedLayers = s.fibers.directedLayers;
     r.outputSize = {frame.width, frame.height};
+    r.outputOrigin = frame.origin;
     r.gridDims = grid.dims;
 
     // The report lists every file with its size, itself included: it is written last, then all
@@ -217,7 +218,10 @@ std::string reportJson(const Settings& s, const RunReport& r) {
          ", \"fraction\": " + buf + "},\n";
     o += "  \"layers\": {\"undirected\": " + std::to_string(r.undirectedLayers) + ", \"directed\": " +
          std::to_string(r.directedLayers) + ", \"total\": " + std::to_string(r.undirectedLayers + r.directedLayers) + "},\n";
+    // The preview covers what grew: output_size pixels from output_origin of the whole output raster
+    // (input size x --scale).
     o += "  \"output_size\": [" + std::to_string(r.outputSize.x) + ", " + std::to_string(r.outputSize.y) + "],\n";
+    o += "  \"output_origin\": [" + std::to_string(r.outputOrigin.x) + ", " + std::to_string(r.outputOrigin.y) + "],\n";
     o += "  \"shadow_grid\": [" + std::to_string(r.gridDims.x) + ", " + std::to_string(r.gridDims.y) + ", " +
          std::to_string(r.gridDims.z) + "],\n";
     if (s.exporter.glb)

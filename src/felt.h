@@ -169,6 +169,7 @@ struct Framing {
     int width = 0, height = 0;
     glm::vec3 lo{0.0f}, hi{0.0f};
     glm::vec3 stackNormal{0, 0, 1};
+    glm::ivec2 origin{0};      // an image's: the picture's top-left pixel in the whole output raster
 };
 
 struct FiberSet;
@@ -331,7 +332,7 @@ struct RunReport {
     ImageInfo input;
     size_t strands = 0, vertices = 0, segments = 0, candidates = 0;
     int undirectedLayers = 0, directedLayers = 0;
-    glm::ivec2 outputSize{0};                  // the preview raster: the output pixels that grew
+    glm::ivec2 outputSize{0}, outputOrigin{0}; // the preview raster over what grew, and its top-left pixel
     glm::ivec3 gridDims{0};
     GlbStats glb;
     std::vector<StageTime> seconds;

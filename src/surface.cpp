@@ -97,6 +97,7 @@ Framing ImagePlane::framing(const FiberSet& f) const {
     fr.lo = {cx - hw, cy - hh, z0};
     fr.hi = {cx + hw, cy + hh, z1};
     fr.stackNormal = {0, 0, 1};
+    fr.origin = {x0 * footprint, y0 * footprint};
     return fr;
 }
 

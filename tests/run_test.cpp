@@ -1,0 +1,98 @@
+// Properties of the whole run (src/felt.cpp): the one up-front memory estimate, and the report.
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace felt;
+using namespace felt::test;
+
+namespace {
+
+ImageInfo info(int w, int h) { return {w, h, 3, "png"}; }
+
+}  // namespace
+
+TEST(Memory, ShadowGridEstimateIsNeverBelowTheGridBuilt) {
+    // The estimate sees only the input's size; the grid is built over the fibers' real bounds. Over
+    // inputs of several shapes, lights and voxel sizes, the estimated grid memory (density and
+    // transmittance over the lattice, plus the splat's per-fiber arrays) is at least the real one, and
+    // not wildly above it.
+    struct Case { int w, h; glm::vec3 light; float voxel; };
+    for (const Case& c : {Case{48, 48, {-0.5f, 0.6f, 0.6f}, 3.0f}, Case{64, 24, {0.3f, -0.2f, 1.0f}, 2.0f},
+                          Case{12, 80, {1.0f, 0.1f, 0.2f}, 3.0f}, Case{40, 40, {0.0f, 0.0f, 1.0f}, 1.5f}}) {
+        Settings s;
+        s.shadow.lightDir = c.light;
+        s.shadow.voxelSize = c.voxel;
+        const Felt f = feltOf(photoLike(c.w, c.h), s, 3);
+        const double real = double(f.grid.cellCount()) * 8 + double(f.fibers.fiberCount()) * 12;
+        const double est = estimateMemory(c.w, c.h, s).shadowGrid;
+        std::printf("[ grid %dx%d ] estimated %.2f MB, built %.2f MB\n", c.w, c.h, est / 1e6, real / 1e6);
+        EXPECT_GE(est, real) << c.w << "x" << c.h;
+        EXPECT_LT(est, 4.0 * real) << c.w << "x" << c.h;
+    }
+}
+
+TEST(Memory, OneLimitForEveryStageSetByMaxMemory) {
+    // A tiny voxel makes the shadow grid most of the run's memory. The estimate names it and the option
+    // that shrinks it, and --max-memory alone decides: there is no limit of the grid's own.
+    Settings s;
+    s.input = "in.png";
+    s.shadow.voxelSize = 0.2f;
+    const MemoryEstimate e = estimateMemory(128, 128, s);
+    ASSERT_GT(e.shadowGrid, 0.5 * e.total);
+    const double gib = e.total / 1073741824.0;
+    ASSERT_GT(gib, 4.0) << "the case is meant to need more than the old grid limit of 4 GiB";
+    s.maxMemoryGiB = gib * 0.9;
+    try {
+        checkMemory(info(128, 128), s);
+        FAIL() << "expected a refusal";
+    } catch (const Error& err) {
+        EXPECT_EQ(err.phase, Phase::Input);
+        const std::string m = err.what();
+        EXPECT_NE(m.find("in.png"), std::string::npos) << m;
+        EXPECT_NE(m.find("shadow grid"), std::string::npos) << m;
+        EXPECT_NE(m.find("--voxel"), std::string::npos) << m;
+        EXPECT_NE(m.find("--max-memory"), std::string::npos) << m;
+    }
+    s.maxMemoryGiB = gib * 1.1;
+    EXPECT_NO_THROW(checkMemory(info(128, 128), s));
+}
+
+TEST(Memory, ALongThinHeaderIsJudgedFromItsSizeAlone) {
+    // A header claiming 32 x 34464 pixels (once refused at the shadow grid after half a minute of work):
+    // its grid, whose lattice the oblique default light would lay along the strip's diagonal, is in the
+    // estimate from the header alone, so a limit below it refuses the run before any pixel is read. The
+    // grid takes the reference axis that needs the fewest cells, so it is far below the 4+ GiB of a
+    // lattice on the felt's normal.
+    Settings s;
+    s.input = "strip.jpg";
+    const MemoryEstimate e = estimateMemory(32, 34464, s);
+    std::printf("[ strip ] estimate %.2f GiB, %.2f GiB of it the shadow grid\n", e.total / 1073741824.0, e.shadowGrid / 1073741824.0);
+    EXPECT_LT(e.shadowGrid, 2.0 * 1073741824.0);
+    s.maxMemoryGiB = 0.9 * e.total / 1073741824.0;
+    EXPECT_THROW(checkMemory(info(32, 34464), s), Error);
+    s.maxMemoryGiB = 1.1 * e.total / 1073741824.0;
+    EXPECT_NO_THROW(checkMemory(info(32, 34464), s));
+}
+
+TEST(Memory, EveryStageGrowsTheEstimate) {
+    // Each stage's memory is in the estimate: turning an output off or shrinking a stage lowers it.
+    const Settings d;
+    const double all = estimateMemory(64, 64, d).total;
+    Settings noGlb = d, noPreview = d, coarse = d, masked = d;
+    noGlb.exporter.glb = false;
+    noPreview.preview.enabled = false;
+    coarse.shadow.voxelSize = 6.0f;
+    masked.mask = "m.png";
+    EXPECT_LT(estimateMemory(64, 64, noGlb).total, all);
+    EXPECT_LT(estimateMemory(64, 64, noPreview).total, all);
+    EXPECT_LT(estimateMemory(64, 64, coarse).total, all);
+    EXPECT_GT(estimateMemory(64, 64, masked).total, all);
+    // Twice the layers: at least twice the fibers' 12 bytes per vertex more.
+    Settings twice = d;
+    twice.fibers.undirectedLayers *= 2;
+    twice.fibers.directedLayers *= 2;
+    EXPECT_GT(estimateMemory(64, 64, twice).total - all, 64.0 * 64 * 12 * 11 * 12);
+}
