@@ -25,6 +25,8 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 find_package(TinyGLTF CONFIG REQUIRED)     # a shared library on Debian: never define TINYGLTF_IMPLEMENTATION
 find_package(draco CONFIG REQUIRED)
 find_package(meshoptimizer CONFIG REQUIRED)
+find_package(assimp CONFIG REQUIRED)             # OBJ, FBX, Collada, PLY, STL models (libassimp-dev)
+find_package(nlohmann_json CONFIG REQUIRED)      # to decode meshopt-compressed glTF before tinygltf reads it
 
 add_compile_options(-Wall -Wextra -Wshadow)
 if(FELT_NATIVE)
@@ -34,12 +36,13 @@ endif()
 # The felt model and its stages (src/), and the exporters, the only code that includes tinygltf, Draco,
 # meshoptimizer and OpenVDB headers (exporters/).
 add_library(felt_core STATIC
-  src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/fibers.cpp
-  src/shadow.cpp src/lighting.cpp src/preview.cpp src/samples.cpp
-  exporters/gltf.cpp exporters/vdb.cpp exporters/image.cpp)
+  src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/mesh.cpp
+  src/fibers.cpp src/shadow.cpp src/lighting.cpp src/preview.cpp src/samples.cpp
+  exporters/gltf.cpp exporters/vdb.cpp exporters/image.cpp exporters/model.cpp exporters/model_assimp.cpp)
 target_include_directories(felt_core PUBLIC src exporters)
 target_link_libraries(felt_core PUBLIC glm::glm TBB::tbb PkgConfig::OIIO
-  PRIVATE OpenVDB::openvdb TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer)
+  PRIVATE OpenVDB::openvdb TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer assimp::assimp
+  nlohmann_json::nlohmann_json)
 
 add_executable(felt src/main.cpp)
 target_link_libraries(felt PRIVATE felt_core)

@@ -399,7 +399,7 @@ void writeFile(const std::string& path, const std::string& json, const std::vect
 }  // namespace
 
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
-                  const std::string& sourceName) {
+                  const std::string& sourceName, const Model* /*core: TODO*/) {
     if (lit.color.size() != fibers.vertexCount())
         throw Error(Phase::Internal, "cannot write '" + path + "': lighting has " + std::to_string(lit.color.size()) +
                                          " colours for " + std::to_string(fibers.vertexCount()) + " vertices");

@@ -6,6 +6,7 @@
 // premultiplied alpha, so the colour is multiplied by alpha here.
 #include "felt.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
@@ -13,6 +14,48 @@
 #include <filesystem>
 
 namespace felt {
+
+namespace {
+
+// 8-bit sRGB RGBA with straight alpha, rounded to nearest, so the bytes are exactly ours (no dither, no
+// conversion by OIIO).
+std::vector<uint8_t> srgb8(const Picture& pic) {
+    auto q = [](float v) { return uint8_t(std::lround(std::clamp(std::isfinite(v) ? v : 0.0f, 0.0f, 1.0f) * 255.0f)); };
+    std::vector<uint8_t> px(pic.pixels.size() * 4);
+    for (size_t i = 0; i < pic.pixels.size(); ++i) {
+        const glm::vec4 c = pic.pixels[i];
+        for (int k = 0; k < 3; ++k) px[i * 4 + k] = q(linearToSrgb(std::clamp(c[k], 0.0f, 1.0f)));
+        px[i * 4 + 3] = q(c.a);
+    }
+    return px;
+}
+
+OIIO::ImageSpec pngSpec(const Picture& pic) {
+    OIIO::ImageSpec spec(pic.width, pic.height, 4, OIIO::TypeDesc::UINT8);
+    spec.alpha_channel = 3;
+    spec.attribute("oiio:ColorSpace", "sRGB");
+    spec.attribute("Software", std::string("felt ") + kVersion);
+    spec.attribute("oiio:UnassociatedAlpha", 1);
+    // zlib level 1: a felt texture is noise to zlib; level 6 (the default) was 3x slower (0.43 s
+    // against 0.14 s at 1024 x 1024) for a file only 4% smaller.
+    spec.attribute("png:compressionLevel", 1);
+    return spec;
+}
+
+}  // namespace
+
+std::string encodePng(const Picture& pic) {
+    if (pic.width <= 0 || pic.height <= 0 || pic.pixels.size() != size_t(pic.width) * pic.height)
+        throw Error(Phase::Internal, "cannot encode an empty or malformed picture");
+    std::vector<unsigned char> bytes;
+    OIIO::Filesystem::IOVecOutput vec(bytes);
+    auto out = OIIO::ImageOutput::create("memory.png");
+    const std::vector<uint8_t> px = srgb8(pic);
+    if (!out || !out->set_ioproxy(&vec) || !out->open("memory.png", pngSpec(pic)) ||
+        !out->write_image(OIIO::TypeDesc::UINT8, px.data()) || !out->close())
+        throw Error(Phase::Internal, "cannot encode a PNG: " + (out ? out->geterror() : OIIO::geterror()));
+    return std::string(bytes.begin(), bytes.end());
+}
 
 void writeImage(const std::string& path, const Picture& pic) {
     std::string ext = std::filesystem::path(path).extension().string();
@@ -22,7 +65,7 @@ void writeImage(const std::string& path, const Picture& pic) {
         throw Error(Phase::Internal, "cannot write '" + path + "': empty or malformed picture");
     auto out = OIIO::ImageOutput::create(path);
     if (!out) throw Error(Phase::Output, "cannot write '" + path + "': " + OIIO::geterror());
-    OIIO::ImageSpec spec(pic.width, pic.height, 4, linear ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
+    OIIO::ImageSpec spec = linear ? OIIO::ImageSpec(pic.width, pic.height, 4, OIIO::TypeDesc::HALF) : pngSpec(pic);
     spec.alpha_channel = 3;
     spec.attribute("oiio:ColorSpace", linear ? "Linear" : "sRGB");
     spec.attribute("Software", std::string("felt ") + kVersion);
@@ -40,18 +83,7 @@ void writeImage(const std::string& path, const Picture& pic) {
         }
         ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data());
     } else {
-        spec.attribute("oiio:UnassociatedAlpha", 1);
-        // zlib level 1: a felt texture is noise to zlib; level 6 (the default) was 3x slower (0.43 s
-        // against 0.14 s at 1024 x 1024) for a file only 4% smaller.
-        spec.attribute("png:compressionLevel", 1);
-        // Quantise here, rounding to nearest, so the bytes are exactly ours (no dither, no conversion).
-        auto q = [](float v) { return uint8_t(std::lround(std::clamp(std::isfinite(v) ? v : 0.0f, 0.0f, 1.0f) * 255.0f)); };
-        std::vector<uint8_t> px(n * 4);
-        for (size_t i = 0; i < n; ++i) {
-            const glm::vec4 c = pic.pixels[i];
-            for (int k = 0; k < 3; ++k) px[i * 4 + k] = q(linearToSrgb(std::clamp(c[k], 0.0f, 1.0f)));
-            px[i * 4 + 3] = q(c.a);
-        }
+        const std::vector<uint8_t> px = srgb8(pic);
         ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
     }
     // Deterministic bytes: OIIO's PNG writer adds no timestamp, and the EXR's is set empty above.

@@ -14,42 +14,92 @@ namespace fs = std::filesystem;
 
 namespace felt {
 
-MemoryEstimate estimateMemory(int width, int height, const Settings& s) {
+namespace {
+
+// What a run will grow, known before it grows: the basis of the memory estimate.
+struct Extent {
+    double roots = 0.0;             // per layer, at most (every root grows every strand)
+    double inputBytes = 0.0;        // the input's own data while the run holds it
+    double previewPixels = 0.0;
+    double coreVertices = 0.0, coreTriangles = 0.0;
+    glm::vec3 lo{0.0f}, hi{0.0f};   // the box the strands' roots lie in
+    glm::vec3 normal{0, 0, 1};      // a flat piece's normal (its layers stack along it); 0: all ways
+    float pitch = 0.0f;             // metres per output pixel
+};
+
+MemoryEstimate estimate(const Extent& x, const Settings& s) {
     const FiberSettings& f = s.fibers;
-    const double pixels = double(width) * double(height);
     const int layers = f.undirectedLayers + f.directedLayers;
-    const double strands = pixels * layers;  // every root grows every strand: the most a run can need
+    const double strands = x.roots * layers;
     const double vertices = strands * (f.segments + 1);
-    // Input: the file's pixels as floats (up to 4 channels), the linear RGBA image, the plane's colour,
-    // coverage and gradient, the Sobel luminance; a mask's own pixels and its resampled copy.
-    const double image = pixels * (16 + 16 + 12 + 4 + 8 + 4) + (s.mask.empty() ? 0.0 : pixels * (16 + 4 + 4));
     const double plan = strands * 8;                                   // PlannedStrand
     const double fibers = vertices * 12 + strands * (4 + 12 + 4);      // positions; start, colour, root
-    const double lit = vertices * 12;
-    // The shadow grid: density and transmittance over the lattice of the fibers' largest possible box
-    // (the image's rectangle, grown by a strand's reach, over the layers), plus the splat's per-fiber
-    // order, band and row scan.
+    const double lit = vertices * 12 + x.coreVertices * 12;
+    // The shadow grid: density, transmittance (and the core's solid fraction) over the lattice of the
+    // fibers' largest possible box (the roots' box, grown by a strand's reach and the layers' height),
+    // plus the splat's per-fiber order, band and row scan.
     MemoryEstimate e;
-    const float pitchIn = f.size / float(std::max(width, height)), pitch = pitchIn / float(f.scale);
-    const float segLen = f.segmentLength * pitch;
+    const float segLen = f.segmentLength * x.pitch;
     // Per axis a strand moves at most segments x segment length along its unit direction, plus Eq. 2's
     // noise: sigma sqrt(segments) standard deviations of a segment length, 6 of them at most in practice.
     const float reach = segLen * (float(f.segments) + 6.0f * f.sigma * std::sqrt(float(f.segments)));
-    const float hw = 0.5f * float(width) * pitchIn + reach, hh = 0.5f * float(height) * pitchIn + reach;
-    const float top = float(std::max(layers - 1, 0)) * f.layerSpacing * pitch + reach;
-    const double cells = shadowGridCells({-hw, -hh, -reach}, {hw, hh, top}, s.shadow, pitch);
-    e.shadowGrid = cells * 8 + strands * 12;
+    const float top = float(std::max(layers - 1, 0)) * f.layerSpacing * x.pitch;
+    // Layers stack along a flat piece's normal; on a model, every way.
+    const glm::vec3 grow = glm::length(x.normal) > 0.0f ? glm::max(x.normal * top, glm::vec3(0.0f)) : glm::vec3(top);
+    const glm::vec3 lo = x.lo - glm::vec3(reach) - (glm::length(x.normal) > 0.0f ? glm::vec3(0.0f) : glm::vec3(top));
+    const double cells = shadowGridCells(lo, x.hi + grow + glm::vec3(reach), s.shadow, x.pitch);
+    e.shadowGrid = cells * (x.coreTriangles > 0 ? 9 : 8) + strands * 12;
     // glTF: quantised copies and encoder working memory; ribbons write two vertices per fiber vertex and
     // hold about 54 bytes per fiber vertex until written (measured with --compress none).
-    const double exportBytes = !s.exporter.glb ? 0 : vertices * (s.exporter.geometry == Geometry::Ribbons ? 56 : 24);
-    const double preview = s.preview.enabled ? pixels * f.scale * f.scale * 16 * 2 : 0;
+    const double exportBytes = !s.exporter.glb ? 0 : vertices * (s.exporter.geometry == Geometry::Ribbons ? 56 : 24) + x.coreVertices * 48;
+    // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order.
+    const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
+                                                         (x.coreTriangles > 0 ? strands * 12 : 0);
     e.vertices = vertices;
-    e.total = image + plan + fibers + e.shadowGrid + lit + exportBytes + preview;
+    e.total = x.inputBytes + plan + fibers + e.shadowGrid + lit + exportBytes + preview;
     return e;
 }
 
-void checkMemory(const ImageInfo& info, const Settings& s) {
-    const MemoryEstimate e = estimateMemory(info.width, info.height, s);
+Extent imageExtent(int width, int height, const Settings& s) {
+    const FiberSettings& f = s.fibers;
+    Extent x;
+    const double pixels = double(width) * double(height);
+    x.roots = pixels;
+    // The file's pixels as floats (up to 4 channels), the linear RGBA image, the plane's colour,
+    // coverage and gradient, the Sobel luminance; a mask's own pixels and its resampled copy.
+    x.inputBytes = pixels * (16 + 16 + 12 + 4 + 8 + 4) + (s.mask.empty() ? 0.0 : pixels * (16 + 4 + 4));
+    const float pitchIn = (f.size > 0.0f ? f.size : kImageSize) / float(std::max(width, height));
+    x.pitch = pitchIn / float(f.scale);
+    const float hw = 0.5f * float(width) * pitchIn, hh = 0.5f * float(height) * pitchIn;
+    x.lo = {-hw, -hh, 0.0f};
+    x.hi = {hw, hh, 0.0f};
+    x.previewPixels = pixels * f.scale * f.scale;
+    return x;
+}
+
+Extent modelExtent(const Model& m, const Settings& s) {
+    Extent x;
+    x.roots = modelRoots(m.area, s.fibers);
+    double texels = 0.0;
+    for (const Texture& t : m.textures) texels += double(t.image.width) * t.image.height;
+    // The model (vertex attributes, triangles), its textures' mip chains with gradients (4/3 of the
+    // texels at 24 bytes), and per triangle and root what MeshSurface keeps.
+    x.inputBytes = double(m.positions.size()) * (12 + 12 + 8 + 16 + 4 + 12) + double(m.triangles.size()) * (12 + 4 + 140 + 48) +
+                   texels * (16 + 16 + 24 * 4.0 / 3.0) + x.roots * 80;
+    x.pitch = kRootPitch / float(s.fibers.scale);
+    x.lo = m.boundsMin;
+    x.hi = m.boundsMax;
+    x.normal = glm::vec3(0.0f);
+    const glm::ivec2 p = s.preview.size;
+    x.previewPixels = double(p.x > 0 ? p.x : 1024) * double(p.y > 0 ? p.y : (p.x > 0 ? p.x : 1024));
+    x.coreVertices = double(m.positions.size());
+    x.coreTriangles = double(m.triangles.size());
+    return x;
+}
+
+// Refuses, naming what and the option to change, when the estimate passes --max-memory or the 2^32 vertices
+// 32-bit indices can name.
+void refuseAbove(const MemoryEstimate& e, const std::string& what, const Settings& s) {
     const double limit = s.maxMemoryGiB * 1073741824.0, gib = 1073741824.0;
     char buf[320];
     if (!(e.total <= limit)) {
@@ -62,17 +112,32 @@ void checkMemory(const ImageInfo& info, const Settings& s) {
             std::snprintf(grid, sizeof grid, ", %.1f GiB of it the shadow grid at --voxel %g (a larger --voxel makes it smaller)",
                           e.shadowGrid / gib, double(s.shadow.voxelSize));
         if (std::isfinite(e.total))
-            std::snprintf(buf, sizeof buf, "%dx%d input would need about %.1f GiB%s; the limit is %.1f GiB (--max-memory)",
-                          info.width, info.height, e.total / gib, grid, s.maxMemoryGiB);
+            std::snprintf(buf, sizeof buf, "%s would need about %.1f GiB%s; the limit is %.1f GiB (--max-memory)", what.c_str(),
+                          e.total / gib, grid, s.maxMemoryGiB);
         else
-            std::snprintf(buf, sizeof buf, "%dx%d input cannot be felted%s", info.width, info.height, grid);
+            std::snprintf(buf, sizeof buf, "%s cannot be felted%s", what.c_str(), grid);
         throw Error(Phase::Input, "'" + s.input + "': " + buf);
     }
     if (e.vertices >= 4294967295.0) {
-        std::snprintf(buf, sizeof buf, "%dx%d input would make %.3g vertices, past the 2^32 that 32-bit indices can name",
-                      info.width, info.height, e.vertices);
+        std::snprintf(buf, sizeof buf, "%s would make %.3g vertices, past the 2^32 that 32-bit indices can name", what.c_str(), e.vertices);
         throw Error(Phase::Input, "'" + s.input + "': " + buf);
     }
+}
+
+}  // namespace
+
+MemoryEstimate estimateMemory(int width, int height, const Settings& s) { return estimate(imageExtent(width, height, s), s); }
+MemoryEstimate estimateMemory(const Model& m, const Settings& s) { return estimate(modelExtent(m, s), s); }
+
+void checkMemory(const ImageInfo& info, const Settings& s) {
+    refuseAbove(estimateMemory(info.width, info.height, s), std::to_string(info.width) + "x" + std::to_string(info.height) + " input", s);
+}
+
+void checkMemory(const Model& m, const Settings& s) {
+    char what[160];
+    std::snprintf(what, sizeof what, "a model of %zu triangles and %.3g m^2, at %.0f roots per layer,", m.triangles.size(), m.area,
+                  modelRoots(m.area, s.fibers));
+    refuseAbove(estimateMemory(m, s), what, s);
 }
 
 namespace {
@@ -98,10 +163,23 @@ std::string stemOf(const std::string& path) { return fs::path(path).stem().strin
 
 }  // namespace
 
-RunReport runFelt(const Settings& s, const RunHooks& hooks) {
-    if (std::string err = validate(s); !err.empty()) throw Error(Phase::Usage, err);
+RunReport runFelt(const Settings& given, const RunHooks& hooks) {
+    if (std::string err = validate(given); !err.empty()) throw Error(Phase::Usage, err);
     const auto t0 = Clock::now();
     RunReport r;
+    const bool sculpture = isModelFile(given.input);
+    r.sculpture = sculpture;
+    // The settings a model or an image resolves: a model keeps its own size and is seen from a
+    // three-quarter view unless told otherwise.
+    Settings s = given;
+    if (sculpture && s.preview.autoView) {
+        s.preview.azimuth = kModelAzimuth;
+        s.preview.elevation = kModelElevation;
+    }
+    auto warn = [&](const std::string& w) {
+        r.warnings.push_back(w);
+        if (hooks.warning) hooks.warning(w);
+    };
 
     // Everything that can be checked cheaply is checked before the heavy work.
     std::error_code ec;
@@ -116,50 +194,78 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
                 throw Error(Phase::Output, "output '" + (fs::path(s.outDir) / (stem + ext)).string() + "' would overwrite '" +
                                                source + "'; choose another -o folder");
     }
-    r.input = probeImage(s.input);
-    if (!s.mask.empty()) probeImage(s.mask);
-    checkMemory(r.input, s);
+    if (sculpture && !s.mask.empty()) throw Error(Phase::Usage, "--mask is for images; a model's texture alpha says where felt grows");
+    if (!sculpture) {
+        r.input = probeImage(s.input);
+        if (!s.mask.empty()) probeImage(s.mask);
+        checkMemory(r.input, s);
+    }
 
     OutputSet out(s.outDir);
 
+    // The surface: an image's plane, or a model's surface (which is also the felt's solid core).
     Image img;
     std::vector<float> mask;
+    Model model;
+    std::unique_ptr<Surface> surface;
     {
         Timer t(r, hooks, "read");
-        img = readImage(s.input);
-        if (!s.mask.empty()) mask = readMask(s.mask, img.width, img.height);
+        if (sculpture) {
+            model = readModel(s.input);
+            for (const std::string& w : model.warnings) warn("'" + s.input + "': " + w);
+            if (s.fibers.size > 0.0f) scaleModel(model, s.fibers.size);
+            r.input = {0, 0, 0, fs::path(s.input).extension().string().substr(1)};
+            r.model = {model.triangles.size(), model.positions.size(), model.textures.size(), model.area};
+        } else {
+            img = readImage(s.input);
+            if (!s.mask.empty()) mask = readMask(s.mask, img.width, img.height);
+        }
     }
-    const ImagePlane plane(img, mask, s.fibers);
-    if (!(plane.coverageSum() > 0.0))
-        throw Error(Phase::Input, "nothing to grow: " +
-                                      (s.mask.empty() ? "every pixel of '" + s.input + "' is transparent (alpha 0)"
-                                                      : "'" + s.mask + "' masks out every visible pixel of '" + s.input + "'"));
+    if (sculpture) {
+        checkMemory(model, s);
+        Timer t(r, hooks, "roots");
+        auto mesh = std::make_unique<MeshSurface>(model, s.fibers, s.seed);
+        if (!mesh->directedEdges() && s.fibers.directedLayers > 0)
+            warn("'" + s.input + "' has no " + (model.uvs.empty() ? "UVs" : "texture") + ": its directed layers grow undirected (Eq. 3)");
+        surface = std::move(mesh);
+    } else {
+        auto plane = std::make_unique<ImagePlane>(img, mask, s.fibers);
+        if (!(plane->coverageSum() > 0.0))
+            throw Error(Phase::Input, "nothing to grow: " +
+                                          (s.mask.empty() ? "every pixel of '" + s.input + "' is transparent (alpha 0)"
+                                                          : "'" + s.mask + "' masks out every visible pixel of '" + s.input + "'"));
+        surface = std::move(plane);
+    }
+    const Model* core = sculpture ? &model : nullptr;
     FiberSet fibers;
     {
         Timer t(r, hooks, "fibers");
-        const StrandPlan plan = planStrands(plane, s.fibers, s.seed);
+        const StrandPlan plan = planStrands(*surface, s.fibers, s.seed);
         if (plan.strands.empty())
-            throw Error(Phase::Input, "nothing to grow: no strand of '" + s.input + "' grew (its alpha or mask is nearly 0 everywhere)");
+            throw Error(Phase::Input, "nothing to grow: no strand of '" + s.input + "' grew (its alpha" +
+                                          (sculpture ? std::string(" is") : std::string(" or mask is")) + " nearly 0 everywhere)");
         r.candidates = plan.candidates;
-        fibers = growFibers(plane, plan, s.fibers, s.seed);
+        r.roots = surface->rootCount();
+        fibers = growFibers(*surface, plan, s.fibers, s.seed);
     }
     ShadowGrid grid;
-    { Timer t(r, hooks, "shadow"); grid = buildShadowGrid(fibers, s.shadow); }
+    { Timer t(r, hooks, "shadow"); grid = buildShadowGrid(fibers, s.shadow, core); }
     LitFibers lit;
-    { Timer t(r, hooks, "lighting"); lit = bakeLighting(fibers, grid, s.light); }
+    { Timer t(r, hooks, "lighting"); lit = bakeLighting(fibers, grid, s.light, core); }
 
     if (s.exporter.glb) {
         Timer t(r, hooks, "glb");
-        r.glb = writeGlb(out.add(stem + ".glb"), fibers, lit, s.exporter, fs::path(s.input).filename().string());
+        r.glb = writeGlb(out.add(stem + ".glb"), fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
     }
     if (s.exporter.vdb) {
         Timer t(r, hooks, "vdb");
         writeVdb(out.add(stem + ".vdb"), grid, fibers, s);
     }
-    const Framing frame = plane.framing(fibers);
+    const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)
+                                    : static_cast<const ImagePlane&>(*surface).framing(fibers);
     if (s.preview.enabled) {
         Timer t(r, hooks, "preview");
-        writeImage(out.add(stem + "." + s.preview.format), renderPreview(fibers, lit, frame, s.preview));
+        writeImage(out.add(stem + "." + s.preview.format), renderPreview(fibers, lit, frame, s.preview, core));
     }
 
     r.strands = fibers.fiberCount();
@@ -169,6 +275,7 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
     r.directedLayers = s.fibers.directedLayers;
     r.outputSize = {frame.width, frame.height};
     r.outputOrigin = frame.origin;
+    r.view = {s.preview.azimuth, s.preview.elevation};
     r.gridDims = grid.dims;
 
     // The report lists every file with its size, itself included: it is written last, then all
@@ -180,11 +287,11 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
     const std::string jsonPath = out.add(stem + ".json");
     r.seconds.push_back({"total", std::chrono::duration<double>(Clock::now() - t0).count()});
     r.files.push_back({"report", (fs::path(s.outDir) / (stem + ".json")).string(), 0});
-    std::string json = reportJson(s, r);
+    std::string json = reportJson(given, r);
     // The report's own size is known only once written: iterate until the number is self-consistent.
     for (int i = 0; i < 3; ++i) {
         r.files.back().bytes = json.size();
-        json = reportJson(s, r);
+        json = reportJson(given, r);
     }
     FILE* fp = std::fopen(jsonPath.c_str(), "wb");
     if (!fp || std::fwrite(json.data(), 1, json.size(), fp) != json.size() || std::fclose(fp) != 0)
@@ -204,11 +311,20 @@ std::string reportJson(const Settings& s, const RunReport& r) {
     char buf[128];
     std::string o = "{\n";
     o += "  \"tool\": \"felt\",\n  \"version\": " + jsonQuote(kVersion) + ",\n";
-    o += "  \"input\": {\"path\": " + jsonQuote(s.input) + ", \"width\": " + std::to_string(r.input.width) +
-         ", \"height\": " + std::to_string(r.input.height) + ", \"channels\": " + std::to_string(r.input.channels) +
-         ", \"format\": " + jsonQuote(r.input.format) + "},\n";
+    if (r.sculpture) {
+        std::snprintf(buf, sizeof buf, "%.6g", r.model.area);
+        o += "  \"input\": {\"path\": " + jsonQuote(s.input) + ", \"format\": " + jsonQuote(r.input.format) + ", \"triangles\": " +
+             std::to_string(r.model.triangles) + ", \"vertices\": " + std::to_string(r.model.vertices) + ", \"textures\": " +
+             std::to_string(r.model.textures) + ", \"area_m2\": " + buf + "},\n";
+    } else {
+        o += "  \"input\": {\"path\": " + jsonQuote(s.input) + ", \"width\": " + std::to_string(r.input.width) +
+             ", \"height\": " + std::to_string(r.input.height) + ", \"channels\": " + std::to_string(r.input.channels) +
+             ", \"format\": " + jsonQuote(r.input.format) + "},\n";
+    }
     if (!s.mask.empty()) o += "  \"mask\": " + jsonQuote(s.mask) + ",\n";
     o += "  \"seed\": " + std::to_string(s.seed) + ",\n";
+    o += "  \"kind\": " + std::string(r.sculpture ? "\"sculpture\"" : "\"image\"") + ",\n";
+    o += "  \"roots\": " + std::to_string(r.roots) + ",\n";
     o += "  \"strands\": " + std::to_string(r.strands) + ",\n";
     o += "  \"vertices\": " + std::to_string(r.vertices) + ",\n";
     o += "  \"segments\": " + std::to_string(r.segments) + ",\n";
@@ -222,6 +338,13 @@ std::string reportJson(const Settings& s, const RunReport& r) {
     // (input size x --scale).
     o += "  \"output_size\": [" + std::to_string(r.outputSize.x) + ", " + std::to_string(r.outputSize.y) + "],\n";
     o += "  \"output_origin\": [" + std::to_string(r.outputOrigin.x) + ", " + std::to_string(r.outputOrigin.y) + "],\n";
+    std::snprintf(buf, sizeof buf, "[%g, %g]", double(r.view.x), double(r.view.y));
+    o += std::string("  \"view\": ") + buf + ",\n";
+    if (!r.warnings.empty()) {
+        o += "  \"warnings\": [";
+        for (size_t i = 0; i < r.warnings.size(); ++i) o += (i ? ", " : "") + jsonQuote(r.warnings[i]);
+        o += "],\n";
+    }
     o += "  \"shadow_grid\": [" + std::to_string(r.gridDims.x) + ", " + std::to_string(r.gridDims.y) + ", " +
          std::to_string(r.gridDims.z) + "],\n";
     if (s.exporter.glb)

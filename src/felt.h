@@ -4,17 +4,19 @@
 //
 //   Image      img    = readImage(path)                           image.cpp    colours to linear, straight alpha
 //   ImagePlane plane(img, mask, s.fibers)                         surface.cpp  the Surface the felt grows on
+//     or: Model model = readModel(path); MeshSurface(model, ...)  exporters/model*.cpp, mesh.cpp: a sculpture
 //   StrandPlan plan   = planStrands(plane, s.fibers, seed)        fibers.cpp   which strands grow where
 //   FiberSet   fibers = growFibers(plane, plan, s.fibers, seed)   fibers.cpp   Section 3, Eq. 2-4
-//   ShadowGrid grid   = buildShadowGrid(fibers, s.shadow)         shadow.cpp   Eq. 1 (corrected), Bertails 2005
-//   LitFibers  lit    = bakeLighting(fibers, grid, s.light)       lighting.cpp Eq. 5
+//   ShadowGrid grid   = buildShadowGrid(fibers, s.shadow, core)   shadow.cpp   Eq. 1 (corrected), Bertails 2005
+//   LitFibers  lit    = bakeLighting(fibers, grid, s.light, core) lighting.cpp Eq. 5
 //   writeGlb / writeVdb / renderPreview + writeImage              exporters/, preview.cpp
 //   reportJson                                                    felt.cpp     <stem>.json
 //
 // Data flows one way: each stage takes the previous stage's plain struct by const& and returns a new one.
 //
 // World frame, shared by every exporter: metres, right-handed, +Y up (as glTF expects). An image lies in
-// the XY plane facing +Z, centred on the origin, top of the image at +Y; layers stack toward +Z.
+// the XY plane facing +Z, centred on the origin, top of the image at +Y; layers stack toward +Z. A model
+// keeps its own frame and units (glTF's are metres).
 #pragma once
 
 #include "util.h"
@@ -23,6 +25,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -52,9 +55,16 @@ struct FiberSettings {
     // pixels (2.5 input pixels), which gives the "small amount of crossover" colour spill of Fig. 8.
     float segmentLength = 1.0f;
     float layerSpacing = 1.0f; // "each layer a small distance above the previous one"
-    // Physical size of the piece's longer side, in metres (a felt piece about 0.3 m across).
-    float size = 0.3f;
+    // Physical size of the piece's longer side, in metres. 0: a felt piece about 0.3 m across for an
+    // image; a model's own size (its bounding box's longest side) for a model.
+    float size = 0.0f;
+    // Roots per layer on a model. 0: the image path's density at the paper's size, one root per layer
+    // per (0.3 m / 256)^2.
+    int roots = 0;
 };
+
+inline constexpr float kImageSize = 0.3f;            // an image's longer side when --size is 0
+inline constexpr float kRootPitch = kImageSize / 256; // the paper's root spacing: 256 roots across 0.3 m
 
 struct ShadowSettings {
     bool enabled = true;       // --no-shadow: T = 1 everywhere (paper, Fig. 14 comparison)
@@ -96,9 +106,13 @@ struct PreviewSettings {
     bool enabled = true;
     std::string format = "png";  // png (sRGB 8-bit) or exr (linear half)
     glm::vec4 background = {0.0f, 0.0f, 0.0f, 1.0f};  // linear RGBA; alpha 0 allowed
+    // The view: autoView is the front (0, 0) for an image, a three-quarter view for a model.
+    bool autoView = true;
     float azimuth = 0.0f;        // degrees; 0,0 is the front view
     float elevation = 0.0f;
+    glm::ivec2 size{0};          // pixels; 0: an image's output raster, 1024 x 1024 for a model
 };
+inline constexpr float kModelAzimuth = 35.0f, kModelElevation = 25.0f;  // the three-quarter view
 
 struct Settings {
     std::string input;
@@ -134,6 +148,8 @@ using Picture = Image;  // what the preview renders
 struct ImageInfo { int width = 0, height = 0, channels = 0; std::string format; };
 ImageInfo probeImage(const std::string& path);             // header only; throws Error(Input)
 Image readImage(const std::string& path);                  // colours to linear; throws Error(Input)
+// The same from an encoded file in memory; name's extension (.png, .jpg, ...) picks the format.
+Image decodeImage(const std::string& name, const std::string& bytes);
 // A grey image read as data (no transfer curve): grey x alpha, resampled bilinearly to w x h.
 std::vector<float> readMask(const std::string& path, int w, int h);
 
@@ -159,16 +175,23 @@ public:
     // fills the gaps of an upscaled felt.
     virtual glm::vec3 start(size_t id, glm::vec2 j) const = 0;
     virtual bool flat() const { return false; }  // one plane: every root has the same frame
+    // A curved surface bends a strand grown in its root's tangent plane (vertices v[0, n), as growFibers
+    // made them) onto itself: each segment is re-based on the local frame, so that every vertex stays
+    // above the surface. A flat one needs nothing.
+    virtual void conform(size_t /*root*/, glm::vec3* /*v*/, size_t /*n*/) const {}
     float pitch = 0.0f;        // metres per output pixel: the unit of FiberSettings' lengths
     int footprint = 1;         // a root's footprint, in output pixels across (the image's --scale)
 };
 
 // What the preview shows: the world box to fit (the part of the surface that grew, over the fibres'
-// depth), the picture's size, and the normal the layers stack along (their painter's order).
+// depth), the picture's size, and how strands are ordered: along the normal the layers stack along (a
+// flat piece's painter's order), or by their depth in the view (a sculpture, depth-tested against its
+// core).
 struct Framing {
     int width = 0, height = 0;
     glm::vec3 lo{0.0f}, hi{0.0f};
     glm::vec3 stackNormal{0, 0, 1};
+    bool depthSort = false;
     glm::ivec2 origin{0};      // an image's: the picture's top-left pixel in the whole output raster
 };
 
@@ -197,6 +220,64 @@ private:
     std::vector<glm::vec2> gradient_;  // empty without directed layers
     std::vector<float> coverage_;
 };
+
+// A textured triangle model (the paper's future work: "create a felt sculpture from an arbitrary
+// model"), in its world frame with every node's transform applied, in its own units (glTF: metres).
+struct Texture {
+    Image image;                   // linear RGBA, straight alpha, as readImage gives
+    std::string name;              // where it came from, for messages
+    std::string bytes, mimeType;   // the encoded file as read (PNG, JPEG), for the .glb's core
+    enum Wrap : uint8_t { Repeat, Clamp, Mirror } wrapU = Repeat, wrapV = Repeat;
+};
+struct Material {
+    glm::vec4 baseColor{1.0f};     // baseColorFactor, linear
+    int texture = -1;              // baseColorTexture: index into Model::textures, or -1
+    std::string name;
+};
+struct Model {
+    std::vector<glm::vec3> positions;
+    std::vector<glm::vec3> normals;     // per vertex, as given or computed (smooth)
+    std::vector<glm::vec2> uvs;         // TEXCOORD_0 with KHR_texture_transform applied; empty: none
+    std::vector<glm::vec4> colors;      // COLOR_0, linear RGBA; empty: none
+    std::vector<glm::uvec3> triangles;
+    std::vector<uint32_t> triangleMaterial;
+    std::vector<Material> materials;    // at least one
+    std::vector<Texture> textures;
+    std::vector<std::string> warnings;  // one line each: what was skipped or guessed
+    glm::vec3 boundsMin{0.0f}, boundsMax{0.0f};
+    double area = 0.0;                  // of all triangles
+};
+bool isModelFile(const std::string& path);             // by extension: glb, gltf, obj, fbx, dae, ply, stl
+Model readModel(const std::string& path);              // throws Error(Input); exporters/model.cpp
+// Scales (uniformly, about the origin) so the bounding box's longest side is size metres.
+void scaleModel(Model& m, float size);
+// Bilinear lookup of a texture at (u, v), v down the image as glTF has it, with its wrap modes.
+glm::vec4 sampleTexture(const Texture& t, glm::vec2 uv);
+// A core vertex's colour without light: base colour x texture x vertex colour.
+glm::vec4 coreColor(const Model& m, uint32_t material, glm::vec2 uv, glm::vec4 vertexColor);
+
+// A model's surface: roots spread uniformly by area, stratified (every triangle gets its expected share
+// of roots, placed by a low-discrepancy sequence inside it), frames with T along +U. Strands hug it.
+class MeshSurface final : public Surface {
+public:
+    // roots: per layer (0: the default density); seed places them.
+    MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed);
+    ~MeshSurface() override;
+    size_t rootCount() const override;
+    Root root(size_t id) const override;
+    glm::vec3 start(size_t id, glm::vec2 j) const override;
+    void conform(size_t root, glm::vec3* v, size_t n) const override;
+    // The model's box over the fibres', seen from the view, at the preview's size.
+    Framing framing(const FiberSet& fibers, const PreviewSettings& s) const;
+    uint32_t rootTriangle(size_t id) const;     // the triangle root id lies on
+    float rootPitch() const;                    // metres between neighbouring roots of one layer
+    bool directedEdges() const;                 // a texture and UVs give Eq. 4 its edges
+    struct Impl;
+private:
+    std::unique_ptr<Impl> impl_;
+};
+// Roots per layer for a model of this area (FiberSettings::roots, or the default density).
+double modelRoots(double area, const FiberSettings& s);
 
 // ---------------------------------------------------------------------------------------------
 // Strands.
@@ -269,6 +350,9 @@ struct ShadowGrid {
     // pass over the grid stays in cache. The splat deposits in it; the lighting looks up in it.
     std::vector<uint32_t> fiberOrder;
     BigArray<float> density;            // fiber length per cell volume, 1/m^2
+    // A sculpture's core: per cell the fraction inside the model (0..255), opaque to the light; empty
+    // without a core. Kept apart from the density, which is the fibres' alone (the VDB shows it).
+    BigArray<uint8_t> solid;
     BigArray<float> transmittance;      // T of Eq. 1 (corrected), at cell centres
     // Storage order: k (along the light) fastest, then i, then j. A light column is contiguous, so the
     // sweep of Eq. 1 runs down it, and a splat or lookup touches two cache lines per row, not four.
@@ -284,7 +368,8 @@ struct ShadowGrid {
 // Lattice and windows from the fibers' bounds and the light, then splatDensity (shadow.cpp) and
 // sweepTransmittance. Without self-shadowing the density is still splatted (the VDB shows it) and
 // extinction is 0, so T = 1 everywhere.
-ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s);
+// core: a sculpture's model, opaque to the light (its inside, or a layer under an open surface).
+ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, const Model* core = nullptr);
 void sweepTransmittance(ShadowGrid& grid);
 float sampleTransmittance(const ShadowGrid& grid, glm::vec3 world);            // trilinear
 // Cells of the grid buildShadowGrid makes for fibers within the box [lo, hi] (no pass over any vertex).
@@ -295,22 +380,31 @@ double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, floa
 struct LitFibers {
     BigArray<glm::vec3> color;          // per vertex
     float opacity = 1.0f;               // alpha of every vertex
+    // A sculpture's core: per model vertex the light of Eq. 5 (ambient + T x diffuse, T just outside the
+    // surface), which multiplies its own colour.
+    std::vector<glm::vec3> coreLight;
     glm::vec4 rgba(size_t v) const { return glm::vec4(color[v], opacity); }
 };
 
-LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light);
+LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light, const Model* core = nullptr);
 
 // ---------------------------------------------------------------------------------------------
 // Outputs.
 
-Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s);
+// core: a sculpture's model, drawn opaque under the fibres (which are depth-tested against it).
+Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s,
+                      const Model* core = nullptr);
 
 // Exporters (exporters/): each writes `path` directly; the caller hands them a temporary path.
 struct GlbStats { size_t bytes = 0; size_t vertices = 0; size_t indices = 0; size_t primitives = 0; };
+// core: a sculpture's model, written as an opaque "core" mesh under the fibres.
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
-                  const ExportSettings& s, const std::string& sourceName);
+                  const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr);
 void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
 void writeImage(const std::string& path, const Picture& pic);    // png: sRGB 8-bit; exr: linear half
+std::string encodePng(const Picture& pic);                       // the same PNG, in memory
+// A model as a .glb (tinygltf): felt-sample's test models.
+void writeModel(const std::string& path, const Model& m);
 
 // ---------------------------------------------------------------------------------------------
 // The whole run.
@@ -321,18 +415,24 @@ struct MemoryEstimate {
     double total = 0.0, shadowGrid = 0.0;
     double vertices = 0.0;               // at most, if every root grows every strand
 };
-MemoryEstimate estimateMemory(int width, int height, const Settings& s);
+MemoryEstimate estimateMemory(int width, int height, const Settings& s);   // an image of this size
+MemoryEstimate estimateMemory(const Model& m, const Settings& s);          // a sculpture of this model
 // Throws Error(Input) naming the input when the estimate passes --max-memory or 32-bit vertex indices.
 void checkMemory(const ImageInfo& info, const Settings& s);
+void checkMemory(const Model& m, const Settings& s);
 
 struct OutputFile { std::string kind, path; size_t bytes = 0; };
 struct StageTime { std::string name; double seconds = 0.0; };
 
 struct RunReport {
     ImageInfo input;
-    size_t strands = 0, vertices = 0, segments = 0, candidates = 0;
+    bool sculpture = false;
+    struct { size_t triangles = 0, vertices = 0, textures = 0; double area = 0.0; } model;  // a sculpture's
+    size_t roots = 0, strands = 0, vertices = 0, segments = 0, candidates = 0;
     int undirectedLayers = 0, directedLayers = 0;
     glm::ivec2 outputSize{0}, outputOrigin{0}; // the preview raster over what grew, and its top-left pixel
+    glm::vec2 view{0.0f};                      // the preview's azimuth, elevation
+    std::vector<std::string> warnings;
     glm::ivec3 gridDims{0};
     GlbStats glb;
     std::vector<StageTime> seconds;
@@ -343,6 +443,7 @@ struct RunReport {
 struct RunHooks {
     std::function<void(const char* stage)> started;
     std::function<void(const StageTime&)> finished;
+    std::function<void(const std::string&)> warning;   // one line, never stops the run
 };
 
 RunReport runFelt(const Settings& s, const RunHooks& hooks = {});    // throws Error

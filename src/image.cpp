@@ -2,6 +2,7 @@
 // read as data.
 #include "felt.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
@@ -19,15 +20,17 @@ std::string oiioError() {
     return e.empty() ? "not a readable image" : e;
 }
 
-std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path) {
+// proxy: the file's bytes in memory (path then only names it, and its extension picks the format).
+std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path, OIIO::Filesystem::IOProxy* proxy = nullptr) {
     std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': no such file");
-    if (std::filesystem::is_directory(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': is a directory");
+    if (!proxy && !std::filesystem::exists(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': no such file");
+    if (!proxy && std::filesystem::is_directory(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': is a directory");
     // Straight alpha as the file has it: without this hint OpenImageIO premultiplies PNG and TIFF colours
     // by alpha in their sRGB encoding on the way in.
     OIIO::ImageSpec config;
     config.attribute("oiio:UnassociatedAlpha", 1);
-    auto in = OIIO::ImageInput::open(path, &config);
+    // (open() with a proxy fails on OIIO 2.4's PNG reader; create() with do_open takes it.)
+    auto in = proxy ? OIIO::ImageInput::create(path, true, &config, proxy) : OIIO::ImageInput::open(path, &config);
     if (!in) throw Error(Phase::Input, "cannot read '" + path + "': " + oiioError());
     const OIIO::ImageSpec& spec = in->spec();
     if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
@@ -45,8 +48,8 @@ struct Raw {
     std::vector<float> px;
 };
 
-Raw readRaw(const std::string& path) {
-    auto in = openImage(path);
+Raw readRaw(const std::string& path, OIIO::Filesystem::IOProxy* proxy = nullptr) {
+    auto in = openImage(path, proxy);
     const OIIO::ImageSpec& spec = in->spec();
     Raw r;
     r.w = spec.width;
@@ -76,8 +79,7 @@ ImageInfo probeImage(const std::string& path) {
     return {spec.width, spec.height, spec.nchannels, in->format_name()};
 }
 
-Image readImage(const std::string& path) {
-    const Raw r = readRaw(path);
+static Image toLinear(const Raw& r) {
     Image img;
     img.width = r.w;
     img.height = r.h;
@@ -97,6 +99,13 @@ Image readImage(const std::string& path) {
         img.pixels[p] = c;
     }
     return img;
+}
+
+Image readImage(const std::string& path) { return toLinear(readRaw(path)); }
+
+Image decodeImage(const std::string& name, const std::string& bytes) {
+    OIIO::Filesystem::IOMemReader mem(bytes.data(), bytes.size());
+    return toLinear(readRaw(name, &mem));
 }
 
 std::vector<float> readMask(const std::string& path, int w, int h) {

@@ -5,7 +5,7 @@
 
 namespace felt {
 
-LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light) {
+LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light, const Model* core) {
     LitFibers lit;
     const size_t nv = fibers.vertexCount();
     lit.color.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
@@ -39,6 +39,18 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
             }
         }
     }, 1024);
+    if (core) {
+        // The core under the felt: the same light, with T looked up just outside the surface (past the
+        // core's one-cell bias and half a cell more), so the body does not shadow its own skin.
+        lit.coreLight.resize(core->positions.size());
+        const float out = 1.5f * grid.voxel;
+        parallelFor(0, core->positions.size(), [&](size_t b, size_t e) {
+            for (size_t v = b; v < e; ++v) {
+                const float T = useGrid ? sampleTransmittance(grid, core->positions[v] + core->normals[v] * out) : 1.0f;
+                lit.coreLight[v] = light.ambient + T * light.diffuse;  // Eq. 5, without the colour
+            }
+        }, 4096);
+    }
     return lit;
 }
 

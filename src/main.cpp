@@ -30,6 +30,11 @@ int main(int argc, char** argv) {
             if (live) std::fprintf(stderr, "\r\033[K");
             if (s.verbose) std::fprintf(stderr, "felt: %-8s %.3f s\n", t.name.c_str(), t.seconds);
         };
+        // Warnings are shown even with --quiet (which silences progress): they say what was guessed.
+        hooks.warning = [&](const std::string& w) {
+            if (live) std::fprintf(stderr, "\r\033[K");
+            std::fprintf(stderr, "felt: warning: %s\n", w.c_str());
+        };
         RunReport r = runFelt(s, hooks);
         if (!s.quiet) {
             double total = r.seconds.empty() ? 0.0 : r.seconds.back().seconds;

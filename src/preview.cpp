@@ -28,11 +28,13 @@ constexpr size_t kChunkFibers = 4096;
 // (0, 0) the top-left corner of the picture and pixel (x, y) centred at (x + 0.5, y + 0.5).
 struct View {
     glm::vec3 ax{0.0f}, ay{0.0f};
+    glm::vec3 az{0.0f};             // toward the viewer: depth(p) grows as p comes nearer
     float ox = 0.0f, oy = 0.0f;
     bool reverseLayers = false;     // seen from behind: the top layer is the farthest
     glm::vec2 project(const glm::vec3& p) const {
         return {ax.x * p.x + ax.y * p.y + ax.z * p.z + ox, ay.x * p.x + ay.y * p.y + ay.z * p.z + oy};
     }
+    float depth(const glm::vec3& p) const { return glm::dot(az, p); }
 };
 
 View makeView(const Framing& fr, const PreviewSettings& s) {
@@ -66,6 +68,7 @@ View makeView(const Framing& fr, const PreviewSettings& s) {
     v.ox = 0.5f * float(W) - cx * k;
     v.oy = 0.5f * float(H) + cy * k;
     v.reverseLayers = depthOfNormal < 0.0f;
+    v.az = r2;
     return v;
 }
 
@@ -86,8 +89,12 @@ struct BandRange { uint16_t lo, hi; };
 // so a line deposits one pixel of coverage per pixel of length. Along the line a pixel belongs to the
 // segment whose projection parameter t lies in [0, 1): consecutive segments of a strand share their
 // joint without drawing it twice.
+//
+// Depth (a sculpture): a pixel is drawn only where the segment's depth there, interpolated from d0 to d1,
+// is in front of the core's (zbuf, same layout as px, minus a tolerance for strands lying on it).
+template <bool Depth>
 inline void drawSegment(glm::vec4* px, int W, int rowLo, int rowHi, glm::vec2 p0, glm::vec2 p1, const glm::vec4& c0,
-                        const glm::vec4& c1) {
+                        const glm::vec4& c1, const float* zbuf = nullptr, float d0 = 0.0f, float d1 = 0.0f, float tol = 0.0f) {
     // Rows whose centres lie within distance 1 of the segment. Clamp before converting: a stray vertex
     // far off screen must not overflow int. A fiber crossing bands sends its other segments here too.
     const int ya = std::max(rowLo, floorClamped(std::min(p0.y, p1.y) - 1.5f, float(rowHi)) + 1);
@@ -133,7 +140,8 @@ inline void drawSegment(glm::vec4* px, int W, int rowLo, int rowHi, glm::vec2 p0
             const float qx = float(x) + 0.5f - p0.x;
             const float t = (qx * dx + py * dy) * invLen2;
             const float cov = 1.0f - std::fabs(qx * dy - py * dx) * invLen;
-            const bool inside = (t >= 0.0f) & (t < 1.0f) & (cov > 0.0f);
+            bool inside = (t >= 0.0f) & (t < 1.0f) & (cov > 0.0f);
+            if constexpr (Depth) inside &= d0 + (d1 - d0) * t >= zbuf[size_t(y) * W + x] - tol;
             const float a = inside ? cov * (c0.a + dc.a * t) : 0.0f;  // a = 0 leaves the pixel exactly as is
             const float k = 1.0f - a;
             glm::vec4& d = row[x];
@@ -145,9 +153,98 @@ inline void drawSegment(glm::vec4* px, int W, int rowLo, int rowHi, glm::vec2 p0
     }
 }
 
+// The core of a sculpture, rows [rowLo, rowHi): every triangle in `tris` rasterised with a depth test,
+// opaque, its colour the model's (base colour x texture x vertex colour) times its baked light.
+void drawCore(glm::vec4* px, float* zbuf, int W, int rowLo, int rowHi, const Model& m, const std::vector<glm::vec3>& light,
+              const View& view, const uint32_t* tris, size_t n) {
+    const bool uvs = m.uvs.size() == m.positions.size(), colors = m.colors.size() == m.positions.size();
+    for (size_t k = 0; k < n; ++k) {
+        const uint32_t t = tris[k];
+        const glm::uvec3 tri = m.triangles[t];
+        const uint32_t vi[3] = {tri.x, tri.y, tri.z};
+        glm::vec2 q[3];
+        float z[3];
+        for (int c = 0; c < 3; ++c) {
+            q[c] = view.project(m.positions[vi[c]]);
+            z[c] = view.depth(m.positions[vi[c]]);
+        }
+        const float area = (q[1].x - q[0].x) * (q[2].y - q[0].y) - (q[1].y - q[0].y) * (q[2].x - q[0].x);
+        if (!(std::fabs(area) > 1e-12f)) continue;
+        const int y0 = std::max(rowLo, ceilClamped(std::min({q[0].y, q[1].y, q[2].y}) - 0.5f, float(rowHi)));
+        const int y1 = std::min(rowHi - 1, floorClamped(std::max({q[0].y, q[1].y, q[2].y}) - 0.5f, float(rowHi)));
+        const int x0 = std::max(0, ceilClamped(std::min({q[0].x, q[1].x, q[2].x}) - 0.5f, float(W)));
+        const int x1 = std::min(W - 1, floorClamped(std::max({q[0].x, q[1].x, q[2].x}) - 0.5f, float(W)));
+        const float inv = 1.0f / area;
+        for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) {
+                const glm::vec2 p(float(x) + 0.5f, float(y) + 0.5f);
+                const float w0 = ((q[1].x - p.x) * (q[2].y - p.y) - (q[1].y - p.y) * (q[2].x - p.x)) * inv;
+                const float w1 = ((q[2].x - p.x) * (q[0].y - p.y) - (q[2].y - p.y) * (q[0].x - p.x)) * inv;
+                const float w2 = 1.0f - w0 - w1;
+                if (w0 < 0.0f || w1 < 0.0f || w2 < 0.0f) continue;
+                const float d = w0 * z[0] + w1 * z[1] + w2 * z[2];
+                float& zb = zbuf[size_t(y) * W + x];
+                if (!(d > zb)) continue;
+                zb = d;
+                const glm::vec2 uv = uvs ? w0 * m.uvs[vi[0]] + w1 * m.uvs[vi[1]] + w2 * m.uvs[vi[2]] : glm::vec2(0.0f);
+                const glm::vec4 vc = colors ? w0 * m.colors[vi[0]] + w1 * m.colors[vi[1]] + w2 * m.colors[vi[2]] : glm::vec4(1.0f);
+                const glm::vec3 l = w0 * light[vi[0]] + w1 * light[vi[1]] + w2 * light[vi[2]];
+                const glm::vec4 c = coreColor(m, m.triangleMaterial[t], uv, vc);
+                px[size_t(y) * W + x] = glm::vec4(glm::vec3(c) * l, 1.0f);  // opaque, premultiplied
+            }
+    }
+}
+
+// Bins items to bands of rows: count per (chunk, band), prefix-sum in (band, chunk) order, fill, so each
+// band's list holds its items in the chunks' order whatever the schedule. rows(item, lo, hi) gives the
+// rows an item touches (lo > hi: none).
+template <class Rows>
+void binToBands(size_t items, int nb, int H, Rows rows, std::vector<size_t>& bandStart, std::vector<uint32_t>& list) {
+    const size_t nc = (items + kChunkFibers - 1) / kChunkFibers;
+    std::vector<BandRange> range(items);
+    std::vector<uint32_t> count(nc * size_t(nb), 0);
+    parallelFor(0, nc, [&](size_t cb, size_t ce) {
+        for (size_t c = cb; c < ce; ++c) {
+            uint32_t* cnt = &count[c * size_t(nb)];
+            for (size_t i = c * kChunkFibers; i < std::min(items, (c + 1) * kChunkFibers); ++i) {
+                int rlo, rhi;
+                rows(i, rlo, rhi);
+                BandRange r{1, 0};
+                rlo = std::max(rlo, 0);
+                rhi = std::min(rhi, H - 1);
+                if (rlo <= rhi) {
+                    r = {uint16_t(rlo / kBandRows), uint16_t(rhi / kBandRows)};
+                    for (int b = r.lo; b <= r.hi; ++b) ++cnt[b];
+                }
+                range[i] = r;
+            }
+        }
+    }, 1);
+    bandStart.assign(size_t(nb) + 1, 0);
+    std::vector<size_t> cursor(nc * size_t(nb));
+    size_t total = 0;
+    for (int b = 0; b < nb; ++b) {
+        bandStart[size_t(b)] = total;
+        for (size_t c = 0; c < nc; ++c) {
+            cursor[c * size_t(nb) + size_t(b)] = total;
+            total += count[c * size_t(nb) + size_t(b)];
+        }
+    }
+    bandStart[size_t(nb)] = total;
+    list.resize(total);
+    parallelFor(0, nc, [&](size_t cb, size_t ce) {
+        for (size_t c = cb; c < ce; ++c) {
+            size_t* cur = &cursor[c * size_t(nb)];
+            for (size_t i = c * kChunkFibers; i < std::min(items, (c + 1) * kChunkFibers); ++i)
+                for (int b = range[i].lo; b <= range[i].hi; ++b) list[cur[b]++] = uint32_t(i);
+        }
+    }, 1);
+}
+
 }  // namespace
 
-Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s) {
+Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s,
+                      const Model* core) {
     Picture pic;
     const int W = frame.width, H = frame.height;
     pic.width = W;
@@ -155,72 +252,76 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
     if (W <= 0 || H <= 0) return pic;
     if (lit.color.size() != fibers.vertexCount())
         throw Error(Phase::Internal, "preview: lit colours do not match the fibers");
+    if (core && lit.coreLight.size() != core->positions.size())
+        throw Error(Phase::Internal, "preview: the core's light does not match its vertices");
     pic.pixels.resize(size_t(W) * H);
     const View view = makeView(frame, s);
 
-    // Painter's order: layers back to front (reversed when seen from behind), fibers in order within one.
+    // The strands in the order they are composited, back to front. A flat piece: layers in depth order
+    // (reversed when seen from behind), fibers in order within one. A sculpture: every strand by the view
+    // depth of its middle vertex (ties by index), so "over" composites farther strands first; the core's
+    // depth buffer hides those behind it.
     const size_t nf = fibers.fiberCount();
-    std::vector<std::pair<uint32_t, uint32_t>> layers;
-    if (fibers.layerStart.size() >= 2) {
-        for (size_t L = 0; L + 1 < fibers.layerStart.size(); ++L) layers.push_back({fibers.layerStart[L], fibers.layerStart[L + 1]});
+    std::vector<uint32_t> order;
+    order.reserve(nf);
+    if (!frame.depthSort) {
+        std::vector<std::pair<uint32_t, uint32_t>> layers;
+        if (fibers.layerStart.size() >= 2) {
+            for (size_t L = 0; L + 1 < fibers.layerStart.size(); ++L) layers.push_back({fibers.layerStart[L], fibers.layerStart[L + 1]});
+        } else {
+            layers.push_back({0u, uint32_t(nf)});
+        }
+        if (view.reverseLayers) std::reverse(layers.begin(), layers.end());
+        for (auto [b, e] : layers)
+            for (uint32_t f = b; f < e; ++f) order.push_back(f);
     } else {
-        layers.push_back({0u, uint32_t(nf)});
+        std::vector<std::pair<float, uint32_t>> key(nf);
+        parallelFor(0, nf, [&](size_t b, size_t e) {
+            for (size_t f = b; f < e; ++f) {
+                const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
+                key[f] = {v1 > v0 ? view.depth(fibers.positions[(v0 + v1) / 2]) : 0.0f, uint32_t(f)};
+            }
+        }, 8192);
+        std::sort(key.begin(), key.end());
+        for (const auto& k : key) order.push_back(k.second);
     }
-    if (view.reverseLayers) std::reverse(layers.begin(), layers.end());
-    std::vector<std::pair<uint32_t, uint32_t>> chunks;  // fiber ranges in painter's order
-    for (auto [b, e] : layers)
-        for (uint32_t c = b; c < e; c += uint32_t(std::min<size_t>(kChunkFibers, e - c)))
-            chunks.push_back({c, uint32_t(std::min<size_t>(size_t(c) + kChunkFibers, e))});
 
     const int nb = (H + kBandRows - 1) / kBandRows;
-    const size_t nc = chunks.size();
-
-    // Bin fibers to bands: count per (chunk, band), prefix-sum in (band, chunk) order, fill. Each band's
-    // list then holds its fibers in painter's order whatever the schedule.
-    std::vector<BandRange> range(nf);
-    std::vector<uint32_t> count(nc * nb, 0);
-    parallelFor(0, nc, [&](size_t cb, size_t ce) {
-        for (size_t c = cb; c < ce; ++c) {
-            uint32_t* cnt = &count[c * nb];
-            for (uint32_t f = chunks[c].first; f < chunks[c].second; ++f) {
-                float ylo = INFINITY, yhi = -INFINITY, xlo = INFINITY, xhi = -INFINITY;
-                for (uint32_t v = fibers.fiberStart[f]; v < fibers.fiberStart[f + 1]; ++v) {
-                    const glm::vec2 q = view.project(fibers.positions[v]);
-                    ylo = std::min(ylo, q.y); yhi = std::max(yhi, q.y);
-                    xlo = std::min(xlo, q.x); xhi = std::max(xhi, q.x);
-                }
-                BandRange r{1, 0};
-                // A pixel row y is touched when its centre is within 1 px of the fiber's extent.
-                if (yhi + 0.5f >= 0.0f && ylo - 1.5f < float(H) && xhi + 0.5f >= 0.0f && xlo - 1.5f < float(W)) {
-                    const int rlo = std::max(0, int(std::floor(std::max(ylo - 1.5f, -2.0f))) + 1);
-                    const int rhi = std::min(H - 1, int(std::floor(std::min(yhi + 0.5f, float(H)))));
-                    if (rlo <= rhi) {
-                        r = {uint16_t(rlo / kBandRows), uint16_t(rhi / kBandRows)};
-                        for (int b = r.lo; b <= r.hi; ++b) ++cnt[b];
-                    }
-                }
-                range[f] = r;
-            }
+    // Fibers to bands: a pixel row y is touched when its centre is within 1 px of the fiber's extent.
+    std::vector<size_t> bandStart;
+    std::vector<uint32_t> list;
+    binToBands(nf, nb, H, [&](size_t i, int& rlo, int& rhi) {
+        const uint32_t f = order[i];
+        float ylo = INFINITY, yhi = -INFINITY, xlo = INFINITY, xhi = -INFINITY;
+        for (uint32_t v = fibers.fiberStart[f]; v < fibers.fiberStart[f + 1]; ++v) {
+            const glm::vec2 q = view.project(fibers.positions[v]);
+            ylo = std::min(ylo, q.y); yhi = std::max(yhi, q.y);
+            xlo = std::min(xlo, q.x); xhi = std::max(xhi, q.x);
         }
-    }, 1);
-    std::vector<size_t> bandStart(nb + 1, 0), cursor(nc * nb);
-    size_t total = 0;
-    for (int b = 0; b < nb; ++b) {
-        bandStart[b] = total;
-        for (size_t c = 0; c < nc; ++c) {
-            cursor[c * nb + b] = total;
-            total += count[c * nb + b];
+        rlo = 1;
+        rhi = 0;
+        if (yhi + 0.5f >= 0.0f && ylo - 1.5f < float(H) && xhi + 0.5f >= 0.0f && xlo - 1.5f < float(W)) {
+            rlo = int(std::floor(std::max(ylo - 1.5f, -2.0f))) + 1;
+            rhi = int(std::floor(std::min(yhi + 0.5f, float(H))));
         }
+    }, bandStart, list);
+    for (uint32_t& i : list) i = order[i];
+    // The core's triangles to bands, by the rows their pixel centres can cover.
+    std::vector<size_t> coreStart;
+    std::vector<uint32_t> coreList;
+    std::vector<float> zbuf;
+    if (core) {
+        binToBands(core->triangles.size(), nb, H, [&](size_t t, int& rlo, int& rhi) {
+            const glm::uvec3 tri = core->triangles[t];
+            const float a = view.project(core->positions[tri.x]).y, b = view.project(core->positions[tri.y]).y,
+                        c = view.project(core->positions[tri.z]).y;
+            rlo = ceilClamped(std::min({a, b, c}) - 0.5f, float(H));
+            rhi = floorClamped(std::max({a, b, c}) - 0.5f, float(H));
+        }, coreStart, coreList);
+        zbuf.assign(size_t(W) * H, -INFINITY);
     }
-    bandStart[nb] = total;
-    std::vector<uint32_t> list(total);
-    parallelFor(0, nc, [&](size_t cb, size_t ce) {
-        for (size_t c = cb; c < ce; ++c) {
-            size_t* cur = &cursor[c * nb];
-            for (uint32_t f = chunks[c].first; f < chunks[c].second; ++f)
-                for (int b = range[f].lo; b <= range[f].hi; ++b) list[cur[b]++] = f;
-        }
-    }, 1);
+    // A strand on the core's surface must not hide behind it: half an output pixel of tolerance.
+    const float tol = 0.5f * fibers.pitch;
 
     // Draw: each band owns rows [b * kBandRows, ...) and composites its fibers in order.
     const glm::vec4 bg = s.background;
@@ -232,13 +333,21 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
         for (size_t b = bb; b < be; ++b) {
             const int rowLo = int(b) * kBandRows, rowHi = std::min(H, rowLo + kBandRows);
             std::fill(px + size_t(rowLo) * W, px + size_t(rowHi) * W, bgPremul);
+            if (core) drawCore(px, zbuf.data(), W, rowLo, rowHi, *core, lit.coreLight, view, coreList.data() + coreStart[b], coreStart[b + 1] - coreStart[b]);
             for (size_t i = bandStart[b]; i < bandStart[b + 1]; ++i) {
                 const uint32_t f = list[i];
                 const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
                 glm::vec2 q0 = view.project(fibers.positions[v0]);
+                float d0 = core ? view.depth(fibers.positions[v0]) : 0.0f;
                 for (uint32_t v = v0 + 1; v < v1; ++v) {
                     const glm::vec2 q1 = view.project(fibers.positions[v]);
-                    drawSegment(px, W, rowLo, rowHi, q0, q1, lit.rgba(v - 1), lit.rgba(v));
+                    if (core) {
+                        const float d1 = view.depth(fibers.positions[v]);
+                        drawSegment<true>(px, W, rowLo, rowHi, q0, q1, lit.rgba(v - 1), lit.rgba(v), zbuf.data(), d0, d1, tol);
+                        d0 = d1;
+                    } else {
+                        drawSegment<false>(px, W, rowLo, rowHi, q0, q1, lit.rgba(v - 1), lit.rgba(v));
+                    }
                     q0 = q1;
                 }
             }

@@ -1,5 +1,7 @@
-// felt-sample: writes a synthetic input image, so felt can be tried on a fresh machine without pictures.
-//   felt-sample photo|checker|flat|cutout OUT.png [SIZE]
+// felt-sample: writes a synthetic input, so felt can be tried on a fresh machine without pictures or
+// models, and the repository ships no binaries.
+//   felt-sample photo|checker|flat|cutout OUT.png [SIZE=256]
+//   felt-sample sphere|torus|cube OUT.glb [SEGMENTS=64]
 #include "samples.h"
 
 #include <cstdio>
@@ -7,13 +9,21 @@
 
 int main(int argc, char** argv) {
     if (argc < 3 || argc > 4) {
-        std::fprintf(stderr, "usage: felt-sample photo|checker|flat|cutout OUT.png [SIZE=256]\n");
+        std::fprintf(stderr, "usage: felt-sample photo|checker|flat|cutout OUT.png [SIZE=256]\n"
+                             "       felt-sample sphere|torus|cube OUT.glb [SEGMENTS=64]\n");
         return 2;
     }
     try {
-        int n = argc == 4 ? std::atoi(argv[3]) : 256;
-        if (n < 1 || n > 16384) throw felt::Error(felt::Phase::Usage, "SIZE must be 1..16384");
-        felt::writeImage(argv[2], felt::samples::byName(argv[1], n, n));
+        using namespace felt;
+        if (samples::isModelName(argv[1])) {
+            const int n = argc == 4 ? std::atoi(argv[3]) : 64;
+            if (n < 4 || n > 4096) throw Error(Phase::Usage, "SEGMENTS must be 4..4096");
+            writeModel(argv[2], samples::modelByName(argv[1], n));
+            return 0;
+        }
+        const int n = argc == 4 ? std::atoi(argv[3]) : 256;
+        if (n < 1 || n > 16384) throw Error(Phase::Usage, "SIZE must be 1..16384");
+        writeImage(argv[2], samples::byName(argv[1], n, n));
         return 0;
     } catch (const felt::Error& e) {
         std::fprintf(stderr, "felt-sample: error: %s\n", e.what());

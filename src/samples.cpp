@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <glm/gtc/constants.hpp>
+
 namespace felt::samples {
 
 Image flatImage(int w, int h, glm::vec3 c) {
@@ -67,6 +69,126 @@ Image cutout(int w, int h) {
             img.at(x, y) = glm::vec4(srgbToLinear(c.r), srgbToLinear(c.g), srgbToLinear(c.b), float(inside) / float(n));
         }
     return img;
+}
+
+Image stripes(int w, int h, int count) {
+    const glm::vec3 wool[6] = {{0.75f, 0.12f, 0.1f}, {0.95f, 0.8f, 0.3f}, {0.15f, 0.35f, 0.7f},
+                               {0.2f, 0.55f, 0.25f}, {0.85f, 0.45f, 0.7f}, {0.95f, 0.93f, 0.85f}};
+    Image img = flatImage(w, h, glm::vec3(0.0f));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const int band = x * count / w;
+            const glm::vec3 c = wool[band % 6];
+            img.at(x, y) = glm::vec4(srgbToLinear(c.r), srgbToLinear(c.g), srgbToLinear(c.b), 1.0f);
+        }
+    return img;
+}
+
+namespace {
+
+Texture textureOf(const Image& img, const std::string& name) {
+    Texture t;
+    t.image = img;
+    t.name = name;
+    return t;
+}
+
+// Finishes a generated model: bounds, area, and every triangle wound counter-clockwise seen from the
+// side its vertex normals point to.
+Model finish(Model m, const Image& texture, const std::string& name) {
+    m.textures.push_back(textureOf(texture, name));
+    m.materials.push_back(Material{glm::vec4(1.0f), 0, name});
+    m.triangleMaterial.assign(m.triangles.size(), 0);
+    m.boundsMin = glm::vec3(INFINITY);
+    m.boundsMax = glm::vec3(-INFINITY);
+    m.area = 0.0;
+    for (glm::uvec3& t : m.triangles) {
+        const glm::vec3 a = m.positions[t.x], b = m.positions[t.y], c = m.positions[t.z];
+        const glm::vec3 n = glm::cross(b - a, c - a);
+        if (glm::dot(n, m.normals[t.x] + m.normals[t.y] + m.normals[t.z]) < 0.0f) std::swap(t.y, t.z);
+        m.area += 0.5 * double(glm::length(n));
+    }
+    for (const glm::vec3& p : m.positions) {
+        m.boundsMin = glm::min(m.boundsMin, p);
+        m.boundsMax = glm::max(m.boundsMax, p);
+    }
+    return m;
+}
+
+// A (rings + 1) x (segments + 1) grid of vertices from f(u, v) -> (position, normal), two triangles per
+// cell; u across the segments, v across the rings.
+template <class F> Model grid(int rings, int segments, F f) {
+    Model m;
+    for (int r = 0; r <= rings; ++r)
+        for (int s = 0; s <= segments; ++s) {
+            const float u = float(s) / float(segments), v = float(r) / float(rings);
+            glm::vec3 p, n;
+            f(u, v, p, n);
+            m.positions.push_back(p);
+            m.normals.push_back(n);
+            m.uvs.push_back({u, v});
+        }
+    auto id = [&](int r, int s) { return uint32_t(r * (segments + 1) + s); };
+    for (int r = 0; r < rings; ++r)
+        for (int s = 0; s < segments; ++s) {
+            m.triangles.push_back({id(r, s), id(r + 1, s), id(r, s + 1)});
+            m.triangles.push_back({id(r + 1, s), id(r + 1, s + 1), id(r, s + 1)});
+        }
+    return m;
+}
+
+}  // namespace
+
+Model sphere(int rings, int segments, float radius, const Image& texture) {
+    // v = 0 at the north pole (+Y), the top of the texture; u around, increasing toward +X from +Z.
+    Model m = grid(rings, segments, [&](float u, float v, glm::vec3& p, glm::vec3& n) {
+        const float th = v * glm::pi<float>(), ph = u * 2.0f * glm::pi<float>();
+        n = glm::vec3(std::sin(th) * std::sin(ph), std::cos(th), std::sin(th) * std::cos(ph));
+        p = radius * n;
+    });
+    // The poles' degenerate triangles carry no area: finishModel drops them when felt reads the file.
+    return finish(std::move(m), texture, "sphere");
+}
+
+Model torus(int rings, int segments, float major, float minor, const Image& texture) {
+    Model m = grid(rings, segments, [&](float u, float v, glm::vec3& p, glm::vec3& n) {
+        const float a = u * 2.0f * glm::pi<float>(), b = v * 2.0f * glm::pi<float>();
+        const glm::vec3 axis(std::sin(a), 0.0f, std::cos(a));
+        n = std::cos(b) * axis + std::sin(b) * glm::vec3(0, 1, 0);
+        p = major * axis + minor * n;
+    });
+    return finish(std::move(m), texture, "torus");
+}
+
+Model cube(float side, const Image& texture) {
+    Model m;
+    const float h = 0.5f * side;
+    const glm::vec3 normals[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    for (const glm::vec3& n : normals) {
+        // Two axes in the face, right-handed with n: (a, b, n).
+        const glm::vec3 a = std::fabs(n.y) > 0.5f ? glm::vec3(1, 0, 0) : glm::cross(glm::vec3(0, 1, 0), n);
+        const glm::vec3 b = glm::cross(n, a);
+        const uint32_t base = uint32_t(m.positions.size());
+        for (int k = 0; k < 4; ++k) {
+            const float su = (k == 1 || k == 2) ? 1.0f : 0.0f, sv = k >= 2 ? 1.0f : 0.0f;
+            m.positions.push_back(h * n + (su * 2.0f - 1.0f) * h * a - (sv * 2.0f - 1.0f) * h * b);
+            m.normals.push_back(n);
+            m.uvs.push_back({su, sv});
+        }
+        m.triangles.push_back({base, base + 1, base + 2});
+        m.triangles.push_back({base, base + 2, base + 3});
+    }
+    return finish(std::move(m), texture, "cube");
+}
+
+bool isModelName(const std::string& name) { return name == "sphere" || name == "torus" || name == "cube"; }
+
+Model modelByName(const std::string& name, int detail) {
+    const int n = std::max(detail, 4);
+    if (name == "sphere") return sphere(n / 2, n, 0.1f, stripes(512, 256, 12));
+    if (name == "torus") return torus(n / 2, n, 0.08f, 0.03f, photoLike(512, 256));
+    if (name == "cube") return cube(0.15f, checkerboard(256, 256, 32, glm::vec3(0.6f, 0.05f, 0.04f), glm::vec3(0.9f, 0.75f, 0.3f)));
+    throw Error(Phase::Usage, "unknown sample model '" + name + "' (expected sphere, torus or cube)");
 }
 
 Image byName(const std::string& name, int w, int h) {

@@ -35,7 +35,8 @@ const std::vector<Option>& optionTable() {
         {"scale", "N", "output pixels per input pixel (4: 256x256 in -> 1024x1024 felt)", Kind::Int, FIELD(s.fibers.scale)},
         {"segment-length", "X", "segment length, in output pixels", Kind::Float, FIELD(s.fibers.segmentLength)},
         {"layer-spacing", "X", "distance between layers, in output pixels", Kind::Float, FIELD(s.fibers.layerSpacing)},
-        {"size", "M", "physical size of the longer side, metres", Kind::Float, FIELD(s.fibers.size)},
+        {"size", "M", "the longer side, metres (0: 0.3 for an image; a model keeps its own size)", Kind::Float, FIELD(s.fibers.size)},
+        {"roots", "N", "roots per layer on a model (0: one per (0.3 m / 256)^2, the paper's density)", Kind::Int, FIELD(s.fibers.roots)},
         {"light", "X,Y,Z", "direction toward the light (world: +Y up, +Z toward the viewer)", Kind::Vec3, FIELD(s.shadow.lightDir)},
         {"ambient", "R,G,B", "ambient light colour, Eq. 5", Kind::Vec3, FIELD(s.light.ambient)},
         {"diffuse", "R,G,B", "diffuse light colour, Eq. 5", Kind::Vec3, FIELD(s.light.diffuse)},
@@ -52,7 +53,8 @@ const std::vector<Option>& optionTable() {
         {"no-preview", "", "do not write the preview image", Kind::Flag, FIELD(s.preview.enabled), {}, false},
         {"preview-format", "EXT", "preview file format", Kind::Choice, FIELD(s.preview.format), {"png", "exr"}},
         {"background", "R,G,B[,A]", "preview background, linear (alpha 0: transparent)", Kind::Color, FIELD(s.preview.background)},
-        {"view", "AZ,EL", "preview view angles in degrees (0,0: front)", Kind::Angles, nullptr},
+        {"view", "AZ,EL", "preview view angles in degrees (auto: 0,0 for an image, 35,25 for a model)", Kind::Angles, nullptr},
+        {"preview-size", "W[xH]", "preview size in pixels (0: the output raster of an image, 1024 for a model)", Kind::Size, FIELD(s.preview.size)},
         {"max-memory", "GIB", "refuse runs estimated to need more memory than this", Kind::Double, FIELD(s.maxMemoryGiB)},
         {"verbose", "", "print the effective options as a reproducing command line", Kind::Flag, FIELD(s.verbose), {}, true},
         {"quiet", "", "no progress lines", Kind::Flag, FIELD(s.quiet), {}, true},
@@ -110,8 +112,12 @@ std::string optionValue(const Settings& cs, const Option& o) {
         if (std::string(o.name) == "preview-format") return s.preview.format;
         return o.choices[size_t(field<int>(s, o))];  // enums are int-sized, first choice = 0
     case Kind::Path: return field<std::string>(s, o);
-    case Kind::Angles:
-        return fmtFloat(s.preview.azimuth) + "," + fmtFloat(s.preview.elevation);  // --view
+    case Kind::Angles:  // --view
+        return s.preview.autoView ? "auto" : fmtFloat(s.preview.azimuth) + "," + fmtFloat(s.preview.elevation);
+    case Kind::Size: {
+        const glm::ivec2 v = field<glm::ivec2>(s, o);
+        return v.x == 0 && v.y == 0 ? "0" : v.x == v.y ? std::to_string(v.x) : std::to_string(v.x) + "x" + std::to_string(v.y);
+    }
     }
     return "";
 }
@@ -167,11 +173,29 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
         if (v.empty()) return "--" + std::string(o.name) + " needs a file name";
         field<std::string>(s, o) = v;
         return "";
-    case Kind::Angles:  // --view AZ,EL
-        if (!parseList(v, 2, 2, list)) return bad + "two angles az,el in degrees";
+    case Kind::Angles:  // --view AZ,EL or auto
+        if (v == "auto") {
+            s.preview.autoView = true;
+            s.preview.azimuth = s.preview.elevation = 0.0f;
+            return "";
+        }
+        if (!parseList(v, 2, 2, list)) return bad + "two angles az,el in degrees, or auto";
+        s.preview.autoView = false;
         s.preview.azimuth = float(list[0]);
         s.preview.elevation = float(list[1]);
         return "";
+    case Kind::Size: {  // W or WxH
+        int w = 0, h = 0;
+        const size_t x = v.find('x');
+        auto whole = [](const std::string& t, int& out) {
+            auto r = std::from_chars(t.data(), t.data() + t.size(), out);
+            return !t.empty() && r.ec == std::errc() && r.ptr == t.data() + t.size() && out >= 0;
+        };
+        if (!(x == std::string::npos ? whole(v, w) && (h = w, true) : whole(v.substr(0, x), w) && whole(v.substr(x + 1), h)))
+            return bad + "W or WxH in pixels";
+        field<glm::ivec2>(s, o) = {w, h};
+        return "";
+    }
     case Kind::Flag:  // the value is ignored: a flag sets its one value
         field<bool>(s, o) = o.flagValue;
         return "";
@@ -193,7 +217,10 @@ std::string validate(const Settings& s) {
     if (f.scale < 1 || f.scale > 64) return "--scale must be 1..64";
     if (!finite(f.segmentLength) || f.segmentLength <= 0) return "--segment-length must be > 0";
     if (!finite(f.layerSpacing) || f.layerSpacing < 0) return "--layer-spacing must be >= 0";
-    if (!finite(f.size) || f.size <= 0) return "--size must be > 0 metres";
+    if (!finite(f.size) || f.size < 0) return "--size must be >= 0 metres (0: automatic)";
+    if (f.roots < 0) return "--roots must be >= 0 (0: the paper's density)";
+    if (s.preview.size.x < 0 || s.preview.size.y < 0 || s.preview.size.x > 16384 || s.preview.size.y > 16384)
+        return "--preview-size must be 1..16384 pixels a side";
     if (s.threads < 0 || s.threads > 1024) return "--threads must be 0..1024";
     if (!(glm::length(s.shadow.lightDir) > 1e-6f)) return "--light must be a non-zero direction";
     for (int k = 0; k < 3; ++k) {

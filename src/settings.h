@@ -9,7 +9,7 @@
 
 namespace felt {
 
-enum class OptionKind { Int, UInt64, Float, Double, Flag, Vec3, Color, Path, Angles, Choice };
+enum class OptionKind { Int, UInt64, Float, Double, Flag, Vec3, Color, Path, Angles, Size, Choice };
 
 struct Option {
     const char* name;          // without the leading --

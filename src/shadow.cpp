@@ -42,6 +42,13 @@ glm::vec3 fallbackReference(glm::vec3 lightDir) {
     return std::fabs(glm::normalize(lightDir).z) > 0.999f ? glm::vec3(0, 1, 0) : glm::vec3(0, 0, 1);
 }
 
+// A core cell's optical depth: T falls by e^-8 through one full cell, so the body is opaque.
+constexpr float kCoreDepth = 8.0f;
+// The core is voxelised one cell inside its surface (a shadow bias: the felt's lowest layers lie on the
+// surface and must not sample the body's own darkness), and an open mesh as a layer this many cells thick
+// under the surface.
+constexpr float kCoreBias = 1.0f, kOpenLayer = 2.0f;
+
 // Beyond these the lattice is not built (its row tables alone would not fit in memory); the run's memory
 // estimate refuses such grids up front, with the option to change.
 constexpr double kMaxCellsPerAxis = double(1 << 24), kMaxCells = 68719476736.0;  // 2^36
@@ -411,6 +418,115 @@ double chooseFrame(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, glm::vec3 lightDir
     return best;
 }
 
+// The core's cells: for each light column, where it enters and leaves the model. Each triangle, projected
+// along the light onto the lattice's (i, j) plane, meets the columns whose centres it covers at a lattice
+// depth K; a face toward the light is an entry, a face away an exit. Per column the hits sorted by depth
+// pair up into inside intervals (nested bodies count up and down); an entry without its exit, or an exit
+// without its entry (an open mesh), marks a layer kOpenLayer cells thick under the surface.
+void voxelizeCore(ShadowGrid& g, const Model& m) {
+    const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
+    g.solid.resize(g.density.size());
+    std::fill(g.solid.begin(), g.solid.end(), uint8_t(0));
+    const LatticeMap map(g);
+    const size_t nt = m.triangles.size();
+    std::vector<glm::vec3> q(m.positions.size());
+    parallelFor(0, q.size(), [&](size_t b, size_t e) {
+        for (size_t v = b; v < e; ++v) q[v] = map(m.positions[v]);
+    }, 4096);
+    // Triangles binned to the rows j whose column centres they can cover (a counting sort: row lists in
+    // triangle order, so the hits do not depend on the schedule).
+    std::vector<uint32_t> start(size_t(ny) + 1, 0);
+    auto rowsOf = [&](size_t t, int& j0, int& j1) {
+        const glm::uvec3 tri = m.triangles[t];
+        const float lo = std::min({q[tri.x].y, q[tri.y].y, q[tri.z].y}), hi = std::max({q[tri.x].y, q[tri.y].y, q[tri.z].y});
+        j0 = std::max(0, int(std::ceil(lo)));
+        j1 = std::min(ny - 1, int(std::floor(hi)));
+    };
+    for (size_t t = 0; t < nt; ++t) {
+        int j0, j1;
+        rowsOf(t, j0, j1);
+        for (int j = j0; j <= j1; ++j) ++start[size_t(j) + 1];
+    }
+    for (int j = 0; j < ny; ++j) start[size_t(j) + 1] += start[size_t(j)];
+    std::vector<uint32_t> list(start[size_t(ny)]);
+    {
+        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+        for (size_t t = 0; t < nt; ++t) {
+            int j0, j1;
+            rowsOf(t, j0, j1);
+            for (int j = j0; j <= j1; ++j) list[fill[size_t(j)]++] = uint32_t(t);
+        }
+    }
+    uint8_t* S = g.solid.data();
+    parallelFor(0, size_t(ny), [&](size_t b, size_t e) {
+        struct Hit { int i; float K; int enter; };
+        std::vector<Hit> hits;
+        for (size_t jj = b; jj < e; ++jj) {
+            const int j = int(jj);
+            hits.clear();
+            for (uint32_t k = start[jj]; k < start[jj + 1]; ++k) {
+                const glm::uvec3 tri = m.triangles[list[k]];
+                const glm::vec3 a = q[tri.x], bb = q[tri.y], c = q[tri.z];
+                // Facing, in the lattice (the map is a rotation and a scale): the light travels along +K.
+                const float nK = (bb.x - a.x) * (c.y - a.y) - (bb.y - a.y) * (c.x - a.x);
+                if (nK == 0.0f) continue;  // seen edge-on by the light
+                const int enter = nK < 0.0f ? 1 : -1;
+                const float i0f = std::min({a.x, bb.x, c.x}), i1f = std::max({a.x, bb.x, c.x});
+                const float fy = float(j);
+                for (int i = std::max(0, int(std::ceil(i0f))); i <= std::min(nx - 1, int(std::floor(i1f))); ++i) {
+                    // Barycentrics of (i, j) in the projected triangle, strictly inside: a column exactly
+                    // through an edge (which float lattice coordinates make rare) meets neither triangle,
+                    // never both.
+                    const float fx = float(i);
+                    const float w0 = (bb.x - fx) * (c.y - fy) - (bb.y - fy) * (c.x - fx);
+                    const float w1 = (c.x - fx) * (a.y - fy) - (c.y - fy) * (a.x - fx);
+                    const float w2 = (a.x - fx) * (bb.y - fy) - (a.y - fy) * (bb.x - fx);
+                    const bool inside = nK > 0.0f ? (w0 > 0.0f && w1 > 0.0f && w2 > 0.0f) : (w0 < 0.0f && w1 < 0.0f && w2 < 0.0f);
+                    if (!inside) continue;
+                    const float K = (w0 * a.z + w1 * bb.z + w2 * c.z) / nK;
+                    hits.push_back({i, K, enter});
+                }
+            }
+            std::sort(hits.begin(), hits.end(), [](const Hit& x, const Hit& y) {
+                return x.i != y.i ? x.i < y.i : x.K != y.K ? x.K < y.K : x.enter > y.enter;
+            });
+            const int off = g.rowOffset[jj];
+            auto mark = [&](int i, float k0, float k1) {  // lattice depths [k0, k1] inside the core
+                if (!(k1 > k0)) return;
+                for (int K = int(std::floor(k0 + 0.5f)); K <= int(std::floor(k1 + 0.5f)); ++K) {
+                    const int kk = K - off;
+                    if (kk < 0 || kk >= nz) continue;
+                    const float cover = std::min(k1, float(K) + 0.5f) - std::max(k0, float(K) - 0.5f);
+                    if (cover <= 0.0f) continue;
+                    uint8_t& cell = S[g.index(i, j, kk)];
+                    cell = uint8_t(std::min(255, int(cell) + int(std::lround(cover * 255.0f))));
+                }
+            };
+            for (size_t h = 0; h < hits.size();) {
+                size_t e2 = h;
+                while (e2 < hits.size() && hits[e2].i == hits[h].i) ++e2;
+                const int i = hits[h].i;
+                int depth = 0;
+                float open = 0.0f;
+                for (size_t x = h; x < e2; ++x) {
+                    if (hits[x].enter > 0) {
+                        if (depth++ == 0) open = hits[x].K;
+                    } else if (depth > 0) {
+                        if (--depth == 0) {
+                            const float bias = std::min(kCoreBias, 0.25f * (hits[x].K - open));
+                            mark(i, open + bias, hits[x].K - bias);
+                        }
+                    } else {
+                        mark(i, hits[x].K - kOpenLayer - kCoreBias, hits[x].K - kCoreBias);  // an exit with no entry
+                    }
+                }
+                if (depth > 0) mark(i, open + kCoreBias, open + kCoreBias + kOpenLayer);  // an entry with no exit
+                h = e2;
+            }
+        }
+    }, 4);
+}
+
 }  // namespace
 
 glm::mat4 ShadowGrid::worldFromIndex() const {
@@ -422,7 +538,7 @@ glm::mat4 ShadowGrid::worldFromIndex() const {
     return M;
 }
 
-ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s) {
+ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, const Model* core) {
     ShadowGrid g;
     g.voxel = s.voxelSize * fibers.pitch;
     // f is given in output pixels (an absorbing strand width); the grid keeps it in metres. Without
@@ -441,11 +557,16 @@ ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s) {
         positionBounds(fibers, lo, hi);
         scan = scanRows(fibers, lo, hi);
     }
+    if (core) {  // the lattice covers the core as well as the fibres
+        lo = glm::min(lo, core->boundsMin);
+        hi = glm::max(hi, core->boundsMax);
+    }
     const double cells = chooseFrame(g, lo, hi, s.lightDir);
     if (!(cells <= kMaxCells))
         throw Error(Phase::Input, "the shadow grid at --voxel " + std::to_string(s.voxelSize) +
                                       " would have more than 2^36 cells: use a larger --voxel");
     splatDensity(fibers, g, scan);
+    if (core) voxelizeCore(g, *core);
     sweepTransmittance(g);
     return g;
 }
@@ -464,6 +585,7 @@ void sweepTransmittance(ShadowGrid& g) {
     // Every cell is written once by the sweep below, which is also the first touch of the fresh pages.
     const float fds = g.extinction * g.voxel;  // f ds of Eq. 1
     const float* D = g.density.data();
+    const uint8_t* S = g.solid.size() == g.density.size() && fds > 0.0f ? g.solid.data() : nullptr;
     float* T = g.transmittance.data();
     // Rows in parallel; each light column is contiguous in storage, walked from the light.
     parallelFor(0, size_t(ny), [&](size_t b, size_t e) {
@@ -471,17 +593,34 @@ void sweepTransmittance(ShadowGrid& g) {
             for (int i = 0; i < nx; ++i) {
                 const size_t base = g.index(i, int(j), 0);
                 float sum = 0.0f, last = 1.0f, dPrev = 0.0f;
+                if (!S) {
+                    for (int k = 0; k < nz; ++k) {
+                        const float d = D[base + size_t(k)];
+                        // Empty after empty: the same sum as the cell before, so the same T (bit for bit);
+                        // most of a window's cells lie before or after the felt, and this skips their exp().
+                        if (d != 0.0f || dPrev != 0.0f) {
+                            const float tau = fds * (sum + 0.5f * d);  // Eq. 1 (corrected), half the own cell
+                            last = tau > 0.0f ? std::exp(-tau) : 1.0f;
+                        }
+                        T[base + size_t(k)] = last;
+                        sum += d;
+                        dPrev = d;
+                    }
+                    continue;
+                }
+                // With a core: its cells add their optical depth (kCoreDepth per full cell) to the fibres'.
+                float core = 0.0f, cPrev = 0.0f;
                 for (int k = 0; k < nz; ++k) {
-                    const float d = D[base + size_t(k)];
-                    // Empty after empty: the same sum as the cell before, so the same T (bit for bit); most
-                    // of a window's cells lie before or after the felt, and this skips their exp().
-                    if (d != 0.0f || dPrev != 0.0f) {
-                        const float tau = fds * (sum + 0.5f * d);  // Eq. 1 (corrected), half the own cell
+                    const float d = D[base + size_t(k)], c = kCoreDepth / 255.0f * float(S[base + size_t(k)]);
+                    if (d != 0.0f || dPrev != 0.0f || c != 0.0f || cPrev != 0.0f) {
+                        const float tau = fds * (sum + 0.5f * d) + (core + 0.5f * c);
                         last = tau > 0.0f ? std::exp(-tau) : 1.0f;
                     }
                     T[base + size_t(k)] = last;
                     sum += d;
+                    core += c;
                     dPrev = d;
+                    cPrev = c;
                 }
             }
     }, 4);

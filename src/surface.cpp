@@ -43,7 +43,7 @@ std::vector<glm::vec2> sobel(const std::vector<glm::vec3>& color, const std::vec
 
 ImagePlane::ImagePlane(const Image& img, const std::vector<float>& mask, const FiberSettings& s)
     : width(img.width), height(img.height) {
-    pitchIn = s.size / float(std::max(width, height));  // metres per input pixel
+    pitchIn = (s.size > 0.0f ? s.size : kImageSize) / float(std::max(width, height));  // metres per input pixel
     pitch = pitchIn / float(s.scale);
     footprint = s.scale;
     const size_t n = size_t(width) * size_t(height);

@@ -1,0 +1,528 @@
+// Felt on a textured triangle model (the paper's future work: "a felt sculpture from an arbitrary model"):
+// MeshSurface places roots over the surface, gives each its tangent frame, colour, Eq. 4 edge gradient and
+// coverage, and bends the strands grown in a root's tangent plane onto the surface.
+#include "felt.h"
+#include "model_internal.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace felt {
+
+// ------------------------------------------------------------------------------------------------
+// Model housekeeping, after any reader.
+
+namespace detail {
+
+namespace {
+template <int N> bool finite(const glm::vec<N, float>& v) {
+    for (int k = 0; k < N; ++k)
+        if (!std::isfinite(v[k])) return false;
+    return true;
+}
+}  // namespace
+
+std::vector<uint32_t> weldPositions(const std::vector<glm::vec3>& p, uint32_t& count) {
+    std::vector<uint32_t> order(p.size());
+    std::iota(order.begin(), order.end(), 0u);
+    auto less = [&](uint32_t a, uint32_t b) {
+        if (p[a].x != p[b].x) return p[a].x < p[b].x;
+        if (p[a].y != p[b].y) return p[a].y < p[b].y;
+        if (p[a].z != p[b].z) return p[a].z < p[b].z;
+        return a < b;
+    };
+    std::sort(order.begin(), order.end(), less);
+    std::vector<uint32_t> id(p.size());
+    count = 0;
+    for (size_t i = 0; i < order.size(); ++i) {
+        if (i > 0 && p[order[i]] != p[order[i - 1]]) ++count;
+        id[order[i]] = count;
+    }
+    if (!p.empty()) ++count;
+    return id;
+}
+
+void finishModel(Model& m, const std::string& path) {
+    const size_t nv = m.positions.size();
+    if (m.normals.size() != nv) m.normals.assign(nv, glm::vec3(0.0f));
+    if (m.materials.empty()) m.materials.push_back(Material{glm::vec4(1.0f), -1, "default"});
+    if (m.triangleMaterial.size() != m.triangles.size()) m.triangleMaterial.assign(m.triangles.size(), 0);
+    // Triangles with a non-finite or repeated corner, or no area, carry no surface: dropped.
+    size_t nonFinite = 0, degenerate = 0, kept = 0;
+    for (size_t t = 0; t < m.triangles.size(); ++t) {
+        const glm::uvec3 tri = m.triangles[t];
+        const glm::vec3 a = m.positions[tri.x], b = m.positions[tri.y], c = m.positions[tri.z];
+        if (!(finite(a) && finite(b) && finite(c))) { ++nonFinite; continue; }
+        if (!(glm::length(glm::cross(b - a, c - a)) > 0.0f)) { ++degenerate; continue; }
+        m.triangles[kept] = tri;
+        m.triangleMaterial[kept] = std::min<uint32_t>(m.triangleMaterial[t], uint32_t(m.materials.size() - 1));
+        ++kept;
+    }
+    m.triangles.resize(kept);
+    m.triangleMaterial.resize(kept);
+    if (nonFinite) m.warnings.push_back("dropped " + std::to_string(nonFinite) + " triangles with NaN or infinite positions");
+    if (degenerate) m.warnings.push_back("dropped " + std::to_string(degenerate) + " triangles with no area");
+    if (m.triangles.empty())
+        throw Error(Phase::Input, "'" + path + "' has no triangles to grow felt on" +
+                                      (m.warnings.empty() ? std::string() : " (" + m.warnings.front() + ")"));
+    for (glm::vec2& uv : m.uvs)
+        if (!finite(uv)) uv = glm::vec2(0.0f);
+    // Missing normals: area-weighted face normals over all vertices at one position (smooth).
+    uint32_t groups = 0;
+    const std::vector<uint32_t> weld = weldPositions(m.positions, groups);
+    std::vector<glm::dvec3> acc(groups, glm::dvec3(0.0));
+    m.boundsMin = glm::vec3(INFINITY);
+    m.boundsMax = glm::vec3(-INFINITY);
+    m.area = 0.0;
+    for (const glm::uvec3& t : m.triangles) {
+        const glm::dvec3 a(m.positions[t.x]), b(m.positions[t.y]), c(m.positions[t.z]);
+        const glm::dvec3 n = glm::cross(b - a, c - a);  // |n| = twice the area
+        m.area += 0.5 * glm::length(n);
+        for (uint32_t v : {t.x, t.y, t.z}) {
+            acc[weld[v]] += n;
+            m.boundsMin = glm::min(m.boundsMin, m.positions[v]);
+            m.boundsMax = glm::max(m.boundsMax, m.positions[v]);
+        }
+    }
+    for (size_t v = 0; v < nv; ++v) {
+        const glm::vec3 given = m.normals[v];
+        if (finite(given) && glm::length(given) > 0.5f) { m.normals[v] = glm::normalize(given); continue; }
+        const glm::dvec3 s = acc[weld[v]];
+        m.normals[v] = glm::length(s) > 0.0 ? glm::vec3(glm::normalize(s)) : glm::vec3(0, 0, 1);
+    }
+}
+
+}  // namespace detail
+
+void scaleModel(Model& m, float size) {
+    const glm::vec3 ext = m.boundsMax - m.boundsMin;
+    const float longest = std::max({ext.x, ext.y, ext.z});
+    if (!(longest > 0.0f) || !(size > 0.0f)) return;
+    const float k = size / longest;
+    for (glm::vec3& p : m.positions) p *= k;
+    m.boundsMin *= k;
+    m.boundsMax *= k;
+    m.area *= double(k) * double(k);
+}
+
+glm::vec4 sampleTexture(const Texture& t, glm::vec2 uv) {
+    const Image& im = t.image;
+    if (im.width <= 0 || im.height <= 0) return glm::vec4(1.0f);
+    const float x = uv.x * float(im.width) - 0.5f, y = uv.y * float(im.height) - 0.5f;
+    const float fx = std::floor(x), fy = std::floor(y), tx = x - fx, ty = y - fy;
+    auto wrap = [](int i, int n, Texture::Wrap w) {
+        if (w == Texture::Clamp) return std::clamp(i, 0, n - 1);
+        if (w == Texture::Mirror) { const int p = 2 * n, k = ((i % p) + p) % p; return k < n ? k : p - 1 - k; }
+        return ((i % n) + n) % n;
+    };
+    auto at = [&](int xx, int yy) { return im.at(wrap(xx, im.width, t.wrapU), wrap(yy, im.height, t.wrapV)); };
+    const int x0 = int(fx), y0 = int(fy);
+    const glm::vec4 top = at(x0, y0) * (1.0f - tx) + at(x0 + 1, y0) * tx;
+    const glm::vec4 bottom = at(x0, y0 + 1) * (1.0f - tx) + at(x0 + 1, y0 + 1) * tx;
+    return top * (1.0f - ty) + bottom * ty;
+}
+
+glm::vec4 coreColor(const Model& m, uint32_t material, glm::vec2 uv, glm::vec4 vertexColor) {
+    const Material& mat = m.materials[std::min<size_t>(material, m.materials.size() - 1)];
+    glm::vec4 c = mat.baseColor * vertexColor;
+    if (mat.texture >= 0 && !m.uvs.empty()) c *= sampleTexture(m.textures[size_t(mat.texture)], uv);
+    return c;
+}
+
+double modelRoots(double area, const FiberSettings& s) {
+    return s.roots > 0 ? double(s.roots) : area / (double(kRootPitch) * double(kRootPitch));
+}
+
+// ------------------------------------------------------------------------------------------------
+
+namespace {
+
+constexpr uint64_t kRootStream = uint64_t(0x5007) << 32;  // root placement's own random streams
+
+// One level of a texture's mip chain: linear RGBA and the Sobel gradient of its display luminance times
+// alpha (as ImagePlane has it), in texels of this level.
+struct Level {
+    int w = 0, h = 0;
+    std::vector<glm::vec4> rgba;
+    std::vector<glm::vec2> grad;  // (d/du, d/dv) in texel units, Sobel-scaled (a full step: 4)
+};
+
+struct Mip {
+    std::vector<Level> levels;
+    Texture::Wrap wrapU = Texture::Repeat, wrapV = Texture::Repeat;
+};
+
+int wrapIndex(int i, int n, Texture::Wrap w) {
+    if (w == Texture::Clamp) return std::clamp(i, 0, n - 1);
+    if (w == Texture::Mirror) {
+        const int p = 2 * n;
+        int k = ((i % p) + p) % p;
+        return k < n ? k : p - 1 - k;
+    }
+    return ((i % n) + n) % n;
+}
+
+Mip buildMip(const Texture& t, bool gradients) {
+    Mip m;
+    m.wrapU = t.wrapU;
+    m.wrapV = t.wrapV;
+    Level base;
+    base.w = t.image.width;
+    base.h = t.image.height;
+    base.rgba = t.image.pixels;
+    m.levels.push_back(std::move(base));
+    while (m.levels.back().w > 1 || m.levels.back().h > 1) {
+        const Level& a = m.levels.back();
+        Level b;
+        b.w = std::max(1, a.w / 2);
+        b.h = std::max(1, a.h / 2);
+        b.rgba.resize(size_t(b.w) * b.h);
+        for (int y = 0; y < b.h; ++y)
+            for (int x = 0; x < b.w; ++x) {
+                glm::vec4 s(0.0f);
+                for (int dy = 0; dy < 2; ++dy)
+                    for (int dx = 0; dx < 2; ++dx)
+                        s += a.rgba[size_t(std::min(2 * y + dy, a.h - 1)) * a.w + size_t(std::min(2 * x + dx, a.w - 1))];
+                b.rgba[size_t(y) * b.w + x] = 0.25f * s;
+            }
+        m.levels.push_back(std::move(b));
+    }
+    if (gradients)
+        for (Level& L : m.levels) {
+            std::vector<float> lum(L.rgba.size());
+            for (size_t p = 0; p < lum.size(); ++p) {
+                const glm::vec4& c = L.rgba[p];
+                lum[p] = linearToSrgb(0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b) * c.a;
+            }
+            auto at = [&](int x, int y) { return lum[size_t(wrapIndex(y, L.h, m.wrapV)) * L.w + size_t(wrapIndex(x, L.w, m.wrapU))]; };
+            L.grad.resize(lum.size());
+            parallelFor(0, size_t(L.h), [&](size_t y0, size_t y1) {
+                for (int y = int(y0); y < int(y1); ++y)
+                    for (int x = 0; x < L.w; ++x) {
+                        const float gx = (at(x + 1, y - 1) + 2 * at(x + 1, y) + at(x + 1, y + 1)) - (at(x - 1, y - 1) + 2 * at(x - 1, y) + at(x - 1, y + 1));
+                        const float gy = (at(x - 1, y + 1) + 2 * at(x, y + 1) + at(x + 1, y + 1)) - (at(x - 1, y - 1) + 2 * at(x, y - 1) + at(x + 1, y - 1));
+                        L.grad[size_t(y) * L.w + x] = {gx, gy};
+                    }
+            }, 16);
+        }
+    return m;
+}
+
+// Bilinear lookup at (u, v) (v down the image, as glTF has it) of one level's array.
+template <class T> T bilinear(const Level& L, const std::vector<T>& a, glm::vec2 uv, const Mip& m) {
+    const float x = uv.x * float(L.w) - 0.5f, y = uv.y * float(L.h) - 0.5f;
+    const float fx = std::floor(x), fy = std::floor(y);
+    const float tx = x - fx, ty = y - fy;
+    const int x0 = int(fx), y0 = int(fy);
+    auto at = [&](int xx, int yy) { return a[size_t(wrapIndex(yy, L.h, m.wrapV)) * L.w + size_t(wrapIndex(xx, L.w, m.wrapU))]; };
+    const T top = at(x0, y0) * (1.0f - tx) + at(x0 + 1, y0) * tx;
+    const T bottom = at(x0, y0 + 1) * (1.0f - tx) + at(x0 + 1, y0 + 1) * tx;
+    return top * (1.0f - ty) + bottom * ty;
+}
+
+struct Tri {
+    glm::vec3 p0{0.0f}, b1{0.0f}, b2{0.0f};  // barycentrics of q: u = dot(q - p0, b1), v = dot(q - p0, b2)
+    glm::vec3 faceN{0.0f};
+    uint32_t v[3] = {0, 0, 0};              // model vertices
+    uint32_t w[3] = {0, 0, 0};              // welded ids: the shell normals
+    int32_t nb[3] = {-1, -1, -1};           // the triangle across edge k (opposite corner k), -1: none
+    // UV mapping on this triangle: J = (dP/du, dP/dv), and the gradient map J (J^T J)^-1 as its two
+    // columns; uvOk is false without UVs or with a degenerate mapping.
+    glm::vec3 dPdu{0.0f}, dPdv{0.0f}, gU{0.0f}, gV{0.0f};
+    bool uvOk = false;
+    float lod = 0.0f;                       // the texture level whose texel is a root's footprint
+};
+
+struct RootData {
+    uint32_t tri = 0;
+    glm::vec3 bary{1, 0, 0};
+    glm::vec3 pos{0.0f};
+    Root root;
+};
+
+// Closest point of triangle abc to q, as barycentrics (Ericson, Real-Time Collision Detection, 5.1.5).
+glm::vec3 closestBary(glm::vec3 q, glm::vec3 a, glm::vec3 b, glm::vec3 c) {
+    const glm::vec3 ab = b - a, ac = c - a, ap = q - a;
+    const float d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
+    if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
+    const glm::vec3 bp = q - b;
+    const float d3 = glm::dot(ab, bp), d4 = glm::dot(ac, bp);
+    if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
+    const float vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) { const float v = d1 / (d1 - d3); return {1 - v, v, 0}; }
+    const glm::vec3 cp = q - c;
+    const float d5 = glm::dot(ab, cp), d6 = glm::dot(ac, cp);
+    if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
+    const float vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) { const float w = d2 / (d2 - d6); return {1 - w, 0, w}; }
+    const float va = d3 * d6 - d5 * d4;
+    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) { const float w = (d4 - d3) / ((d4 - d3) + (d5 - d6)); return {0, 1 - w, w}; }
+    const float denom = 1.0f / (va + vb + vc);
+    const float v = vb * denom, w = vc * denom;
+    return {1 - v - w, v, w};
+}
+
+}  // namespace
+
+struct MeshSurface::Impl {
+    const Model& model;
+    std::vector<Tri> tris;
+    std::vector<glm::vec3> shellN;   // per welded id
+    std::vector<Mip> mips;           // per texture
+    std::vector<RootData> roots;
+    float spacing = 0.0f;            // metres between a layer's roots
+    bool directed = false;
+
+    explicit Impl(const Model& m) : model(m) {}
+
+    glm::vec3 position(uint32_t t, glm::vec3 b) const {
+        const Tri& T = tris[t];
+        return model.positions[T.v[0]] * b.x + model.positions[T.v[1]] * b.y + model.positions[T.v[2]] * b.z;
+    }
+    glm::vec3 normal(uint32_t t, glm::vec3 b) const {
+        const Tri& T = tris[t];
+        const glm::vec3 n = shellN[T.w[0]] * b.x + shellN[T.w[1]] * b.y + shellN[T.w[2]] * b.z;
+        const float l = glm::length(n);
+        return l > 1e-12f ? n / l : T.faceN;
+    }
+
+    // Moves the surface point (tri, bary) toward target (a point near the surface): project it onto the
+    // triangle's plane and, while that falls outside, step into the neighbour across the edge it left
+    // by. At a border, a fold or after a step back, it stops at the closest point of the triangle.
+    void walk(uint32_t& tri, glm::vec3& bary, glm::vec3 target) const {
+        int32_t from = -1;
+        for (int it = 0; it < 64; ++it) {
+            const Tri& T = tris[tri];
+            const glm::vec3 d = target - T.p0;
+            const float u = glm::dot(d, T.b1), v = glm::dot(d, T.b2), w = 1.0f - u - v;
+            int edge = 0;
+            float worst = w;
+            if (u < worst) { worst = u; edge = 1; }
+            if (v < worst) { worst = v; edge = 2; }
+            if (worst >= -1e-6f) {
+                bary = glm::max(glm::vec3(w, u, v), glm::vec3(0.0f));
+                bary /= bary.x + bary.y + bary.z;
+                return;
+            }
+            const int32_t next = T.nb[edge];
+            if (next < 0 || next == from) break;
+            from = int32_t(tri);
+            tri = uint32_t(next);
+        }
+        const Tri& T = tris[tri];
+        bary = closestBary(target, model.positions[T.v[0]], model.positions[T.v[1]], model.positions[T.v[2]]);
+    }
+};
+
+MeshSurface::~MeshSurface() = default;
+size_t MeshSurface::rootCount() const { return impl_->roots.size(); }
+Root MeshSurface::root(size_t id) const { return impl_->roots[id].root; }
+uint32_t MeshSurface::rootTriangle(size_t id) const { return impl_->roots[id].tri; }
+float MeshSurface::rootPitch() const { return impl_->spacing; }
+bool MeshSurface::directedEdges() const { return impl_->directed; }
+
+MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) : impl_(std::make_unique<Impl>(m)) {
+    Impl& I = *impl_;
+    pitch = kRootPitch / float(s.scale);
+    footprint = s.scale;
+    const size_t nt = m.triangles.size();
+    const bool uvs = m.uvs.size() == m.positions.size();
+
+    // Shell normals over welded positions (so strands cross UV seams and hard edges without a crack), and
+    // triangle adjacency over welded edges (manifold edges only: a border or an edge of 3+ triangles
+    // stops a walk).
+    uint32_t groups = 0;
+    const std::vector<uint32_t> weld = detail::weldPositions(m.positions, groups);
+    std::vector<glm::vec3> acc(groups, glm::vec3(0.0f));
+    for (size_t v = 0; v < m.positions.size(); ++v) acc[weld[v]] += m.normals[v];
+    I.shellN.resize(groups);
+    for (uint32_t g = 0; g < groups; ++g) I.shellN[g] = glm::length(acc[g]) > 1e-12f ? glm::normalize(acc[g]) : glm::vec3(0, 0, 1);
+    I.tris.resize(nt);
+    struct Edge { uint32_t a, b, tri, k; };
+    std::vector<Edge> edges;
+    edges.reserve(nt * 3);
+    for (size_t t = 0; t < nt; ++t) {
+        Tri& T = I.tris[t];
+        const glm::uvec3 tv = m.triangles[t];
+        T.v[0] = tv.x; T.v[1] = tv.y; T.v[2] = tv.z;
+        for (int k = 0; k < 3; ++k) T.w[k] = weld[T.v[k]];
+        const glm::vec3 p0 = m.positions[tv.x], e1 = m.positions[tv.y] - p0, e2 = m.positions[tv.z] - p0;
+        const glm::vec3 n = glm::cross(e1, e2);
+        const float n2 = glm::dot(n, n);
+        T.p0 = p0;
+        T.b1 = glm::cross(e2, n) / n2;
+        T.b2 = glm::cross(n, e1) / n2;
+        T.faceN = glm::normalize(n);
+        for (int k = 0; k < 3; ++k) {
+            const uint32_t a = T.w[(k + 1) % 3], b = T.w[(k + 2) % 3];  // edge opposite corner k
+            edges.push_back({std::min(a, b), std::max(a, b), uint32_t(t), uint32_t(k)});
+        }
+        if (uvs) {
+            const glm::vec2 u0 = m.uvs[tv.x], du1 = m.uvs[tv.y] - u0, du2 = m.uvs[tv.z] - u0;
+            const float det = du1.x * du2.y - du2.x * du1.y;
+            if (std::fabs(det) > 1e-12f) {
+                // J = dP * dU^-1
+                const float inv = 1.0f / det;
+                T.dPdu = (e1 * du2.y - e2 * du1.y) * inv;
+                T.dPdv = (e2 * du1.x - e1 * du2.x) * inv;
+                const float a = glm::dot(T.dPdu, T.dPdu), b = glm::dot(T.dPdu, T.dPdv), c = glm::dot(T.dPdv, T.dPdv);
+                const float jd = a * c - b * b;
+                if (jd > 0.0f && std::isfinite(jd)) {
+                    // J (J^T J)^-1: columns (c dPdu - b dPdv, a dPdv - b dPdu) / jd
+                    T.gU = (T.dPdu * c - T.dPdv * b) / jd;
+                    T.gV = (T.dPdv * a - T.dPdu * b) / jd;
+                    T.uvOk = true;
+                }
+            }
+        }
+    }
+    std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) {
+        return x.a != y.a ? x.a < y.a : x.b != y.b ? x.b < y.b : x.tri != y.tri ? x.tri < y.tri : x.k < y.k;
+    });
+    for (size_t i = 0; i < edges.size();) {
+        size_t j = i;
+        while (j < edges.size() && edges[j].a == edges[i].a && edges[j].b == edges[i].b) ++j;
+        if (j - i == 2) {
+            I.tris[edges[i].tri].nb[edges[i].k] = int32_t(edges[i + 1].tri);
+            I.tris[edges[i + 1].tri].nb[edges[i + 1].k] = int32_t(edges[i].tri);
+        }
+        i = j;
+    }
+
+    // Textures, with their gradients where directed layers will use them.
+    bool anyTexture = false;
+    for (uint32_t t = 0; t < nt && !anyTexture; ++t) anyTexture = m.materials[m.triangleMaterial[t]].texture >= 0;
+    I.directed = uvs && anyTexture;
+    for (const Texture& t : m.textures) I.mips.push_back(buildMip(t, I.directed && s.directedLayers > 0));
+
+    // Roots per triangle by systematic sampling of the cumulative area: each triangle gets the floor or
+    // the ceiling of its expected share, whatever its size.
+    const double total = modelRoots(m.area, s);
+    I.spacing = float(std::sqrt(m.area / std::max(total, 1.0)));
+    const double density = total / m.area;
+    std::vector<uint32_t> first(nt + 1, 0);
+    {
+        const double u0 = Rng(seed, kRootStream, 0).uniform();
+        double cum = 0.0;
+        long long prev = 0;
+        for (size_t t = 0; t < nt; ++t) {
+            const glm::vec3 e1 = m.positions[m.triangles[t].y] - m.positions[m.triangles[t].x];
+            const glm::vec3 e2 = m.positions[m.triangles[t].z] - m.positions[m.triangles[t].x];
+            cum += 0.5 * double(glm::length(glm::cross(e1, e2))) * density;
+            const long long upto = (long long)std::floor(cum + u0);
+            first[t + 1] = first[t] + uint32_t(std::max(0LL, upto - prev));
+            prev = std::max(prev, upto);
+        }
+    }
+    I.roots.resize(first[nt]);
+    // Texture level per triangle: the one whose texel on the surface is about a root's spacing.
+    for (size_t t = 0; t < nt; ++t) {
+        Tri& T = I.tris[t];
+        const Material& mat = m.materials[m.triangleMaterial[t]];
+        if (!T.uvOk || mat.texture < 0) continue;
+        const Level& L0 = I.mips[size_t(mat.texture)].levels[0];
+        const float texel = std::sqrt(glm::length(glm::cross(T.dPdu, T.dPdv)) / (float(L0.w) * float(L0.h)));
+        const float levels = float(I.mips[size_t(mat.texture)].levels.size() - 1);
+        T.lod = texel > 0.0f ? std::clamp(std::round(std::log2(I.spacing / texel)), 0.0f, levels) : 0.0f;
+    }
+    // Inside a triangle: the R2 sequence (Roberts 2018, the plastic number) from a random offset, folded
+    // into the triangle: low discrepancy, so no clumps and no gaps among a triangle's roots.
+    const double g = 1.32471795724474602596, a1 = 1.0 / g, a2 = 1.0 / (g * g);
+    parallelFor(0, nt, [&](size_t b, size_t e) {
+        for (size_t t = b; t < e; ++t) {
+            const uint32_t n = first[t + 1] - first[t];
+            if (!n) continue;
+            Rng rng(seed, kRootStream + 1, t);
+            const double ox = rng.uniform(), oy = rng.uniform();
+            const Tri& T = I.tris[t];
+            const Material& mat = m.materials[m.triangleMaterial[t]];
+            for (uint32_t k = 0; k < n; ++k) {
+                double x = ox + a1 * (k + 1), y = oy + a2 * (k + 1);
+                x -= std::floor(x);
+                y -= std::floor(y);
+                if (x + y > 1.0) { x = 1.0 - x; y = 1.0 - y; }
+                RootData& r = I.roots[first[t] + k];
+                r.tri = uint32_t(t);
+                r.bary = glm::vec3(float(1.0 - x - y), float(x), float(y));
+                r.pos = I.position(r.tri, r.bary);
+                Root& R = r.root;
+                R.N = I.normal(r.tri, r.bary);
+                // T along +U where there is a UV mapping; else any tangent.
+                glm::vec3 t0 = T.uvOk ? T.dPdu : glm::vec3(0.0f);
+                t0 -= R.N * glm::dot(R.N, t0);
+                if (!(glm::length(t0) > 1e-12f)) {
+                    const glm::vec3 ref = std::fabs(R.N.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+                    t0 = glm::cross(ref, R.N);
+                }
+                R.T = glm::normalize(t0);
+                R.B = glm::cross(R.N, R.T);
+                glm::vec4 c = mat.baseColor;
+                if (!m.colors.empty())
+                    c *= m.colors[T.v[0]] * r.bary.x + m.colors[T.v[1]] * r.bary.y + m.colors[T.v[2]] * r.bary.z;
+                if (mat.texture >= 0 && uvs) {
+                    const glm::vec2 uv = m.uvs[T.v[0]] * r.bary.x + m.uvs[T.v[1]] * r.bary.y + m.uvs[T.v[2]] * r.bary.z;
+                    const Mip& mip = I.mips[size_t(mat.texture)];
+                    const Level& L = mip.levels[size_t(T.lod)];
+                    c *= bilinear(L, L.rgba, uv, mip);
+                    if (T.uvOk && !L.grad.empty()) {
+                        // Eq. 4's gradient on the surface: the texture's (per texel of this level, Sobel
+                        // scaled) to per uv, through the UV Jacobian to per metre, then per root spacing,
+                        // so a full-contrast edge gives |G| = 4 as on an image.
+                        const glm::vec2 gt = bilinear(L, L.grad, uv, mip) * glm::vec2(float(L.w), float(L.h));
+                        const glm::vec3 g3 = (T.gU * gt.x + T.gV * gt.y) * I.spacing;
+                        R.gradient = glm::vec2(glm::dot(g3, R.T), glm::dot(g3, R.B));
+                    }
+                }
+                R.color = glm::vec3(c);
+                R.coverage = std::clamp(c.a, 0.0f, 1.0f);
+            }
+        }
+    }, 64);
+}
+
+glm::vec3 MeshSurface::start(size_t id, glm::vec2 j) const {
+    // The root's footprint: a square of the roots' spacing in its tangent plane (conform brings the
+    // strand down onto the surface).
+    const RootData& r = impl_->roots[id];
+    const float side = impl_->spacing;
+    return r.pos + r.root.T * ((j.x - 0.5f) * side) + r.root.B * ((j.y - 0.5f) * side);
+}
+
+void MeshSurface::conform(size_t id, glm::vec3* v, size_t n) const {
+    // Each step of the strand, taken in the root's frame (T0, B0, N0), is re-based on the frame where
+    // the strand now is: its tangential part walks over the surface, its normal part changes the height,
+    // which never goes below the surface. The frame is carried along by parallel transport.
+    const Impl& I = *impl_;
+    const RootData& r = I.roots[id];
+    const glm::vec3 T0 = r.root.T, B0 = r.root.B, N0 = r.root.N;
+    glm::vec3 T = T0, B = B0;
+    uint32_t tri = r.tri;
+    glm::vec3 bary = r.bary, at = r.pos, prev = r.pos;
+    float z = 0.0f;
+    for (size_t k = 0; k < n; ++k) {
+        const glm::vec3 d = v[k] - prev;
+        prev = v[k];
+        const float a = glm::dot(d, T0), b = glm::dot(d, B0), c = glm::dot(d, N0);
+        I.walk(tri, bary, at + T * a + B * b);
+        at = I.position(tri, bary);
+        const glm::vec3 N = I.normal(tri, bary);
+        const glm::vec3 t = T - N * glm::dot(N, T);
+        if (glm::length(t) > 1e-12f) T = glm::normalize(t);
+        B = glm::cross(N, T);
+        z = std::max(0.0f, z + c);
+        v[k] = at + N * z;
+    }
+}
+
+Framing MeshSurface::framing(const FiberSet& f, const PreviewSettings& s) const {
+    Framing fr;
+    fr.width = s.size.x > 0 ? s.size.x : 1024;
+    fr.height = s.size.y > 0 ? s.size.y : fr.width;
+    fr.lo = glm::min(impl_->model.boundsMin, f.vertexCount() ? f.boundsMin : impl_->model.boundsMin);
+    fr.hi = glm::max(impl_->model.boundsMax, f.vertexCount() ? f.boundsMax : impl_->model.boundsMax);
+    fr.depthSort = true;
+    return fr;
+}
+
+}  // namespace felt
