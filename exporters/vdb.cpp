@@ -110,12 +110,13 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
             auto da = density->getAccessor();
             auto ta = trans->getAccessor();
             const bool withT = grid.transmittance.size() == cells;
-            // In storage order (k fastest): the grid is read once, front to back.
+            // In storage order (K fastest): the grid is read once, front to back.
             for (int j = 0; j < grid.dims.y; ++j)
-                for (int i = 0; i < grid.dims.x; ++i)
-                    for (int k = 0; k < grid.dims.z; ++k) {
-                        const openvdb::Coord ijk(i, j, grid.rowOffset[size_t(j)] + k);
-                        const size_t cell = grid.index(i, j, k);
+                for (int i = 0; i < grid.dims.x; ++i) {
+                    const ShadowGrid::Column& col = grid.columns[grid.column(i, j)];
+                    for (int K = col.lo; K <= col.hi; ++K) {
+                        const openvdb::Coord ijk(i, j, K);
+                        const size_t cell = size_t(col.base + K);
                         const float d = grid.density[cell];
                         // Below 1e-6 of the maximum is the trilinear kernel's rounding dust: background.
                         const float dn = std::min(d * inv, 1.0f);
@@ -125,6 +126,7 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
                             if (t < 1.0f - kTransTolerance) ta.setValue(ijk, std::clamp(t, 0.0f, 1.0f));
                         }
                     }
+                }
         }
         // Tolerance pruning: uniform blocks (8^3 leaves and up) collapse to tiles.
         openvdb::tools::prune(density->tree(), 0.0f);

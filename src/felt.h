@@ -334,18 +334,23 @@ void positionBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi);
 
 // Light-aligned voxel grid (Bertails et al. 2005) on a regular lattice (i, j, K): K runs along the light's
 // travel. world = origin + (i+0.5)*axisU*voxel + (j+0.5)*axisV*voxel + (K+0.5)*axisW*voxel is the centre
-// of lattice cell (i, j, K); see worldFromIndex(). The felt is a thin slab seen obliquely, so a dense
-// light-aligned box would be ~93% empty: each row j of light columns stores only the dims.z cells
-// K = rowOffset[j] + k, k in [0, dims.z), that hold fibers (plus one empty cell at each end). Lattice cells
-// before a row's window have T = 1, cells after it the value of its last cell; storage (i, j, k) is at
-// index(i, j, k), k = 0 the stored slice nearest the light; the index formula is written once, below.
+// of lattice cell (i, j, K); see worldFromIndex(). A dense light-aligned box would be mostly empty (the
+// felt is a thin slab seen obliquely, or a thin shell on a sculpture's opaque core), so each light column
+// (i, j) stores only its window of cells K = lo..hi, which holds every fiber deposit (plus one empty cell
+// at each end). Before a window T = 1; after it, the value of its last cell: clamping K is exact. A flat
+// piece's windows are one per row (every column of row j alike); a sculpture's end where its core has
+// made the column opaque, since nothing after can be lit. The index formula is written once, below.
 struct ShadowGrid {
-    glm::ivec3 dims{0};
+    glm::ivec3 dims{0};                 // (nx, ny) light columns; dims.z: the longest window, in cells
     glm::vec3 origin{0.0f};             // world position of the corner of lattice cell (0,0,0)
     glm::vec3 axisU{1, 0, 0}, axisV{0, 1, 0}, axisW{0, 0, 1}; // orthonormal, right-handed; axisW = -lightDir
     float voxel = 0.0f;                 // cell width ds, metres
     float extinction = 0.0f;            // f of Eq. 1 in metres (an absorbing fibre width); 0: no shadow
-    std::vector<int32_t> rowOffset;     // per row j: lattice K of storage k = 0
+    // Column c = i + nx j stores lattice cells K in [lo, hi] at array index base + K. Columns follow each
+    // other in c order and a column is contiguous: the sweep of Eq. 1 runs down it, and a splat or a
+    // lookup touches two cache lines per column pair.
+    struct Column { int64_t base = 0; int32_t lo = 0, hi = -1; };
+    std::vector<Column> columns;
     // Fibers in bands of the lattice's rows (fiber order within a band): the order in which a per-fiber
     // pass over the grid stays in cache. The splat deposits in it; the lighting looks up in it.
     std::vector<uint32_t> fiberOrder;
@@ -354,15 +359,10 @@ struct ShadowGrid {
     // without a core. Kept apart from the density, which is the fibres' alone (the VDB shows it).
     BigArray<uint8_t> solid;
     BigArray<float> transmittance;      // T of Eq. 1 (corrected), at cell centres
-    // Storage order: k (along the light) fastest, then i, then j. A light column is contiguous, so the
-    // sweep of Eq. 1 runs down it, and a splat or lookup touches two cache lines per row, not four.
-    size_t strideI() const { return size_t(dims.z); }
-    size_t strideJ() const { return size_t(dims.z) * size_t(dims.x); }
-    size_t index(int i, int j, int k) const { return index(strideI(), strideJ(), i, j, k); }
-    // The same with the strides held by the caller (hot loops keep them in registers).
-    static size_t index(size_t sI, size_t sJ, int i, int j, int k) { return size_t(k) + sI * size_t(i) + sJ * size_t(j); }
+    size_t column(int i, int j) const { return size_t(i) + size_t(dims.x) * size_t(j); }
+    size_t index(int i, int j, int K) const { return size_t(columns[column(i, j)].base + K); }
+    size_t cellCount() const { return density.size(); }
     glm::mat4 worldFromIndex() const;   // maps lattice point (i,j,K) to world (cell centre at i+0.5 ...)
-    size_t cellCount() const { return size_t(dims.x) * size_t(dims.y) * size_t(dims.z); }
 };
 
 // Lattice and windows from the fibers' bounds and the light, then splatDensity (shadow.cpp) and

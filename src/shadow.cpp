@@ -107,7 +107,9 @@ RowScan scanRows(const FiberSet& fibers, glm::vec3 lo, glm::vec3 hi) {
 // K range of {y in [j - 1, j + 1]} is a small linear programme: its extremes lie at box corners inside the
 // band or where box edges cross the band's two planes. Conservative, exact for the felt's slab, and it
 // needs no pass over the vertices.
-void setRowWindows(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
+struct RowWindows { std::vector<int> lo; int depth = 0; };  // per row j: lattice K of its first cell; cells per column
+
+RowWindows rowWindows(const ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
     const LatticeMap m(g);
     glm::vec3 corner[8];
     for (int c = 0; c < 8; ++c) corner[c] = m(glm::vec3((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z));
@@ -134,35 +136,60 @@ void setRowWindows(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
         kmax[j] = int(std::floor(zhi + 1e-3f)) + 1;
     }
     // Each row's window: the touchable cells plus one empty cell before (T = 1 there) and after (T of the
-    // whole column), so clamping k at lookup is exact.
+    // whole column), so clamping K at lookup is exact. Every column of the row, and every row, stores the
+    // same number of cells (the deepest row's).
     int depth = 1;
-    g.rowOffset.assign(size_t(std::max(ny, 0)), 0);
+    RowWindows w;
+    w.lo.assign(size_t(std::max(ny, 0)), 0);
     for (int j = 0; j < ny; ++j) {
-        if (kmin[j] > kmax[j]) { g.rowOffset[j] = j > 0 ? g.rowOffset[j - 1] : 0; continue; }  // empty: T = 1
+        if (kmin[j] > kmax[j]) { w.lo[j] = j > 0 ? w.lo[j - 1] : 0; continue; }  // empty: T = 1
         depth = std::max(depth, kmax[j] - kmin[j] + 1);
-        g.rowOffset[j] = kmin[j] - 1;
+        w.lo[j] = kmin[j] - 1;
     }
-    g.dims.z = depth + 2;
+    w.depth = depth + 2;
+    return w;
+}
+
+// The row windows as the grid's columns: every column of row j stores cells lo[j] .. lo[j] + depth - 1.
+void setRowColumns(ShadowGrid& g, const RowWindows& w) {
+    const int nx = g.dims.x, ny = g.dims.y;
+    g.dims.z = w.depth;
+    g.columns.resize(size_t(nx) * size_t(std::max(ny, 0)));
+    for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+            const size_t c = g.column(i, j);
+            g.columns[c] = {int64_t(c) * w.depth - w.lo[j], w.lo[j], w.lo[j] + w.depth - 1};
+        }
+}
+
+// The cells the windows hold.
+size_t windowCells(const ShadowGrid& g) {
+    return g.columns.empty() ? 0 : size_t(g.columns.back().base + g.columns.back().hi + 1);
 }
 
 // Runs of segments spanning less than this (cells, per axis) are deposited as one centroid sample;
 // longer segments exactly.
 constexpr float kShort = 0.75f;
 
-// The splat's write side: trilinear deposits into the row windows of g.density (lattice coordinates).
+// The splat's write side: trilinear deposits into the column windows of g.density (lattice coordinates).
+// A flat piece's windows hold every deposit by construction (unchecked). A sculpture's end where its core
+// makes the column opaque: deposits past a window are dropped (checked), since nothing there is lit.
 struct Splatter {
     LatticeMap m;
     float* D;
-    const int32_t* off;
-    size_t sI, sJ;
-    int nx, ny, nz;
+    const ShadowGrid::Column* col;
+    int nx, ny;
     float invVoxel2;
+    bool checked;
 
-    explicit Splatter(ShadowGrid& g)
-        : m(g), D(g.density.data()), off(g.rowOffset.data()), sI(g.strideI()), sJ(g.strideJ()), nx(g.dims.x),
-          ny(g.dims.y), nz(g.dims.z), invVoxel2(1.0f / (g.voxel * g.voxel)) {}
+    Splatter(ShadowGrid& g, bool check)
+        : m(g), D(g.density.data()), col(g.columns.data()), nx(g.dims.x), ny(g.dims.y),
+          invVoxel2(1.0f / (g.voxel * g.voxel)), checked(check) {}
 
-    float* cell(int i, int j, int k) const { return D + ShadowGrid::index(sI, sJ, i, j, k); }
+    float* at(size_t c, int K) const { return D + col[c].base + K; }
+    void deposit(size_t c, int K, float w) const {
+        if (K >= col[c].lo && K <= col[c].hi) D[col[c].base + K] += w;
+    }
 
     // Trilinear deposit of weight w at lattice point q, unclamped: q must lie within the bounds the
     // windows came from (the hot path: millions of samples at the paper's size).
@@ -171,16 +198,24 @@ struct Splatter {
         const float fx = q.x - float(i), fy = q.y - float(j), fz = q.z - float(K);
         const float w00 = w * (1 - fy) * (1 - fz), w01 = w * (1 - fy) * fz;
         const float w10 = w * fy * (1 - fz), w11 = w * fy * fz;
-        float* c0 = cell(i, j, K - off[j]);
-        float* c1 = cell(i, j + 1, K - off[j + 1]);
-        c0[0] += w00 * (1 - fx);
-        c0[sI] += w00 * fx;
-        c0[1] += w01 * (1 - fx);
-        c0[sI + 1] += w01 * fx;
-        c1[0] += w10 * (1 - fx);
-        c1[sI] += w10 * fx;
-        c1[1] += w11 * (1 - fx);
-        c1[sI + 1] += w11 * fx;
+        const size_t c0 = size_t(i) + size_t(nx) * size_t(j), c1 = c0 + size_t(nx);
+        if (checked) {
+            deposit(c0, K, w00 * (1 - fx)); deposit(c0 + 1, K, w00 * fx); deposit(c0, K + 1, w01 * (1 - fx)); deposit(c0 + 1, K + 1, w01 * fx);
+            deposit(c1, K, w10 * (1 - fx)); deposit(c1 + 1, K, w10 * fx); deposit(c1, K + 1, w11 * (1 - fx)); deposit(c1 + 1, K + 1, w11 * fx);
+            return;
+        }
+        float* a0 = at(c0, K);
+        float* a1 = at(c0 + 1, K);
+        float* b0 = at(c1, K);
+        float* b1 = at(c1 + 1, K);
+        a0[0] += w00 * (1 - fx);
+        a1[0] += w00 * fx;
+        a0[1] += w01 * (1 - fx);
+        a1[1] += w01 * fx;
+        b0[0] += w10 * (1 - fx);
+        b1[0] += w10 * fx;
+        b0[1] += w11 * (1 - fx);
+        b1[1] += w11 * fx;
     }
 
     // One straight piece [p0, p1] of a segment inside one dual cell (between 8 cell centres): there each
@@ -207,12 +242,18 @@ struct Splatter {
             // The clamps never bind for fibers inside the bounds the windows came from; they only keep a
             // wrong caller in memory.
             const int ii = std::min(i, nx - 2), jj = std::min(j + r, ny - 1);
-            const int kk = std::clamp(K - off[jj], 0, nz - 2);
-            float* c = cell(ii, jj, kk);
-            c[0] += W[4 * r + 0];
-            c[sI] += W[4 * r + 1];
-            c[1] += W[4 * r + 2];
-            c[sI + 1] += W[4 * r + 3];
+            const size_t c = size_t(ii) + size_t(nx) * size_t(jj);
+            if (checked) {
+                deposit(c, K, W[4 * r + 0]); deposit(c + 1, K, W[4 * r + 1]); deposit(c, K + 1, W[4 * r + 2]); deposit(c + 1, K + 1, W[4 * r + 3]);
+                continue;
+            }
+            const int kk = std::clamp(K, col[c].lo, col[c].hi - 1);
+            float* a0 = at(c, kk);
+            float* a1 = at(c + 1, kk);
+            a0[0] += W[4 * r + 0];
+            a1[0] += W[4 * r + 1];
+            a0[1] += W[4 * r + 2];
+            a1[1] += W[4 * r + 3];
         }
     }
 
@@ -259,15 +300,14 @@ struct Splatter {
 // cells that stay in cache), tall enough that no cell is reachable from two bands of the same parity;
 // even bands run in parallel, then odd bands. Each cell therefore receives its additions in one fixed
 // order (band, then fiber index, then position along the fiber): the same float sums on 1 thread or 64.
-void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
-    const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
-    const size_t nxy = size_t(nx) * size_t(ny);
-    g.density.resize(nxy * size_t(nz));
+void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan, bool checked) {
+    const size_t cells = windowCells(g);
+    g.density.resize(cells);
     // Zeroed by one thread, which is also the first touch of the fresh pages (with 4 KB pages, faults
     // from two threads at once were several times slower on this VM; with huge pages a parallel fill
     // measured the same).
     float* D = g.density.data();
-    std::fill(D, D + nxy * size_t(nz), 0.0f);
+    std::fill(D, D + cells, 0.0f);
 
     // Bands of world y (the image's rows), so that a band's fibers are runs of the fiber array (one per
     // layer, read in order). A fiber whose first vertex has world y = y0 has its points within
@@ -297,7 +337,7 @@ void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan) {
     }
     const uint32_t* order = g.fiberOrder.data();
 
-    const Splatter sp(g);
+    const Splatter sp(g, checked);
     const glm::vec3* P = fibers.positions.data();
     const uint32_t* fs = fibers.fiberStart.data();
     // Runs of short segments (the felt's own are ~0.35 cell at the default voxel) are deposited as one
@@ -397,24 +437,27 @@ bool setLattice(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
 // within 2.6 degrees of the light) the one whose lattice over [lo, hi] has the fewest cells. For a flat
 // piece that is its normal: along a light column's row j the felt's depth then does not change with i,
 // which keeps each row's window of non-empty cells short. Returns the cells (infinity: none fits).
-double chooseFrame(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, glm::vec3 lightDir) {
+double chooseFrame(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, glm::vec3 lightDir, RowWindows* windows = nullptr) {
     const glm::vec3 w = -glm::normalize(lightDir);
     double best = INFINITY;
     ShadowGrid b = g;
+    RowWindows bw;
     for (glm::vec3 ref : {glm::vec3(0, 0, 1), glm::vec3(0, 1, 0), glm::vec3(1, 0, 0)}) {
         if (std::fabs(glm::dot(ref, w)) > 0.999f) continue;
         ShadowGrid c = g;
         setFrame(c, lightDir, ref);
         if (!setLattice(c, lo, hi)) continue;
-        setRowWindows(c, lo, hi);
-        const double cells = double(c.dims.x) * double(c.dims.y) * double(c.dims.z);
+        RowWindows cw = rowWindows(c, lo, hi);
+        const double cells = double(c.dims.x) * double(c.dims.y) * double(cw.depth);
         if (cells < best) {
             best = cells;
             b = std::move(c);
+            bw = std::move(cw);
         }
     }
     g = std::move(b);
     if (!(best < INFINITY)) setFrame(g, lightDir, fallbackReference(lightDir));
+    if (windows) *windows = std::move(bw);
     return best;
 }
 
@@ -422,11 +465,13 @@ double chooseFrame(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, glm::vec3 lightDir
 // along the light onto the lattice's (i, j) plane, meets the columns whose centres it covers at a lattice
 // depth K; a face toward the light is an entry, a face away an exit. Per column the hits sorted by depth
 // pair up into inside intervals (nested bodies count up and down); an entry without its exit, or an exit
-// without its entry (an open mesh), marks a layer kOpenLayer cells thick under the surface.
-void voxelizeCore(ShadowGrid& g, const Model& m) {
-    const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
-    g.solid.resize(g.density.size());
-    std::fill(g.solid.begin(), g.solid.end(), uint8_t(0));
+// without its entry (an open mesh), marks a layer kOpenLayer cells thick under the surface. Each interval
+// is shrunk by kCoreBias at both ends.
+struct CoreSpan { int i; float k0, k1; };            // column (i, j): lattice depths [k0, k1] inside the core
+using CoreRows = std::vector<std::vector<CoreSpan>>;  // per row j, by column then depth
+
+CoreRows coreSpans(const ShadowGrid& g, const Model& m) {
+    const int nx = g.dims.x, ny = g.dims.y;
     const LatticeMap map(g);
     const size_t nt = m.triangles.size();
     std::vector<glm::vec3> q(m.positions.size());
@@ -457,12 +502,12 @@ void voxelizeCore(ShadowGrid& g, const Model& m) {
             for (int j = j0; j <= j1; ++j) list[fill[size_t(j)]++] = uint32_t(t);
         }
     }
-    uint8_t* S = g.solid.data();
+    CoreRows rows(size_t(std::max(ny, 0)));
     parallelFor(0, size_t(ny), [&](size_t b, size_t e) {
         struct Hit { int i; float K; int enter; };
         std::vector<Hit> hits;
         for (size_t jj = b; jj < e; ++jj) {
-            const int j = int(jj);
+            const float fy = float(jj);
             hits.clear();
             for (uint32_t k = start[jj]; k < start[jj + 1]; ++k) {
                 const glm::uvec3 tri = m.triangles[list[k]];
@@ -472,7 +517,6 @@ void voxelizeCore(ShadowGrid& g, const Model& m) {
                 if (nK == 0.0f) continue;  // seen edge-on by the light
                 const int enter = nK < 0.0f ? 1 : -1;
                 const float i0f = std::min({a.x, bb.x, c.x}), i1f = std::max({a.x, bb.x, c.x});
-                const float fy = float(j);
                 for (int i = std::max(0, int(std::ceil(i0f))); i <= std::min(nx - 1, int(std::floor(i1f))); ++i) {
                     // Barycentrics of (i, j) in the projected triangle, strictly inside: a column exactly
                     // through an edge (which float lattice coordinates make rare) meets neither triangle,
@@ -483,48 +527,128 @@ void voxelizeCore(ShadowGrid& g, const Model& m) {
                     const float w2 = (a.x - fx) * (bb.y - fy) - (a.y - fy) * (bb.x - fx);
                     const bool inside = nK > 0.0f ? (w0 > 0.0f && w1 > 0.0f && w2 > 0.0f) : (w0 < 0.0f && w1 < 0.0f && w2 < 0.0f);
                     if (!inside) continue;
-                    const float K = (w0 * a.z + w1 * bb.z + w2 * c.z) / nK;
-                    hits.push_back({i, K, enter});
+                    hits.push_back({i, (w0 * a.z + w1 * bb.z + w2 * c.z) / nK, enter});
                 }
             }
             std::sort(hits.begin(), hits.end(), [](const Hit& x, const Hit& y) {
                 return x.i != y.i ? x.i < y.i : x.K != y.K ? x.K < y.K : x.enter > y.enter;
             });
-            const int off = g.rowOffset[jj];
-            auto mark = [&](int i, float k0, float k1) {  // lattice depths [k0, k1] inside the core
-                if (!(k1 > k0)) return;
-                for (int K = int(std::floor(k0 + 0.5f)); K <= int(std::floor(k1 + 0.5f)); ++K) {
-                    const int kk = K - off;
-                    if (kk < 0 || kk >= nz) continue;
-                    const float cover = std::min(k1, float(K) + 0.5f) - std::max(k0, float(K) - 0.5f);
-                    if (cover <= 0.0f) continue;
-                    uint8_t& cell = S[g.index(i, j, kk)];
-                    cell = uint8_t(std::min(255, int(cell) + int(std::lround(cover * 255.0f))));
-                }
-            };
+            std::vector<CoreSpan>& out = rows[jj];
+            auto span = [&](int i, float k0, float k1) { if (k1 > k0) out.push_back({i, k0, k1}); };
             for (size_t h = 0; h < hits.size();) {
-                size_t e2 = h;
-                while (e2 < hits.size() && hits[e2].i == hits[h].i) ++e2;
+                size_t h1 = h;
+                while (h1 < hits.size() && hits[h1].i == hits[h].i) ++h1;
                 const int i = hits[h].i;
                 int depth = 0;
                 float open = 0.0f;
-                for (size_t x = h; x < e2; ++x) {
+                for (size_t x = h; x < h1; ++x) {
                     if (hits[x].enter > 0) {
                         if (depth++ == 0) open = hits[x].K;
                     } else if (depth > 0) {
                         if (--depth == 0) {
                             const float bias = std::min(kCoreBias, 0.25f * (hits[x].K - open));
-                            mark(i, open + bias, hits[x].K - bias);
+                            span(i, open + bias, hits[x].K - bias);
                         }
                     } else {
-                        mark(i, hits[x].K - kOpenLayer - kCoreBias, hits[x].K - kCoreBias);  // an exit with no entry
+                        span(i, hits[x].K - kOpenLayer - kCoreBias, hits[x].K - kCoreBias);  // an exit with no entry
                     }
                 }
-                if (depth > 0) mark(i, open + kCoreBias, open + kCoreBias + kOpenLayer);  // an entry with no exit
-                h = e2;
+                if (depth > 0) span(i, open + kCoreBias, open + kCoreBias + kOpenLayer);  // an entry with no exit
+                h = h1;
             }
+            std::sort(out.begin(), out.end(), [](const CoreSpan& x, const CoreSpan& y) { return x.i != y.i ? x.i < y.i : x.k0 < y.k0; });
         }
     }, 4);
+    return rows;
+}
+
+// The core's spans into g.solid, within the columns' windows.
+void markCore(ShadowGrid& g, const CoreRows& rows) {
+    g.solid.resize(g.density.size());
+    std::fill(g.solid.begin(), g.solid.end(), uint8_t(0));
+    uint8_t* S = g.solid.data();
+    parallelFor(0, rows.size(), [&](size_t b, size_t e) {
+        for (size_t j = b; j < e; ++j)
+            for (const CoreSpan& sp : rows[j]) {
+                const ShadowGrid::Column& col = g.columns[g.column(sp.i, int(j))];
+                for (int K = std::max(col.lo, int(std::floor(sp.k0 + 0.5f))); K <= std::min(col.hi, int(std::floor(sp.k1 + 0.5f))); ++K) {
+                    const float cover = std::min(sp.k1, float(K) + 0.5f) - std::max(sp.k0, float(K) - 0.5f);
+                    if (cover <= 0.0f) continue;
+                    uint8_t& cell = S[col.base + K];
+                    cell = uint8_t(std::min(255, int(cell) + int(std::lround(cover * 255.0f))));
+                }
+            }
+    }, 4);
+}
+
+// A sculpture's windows, column by column: from the first cell its fibres or its core reach to the last
+// fibre deposit, or, where the core is in the way, to the cell where the core's optical depth has made
+// the column opaque (e^-16: nothing after it is lit). One empty cell before and after.
+void setColumnWindows(ShadowGrid& g, const FiberSet& fibers, const CoreRows& core) {
+    const int nx = g.dims.x, ny = g.dims.y;
+    const size_t nc = size_t(nx) * size_t(ny);
+    std::vector<std::atomic<int>> kmin(nc), kmax(nc);
+    for (size_t c = 0; c < nc; ++c) {
+        kmin[c].store(INT_MAX, std::memory_order_relaxed);
+        kmax[c].store(INT_MIN, std::memory_order_relaxed);
+    }
+    auto lower = [](std::atomic<int>& a, int v) { int cur = a.load(std::memory_order_relaxed); while (v < cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {} };
+    auto raise = [](std::atomic<int>& a, int v) { int cur = a.load(std::memory_order_relaxed); while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {} };
+    const LatticeMap map(g);
+    const glm::vec3* P = fibers.positions.data();
+    // Every fibre's lattice box: its deposits (trilinear, at points inside the box) touch the columns
+    // and the K range of the box grown by one cell.
+    parallelFor(0, fibers.fiberCount(), [&](size_t b, size_t e) {
+        for (size_t f = b; f < e; ++f) {
+            glm::vec3 lo(INFINITY), hi(-INFINITY);
+            for (uint32_t v = fibers.fiberStart[f]; v < fibers.fiberStart[f + 1]; ++v) {
+                const glm::vec3 q = map(P[v]);
+                lo = glm::min(lo, q);
+                hi = glm::max(hi, q);
+            }
+            if (!(lo.x <= hi.x)) continue;
+            const int i0 = std::max(0, int(std::floor(lo.x))), i1 = std::min(nx - 1, int(std::floor(hi.x)) + 1);
+            const int j0 = std::max(0, int(std::floor(lo.y))), j1 = std::min(ny - 1, int(std::floor(hi.y)) + 1);
+            const int k0 = int(std::floor(lo.z)), k1 = int(std::floor(hi.z)) + 1;
+            for (int j = j0; j <= j1; ++j)
+                for (int i = i0; i <= i1; ++i) {
+                    lower(kmin[g.column(i, j)], k0);
+                    raise(kmax[g.column(i, j)], k1);
+                }
+        }
+    }, 256);
+    constexpr float kOpaque = 16.0f;  // optical depth after which a column is dark
+    g.columns.resize(nc);
+    int64_t at = 0;
+    int depth = 0;
+    std::vector<int> coreLo(nc, INT_MAX), coreEnd(nc, INT_MAX);
+    for (size_t j = 0; j < core.size(); ++j) {
+        float tau = 0.0f;
+        int last = -1;
+        for (const CoreSpan& sp : core[j]) {
+            const size_t c = g.column(sp.i, int(j));
+            if (sp.i != last) { tau = 0.0f; last = sp.i; }
+            coreLo[c] = std::min(coreLo[c], int(std::floor(sp.k0 + 0.5f)));
+            if (coreEnd[c] != INT_MAX) continue;
+            if (tau + kCoreDepth * (sp.k1 - sp.k0) >= kOpaque)
+                coreEnd[c] = int(std::floor(sp.k0 + (kOpaque - tau) / kCoreDepth + 0.5f)) + 1;
+            tau += kCoreDepth * (sp.k1 - sp.k0);
+        }
+    }
+    for (size_t c = 0; c < nc; ++c) {
+        ShadowGrid::Column& col = g.columns[c];
+        const int fLo = kmin[c].load(std::memory_order_relaxed), fHi = kmax[c].load(std::memory_order_relaxed);
+        int lo = std::min(fLo, coreLo[c]), hi = fLo <= fHi ? fHi : INT_MIN;
+        if (coreEnd[c] != INT_MAX) hi = coreEnd[c];
+        else if (coreLo[c] != INT_MAX) hi = std::max(hi, coreLo[c] + int(kOpenLayer + kCoreBias) + 1);
+        if (lo == INT_MAX || hi == INT_MIN || lo > hi) { col = {at, 0, -1}; continue; }  // empty: T = 1
+        col.lo = lo - 1;
+        col.hi = hi + 1;
+        col.base = at - col.lo;
+        at += col.hi - col.lo + 1;
+        depth = std::max(depth, col.hi - col.lo + 1);
+    }
+    g.dims.z = depth;
 }
 
 }  // namespace
@@ -561,12 +685,20 @@ ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, cons
         lo = glm::min(lo, core->boundsMin);
         hi = glm::max(hi, core->boundsMax);
     }
-    const double cells = chooseFrame(g, lo, hi, s.lightDir);
+    RowWindows rows;
+    const double cells = chooseFrame(g, lo, hi, s.lightDir, &rows);
     if (!(cells <= kMaxCells))
         throw Error(Phase::Input, "the shadow grid at --voxel " + std::to_string(s.voxelSize) +
                                       " would have more than 2^36 cells: use a larger --voxel");
-    splatDensity(fibers, g, scan);
-    if (core) voxelizeCore(g, *core);
+    if (!core) {
+        setRowColumns(g, rows);
+        splatDensity(fibers, g, scan, false);
+    } else {
+        const CoreRows spans = coreSpans(g, *core);
+        setColumnWindows(g, fibers, spans);
+        splatDensity(fibers, g, scan, true);
+        markCore(g, spans);
+    }
     sweepTransmittance(g);
     return g;
 }
@@ -579,30 +711,30 @@ double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, floa
 }
 
 void sweepTransmittance(ShadowGrid& g) {
-    const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
-    const size_t nxy = size_t(nx) * size_t(ny);
-    g.transmittance.resize(nxy * size_t(nz));
+    g.transmittance.resize(g.density.size());
     // Every cell is written once by the sweep below, which is also the first touch of the fresh pages.
     const float fds = g.extinction * g.voxel;  // f ds of Eq. 1
     const float* D = g.density.data();
     const uint8_t* S = g.solid.size() == g.density.size() && fds > 0.0f ? g.solid.data() : nullptr;
     float* T = g.transmittance.data();
+    const int nx = g.dims.x;
     // Rows in parallel; each light column is contiguous in storage, walked from the light.
-    parallelFor(0, size_t(ny), [&](size_t b, size_t e) {
+    parallelFor(0, size_t(g.dims.y), [&](size_t b, size_t e) {
         for (size_t j = b; j < e; ++j)
             for (int i = 0; i < nx; ++i) {
-                const size_t base = g.index(i, int(j), 0);
+                const ShadowGrid::Column& col = g.columns[g.column(i, int(j))];
+                const size_t base = size_t(col.base + col.lo), n = size_t(col.hi - col.lo + 1);
                 float sum = 0.0f, last = 1.0f, dPrev = 0.0f;
                 if (!S) {
-                    for (int k = 0; k < nz; ++k) {
-                        const float d = D[base + size_t(k)];
+                    for (size_t k = 0; k < n; ++k) {
+                        const float d = D[base + k];
                         // Empty after empty: the same sum as the cell before, so the same T (bit for bit);
                         // most of a window's cells lie before or after the felt, and this skips their exp().
                         if (d != 0.0f || dPrev != 0.0f) {
                             const float tau = fds * (sum + 0.5f * d);  // Eq. 1 (corrected), half the own cell
                             last = tau > 0.0f ? std::exp(-tau) : 1.0f;
                         }
-                        T[base + size_t(k)] = last;
+                        T[base + k] = last;
                         sum += d;
                         dPrev = d;
                     }
@@ -610,13 +742,13 @@ void sweepTransmittance(ShadowGrid& g) {
                 }
                 // With a core: its cells add their optical depth (kCoreDepth per full cell) to the fibres'.
                 float core = 0.0f, cPrev = 0.0f;
-                for (int k = 0; k < nz; ++k) {
-                    const float d = D[base + size_t(k)], c = kCoreDepth / 255.0f * float(S[base + size_t(k)]);
+                for (size_t k = 0; k < n; ++k) {
+                    const float d = D[base + k], c = kCoreDepth / 255.0f * float(S[base + k]);
                     if (d != 0.0f || dPrev != 0.0f || c != 0.0f || cPrev != 0.0f) {
                         const float tau = fds * (sum + 0.5f * d) + (core + 0.5f * c);
                         last = tau > 0.0f ? std::exp(-tau) : 1.0f;
                     }
-                    T[base + size_t(k)] = last;
+                    T[base + k] = last;
                     sum += d;
                     core += c;
                     dPrev = d;

@@ -30,33 +30,35 @@ struct LatticeMap {
 // Trilinear filtering of the cell-centre transmittance (paper, Section 3: "transmittance values are
 // filtered using trilinear interpolation to remove any patterns aligned with the shadow map").
 // Outside the lattice's lateral range there are no fibers (T = 1: the border cells are empty by
-// construction); along a column, positions before a row's stored window are lit (its first cell is empty,
-// T = 1) and positions after it see the whole column (its last cell is empty): clamping k is exact.
+// construction); along a column, positions before its stored window are lit (its first cell is empty,
+// T = 1) and positions after it see the whole column (its last cell is empty, or dark inside a core):
+// clamping K to the window is exact.
 //
-// Points near the lattice's edges or outside a row's window: clamped taps (rare; kept out of line so the
-// fast path below stays small enough to inline into the per-vertex loop).
+// Points near the lattice's edges or outside a column's window: clamped taps (rare; kept out of line so
+// the fast path below stays small enough to inline into the per-vertex loop).
 [[gnu::noinline]] inline float lookupTransmittanceClamped(const ShadowGrid& g, glm::vec3 c) {
     // Clamped first so that float -> int stays defined for far-away points (the clamps below are exact).
     c = glm::clamp(c, glm::vec3(-1e7f), glm::vec3(1e7f));
     const float fi = std::floor(c.x), fj = std::floor(c.y), fk = std::floor(c.z);
     const float ax = c.x - fi, ay = c.y - fj, az = c.z - fk;
-    const int nx = g.dims.x, ny = g.dims.y, nz = g.dims.z;
+    const int nx = g.dims.x, ny = g.dims.y;
     // Lateral clamps: replicating the (empty, T = 1) border cells.
     const int i0 = std::clamp(int(fi), 0, nx - 1), i1 = std::clamp(int(fi) + 1, 0, nx - 1);
     const int j0 = std::clamp(int(fj), 0, ny - 1), j1 = std::clamp(int(fj) + 1, 0, ny - 1);
     const int K = int(fk);
     const float* T = g.transmittance.data();
+    // T at lattice depth k of a column, clamped to its window (an empty window: lit).
+    auto at = [&](int i, int j, int k) {
+        const ShadowGrid::Column& col = g.columns[g.column(i, j)];
+        return col.lo > col.hi ? 1.0f : T[col.base + std::clamp(k, col.lo, col.hi)];
+    };
     float rows[2];
     const int js[2] = {j0, j1};
     for (int r = 0; r < 2; ++r) {
-        const int off = g.rowOffset[size_t(js[r])];
-        const int k0 = std::clamp(K - off, 0, nz - 1), k1 = std::clamp(K + 1 - off, 0, nz - 1);
-        const float* t00 = T + g.index(i0, js[r], k0);
-        const float* t10 = T + g.index(i1, js[r], k0);
-        const float* t01 = T + g.index(i0, js[r], k1);
-        const float* t11 = T + g.index(i1, js[r], k1);
-        const float a = *t00 + ax * (*t10 - *t00);
-        const float bb = *t01 + ax * (*t11 - *t01);
+        const float t00 = at(i0, js[r], K), t10 = at(i1, js[r], K);
+        const float t01 = at(i0, js[r], K + 1), t11 = at(i1, js[r], K + 1);
+        const float a = t00 + ax * (t10 - t00);
+        const float bb = t01 + ax * (t11 - t01);
         rows[r] = a + az * (bb - a);
     }
     return rows[0] + ay * (rows[1] - rows[0]);
@@ -69,13 +71,11 @@ struct TransmittanceLookup {
     LatticeMap m;
     const ShadowGrid* g;
     const float* T;
-    const int32_t* off;
-    size_t sI, sJ;
-    int lastK;              // dims.z - 1: k0 and k1 must be below it (k + 1 is a tap)
+    const ShadowGrid::Column* col;
+    size_t nx;
     simd::f4 fastHi;        // (nx - 1, ny - 1, 1e7, 1e7): below it the +1 taps in x, y are inside, int(z) defined
     explicit TransmittanceLookup(const ShadowGrid& grid)
-        : m(grid), g(&grid), T(grid.transmittance.data()), off(grid.rowOffset.data()), sI(grid.strideI()),
-          sJ(grid.strideJ()), lastK(grid.dims.z - 1),
+        : m(grid), g(&grid), T(grid.transmittance.data()), col(grid.columns.data()), nx(size_t(grid.dims.x)),
           fastHi{float(grid.dims.x - 1), float(grid.dims.y - 1), 1e7f, 1e7f} {}
 
     [[gnu::always_inline]] float operator()(simd::f4 p) const {
@@ -84,12 +84,13 @@ struct TransmittanceLookup {
         if (all3((c >= splat(0.0f)) & (c < fastHi))) {  // false for NaN too
             const i4 ic = toInt(c);
             const int i = ic[0], j = ic[1], K = ic[2];
-            const int k0 = K - off[j], k1 = K - off[j + 1];
-            if ((k0 | k1) >= 0 && k0 < lastK && k1 < lastK) {
+            const size_t c00 = size_t(i) + nx * size_t(j), c01 = c00 + nx;
+            const ShadowGrid::Column &a0 = col[c00], &a1 = col[c00 + 1], &b0 = col[c01], &b1 = col[c01 + 1];
+            // K and K + 1 inside all four windows.
+            if (K >= std::max(std::max(a0.lo, a1.lo), std::max(b0.lo, b1.lo)) &&
+                K < std::min(std::min(a0.hi, a1.hi), std::min(b0.hi, b1.hi))) {
                 const f4 a = c - toFloat(ic);  // (ax, ay, az)
-                const float* t0 = T + ShadowGrid::index(sI, sJ, i, j, k0);
-                const float* t1 = T + ShadowGrid::index(sI, sJ, i, j + 1, k1);
-                const f4 lo = pairs(t0, t1), hi = pairs(t0 + sI, t1 + sI);  // (t[k], t[k + 1]) of both rows
+                const f4 lo = pairs(T + a0.base + K, T + b0.base + K), hi = pairs(T + a1.base + K, T + b1.base + K);
                 const f4 x = lo + a[0] * (hi - lo);                      // along i: (a0, b0, a1, b1)
                 const f4 x0 = shuffle<0, 2, 0, 2>(x, x), x1 = shuffle<1, 3, 1, 3>(x, x);
                 const f4 r = x0 + a[2] * (x1 - x0);                      // along k: (r0, r1, ...)

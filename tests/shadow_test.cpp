@@ -165,12 +165,18 @@ TEST(ShadowGrid, SameGridAtAnyThreadCount) {
     ASSERT_GT(a.density.size(), 0u);
     EXPECT_EQ(0, std::memcmp(a.density.data(), b.density.data(), a.density.size() * sizeof(float)));
     EXPECT_EQ(0, std::memcmp(a.transmittance.data(), b.transmittance.data(), a.transmittance.size() * sizeof(float)));
-    EXPECT_EQ(a.rowOffset, b.rowOffset);
+    ASSERT_EQ(a.columns.size(), b.columns.size());
+    for (size_t c = 0; c < a.columns.size(); ++c) {
+        ASSERT_EQ(a.columns[c].base, b.columns[c].base);
+        ASSERT_EQ(a.columns[c].lo, b.columns[c].lo);
+        ASSERT_EQ(a.columns[c].hi, b.columns[c].hi);
+    }
 }
 
 TEST(ShadowGrid, WindowsHoldAllDensityAndEndsAreEmpty) {
-    // The per-row windows must hold every deposit, with an empty first and last cell, so that clamping a
-    // lookup along the column is exact; and the lateral border cells are empty (T = 1 outside).
+    // The windows must hold every deposit, with an empty first and last cell, so that clamping a lookup
+    // along the column is exact; and the lateral border cells are empty (T = 1 outside). A flat piece's
+    // windows are one per row: every column of a row alike, stored one after the other.
     const FiberSet f = grow(photoLike(40, 40), FiberSettings{}, 3);
     const ShadowGrid g = buildShadowGrid(f, ShadowSettings{});
     const double cellVolume = double(g.voxel) * g.voxel * g.voxel;
@@ -179,16 +185,20 @@ TEST(ShadowGrid, WindowsHoldAllDensityAndEndsAreEmpty) {
     for (size_t i = 0; i < f.fiberCount(); ++i)
         for (uint32_t v = f.fiberStart[i] + 1; v < f.fiberStart[i + 1]; ++v) length += glm::length(f.positions[v] - f.positions[v - 1]);
     EXPECT_NEAR(mass / length, 1.0, 1e-3);
+    size_t expectBase = 0;
     for (int j = 0; j < g.dims.y; ++j)
         for (int i = 0; i < g.dims.x; ++i) {
-            ASSERT_EQ(g.density[g.index(i, j, 0)], 0.0f);
-            ASSERT_EQ(g.density[g.index(i, j, g.dims.z - 1)], 0.0f);
+            const ShadowGrid::Column& c = g.columns[g.column(i, j)];
+            ASSERT_EQ(c.hi - c.lo + 1, g.dims.z);
+            ASSERT_EQ(c.lo, g.columns[g.column(0, j)].lo);
+            ASSERT_EQ(size_t(c.base + c.lo), expectBase);
+            expectBase += size_t(g.dims.z);
+            ASSERT_EQ(g.density[g.index(i, j, c.lo)], 0.0f);
+            ASSERT_EQ(g.density[g.index(i, j, c.hi)], 0.0f);
+            if (i == 0 || i == g.dims.x - 1)
+                for (int K = c.lo; K <= c.hi; ++K) ASSERT_EQ(g.density[g.index(i, j, K)], 0.0f);
         }
-    for (int k = 0; k < g.dims.z; ++k)
-        for (int j = 0; j < g.dims.y; ++j) {
-            ASSERT_EQ(g.density[g.index(0, j, k)], 0.0f);
-            ASSERT_EQ(g.density[g.index(g.dims.x - 1, j, k)], 0.0f);
-        }
+    EXPECT_EQ(expectBase, g.density.size());
     for (float t : g.transmittance) {
         ASSERT_GT(t, 0.0f);
         ASSERT_LE(t, 1.0f);

@@ -118,10 +118,10 @@ TEST(Vdb, FiberVerticesLandInDenseVoxelsAndValuesMatchTheGrid) {
             EXPECT_GT(da.getValue(c), 0.0f) << "vertex " << v;
             // And the voxel centre maps back into our own lattice cell with the same values.
             const openvdb::Vec3d wc = density->transform().indexToWorld(c);
-            const int j = c.y(), k = c.z() - w.grid.rowOffset[size_t(j)];
-            ASSERT_GE(k, 0);
-            ASSERT_LT(k, w.grid.dims.z);
-            const size_t cell = w.grid.index(c.x(), j, k);
+            const ShadowGrid::Column& col = w.grid.columns[w.grid.column(c.x(), c.y())];
+            ASSERT_GE(c.z(), col.lo);
+            ASSERT_LE(c.z(), col.hi);
+            const size_t cell = w.grid.index(c.x(), c.y(), c.z());
             EXPECT_NEAR(da.getValue(c) * scale, w.grid.density[cell], 1e-3 * scale);
             const float t = w.grid.transmittance[cell];
             EXPECT_NEAR(ta.getValue(c), t < 1.0f - 1e-5f ? t : 1.0f, 2e-5f);
