@@ -113,75 +113,191 @@ std::string joinContainer(const Glb& g) {
     return o;
 }
 
-// Returns true when the document used EXT_meshopt_compression (and is now decoded).
-bool decodeMeshopt(Glb& g, const std::string& path) {
-    json& d = g.doc;
-    if (!d.contains("bufferViews")) return false;
-    bool any = false;
-    for (const json& bv : d["bufferViews"])
-        any |= bv.contains("extensions") && bv["extensions"].contains("EXT_meshopt_compression");
-    if (!any) return false;
-    auto bad = [&](const std::string& what) { return Error(Phase::Input, "cannot read '" + path + "': meshopt: " + what); };
-    const fs::path dir = fs::path(path).parent_path();
-    json& buffers = d["buffers"];
-    // The bytes of each buffer: the GLB's BIN for a uri-less buffer 0, else its file or data: URI.
-    std::vector<std::string> data(buffers.size());
-    auto bufferBytes = [&](size_t b) -> const std::string& {
-        if (b >= buffers.size()) throw bad("buffer " + std::to_string(b) + " does not exist");
+// Decodes the compressed parts of a glTF document in place, before tinygltf sees it: every
+// EXT_meshopt_compression bufferView and every KHR_draco_mesh_compression primitive become plain data in
+// one new buffer (a data: URI), the fallback buffers empty ones, and the extensions leave the document.
+// Returns true when anything was decoded.
+struct Decompressor {
+    Glb& g;
+    const std::string& path;
+    fs::path dir;
+    std::vector<std::string> data;  // per buffer, loaded on demand
+    std::string decoded;            // the new buffer
+    size_t newBuffer = 0;
+    std::set<std::string> skipped;  // compressed primitives of other modes than triangles, dropped
+
+    Decompressor(Glb& glb, const std::string& p) : g(glb), path(p), dir(fs::path(p).parent_path()) {
+        data.resize(g.doc.contains("buffers") ? g.doc["buffers"].size() : 0);
+        newBuffer = data.size();
+    }
+    Error bad(const std::string& what) const { return Error(Phase::Input, "cannot read '" + path + "': " + what); }
+
+    // The bytes of buffer b: the GLB's BIN for a uri-less buffer 0, else its file or data: URI.
+    const std::string& bufferBytes(size_t b) {
+        if (b == newBuffer) return decoded;
+        if (b >= data.size()) throw bad("buffer " + std::to_string(b) + " does not exist");
         if (!data[b].empty()) return data[b];
-        const json& B = buffers[b];
+        const json& B = g.doc["buffers"][b];
         if (!B.contains("uri")) {
             if (g.binary && b == 0) return g.bin;
             throw bad("buffer " + std::to_string(b) + " has no data");
         }
         const std::string uri = B["uri"].get<std::string>();
-        if (uri.rfind("data:", 0) == 0) throw bad("data: URI buffers are not supported with meshopt");
+        if (uri.rfind("data:", 0) == 0) throw bad("compressed data in a data: URI buffer is not supported");
         data[b] = readBytes((dir / uri).string());
         return data[b];
-    };
-    std::string decoded;  // the new buffer's bytes
-    for (json& bv : d["bufferViews"]) {
-        if (!(bv.contains("extensions") && bv["extensions"].contains("EXT_meshopt_compression"))) continue;
-        const json& e = bv["extensions"]["EXT_meshopt_compression"];
-        const std::string& src = bufferBytes(e.value("buffer", 0));
-        const size_t off = e.value("byteOffset", size_t(0)), len = e.value("byteLength", size_t(0));
-        const size_t stride = e.value("byteStride", size_t(0)), count = e.value("count", size_t(0));
-        const std::string mode = e.value("mode", std::string("ATTRIBUTES")), filter = e.value("filter", std::string("NONE"));
-        if (off + len > src.size() || stride == 0 || count == 0) throw bad("a bufferView's compressed range is out of bounds");
-        std::string out(count * stride, '\0');
-        const auto* in = reinterpret_cast<const unsigned char*>(src.data() + off);
-        int rc = -1;
-        if (mode == "ATTRIBUTES") rc = meshopt_decodeVertexBuffer(out.data(), count, stride, in, len);
-        else if (mode == "TRIANGLES") rc = meshopt_decodeIndexBuffer(out.data(), count, stride, in, len);
-        else if (mode == "INDICES") rc = meshopt_decodeIndexSequence(out.data(), count, stride, in, len);
-        if (rc != 0) throw bad("a bufferView does not decode (mode " + mode + ")");
-        if (filter == "OCTAHEDRAL") meshopt_decodeFilterOct(out.data(), count, stride);
-        else if (filter == "QUATERNION") meshopt_decodeFilterQuat(out.data(), count, stride);
-        else if (filter == "EXPONENTIAL") meshopt_decodeFilterExp(out.data(), count, stride);
-        while (decoded.size() % 16) decoded += '\0';
-        bv["buffer"] = buffers.size();  // the new buffer, appended below
-        bv["byteOffset"] = decoded.size();
-        bv["byteLength"] = out.size();
-        decoded += out;
-        bv["extensions"].erase("EXT_meshopt_compression");
-        if (bv["extensions"].empty()) bv.erase("extensions");
     }
-    // Fallback buffers held only what was decoded: make them empty and valid.
-    for (json& B : buffers)
-        if (B.contains("extensions") && B["extensions"].contains("EXT_meshopt_compression")) {
-            B = json{{"byteLength", 1}, {"uri", "data:application/octet-stream;base64,AA=="}};
+    // The bytes of bufferView v.
+    std::string_view viewBytes(size_t v) {
+        const json& bv = g.doc["bufferViews"].at(v);
+        const std::string& src = bufferBytes(bv.value("buffer", size_t(0)));
+        const size_t off = bv.value("byteOffset", size_t(0)), len = bv.value("byteLength", size_t(0));
+        if (off + len > src.size()) throw bad("bufferView " + std::to_string(v) + " reaches past its buffer");
+        return std::string_view(src).substr(off, len);
+    }
+    // Appends bytes to the new buffer as a new bufferView; returns its index.
+    size_t appendView(const std::string& bytes) {
+        while (decoded.size() % 16) decoded += '\0';
+        json bv = {{"buffer", newBuffer}, {"byteOffset", decoded.size()}, {"byteLength", bytes.size()}};
+        decoded += bytes;
+        g.doc["bufferViews"].push_back(bv);
+        return g.doc["bufferViews"].size() - 1;
+    }
+
+    bool meshopt() {
+        json& d = g.doc;
+        bool any = false;
+        if (!d.contains("bufferViews")) return false;
+        for (json& bv : d["bufferViews"]) {
+            if (!(bv.contains("extensions") && bv["extensions"].contains("EXT_meshopt_compression"))) continue;
+            any = true;
+            const json e = bv["extensions"]["EXT_meshopt_compression"];
+            const std::string& src = bufferBytes(e.value("buffer", size_t(0)));
+            const size_t off = e.value("byteOffset", size_t(0)), len = e.value("byteLength", size_t(0));
+            const size_t stride = e.value("byteStride", size_t(0)), count = e.value("count", size_t(0));
+            const std::string mode = e.value("mode", std::string("ATTRIBUTES")), filter = e.value("filter", std::string("NONE"));
+            if (off + len > src.size() || stride == 0 || count == 0) throw bad("meshopt: a bufferView's compressed range is out of bounds");
+            std::string out(count * stride, '\0');
+            const auto* in = reinterpret_cast<const unsigned char*>(src.data() + off);
+            int rc = -1;
+            if (mode == "ATTRIBUTES") rc = meshopt_decodeVertexBuffer(out.data(), count, stride, in, len);
+            else if (mode == "TRIANGLES") rc = meshopt_decodeIndexBuffer(out.data(), count, stride, in, len);
+            else if (mode == "INDICES") rc = meshopt_decodeIndexSequence(out.data(), count, stride, in, len);
+            if (rc != 0) throw bad("meshopt: a bufferView does not decode (mode " + mode + ")");
+            if (filter == "OCTAHEDRAL") meshopt_decodeFilterOct(out.data(), count, stride);
+            else if (filter == "QUATERNION") meshopt_decodeFilterQuat(out.data(), count, stride);
+            else if (filter == "EXPONENTIAL") meshopt_decodeFilterExp(out.data(), count, stride);
+            while (decoded.size() % 16) decoded += '\0';
+            bv["buffer"] = newBuffer;
+            bv["byteOffset"] = decoded.size();
+            bv["byteLength"] = out.size();
+            decoded += out;
+            bv["extensions"].erase("EXT_meshopt_compression");
+            if (bv["extensions"].empty()) bv.erase("extensions");
         }
-    buffers.push_back(json{{"byteLength", decoded.size()},
-                           {"uri", "data:application/octet-stream;base64," + base64(reinterpret_cast<const uint8_t*>(decoded.data()), decoded.size())}});
-    for (const char* key : {"extensionsUsed", "extensionsRequired"})
-        if (d.contains(key)) {
+        return any;
+    }
+
+    bool draco() {
+        json& d = g.doc;
+        bool any = false;
+        if (!d.contains("meshes")) return false;
+        for (json& mesh : d["meshes"]) {
+            // Compressed points and lines are dropped here (felt grows on triangles): tinygltf would refuse
+            // their accessors, which have no buffer view.
             json kept = json::array();
-            for (const json& x : d[key])
-                if (x != "EXT_meshopt_compression") kept.push_back(x);
-            d[key] = kept;
+            for (json& prim : mesh["primitives"]) {
+                const bool compressed = prim.contains("extensions") && prim["extensions"].contains("KHR_draco_mesh_compression");
+                const int mode = prim.value("mode", 4);
+                if (compressed && mode != 4 && mode != 5 && mode != 6) {
+                    skipped.insert(mode == 0 ? "points" : "lines");
+                    any = true;
+                    continue;
+                }
+                kept.push_back(std::move(prim));
+            }
+            mesh["primitives"] = std::move(kept);
+            for (json& prim : mesh["primitives"]) {
+                if (!(prim.contains("extensions") && prim["extensions"].contains("KHR_draco_mesh_compression"))) continue;
+                any = true;
+                const json e = prim["extensions"]["KHR_draco_mesh_compression"];
+                const std::string_view bytes = viewBytes(e.value("bufferView", size_t(0)));
+                draco::DecoderBuffer db;
+                db.Init(bytes.data(), bytes.size());
+                draco::Decoder dec;
+                auto res = dec.DecodeMeshFromBuffer(&db);
+                if (!res.ok()) throw bad(std::string("Draco: ") + res.status().error_msg());
+                const std::unique_ptr<draco::Mesh> m = std::move(res).value();
+                const size_t n = m->num_points();
+                // Each attribute into its accessor's own component type and count.
+                for (auto it = e["attributes"].begin(); it != e["attributes"].end(); ++it) {
+                    if (!prim["attributes"].contains(it.key())) continue;
+                    const draco::PointAttribute* a = m->GetAttributeByUniqueId(it.value().get<uint32_t>());
+                    if (!a) throw bad("Draco: attribute " + it.key() + " is missing");
+                    json& acc = d["accessors"].at(prim["attributes"][it.key()].get<size_t>());
+                    const int ct = acc.value("componentType", 5126), comps = componentsOf(acc.value("type", std::string("VEC3")));
+                    const int csize = ct == 5126 || ct == 5125 ? 4 : ct == 5123 || ct == 5122 ? 2 : 1;
+                    std::string out(n * size_t(comps * csize), '\0');
+                    for (size_t v = 0; v < n; ++v) {
+                        const draco::AttributeValueIndex av = a->mapped_index(draco::PointIndex(uint32_t(v)));
+                        char* dst = out.data() + v * size_t(comps * csize);
+                        bool ok;
+                        switch (ct) {
+                            case 5126: ok = a->ConvertValue<float>(av, int8_t(comps), reinterpret_cast<float*>(dst)); break;
+                            case 5125: ok = a->ConvertValue<uint32_t>(av, int8_t(comps), reinterpret_cast<uint32_t*>(dst)); break;
+                            case 5123: ok = a->ConvertValue<uint16_t>(av, int8_t(comps), reinterpret_cast<uint16_t*>(dst)); break;
+                            case 5122: ok = a->ConvertValue<int16_t>(av, int8_t(comps), reinterpret_cast<int16_t*>(dst)); break;
+                            case 5121: ok = a->ConvertValue<uint8_t>(av, int8_t(comps), reinterpret_cast<uint8_t*>(dst)); break;
+                            default: ok = a->ConvertValue<int8_t>(av, int8_t(comps), reinterpret_cast<int8_t*>(dst)); break;
+                        }
+                        if (!ok) throw bad("Draco: attribute " + it.key() + " does not convert to its accessor's type");
+                    }
+                    acc["bufferView"] = appendView(out);
+                    acc["byteOffset"] = 0;
+                    acc["count"] = n;
+                }
+                std::string idx(size_t(m->num_faces()) * 3 * 4, '\0');
+                for (uint32_t f = 0; f < m->num_faces(); ++f)
+                    for (int k = 0; k < 3; ++k) {
+                        const uint32_t v = m->face(draco::FaceIndex(f))[k].value();
+                        std::memcpy(idx.data() + (size_t(f) * 3 + size_t(k)) * 4, &v, 4);
+                    }
+                json acc = {{"bufferView", appendView(idx)}, {"componentType", 5125}, {"count", size_t(m->num_faces()) * 3}, {"type", "SCALAR"}};
+                d["accessors"].push_back(acc);
+                prim["indices"] = d["accessors"].size() - 1;
+                prim["mode"] = 4;  // Draco stores triangle lists
+                prim["extensions"].erase("KHR_draco_mesh_compression");
+                if (prim["extensions"].empty()) prim.erase("extensions");
+            }
         }
-    return true;
-}
+        return any;
+    }
+
+    static int componentsOf(const std::string& type) {
+        return type == "SCALAR" ? 1 : type == "VEC2" ? 2 : type == "VEC3" ? 3 : type == "VEC4" ? 4 : 0;
+    }
+
+    bool run() {
+        const bool m = meshopt(), dr = draco();
+        if (!m && !dr) return false;
+        json& d = g.doc;
+        // Fallback buffers held only what was decoded: make them empty and valid.
+        for (json& B : d["buffers"])
+            if (B.contains("extensions") && B["extensions"].contains("EXT_meshopt_compression"))
+                B = json{{"byteLength", 1}, {"uri", "data:application/octet-stream;base64,AA=="}};
+        d["buffers"].push_back(json{{"byteLength", std::max<size_t>(decoded.size(), 1)},
+                                    {"uri", "data:application/octet-stream;base64," +
+                                                base64(reinterpret_cast<const uint8_t*>(decoded.data()), std::max<size_t>(decoded.size(), 1))}});
+        for (const char* key : {"extensionsUsed", "extensionsRequired"})
+            if (d.contains(key)) {
+                json kept = json::array();
+                for (const json& x : d[key])
+                    if (x != "EXT_meshopt_compression" && x != "KHR_draco_mesh_compression") kept.push_back(x);
+                d[key] = kept;
+            }
+        return true;
+    }
+};
 
 // ------------------------------------------------------------------------------------------------
 // Accessors.
@@ -271,53 +387,6 @@ struct Prim {
     bool hasIdx = false;
 };
 
-void decodeDraco(const tinygltf::Model& m, const tinygltf::Primitive& p, const tinygltf::Value& ext, Prim& out,
-                 const std::string& path) {
-    auto bad = [&](const std::string& what) { return Error(Phase::Input, "cannot read '" + path + "': Draco: " + what); };
-    const int bvi = ext.Get("bufferView").IsInt() ? ext.Get("bufferView").Get<int>() : -1;
-    if (bvi < 0 || size_t(bvi) >= m.bufferViews.size()) throw bad("no buffer view");
-    const tinygltf::BufferView& bv = m.bufferViews[size_t(bvi)];
-    const tinygltf::Buffer& b = m.buffers.at(size_t(bv.buffer));
-    if (bv.byteOffset + bv.byteLength > b.data.size()) throw bad("buffer view past its buffer");
-    draco::DecoderBuffer db;
-    db.Init(reinterpret_cast<const char*>(b.data.data() + bv.byteOffset), bv.byteLength);
-    draco::Decoder dec;
-    auto res = dec.DecodeMeshFromBuffer(&db);
-    if (!res.ok()) throw bad(res.status().error_msg());
-    const std::unique_ptr<draco::Mesh> mesh = std::move(res).value();
-    const tinygltf::Value& attrs = ext.Get("attributes");
-    auto attribute = [&](const char* name) -> const draco::PointAttribute* {
-        if (!attrs.Has(name)) return nullptr;
-        return mesh->GetAttributeByUniqueId(uint32_t(attrs.Get(name).Get<int>()));
-    };
-    const size_t n = mesh->num_points();
-    auto fetch = [&](const draco::PointAttribute* a, int comps, bool normalized, float fill, auto& dst) {
-        dst.assign(n, typename std::decay_t<decltype(dst)>::value_type(fill));
-        if (!a) return;
-        float v[4];
-        const float scale = normalized && a->data_type() == draco::DT_UINT8 ? 1.0f / 255.0f
-                            : normalized && a->data_type() == draco::DT_UINT16 ? 1.0f / 65535.0f : 1.0f;
-        for (size_t i = 0; i < n; ++i) {
-            std::fill(v, v + 4, fill);
-            a->ConvertValue<float>(a->mapped_index(draco::PointIndex(uint32_t(i))), int8_t(std::min(comps, int(a->num_components()))), v);
-            for (int k = 0; k < comps; ++k) dst[i][k] = k < a->num_components() ? v[k] * scale : fill;
-        }
-    };
-    auto normalizedOf = [&](const char* name) {
-        auto it = p.attributes.find(name);
-        return it != p.attributes.end() && it->second >= 0 && size_t(it->second) < m.accessors.size() && m.accessors[size_t(it->second)].normalized;
-    };
-    if (!attribute("POSITION")) throw bad("no POSITION");
-    fetch(attribute("POSITION"), 3, false, 0.0f, out.pos);
-    if (attribute("NORMAL")) fetch(attribute("NORMAL"), 3, false, 0.0f, out.nrm);
-    if (attribute("TEXCOORD_0")) fetch(attribute("TEXCOORD_0"), 2, normalizedOf("TEXCOORD_0"), 0.0f, out.uv);
-    if (attribute("COLOR_0")) fetch(attribute("COLOR_0"), 4, true, 1.0f, out.col);
-    out.idx.resize(size_t(mesh->num_faces()) * 3);
-    for (uint32_t f = 0; f < mesh->num_faces(); ++f)
-        for (int k = 0; k < 3; ++k) out.idx[size_t(f) * 3 + size_t(k)] = mesh->face(draco::FaceIndex(f))[k].value();
-    out.hasIdx = true;
-}
-
 // The node's local matrix (matrix, or translation x rotation x scale).
 glm::dmat4 localMatrix(const tinygltf::Node& n) {
     if (n.matrix.size() == 16) return glm::make_mat4(n.matrix.data());
@@ -365,7 +434,8 @@ bool keepEncoded(tinygltf::Image* image, const int, std::string*, std::string*, 
 Model readGltf(const std::string& path) {
     const std::string bytes = readBytes(path);
     Glb g = splitContainer(bytes, path);
-    const bool meshopt = decodeMeshopt(g, path);
+    Decompressor decompress(g, path);
+    const bool decoded = decompress.run();
     tinygltf::TinyGLTF loader;
     loader.SetImageLoader(keepEncoded, nullptr);
     loader.SetStoreOriginalJSONForExtrasAndExtensions(false);
@@ -373,7 +443,7 @@ Model readGltf(const std::string& path) {
     std::string err, warn;
     const std::string base = fs::path(path).parent_path().string();
     bool ok;
-    if (meshopt) {
+    if (decoded) {
         const std::string doc = joinContainer(g);
         ok = g.binary ? loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(doc.data()), unsigned(doc.size()), base)
                       : loader.LoadASCIIFromString(&m, &err, &warn, doc.data(), unsigned(doc.size()), base);
@@ -432,7 +502,7 @@ Model readGltf(const std::string& path) {
     uvTransform.push_back(glm::dmat3(1.0));
 
     bool anyUv = false, anyColor = false;
-    std::set<std::string> skipped;
+    std::set<std::string> skipped = decompress.skipped;
     std::vector<Prim> prims;
     std::vector<uint32_t> primMaterial;
     auto addMesh = [&](int meshIndex, const glm::dmat4& M) {
@@ -446,18 +516,13 @@ Model readGltf(const std::string& path) {
                 continue;
             }
             Prim q;
-            auto draco = p.extensions.find("KHR_draco_mesh_compression");
-            if (draco != p.extensions.end()) {
-                decodeDraco(m, p, draco->second, q, path);
-            } else {
-                auto attr = [&](const char* name) { auto it = p.attributes.find(name); return it == p.attributes.end() ? -1 : it->second; };
-                if (attr("POSITION") < 0) throw Error(Phase::Input, "cannot read '" + path + "': a primitive has no POSITION");
-                q.pos = readVec<3>(access(m, attr("POSITION"), path));
-                if (attr("NORMAL") >= 0) q.nrm = readVec<3>(access(m, attr("NORMAL"), path));
-                if (attr("TEXCOORD_0") >= 0) q.uv = readVec<2>(access(m, attr("TEXCOORD_0"), path));
-                if (attr("COLOR_0") >= 0) q.col = readVec<4>(access(m, attr("COLOR_0"), path), 1.0f);
-                if (p.indices >= 0) { q.idx = readIndices(access(m, p.indices, path)); q.hasIdx = true; }
-            }
+            auto attr = [&](const char* name) { auto it = p.attributes.find(name); return it == p.attributes.end() ? -1 : it->second; };
+            if (attr("POSITION") < 0) throw Error(Phase::Input, "cannot read '" + path + "': a primitive has no POSITION");
+            q.pos = readVec<3>(access(m, attr("POSITION"), path));
+            if (attr("NORMAL") >= 0) q.nrm = readVec<3>(access(m, attr("NORMAL"), path));
+            if (attr("TEXCOORD_0") >= 0) q.uv = readVec<2>(access(m, attr("TEXCOORD_0"), path));
+            if (attr("COLOR_0") >= 0) q.col = readVec<4>(access(m, attr("COLOR_0"), path), 1.0f);
+            if (p.indices >= 0) { q.idx = readIndices(access(m, p.indices, path)); q.hasIdx = true; }
             if (!q.hasIdx) {
                 q.idx.resize(q.pos.size());
                 for (size_t i = 0; i < q.idx.size(); ++i) q.idx[i] = uint32_t(i);

@@ -166,6 +166,7 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                 pos += d * segLen;
                 out[i + 1] = pos;
             }
+            if (!flat) surface.conform(p, out, size_t(segs) + 1);  // onto a curved surface
             f.color[fi] = root.color;  // the strand keeps its root's colour along its length
             f.root[fi] = uint32_t(p);
             if (!flat) f.normal[fi] = root.N;

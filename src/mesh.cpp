@@ -231,7 +231,7 @@ struct Tri {
     // columns; uvOk is false without UVs or with a degenerate mapping.
     glm::vec3 dPdu{0.0f}, dPdv{0.0f}, gU{0.0f}, gV{0.0f};
     bool uvOk = false;
-    float lod = 0.0f;                       // the texture level whose texel is a root's footprint
+    float lod = 0.0f;                       // the texture level (fractional) whose texel is a root's spacing
 };
 
 struct RootData {
@@ -285,6 +285,90 @@ struct MeshSurface::Impl {
         const glm::vec3 n = shellN[T.w[0]] * b.x + shellN[T.w[1]] * b.y + shellN[T.w[2]] * b.z;
         const float l = glm::length(n);
         return l > 1e-12f ? n / l : T.faceN;
+    }
+
+    // Roots repel their neighbours within 2 spacings (a smooth kernel, only between roots whose
+    // normals agree, so the two sides of a thin part leave each other alone), each moving in its tangent
+    // plane but staying on its own triangle, so every triangle keeps its share of roots (systematic
+    // sampling gave it). Jacobi steps
+    // (all moves from the same positions), neighbours from a uniform grid filled in root order: the result
+    // does not depend on the schedule.
+    void relax(int steps = 6) {
+        const size_t n = roots.size();
+        if (n < 2 || !(spacing > 0.0f)) return;
+        const float r0 = 2.0f * spacing;
+        glm::vec3 lo(INFINITY), hi(-INFINITY);
+        for (const RootData& r : roots) { lo = glm::min(lo, r.pos); hi = glm::max(hi, r.pos); }
+        const glm::vec3 ext = (hi - lo) / r0;
+        const double cells = (double(ext.x) + 2) * (double(ext.y) + 2) * (double(ext.z) + 2);
+        if (!(cells < 64.0 * 1024 * 1024)) return;  // a model far larger than its roots' spacing: as placed
+        const glm::ivec3 dim = glm::ivec3(ext) + 1;
+        auto cellOf = [&](glm::vec3 p) {
+            const glm::ivec3 c = glm::clamp(glm::ivec3((p - lo) / r0), glm::ivec3(0), dim - 1);
+            return size_t(c.x) + size_t(dim.x) * (size_t(c.y) + size_t(dim.y) * size_t(c.z));
+        };
+        std::vector<uint32_t> start(size_t(dim.x) * dim.y * dim.z + 1), list(n);
+        std::vector<glm::vec3> normals(n);
+        std::vector<RootData> next(roots);
+        for (int step = 0; step < steps; ++step) {
+            std::fill(start.begin(), start.end(), 0u);
+            for (const RootData& r : roots) ++start[cellOf(r.pos) + 1];
+            for (size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+            {
+                std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+                for (size_t i = 0; i < n; ++i) list[fill[cellOf(roots[i].pos)]++] = uint32_t(i);
+            }
+            parallelFor(0, n, [&](size_t b, size_t e) {
+                for (size_t i = b; i < e; ++i) normals[i] = normal(roots[i].tri, roots[i].bary);
+            }, 1024);
+            parallelFor(0, n, [&](size_t b, size_t e) {
+                for (size_t i = b; i < e; ++i) {
+                    const glm::vec3 p = roots[i].pos, N = normals[i];
+                    const glm::ivec3 c = glm::clamp(glm::ivec3((p - lo) / r0), glm::ivec3(0), dim - 1);
+                    glm::vec3 push(0.0f);
+                    for (int dz = -1; dz <= 1; ++dz)
+                        for (int dy = -1; dy <= 1; ++dy)
+                            for (int dx = -1; dx <= 1; ++dx) {
+                                const glm::ivec3 q = c + glm::ivec3(dx, dy, dz);
+                                if (glm::any(glm::lessThan(q, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(q, dim))) continue;
+                                const size_t cell = size_t(q.x) + size_t(dim.x) * (size_t(q.y) + size_t(dim.y) * size_t(q.z));
+                                for (uint32_t k = start[cell]; k < start[cell + 1]; ++k) {
+                                    const uint32_t o = list[k];
+                                    if (o == i || glm::dot(N, normals[o]) < 0.5f) continue;
+                                    const glm::vec3 d = p - roots[o].pos;
+                                    const float l = glm::length(d);
+                                    if (!(l < r0) || !(l > 0.0f)) continue;
+                                    const float w = 1.0f - l / r0;
+                                    push += d / l * (w * w);
+                                }
+                            }
+                    // A border of an open surface repels like a mirror image of the root across it, so
+                    // roots do not crowd against it for want of neighbours beyond.
+                    const Tri& T = tris[roots[i].tri];
+                    for (int k = 0; k < 3; ++k) {
+                        if (T.nb[k] >= 0) continue;
+                        const glm::vec3 a = model.positions[T.v[(k + 1) % 3]], b = model.positions[T.v[(k + 2) % 3]];
+                        const glm::vec3 ab = b - a;
+                        const float t = std::clamp(glm::dot(p - a, ab) / glm::dot(ab, ab), 0.0f, 1.0f);
+                        const glm::vec3 d = p - (a + ab * t);
+                        const float l = 2.0f * glm::length(d);
+                        if (!(l < r0) || !(l > 0.0f)) continue;
+                        const float w = 1.0f - l / r0;
+                        push += 2.0f * d / l * (w * w);
+                    }
+                    push -= N * glm::dot(N, push);  // in the tangent plane
+                    glm::vec3 move = push * (0.15f * spacing);
+                    const float len = glm::length(move);
+                    if (len > 0.3f * spacing) move *= 0.3f * spacing / len;
+                    RootData& r = next[i];
+                    r = roots[i];
+                    const Tri& own = tris[r.tri];
+                    r.bary = closestBary(p + move, model.positions[own.v[0]], model.positions[own.v[1]], model.positions[own.v[2]]);
+                    r.pos = position(r.tri, r.bary);
+                }
+            }, 256);
+            std::swap(roots, next);
+        }
     }
 
     // Moves the surface point (tri, bary) toward target (a point near the surface): project it onto the
@@ -424,10 +508,12 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
         const Level& L0 = I.mips[size_t(mat.texture)].levels[0];
         const float texel = std::sqrt(glm::length(glm::cross(T.dPdu, T.dPdv)) / (float(L0.w) * float(L0.h)));
         const float levels = float(I.mips[size_t(mat.texture)].levels.size() - 1);
-        T.lod = texel > 0.0f ? std::clamp(std::round(std::log2(I.spacing / texel)), 0.0f, levels) : 0.0f;
+        T.lod = texel > 0.0f ? std::clamp(std::log2(I.spacing / texel), 0.0f, levels) : 0.0f;
     }
-    // Inside a triangle: the R2 sequence (Roberts 2018, the plastic number) from a random offset, folded
-    // into the triangle: low discrepancy, so no clumps and no gaps among a triangle's roots.
+    // Inside a triangle: the R2 sequence (Roberts 2018, the plastic number) from a random offset, mapped
+    // by area (Osada et al. 2002: distance sqrt(u) from corner A, v across) with A the corner opposite the
+    // shortest edge. The sequence's first coordinate is a Weyl sequence, evenly spread on its own, so even a
+    // sliver's few roots spread along its length instead of bunching.
     const double g = 1.32471795724474602596, a1 = 1.0 / g, a2 = 1.0 / (g * g);
     parallelFor(0, nt, [&](size_t b, size_t e) {
         for (size_t t = b; t < e; ++t) {
@@ -435,17 +521,38 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
             if (!n) continue;
             Rng rng(seed, kRootStream + 1, t);
             const double ox = rng.uniform(), oy = rng.uniform();
-            const Tri& T = I.tris[t];
-            const Material& mat = m.materials[m.triangleMaterial[t]];
+            const glm::vec3 p[3] = {m.positions[m.triangles[t].x], m.positions[m.triangles[t].y], m.positions[m.triangles[t].z]};
+            int A = 0;  // opposite the shortest edge
+            float shortest = INFINITY;
+            for (int k = 0; k < 3; ++k) {
+                const float l = glm::length(p[(k + 1) % 3] - p[(k + 2) % 3]);
+                if (l < shortest) { shortest = l; A = k; }
+            }
             for (uint32_t k = 0; k < n; ++k) {
-                double x = ox + a1 * (k + 1), y = oy + a2 * (k + 1);
-                x -= std::floor(x);
-                y -= std::floor(y);
-                if (x + y > 1.0) { x = 1.0 - x; y = 1.0 - y; }
+                double u = ox + a1 * (k + 1), v = oy + a2 * (k + 1);
+                u -= std::floor(u);
+                v -= std::floor(v);
+                const double su = std::sqrt(u);
+                glm::vec3 bary(0.0f);
+                bary[A] = float(1.0 - su);
+                bary[(A + 1) % 3] = float(su * (1.0 - v));
+                bary[(A + 2) % 3] = float(su * v);
                 RootData& r = I.roots[first[t] + k];
                 r.tri = uint32_t(t);
-                r.bary = glm::vec3(float(1.0 - x - y), float(x), float(y));
+                r.bary = bary;
                 r.pos = I.position(r.tri, r.bary);
+            }
+        }
+    }, 64);
+    // Across triangles the sequences know nothing of each other: where small or thin triangles meet, roots
+    // can gather or leave gaps. A few steps of repulsion over the surface even them out.
+    I.relax();
+    parallelFor(0, I.roots.size(), [&](size_t b, size_t e) {
+        for (size_t id = b; id < e; ++id) {
+            {
+                RootData& r = I.roots[id];
+                const Tri& T = I.tris[r.tri];
+                const Material& mat = m.materials[m.triangleMaterial[r.tri]];
                 Root& R = r.root;
                 R.N = I.normal(r.tri, r.bary);
                 // T along +U where there is a UV mapping; else any tangent.
@@ -461,15 +568,21 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
                 if (!m.colors.empty())
                     c *= m.colors[T.v[0]] * r.bary.x + m.colors[T.v[1]] * r.bary.y + m.colors[T.v[2]] * r.bary.z;
                 if (mat.texture >= 0 && uvs) {
+                    // Trilinear: the two levels around the one whose texel is a root's spacing, so a
+                    // strand takes the colour of its footprint, as it takes its pixel's on an image.
                     const glm::vec2 uv = m.uvs[T.v[0]] * r.bary.x + m.uvs[T.v[1]] * r.bary.y + m.uvs[T.v[2]] * r.bary.z;
                     const Mip& mip = I.mips[size_t(mat.texture)];
-                    const Level& L = mip.levels[size_t(T.lod)];
-                    c *= bilinear(L, L.rgba, uv, mip);
-                    if (T.uvOk && !L.grad.empty()) {
-                        // Eq. 4's gradient on the surface: the texture's (per texel of this level, Sobel
+                    const size_t l0 = size_t(T.lod), l1 = std::min(l0 + 1, mip.levels.size() - 1);
+                    const float t = T.lod - float(l0);
+                    const Level &L0 = mip.levels[l0], &L1 = mip.levels[l1];
+                    c *= bilinear(L0, L0.rgba, uv, mip) * (1.0f - t) + bilinear(L1, L1.rgba, uv, mip) * t;
+                    if (T.uvOk && !L0.grad.empty()) {
+                        // Eq. 4's gradient on the surface: the texture's (per texel of a level, Sobel
                         // scaled) to per uv, through the UV Jacobian to per metre, then per root spacing,
                         // so a full-contrast edge gives |G| = 4 as on an image.
-                        const glm::vec2 gt = bilinear(L, L.grad, uv, mip) * glm::vec2(float(L.w), float(L.h));
+                        const glm::vec2 g0 = bilinear(L0, L0.grad, uv, mip) * glm::vec2(float(L0.w), float(L0.h));
+                        const glm::vec2 g1 = bilinear(L1, L1.grad, uv, mip) * glm::vec2(float(L1.w), float(L1.h));
+                        const glm::vec2 gt = g0 * (1.0f - t) + g1 * t;
                         const glm::vec3 g3 = (T.gU * gt.x + T.gV * gt.y) * I.spacing;
                         R.gradient = glm::vec2(glm::dot(g3, R.T), glm::dot(g3, R.B));
                     }
@@ -478,7 +591,7 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
                 R.coverage = std::clamp(c.a, 0.0f, 1.0f);
             }
         }
-    }, 64);
+    }, 1024);
 }
 
 glm::vec3 MeshSurface::start(size_t id, glm::vec2 j) const {

@@ -1,0 +1,490 @@
+// Felt sculptures (src/mesh.cpp, exporters/model*.cpp): felt grown on a textured 3D model, the paper's
+// future work. Properties of the roots, the strands on the surface, the core's shadow, the preview, and
+// reading models in every form felt's users feed it.
+#include "model_internal.h"
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <glm/gtc/constants.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+namespace fs = std::filesystem;
+using namespace felt;
+using namespace felt::test;
+
+namespace {
+
+// Closest point of triangle abc to p (Ericson 5.1.5), for distances to the surface.
+glm::vec3 closestOnTriangle(glm::vec3 p, glm::vec3 a, glm::vec3 b, glm::vec3 c) {
+    const glm::vec3 ab = b - a, ac = c - a, ap = p - a;
+    const float d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
+    if (d1 <= 0 && d2 <= 0) return a;
+    const glm::vec3 bp = p - b;
+    const float d3 = glm::dot(ab, bp), d4 = glm::dot(ac, bp);
+    if (d3 >= 0 && d4 <= d3) return b;
+    const float vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
+    const glm::vec3 cp = p - c;
+    const float d5 = glm::dot(ab, cp), d6 = glm::dot(ac, cp);
+    if (d6 >= 0 && d5 <= d6) return c;
+    const float vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
+    const float va = d3 * d6 - d5 * d4;
+    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    const float denom = 1.0f / (va + vb + vc);
+    return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+// Signed distance of p to a closed model's surface (positive outside), by brute force.
+float signedDistance(const Model& m, glm::vec3 p) {
+    float best = INFINITY, sign = 1.0f;
+    for (const glm::uvec3& t : m.triangles) {
+        const glm::vec3 a = m.positions[t.x], b = m.positions[t.y], c = m.positions[t.z];
+        const glm::vec3 q = closestOnTriangle(p, a, b, c);
+        const float d = glm::length(p - q);
+        if (d < best) {
+            best = d;
+            const glm::vec3 n = glm::cross(b - a, c - a);
+            sign = glm::dot(p - q, n) >= 0.0f ? 1.0f : -1.0f;
+        }
+    }
+    return sign * best;
+}
+
+Model loadedSample(const std::string& name, int detail, const TempDir& d) {
+    const std::string path = d.file(name + ".glb");
+    writeModel(path, samples::modelByName(name, detail));
+    return readModel(path);
+}
+
+struct Sculpture {
+    Model model;
+    std::unique_ptr<MeshSurface> surface;
+    FiberSet fibers;
+    ShadowGrid grid;
+    LitFibers lit;
+};
+
+Sculpture sculpt(Model m, const Settings& s, uint64_t seed = 1, bool grid = true) {
+    Sculpture r;
+    r.model = std::move(m);
+    r.surface = std::make_unique<MeshSurface>(r.model, s.fibers, seed);
+    r.fibers = growFibers(*r.surface, planStrands(*r.surface, s.fibers, seed), s.fibers, seed);
+    if (grid) {
+        r.grid = buildShadowGrid(r.fibers, s.shadow, &r.model);
+        r.lit = bakeLighting(r.fibers, r.grid, s.light, &r.model);
+    }
+    return r;
+}
+
+}  // namespace
+
+TEST(Sculpture, RootDensityIsUniformOverTrianglesOfVeryDifferentSizes) {
+    // A 0.2 m square cut into a fan of 40 triangles whose areas span a factor of over 100. Each triangle
+    // gets its share of roots: a chi-square against the area-proportional expectation, well under the
+    // 0.1% critical value for 39 degrees of freedom (72.1); a Poisson count would sit near 39.
+    Model m;
+    m.positions.push_back({0, 0, 0});
+    const int n = 40;
+    for (int k = 0; k <= n; ++k) {
+        // Points along the square's two far edges, spaced geometrically: tiny triangles near one end.
+        const float t = std::pow(float(k) / n, 3.0f) * 2.0f;
+        m.positions.push_back(t <= 1.0f ? glm::vec3(0.2f, 0.2f * t, 0) : glm::vec3(0.2f * (2.0f - t), 0.2f, 0));
+    }
+    for (int k = 0; k < n; ++k) m.triangles.push_back({0u, uint32_t(k + 1), uint32_t(k + 2)});
+    m.normals.assign(m.positions.size(), glm::vec3(0, 0, 1));
+    m.materials.push_back(Material{glm::vec4(0.5f), -1, "grey"});
+    detail::finishModel(m, "fan");
+    std::vector<double> area(m.triangles.size());
+    double amin = INFINITY, amax = 0;
+    for (size_t t = 0; t < m.triangles.size(); ++t) {
+        const glm::vec3 a = m.positions[m.triangles[t].x], b = m.positions[m.triangles[t].y], c = m.positions[m.triangles[t].z];
+        area[t] = 0.5 * glm::length(glm::cross(b - a, c - a));
+        amin = std::min(amin, area[t]);
+        amax = std::max(amax, area[t]);
+    }
+    ASSERT_GT(amax / amin, 100.0);
+    FiberSettings s;
+    s.roots = 20000;
+    const MeshSurface surf(m, s, 3);
+    ASSERT_NEAR(double(surf.rootCount()), 20000.0, 1.0);
+    std::vector<double> count(m.triangles.size(), 0.0);
+    for (size_t r = 0; r < surf.rootCount(); ++r) count[surf.rootTriangle(r)] += 1.0;
+    // Triangles pooled in index order (neighbours in the fan) until each bin expects 20 roots, as a
+    // chi-square needs.
+    double chi2 = 0.0, e = 0.0, o = 0.0;
+    int bins = 0;
+    for (size_t t = 0; t < count.size(); ++t) {
+        e += area[t] / m.area * 20000.0;
+        o += count[t];
+        if (e >= 20.0 || t + 1 == count.size()) {
+            chi2 += (o - e) * (o - e) / e;
+            ++bins;
+            e = o = 0.0;
+        }
+    }
+    std::printf("[ fan ] chi-square %.3f over %d bins of %zu triangles (areas %.3g..%.3g m^2)\n", chi2, bins, count.size(), amin, amax);
+    ASSERT_GT(bins, 20);
+    EXPECT_LT(chi2, 2.0 * bins) << "about the degrees of freedom for a Poisson scatter; stratified roots do far better";
+    // No clumps: few roots have a neighbour closer than a quarter of the spacing (a Poisson scatter has
+    // 18%); no bald patches: every cell of twice the spacing holds a root (a Poisson scatter leaves 1.8%
+    // of them empty).
+    const float sp = surf.rootPitch();
+    std::vector<glm::vec3> pts(surf.rootCount());
+    for (size_t r = 0; r < pts.size(); ++r) pts[r] = surf.start(r, {0.5f, 0.5f});
+    const int cells = int(0.2f / sp) + 1;
+    std::vector<std::vector<uint32_t>> bin(size_t(cells) * cells);
+    auto cellOf = [&](glm::vec3 p) { return glm::ivec2(std::clamp(int(p.x / sp), 0, cells - 1), std::clamp(int(p.y / sp), 0, cells - 1)); };
+    for (size_t r = 0; r < pts.size(); ++r) { const glm::ivec2 c = cellOf(pts[r]); bin[size_t(c.y) * cells + c.x].push_back(uint32_t(r)); }
+    size_t close = 0;
+    for (size_t r = 0; r < pts.size(); ++r) {
+        const glm::ivec2 c = cellOf(pts[r]);
+        float nearest = INFINITY;
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+                const int x = c.x + dx, y = c.y + dy;
+                if (x < 0 || y < 0 || x >= cells || y >= cells) continue;
+                for (uint32_t o : bin[size_t(y) * cells + x])
+                    if (o != r) nearest = std::min(nearest, glm::length(pts[o] - pts[r]));
+            }
+        close += nearest < 0.25f * sp;
+    }
+    size_t empty = 0, total = 0;
+    const int inside = int(0.2f / sp);  // cells wholly inside the square
+    for (int y = 0; y + 1 < inside; y += 2)
+        for (int x = 0; x + 1 < inside; x += 2, ++total)
+        {
+            const bool e = bin[size_t(y) * cells + x].empty() && bin[size_t(y) * cells + x + 1].empty() &&
+                           bin[size_t(y + 1) * cells + x].empty() && bin[size_t(y + 1) * cells + x + 1].empty();
+            if (e) std::printf("[ fan ] empty at %.4f, %.4f m\n", x * sp, y * sp);
+            empty += e;
+        }
+    std::printf("[ fan ] %.2f%% of roots have a neighbour within spacing/4, %zu of %zu 2x2 cells empty\n", 100.0 * close / pts.size(), empty, total);
+    EXPECT_LT(double(close) / pts.size(), 0.03);
+    EXPECT_EQ(empty, 0u);
+}
+
+TEST(Sculpture, EveryVertexLiesInsideTheFeltShell) {
+    // On a torus (convex and saddle-shaped parts) and a cube (hard edges, vertices split per face): every
+    // strand vertex is above the surface and below the top layer's height plus a strand's own rise.
+    TempDir d;
+    Settings s;
+    s.fibers.roots = 3000;
+    for (const char* name : {"torus", "cube"}) {
+        const Sculpture sc = sculpt(loadedSample(name, 48, d), s, 2, false);
+        const float top = float(s.fibers.undirectedLayers + s.fibers.directedLayers - 1) * s.fibers.layerSpacing * sc.fibers.pitch;
+        const float rise = float(s.fibers.segments) * s.fibers.segmentLength * sc.fibers.pitch * 1.5f;
+        float lo = INFINITY, hi = -INFINITY;
+        for (size_t v = 0; v < sc.fibers.vertexCount(); v += 37) {
+            const float dist = signedDistance(sc.model, sc.fibers.positions[v]);
+            lo = std::min(lo, dist);
+            hi = std::max(hi, dist);
+        }
+        std::printf("[ %s ] vertex heights above the surface %.3g..%.3g m (shell %.3g m)\n", name, lo, hi, top + rise);
+        EXPECT_GE(lo, -1e-5f) << name << ": a vertex inside the model";
+        EXPECT_LE(hi, top + rise) << name << ": a vertex above the felt shell";
+    }
+}
+
+TEST(Sculpture, DirectedStrandsRunAlongTheStripesEdgesOnASphere) {
+    // A sphere with 12 vertical stripes, dark and light in turn (edges of full contrast along the
+    // meridians, as the paper's checkerboard has): directed strands whose roots lie on a stripe's edge
+    // follow it, mean |cos| to the meridian >= 0.9; undirected ones do not.
+    Settings s;
+    s.fibers.roots = 30000;
+    const float radius = 0.1f;
+    Image tex = flatImage(768, 256, glm::vec3(0.0f));
+    for (int y = 0; y < 256; ++y)
+        for (int x = 0; x < 768; ++x) tex.at(x, y) = glm::vec4(glm::vec3((x / 64) % 2 ? 0.8f : 0.02f), 1.0f);
+    const Sculpture sc = sculpt(samples::sphere(48, 96, radius, tex), s, 4, false);
+    const FiberSet& f = sc.fibers;
+    double dirSum = 0, undSum = 0;
+    size_t dirN = 0, undN = 0, L = 0;
+    for (size_t i = 0; i < f.fiberCount(); ++i) {
+        while (i >= f.layerStart[L + 1]) ++L;
+        const glm::vec3 p = sc.surface->start(f.root[i], {0.5f, 0.5f}) / radius;
+        if (std::fabs(p.y) > 0.7f) continue;  // near the poles the meridians converge
+        const float phi = std::atan2(p.x, p.z), th = std::acos(std::clamp(p.y, -1.0f, 1.0f));
+        const float stripe = 2.0f * glm::pi<float>() / 12.0f;
+        const float off = std::remainder(phi, stripe);  // to the nearest edge, radians
+        if (std::fabs(off) * radius * std::sin(th) > 0.5f * sc.surface->rootPitch()) continue;
+        const glm::vec3 meridian(std::cos(th) * std::sin(phi), -std::sin(th), std::cos(th) * std::cos(phi));
+        const glm::vec3 chord = f.positions[f.fiberStart[i + 1] - 1] - f.positions[f.fiberStart[i]];
+        if (!(glm::length(chord) > 0.0f)) continue;
+        const double c = std::fabs(glm::dot(glm::normalize(chord), meridian));
+        (f.layerKind[L] == StrandKind::Directed ? dirSum : undSum) += c;
+        ++(f.layerKind[L] == StrandKind::Directed ? dirN : undN);
+    }
+    std::printf("[ stripes ] mean |cos| to the meridian: directed %.3f (%zu), undirected %.3f (%zu)\n", dirSum / dirN, dirN, undSum / undN, undN);
+    ASSERT_GT(dirN, 300u);
+    EXPECT_GE(dirSum / dirN, 0.9);
+    EXPECT_LT(undSum / undN, 0.75);
+}
+
+TEST(Sculpture, TheFarSideLiesInTheCoresShadow) {
+    // A sphere lit from +X: the core is opaque, so the fibres on the far side get less than a tenth of
+    // the near side's light (mean T over their vertices).
+    Settings s;
+    s.fibers.roots = 20000;
+    s.shadow.lightDir = {1.0f, 0.0f, 0.0f};
+    const Sculpture sc = sculpt(samples::sphere(32, 64, 0.1f, samples::stripes(256, 128, 6)), s, 5);
+    double nearT = 0, farT = 0;
+    size_t nearN = 0, farN = 0;
+    for (size_t i = 0; i < sc.fibers.fiberCount(); ++i) {
+        const float facing = sc.surface->root(sc.fibers.root[i]).N.x;
+        if (std::fabs(facing) < 0.5f) continue;
+        for (uint32_t v = sc.fibers.fiberStart[i]; v < sc.fibers.fiberStart[i + 1]; ++v) {
+            const float T = sampleTransmittance(sc.grid, sc.fibers.positions[v]);
+            (facing > 0 ? nearT : farT) += T;
+            ++(facing > 0 ? nearN : farN);
+        }
+    }
+    nearT /= double(nearN);
+    farT /= double(farN);
+    std::printf("[ core ] mean T: near side %.3f, far side %.4f; grid %d x %d x %d, %zu cells\n", nearT, farT, sc.grid.dims.x,
+                sc.grid.dims.y, sc.grid.dims.z, sc.grid.cellCount());
+    EXPECT_GT(nearT, 0.3);
+    EXPECT_LT(farT, 0.1 * nearT);
+    // And the core's own skin: lit on the near side, in shadow on the far side.
+    double nearL = 0, farL = 0;
+    size_t nn = 0, fn = 0;
+    for (size_t v = 0; v < sc.model.positions.size(); ++v) {
+        const float x = sc.model.normals[v].x;
+        if (x > 0.5f) { nearL += sc.lit.coreLight[v].r; ++nn; }
+        if (x < -0.5f) { farL += sc.lit.coreLight[v].r; ++fn; }
+    }
+    EXPECT_GT(nearL / nn, 0.6);
+    EXPECT_LT(farL / fn, 0.35);
+}
+
+TEST(Sculpture, PreviewShowsTheWholeCoreAndItsTextureFromEveryView) {
+    // From four views: the felted preview covers at least 99% of the core's silhouette, and its 32 x 32
+    // thumbnail correlates at >= 0.9 per channel with a plain textured render of the core alone.
+    Settings s;
+    s.fibers.roots = 20000;
+    const Sculpture sc = sculpt(samples::sphere(32, 64, 0.1f, samples::stripes(256, 128, 6)), s, 6);
+    FiberSet none;
+    none.pitch = sc.fibers.pitch;
+    none.fiberStart = {0};
+    none.layerStart = {0, 0};
+    none.layerKind = {StrandKind::Undirected};
+    LitFibers plain;  // the core alone, under the same baked light
+    plain.coreLight = sc.lit.coreLight;
+    for (glm::vec2 view : {glm::vec2(35, 25), glm::vec2(0, 0), glm::vec2(180, -30), glm::vec2(-90, 60)}) {
+        PreviewSettings p;
+        p.autoView = false;
+        p.azimuth = view.x;
+        p.elevation = view.y;
+        p.size = {256, 256};
+        p.background = glm::vec4(0.0f);
+        const Framing fr = sc.surface->framing(sc.fibers, p);
+        const Picture felt = renderPreview(sc.fibers, sc.lit, fr, p, &sc.model);
+        const Picture core = renderPreview(none, plain, fr, p, &sc.model);
+        size_t coreN = 0, covered = 0;
+        for (size_t i = 0; i < core.pixels.size(); ++i)
+            if (core.pixels[i].a > 0.5f) {
+                ++coreN;
+                covered += felt.pixels[i].a > 0.5f;
+            }
+        ASSERT_GT(coreN, 5000u) << "view " << view.x << "," << view.y;
+        EXPECT_GE(double(covered) / coreN, 0.99) << "view " << view.x << "," << view.y;
+        for (int c = 0; c < 3; ++c) {
+            std::vector<double> a, b;
+            for (int ty = 0; ty < 32; ++ty)
+                for (int tx = 0; tx < 32; ++tx) {
+                    double sa = 0, sb = 0;
+                    for (int y = ty * 8; y < ty * 8 + 8; ++y)
+                        for (int x = tx * 8; x < tx * 8 + 8; ++x) {
+                            sa += felt.at(x, y)[c] * felt.at(x, y).a;
+                            sb += core.at(x, y)[c] * core.at(x, y).a;
+                        }
+                    a.push_back(sa);
+                    b.push_back(sb);
+                }
+            double ma = 0, mb = 0;
+            for (size_t i = 0; i < a.size(); ++i) { ma += a[i]; mb += b[i]; }
+            ma /= double(a.size());
+            mb /= double(b.size());
+            double sab = 0, saa = 0, sbb = 0;
+            for (size_t i = 0; i < a.size(); ++i) {
+                sab += (a[i] - ma) * (b[i] - mb);
+                saa += (a[i] - ma) * (a[i] - ma);
+                sbb += (b[i] - mb) * (b[i] - mb);
+            }
+            const double r = sab / std::sqrt(saa * sbb);
+            std::printf("[ view %g,%g ] channel %d thumbnail correlation %.3f, silhouette covered %.4f\n", view.x, view.y, c, r,
+                        double(covered) / coreN);
+            EXPECT_GE(r, 0.9) << "view " << view.x << "," << view.y << " channel " << c;
+        }
+    }
+}
+
+TEST(Sculpture, SameFibresAndGridAtAnyThreadCount) {
+    Settings s;
+    s.fibers.roots = 5000;
+    const Model m = samples::torus(24, 48, 0.08f, 0.03f, samples::photoLike(128, 64));
+    setThreadCount(1);
+    const Sculpture a = sculpt(m, s, 9);
+    setThreadCount(2);
+    const Sculpture b = sculpt(m, s, 9);
+    setThreadCount(0);
+    ASSERT_EQ(a.fibers.vertexCount(), b.fibers.vertexCount());
+    EXPECT_EQ(0, std::memcmp(a.fibers.positions.data(), b.fibers.positions.data(), a.fibers.vertexCount() * sizeof(glm::vec3)));
+    ASSERT_EQ(a.grid.transmittance.size(), b.grid.transmittance.size());
+    EXPECT_EQ(0, std::memcmp(a.grid.transmittance.data(), b.grid.transmittance.data(), a.grid.transmittance.size() * sizeof(float)));
+    EXPECT_EQ(0, std::memcmp(a.lit.color.data(), b.lit.color.data(), a.lit.color.size() * sizeof(glm::vec3)));
+}
+
+// --- reading models ------------------------------------------------------------------------------
+
+TEST(Models, GlbRoundTripKeepsGeometryTextureAndMaterial) {
+    TempDir d;
+    const Model m = samples::cube(0.15f, samples::checkerboard(64, 64, 8, glm::vec3(0.6f, 0.05f, 0.04f), glm::vec3(0.9f, 0.75f, 0.3f)));
+    writeModel(d.file("cube.glb"), m);
+    const Model r = readModel(d.file("cube.glb"));
+    ASSERT_EQ(r.triangles.size(), 12u);
+    ASSERT_EQ(r.positions.size(), 24u);
+    ASSERT_EQ(r.textures.size(), 1u);
+    EXPECT_EQ(r.textures[0].image.width, 64);
+    EXPECT_NEAR(r.area, 6 * 0.15 * 0.15, 1e-6);
+    for (size_t v = 0; v < 24; ++v) {
+        EXPECT_EQ(r.positions[v], m.positions[v]);
+        EXPECT_EQ(r.uvs[v], m.uvs[v]);
+        EXPECT_NEAR(glm::length(r.normals[v] - m.normals[v]), 0.0f, 1e-6f);
+    }
+    // The texture through its PNG: sRGB 8-bit, so within half a step of the source.
+    for (int y = 0; y < 64; y += 7)
+        for (int x = 0; x < 64; x += 5)
+            EXPECT_NEAR(linearToSrgb(r.textures[0].image.at(x, y).r), linearToSrgb(m.textures[0].image.at(x, y).r), 0.6f / 255);
+}
+
+TEST(Models, FeltsOwnCompressedRibbonsReadBackAsTriangles) {
+    // Draco and meshopt glTF input: felt's own ribbons (triangles) decode to the ribbon geometry it wrote.
+    TempDir d;
+    const Settings s;
+    Felt f = feltOf(photoLike(8, 8), s, 3);
+    glm::vec3 plainLo(0.0f), plainHi(0.0f);
+    for (Compression c : {Compression::None, Compression::Draco, Compression::Meshopt}) {
+        ExportSettings e;
+        e.compress = c;
+        e.geometry = Geometry::Ribbons;
+        const std::string path = d.file("ribbons" + std::to_string(int(c)) + ".glb");
+        writeGlb(path, f.fibers, f.lit, e, "test");
+        const Model m = readModel(path);
+        EXPECT_EQ(m.triangles.size(), 2 * f.fibers.segmentCount()) << path;
+        EXPECT_EQ(m.positions.size(), 2 * f.fibers.vertexCount()) << path;
+        // Positions: the ribbons straddle the fibres by half their width; compressed, within the
+        // quantisation the writer used (14 bits over the ~0.3 m piece: 18 um) of the plain file's.
+        glm::vec3 lo(INFINITY), hi(-INFINITY);
+        for (const glm::vec3& p : f.fibers.positions) { lo = glm::min(lo, p); hi = glm::max(hi, p); }
+        const float half = 0.5f * e.ribbonWidth * f.fibers.pitch;
+        EXPECT_NEAR(m.boundsMin.x, lo.x, half + 1e-4f) << path;
+        EXPECT_NEAR(m.boundsMax.y, hi.y, half + 1e-4f) << path;
+        if (c == Compression::None) {
+            plainLo = m.boundsMin;
+            plainHi = m.boundsMax;
+        } else {
+            EXPECT_LT(glm::length(m.boundsMin - plainLo), 1e-4f) << path;
+            EXPECT_LT(glm::length(m.boundsMax - plainHi), 1e-4f) << path;
+        }
+        ASSERT_EQ(m.colors.size(), m.positions.size()) << path;
+        EXPECT_NEAR(m.colors[0].a, s.fibers.opacity, 1.0f / 255) << path;
+    }
+}
+
+TEST(Models, GltfWithExternalFilesNodeTransformsStripsAndFans) {
+    // A .gltf with an external .bin and .png, two nodes (a parent's translation and scale, a child's
+    // rotation), one TRIANGLE_STRIP and one non-indexed TRIANGLE_FAN primitive, and a LINES primitive that
+    // is skipped with a warning.
+    TempDir d;
+    writePng(d.file("tex.png"), samples::checkerboard(16, 16, 4, glm::vec3(0.1f), glm::vec3(0.9f)));
+    struct V { float p[3]; float uv[2]; };
+    // The strip's vertices zig-zag across the quad; the fan's go around it.
+    const V quad[4] = {{{0, 0, 0}, {0, 0}}, {{1, 0, 0}, {1, 0}}, {{0, 1, 0}, {0, 1}}, {{1, 1, 0}, {1, 1}}};
+    const float fan[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+    std::string bin(reinterpret_cast<const char*>(quad), sizeof quad);
+    const uint16_t strip[4] = {0, 1, 2, 3};
+    bin.append(reinterpret_cast<const char*>(strip), sizeof strip);
+    bin.append(reinterpret_cast<const char*>(fan), sizeof fan);
+    { std::ofstream(d.file("m.bin"), std::ios::binary) << bin; }
+    const std::string json = R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],
+      "nodes":[{"translation":[1,2,3],"scale":[2,2,2],"children":[1],"mesh":0},{"rotation":[0,0,0.70710678,0.70710678],"mesh":1}],
+      "meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"indices":2,"mode":5,"material":0}]},
+                {"primitives":[{"attributes":{"POSITION":3},"mode":6},{"attributes":{"POSITION":0},"mode":1}]}],
+      "materials":[{"pbrMetallicRoughness":{"baseColorFactor":[1,0.5,0.25,1],"baseColorTexture":{"index":0}}}],
+      "textures":[{"source":0}],"images":[{"uri":"tex.png"}],
+      "buffers":[{"uri":"m.bin","byteLength":136}],
+      "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":80,"byteStride":20},{"buffer":0,"byteOffset":80,"byteLength":8},
+                     {"buffer":0,"byteOffset":88,"byteLength":48}],
+      "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+                   {"bufferView":0,"byteOffset":12,"componentType":5126,"count":4,"type":"VEC2"},
+                   {"bufferView":1,"componentType":5123,"count":4,"type":"SCALAR"},
+                   {"bufferView":2,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}]})";
+    { std::ofstream(d.file("m.gltf")) << json; }
+    const Model m = readModel(d.file("m.gltf"));
+    ASSERT_EQ(m.triangles.size(), 4u);  // strip: 2, fan of 4 vertices: 2
+    ASSERT_EQ(m.textures.size(), 1u);
+    EXPECT_EQ(m.materials[0].baseColor, glm::vec4(1, 0.5f, 0.25f, 1));
+    ASSERT_FALSE(m.warnings.empty());
+    EXPECT_NE(m.warnings[0].find("lines"), std::string::npos) << m.warnings[0];
+    // The parent maps (1, 1, 0) to (3, 4, 3); the child's quarter turn about z maps (1, 0, 0) to (0, 1, 0),
+    // then the parent: (1, 4, 3).
+    EXPECT_NEAR(glm::length(m.positions[3] - glm::vec3(3, 4, 3)), 0.0f, 1e-5f);
+    EXPECT_NEAR(glm::length(m.positions[5] - glm::vec3(1, 4, 3)), 0.0f, 1e-5f);
+    EXPECT_NEAR(m.area, 4 * 2 * 1.0, 1e-4);  // two unit quads, each scaled by 2 on both axes
+    // Every triangle faces the same way as the quad (+z): strips keep their winding.
+    for (const glm::uvec3& t : m.triangles) {
+        const glm::vec3 n = glm::cross(m.positions[t.y] - m.positions[t.x], m.positions[t.z] - m.positions[t.x]);
+        EXPECT_GT(n.z, 0.0f);
+    }
+}
+
+TEST(Models, ObjWithItsMtlTexture) {
+    TempDir d;
+    writePng(d.file("wood.png"), samples::checkerboard(8, 8, 2, glm::vec3(0.3f, 0.2f, 0.1f), glm::vec3(0.8f, 0.6f, 0.3f)));
+    { std::ofstream(d.file("q.mtl")) << "newmtl wood\nKd 1 1 1\nmap_Kd wood.png\n"; }
+    { std::ofstream(d.file("q.obj")) << "mtllib q.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl wood\nf 1/1 2/2 3/3 4/4\n"; }
+    const Model m = readModel(d.file("q.obj"));
+    ASSERT_EQ(m.triangles.size(), 2u);
+    ASSERT_EQ(m.textures.size(), 1u);
+    EXPECT_EQ(m.textures[0].image.width, 8);
+    ASSERT_EQ(m.uvs.size(), m.positions.size());
+    EXPECT_NEAR(m.area, 1.0, 1e-6);
+    // Assimp's v runs up the image; felt's (glTF's) down: flipped on the way in.
+    for (size_t v = 0; v < m.positions.size(); ++v) EXPECT_NEAR(m.uvs[v].y, 1.0f - m.positions[v].y, 1e-6f);
+}
+
+TEST(Models, BadModelsEndWithOneClearError) {
+    TempDir d;
+    const Settings s;
+    Felt lines = feltOf(photoLike(4, 4), s, 1);
+    writeGlb(d.file("lines.glb"), lines.fibers, lines.lit, ExportSettings{}, "lines");
+    { std::ofstream(d.file("noisy.obj")) << "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"; }
+    {
+        writeModel(d.file("whole.glb"), samples::cube(0.1f, samples::flatImage(4, 4, glm::vec3(0.5f))));
+        const std::string whole = readFile(d.file("whole.glb"));
+        std::ofstream(d.file("cut.glb"), std::ios::binary) << whole.substr(0, whole.size() / 2);
+    }
+    {
+        std::ofstream(d.file("notex.gltf")) << R"({"asset":{"version":"2.0"},"images":[{"uri":"gone.png"}],"textures":[{"source":0}],
+          "materials":[{"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}}],"meshes":[],"buffers":[]})";
+    }
+    struct Case { const char* file; const char* mention; };
+    for (const Case& c : {Case{"lines.glb", "no triangles"}, Case{"noisy.obj", "no triangles"}, Case{"cut.glb", "cut.glb"},
+                          Case{"notex.gltf", "gone.png"}, Case{"absent.glb", "no such file"}}) {
+        try {
+            readModel(d.file(c.file));
+            ADD_FAILURE() << c.file << ": no error";
+        } catch (const Error& e) {
+            EXPECT_EQ(e.phase, Phase::Input) << c.file;
+            EXPECT_NE(std::string(e.what()).find(c.mention), std::string::npos) << c.file << ": " << e.what();
+            EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << c.file << ": " << e.what();
+        }
+    }
+}
