@@ -31,12 +31,14 @@
 #include <meshoptimizer.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cfloat>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <mutex>
+#include <type_traits>
 
 namespace felt {
 
@@ -342,27 +344,45 @@ void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::s
 }
 
 // ------------------------------------------------------------------------------------------------
-// JSON, written by hand: compact, fixed key order, numbers that round-trip exactly.
+// JSON: one small writer (after gltfpack's json.cpp), compact, keys in the order written, numbers that
+// round-trip exactly. Each call puts the separator its value needs, so no caller writes a comma.
 
-std::string num(double v) {
-    char b[32];
-    if (v == std::floor(v) && std::fabs(v) < 1e15) std::snprintf(b, sizeof b, "%.0f", v);
-    else std::snprintf(b, sizeof b, "%.17g", v);
-    return b;
-}
-std::string num(size_t v) { return std::to_string(v); }
-std::string num(int v) { return std::to_string(v); }
-
-std::string vec3(const double* v) { return "[" + num(v[0]) + "," + num(v[1]) + "," + num(v[2]) + "]"; }
-
-struct JsonList {
-    std::vector<std::string> items;
-    size_t add(std::string s) { items.push_back(std::move(s)); return items.size() - 1; }
-    std::string str() const {
-        std::string o = "[";
-        for (size_t i = 0; i < items.size(); ++i) o += (i ? "," : "") + items[i];
-        return o + "]";
+class JsonWriter {
+public:
+    JsonWriter& beginObject() { separate(); s_ += '{'; return *this; }
+    JsonWriter& endObject() { s_ += '}'; return *this; }
+    JsonWriter& beginArray() { separate(); s_ += '['; return *this; }
+    JsonWriter& endArray() { s_ += ']'; return *this; }
+    JsonWriter& key(const char* k) { separate(); s_ += '"'; s_ += k; s_ += "\":"; return *this; }
+    JsonWriter& string(const std::string& v) { separate(); s_ += jsonQuote(v); return *this; }
+    JsonWriter& boolean(bool v) { separate(); s_ += v ? "true" : "false"; return *this; }
+    JsonWriter& number(size_t v) { separate(); s_ += std::to_string(v); return *this; }
+    JsonWriter& number(int v) { separate(); s_ += std::to_string(v); return *this; }
+    JsonWriter& number(double v) {
+        separate();
+        char b[32];
+        if (v == std::floor(v) && std::fabs(v) < 1e15) std::snprintf(b, sizeof b, "%.0f", v);
+        else std::snprintf(b, sizeof b, "%.17g", v);
+        s_ += b;
+        return *this;
     }
+    JsonWriter& vec3(const double* v) { beginArray(); for (int k = 0; k < 3; ++k) number(v[k]); return endArray(); }
+    // key: value in one call, for the common case.
+    template <class T> JsonWriter& field(const char* k, const T& v) {
+        key(k);
+        if constexpr (std::is_same_v<T, bool>) return boolean(v);
+        else if constexpr (std::is_convertible_v<T, std::string>) return string(v);
+        else return number(v);
+    }
+    const std::string& str() const { return s_; }
+
+private:
+    // A value or key after another one needs a comma; after an opening bracket or a key it does not.
+    void separate() {
+        const char c = s_.empty() ? 0 : s_.back();
+        if (c && c != '[' && c != '{' && c != ':') s_ += ',';
+    }
+    std::string s_;
 };
 
 std::string layerName(const LayerGeom& g) {
@@ -371,9 +391,242 @@ std::string layerName(const LayerGeom& g) {
     return b;
 }
 
+// ------------------------------------------------------------------------------------------------
+// The steps of writeGlb, in order.
+
+// What writeGlb can refuse before any work.
+void checkSource(const std::string& path, const FiberSet& fibers, const LitFibers& lit) {
+    if (lit.color.size() != fibers.vertexCount())
+        throw Error(Phase::Internal, "cannot write '" + path + "': lighting has " + std::to_string(lit.color.size()) +
+                                         " colours for " + std::to_string(fibers.vertexCount()) + " vertices");
+    if (fibers.vertexCount() >= 0xFFFFFFFFull / 2)
+        throw Error(Phase::Output, "cannot write '" + path + "': too many vertices for 32-bit glTF indices");
+}
+
+// The layers that have strands, bottom to top, each with the bounds of what it will write.
+struct LayerBox { size_t layer = 0; glm::vec3 lo{0.0f}, hi{0.0f}; };
+
+std::vector<LayerBox> layersToWrite(const FiberSet& fibers, const ExportSettings& s) {
+    std::vector<LayerBox> boxes;
+    for (size_t L = 0; L < fibers.layerCount(); ++L)
+        if (fibers.layerStart[L + 1] > fibers.layerStart[L]) boxes.push_back({L});
+    parallelFor(0, boxes.size(), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) layerBounds(fibers, boxes[i].layer, s, boxes[i].lo, boxes[i].hi);
+    }, 1);
+    return boxes;
+}
+
+// The shared quantisation grid over every layer's bounds.
+Grid quantisationGrid(const std::vector<LayerBox>& boxes, int bits) {
+    Grid grid;
+    grid.bits = bits;
+    glm::vec3 lo(FLT_MAX), hi(-FLT_MAX);
+    for (const LayerBox& b : boxes) { lo = glm::min(lo, b.lo); hi = glm::max(hi, b.hi); }
+    if (boxes.empty()) lo = hi = glm::vec3(0.0f);
+    grid.origin = lo;
+    const glm::vec3 ext = hi - lo;
+    // A hair over the extent so that float rounding in (p - origin) / step never lands past qmax.
+    grid.range = std::max({ext.x, ext.y, ext.z}) * (1.0f + 4.0f * FLT_EPSILON);
+    if (!(grid.range > 0.0f)) grid.range = 1.0f;
+    return grid;
+}
+
+// Each layer (and Draco inside) allocates, zero-fills and frees tens of MB in plain vectors; glibc hands
+// blocks that large back to the kernel on free, so every layer would fault its pages in afresh (on this
+// kind of VM a fault costs more than the coding). Keeping freed memory in the heap for the next layer cut
+// Draco's CPU time by about a quarter. Process-wide, set once.
+void keepFreedMemoryInTheHeap() {
+    static std::once_flag once;
+    std::call_once(once, [] {
+        mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's ceiling on 64-bit
+        mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    });
+}
+
+// Every layer built and encoded, in parallel. geom keeps each layer's name and mode, and with
+// --compress none its whole geometry: that mode writes straight from it.
+struct Encoded {
+    std::vector<LayerOut> out;
+    std::vector<LayerGeom> geom;
+};
+
+Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
+                     const std::vector<LayerBox>& boxes, const Grid& grid) {
+    Encoded enc;
+    const size_t nl = boxes.size();
+    enc.out.resize(nl);
+    enc.geom.resize(nl);
+    parallelFor(0, nl, [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) {
+            LayerGeom g;
+            buildLayer(g, fibers, lit, boxes[i].layer, s, boxes[i].lo, boxes[i].hi);
+            switch (s.compress) {
+                case Compression::None: encodeNone(enc.out[i], g); break;
+                case Compression::Meshopt: encodeMeshopt(enc.out[i], g, grid); break;
+                case Compression::Draco: encodeDraco(enc.out[i], g, grid, path); break;
+            }
+            enc.geom[i].layer = g.layer;
+            enc.geom[i].kind = g.kind;
+            enc.geom[i].mode = g.mode;
+            if (s.compress == Compression::None) enc.geom[i] = std::move(g);
+        }
+    }, 1);
+    return enc;
+}
+
+// Where every run lies: its offset in the BIN chunk (buffer 0, runs padded to 4 bytes, layer after
+// layer) and, for meshopt, the offset of its decoded view in the fallback buffer 1 (4-byte aligned).
+struct Layout {
+    std::vector<std::array<size_t, 3>> at, fallbackAt;
+    size_t bin = 0, fallback = 0;
+};
+
+Layout layOut(const std::vector<LayerOut>& out, bool meshopt) {
+    Layout lay;
+    lay.at.resize(out.size());
+    lay.fallbackAt.resize(out.size());
+    for (size_t i = 0; i < out.size(); ++i) {
+        const LayerOut& o = out[i];
+        for (int r = 0; r < o.runs; ++r) {
+            lay.at[i][r] = lay.bin;
+            lay.bin += padded(o.length[r]);
+        }
+        if (meshopt)
+            for (int k = 0; k < 3; ++k) {
+                lay.fallback = (lay.fallback + 3) & ~size_t(3);
+                lay.fallbackAt[i][k] = lay.fallback;
+                lay.fallback += o.rawLength[k];
+            }
+    }
+    return lay;
+}
+
+// The glTF document. Layer i has mesh i, node i, accessors 3i (POSITION), 3i+1 (COLOR_0), 3i+2
+// (indices) and bufferView i (Draco) or 3i+k (run k); the root node, last, holds the layer nodes.
+std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, const ExportSettings& s,
+                    const std::string& sourceName) {
+    const size_t nl = enc.out.size();
+    const bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
+    JsonWriter j;
+    j.beginObject();
+    j.key("asset").beginObject().field("version", "2.0").field("generator", std::string("felt ") + kVersion);
+    j.key("extras").beginObject().field("source", sourceName).endObject().endObject();
+
+    j.key("extensionsUsed").beginArray().string("KHR_materials_unlit");
+    if (draco) j.string("KHR_draco_mesh_compression");
+    if (meshopt) j.string("EXT_meshopt_compression").string("KHR_mesh_quantization");
+    j.endArray();
+    if (draco) j.key("extensionsRequired").beginArray().string("KHR_draco_mesh_compression").endArray();
+    if (meshopt) j.key("extensionsRequired").beginArray().string("EXT_meshopt_compression").string("KHR_mesh_quantization").endArray();
+
+    j.field("scene", 0);
+    j.key("scenes").beginArray().beginObject().field("name", sourceName);
+    j.key("nodes").beginArray().number(nl).endArray().endObject().endArray();
+
+    j.key("nodes").beginArray();
+    for (size_t i = 0; i < nl; ++i) {
+        const LayerGeom& g = enc.geom[i];
+        j.beginObject().field("name", layerName(g)).field("mesh", i);
+        if (meshopt) {  // KHR_mesh_quantization: metres = origin + q * step
+            const double t[3] = {grid.origin.x, grid.origin.y, grid.origin.z};
+            const double sc = grid.step();
+            const double scale[3] = {sc, sc, sc};
+            j.key("translation").vec3(t).key("scale").vec3(scale);
+        }
+        j.key("extras").beginObject().field("layer", g.layer).field("directed", g.kind == StrandKind::Directed).endObject();
+        j.endObject();
+    }
+    j.beginObject().field("name", "felt").key("children").beginArray();
+    for (size_t i = 0; i < nl; ++i) j.number(i);
+    j.endArray().endObject().endArray();
+
+    if (nl) {
+        j.key("meshes").beginArray();
+        for (size_t i = 0; i < nl; ++i) {
+            const LayerOut& o = enc.out[i];
+            const LayerGeom& g = enc.geom[i];
+            j.beginObject().field("name", layerName(g)).key("primitives").beginArray().beginObject();
+            j.key("attributes").beginObject().field("POSITION", 3 * i).field("COLOR_0", 3 * i + 1).endObject();
+            j.field("indices", 3 * i + 2).field("material", 0).field("mode", g.mode);
+            if (draco) {
+                j.key("extensions").beginObject().key("KHR_draco_mesh_compression").beginObject().field("bufferView", i);
+                j.key("attributes").beginObject().field("POSITION", size_t(o.dracoPosId)).field("COLOR_0", size_t(o.dracoColId));
+                j.endObject().endObject().endObject();
+            }
+            j.endObject().endArray().endObject();
+        }
+        j.endArray();
+
+        j.key("accessors").beginArray();
+        for (size_t i = 0; i < nl; ++i) {
+            const LayerOut& o = enc.out[i];
+            j.beginObject();
+            if (!draco) j.field("bufferView", 3 * i);
+            j.field("componentType", meshopt ? kUnsignedShort : kFloat).field("count", o.vertices).field("type", "VEC3");
+            j.key("min").vec3(o.lo).key("max").vec3(o.hi).endObject();
+            j.beginObject();
+            if (!draco) j.field("bufferView", 3 * i + 1);
+            j.field("componentType", kUnsignedByte).field("normalized", true).field("count", o.vertices).field("type", "VEC4");
+            j.endObject();
+            j.beginObject();
+            if (!draco) j.field("bufferView", 3 * i + 2);
+            j.field("componentType", o.indexType).field("count", o.indices).field("type", "SCALAR").endObject();
+        }
+        j.endArray();
+
+        j.key("bufferViews").beginArray();
+        const int targets[3] = {34962, 34962, 34963};
+        const int plainStride[2] = {12, 4};
+        for (size_t i = 0; i < nl; ++i) {
+            const LayerOut& o = enc.out[i];
+            if (draco) {
+                j.beginObject().field("buffer", 0).field("byteOffset", lay.at[i][0]).field("byteLength", o.length[0]).endObject();
+                continue;
+            }
+            for (int k = 0; k < 3; ++k) {
+                j.beginObject();
+                if (meshopt) {
+                    j.field("buffer", 1).field("byteOffset", lay.fallbackAt[i][k]).field("byteLength", o.rawLength[k]);
+                    if (k < 2) j.field("byteStride", o.rawStride[k]);
+                    j.field("target", targets[k]);
+                    j.key("extensions").beginObject().key("EXT_meshopt_compression").beginObject();
+                    j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
+                    j.field("byteStride", o.rawStride[k]).field("mode", k < 2 ? "ATTRIBUTES" : "INDICES");
+                    j.field("count", k < 2 ? o.vertices : o.indices).endObject().endObject();
+                } else {
+                    j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
+                    if (k < 2) j.field("byteStride", plainStride[k]);
+                    j.field("target", targets[k]);
+                }
+                j.endObject();
+            }
+        }
+        j.endArray();
+    }
+
+    j.key("materials").beginArray().beginObject().field("name", "felt strands");
+    j.key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
+    for (int k = 0; k < 4; ++k) j.number(1);
+    j.endArray().field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
+    j.field("alphaMode", "BLEND").field("doubleSided", true);
+    j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
+    j.endObject().endArray();
+
+    if (lay.bin) {
+        j.key("buffers").beginArray().beginObject().field("byteLength", lay.bin).endObject();
+        if (meshopt) {
+            j.beginObject().field("byteLength", lay.fallback).key("extensions").beginObject();
+            j.key("EXT_meshopt_compression").beginObject().field("fallback", true).endObject().endObject().endObject();
+        }
+        j.endArray();
+    }
+    j.endObject();
+    return j.str();
+}
+
 // The GLB container: 12-byte header, JSON chunk padded with spaces, BIN chunk of the layers' runs, each
-// padded with zeros to 4 bytes.
-void writeFile(const std::string& path, const std::string& json, const std::vector<LayerOut>& out, size_t binLength) {
+// padded with zeros to 4 bytes. Returns the file's size.
+size_t writeFile(const std::string& path, const std::string& json, const std::vector<LayerOut>& out, size_t binLength) {
     std::string j = json;
     while (j.size() % 4) j += ' ';
     const uint64_t total = 12 + 8 + j.size() + (binLength ? 8 + binLength : 0);
@@ -394,167 +647,26 @@ void writeFile(const std::string& path, const std::string& json, const std::vect
     const int err = errno;
     ok = (std::fclose(fp) == 0) && ok;
     if (!ok) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(err ? err : EIO));
+    return size_t(total);
 }
 
 }  // namespace
 
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
                   const std::string& sourceName) {
-    if (lit.color.size() != fibers.vertexCount())
-        throw Error(Phase::Internal, "cannot write '" + path + "': lighting has " + std::to_string(lit.color.size()) +
-                                         " colours for " + std::to_string(fibers.vertexCount()) + " vertices");
-    if (fibers.vertexCount() >= 0xFFFFFFFFull / 2)
-        throw Error(Phase::Output, "cannot write '" + path + "': too many vertices for 32-bit glTF indices");
-
-    // Layers with strands, bottom to top.
-    std::vector<size_t> layers;
-    for (size_t L = 0; L < fibers.layerCount(); ++L)
-        if (fibers.layerStart[L + 1] > fibers.layerStart[L]) layers.push_back(L);
-    const size_t nl = layers.size();
-
-    std::vector<glm::vec3> layerLo(nl), layerHi(nl);
-    parallelFor(0, nl, [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) layerBounds(fibers, layers[i], s, layerLo[i], layerHi[i]);
-    }, 1);
-
-    Grid grid;
-    grid.bits = s.positionBits;
-    {
-        glm::vec3 lo(FLT_MAX), hi(-FLT_MAX);
-        for (size_t i = 0; i < nl; ++i) { lo = glm::min(lo, layerLo[i]); hi = glm::max(hi, layerHi[i]); }
-        if (nl == 0) lo = hi = glm::vec3(0.0f);
-        grid.origin = lo;
-        const glm::vec3 ext = hi - lo;
-        // A hair over the extent so that float rounding in (p - origin) / step never lands past qmax.
-        grid.range = std::max({ext.x, ext.y, ext.z}) * (1.0f + 4.0f * FLT_EPSILON);
-        if (!(grid.range > 0.0f)) grid.range = 1.0f;
-    }
-
-    {
-        // Each layer (and Draco inside) allocates, zero-fills and frees tens of MB in plain vectors;
-        // glibc hands blocks that large back to the kernel on free, so every layer would fault its pages
-        // in afresh (on this kind of VM a fault costs more than the coding). Keeping freed memory in the
-        // heap for the next layer cut Draco's CPU time by about a quarter. Process-wide, set once.
-        static std::once_flag once;
-        std::call_once(once, [] {
-            mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's ceiling on 64-bit
-            mallopt(M_TRIM_THRESHOLD, 1 << 30);
-        });
-    }
-
-    std::vector<LayerOut> out(nl);
-    std::vector<LayerGeom> geom(nl);  // none writes straight from the geometry: kept until written
-    parallelFor(0, nl, [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) {
-            LayerGeom g;
-            buildLayer(g, fibers, lit, layers[i], s, layerLo[i], layerHi[i]);
-            switch (s.compress) {
-                case Compression::None: encodeNone(out[i], g); break;
-                case Compression::Meshopt: encodeMeshopt(out[i], g, grid); break;
-                case Compression::Draco: encodeDraco(out[i], g, grid, path); break;
-            }
-            geom[i].layer = g.layer;
-            geom[i].kind = g.kind;
-            geom[i].mode = g.mode;
-            if (s.compress == Compression::None) geom[i] = std::move(g);
-        }
-    }, 1);
-
-    // Assemble the JSON: bufferViews over the concatenated layer blobs in buffer 0.
-    JsonList bufferViews, accessors, meshes, nodes;
-    size_t bin = 0, fallback = 0;
+    checkSource(path, fibers, lit);
+    const std::vector<LayerBox> boxes = layersToWrite(fibers, s);
+    const Grid grid = quantisationGrid(boxes, s.positionBits);
+    keepFreedMemoryInTheHeap();
+    const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid);
+    const Layout lay = layOut(enc.out, s.compress == Compression::Meshopt);
     GlbStats st;
-    JsonList children;  // the layer nodes' indices
-    const bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
-    for (size_t i = 0; i < nl; ++i) {
-        LayerOut& o = out[i];
-        const LayerGeom& g = geom[i];
-        size_t at[3];
-        for (int r = 0; r < o.runs; ++r) {
-            at[r] = bin;
-            bin += padded(o.length[r]);
-        }
-        const std::string posType = meshopt ? num(kUnsignedShort) : num(kFloat);
-        const std::string minmax = ",\"min\":" + vec3(o.lo) + ",\"max\":" + vec3(o.hi);
-        size_t posAcc, colAcc, idxAcc;
-        std::string prim;
-        if (draco) {
-            const size_t bv = bufferViews.add("{\"buffer\":0,\"byteOffset\":" + num(at[0]) +
-                                              ",\"byteLength\":" + num(o.length[0]) + "}");
-            posAcc = accessors.add("{\"componentType\":" + posType + ",\"count\":" + num(o.vertices) + ",\"type\":\"VEC3\"" + minmax + "}");
-            colAcc = accessors.add("{\"componentType\":" + num(kUnsignedByte) + ",\"normalized\":true,\"count\":" + num(o.vertices) + ",\"type\":\"VEC4\"}");
-            idxAcc = accessors.add("{\"componentType\":" + num(o.indexType) + ",\"count\":" + num(o.indices) + ",\"type\":\"SCALAR\"}");
-            prim = ",\"extensions\":{\"KHR_draco_mesh_compression\":{\"bufferView\":" + num(bv) +
-                   ",\"attributes\":{\"POSITION\":" + num(size_t(o.dracoPosId)) + ",\"COLOR_0\":" + num(size_t(o.dracoColId)) + "}}}";
-        } else {
-            size_t bv[3];
-            const int targets[3] = {34962, 34962, 34963};
-            for (int k = 0; k < 3; ++k) {
-                std::string v;
-                if (meshopt) {
-                    fallback = (fallback + 3) & ~size_t(3);
-                    v = "{\"buffer\":1,\"byteOffset\":" + num(fallback) + ",\"byteLength\":" + num(o.rawLength[k]) +
-                        (k < 2 ? ",\"byteStride\":" + num(o.rawStride[k]) : "") + ",\"target\":" + num(targets[k]) +
-                        ",\"extensions\":{\"EXT_meshopt_compression\":{\"buffer\":0,\"byteOffset\":" + num(at[k]) +
-                        ",\"byteLength\":" + num(o.length[k]) + ",\"byteStride\":" + num(o.rawStride[k]) +
-                        ",\"mode\":\"" + (k < 2 ? "ATTRIBUTES" : "INDICES") + "\",\"count\":" + num(k < 2 ? o.vertices : o.indices) + "}}}";
-                    fallback += o.rawLength[k];
-                } else {
-                    v = "{\"buffer\":0,\"byteOffset\":" + num(at[k]) + ",\"byteLength\":" + num(o.length[k]) +
-                        (k == 0 ? ",\"byteStride\":12" : k == 1 ? ",\"byteStride\":4" : "") + ",\"target\":" + num(targets[k]) + "}";
-                }
-                bv[k] = bufferViews.add(v);
-            }
-            posAcc = accessors.add("{\"bufferView\":" + num(bv[0]) + ",\"componentType\":" + posType + ",\"count\":" +
-                                   num(o.vertices) + ",\"type\":\"VEC3\"" + minmax + "}");
-            colAcc = accessors.add("{\"bufferView\":" + num(bv[1]) + ",\"componentType\":" + num(kUnsignedByte) +
-                                   ",\"normalized\":true,\"count\":" + num(o.vertices) + ",\"type\":\"VEC4\"}");
-            idxAcc = accessors.add("{\"bufferView\":" + num(bv[2]) + ",\"componentType\":" + num(o.indexType) + ",\"count\":" +
-                                   num(o.indices) + ",\"type\":\"SCALAR\"}");
-        }
-        const size_t mesh = meshes.add("{\"name\":" + jsonQuote(layerName(g)) + ",\"primitives\":[{\"attributes\":{\"POSITION\":" +
-                                       num(posAcc) + ",\"COLOR_0\":" + num(colAcc) + "},\"indices\":" + num(idxAcc) +
-                                       ",\"material\":0,\"mode\":" + num(g.mode) + prim + "}]}");
-        std::string node = "{\"name\":" + jsonQuote(layerName(g)) + ",\"mesh\":" + num(mesh);
-        if (meshopt) {  // KHR_mesh_quantization: metres = origin + q * step
-            const double t[3] = {grid.origin.x, grid.origin.y, grid.origin.z};
-            const double sc = grid.step();
-            const double scale[3] = {sc, sc, sc};
-            node += ",\"translation\":" + vec3(t) + ",\"scale\":" + vec3(scale);
-        }
-        node += ",\"extras\":{\"layer\":" + num(g.layer) + ",\"directed\":" + (g.kind == StrandKind::Directed ? "true" : "false") + "}}";
-        children.add(num(nodes.add(node)));
+    st.bytes = writeFile(path, glbJson(enc, lay, grid, s, sourceName), enc.out, lay.bin);
+    for (const LayerOut& o : enc.out) {
         st.vertices += o.vertices;
         st.indices += o.indices;
         st.primitives += 1;
     }
-    const size_t root = nodes.add("{\"name\":\"felt\",\"children\":" + children.str() + "}");
-
-    std::string used = "\"KHR_materials_unlit\"", required;
-    if (draco) { used += ",\"KHR_draco_mesh_compression\""; required = "\"KHR_draco_mesh_compression\""; }
-    if (meshopt) {
-        used += ",\"EXT_meshopt_compression\",\"KHR_mesh_quantization\"";
-        required = "\"EXT_meshopt_compression\",\"KHR_mesh_quantization\"";
-    }
-    std::string buffers = "[{\"byteLength\":" + num(bin) + "}";
-    if (meshopt) buffers += ",{\"byteLength\":" + num(fallback) + ",\"extensions\":{\"EXT_meshopt_compression\":{\"fallback\":true}}}";
-    buffers += "]";
-
-    std::string json = std::string("{\"asset\":{\"version\":\"2.0\",\"generator\":\"felt ") + kVersion +
-                       "\",\"extras\":{\"source\":" + jsonQuote(sourceName) + "}}";
-    json += ",\"extensionsUsed\":[" + used + "]";
-    if (!required.empty()) json += ",\"extensionsRequired\":[" + required + "]";
-    json += ",\"scene\":0,\"scenes\":[{\"name\":" + jsonQuote(sourceName) + ",\"nodes\":[" + num(root) + "]}]";
-    json += ",\"nodes\":" + nodes.str();
-    if (nl) json += ",\"meshes\":" + meshes.str() + ",\"accessors\":" + accessors.str() + ",\"bufferViews\":" + bufferViews.str();
-    json += ",\"materials\":[{\"name\":\"felt strands\",\"pbrMetallicRoughness\":{\"baseColorFactor\":[1,1,1,1],"
-            "\"metallicFactor\":0,\"roughnessFactor\":1},\"alphaMode\":\"BLEND\",\"doubleSided\":true,"
-            "\"extensions\":{\"KHR_materials_unlit\":{}}}]";
-    if (bin) json += ",\"buffers\":" + buffers;
-    json += "}";
-
-    writeFile(path, json, out, bin);
-    st.bytes = 12 + 8 + ((json.size() + 3) & ~size_t(3)) + (bin ? 8 + bin : 0);
     return st;
 }
 
