@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
     }
     fs::create_directories(outDir);
     setThreadCount(threads);
+    keepFreedMemory();  // as the CLI does, so the glb timings are the CLI's
     try {
         Settings s;
         Image img = samples::photoLike(size, size);

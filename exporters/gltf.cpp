@@ -27,7 +27,6 @@
 #include <draco/compression/decode.h>
 #include <draco/compression/expert_encode.h>
 #include <draco/mesh/mesh.h>
-#include <malloc.h>
 #include <meshoptimizer.h>
 
 #include <algorithm>
@@ -37,7 +36,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <mutex>
 #include <type_traits>
 
 namespace felt {
@@ -49,7 +47,8 @@ constexpr int kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125, 
 
 // One layer's geometry as written: vertices local to the layer, indices into them. Built, encoded and
 // freed layer by layer in plain (malloc) vectors, so that the next layer on the same thread reuses the
-// pages: on this kind of VM a first-touch page fault costs more than the encoding work per vertex.
+// pages (the CLI keeps freed memory in the heap: keepFreedMemory, util.h): on this kind of VM a
+// first-touch page fault costs more than the encoding work per vertex.
 struct LayerGeom {
     int layer = 0;
     StrandKind kind = StrandKind::Undirected;
@@ -431,18 +430,6 @@ Grid quantisationGrid(const std::vector<LayerBox>& boxes, int bits) {
     return grid;
 }
 
-// Each layer (and Draco inside) allocates, zero-fills and frees tens of MB in plain vectors; glibc hands
-// blocks that large back to the kernel on free, so every layer would fault its pages in afresh (on this
-// kind of VM a fault costs more than the coding). Keeping freed memory in the heap for the next layer cut
-// Draco's CPU time by about a quarter. Process-wide, set once.
-void keepFreedMemoryInTheHeap() {
-    static std::once_flag once;
-    std::call_once(once, [] {
-        mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's ceiling on 64-bit
-        mallopt(M_TRIM_THRESHOLD, 1 << 30);
-    });
-}
-
 // Every layer built and encoded, in parallel. geom keeps each layer's name and mode, and with
 // --compress none its whole geometry: that mode writes straight from it.
 struct Encoded {
@@ -657,7 +644,6 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     checkSource(path, fibers, lit);
     const std::vector<LayerBox> boxes = layersToWrite(fibers, s);
     const Grid grid = quantisationGrid(boxes, s.positionBits);
-    keepFreedMemoryInTheHeap();
     const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid);
     const Layout lay = layOut(enc.out, s.compress == Compression::Meshopt);
     GlbStats st;

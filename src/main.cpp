@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
         if (std::string err = validate(s); !err.empty()) throw Error(Phase::Usage, err);
         if (s.verbose) std::fprintf(stderr, "felt: %s\n", commandLine(s).c_str());
         setThreadCount(s.threads);
+        keepFreedMemory();
         setProgress(!s.quiet);
 
         // On a terminal (and not --quiet) the running stage is shown while it runs; --verbose prints each

@@ -6,6 +6,7 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
+#include <malloc.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -41,6 +42,15 @@ void setThreadCount(int threads) {
     gThreads.reset();
     if (threads > 0)
         gThreads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
+}
+
+// The glb export's layers (and Draco inside them) allocate, zero-fill and free tens of MB each in plain
+// vectors; glibc hands blocks that large back to the kernel on free, so every layer would fault its pages
+// in afresh (on this kind of VM a fault costs more than the coding). Keeping freed memory in the heap for
+// the next layer cut Draco's CPU time by about a quarter.
+void keepFreedMemory() {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's ceiling on 64-bit
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
 }
 
 void parallelFor(size_t begin, size_t end, const std::function<void(size_t, size_t)>& body, size_t grain) {
