@@ -71,7 +71,7 @@ std::string helpText() {
         "options (default in brackets):\n"
         "  -o, --out DIR          output folder [.]\n";
     for (const Option& o : optionTable()) {
-        std::string left = std::string("  --").append(o.name);  // append: see OutputSet::add on GCC 12
+        std::string left = std::string("  --").append(o.name);  // append: see hiddenBeside (util.cpp) on GCC 12
         if (o.metavar[0]) left.append(" ").append(o.metavar);
         if (left.size() < 25) left.resize(25, ' ');
         else left += "\n" + std::string(25, ' ');

@@ -177,29 +177,57 @@ OutputSet::~OutputSet() {
     }
 }
 
+namespace {
+
+// A hidden name beside final, keeping its real extension last (OIIO and OpenVDB pick the format from
+// it): dir/.<stem>.<tag>-<pid><ext>.
+std::string hiddenBeside(const std::string& final, const char* tag) {
+    const fs::path p(final);
+    // (Built by append: GCC 12 warns falsely, -Wrestrict, about "literal" + std::string temporaries.)
+    const std::string hidden = std::string(".").append(p.stem().string()).append(".").append(tag).append("-").append(
+        std::to_string(getpid()));
+    return (p.parent_path() / (hidden + p.extension().string())).string();
+}
+
+}  // namespace
+
 std::string OutputSet::add(const std::string& name) {
     std::string fin = (fs::path(dir_) / name).string();
-    // The temporary keeps the real extension last: OIIO and OpenVDB pick the format from it.
-    fs::path p(fin);
-    // (Built by append: GCC 12 warns falsely, -Wrestrict, about "literal" + std::string temporaries.)
-    const std::string hidden = std::string(".").append(p.stem().string()).append(".tmp-").append(std::to_string(getpid()));
-    std::string tmp = (p.parent_path() / (hidden + p.extension().string())).string();
+    std::string tmp = hiddenBeside(fin, "tmp");
     files_.push_back({tmp, fin});
     return tmp;
 }
 
 void OutputSet::commit() {
-    // All or nothing: if one rename fails, the outputs this commit already moved into place are removed
-    // again (the destructor removes the remaining temporaries), so no run leaves a partial set.
+    // All or nothing, and a failure loses nothing: every final name that holds a file is first moved
+    // aside; if a rename fails, the new files are removed and the old ones moved back, so a failed run
+    // leaves the previous output set as it was. (A directory in the way is not moved: its rename fails.)
+    std::vector<std::string> aside(files_.size());
+    auto fail = [&](size_t movedIn, const std::string& name, const std::error_code& cause) {
+        std::error_code ignored;
+        for (size_t j = 0; j < movedIn; ++j) fs::remove(files_[j].final, ignored);
+        for (size_t j = 0; j < files_.size(); ++j)
+            if (!aside[j].empty()) fs::rename(aside[j], files_[j].final, ignored);
+        throw Error(Phase::Output, "cannot write '" + name + "': " + cause.message());
+    };
+    std::error_code ec;
     for (size_t i = 0; i < files_.size(); ++i) {
-        std::error_code ec;
-        fs::rename(files_[i].temp, files_[i].final, ec);
+        const fs::file_status st = fs::symlink_status(files_[i].final, ec);
+        if (!fs::exists(st) || fs::is_directory(st)) continue;
+        aside[i] = hiddenBeside(files_[i].final, "old");
+        fs::rename(files_[i].final, aside[i], ec);
         if (ec) {
-            for (size_t j = 0; j < i; ++j) fs::remove(files_[j].final, ec);
-            throw Error(Phase::Output, "cannot write '" + files_[i].final + "': " + ec.message());
+            aside[i].clear();
+            fail(0, files_[i].final, ec);
         }
     }
+    for (size_t i = 0; i < files_.size(); ++i) {
+        fs::rename(files_[i].temp, files_[i].final, ec);
+        if (ec) fail(i, files_[i].final, ec);
+    }
     committed_ = true;
+    for (const std::string& a : aside)
+        if (!a.empty()) fs::remove(a, ec);
 }
 
 std::string jsonQuote(const std::string& s) {

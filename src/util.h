@@ -68,7 +68,8 @@ float srgbToLinear(float v);
 float linearToSrgb(float v);
 
 // Outputs go to a temporary file beside the target; commit() renames all of them at once on success,
-// the destructor removes whatever was not committed: a failed run leaves no half file.
+// the destructor removes whatever was not committed: a failed run leaves no half file, and a failed
+// commit leaves the files that were there before.
 class OutputSet {
 public:
     explicit OutputSet(std::string dir);
@@ -76,7 +77,7 @@ public:
     OutputSet(const OutputSet&) = delete;
     OutputSet& operator=(const OutputSet&) = delete;
     std::string add(const std::string& name);   // returns the temporary path to write
-    void commit();                              // renames temp -> final; throws Error(Output)
+    void commit();                              // renames temp -> final; throws Error(Output) with the cause
     struct File { std::string temp, final; };
     const std::vector<File>& files() const { return files_; }
 private:

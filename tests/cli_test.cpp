@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <chrono>
 #include <fstream>
+#include <map>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -29,6 +30,11 @@ size_t filesIn(const std::string& dir) {
     size_t n = 0;
     for ([[maybe_unused]] auto& e : fs::directory_iterator(dir)) ++n;
     return n;
+}
+
+std::string lower(std::string s) {
+    for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return s;
 }
 
 // Exactly one line, starting "felt: error: ".
@@ -212,20 +218,30 @@ TEST(Tool, ZeroSizeAndHugeImagesAreRefusedUpFront) {
     EXPECT_EQ(filesIn(d.file("out")), 0u);
 }
 
-TEST(Tool, FailedExportLeavesNoHalfFile) {
-    // A run that fails after some outputs were written (here: the output folder vanishes mid-run is hard
-    // to arrange, so use an exporter error: an output name that exists as a directory) leaves nothing.
+TEST(Tool, FailedRunLeavesThePreviousOutputsAsTheyWere) {
+    // A second run into the folder of a first one fails at the end (the report's name is now a
+    // directory): exit 4, one line giving the real cause, and the first run's files byte for byte as
+    // they were, with nothing else beside them.
     TempDir d;
     writePng(d.file("in.png"), samples::photoLike(8, 8));
     fs::create_directory(d.file("out"));
-    fs::create_directory(d.file("out/in.json"));  // the report cannot be renamed onto a directory
     std::string err;
-    int code = runTool(d.file("in.png") + " -o " + d.file("out") + " --no-glb --no-vdb -q", &err);
-    EXPECT_NE(code, 0);
+    const std::string run = d.file("in.png") + " -o " + d.file("out") + " -q";
+    ASSERT_EQ(runTool(run + " --seed 1", &err), 0) << err;
+    std::map<std::string, std::string> before;
+    for (const char* ext : {".glb", ".vdb", ".png"}) before[ext] = readFile(d.file(std::string("out/in") + ext));
+    fs::remove(d.file("out/in.json"));
+    fs::create_directory(d.file("out/in.json"));
+    EXPECT_EQ(runTool(run + " --seed 2", &err), 4) << err;
     expectOneErrorLine(err);
-    size_t n = 0;
-    for (auto& e : fs::directory_iterator(d.file("out"))) n += e.path().filename() != "in.json";
-    EXPECT_EQ(n, 0u) << "a temporary or partial output was left behind";
+    EXPECT_NE(err.find("in.json"), std::string::npos) << err;
+    EXPECT_NE(lower(err).find("is a directory"), std::string::npos) << err;
+    EXPECT_EQ(err.find("Success"), std::string::npos) << err;
+    for (auto& [ext, bytes] : before) {
+        ASSERT_FALSE(bytes.empty()) << ext;
+        EXPECT_TRUE(readFile(d.file("out/in" + ext)) == bytes) << ext << " was lost or changed";
+    }
+    EXPECT_EQ(filesIn(d.file("out")), 4u) << "a temporary or moved-aside file was left behind";
 }
 
 TEST(Tool, SameSeedSameBytesAtAnyThreadCount) {
