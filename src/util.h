@@ -46,6 +46,9 @@ template <class T> using BigArray = std::vector<T, BigAllocator<T>>;
 void parallelFor(size_t begin, size_t end, const std::function<void(size_t, size_t)>& body, size_t grain = 1024);
 // Sets the worker count for the rest of the process (0: all cores). The CLI's call, not a stage's.
 void setThreadCount(int threads);
+// Keeps freed memory in the heap for the next allocation instead of handing it back to the kernel
+// (glibc's mallopt). Process-wide, like setThreadCount: the CLI's call at start-up.
+void keepFreedMemory();
 
 // Counter-based random stream: the same (seed, a, b) always gives the same numbers, on any thread.
 struct Rng {
@@ -65,7 +68,8 @@ float srgbToLinear(float v);
 float linearToSrgb(float v);
 
 // Outputs go to a temporary file beside the target; commit() renames all of them at once on success,
-// the destructor removes whatever was not committed: a failed run leaves no half file.
+// the destructor removes whatever was not committed: a failed run leaves no half file, and a failed
+// commit leaves the files that were there before.
 class OutputSet {
 public:
     explicit OutputSet(std::string dir);
@@ -73,7 +77,7 @@ public:
     OutputSet(const OutputSet&) = delete;
     OutputSet& operator=(const OutputSet&) = delete;
     std::string add(const std::string& name);   // returns the temporary path to write
-    void commit();                              // renames temp -> final; throws Error(Output)
+    void commit();                              // renames temp -> final; throws Error(Output) with the cause
     struct File { std::string temp, final; };
     const std::vector<File>& files() const { return files_; }
 private:
