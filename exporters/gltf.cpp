@@ -488,11 +488,66 @@ Layout layOut(const std::vector<LayerOut>& out, bool meshopt) {
     return lay;
 }
 
+// A sculpture's core: the model as plain, opaque, unlit triangles under the fibres (uncompressed in every
+// mode: it is small beside the felt). POSITION, NORMAL, TEXCOORD_0 when the model has them, COLOR_0 the
+// model's vertex colour times its baked light (Eq. 5's ambient + T diffuse), one primitive per material,
+// each with its base colour texture as the model had it (the encoded file, embedded).
+struct CoreOut {
+    std::vector<glm::vec4> color;              // per vertex, quantised on write
+    std::vector<uint32_t> rgba;
+    std::vector<std::vector<uint32_t>> indices; // per material (empty: none)
+    struct Run { const void* p; size_t n; };
+    std::vector<Run> runs;                     // BIN order: positions, normals, uvs?, colours, indices..., images...
+    std::vector<std::string> png;              // textures that came without an encoded file, as PNG
+    std::vector<std::string> mime;             // per image
+    bool uvs = false;
+    size_t images = 0;
+};
+
+CoreOut encodeCore(const Model& m, const LitFibers& lit) {
+    CoreOut c;
+    const size_t nv = m.positions.size();
+    c.uvs = m.uvs.size() == nv;
+    c.rgba.resize(nv);
+    for (size_t v = 0; v < nv; ++v) {
+        const glm::vec4 vc = m.colors.size() == nv ? m.colors[v] : glm::vec4(1.0f);
+        const glm::vec3 l = v < lit.coreLight.size() ? lit.coreLight[v] : glm::vec3(1.0f);
+        c.rgba[v] = packColor(glm::vec4(glm::vec3(vc) * l, 1.0f));
+    }
+    c.indices.resize(m.materials.size());
+    for (size_t t = 0; t < m.triangles.size(); ++t) {
+        std::vector<uint32_t>& idx = c.indices[m.triangleMaterial[t]];
+        idx.insert(idx.end(), {m.triangles[t].x, m.triangles[t].y, m.triangles[t].z});
+    }
+    c.runs.push_back({m.positions.data(), nv * 12});
+    c.runs.push_back({m.normals.data(), nv * 12});
+    if (c.uvs) c.runs.push_back({m.uvs.data(), nv * 8});
+    c.runs.push_back({c.rgba.data(), nv * 4});
+    for (const std::vector<uint32_t>& idx : c.indices)
+        if (!idx.empty()) c.runs.push_back({idx.data(), idx.size() * 4});
+    c.png.reserve(m.textures.size());
+    for (const Texture& t : m.textures) {
+        if (t.bytes.empty() || (t.mimeType != "image/png" && t.mimeType != "image/jpeg")) {
+            c.png.push_back(encodePng(t.image));  // made in memory, or a format glTF does not take
+            c.runs.push_back({c.png.back().data(), c.png.back().size()});
+            c.mime.push_back("image/png");
+        } else {
+            c.runs.push_back({t.bytes.data(), t.bytes.size()});
+            c.mime.push_back(t.mimeType);
+        }
+        ++c.images;
+    }
+    return c;
+}
+
 // The glTF document. Layer i has mesh i, node i, accessors 3i (POSITION), 3i+1 (COLOR_0), 3i+2
-// (indices) and bufferView i (Draco) or 3i+k (run k); the root node, last, holds the layer nodes.
+// (indices) and bufferView i (Draco) or 3i+k (run k); the root node, last, holds the layer nodes. A
+// sculpture's core follows the layers: mesh and node nl (the root's first child), its accessors and
+// bufferViews after theirs, its materials after the strands' one.
 std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, const ExportSettings& s,
-                    const std::string& sourceName) {
+                    const std::string& sourceName, const Model* core = nullptr, const CoreOut* co = nullptr, size_t coreAt = 0) {
     const size_t nl = enc.out.size();
+    const size_t root = core ? nl + 1 : nl;
     const bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
     JsonWriter j;
     j.beginObject();
@@ -508,7 +563,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
 
     j.field("scene", 0);
     j.key("scenes").beginArray().beginObject().field("name", sourceName);
-    j.key("nodes").beginArray().number(nl).endArray().endObject().endArray();
+    j.key("nodes").beginArray().number(root).endArray().endObject().endArray();
 
     j.key("nodes").beginArray();
     for (size_t i = 0; i < nl; ++i) {
@@ -523,11 +578,15 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
         j.key("extras").beginObject().field("layer", g.layer).field("directed", g.kind == StrandKind::Directed).endObject();
         j.endObject();
     }
+    if (core) j.beginObject().field("name", "core").field("mesh", nl).endObject();
     j.beginObject().field("name", "felt").key("children").beginArray();
+    if (core) j.number(nl);
     for (size_t i = 0; i < nl; ++i) j.number(i);
     j.endArray().endObject().endArray();
 
-    if (nl) {
+    // The core's accessors and bufferViews are numbered after the layers'.
+    const size_t layerViews = draco ? nl : 3 * nl, layerAccessors = 3 * nl;
+    if (nl || core) {
         j.key("meshes").beginArray();
         for (size_t i = 0; i < nl; ++i) {
             const LayerOut& o = enc.out[i];
@@ -541,6 +600,20 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
                 j.endObject().endObject().endObject();
             }
             j.endObject().endArray().endObject();
+        }
+        if (core) {
+            // Accessors: POSITION, NORMAL, TEXCOORD_0?, COLOR_0, then one index list per material used.
+            const size_t a0 = layerAccessors, colorAcc = a0 + (co->uvs ? 3 : 2);
+            j.beginObject().field("name", "core").key("primitives").beginArray();
+            size_t idxAcc = colorAcc + 1;
+            for (size_t mat = 0; mat < co->indices.size(); ++mat) {
+                if (co->indices[mat].empty()) continue;
+                j.beginObject().key("attributes").beginObject().field("POSITION", a0).field("NORMAL", a0 + 1);
+                if (co->uvs) j.field("TEXCOORD_0", a0 + 2);
+                j.field("COLOR_0", colorAcc).endObject();
+                j.field("indices", idxAcc++).field("material", 1 + mat).field("mode", kModeTriangles).endObject();
+            }
+            j.endArray().endObject();
         }
         j.endArray();
 
@@ -558,6 +631,23 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
             j.beginObject();
             if (!draco) j.field("bufferView", 3 * i + 2);
             j.field("componentType", o.indexType).field("count", o.indices).field("type", "SCALAR").endObject();
+        }
+        if (core) {
+            const size_t nv = core->positions.size();
+            size_t view = layerViews;
+            const double lo[3] = {core->boundsMin.x, core->boundsMin.y, core->boundsMin.z};
+            const double hi[3] = {core->boundsMax.x, core->boundsMax.y, core->boundsMax.z};
+            j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC3");
+            j.key("min").vec3(lo).key("max").vec3(hi).endObject();
+            j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC3").endObject();
+            if (co->uvs) j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC2").endObject();
+            j.beginObject().field("bufferView", view++).field("componentType", kUnsignedByte).field("normalized", true);
+            j.field("count", nv).field("type", "VEC4").endObject();
+            for (const std::vector<uint32_t>& idx : co->indices) {
+                if (idx.empty()) continue;
+                j.beginObject().field("bufferView", view++).field("componentType", kUnsignedInt).field("count", idx.size());
+                j.field("type", "SCALAR").endObject();
+            }
         }
         j.endArray();
 
@@ -588,6 +678,37 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
                 j.endObject();
             }
         }
+        if (core) {
+            // Vertex runs (stride given), index runs, then the images; in the BIN after the layers'.
+            size_t at = coreAt;
+            const size_t vertexRuns = co->uvs ? 4 : 3;
+            const int strides[4] = {12, 12, co->uvs ? 8 : 4, 4};
+            for (size_t r = 0; r < co->runs.size(); ++r) {
+                const bool vertex = r < vertexRuns, image = r >= co->runs.size() - co->images;
+                j.beginObject().field("buffer", 0).field("byteOffset", at).field("byteLength", co->runs[r].n);
+                if (vertex) j.field("byteStride", strides[r]).field("target", 34962);
+                else if (!image) j.field("target", 34963);
+                j.endObject();
+                at += padded(co->runs[r].n);
+            }
+        }
+        j.endArray();
+    }
+
+    if (core && co->images) {
+        const size_t firstImageView = layerViews + co->runs.size() - co->images;
+        j.key("images").beginArray();
+        for (size_t i = 0; i < core->textures.size(); ++i)
+            j.beginObject().field("bufferView", firstImageView + i).field("mimeType", co->mime[i]).endObject();
+        j.endArray();
+        j.key("samplers").beginArray();
+        for (const Texture& t : core->textures) {
+            auto wrap = [](Texture::Wrap w) { return w == Texture::Clamp ? 33071 : w == Texture::Mirror ? 33648 : 10497; };
+            j.beginObject().field("magFilter", 9729).field("minFilter", 9987).field("wrapS", wrap(t.wrapU)).field("wrapT", wrap(t.wrapV)).endObject();
+        }
+        j.endArray();
+        j.key("textures").beginArray();
+        for (size_t i = 0; i < core->textures.size(); ++i) j.beginObject().field("sampler", i).field("source", i).endObject();
         j.endArray();
     }
 
@@ -597,10 +718,24 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
     j.endArray().field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
     j.field("alphaMode", "BLEND").field("doubleSided", true);
     j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
-    j.endObject().endArray();
+    j.endObject();
+    if (core)
+        for (const Material& m : core->materials) {
+            // Opaque, unlit: the baked light is in COLOR_0, which glTF multiplies with the base colour.
+            j.beginObject().field("name", "core " + m.name).key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
+            for (int k = 0; k < 4; ++k) j.number(double(m.baseColor[k]));
+            j.endArray();
+            if (m.texture >= 0) j.key("baseColorTexture").beginObject().field("index", size_t(m.texture)).endObject();
+            j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
+            j.field("doubleSided", true);
+            j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
+            j.endObject();
+        }
+    j.endArray();
 
-    if (lay.bin) {
-        j.key("buffers").beginArray().beginObject().field("byteLength", lay.bin).endObject();
+    const size_t binLength = core ? coreAt + [&] { size_t n = 0; for (const CoreOut::Run& r : co->runs) n += padded(r.n); return n; }() : lay.bin;
+    if (binLength) {
+        j.key("buffers").beginArray().beginObject().field("byteLength", binLength).endObject();
         if (meshopt) {
             j.beginObject().field("byteLength", lay.fallback).key("extensions").beginObject();
             j.key("EXT_meshopt_compression").beginObject().field("fallback", true).endObject().endObject().endObject();
@@ -613,7 +748,8 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
 
 // The GLB container: 12-byte header, JSON chunk padded with spaces, BIN chunk of the layers' runs, each
 // padded with zeros to 4 bytes. Returns the file's size.
-size_t writeFile(const std::string& path, const std::string& json, const std::vector<LayerOut>& out, size_t binLength) {
+size_t writeFile(const std::string& path, const std::string& json, const std::vector<LayerOut>& out, size_t binLength,
+                 const CoreOut* core = nullptr) {
     std::string j = json;
     while (j.size() % 4) j += ' ';
     const uint64_t total = 12 + 8 + j.size() + (binLength ? 8 + binLength : 0);
@@ -627,10 +763,13 @@ size_t writeFile(const std::string& path, const std::string& json, const std::ve
     bool ok = std::fwrite(header, 4, 3, fp) == 3 && std::fwrite(jsonChunk, 4, 2, fp) == 2 &&
               std::fwrite(j.data(), 1, j.size(), fp) == j.size() && (!binLength || std::fwrite(binChunk, 4, 2, fp) == 2);
     static const uint8_t zeros[4] = {0, 0, 0, 0};
+    auto run = [&](const void* p, size_t n) {
+        ok = ok && (n == 0 || std::fwrite(p, 1, n, fp) == n) && std::fwrite(zeros, 1, padded(n) - n, fp) == padded(n) - n;
+    };
     for (const LayerOut& o : out)
-        for (int r = 0; r < o.runs && ok; ++r)
-            ok = (o.length[r] == 0 || std::fwrite(o.data[r], 1, o.length[r], fp) == o.length[r]) &&
-                 std::fwrite(zeros, 1, padded(o.length[r]) - o.length[r], fp) == padded(o.length[r]) - o.length[r];
+        for (int r = 0; r < o.runs && ok; ++r) run(o.data[r], o.length[r]);
+    if (core)
+        for (const CoreOut::Run& r : core->runs) run(r.p, r.n);
     const int err = errno;
     ok = (std::fclose(fp) == 0) && ok;
     if (!ok) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(err ? err : EIO));
@@ -640,14 +779,25 @@ size_t writeFile(const std::string& path, const std::string& json, const std::ve
 }  // namespace
 
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
-                  const std::string& sourceName, const Model* /*core: TODO*/) {
+                  const std::string& sourceName, const Model* core) {
     checkSource(path, fibers, lit);
     const std::vector<LayerBox> boxes = layersToWrite(fibers, s);
     const Grid grid = quantisationGrid(boxes, s.positionBits);
     const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid);
     const Layout lay = layOut(enc.out, s.compress == Compression::Meshopt);
     GlbStats st;
-    st.bytes = writeFile(path, glbJson(enc, lay, grid, s, sourceName), enc.out, lay.bin);
+    if (core) {
+        const CoreOut co = encodeCore(*core, lit);
+        const std::string json = glbJson(enc, lay, grid, s, sourceName, core, &co, lay.bin);
+        size_t bin = lay.bin;
+        for (const CoreOut::Run& r : co.runs) bin += padded(r.n);
+        st.bytes = writeFile(path, json, enc.out, bin, &co);
+        st.core.vertices = core->positions.size();
+        st.core.triangles = core->triangles.size();
+        for (const std::vector<uint32_t>& idx : co.indices) st.core.primitives += !idx.empty();
+    } else {
+        st.bytes = writeFile(path, glbJson(enc, lay, grid, s, sourceName), enc.out, lay.bin);
+    }
     for (const LayerOut& o : enc.out) {
         st.vertices += o.vertices;
         st.indices += o.indices;

@@ -347,10 +347,15 @@ std::string reportJson(const Settings& s, const RunReport& r) {
     }
     o += "  \"shadow_grid\": [" + std::to_string(r.gridDims.x) + ", " + std::to_string(r.gridDims.y) + ", " +
          std::to_string(r.gridDims.z) + "],\n";
-    if (s.exporter.glb)
+    if (s.exporter.glb) {
         o += "  \"glb\": {\"primitives\": " + std::to_string(r.glb.primitives) + ", \"vertices\": " +
              std::to_string(r.glb.vertices) + ", \"indices\": " + std::to_string(r.glb.indices) + ", \"bytes\": " +
-             std::to_string(r.glb.bytes) + "},\n";
+             std::to_string(r.glb.bytes);
+        if (r.sculpture)
+            o += ", \"core\": {\"primitives\": " + std::to_string(r.glb.core.primitives) + ", \"vertices\": " +
+                 std::to_string(r.glb.core.vertices) + ", \"triangles\": " + std::to_string(r.glb.core.triangles) + "}";
+        o += "},\n";
+    }
     o += "  \"settings\": {";
     bool first = true;
     for (auto& [k, v] : settingsList(s)) {

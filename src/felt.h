@@ -396,7 +396,10 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
                       const Model* core = nullptr);
 
 // Exporters (exporters/): each writes `path` directly; the caller hands them a temporary path.
-struct GlbStats { size_t bytes = 0; size_t vertices = 0; size_t indices = 0; size_t primitives = 0; };
+struct GlbStats {
+    size_t bytes = 0, vertices = 0, indices = 0, primitives = 0;  // the fibres'
+    struct { size_t vertices = 0, triangles = 0, primitives = 0; } core;  // a sculpture's core mesh
+};
 // core: a sculpture's model, written as an opaque "core" mesh under the fibres.
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
                   const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr);

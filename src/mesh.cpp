@@ -68,6 +68,23 @@ void finishModel(Model& m, const std::string& path) {
                                       (m.warnings.empty() ? std::string() : " (" + m.warnings.front() + ")"));
     for (glm::vec2& uv : m.uvs)
         if (!finite(uv)) uv = glm::vec2(0.0f);
+    // Only the materials (and textures) triangles use, in their order.
+    {
+        std::vector<int> newMat(m.materials.size(), -1), newTex(m.textures.size(), -1);
+        std::vector<Material> mats;
+        for (uint32_t& tm : m.triangleMaterial) {
+            if (newMat[tm] < 0) { newMat[tm] = int(mats.size()); mats.push_back(m.materials[tm]); }
+            tm = uint32_t(newMat[tm]);
+        }
+        std::vector<Texture> texs;
+        for (Material& mat : mats)
+            if (mat.texture >= 0) {
+                if (newTex[size_t(mat.texture)] < 0) { newTex[size_t(mat.texture)] = int(texs.size()); texs.push_back(std::move(m.textures[size_t(mat.texture)])); }
+                mat.texture = newTex[size_t(mat.texture)];
+            }
+        m.materials = std::move(mats);
+        m.textures = std::move(texs);
+    }
     // Missing normals: area-weighted face normals over all vertices at one position (smooth).
     uint32_t groups = 0;
     const std::vector<uint32_t> weld = weldPositions(m.positions, groups);

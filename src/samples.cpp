@@ -98,16 +98,20 @@ Texture textureOf(const Image& img, const std::string& name) {
 Model finish(Model m, const Image& texture, const std::string& name) {
     m.textures.push_back(textureOf(texture, name));
     m.materials.push_back(Material{glm::vec4(1.0f), 0, name});
-    m.triangleMaterial.assign(m.triangles.size(), 0);
     m.boundsMin = glm::vec3(INFINITY);
     m.boundsMax = glm::vec3(-INFINITY);
     m.area = 0.0;
-    for (glm::uvec3& t : m.triangles) {
+    std::vector<glm::uvec3> kept;
+    for (glm::uvec3 t : m.triangles) {
         const glm::vec3 a = m.positions[t.x], b = m.positions[t.y], c = m.positions[t.z];
         const glm::vec3 n = glm::cross(b - a, c - a);
+        if (!(glm::length(n) > 0.0f)) continue;  // a sphere's poles: no area
         if (glm::dot(n, m.normals[t.x] + m.normals[t.y] + m.normals[t.z]) < 0.0f) std::swap(t.y, t.z);
         m.area += 0.5 * double(glm::length(n));
+        kept.push_back(t);
     }
+    m.triangles = std::move(kept);
+    m.triangleMaterial.assign(m.triangles.size(), 0);
     for (const glm::vec3& p : m.positions) {
         m.boundsMin = glm::min(m.boundsMin, p);
         m.boundsMax = glm::max(m.boundsMax, p);

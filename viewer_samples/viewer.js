@@ -152,16 +152,22 @@ async function loadBuffer(buffer, name, basePath) {
     current = gltf.scene;
     scene.add(current);
 
-    const objects = [];
+    // A sculpture's core (its node is named 'core') is opaque triangles under the felt; every other
+    // object is a felt layer.
+    const inCore = (o) => { for (let p = o; p; p = p.parent) if (p.name === 'core') return true; return false; };
+    const objects = [], coreObjects = [];
+    let order = 0;
     current.traverse((o) => {
       if (!o.geometry) return;
       // Layers come bottom to top in the file (the painter's order from the front): draw them in that
       // order rather than by three.js's distance sort, which is ambiguous for coplanar layers.
-      o.renderOrder = objects.length;
-      objects.push(o);
+      o.renderOrder = order++;
+      (inCore(o) ? coreObjects : objects).push(o);
     });
     const stats = objects.map((o, i) => describe(o, i));
+    const coreStats = coreObjects.map((o, i) => describe(o, i));
     const sum = (k) => stats.reduce((s, d) => s + d[k], 0);
+    const coreSum = (k) => coreStats.reduce((s, d) => s + d[k], 0);
     const json = gltf.parser.json;
     frame(current);
     const ms = performance.now() - t0;
@@ -176,6 +182,7 @@ async function loadBuffer(buffer, name, basePath) {
       segments: sum('segments'), padding: sum('padding'),
       triangles: sum('triangles'), degenerateTriangles: sum('degenerateTriangles'),
       objects: stats, loadMs: ms,
+      core: { primitives: coreObjects.length, vertices: coreSum('vertices'), triangles: coreSum('triangles'), objects: coreStats },
       canvas: [renderer.domElement.width, renderer.domElement.height],
     };
 

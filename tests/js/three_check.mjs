@@ -117,6 +117,14 @@ try {
     if (typeof opacity === 'number' && !(Math.abs(o.minAlpha - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(o.maxAlpha - opacity) <= 0.5 / 255 + 1e-6))
       throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the strand opacity ${opacity}`);
   }
+  // A sculpture's core: opaque triangles, as many as the report says.
+  const core = report.glb.core;
+  if (core) {
+    eq('core primitives', v.core.primitives, core.primitives);
+    eq('core vertices', v.core.vertices, core.vertices);
+    eq('core triangles', v.core.triangles, core.triangles);
+    for (const o of v.core.objects) if (o.type !== 'Mesh') throw new Error(`core object '${o.name}' is ${o.type}, expected Mesh`);
+  } else if (v.core.primitives) throw new Error(`${v.core.primitives} core objects but the report has no core`);
   if (ribbons) {
     // A ribbon strip has two triangles per fiber segment.
     eq('ribbon triangles', v.triangles, 2 * report.segments);
@@ -156,6 +164,7 @@ try {
 
   console.log(`three_check: ok ${label}: ${v.primitives} ${wantType} layers, ${v.vertices} vertices, ` +
     (ribbons ? `${v.triangles} triangles` : `${v.segments} segments (+${v.padding} padding)`) +
+    (core ? `, core ${v.core.triangles} triangles` : '') +
     `, ${v.bytes} bytes, extensions [${v.extensionsUsed.join(', ')}], ${(100 * frac).toFixed(1)}% of pixels lit, loaded in ${v.loadMs.toFixed(0)} ms`);
 } catch (e) {
   exitMsg = e.message;

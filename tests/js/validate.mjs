@@ -41,7 +41,9 @@ for (const file of files) {
     let felt = null;
     try { felt = JSON.parse(await readFile(reportPath, 'utf8')); } catch { /* no report: nothing to compare */ }
     if (felt?.glb) {
-        const want = { draws: felt.glb.primitives, vertices: felt.glb.vertices, bytes: felt.glb.bytes };
+        // A sculpture's core mesh draws too.
+        const core = felt.glb.core ?? { primitives: 0, vertices: 0 };
+        const want = { draws: felt.glb.primitives + core.primitives, vertices: felt.glb.vertices + core.vertices, bytes: felt.glb.bytes };
         const got = { draws: info.drawCallCount, vertices: info.totalVertexCount, bytes: bytes.length };
         for (const k of Object.keys(want)) {
             if (want[k] !== got[k]) {

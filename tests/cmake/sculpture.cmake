@@ -1,0 +1,40 @@
+# Felt sculptures, whole tool: felt-sample writes its test models (a striped UV sphere, a torus with the
+# photo-like picture, a checkered cube with hard edges) as .glb, felt grows felt on them, and real clients
+# judge the outputs: glTF-Validator (0 errors, counts equal the report's, core included), three.js in
+# headless Chromium (the fibre layers and the core mesh with the report's counts), vdb_print (both grids).
+# Same seed, same bytes at --threads 1 and 2.
+#   ctest --test-dir build-<you> -L sculpture
+# The client tests exit 77 (skipped, reason printed) when their client is missing (scripts/setup --test).
+
+set(SCULPT_DIR ${CMAKE_CURRENT_BINARY_DIR}/sculpture)
+add_test(NAME sculpture_sample_models
+  COMMAND sh -c "mkdir -p '${SCULPT_DIR}' && for m in sphere torus cube; do \"$0\" $m '${SCULPT_DIR}/'$m.glb 48 || exit 1; done"
+    $<TARGET_FILE:felt-sample>)
+set_tests_properties(sculpture_sample_models PROPERTIES FIXTURES_SETUP sculpture_models LABELS sculpture)
+
+# 6000 roots per layer: 72,000 strands, about 0.8 M vertices per model.
+foreach(m sphere torus cube)
+  felt_add_run(sculpture_felt_${m} ${SCULPT_DIR}/${m}.glb ${SCULPT_DIR}/${m} --roots 6000 --preview-size 256 --quiet)
+  set_tests_properties(sculpture_felt_${m} PROPERTIES FIXTURES_REQUIRED sculpture_models FIXTURES_SETUP sculpture_${m} LABELS sculpture)
+  add_test(NAME sculpture_validator_${m}
+    COMMAND sh -c "${GLTF_NEED_VALIDATOR}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${SCULPT_DIR}/${m}/${m}.glb)
+  set_tests_properties(sculpture_validator_${m} PROPERTIES FIXTURES_REQUIRED sculpture_${m} LABELS "sculpture;gltf"
+    SKIP_RETURN_CODE 77 TIMEOUT 120)
+  add_test(NAME sculpture_three_${m}
+    COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+      ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs ${SCULPT_DIR}/${m}/${m}.glb --screenshot ${SCULPT_DIR}/${m}/three.png)
+  set_tests_properties(sculpture_three_${m} PROPERTIES FIXTURES_REQUIRED sculpture_${m} LABELS "sculpture;browser"
+    SKIP_RETURN_CODE 77 TIMEOUT 300)
+endforeach()
+
+add_test(NAME sculpture_vdb_print
+  COMMAND sh -c "command -v vdb_print >/dev/null || { echo 'SKIP: vdb_print not on PATH (libopenvdb-tools)'; exit 77; }
+    vdb_print -l '${SCULPT_DIR}/torus/torus.vdb' > '${SCULPT_DIR}/print.txt' || exit 1
+    cat '${SCULPT_DIR}/print.txt'
+    names=$(grep '^Name:' '${SCULPT_DIR}/print.txt' | tr '\\n' ' ')
+    [ \"$names\" = 'Name: density Name: transmittance ' ] || { echo \"grids: $names\"; exit 1; }")
+set_tests_properties(sculpture_vdb_print PROPERTIES FIXTURES_REQUIRED sculpture_torus LABELS "sculpture;vdb" SKIP_RETURN_CODE 77)
+
+add_test(NAME sculpture_threads_identical
+  COMMAND sh -c "rm -rf '${SCULPT_DIR}/t1' '${SCULPT_DIR}/t2' && mkdir -p '${SCULPT_DIR}/t1' '${SCULPT_DIR}/t2' && \"$0\" '${SCULPT_DIR}/cube.glb' -o '${SCULPT_DIR}/t1' --roots 3000 --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/cube.glb' -o '${SCULPT_DIR}/t2' --roots 3000 --threads 2 --quiet && cmp '${SCULPT_DIR}/t1/cube.glb' '${SCULPT_DIR}/t2/cube.glb' && cmp '${SCULPT_DIR}/t1/cube.vdb' '${SCULPT_DIR}/t2/cube.vdb' && cmp '${SCULPT_DIR}/t1/cube.png' '${SCULPT_DIR}/t2/cube.png'" $<TARGET_FILE:felt>)
+set_tests_properties(sculpture_threads_identical PROPERTIES FIXTURES_REQUIRED sculpture_models LABELS sculpture)
