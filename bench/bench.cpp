@@ -1,7 +1,8 @@
 // felt_bench: stage timings for the paper's configuration (256x256 input, 9 + 3 layers, 10 segments:
-// 786,432 strands, 8.65 million vertices, 1024x1024 preview). Speed lives here, not in the tests.
+// 786,432 strands, 8.65 million vertices, 1024x1024 preview), then for a sculpture of the same strand
+// count on a 100k-triangle textured model. Speed lives here, not in the tests.
 //
-//   felt_bench [--size N] [--repeat N] [--threads N] [--out DIR]
+//   felt_bench [--size N] [--repeat N] [--threads N] [--out DIR] [--image-only | --sculpture-only]
 //
 // Each stage runs --repeat times; the minimum and median wall times are printed, with file sizes.
 #include "felt.h"
@@ -41,20 +42,72 @@ void row(const char* stage, Timing t, const std::string& extra = "") {
 
 }  // namespace
 
+// A sculpture: a UV sphere of about 100,000 triangles with a 1024 x 512 striped texture, 65,536 roots
+// per layer and the paper's 12 layers (786,432 strands, as the image case has), a 1024 x 1024 preview.
+void benchSculpture(int repeat, const std::string& outDir) {
+    Settings s;
+    s.fibers.roots = 65536;
+    s.preview.autoView = false;
+    s.preview.azimuth = kModelAzimuth;
+    s.preview.elevation = kModelElevation;
+    Model model = samples::sphere(158, 316, 0.1f, samples::stripes(1024, 512, 12));
+    {
+        // Through a .glb, as a user's model comes (and so through finishModel).
+        const std::string path = outDir + "/bench-sphere.glb";
+        writeModel(path, model);
+        model = readModel(path);
+    }
+    std::printf("\nsculpture: a sphere of %zu triangles, %d roots per layer, %d+%d layers\n", model.triangles.size(),
+                s.fibers.roots, s.fibers.undirectedLayers, s.fibers.directedLayers);
+    std::unique_ptr<MeshSurface> surface;
+    row("roots (MeshSurface)", timeIt(repeat, [&] { surface = std::make_unique<MeshSurface>(model, s.fibers, s.seed); }));
+    FiberSet fibers;
+    row("fibers (plan + Eq. 2-4)", timeIt(repeat, [&] { fibers = growFibers(*surface, planStrands(*surface, s.fibers, s.seed), s.fibers, s.seed); }));
+    std::printf("  %zu strands, %zu vertices\n", fibers.fiberCount(), fibers.vertexCount());
+    ShadowGrid grid;
+    LitFibers lit;
+    row("shadow grid with core", timeIt(repeat, [&] { grid = buildShadowGrid(fibers, s.shadow, &model); }));
+    std::printf("  grid %d x %d columns, %zu cells\n", grid.dims.x, grid.dims.y, grid.cellCount());
+    row("lighting (fibres + core)", timeIt(repeat, [&] { lit = bakeLighting(fibers, grid, s.light, &model); }));
+    row("shadow + lighting", timeIt(repeat, [&] {
+        grid = buildShadowGrid(fibers, s.shadow, &model);
+        lit = bakeLighting(fibers, grid, s.light, &model);
+    }));
+    Picture pic;
+    const Framing frame = surface->framing(fibers, s.preview);
+    const Timing previewTime = timeIt(repeat, [&] { pic = renderPreview(fibers, lit, frame, s.preview, &model); });
+    row("preview render", previewTime, std::to_string(pic.width) + "x" + std::to_string(pic.height));
+    {
+        const std::string path = outDir + "/bench-sculpture.glb";
+        GlbStats st;
+        const Timing t = timeIt(repeat, [&] { st = writeGlb(path, fibers, lit, s.exporter, "bench", &model); });
+        row("glb draco", t, std::to_string(st.bytes) + " bytes");
+    }
+}
+
 int main(int argc, char** argv) {
     int size = 256, repeat = 3, threads = 0;
+    bool sculpture = true, image = true;
     std::string outDir = fs::temp_directory_path() / "felt-bench";
-    for (int i = 1; i + 1 < argc; i += 2) {
+    for (int i = 1; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--image-only")) { sculpture = false; continue; }
+        if (!std::strcmp(argv[i], "--sculpture-only")) { image = false; continue; }
+        if (i + 1 >= argc) { std::fprintf(stderr, "felt_bench: %s needs a value\n", argv[i]); return 2; }
         if (!std::strcmp(argv[i], "--size")) size = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--repeat")) repeat = std::max(1, std::atoi(argv[i + 1]));
         else if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--out")) outDir = argv[i + 1];
-        else { std::fprintf(stderr, "usage: felt_bench [--size N] [--repeat N] [--threads N] [--out DIR]\n"); return 2; }
+        else {
+            std::fprintf(stderr, "usage: felt_bench [--size N] [--repeat N] [--threads N] [--out DIR] [--image-only | --sculpture-only]\n");
+            return 2;
+        }
+        ++i;
     }
     fs::create_directories(outDir);
     setThreadCount(threads);
     keepFreedMemory();  // as the CLI does, so the glb timings are the CLI's
     try {
+      if (image) {
         Settings s;
         Image img = samples::photoLike(size, size);
         std::printf("felt %s bench: %dx%d input, %d+%d layers, %d segments, scale %d, %u hardware threads%s\n", kVersion,
@@ -108,6 +161,8 @@ int main(int argc, char** argv) {
             Timing t = timeIt(repeat, [&] { writeImage(path, pic); });
             row("preview png write", t, std::to_string(fs::file_size(path)) + " bytes");
         }
+      }
+      if (sculpture) benchSculpture(repeat, outDir);
     } catch (const Error& e) {
         std::fprintf(stderr, "felt_bench: error: %s\n", e.what());
         return 1;

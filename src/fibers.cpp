@@ -117,10 +117,21 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
 
     const float segLen = s.segmentLength * surface.pitch;
     const uint32_t side = uint32_t(surface.footprint), strata = side * side;
+    // A curved surface is visited root by root (every layer of a root, then the next root), so conform's
+    // walks over the model stay on the same few triangles; strands do not depend on the order.
+    std::vector<uint32_t> visit;
+    if (!flat) {
+        std::vector<uint32_t> start(surface.rootCount() + 1, 0);
+        for (const PlannedStrand& ps : plan.strands) ++start[ps.root + 1];
+        for (size_t r = 0; r < surface.rootCount(); ++r) start[r + 1] += start[r];
+        visit.resize(strands);
+        for (size_t i = 0; i < strands; ++i) visit[start[plan.strands[i].root]++] = uint32_t(i);
+    }
 
     parallelFor(0, strands, [&](size_t b, size_t e) {
         std::vector<glm::vec2> noise(size_t(maxSegments) * 3 / 2 + 1);
-        for (size_t fi = b; fi < e; ++fi) {
+        for (size_t o = b; o < e; ++o) {
+            const size_t fi = flat ? o : visit[o];
             const PlannedStrand& ps = plan.strands[fi];
             const int L = ps.layer;
             const size_t p = ps.root;

@@ -282,9 +282,19 @@ glm::vec3 closestBary(glm::vec3 q, glm::vec3 a, glm::vec3 b, glm::vec3 c) {
 
 }  // namespace
 
+// What the walk and the interpolation read of a triangle, in one place (they run per strand vertex, in
+// millions): the barycentric basis, the corners, their shell normals, the neighbours.
+struct HotTri {
+    glm::vec3 p0, b1, b2;
+    glm::vec3 p1, p2;
+    glm::vec3 n0, n1, n2;
+    int32_t nb[3];
+};
+
 struct MeshSurface::Impl {
     const Model& model;
     std::vector<Tri> tris;
+    std::vector<HotTri> hot;         // per triangle, from tris and shellN
     std::vector<glm::vec3> shellN;   // per welded id
     std::vector<Mip> mips;           // per texture
     std::vector<RootData> roots;
@@ -294,14 +304,14 @@ struct MeshSurface::Impl {
     explicit Impl(const Model& m) : model(m) {}
 
     glm::vec3 position(uint32_t t, glm::vec3 b) const {
-        const Tri& T = tris[t];
-        return model.positions[T.v[0]] * b.x + model.positions[T.v[1]] * b.y + model.positions[T.v[2]] * b.z;
+        const HotTri& H = hot[t];
+        return H.p0 * b.x + H.p1 * b.y + H.p2 * b.z;
     }
     glm::vec3 normal(uint32_t t, glm::vec3 b) const {
-        const Tri& T = tris[t];
-        const glm::vec3 n = shellN[T.w[0]] * b.x + shellN[T.w[1]] * b.y + shellN[T.w[2]] * b.z;
+        const HotTri& H = hot[t];
+        const glm::vec3 n = H.n0 * b.x + H.n1 * b.y + H.n2 * b.z;
         const float l = glm::length(n);
-        return l > 1e-12f ? n / l : T.faceN;
+        return l > 1e-12f ? n / l : tris[t].faceN;
     }
 
     // Roots repel their neighbours within 2 spacings (a smooth kernel, only between roots whose
@@ -313,59 +323,80 @@ struct MeshSurface::Impl {
     void relax(int steps = 6) {
         const size_t n = roots.size();
         if (n < 2 || !(spacing > 0.0f)) return;
-        const float r0 = 2.0f * spacing;
+        const float r0 = 2.0f * spacing, step = 0.15f * spacing, maxMove = 0.3f * spacing;
+        // Neighbours once, within r0 and half a spacing more: the steps move roots by fractions of a
+        // spacing, and one that comes into range later only misses some of a step's push.
+        const float reach = r0 + 0.5f * spacing;
         glm::vec3 lo(INFINITY), hi(-INFINITY);
         for (const RootData& r : roots) { lo = glm::min(lo, r.pos); hi = glm::max(hi, r.pos); }
-        const glm::vec3 ext = (hi - lo) / r0;
+        const glm::vec3 ext = (hi - lo) / reach;
         const double cells = (double(ext.x) + 2) * (double(ext.y) + 2) * (double(ext.z) + 2);
         if (!(cells < 64.0 * 1024 * 1024)) return;  // a model far larger than its roots' spacing: as placed
         const glm::ivec3 dim = glm::ivec3(ext) + 1;
-        auto cellOf = [&](glm::vec3 p) {
-            const glm::ivec3 c = glm::clamp(glm::ivec3((p - lo) / r0), glm::ivec3(0), dim - 1);
-            return size_t(c.x) + size_t(dim.x) * (size_t(c.y) + size_t(dim.y) * size_t(c.z));
-        };
-        std::vector<uint32_t> start(size_t(dim.x) * dim.y * dim.z + 1), list(n);
+        auto cellOf = [&](glm::vec3 p) { return glm::clamp(glm::ivec3((p - lo) / reach), glm::ivec3(0), dim - 1); };
+        auto cellIndex = [&](glm::ivec3 c) { return size_t(c.x) + size_t(dim.x) * (size_t(c.y) + size_t(dim.y) * size_t(c.z)); };
+        std::vector<uint32_t> start(size_t(dim.x) * dim.y * dim.z + 1, 0), list(n);
+        for (const RootData& r : roots) ++start[cellIndex(cellOf(r.pos)) + 1];
+        for (size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+        {
+            std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+            for (size_t i = 0; i < n; ++i) list[fill[cellIndex(cellOf(roots[i].pos))]++] = uint32_t(i);
+        }
         std::vector<glm::vec3> normals(n);
-        std::vector<RootData> next(roots);
-        for (int step = 0; step < steps; ++step) {
-            std::fill(start.begin(), start.end(), 0u);
-            for (const RootData& r : roots) ++start[cellOf(r.pos) + 1];
-            for (size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
-            {
-                std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-                for (size_t i = 0; i < n; ++i) list[fill[cellOf(roots[i].pos)]++] = uint32_t(i);
+        parallelFor(0, n, [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) normals[i] = normal(roots[i].tri, roots[i].bary);
+        }, 1024);
+        // Candidates per root: in reach, facing the same way. Counted, then filled (CSR), in root order.
+        std::vector<uint32_t> nbStart(n + 1, 0);
+        auto scan = [&](size_t i, auto&& take) {
+            const glm::ivec3 c = cellOf(roots[i].pos);
+            for (int dz = -1; dz <= 1; ++dz)
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx) {
+                        const glm::ivec3 q = c + glm::ivec3(dx, dy, dz);
+                        if (glm::any(glm::lessThan(q, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(q, dim))) continue;
+                        const size_t cell = cellIndex(q);
+                        for (uint32_t k = start[cell]; k < start[cell + 1]; ++k) {
+                            const uint32_t o = list[k];
+                            if (o != i && glm::dot(normals[i], normals[o]) >= 0.5f && glm::length(roots[o].pos - roots[i].pos) < reach) take(o);
+                        }
+                    }
+        };
+        parallelFor(0, n, [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) {
+                uint32_t k = 0;
+                scan(i, [&](uint32_t) { ++k; });
+                nbStart[i + 1] = k;
             }
-            parallelFor(0, n, [&](size_t b, size_t e) {
-                for (size_t i = b; i < e; ++i) normals[i] = normal(roots[i].tri, roots[i].bary);
-            }, 1024);
+        }, 1024);
+        for (size_t i = 0; i < n; ++i) nbStart[i + 1] += nbStart[i];
+        std::vector<uint32_t> nb(nbStart[n]);
+        parallelFor(0, n, [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) {
+                uint32_t k = nbStart[i];
+                scan(i, [&](uint32_t o) { nb[k++] = o; });
+            }
+        }, 1024);
+        std::vector<RootData> next(roots);
+        for (int it = 0; it < steps; ++it) {
             parallelFor(0, n, [&](size_t b, size_t e) {
                 for (size_t i = b; i < e; ++i) {
                     const glm::vec3 p = roots[i].pos, N = normals[i];
-                    const glm::ivec3 c = glm::clamp(glm::ivec3((p - lo) / r0), glm::ivec3(0), dim - 1);
                     glm::vec3 push(0.0f);
-                    for (int dz = -1; dz <= 1; ++dz)
-                        for (int dy = -1; dy <= 1; ++dy)
-                            for (int dx = -1; dx <= 1; ++dx) {
-                                const glm::ivec3 q = c + glm::ivec3(dx, dy, dz);
-                                if (glm::any(glm::lessThan(q, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(q, dim))) continue;
-                                const size_t cell = size_t(q.x) + size_t(dim.x) * (size_t(q.y) + size_t(dim.y) * size_t(q.z));
-                                for (uint32_t k = start[cell]; k < start[cell + 1]; ++k) {
-                                    const uint32_t o = list[k];
-                                    if (o == i || glm::dot(N, normals[o]) < 0.5f) continue;
-                                    const glm::vec3 d = p - roots[o].pos;
-                                    const float l = glm::length(d);
-                                    if (!(l < r0) || !(l > 0.0f)) continue;
-                                    const float w = 1.0f - l / r0;
-                                    push += d / l * (w * w);
-                                }
-                            }
+                    for (uint32_t k = nbStart[i]; k < nbStart[i + 1]; ++k) {
+                        const glm::vec3 d = p - roots[nb[k]].pos;
+                        const float l = glm::length(d);
+                        if (!(l < r0) || !(l > 0.0f)) continue;
+                        const float w = 1.0f - l / r0;
+                        push += d / l * (w * w);
+                    }
                     // A border of an open surface repels like a mirror image of the root across it, so
                     // roots do not crowd against it for want of neighbours beyond.
                     const Tri& T = tris[roots[i].tri];
                     for (int k = 0; k < 3; ++k) {
                         if (T.nb[k] >= 0) continue;
-                        const glm::vec3 a = model.positions[T.v[(k + 1) % 3]], b = model.positions[T.v[(k + 2) % 3]];
-                        const glm::vec3 ab = b - a;
+                        const glm::vec3 a = model.positions[T.v[(k + 1) % 3]], bb = model.positions[T.v[(k + 2) % 3]];
+                        const glm::vec3 ab = bb - a;
                         const float t = std::clamp(glm::dot(p - a, ab) / glm::dot(ab, ab), 0.0f, 1.0f);
                         const glm::vec3 d = p - (a + ab * t);
                         const float l = 2.0f * glm::length(d);
@@ -374,13 +405,12 @@ struct MeshSurface::Impl {
                         push += 2.0f * d / l * (w * w);
                     }
                     push -= N * glm::dot(N, push);  // in the tangent plane
-                    glm::vec3 move = push * (0.15f * spacing);
+                    glm::vec3 move = push * step;
                     const float len = glm::length(move);
-                    if (len > 0.3f * spacing) move *= 0.3f * spacing / len;
+                    if (len > maxMove) move *= maxMove / len;
                     RootData& r = next[i];
                     r = roots[i];
-                    const Tri& own = tris[r.tri];
-                    r.bary = closestBary(p + move, model.positions[own.v[0]], model.positions[own.v[1]], model.positions[own.v[2]]);
+                    r.bary = closestBary(p + move, model.positions[T.v[0]], model.positions[T.v[1]], model.positions[T.v[2]]);
                     r.pos = position(r.tri, r.bary);
                 }
             }, 256);
@@ -394,7 +424,7 @@ struct MeshSurface::Impl {
     void walk(uint32_t& tri, glm::vec3& bary, glm::vec3 target) const {
         int32_t from = -1;
         for (int it = 0; it < 64; ++it) {
-            const Tri& T = tris[tri];
+            const HotTri& T = hot[tri];
             const glm::vec3 d = target - T.p0;
             const float u = glm::dot(d, T.b1), v = glm::dot(d, T.b2), w = 1.0f - u - v;
             int edge = 0;
@@ -411,8 +441,8 @@ struct MeshSurface::Impl {
             from = int32_t(tri);
             tri = uint32_t(next);
         }
-        const Tri& T = tris[tri];
-        bary = closestBary(target, model.positions[T.v[0]], model.positions[T.v[1]], model.positions[T.v[2]]);
+        const HotTri& T = hot[tri];
+        bary = closestBary(target, T.p0, T.p1, T.p2);
     }
 };
 
@@ -489,6 +519,21 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
             I.tris[edges[i + 1].tri].nb[edges[i + 1].k] = int32_t(edges[i].tri);
         }
         i = j;
+    }
+
+    I.hot.resize(nt);
+    for (size_t t = 0; t < nt; ++t) {
+        const Tri& T = I.tris[t];
+        HotTri& H = I.hot[t];
+        H.p0 = T.p0;
+        H.b1 = T.b1;
+        H.b2 = T.b2;
+        H.p1 = m.positions[T.v[1]];
+        H.p2 = m.positions[T.v[2]];
+        H.n0 = I.shellN[T.w[0]];
+        H.n1 = I.shellN[T.w[1]];
+        H.n2 = I.shellN[T.w[2]];
+        for (int k = 0; k < 3; ++k) H.nb[k] = T.nb[k];
     }
 
     // Textures, with their gradients where directed layers will use them.
@@ -620,26 +665,27 @@ glm::vec3 MeshSurface::start(size_t id, glm::vec2 j) const {
 }
 
 void MeshSurface::conform(size_t id, glm::vec3* v, size_t n) const {
-    // Each step of the strand, taken in the root's frame (T0, B0, N0), is re-based on the frame where
-    // the strand now is: its tangential part walks over the surface, its normal part changes the height,
-    // which never goes below the surface. The frame is carried along by parallel transport.
+    // Each step of the strand, as grown in the root's frame, is re-based where the strand now is: its
+    // part along the root's surface, projected onto the local tangent plane, walks over the surface; its
+    // part along the root's normal changes the height, which never goes below the surface. (Projecting
+    // instead of carrying a frame along costs a strand a fraction of a percent of its length where the
+    // surface turns by a few degrees over it.)
     const Impl& I = *impl_;
     const RootData& r = I.roots[id];
-    const glm::vec3 T0 = r.root.T, B0 = r.root.B, N0 = r.root.N;
-    glm::vec3 T = T0, B = B0;
+    const glm::vec3 N0 = r.root.N;
+    glm::vec3 N = N0;
     uint32_t tri = r.tri;
     glm::vec3 bary = r.bary, at = r.pos, prev = r.pos;
     float z = 0.0f;
     for (size_t k = 0; k < n; ++k) {
         const glm::vec3 d = v[k] - prev;
         prev = v[k];
-        const float a = glm::dot(d, T0), b = glm::dot(d, B0), c = glm::dot(d, N0);
-        I.walk(tri, bary, at + T * a + B * b);
+        const float c = glm::dot(d, N0);
+        glm::vec3 t = d - N0 * c;
+        t -= N * glm::dot(N, t);
+        I.walk(tri, bary, at + t);
         at = I.position(tri, bary);
-        const glm::vec3 N = I.normal(tri, bary);
-        const glm::vec3 t = T - N * glm::dot(N, T);
-        if (glm::length(t) > 1e-12f) T = glm::normalize(t);
-        B = glm::cross(N, T);
+        N = I.normal(tri, bary);
         z = std::max(0.0f, z + c);
         v[k] = at + N * z;
     }

@@ -259,8 +259,8 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
 
     // The strands in the order they are composited, back to front. A flat piece: layers in depth order
     // (reversed when seen from behind), fibers in order within one. A sculpture: every strand by the view
-    // depth of its middle vertex (ties by index), so "over" composites farther strands first; the core's
-    // depth buffer hides those behind it.
+    // depth of its middle vertex, so "over" composites farther strands first; the core's depth buffer hides
+    // those behind it.
     const size_t nf = fibers.fiberCount();
     std::vector<uint32_t> order;
     order.reserve(nf);
@@ -275,11 +275,16 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
         for (auto [b, e] : layers)
             for (uint32_t f = b; f < e; ++f) order.push_back(f);
     } else {
-        std::vector<std::pair<float, uint32_t>> key(nf);
+        // Depth in steps of one output pixel (a strand's width), then fiber order: strands within a step
+        // composite in the felt's own order, which keeps neighbours together (and the band's pixels in
+        // cache) where a sort by exact depth would scatter them.
+        std::vector<std::pair<int64_t, uint32_t>> key(nf);
+        const float step = 1.0f / std::max(fibers.pitch, 1e-12f);
         parallelFor(0, nf, [&](size_t b, size_t e) {
             for (size_t f = b; f < e; ++f) {
                 const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
-                key[f] = {v1 > v0 ? view.depth(fibers.positions[(v0 + v1) / 2]) : 0.0f, uint32_t(f)};
+                const float d = v1 > v0 ? view.depth(fibers.positions[(v0 + v1) / 2]) : 0.0f;
+                key[f] = {int64_t(std::floor(d * step)), uint32_t(f)};
             }
         }, 8192);
         std::sort(key.begin(), key.end());

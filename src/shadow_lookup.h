@@ -96,6 +96,19 @@ struct TransmittanceLookup {
                 const f4 r = x0 + a[2] * (x1 - x0);                      // along k: (r0, r1, ...)
                 return r[0] + a[1] * (r[1] - r[0]);                      // along j
             }
+            // Past all four windows (behind a sculpture's core): each column's last value, filtered along
+            // i and j only; the same operations as the clamped path, whose K taps are then equal.
+            if (K >= std::max(std::max(a0.hi, a1.hi), std::max(b0.hi, b1.hi)) && a0.lo <= a0.hi && a1.lo <= a1.hi &&
+                b0.lo <= b0.hi && b1.lo <= b1.hi) {
+                const float ax = c[0] - float(i), ay = c[1] - float(j), az = c[2] - float(K);
+                float rows[2];
+                const float t00[2] = {T[a0.base + a0.hi], T[b0.base + b0.hi]}, t10[2] = {T[a1.base + a1.hi], T[b1.base + b1.hi]};
+                for (int r = 0; r < 2; ++r) {
+                    const float a = t00[r] + ax * (t10[r] - t00[r]);
+                    rows[r] = a + az * (a - a);
+                }
+                return rows[0] + ay * (rows[1] - rows[0]);
+            }
         }
         return lookupTransmittanceClamped(*g, xyz(c));
     }
