@@ -25,6 +25,11 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 find_package(TinyGLTF CONFIG REQUIRED)     # a shared library on Debian: never define TINYGLTF_IMPLEMENTATION
 find_package(draco CONFIG REQUIRED)
 find_package(meshoptimizer CONFIG REQUIRED)
+# NanoVDB (Debian's libnanovdb-dev) is header-only: --nanovdb converts the .vdb with it.
+find_path(NANOVDB_INCLUDE_DIR nanovdb/util/OpenToNanoVDB.h)
+if(NOT NANOVDB_INCLUDE_DIR)
+  message(FATAL_ERROR "NanoVDB headers (nanovdb/util/OpenToNanoVDB.h) not found: apt-get install libnanovdb-dev (scripts/setup)")
+endif()
 
 add_compile_options(-Wall -Wextra -Wshadow)
 if(FELT_NATIVE)
@@ -36,7 +41,7 @@ endif()
 add_library(felt_core STATIC
   src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/fibers.cpp
   src/shadow.cpp src/lighting.cpp src/preview.cpp src/samples.cpp
-  exporters/gltf.cpp exporters/vdb.cpp exporters/image.cpp)
+  exporters/gltf.cpp exporters/vdb.cpp exporters/nanovdb.cpp exporters/image.cpp)
 target_include_directories(felt_core PUBLIC src exporters)
 target_link_libraries(felt_core PUBLIC glm::glm TBB::tbb PkgConfig::OIIO
   PRIVATE OpenVDB::openvdb TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer)

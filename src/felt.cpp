@@ -111,7 +111,7 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
     for (const std::string& source : {s.input, s.mask}) {
         if (source.empty()) continue;
         const fs::path in = fs::weakly_canonical(source, ec);
-        for (const char* ext : {".glb", ".vdb", ".png", ".exr", ".json"})
+        for (const char* ext : {".glb", ".vdb", ".nvdb", ".png", ".exr", ".json"})
             if (fs::weakly_canonical(fs::path(s.outDir) / (stem + ext), ec) == in)
                 throw Error(Phase::Output, "output '" + (fs::path(s.outDir) / (stem + ext)).string() + "' would overwrite '" +
                                                source + "'; choose another -o folder");
@@ -152,9 +152,15 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
         Timer t(r, hooks, "glb");
         r.glb = writeGlb(out.add(stem + ".glb"), fibers, lit, s.exporter, fs::path(s.input).filename().string());
     }
+    std::string vdbTemp;
     if (s.exporter.vdb) {
         Timer t(r, hooks, "vdb");
-        writeVdb(out.add(stem + ".vdb"), grid, fibers, s);
+        vdbTemp = out.add(stem + ".vdb");
+        writeVdb(vdbTemp, grid, fibers, s);
+    }
+    if (s.exporter.nanovdb) {
+        Timer t(r, hooks, "nanovdb");
+        writeNanoVdb(out.add(stem + ".nvdb"), vdbTemp);
     }
     const Framing frame = plane.framing(fibers);
     if (s.preview.enabled) {

@@ -90,6 +90,7 @@ struct ExportSettings {
     int positionBits = 14;       // Draco / meshopt position quantisation
     float ribbonWidth = 0.5f;    // ribbons: width in output pixels
     bool halfFloat = false;      // VDB grids stored as half floats
+    bool nanovdb = false;        // also <stem>.nvdb: the .vdb's grids as NanoVDB
 };
 
 struct PreviewSettings {
@@ -310,6 +311,7 @@ struct GlbStats { size_t bytes = 0; size_t vertices = 0; size_t indices = 0; siz
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
                   const ExportSettings& s, const std::string& sourceName);
 void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
+void writeNanoVdb(const std::string& path, const std::string& vdbPath);  // the .vdb at vdbPath, converted
 void writeImage(const std::string& path, const Picture& pic);    // png: sRGB 8-bit; exr: linear half
 
 // ---------------------------------------------------------------------------------------------

@@ -49,6 +49,7 @@ const std::vector<Option>& optionTable() {
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},
         {"no-glb", "", "do not write <stem>.glb", Kind::Flag, FIELD(s.exporter.glb), {}, false},
         {"no-vdb", "", "do not write <stem>.vdb", Kind::Flag, FIELD(s.exporter.vdb), {}, false},
+        {"nanovdb", "", "also write <stem>.nvdb: the .vdb's grids as NanoVDB, for GPU renderers", Kind::Flag, FIELD(s.exporter.nanovdb), {}, true},
         {"no-preview", "", "do not write the preview image", Kind::Flag, FIELD(s.preview.enabled), {}, false},
         {"preview-format", "EXT", "preview file format", Kind::Choice, FIELD(s.preview.format), {"png", "exr"}},
         {"background", "R,G,B[,A]", "preview background, linear (alpha 0: transparent)", Kind::Color, FIELD(s.preview.background)},
@@ -204,6 +205,7 @@ std::string validate(const Settings& s) {
     if (!finite(s.shadow.fiberWidth) || s.shadow.fiberWidth < 0) return "--density-scale must be >= 0";
     if (s.exporter.positionBits < 8 || s.exporter.positionBits > 16) return "--position-bits must be 8..16";
     if (!finite(s.exporter.ribbonWidth) || s.exporter.ribbonWidth <= 0) return "--ribbon-width must be > 0";
+    if (s.exporter.nanovdb && !s.exporter.vdb) return "--nanovdb converts the .vdb: it cannot go with --no-vdb";
     for (int k = 0; k < 4; ++k)
         if (!(s.preview.background[k] >= 0)) return "--background components must be >= 0";
     if (s.preview.background.a > 1) return "--background alpha must be <= 1";
