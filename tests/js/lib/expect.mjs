@@ -1,0 +1,30 @@
+// What every client check asserts once a client has loaded a felt .glb: its counts equal felt's report
+// (<stem>.json) and the file's own (glb_facts.mjs), and the COLOR_0 it holds is the file's, per channel.
+//
+// got: { meshes, vertices, indices, colorMin: [r,g,b,a], colorMax: [r,g,b,a] } as the client reports them.
+// Returns "" when all hold, else what does not.
+
+// Half an 8-bit step, plus float slack: a client may hold the colours as floats.
+export const COLOR_TOLERANCE = 0.5 / 255 + 1e-6;
+
+export function checkAgainstFile(got, report, file) {
+  const pairs = [
+    ['meshes', got.meshes, report.glb.primitives, 'report glb.primitives'],
+    ['vertices', got.vertices, report.glb.vertices, 'report glb.vertices'],
+    ['indices', got.indices, report.glb.indices, 'report glb.indices'],
+    ['vertices', got.vertices, file.vertices, 'the file'],
+    ['indices', got.indices, file.indices, 'the file'],
+  ];
+  for (const [what, g, want, from] of pairs) if (g !== want) return `${what}: client ${g}, ${from} ${want}`;
+  if (!got.colorMin || !got.colorMax) return 'no COLOR_0 in what the client built';
+  if (!file.color) return 'the file has no COLOR_0';
+  for (let k = 0; k < 4; k++) {
+    const lo = got.colorMin[k], hi = got.colorMax[k];
+    if (!(Math.abs(lo - file.color.min[k]) <= COLOR_TOLERANCE && Math.abs(hi - file.color.max[k]) <= COLOR_TOLERANCE))
+      return `COLOR_0 channel ${'rgba'[k]}: client ${lo.toFixed(4)}..${hi.toFixed(4)}, file ${file.color.min[k].toFixed(4)}..${file.color.max[k].toFixed(4)}`;
+  }
+  const opacity = report.settings && report.settings.opacity;
+  if (typeof opacity === 'number' && !(Math.abs(got.colorMin[3] - opacity) <= COLOR_TOLERANCE && Math.abs(got.colorMax[3] - opacity) <= COLOR_TOLERANCE))
+    return `alpha ${got.colorMin[3].toFixed(4)}..${got.colorMax[3].toFixed(4)}, expected the strand opacity ${opacity}`;
+  return '';
+}
