@@ -1,0 +1,51 @@
+# Real glTF clients on every felt glTF mode (--compress draco|meshopt|none x --geometry lines|ribbons):
+# Babylon.js and Google model-viewer in headless Debian Chromium, glTF-Transform, Godot 3's editor
+# import, Blender's own importer, and three.js where viewer.cmake leaves a mode out. Each check reports
+# counts and COLOR_0 values and compares them with felt's report and with the file itself
+# (tests/js/glb_facts.mjs, the compressors' reference decoders); the README's client table ("Viewing the
+# output") is these tests' results. Test names: clients_<client>_<mode>.
+#   ctest --test-dir build-<you> -L clients      (or -L babylon, modelviewer, gltftransform, godot, blender, three)
+# Where a client fails on a mode, its test passes only while the client fails exactly as measured and
+# documented (--known-failure / --opaque / --no-line-colours, printed as "KNOWN FAILURE"), so a change in
+# the client's behaviour fails the test and the table gets updated.
+# A missing client exits 77 (reported as skipped, with the reason): scripts/setup --test installs them
+# all (Debian: chromium, godot3-server, blender; npm: the root package.json and tests/js/model-viewer/).
+
+set(CLIENTS_DIR ${CMAKE_CURRENT_BINARY_DIR}/clients)
+set(CLIENTS_MODES draco meshopt none draco_ribbons meshopt_ribbons none_ribbons)
+set(CLIENTS_NEED_NODE "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }")
+
+add_test(NAME clients_sample_image
+  COMMAND sh -c "mkdir -p '${CLIENTS_DIR}' && exec \"$0\" photo '${CLIENTS_DIR}/photo24.png' 24" $<TARGET_FILE:felt-sample>)
+set_tests_properties(clients_sample_image PROPERTIES FIXTURES_SETUP clients_image LABELS clients)
+
+# 24x24 input: 12 layers; lines 76032 vertices, 138240 indices; ribbons 152064 vertices, 414720 indices.
+foreach(mode ${CLIENTS_MODES})
+  string(REGEX MATCH "^[a-z]+" compress ${mode})
+  set(flags --compress ${compress})
+  if(mode MATCHES "_ribbons$")
+    list(APPEND flags --geometry ribbons)
+  endif()
+  felt_add_run(clients_felt_${mode} ${CLIENTS_DIR}/photo24.png ${CLIENTS_DIR}/${mode} ${flags} --no-vdb --quiet)
+  set_tests_properties(clients_felt_${mode} PROPERTIES
+    FIXTURES_REQUIRED clients_image FIXTURES_SETUP clients_glb_${mode} LABELS clients)
+endforeach()
+
+# The properties of client test clients_<client>_<mode>: it reads that mode's .glb.
+macro(clients_props client mode timeout)
+  set_tests_properties(clients_${client}_${mode} PROPERTIES FIXTURES_REQUIRED clients_glb_${mode}
+    LABELS "clients;${client}" SKIP_RETURN_CODE 77 TIMEOUT ${timeout})
+endmacro()
+
+# What each client is expected to do with each mode: nothing set, the file must load and match; else the
+# check's options that assert the failure measured (each documented in README's client table).
+
+# Babylon.js (tests/js/babylon_check.mjs): Draco lines are refused; Draco ribbons lose their alpha.
+set(BABYLON_draco --known-failure "/meshes/0/primitives/0: Unsupported mode 1")
+set(BABYLON_draco_ribbons --opaque)
+foreach(mode ${CLIENTS_MODES})
+  add_test(NAME clients_babylon_${mode}
+    COMMAND sh -c "${CLIENTS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/babylon_check.mjs
+      ${CLIENTS_DIR}/${mode}/photo24.glb --screenshot ${CLIENTS_DIR}/${mode}/babylon.png ${BABYLON_${mode}})
+  clients_props(babylon ${mode} 120)
+endforeach()

@@ -1,0 +1,136 @@
+#!/usr/bin/env node
+// Babylon.js check of a felt .glb: tests/js/babylon/index.html in headless Debian Chromium loads GLB with
+// Babylon's glTF loader (npm babylonjs + babylonjs-loaders; Draco and meshopt decoders from node_modules)
+// and reports what Babylon built, compared with felt's report and with the file's own contents
+// (glb_facts.mjs, decoded by the compressors' reference decoders).
+//
+//   node tests/js/babylon_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS]
+//        [--known-failure REGEX] [--opaque]
+//
+// Prints one line of facts: loaded or Babylon's error, meshes, vertices, indices, draw mode, COLOR_0
+// min/max per channel, alpha, whether the strands blend, and the lit fraction of a front screenshot.
+// With no option the file must load and every fact must match the report and the file.
+// --known-failure REGEX: documents a failure measured in this Babylon version (README, "Viewing the
+// output"): the load must fail with an error matching REGEX. If it loads, the check fails, so a changed
+// Babylon is noticed.
+// --opaque: documents that Babylon draws the strands opaque (the file asks for BLEND with a 10% COLOR_0
+// alpha): the check fails unless every mesh has Babylon's hasVertexAlpha off.
+// Exit 0: as expected; 1: a check failed ("babylon_check: FAIL <file>: <what>"); 77: cannot run here.
+import fs from 'node:fs';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { SKIP, Skip, serve, launch, guardPage, measureShot } from './lib/browser.mjs';
+import { checkAgainstFile } from './lib/expect.mjs';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const root = path.resolve(here, '../..');
+const args = process.argv.slice(2);
+let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, knownFailure = null, opaque = false;
+for (let i = 0; i < args.length; i++) {
+  const a = args[i];
+  if (a === '--report') reportPath = args[++i];
+  else if (a === '--screenshot') shotPath = args[++i];
+  else if (a === '--timeout') timeoutS = Number(args[++i]);
+  else if (a === '--known-failure') knownFailure = new RegExp(args[++i]);
+  else if (a === '--opaque') opaque = true;
+  else if (a.startsWith('--') || glbPath) { console.error('usage: babylon_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout S] [--known-failure REGEX] [--opaque]'); process.exit(2); }
+  else glbPath = a;
+}
+if (!glbPath) { console.error('usage: babylon_check.mjs GLB [...]'); process.exit(2); }
+glbPath = path.resolve(glbPath);
+reportPath = path.resolve(reportPath || glbPath.replace(/\.glb$/i, '') + '.json');
+const label = path.basename(path.dirname(glbPath)) + '/' + path.basename(glbPath);
+const fail = (msg) => { console.error(`babylon_check: FAIL ${label}: ${msg}`); process.exit(1); };
+const skip = (msg) => { console.error(`babylon_check: SKIP: ${msg}`); process.exit(SKIP); };
+
+for (const f of ['babylonjs/babylon.js', 'babylonjs-loaders/babylonjs.loaders.min.js', 'meshoptimizer/meshopt_decoder.cjs',
+  'three/examples/jsm/libs/draco/gltf/draco_wasm_wrapper.js', 'draco3dgltf/draco3dgltf.js'])
+  if (!fs.existsSync(path.join(root, 'node_modules', f))) skip(`node_modules/${f} missing (run scripts/setup --test)`);
+if (!fs.existsSync(glbPath)) fail(`no such file ${glbPath}`);
+if (!fs.existsSync(reportPath)) fail(`no report ${reportPath}`);
+const report = JSON.parse(fs.readFileSync(reportPath, 'utf8'));
+const { glbFacts } = await import('./glb_facts.mjs');
+const file = await glbFacts(glbPath);
+
+const { server, origin } = await serve({ '/node_modules/': path.join(root, 'node_modules'), '/page/': path.join(here, 'babylon'),
+  '/input/felt.glb': glbPath });
+let browser;
+try {
+  browser = await launch(root);
+} catch (e) {
+  server.close();
+  if (e instanceof Skip) skip(e.message);
+  throw e;
+}
+let result = null, problem = null;
+try {
+  const page = await browser.newPage({ viewport: { width: 640, height: 640 } });
+  const problems = await guardPage(page, origin);
+  await page.goto(`${origin}/page/?src=/input/felt.glb`);
+  try {
+    await page.waitForFunction(() => window.feltBabylon && window.feltBabylon.ready, null, { timeout: timeoutS * 1000 });
+  } catch {
+    throw new Error(`page not ready after ${timeoutS} s${problems.length ? ': ' + problems[0] : ''}`);
+  }
+  const b = await page.evaluate(() => window.feltBabylon);
+  const png = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
+  b.shot = await measureShot(page, png, [0, 0, 0]);
+  b.problems = problems.filter((p) => !/HTTP 404 for .*favicon/.test(p));
+  result = b;
+} catch (e) {
+  problem = e.message;
+} finally {
+  await browser.close();
+  server.close();
+}
+if (problem) fail(problem);
+const b = result;
+// A request off this machine is a failure whatever was expected: nothing may come from the network.
+const offline = b.problems.filter((p) => /off this machine/.test(p));
+if (offline.length) fail(offline[0]);
+
+const f3 = (v) => v.map((x) => x.toFixed(3)).join(',');
+const modeName = { 0: 'triangles', 1: 'wireframe', 2: 'points', 3: 'points', 4: 'lines', 5: 'line_loop', 6: 'line_strip', 7: 'triangle_strip', 8: 'triangle_fan' };
+const modes = [...new Set((b.objects || []).map((o) => modeName[o.fillMode] ?? `fillMode ${o.fillMode}`))];
+const facts = b.error
+  ? `not loaded: "${b.error}"; ${b.meshes} meshes with vertices`
+  : `loaded, ${b.meshes} meshes, ${b.vertices} vertices, ${b.indices} indices, mode ${modes.join('/')}, ` +
+    (b.colorMin ? `COLOR_0 min ${f3(b.colorMin)} max ${f3(b.colorMax)}` : 'no COLOR_0') +
+    `, vertex alpha ${b.objects.every((o) => o.hasVertexAlpha) ? 'on' : b.objects.some((o) => o.hasVertexAlpha) ? 'partly' : 'off'}` +
+    `, ${b.objects.every((o) => o.blends) ? 'blended' : b.objects.some((o) => o.blends) ? 'partly blended' : 'opaque'}` +
+    `, ${b.objects.every((o) => o.unlit) ? 'unlit' : 'lit'}`;
+const shot = `${(100 * b.shot.lit).toFixed(1)}% of pixels lit (mean ${b.shot.mean.map((x) => x.toFixed(0)).join(',')})`;
+console.log(`babylon_check: ${label}: Babylon.js ${b.version}: ${facts}; ${shot}`);
+
+if (knownFailure) {
+  if (!b.error) fail(`expected the known failure /${knownFailure.source}/ but Babylon loaded the file: Babylon's behaviour changed, update README's client table and this test`);
+  if (!knownFailure.test(b.error)) fail(`expected the known failure /${knownFailure.source}/, Babylon said "${b.error}"`);
+  if (b.meshes !== 0) fail(`failed to load but left ${b.meshes} meshes with vertices`);
+  console.log(`babylon_check: KNOWN FAILURE (documented in README): ${label} does not load in Babylon.js ${b.version}: "${b.error}"`);
+  process.exit(0);
+}
+if (b.error) fail(`Babylon error: ${b.error}`);
+if (b.problems.length) fail(b.problems[0]);
+
+// Counts and colours: what Babylon built must be what felt wrote.
+const ribbons = report.settings.geometry === 'ribbons';
+const err = checkAgainstFile({ meshes: b.meshes, vertices: b.vertices, indices: b.indices, colorMin: b.colorMin, colorMax: b.colorMax },
+  report, file);
+if (err) fail(err);
+const wantMode = ribbons ? 'triangles' : 'lines';
+if (modes.length !== 1 || modes[0] !== wantMode) fail(`draw mode ${modes.join('/')}, expected ${wantMode}`);
+if (!b.objects.every((o) => o.unlit)) fail('a material is not unlit (KHR_materials_unlit)');
+if (opaque) {
+  // The material blends (alphaMode BLEND) but with its own alpha 1: without hasVertexAlpha the shader
+  // never reads COLOR_0's alpha.
+  if (b.objects.some((o) => o.hasVertexAlpha))
+    fail('expected the known failure "drawn opaque" but Babylon uses the vertex alpha now: update README\'s client table and this test');
+  console.log(`babylon_check: KNOWN FAILURE (documented in README): ${label} is drawn opaque in Babylon.js ${b.version}: COLOR_0 alpha ${b.colorMax[3].toFixed(3)} is in the vertex buffer but hasVertexAlpha is off, so the 10% strand alpha is lost`);
+} else if (!b.objects.every((o) => o.blends && o.hasVertexAlpha)) {
+  fail('strands are not alpha-blended with their vertex alpha (hasVertexAlpha / needAlphaBlending off)');
+}
+// The front screenshot shows the felt: lit pixels, centred.
+if (b.shot.lit < 0.05) fail(`screenshot nearly blank: ${(100 * b.shot.lit).toFixed(2)}% of pixels lit (need >= 5%)`);
+if (Math.abs(b.shot.cx - 0.5) > 0.1 || Math.abs(b.shot.cy - 0.5) > 0.1)
+  fail(`felt not centred: lit centroid at (${b.shot.cx.toFixed(2)}, ${b.shot.cy.toFixed(2)})`);
+console.log(`babylon_check: ok ${label}${opaque ? " (its known failure asserted)" : ""}`);
