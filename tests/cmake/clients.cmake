@@ -49,3 +49,11 @@ foreach(mode ${CLIENTS_MODES})
       ${CLIENTS_DIR}/${mode}/photo24.glb --screenshot ${CLIENTS_DIR}/${mode}/babylon.png ${BABYLON_${mode}})
   clients_props(babylon ${mode} 120)
 endforeach()
+
+# Google model-viewer (tests/js/model_viewer_check.mjs): every mode loads.
+foreach(mode ${CLIENTS_MODES})
+  add_test(NAME clients_modelviewer_${mode}
+    COMMAND sh -c "${CLIENTS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/model_viewer_check.mjs
+      ${CLIENTS_DIR}/${mode}/photo24.glb --screenshot ${CLIENTS_DIR}/${mode}/model-viewer.png)
+  clients_props(modelviewer ${mode} 120)
+endforeach()
