@@ -57,3 +57,11 @@ foreach(mode ${CLIENTS_MODES})
       ${CLIENTS_DIR}/${mode}/photo24.glb --screenshot ${CLIENTS_DIR}/${mode}/model-viewer.png)
   clients_props(modelviewer ${mode} 120)
 endforeach()
+
+# glTF-Transform (tests/js/gltftransform_check.mjs): every mode loads.
+foreach(mode ${CLIENTS_MODES})
+  add_test(NAME clients_gltftransform_${mode}
+    COMMAND sh -c "${CLIENTS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/gltftransform_check.mjs
+      ${CLIENTS_DIR}/${mode}/photo24.glb)
+  clients_props(gltftransform ${mode} 120)
+endforeach()

@@ -1,0 +1,129 @@
+#!/usr/bin/env node
+// glTF-Transform check of a felt .glb: `gltf-transform inspect --format csv` (npm @gltf-transform/cli, with
+// its Draco and meshopt decoders) must list what felt wrote, mesh by mesh; the same package's reader
+// (@gltf-transform/core + extensions, as a script using glTF-Transform would read the file) must decode
+// COLOR_0 to the file's values (glb_facts.mjs, the compressors' reference decoders).
+//
+//   node tests/js/gltftransform_check.mjs GLB [--report JSON]
+//
+// Prints one line of facts: meshes, mode, vertices, index count (from inspect's primitive counts), the
+// attributes inspect lists, and COLOR_0 min/max per channel. Exit 0: every check passed; 1: a check
+// failed ("gltftransform_check: FAIL <file>: <what>"); 77: cannot run here.
+import fs from 'node:fs';
+import path from 'node:path';
+import { execFileSync } from 'node:child_process';
+import { createRequire } from 'node:module';
+import { fileURLToPath } from 'node:url';
+import { checkAgainstFile } from './lib/expect.mjs';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const root = path.resolve(here, '../..');
+const require = createRequire(path.join(root, 'package.json'));
+const args = process.argv.slice(2);
+let glbPath = null, reportPath = null;
+for (let i = 0; i < args.length; i++) {
+  if (args[i] === '--report') reportPath = args[++i];
+  else if (args[i].startsWith('--') || glbPath) { console.error('usage: gltftransform_check.mjs GLB [--report JSON]'); process.exit(2); }
+  else glbPath = args[i];
+}
+if (!glbPath) { console.error('usage: gltftransform_check.mjs GLB [--report JSON]'); process.exit(2); }
+glbPath = path.resolve(glbPath);
+reportPath = path.resolve(reportPath || glbPath.replace(/\.glb$/i, '') + '.json');
+const label = path.basename(path.dirname(glbPath)) + '/' + path.basename(glbPath);
+const fail = (msg) => { console.error(`gltftransform_check: FAIL ${label}: ${msg}`); process.exit(1); };
+
+const cli = path.join(root, 'node_modules/@gltf-transform/cli/bin/cli.js');
+for (const f of [cli, path.join(root, 'node_modules/@gltf-transform/core'), path.join(root, 'node_modules/@gltf-transform/extensions'),
+  path.join(root, 'node_modules/draco3dgltf'), path.join(root, 'node_modules/meshoptimizer')])
+  if (!fs.existsSync(f)) { console.error(`gltftransform_check: SKIP: ${path.relative(root, f)} missing (run scripts/setup --test)`); process.exit(77); }
+if (!fs.existsSync(glbPath)) fail(`no such file ${glbPath}`);
+if (!fs.existsSync(reportPath)) fail(`no report ${reportPath}`);
+const report = JSON.parse(fs.readFileSync(reportPath, 'utf8'));
+const { glbFacts } = await import('./glb_facts.mjs');
+const file = await glbFacts(glbPath);
+const version = JSON.parse(fs.readFileSync(path.join(root, 'node_modules/@gltf-transform/cli/package.json'), 'utf8')).version;
+
+// inspect's CSV: sections titled by a line of capitals, each a header row and data rows.
+let text;
+try {
+  text = execFileSync(process.execPath, [cli, 'inspect', glbPath, '--format', 'csv'], { encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
+} catch (e) {
+  fail(`gltf-transform inspect failed: ${(e.stderr || e.message).trim().split('\n').slice(-3).join(' ')}`);
+}
+function csvRow(line) {
+  const out = [];
+  let cur = '', q = false;
+  for (const ch of line) {
+    if (ch === '"') q = !q;
+    else if (ch === ',' && !q) { out.push(cur); cur = ''; }
+    else cur += ch;
+  }
+  out.push(cur);
+  return out;
+}
+function section(name) {
+  const lines = text.split('\n');
+  const at = lines.findIndex((l) => l.trim() === name);
+  if (at < 0) return [];
+  const rows = [];
+  let header = null;
+  for (let i = at + 2; i < lines.length && lines[i].trim() !== ''; i++) {
+    const r = csvRow(lines[i]);
+    if (!header) header = r;
+    else rows.push(Object.fromEntries(header.map((h, k) => [h, r[k]])));
+  }
+  return rows;
+}
+const meshes = section('MESHES');
+const scenes = section('SCENES');
+const materials = section('MATERIALS');
+if (!meshes.length) fail(`inspect printed no MESHES table:\n${text}`);
+
+const perIndex = { LINES: 2, TRIANGLES: 3 };
+const modes = [...new Set(meshes.map((m) => m.mode))];
+let vertices = 0, indices = 0;
+for (const [i, m] of meshes.entries()) {
+  const f = file.perPrimitive[i];
+  if (m.meshPrimitives !== '1') fail(`mesh ${i} '${m.name}': ${m.meshPrimitives} primitives, felt writes 1`);
+  if (m.name !== f.name) fail(`mesh ${i}: inspect names it '${m.name}', the file '${f.name}'`);
+  if (m.mode !== f.modeName.toUpperCase()) fail(`mesh ${i}: inspect mode ${m.mode}, the file ${f.modeName}`);
+  const v = Number(m.vertices), n = Number(m.glPrimitives) * perIndex[m.mode];
+  if (v !== f.vertices || n !== f.indices) fail(`mesh ${i}: inspect ${v} vertices, ${n} indices; the file ${f.vertices}, ${f.indices}`);
+  if (!/COLOR_0:u8_norm/.test(m.attributes)) fail(`mesh ${i}: attributes '${m.attributes}', expected COLOR_0:u8_norm`);
+  vertices += v; indices += n;
+}
+if (scenes.length !== 1 || Number(scenes[0].renderVertexCount) !== report.glb.indices || Number(scenes[0].uploadVertexCount) !== report.glb.vertices)
+  fail(`scene table ${JSON.stringify(scenes)}: expected renderVertexCount ${report.glb.indices}, uploadVertexCount ${report.glb.vertices}`);
+if (materials.length !== 1 || materials[0].alphaMode !== 'BLEND') fail(`materials ${JSON.stringify(materials)}: expected one BLEND material`);
+
+// COLOR_0 through glTF-Transform's reader, decoders registered as its documentation shows.
+const { NodeIO } = await import(require.resolve('@gltf-transform/core'));
+const { ALL_EXTENSIONS } = await import(require.resolve('@gltf-transform/extensions'));
+const { MeshoptDecoder } = await import(require.resolve('meshoptimizer/decoder'));
+await MeshoptDecoder.ready;
+const io = new NodeIO().registerExtensions(ALL_EXTENSIONS).registerDependencies({
+  'draco3d.decoder': await require('draco3dgltf').createDecoderModule(),
+  'meshopt.decoder': MeshoptDecoder,
+});
+let doc;
+try {
+  doc = await io.read(glbPath);
+} catch (e) {
+  fail(`glTF-Transform cannot read the file: ${e.message}`);
+}
+const lo = [Infinity, Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity, -Infinity];
+for (const mesh of doc.getRoot().listMeshes()) for (const prim of mesh.listPrimitives()) {
+  const c = prim.getAttribute('COLOR_0');
+  if (!c) fail(`mesh '${mesh.getName()}' has no COLOR_0 after reading`);
+  const el = [];
+  for (let i = 0; i < c.getCount(); i++) {
+    c.getElement(i, el);  // normalized integers come back as 0..1
+    for (let k = 0; k < 4; k++) { lo[k] = Math.min(lo[k], el[k]); hi[k] = Math.max(hi[k], el[k]); }
+  }
+}
+const f3 = (v) => v.map((x) => x.toFixed(3)).join(',');
+console.log(`gltftransform_check: ${label}: glTF-Transform ${version}: ${meshes.length} meshes, ${modes.join('/')}, ` +
+  `${vertices} vertices, ${indices} indices, attributes ${meshes[0].attributes}, COLOR_0 min ${f3(lo)} max ${f3(hi)}`);
+const err = checkAgainstFile({ meshes: meshes.length, vertices, indices, colorMin: lo, colorMax: hi }, report, file);
+if (err) fail(err);
+console.log(`gltftransform_check: ok ${label}`);
