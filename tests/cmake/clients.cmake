@@ -65,3 +65,17 @@ foreach(mode ${CLIENTS_MODES})
       ${CLIENTS_DIR}/${mode}/photo24.glb)
   clients_props(gltftransform ${mode} 120)
 endforeach()
+
+# Godot 3 (tests/godot/godot_check.py): compressed files import as empty scenes, plain ones with their
+# colours read as 0 or 1. Two Godot runs per test, each stopped by the check at its own 120 s limit.
+foreach(mode draco meshopt draco_ribbons meshopt_ribbons)
+  set(GODOT_${mode} --known-failure empty-scene)
+endforeach()
+set(GODOT_none --known-failure colours)
+set(GODOT_none_ribbons --known-failure colours)
+foreach(mode ${CLIENTS_MODES})
+  add_test(NAME clients_godot_${mode}
+    COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
+      ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${CLIENTS_DIR}/${mode}/photo24.glb --work ${CLIENTS_DIR}/${mode}/godot ${GODOT_${mode}})
+  clients_props(godot ${mode} 300)
+endforeach()
