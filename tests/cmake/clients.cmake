@@ -79,3 +79,17 @@ foreach(mode ${CLIENTS_MODES})
       ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${CLIENTS_DIR}/${mode}/photo24.glb --work ${CLIENTS_DIR}/${mode}/godot ${GODOT_${mode}})
   clients_props(godot ${mode} 300)
 endforeach()
+
+# Blender's own glTF importer (tests/blender/blender_facts.py; viewer.cmake renders with felt's script):
+# no Draco library, no meshopt, lines without colours; plain ribbons import.
+set(BLENDER_draco --known-failure "libextern_draco.so: cannot open shared object file")
+set(BLENDER_draco_ribbons ${BLENDER_draco})
+set(BLENDER_meshopt --known-failure "Extension EXT_meshopt_compression is not available on this addon version")
+set(BLENDER_meshopt_ribbons ${BLENDER_meshopt})
+set(BLENDER_none --no-line-colours)
+foreach(mode ${CLIENTS_MODES})
+  add_test(NAME clients_blender_${mode}
+    COMMAND sh -c "command -v blender >/dev/null || { echo 'SKIP: blender not on PATH (apt-get install blender python3-numpy)'; exit 77; }; exec blender -b --factory-startup --python-exit-code 1 --python \"$0\" -- \"$@\""
+      ${PROJECT_SOURCE_DIR}/tests/blender/blender_facts.py ${CLIENTS_DIR}/${mode}/photo24.glb ${BLENDER_${mode}})
+  clients_props(blender ${mode} 120)
+endforeach()

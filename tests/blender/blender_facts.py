@@ -1,0 +1,165 @@
+# What Blender's own glTF importer makes of a felt .glb, as a user meets it: no help from felt's scripts.
+#
+#   blender -b --factory-startup --python-exit-code 1 --python tests/blender/blender_facts.py -- GLB
+#           [--report JSON] [--known-failure REGEX] [--no-line-colours]
+#
+# Prints one line of facts: imported or the importer's error (its last line), mesh objects, vertices,
+# edges, faces, face corners, and the colour attributes the importer made with their min/max per channel.
+# With no option the import must succeed and match felt's report (<stem>.json) and the file's contents
+# (tests/js/glb_facts.mjs, run with node); colours are compared as Blender stores them, sRGB bytes
+# (within one step).
+# --known-failure REGEX: documents a failure measured in Debian 12's Blender 3.4.1 (README, "Viewing the
+# output"): the import must fail with an error matching REGEX.
+# --no-line-colours: documents that LINES import as loose edges with no colours: the import must succeed
+# with the right counts and a colour attribute that holds no values (it lives on face corners, and edges
+# have none). Either check fails if Blender stops failing that way, so a change is noticed.
+# (scripts/blender_felt.py, which renders felt's output in Blender, works around the missing colours.)
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import bpy
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SKIP = 77
+
+# Debian 12 pairs Blender 3.4's glTF importer with numpy 1.24, which removed the np.bool alias the
+# importer still uses: put it back, as scripts/blender_felt.py does.
+if "bool" not in np.__dict__:
+    np.bool = bool
+
+label = "?"
+
+
+def fail(msg):
+    print("blender_facts: FAIL %s: %s" % (label, msg), file=sys.stderr)
+    sys.exit(1)
+
+
+def srgb_byte(linear):
+    v = float(linear)
+    s = v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055
+    return int(round(min(max(s, 0.0), 1.0) * 255))
+
+
+def main():
+    global label
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    glb = report_path = known = None
+    no_line_colours = False
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a in ("--report", "--known-failure") and i + 1 < len(argv):
+            if a == "--report":
+                report_path = argv[i + 1]
+            else:
+                known = argv[i + 1]
+            i += 2
+            continue
+        if a == "--no-line-colours":
+            no_line_colours = True
+        elif a.startswith("--") or glb:
+            fail("usage: blender -b --python blender_facts.py -- GLB [--report JSON] [--known-failure REGEX] [--no-line-colours]")
+        else:
+            glb = a
+        i += 1
+    if not glb:
+        fail("usage: blender -b --python blender_facts.py -- GLB [...]")
+    glb = os.path.abspath(glb)
+    label = os.path.basename(os.path.dirname(glb)) + "/" + os.path.basename(glb)
+    report_path = os.path.abspath(report_path or os.path.splitext(glb)[0] + ".json")
+    if not shutil.which("node") or not os.path.isdir(os.path.join(ROOT, "node_modules", "draco3dgltf")):
+        print("blender_facts: SKIP: node or node_modules/draco3dgltf missing, needed to read the file's own colours (scripts/setup --test)")
+        sys.exit(SKIP)
+    with open(report_path) as f:
+        report = json.load(f)
+    run = subprocess.run(["node", os.path.join(ROOT, "tests/js/glb_facts.mjs"), glb], capture_output=True, text=True)
+    if run.returncode != 0:
+        fail("glb_facts: " + run.stderr.strip())
+    facts = json.loads(run.stdout)
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    error = None
+    try:
+        bpy.ops.import_scene.gltf(filepath=glb)
+    except Exception as e:  # the operator's report, as a RuntimeError
+        lines = [l.strip() for l in str(e).strip().splitlines() if l.strip() and not l.strip().startswith("Location:")]
+        error = lines[-1] if lines else str(e)
+    objs = [o for o in bpy.data.objects if o.type == "MESH"]
+    verts = sum(len(o.data.vertices) for o in objs)
+    edges = sum(len(o.data.edges) for o in objs)
+    faces = sum(len(o.data.polygons) for o in objs)
+    corners = sum(len(o.data.loops) for o in objs)
+    attrs = sorted({(a.name, a.domain, a.data_type) for o in objs for a in o.data.color_attributes})
+    values = []
+    for o in objs:
+        for a in o.data.color_attributes:
+            if len(a.data):
+                c = np.empty(len(a.data) * 4, np.float32)
+                a.data.foreach_get("color_srgb" if a.data_type == "BYTE_COLOR" else "color", c)
+                values.append(c.reshape(-1, 4))
+    version = bpy.app.version_string
+    # The importer's traceback can leave Blender's log mid-line: start ours on a fresh one.
+    sys.stdout.write("\n")
+    if error:
+        print('blender_facts: %s: Blender %s: not imported: "%s"; %d mesh objects' % (label, version, error, len(objs)))
+    else:
+        colours = "no colour attribute"
+        if attrs:
+            colours = "colour attributes %s" % ", ".join("%s %s %s" % a for a in attrs)
+            if values:
+                v = np.vstack(values)
+                colours += " with values, sRGB min %s max %s" % (",".join("%.3f" % x for x in v.min(0)), ",".join("%.3f" % x for x in v.max(0)))
+            else:
+                colours += " holding no values"
+        print("blender_facts: %s: Blender %s: imported, %d mesh objects, %d vertices, %d edges, %d faces, %d face corners, %s"
+              % (label, version, len(objs), verts, edges, faces, corners, colours))
+
+    if known:
+        import re
+        if not error:
+            fail("expected the known failure /%s/ but Blender imported the file: its behaviour changed, update README's client table and this test" % known)
+        if not re.search(known, error):
+            fail('expected the known failure /%s/, Blender said "%s"' % (known, error))
+        if objs:
+            fail("the import failed but left %d mesh objects" % len(objs))
+        print('blender_facts: KNOWN FAILURE (documented in README): %s does not import in Blender %s: "%s"' % (label, version, error))
+        return
+    if error:
+        fail("import error: " + error)
+    lines = facts["modes"] == ["lines"]
+    if len(objs) != report["glb"]["primitives"]:
+        fail("%d mesh objects, report glb.primitives %d" % (len(objs), report["glb"]["primitives"]))
+    if verts != report["glb"]["vertices"] or verts != facts["vertices"]:
+        fail("vertices: Blender %d, report %d, file %d" % (verts, report["glb"]["vertices"], facts["vertices"]))
+    if lines:
+        # Every LINES index pair becomes an edge.
+        if edges != facts["indices"] // 2 or faces != 0:
+            fail("%d edges and %d faces, expected %d edges (the file's index pairs) and no faces" % (edges, faces, facts["indices"] // 2))
+    elif faces != facts["indices"] // 3 or corners != facts["indices"]:
+        fail("%d faces, %d corners; the file has %d triangles" % (faces, corners, facts["indices"] // 3))
+    if no_line_colours:
+        if not lines:
+            fail("--no-line-colours is for LINES files")
+        if values:
+            fail("expected the known failure 'lines import without colours' but Blender now holds colour values: update README's client table and this test")
+        print("blender_facts: KNOWN FAILURE (documented in README): %s imports in Blender %s as %d loose edges with no colours: the "
+              "importer keeps COLOR_0 per face corner (%s) and edges have none" % (label, version, edges, ", ".join(a[0] for a in attrs) or "none"))
+        return
+    if not values:
+        fail("no colour values imported")
+    v = np.vstack(values)
+    got = [(int(round(v.min(0)[k] * 255)), int(round(v.max(0)[k] * 255))) for k in range(4)]
+    want = [(srgb_byte(facts["color"]["min"][k]), srgb_byte(facts["color"]["max"][k])) for k in range(3)]
+    want.append((int(round(facts["color"]["min"][3] * 255)), int(round(facts["color"]["max"][3] * 255))))  # alpha stays linear
+    for k in range(4):
+        if abs(got[k][0] - want[k][0]) > 1 or abs(got[k][1] - want[k][1]) > 1:
+            fail("colour channel %s: Blender sRGB bytes %d..%d, the file's COLOR_0 gives %d..%d" % ("rgba"[k], got[k][0], got[k][1], want[k][0], want[k][1]))
+    print("blender_facts: ok " + label)
+
+
+main()
