@@ -93,3 +93,12 @@ foreach(mode ${CLIENTS_MODES})
       ${PROJECT_SOURCE_DIR}/tests/blender/blender_facts.py ${CLIENTS_DIR}/${mode}/photo24.glb ${BLENDER_${mode}})
   clients_props(blender ${mode} 120)
 endforeach()
+
+# three.js (the viewer, tests/js/three_check.mjs): viewer.cmake checks draco, meshopt, none and draco
+# ribbons; these two complete its row.
+foreach(mode meshopt_ribbons none_ribbons)
+  add_test(NAME clients_three_${mode}
+    COMMAND sh -c "${CLIENTS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+      ${CLIENTS_DIR}/${mode}/photo24.glb --screenshot ${CLIENTS_DIR}/${mode}/three.png)
+  clients_props(three ${mode} 120)
+endforeach()
