@@ -26,7 +26,12 @@ find_package(TinyGLTF CONFIG REQUIRED)     # a shared library on Debian: never d
 find_package(draco CONFIG REQUIRED)
 find_package(meshoptimizer CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)             # OBJ, FBX, Collada, PLY, STL models (libassimp-dev)
-find_package(nlohmann_json CONFIG REQUIRED)      # to decode meshopt-compressed glTF before tinygltf reads it
+find_package(nlohmann_json CONFIG REQUIRED)      # to decode compressed glTF before tinygltf reads it
+# NanoVDB (Debian's libnanovdb-dev) is header-only: --nanovdb converts the .vdb with it.
+find_path(NANOVDB_INCLUDE_DIR nanovdb/util/OpenToNanoVDB.h)
+if(NOT NANOVDB_INCLUDE_DIR)
+  message(FATAL_ERROR "NanoVDB headers (nanovdb/util/OpenToNanoVDB.h) not found: apt-get install libnanovdb-dev (scripts/setup)")
+endif()
 
 add_compile_options(-Wall -Wextra -Wshadow)
 if(FELT_NATIVE)
@@ -38,7 +43,8 @@ endif()
 add_library(felt_core STATIC
   src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/mesh.cpp
   src/fibers.cpp src/shadow.cpp src/lighting.cpp src/preview.cpp src/samples.cpp
-  exporters/gltf.cpp exporters/vdb.cpp exporters/image.cpp exporters/model.cpp exporters/model_assimp.cpp)
+  exporters/gltf.cpp exporters/vdb.cpp exporters/nanovdb.cpp exporters/image.cpp exporters/model.cpp
+  exporters/model_assimp.cpp)
 target_include_directories(felt_core PUBLIC src exporters)
 target_link_libraries(felt_core PUBLIC glm::glm TBB::tbb PkgConfig::OIIO
   PRIVATE OpenVDB::openvdb TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer assimp::assimp

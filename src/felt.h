@@ -100,6 +100,7 @@ struct ExportSettings {
     int positionBits = 14;       // Draco / meshopt position quantisation
     float ribbonWidth = 0.5f;    // ribbons: width in output pixels
     bool halfFloat = false;      // VDB grids stored as half floats
+    bool nanovdb = false;        // also <stem>.nvdb: the .vdb's grids as NanoVDB
 };
 
 struct PreviewSettings {
@@ -404,6 +405,7 @@ struct GlbStats {
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
                   const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr);
 void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
+void writeNanoVdb(const std::string& path, const std::string& vdbPath);  // the .vdb at vdbPath, converted
 void writeImage(const std::string& path, const Picture& pic);    // png: sRGB 8-bit; exr: linear half
 std::string encodePng(const Picture& pic);                       // the same PNG, in memory
 // A model as a .glb (tinygltf): felt-sample's test models.
