@@ -84,6 +84,18 @@ Image stripes(int w, int h, int count) {
     return img;
 }
 
+Image patches(int w, int h, int nu, int nv) {
+    const glm::vec3 wool[6] = {{0.75f, 0.12f, 0.1f}, {0.95f, 0.8f, 0.3f}, {0.15f, 0.35f, 0.7f},
+                               {0.2f, 0.55f, 0.25f}, {0.85f, 0.45f, 0.7f}, {0.95f, 0.93f, 0.85f}};
+    Image img = flatImage(w, h, glm::vec3(0.0f));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const glm::vec3 c = wool[(x * nu / w + 2 * (y * nv / h)) % 6];
+            img.at(x, y) = glm::vec4(srgbToLinear(c.r), srgbToLinear(c.g), srgbToLinear(c.b), 1.0f);
+        }
+    return img;
+}
+
 namespace {
 
 Texture textureOf(const Image& img, const std::string& name) {
@@ -190,7 +202,7 @@ bool isModelName(const std::string& name) { return name == "sphere" || name == "
 Model modelByName(const std::string& name, int detail) {
     const int n = std::max(detail, 4);
     if (name == "sphere") return sphere(n / 2, n, 0.1f, stripes(512, 256, 12));
-    if (name == "torus") return torus(n / 2, n, 0.08f, 0.03f, photoLike(512, 256));
+    if (name == "torus") return torus(n / 2, n, 0.08f, 0.03f, patches(512, 256, 12, 4));
     if (name == "cube") return cube(0.15f, checkerboard(256, 256, 32, glm::vec3(0.6f, 0.05f, 0.04f), glm::vec3(0.9f, 0.75f, 0.3f)));
     throw Error(Phase::Usage, "unknown sample model '" + name + "' (expected sphere, torus or cube)");
 }

@@ -19,13 +19,15 @@ Image byName(const std::string& name, int w, int h);
 // Test models (felt-sample writes them as .glb, so the repository ships no binary model). Sizes in metres.
 // Vertical stripes of `count` colours across u, each two-toned: sharp edges along v for Eq. 4.
 Image stripes(int w, int h, int count);
+// nu x nv patches of wool colours, shifted row by row.
+Image patches(int w, int h, int nu, int nv);
 // A UV sphere (rings x segments quads, the seam's vertices doubled) with a texture.
 Model sphere(int rings, int segments, float radius, const Image& texture);
 // A torus (rings around the tube x segments around the axis) with a texture.
 Model torus(int rings, int segments, float major, float minor, const Image& texture);
 // A cube of six faces with hard normals (vertices split per face), the texture on every face.
 Model cube(float side, const Image& texture);
-// "sphere" (stripes), "torus" (the photo-like picture), "cube" (a checkerboard); detail: segments.
+// "sphere" (stripes), "torus" (patches of colour), "cube" (a checkerboard); detail: segments.
 Model modelByName(const std::string& name, int detail);
 bool isModelName(const std::string& name);
 

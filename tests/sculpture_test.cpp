@@ -488,3 +488,80 @@ TEST(Models, BadModelsEndWithOneClearError) {
         }
     }
 }
+
+TEST(Models, PlyWithVertexColoursAndKhrTextureTransform) {
+    TempDir d;
+    {
+        std::ofstream(d.file("tri.ply")) << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                                            "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face 1\n"
+                                            "property list uchar int vertex_indices\nend_header\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n3 0 1 2\n";
+    }
+    const Model p = readModel(d.file("tri.ply"));
+    ASSERT_EQ(p.triangles.size(), 1u);
+    ASSERT_EQ(p.colors.size(), 3u);
+    EXPECT_NEAR(p.colors[0].r, 1.0f, 1e-6f);
+    EXPECT_NEAR(p.colors[1].g, 1.0f, 1e-6f);
+    // KHR_texture_transform (offset 0.5, 0.25; scale 2, 4; no rotation): uv' = offset + scale * uv.
+    writePng(d.file("t.png"), flatImage(4, 4, glm::vec3(0.5f)));
+    const float data[15] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0.0f, 0.0f, 0.5f, 0.0f, 0.0f, 0.5f};
+    { std::ofstream(d.file("t.bin"), std::ios::binary).write(reinterpret_cast<const char*>(data), sizeof data); }
+    {
+        std::ofstream(d.file("t.gltf")) << R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+          "extensionsUsed":["KHR_texture_transform"],
+          "meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"material":0}]}],
+          "materials":[{"pbrMetallicRoughness":{"baseColorTexture":{"index":0,
+             "extensions":{"KHR_texture_transform":{"offset":[0.5,0.25],"scale":[2,4]}}}}}],
+          "textures":[{"source":0}],"images":[{"uri":"t.png"}],"buffers":[{"uri":"t.bin","byteLength":60}],
+          "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":24}],
+          "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+                       {"bufferView":1,"componentType":5126,"count":3,"type":"VEC2"}]})";
+    }
+    const Model t = readModel(d.file("t.gltf"));
+    ASSERT_EQ(t.uvs.size(), 3u);
+    const glm::vec2 want[3] = {{0.5f, 0.25f}, {0.5f + 2 * 0.5f, 0.25f}, {0.5f, 0.25f + 4 * 0.5f}};  // from (0,0), (0.5,0), (0,0.5)
+    for (int v = 0; v < 3; ++v) EXPECT_NEAR(glm::length(t.uvs[v] - want[v]), 0.0f, 1e-6f) << "vertex " << v;
+}
+
+TEST(SculptureTool, BadModelsEndWithOneLineAndNoFileOrRunWithOneWarning) {
+    TempDir d;
+    fs::create_directory(d.file("out"));
+    // Refused: no triangles (felt's own lines), a truncated GLB, a missing texture, NaN everywhere, a
+    // memory estimate past --max-memory.
+    const Settings s;
+    Felt lines = feltOf(photoLike(4, 4), s, 1);
+    writeGlb(d.file("lines.glb"), lines.fibers, lines.lit, ExportSettings{}, "lines");
+    writeModel(d.file("cube.glb"), samples::cube(0.1f, samples::flatImage(8, 8, glm::vec3(0.5f))));
+    {
+        const std::string whole = readFile(d.file("cube.glb"));
+        std::ofstream(d.file("cut.glb"), std::ios::binary) << whole.substr(0, whole.size() * 2 / 3);
+    }
+    { std::ofstream(d.file("nan.obj")) << "v nan 0 0\nv 1 nan 0\nv 0 1 nan\nf 1 2 3\n"; }
+    { std::ofstream(d.file("notex.obj")) << "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl m\nf 1/1 2/2 3/3\n"; }
+    { std::ofstream(d.file("m.mtl")) << "newmtl m\nmap_Kd absent.png\n"; }
+    struct Bad { std::string args, mention; };
+    for (const Bad& b : {Bad{d.file("lines.glb"), "no triangles"}, Bad{d.file("cut.glb"), "cut.glb"}, Bad{d.file("nan.obj"), "no triangles"},
+                         Bad{d.file("notex.obj"), "absent.png"}, Bad{d.file("cube.glb") + " --roots 2000000000 --max-memory 1", "--max-memory"}}) {
+        std::string err;
+        EXPECT_EQ(runTool(b.args + " -o " + d.file("out") + " -q", &err), 3) << b.args << ": " << err;
+        EXPECT_EQ(err.rfind("felt: error: ", 0), 0u) << err;
+        EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+        EXPECT_NE(err.find(b.mention), std::string::npos) << err;
+        size_t files = 0;
+        for ([[maybe_unused]] auto& e : fs::directory_iterator(d.file("out"))) ++files;
+        EXPECT_EQ(files, 0u) << b.args << " left a file behind";
+    }
+    // Run, with one warning line: no UVs (directed layers grow undirected); an open, non-manifold mesh
+    // with a degenerate triangle.
+    { std::ofstream(d.file("plain.obj")) << "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0.1 0.1 0\nf 1 2 3\nf 2 4 3\n"; }
+    { std::ofstream(d.file("odd.obj")) << "vt 0 0\nvt 1 0\nvt 0 1\nv 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nv 0.05 0 0\n"
+                                          "f 1/1 2/2 3/3\nf 1/1 2/2 4/3\nf 1/1 2/2 5/3\nf 1/1 5/2 2/3\n"; }
+    for (const Bad& b : {Bad{d.file("plain.obj"), "no UVs"}, Bad{d.file("odd.obj"), "no area"}}) {
+        fs::remove_all(d.file("ok"));
+        fs::create_directory(d.file("ok"));
+        std::string err;
+        EXPECT_EQ(runTool(b.args + " -o " + d.file("ok") + " -q --roots 500 --preview-size 64", &err), 0) << err;
+        EXPECT_NE(err.find("felt: warning: "), std::string::npos) << err;
+        EXPECT_NE(err.find(b.mention), std::string::npos) << err;
+        EXPECT_TRUE(fs::exists(d.file("ok/" + fs::path(b.args).stem().string() + ".glb"))) << err;
+    }
+}
