@@ -25,6 +25,7 @@ struct Extent {
     glm::vec3 lo{0.0f}, hi{0.0f};   // the box the strands' roots lie in
     glm::vec3 normal{0, 0, 1};      // a flat piece's normal (its layers stack along it); 0: all ways
     float pitch = 0.0f;             // metres per output pixel
+    double area = 0.0;              // a model's surface area, m^2
 };
 
 MemoryEstimate estimate(const Extent& x, const Settings& s) {
@@ -47,7 +48,17 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     // Layers stack along a flat piece's normal; on a model, every way.
     const glm::vec3 grow = glm::length(x.normal) > 0.0f ? glm::max(x.normal * top, glm::vec3(0.0f)) : glm::vec3(top);
     const glm::vec3 lo = x.lo - glm::vec3(reach) - (glm::length(x.normal) > 0.0f ? glm::vec3(0.0f) : glm::vec3(top));
-    const double cells = shadowGridCells(lo, x.hi + grow + glm::vec3(reach), s.shadow, x.pitch);
+    double cells = shadowGridCells(lo, x.hi + grow + glm::vec3(reach), s.shadow, x.pitch);
+    if (x.area > 0.0) {
+        // A sculpture's columns hold only the felt shell in front of the core, a few cells of it. Light
+        // columns meet at most as much surface as it has facing the light (half of a closed surface), so
+        // (area / voxel^2) columns of (shell + reach + the core's cells) each leave room for those that
+        // graze the surface; measured at 3.4-4.2 times the grids built (run_test.cpp). Never more than
+        // the box's row windows.
+        const double voxel = double(s.shadow.voxelSize) * x.pitch;
+        const double shellCells = (double(top) + 2.0 * double(reach)) / voxel + 8.0;
+        cells = std::min(cells, x.area / (voxel * voxel) * shellCells);
+    }
     e.shadowGrid = cells * (x.coreTriangles > 0 ? 9 : 8) + strands * 12;
     // glTF: quantised copies and encoder working memory; ribbons write two vertices per fiber vertex and
     // hold about 54 bytes per fiber vertex until written (measured with --compress none).
@@ -94,6 +105,7 @@ Extent modelExtent(const Model& m, const Settings& s) {
     x.previewPixels = double(p.x > 0 ? p.x : 1024) * double(p.y > 0 ? p.y : (p.x > 0 ? p.x : 1024));
     x.coreVertices = double(m.positions.size());
     x.coreTriangles = double(m.triangles.size());
+    x.area = m.area;
     return x;
 }
 

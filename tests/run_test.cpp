@@ -96,3 +96,24 @@ TEST(Memory, EveryStageGrowsTheEstimate) {
     twice.fibers.directedLayers *= 2;
     EXPECT_GT(estimateMemory(64, 64, twice).total - all, 64.0 * 64 * 12 * 11 * 12);
 }
+
+TEST(Memory, ASculpturesGridEstimateIsNeverBelowTheGridBuilt) {
+    // A sculpture's grid holds the felt shell in front of its core: the estimate counts it from the
+    // surface's area (not the model's volume), and is still at least the grid built, on a sphere, a torus
+    // and a cube under two lights.
+    for (const char* name : {"sphere", "torus", "cube"})
+        for (glm::vec3 light : {glm::vec3(-0.5f, 0.6f, 0.6f), glm::vec3(1.0f, 0.0f, 0.0f)}) {
+            Settings s;
+            s.fibers.roots = 8000;
+            s.shadow.lightDir = light;
+            const Model m = samples::modelByName(name, 48);
+            const MeshSurface surf(m, s.fibers, 2);
+            const FiberSet f = growFibers(surf, planStrands(surf, s.fibers, 2), s.fibers, 2);
+            const ShadowGrid g = buildShadowGrid(f, s.shadow, &m);
+            const double real = double(g.cellCount()) * 9 + double(f.fiberCount()) * 12;
+            const double est = estimateMemory(m, s).shadowGrid;
+            std::printf("[ %s ] grid estimated %.2f MB, built %.2f MB\n", name, est / 1e6, real / 1e6);
+            EXPECT_GE(est, real) << name;
+            EXPECT_LT(est, 10.0 * real) << name;
+        }
+}
