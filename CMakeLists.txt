@@ -59,6 +59,8 @@ target_link_libraries(felt-sample PRIVATE felt_core)
 if(FELT_BENCH)
   add_executable(felt_bench bench/bench.cpp)
   target_link_libraries(felt_bench PRIVATE felt_core)
+  add_executable(felt_look bench/look.cpp)   # how the felt looks, measured over photos and the samples
+  target_link_libraries(felt_look PRIVATE felt_core)
 endif()
 
 if(FELT_TESTS)

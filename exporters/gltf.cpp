@@ -126,7 +126,7 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
         g.pos = f.positions.data() + v0;
         g.n = nv;
         g.rgba.resize(nv);
-        for (size_t v = 0; v < nv; ++v) g.rgba[v] = packColor(lit.rgba(v0 + v));
+        for (size_t v = 0; v < nv; ++v) g.rgba[v] = packColor(lit.rgba(v0 + v, L));
         g.idx.resize(2 * segs);
         size_t k = 0;
         for (uint32_t fi = fb; fi < fe; ++fi)
@@ -149,7 +149,7 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
                 const size_t o = 2 * size_t(v - v0);
                 g.ownPos[o] = right;
                 g.ownPos[o + 1] = left;
-                g.rgba[o] = g.rgba[o + 1] = packColor(lit.rgba(v));
+                g.rgba[o] = g.rgba[o + 1] = packColor(lit.rgba(v, L));
             });
             for (uint32_t v = a; v + 1 < b; ++v) {
                 const uint32_t o = 2 * (v - v0);

@@ -7,7 +7,18 @@ namespace felt {
 using Kind = OptionKind;
 
 Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
+    // The CLI's default look is felt's own; --style paper gives the paper's configuration exactly. The
+    // style is applied before every other option wherever it stands, so options change the style's values.
     Settings s;
+    std::string style = "picture";
+    int styles = 0;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--style" && i + 1 < argc) style = argv[++i], ++styles;
+        else if (a.rfind("--style=", 0) == 0) style = a.substr(8), ++styles;
+    }
+    if (styles > 1) throw Error(Phase::Usage, "--style given more than once");
+    if (std::string err = applyStyle(s, style); !err.empty()) throw Error(Phase::Usage, "--style: " + err);
     wantHelp = wantVersion = false;
     bool haveInput = false;
     for (int i = 1; i < argc; ++i) {
@@ -45,6 +56,7 @@ Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
                 if (i + 1 >= argc) throw Error(Phase::Usage, "--" + name + " needs a value " + opt->metavar);
                 value = argv[++i];
             }
+            if (opt->kind == Kind::Style) continue;  // applied first, above
             std::string err = setOption(s, *opt, value);
             if (!err.empty()) throw Error(Phase::Usage, err);
             continue;
@@ -58,7 +70,8 @@ Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
 }
 
 std::string helpText() {
-    const Settings d;
+    Settings d;
+    applyStyle(d, "picture");
     std::string out =
         "felt " + std::string(kVersion) + ": turn an image into a 3D felt object (O'Donovan and Mould, NPAR 2006)\n\n"
         "usage: felt INPUT -o DIR [options]\n\n"
@@ -84,7 +97,13 @@ std::string helpText() {
         if (o.kind != Kind::Flag) h += " [" + (optionValue(d, o).empty() ? std::string("none") : optionValue(d, o)) + "]";
         out += left + h + "\n";
     }
-    out += "  -q, -v                 short for --quiet, --verbose\n"
+    out += "\nstyles (--style NAME, the first option it should be: it sets every fibre, shadow and light option):\n";
+    for (const std::string& n : styleNames()) {
+        std::string left = "  " + n;
+        left.resize(std::max<size_t>(left.size() + 1, 25), ' ');
+        out += left + styleHelp(n) + (n == "picture" ? " [default]" : "") + "\n";
+    }
+    out += "\n  -q, -v                 short for --quiet, --verbose\n"
            "  -h, --help             this text\n"
            "      --version          print the version\n";
     return out;

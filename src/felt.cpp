@@ -291,6 +291,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     r.segments = fibers.segmentCount();
     r.undirectedLayers = s.fibers.undirectedLayers;
     r.directedLayers = s.fibers.directedLayers;
+    r.layerOpacity = fibers.layerOpacity;
     r.outputSize = {frame.width, frame.height};
     r.outputOrigin = frame.origin;
     r.view = {s.preview.azimuth, s.preview.elevation};
@@ -350,8 +351,14 @@ std::string reportJson(const Settings& s, const RunReport& r) {
     std::snprintf(buf, sizeof buf, "%.6f", r.candidates ? double(r.strands) / double(r.candidates) : 0.0);
     o += "  \"grown\": {\"strands\": " + std::to_string(r.strands) + ", \"of\": " + std::to_string(r.candidates) +
          ", \"fraction\": " + buf + "},\n";
+    std::string opacity;
+    for (float a : r.layerOpacity) {
+        std::snprintf(buf, sizeof buf, "%g", double(a));
+        opacity += (opacity.empty() ? "" : ", ") + std::string(buf);
+    }
     o += "  \"layers\": {\"undirected\": " + std::to_string(r.undirectedLayers) + ", \"directed\": " +
-         std::to_string(r.directedLayers) + ", \"total\": " + std::to_string(r.undirectedLayers + r.directedLayers) + "},\n";
+         std::to_string(r.directedLayers) + ", \"total\": " + std::to_string(r.undirectedLayers + r.directedLayers) +
+         ", \"opacity\": [" + opacity + "]},\n";
     // The preview covers what grew: output_size pixels from output_origin of the whole output raster
     // (input size x --scale).
     o += "  \"output_size\": [" + std::to_string(r.outputSize.x) + ", " + std::to_string(r.outputSize.y) + "],\n";

@@ -61,6 +61,25 @@ struct FiberSettings {
     // Roots per layer on a model. 0: the image path's density at the paper's size, one root per layer
     // per (0.3 m / 256)^2.
     int roots = 0;
+
+    // Beyond the paper (all off in its style; see --style, settings.cpp). The bottom denseLayers layers
+    // take denseOpacity: a denser base of wool, so the felt covers what it lies on.
+    int denseLayers = 0;
+    float denseOpacity = 0.1f;
+    // Wool crimp: each strand waves in its surface's plane, its direction turning by up to crimp radians
+    // along a sine of crimpPeriod segments (a random phase per strand). 0: the paper's straight strands.
+    float crimp = 0.0f;
+    float crimpPeriod = 6.0f;
+    // Undirected directions uniform on the circle: Eq. 3's uniform square favours the diagonals.
+    bool isotropic = false;
+    // Eq. 4's edge term scaled to the picture's own contrast: its 90th percentile gradient becomes that
+    // of a full-contrast step (|G| = 4), by at most edgeGainMax, so faint edges are followed too.
+    bool edgeContrast = false;
+    float edgeGainMax = 8.0f;
+    // Natural variation of wool: each strand's colour c becomes 1 - (1 - c)^V, V = exp(variation N(0, 1))
+    // / its mean (lognormal, mean 1): V c for dark wool, never past white. Neighbouring fibres differ as a
+    // fleece's do and the mean colour stays. 0: the paper's, every strand exactly its root's colour.
+    float variation = 0.0f;
 };
 
 inline constexpr float kImageSize = 0.3f;            // an image's longer side when --size is 0
@@ -82,11 +101,25 @@ struct ShadowSettings {
     float fiberWidth = 0.07f;
 };
 
+// How Eq. 5's light acts on a strand's colour c: Linear, the paper's c x light; Wool, 1 - (1 - c)^light,
+// the same for dark wool (to first order) but never past white, so an exposed bright colour keeps its
+// hue and its lightness instead of clipping, and its shadows stay.
+enum class Response : int { Linear, Wool };
+
 struct LightSettings {
     // phi_Ambient and phi_Diffuse of Eq. 5. They sum to 1, so a fully lit strand (T = 1) shows exactly
     // its source pixel's colour and nothing clips; a fully shadowed one keeps 30% of it.
     glm::vec3 ambient = {0.3f, 0.3f, 0.3f};
     glm::vec3 diffuse = {0.7f, 0.7f, 0.7f};
+    // Beyond the paper (1 in its style): Eq. 5's light times exposure. The felt's gaps and its mean self-
+    // shadow darken the picture (to about 0.41 of it in the paper's configuration); the picture style
+    // brings its lightness back with this. A colour it pushes past 1 is scaled down whole, keeping its hue.
+    float exposure = 1.0f;
+    // Fibre shading (Kajiya and Kay 1989, the diffuse term of a thin cylinder): Eq. 5's diffuse light on
+    // a strand times (1 - fiberShading) + fiberShading sin(tangent, light), so a fibre across the light
+    // is lit fully and one along it dimly, and crimped strands shimmer along their length. 0: the paper's.
+    float fiberShading = 0.0f;
+    Response response = Response::Linear;
 };
 
 enum class Compression : int { Draco, Meshopt, None };
@@ -116,6 +149,7 @@ struct PreviewSettings {
 inline constexpr float kModelAzimuth = 35.0f, kModelElevation = 25.0f;  // the three-quarter view
 
 struct Settings {
+    std::string style = "paper";  // the preset last applied (applyStyle, settings.cpp)
     std::string input;
     std::string mask;            // grey image: where strands grow (multiplies the input's alpha)
     std::string outDir = ".";
@@ -299,6 +333,7 @@ struct StrandPlan {
     std::vector<uint32_t> layerStart;     // size layers + 1
     std::vector<StrandKind> layerKind;    // per layer
     std::vector<float> layerHeight;       // per layer: metres above the surface where its strands start
+    std::vector<float> layerOpacity;      // per layer: its strands' alpha
     size_t candidates = 0;                // strands that could grow (layers x roots)
 };
 // Partial coverage c grows each of a root's strands with probability c, drawn from (seed, layer, root).
@@ -315,7 +350,7 @@ struct FiberSet {
     std::vector<uint32_t> layerStart;   // size layers + 1
     std::vector<StrandKind> layerKind;  // per layer
     std::vector<glm::vec3> normal;      // the surface normal at each fiber's root; one entry if all share it
-    float opacity = 0.1f;               // strand alpha
+    std::vector<float> layerOpacity;    // per layer: its strands' alpha (the paper's "transparency")
     float pitch = 0.0f;                 // metres per output pixel (the settings' length unit)
     glm::vec3 boundsMin{0.0f}, boundsMax{0.0f};
 
@@ -324,6 +359,7 @@ struct FiberSet {
     size_t segmentCount() const { return positions.size() - color.size(); }
     size_t layerCount() const { return layerKind.size(); }
     glm::vec3 normalOf(size_t fiber) const { return normal.size() == 1 ? normal[0] : normal[fiber]; }
+    size_t layerOf(size_t fiber) const;  // by a search of layerStart
 };
 
 FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberSettings& s, uint64_t seed);
@@ -376,15 +412,15 @@ float sampleTransmittance(const ShadowGrid& grid, glm::vec3 world);            /
 // Cells of the grid buildShadowGrid makes for fibers within the box [lo, hi] (no pass over any vertex).
 double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, float pitch);
 
-// Eq. 5 baked per vertex: linear RGB; alpha is the strand opacity, one value for all (the paper's strand
+// Eq. 5 baked per vertex: linear RGB; alpha is the strand opacity, one value per layer (the paper's strand
 // "transparency"). 12 bytes per vertex: at the paper's size this array is 104 MB, written once.
 struct LitFibers {
     BigArray<glm::vec3> color;          // per vertex
-    float opacity = 1.0f;               // alpha of every vertex
+    std::vector<float> layerOpacity;    // alpha of every vertex of a layer
     // A sculpture's core: per model vertex the light of Eq. 5 (ambient + T x diffuse, T just outside the
     // surface), which multiplies its own colour.
     std::vector<glm::vec3> coreLight;
-    glm::vec4 rgba(size_t v) const { return glm::vec4(color[v], opacity); }
+    glm::vec4 rgba(size_t v, size_t layer) const { return glm::vec4(color[v], layerOpacity[layer]); }
 };
 
 LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light, const Model* core = nullptr);
@@ -435,6 +471,7 @@ struct RunReport {
     struct { size_t triangles = 0, vertices = 0, textures = 0; double area = 0.0; } model;  // a sculpture's
     size_t roots = 0, strands = 0, vertices = 0, segments = 0, candidates = 0;
     int undirectedLayers = 0, directedLayers = 0;
+    std::vector<float> layerOpacity;           // each layer's strand alpha, bottom first
     glm::ivec2 outputSize{0}, outputOrigin{0}; // the preview raster over what grew, and its top-left pixel
     glm::vec2 view{0.0f};                      // the preview's azimuth, elevation
     std::vector<std::string> warnings;

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <glm/gtc/constants.hpp>
+
 namespace felt {
 
 const char* kindName(StrandKind k) {
@@ -20,6 +22,7 @@ namespace {
 // cells, and the per-strand draw against partial coverage. Keys above any layer index.
 constexpr uint64_t kFootprintStream = 0xfe17;
 constexpr uint64_t kCoverageStream = uint64_t(0xc0fe) << 32;
+constexpr uint64_t kVariationStream = uint64_t(0x7a41) << 32;  // + layer: a strand's lightness
 
 }  // namespace
 
@@ -29,9 +32,11 @@ StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t 
     StrandPlan plan;
     plan.layerKind.resize(size_t(layers));
     plan.layerHeight.resize(size_t(layers));
+    plan.layerOpacity.resize(size_t(layers));
     for (int L = 0; L < layers; ++L) {
         plan.layerKind[L] = L < s.undirectedLayers ? StrandKind::Undirected : StrandKind::Directed;
         plan.layerHeight[L] = float(L) * s.layerSpacing * surface.pitch;  // "a small distance above the previous one"
+        plan.layerOpacity[L] = L < s.denseLayers ? s.denseOpacity : s.opacity;
     }
     plan.candidates = roots * size_t(layers);
 
@@ -93,7 +98,7 @@ StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t 
 FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberSettings& s, uint64_t seed) {
     const size_t strands = plan.strands.size();
     FiberSet f;
-    f.opacity = s.opacity;
+    f.layerOpacity = plan.layerOpacity;
     f.pitch = surface.pitch;
     f.layerStart = plan.layerStart;
     f.layerKind = plan.layerKind;
@@ -151,14 +156,23 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             // Overall strand direction in the root's frame (T, B, N), normalised so strand length does
             // not depend on edge strength.
             glm::vec3 D;
+            // Eq. 3 and 4's in-plane uniform term: (alpha U, alpha U), or with isotropic, alpha times a
+            // direction uniform on the circle (the square's corners favour the diagonals by 1.4x).
+            auto uniformTerm = [&] {
+                const float u0 = rng.uniformSigned(), u1 = rng.uniformSigned();
+                if (!s.isotropic) return glm::vec2(s.alpha * u0, s.alpha * u1);
+                const float th = glm::pi<float>() * u0;
+                return glm::vec2(s.alpha * std::cos(th), s.alpha * std::sin(th));
+            };
             if (plan.layerKind[L] == StrandKind::Undirected) {
-                D = {s.alpha * rng.uniformSigned(), s.alpha * rng.uniformSigned(), s.beta * rng.uniformSigned()};  // Eq. 3
+                const glm::vec2 u = uniformTerm();
+                D = {u.x, u.y, s.beta * rng.uniformSigned()};  // Eq. 3
             } else {
                 const glm::vec2 g = root.gradient;
                 const glm::vec2 t(-g.y, g.x);       // the gradient rotated 90 degrees: along the edge
                 const float mag = glm::length(g);   // |G|
-                D = {t.x * mag + s.alpha * rng.uniformSigned(), t.y * mag + s.alpha * rng.uniformSigned(),
-                     s.beta * rng.uniformSigned()};  // Eq. 4
+                const glm::vec2 u = uniformTerm();
+                D = {t.x * mag + u.x, t.y * mag + u.y, s.beta * rng.uniformSigned()};  // Eq. 4
             }
             const float len = glm::length(D);
             D = len > 1e-12f ? D / len : glm::vec3(1, 0, 0);
@@ -172,13 +186,42 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             const float* n = &noise[0].x;
             glm::vec3* out = &f.positions[f.fiberStart[fi]];
             out[0] = pos;
-            for (int i = 0; i < segs; ++i) {
-                glm::vec3 d(D.x + s.sigma * n[3 * i], D.y + s.sigma * n[3 * i + 1], D.z + s.sigma * n[3 * i + 2]);
-                pos += d * segLen;
-                out[i + 1] = pos;
+            if (s.crimp > 0.0f) {
+                // Crimp: segment i's mean direction is D turned about the root's normal by
+                // crimp sin(2 pi (i + 1/2) / period + phase); the sine by its recurrence, the small turn's
+                // cosine and sine by their series (|angle| <= 0.6 rad: error under 1e-4).
+                const float phase = 2.0f * glm::pi<float>() * rng.uniform(), a = 2.0f * glm::pi<float>() / s.crimpPeriod;
+                const glm::vec3 N = root.N, ND = glm::cross(N, D), NN = N * glm::dot(N, D);
+                float sPrev = std::sin(phase - 0.5f * a), sCur = std::sin(phase + 0.5f * a);
+                const float twoCos = 2.0f * std::cos(a);
+                for (int i = 0; i < segs; ++i) {
+                    const float x = s.crimp * sCur, x2 = x * x;
+                    const float c = 1.0f - x2 * (0.5f - x2 * (1.0f / 24.0f)), sn = x * (1.0f - x2 * (1.0f / 6.0f - x2 * (1.0f / 120.0f)));
+                    const glm::vec3 Di = D * c + ND * sn + NN * (1.0f - c);
+                    const glm::vec3 d(Di.x + s.sigma * n[3 * i], Di.y + s.sigma * n[3 * i + 1], Di.z + s.sigma * n[3 * i + 2]);
+                    pos += d * segLen;
+                    out[i + 1] = pos;
+                    const float sNext = twoCos * sCur - sPrev;
+                    sPrev = sCur;
+                    sCur = sNext;
+                }
+            } else {
+                for (int i = 0; i < segs; ++i) {
+                    glm::vec3 d(D.x + s.sigma * n[3 * i], D.y + s.sigma * n[3 * i + 1], D.z + s.sigma * n[3 * i + 2]);
+                    pos += d * segLen;
+                    out[i + 1] = pos;
+                }
             }
             if (!flat) surface.conform(p, out, size_t(segs) + 1);  // onto a curved surface
             f.color[fi] = root.color;  // the strand keeps its root's colour along its length
+            if (s.variation > 0.0f) {
+                // V lognormal, mean 1: exp(v N - v^2 / 2); c -> 1 - (1 - c)^V. Its own stream: the shape
+                // does not depend on it.
+                const float z = Rng(seed, kVariationStream + uint64_t(L), p).normal2().x;
+                const float V = std::exp(s.variation * z - 0.5f * s.variation * s.variation);
+                const glm::vec3 c = glm::clamp(root.color, 0.0f, 1.0f);
+                f.color[fi] = 1.0f - glm::vec3(std::pow(1.0f - c.r, V), std::pow(1.0f - c.g, V), std::pow(1.0f - c.b, V));
+            }
             f.root[fi] = uint32_t(p);
             if (!flat) f.normal[fi] = root.N;
         }
@@ -186,6 +229,10 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
 
     positionBounds(f, f.boundsMin, f.boundsMax);
     return f;
+}
+
+size_t FiberSet::layerOf(size_t fiber) const {
+    return size_t(std::upper_bound(layerStart.begin(), layerStart.end(), uint32_t(fiber)) - layerStart.begin()) - 1;
 }
 
 void positionBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi) {

@@ -9,7 +9,7 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     LitFibers lit;
     const size_t nv = fibers.vertexCount();
     lit.color.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
-    lit.opacity = fibers.opacity;
+    lit.layerOpacity = fibers.layerOpacity;
     // A grid without extinction (no self-shadowing) has T = 1 everywhere: no lookups needed.
     const bool useGrid = grid.extinction > 0.0f && !grid.transmittance.empty();
     const glm::vec3* P = fibers.positions.data();
@@ -27,15 +27,48 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
         using simd::f4;
         const detail::TransmittanceLookup L = lookup;  // by value, like the pointers: the stores cannot alias them
         const f4 ambient = simd::load3(light.ambient), diffuse = simd::load3(light.diffuse);
+        const float X = light.exposure, kk = light.fiberShading;
+        const bool wool = light.response == Response::Wool;
+        const glm::vec3 toLight = -grid.axisW;  // unit
         for (size_t o = b; o < e; ++o) {
             const size_t f = ordered ? order[o] : o;
             const f4 strand = simd::load3(strandColor[f]);
             const f4 amb = strand * ambient, dif = strand * diffuse;
-            for (uint32_t v = start[f]; v < start[f + 1]; ++v) {
-                const float T = useGrid ? L(P[v]) : 1.0f;
-                // Eq. 5: phi_P = phi_strand * phi_Ambient + phi_strand * Trans(P) * phi_Diffuse
-                const f4 c = amb + T * dif;
-                C[v] = simd::xyz(c);
+            if (X == 1.0f && kk == 0.0f && !wool) {
+                for (uint32_t v = start[f]; v < start[f + 1]; ++v) {
+                    const float T = useGrid ? L(P[v]) : 1.0f;
+                    // Eq. 5: phi_P = phi_strand * phi_Ambient + phi_strand * Trans(P) * phi_Diffuse
+                    const f4 c = amb + T * dif;
+                    C[v] = simd::xyz(c);
+                }
+                continue;
+            }
+            const uint32_t v0 = start[f], v1 = start[f + 1];
+            glm::vec3 logAbs(0.0f);  // log2 of what the strand's colour absorbs, 1 - c (wool response)
+            if (wool) {
+                // White absorbs nothing: 1e-30 keeps the log finite (-99.7), so no light (k = 0) is black.
+                const glm::vec3 a = glm::max(1.0f - glm::clamp(strandColor[f], 0.0f, 1.0f), 1e-30f);
+                logAbs = {std::log2(a.r), std::log2(a.g), std::log2(a.b)};
+            }
+            for (uint32_t v = v0; v < v1; ++v) {
+                float T = useGrid ? L(P[v]) : 1.0f;
+                if (kk > 0.0f && v1 - v0 > 1) {
+                    // Kajiya-Kay diffuse: sin of the angle between the strand's tangent here and the light.
+                    const glm::vec3 t = P[std::min(v + 1, v1 - 1)] - P[v > v0 ? v - 1 : v0];
+                    const float tt = glm::dot(t, t), tl = glm::dot(t, toLight);
+                    const float sin2 = tt > 0.0f ? std::max(0.0f, 1.0f - tl * tl / tt) : 1.0f;
+                    T *= (1.0f - kk) + kk * std::sqrt(sin2);
+                }
+                if (wool) {
+                    // Eq. 5's light k = X (A + T D) as the wool's response: 1 - (1 - c)^k, per channel.
+                    const glm::vec3 k = X * simd::xyz(ambient + T * diffuse);
+                    C[v] = 1.0f - glm::vec3(std::exp2(k.r * logAbs.r), std::exp2(k.g * logAbs.g), std::exp2(k.b * logAbs.b));
+                    continue;
+                }
+                glm::vec3 c = X * simd::xyz(amb + T * dif);  // Eq. 5 under the exposed light
+                const float m = std::max({c.r, c.g, c.b});
+                if (m > 1.0f) c /= m;  // past white: scaled down whole, its hue kept
+                C[v] = c;
             }
         }
     }, 1024);
@@ -47,7 +80,7 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
         parallelFor(0, core->positions.size(), [&](size_t b, size_t e) {
             for (size_t v = b; v < e; ++v) {
                 const float T = useGrid ? sampleTransmittance(grid, core->positions[v] + core->normals[v] * out) : 1.0f;
-                lit.coreLight[v] = light.ambient + T * light.diffuse;  // Eq. 5, without the colour
+                lit.coreLight[v] = light.exposure * (light.ambient + T * light.diffuse);  // Eq. 5, without the colour
             }
         }, 4096);
     }

@@ -325,6 +325,10 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
         }, coreStart, coreList);
         zbuf.assign(size_t(W) * H, -INFINITY);
     }
+    // Each fiber's layer, for its alpha.
+    std::vector<uint16_t> layerOfFiber(nf);
+    for (size_t L = 0; L + 1 < fibers.layerStart.size(); ++L)
+        std::fill(layerOfFiber.begin() + fibers.layerStart[L], layerOfFiber.begin() + fibers.layerStart[L + 1], uint16_t(L));
     // A strand on the core's surface must not hide behind it: half an output pixel of tolerance.
     const float tol = 0.5f * fibers.pitch;
 
@@ -342,16 +346,17 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
             for (size_t i = bandStart[b]; i < bandStart[b + 1]; ++i) {
                 const uint32_t f = list[i];
                 const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
+                const size_t L = layerOfFiber[f];
                 glm::vec2 q0 = view.project(fibers.positions[v0]);
                 float d0 = core ? view.depth(fibers.positions[v0]) : 0.0f;
                 for (uint32_t v = v0 + 1; v < v1; ++v) {
                     const glm::vec2 q1 = view.project(fibers.positions[v]);
                     if (core) {
                         const float d1 = view.depth(fibers.positions[v]);
-                        drawSegment<true>(px, W, rowLo, rowHi, q0, q1, lit.rgba(v - 1), lit.rgba(v), zbuf.data(), d0, d1, tol);
+                        drawSegment<true>(px, W, rowLo, rowHi, q0, q1, lit.rgba(v - 1, L), lit.rgba(v, L), zbuf.data(), d0, d1, tol);
                         d0 = d1;
                     } else {
-                        drawSegment<false>(px, W, rowLo, rowHi, q0, q1, lit.rgba(v - 1), lit.rgba(v));
+                        drawSegment<false>(px, W, rowLo, rowHi, q0, q1, lit.rgba(v - 1, L), lit.rgba(v, L));
                     }
                     q0 = q1;
                 }

@@ -20,8 +20,62 @@ template <class T> T& field(Settings& s, const Option& o) { return *static_cast<
 
 }  // namespace
 
+// The styles. Each starts from the paper's settings (Settings{}) and changes what makes it.
+struct StyleDef { const char* name; const char* help; void (*set)(Settings&); };
+
+const std::vector<StyleDef>& styles() {
+    static const std::vector<StyleDef> t = {
+        {"picture", "felt's default: the paper's felt with a denser base, crimped wool, isotropic fuzz and edges followed at the picture's own contrast",
+         [](Settings& s) {
+             FiberSettings& f = s.fibers;
+             f.denseLayers = 4;
+             f.denseOpacity = 0.3f;
+             f.crimp = 0.35f;
+             f.crimpPeriod = 6.0f;
+             f.isotropic = true;
+             f.edgeContrast = true;
+         }},
+        {"paper", "the paper's configuration exactly (O'Donovan and Mould 2006): 9 + 3 layers, 10 segments, sigma 0.2, opacity 0.1",
+         [](Settings&) {}},
+    };
+    return t;
+}
+
+std::string applyStyle(Settings& s, const std::string& name) {
+    for (const StyleDef& d : styles())
+        if (name == d.name) {
+            Settings preset;
+            d.set(preset);
+            s.fibers = preset.fibers;
+            s.shadow.voxelSize = preset.shadow.voxelSize;
+            s.shadow.fiberWidth = preset.shadow.fiberWidth;
+            s.light = preset.light;
+            s.style = name;
+            return "";
+        }
+    std::string names;
+    for (const StyleDef& d : styles()) names += (names.empty() ? "" : ", ") + std::string(d.name);
+    return "unknown style '" + name + "' (expected one of " + names + ")";
+}
+
+const std::vector<std::string>& styleNames() {
+    static const std::vector<std::string> n = [] {
+        std::vector<std::string> v;
+        for (const StyleDef& d : styles()) v.push_back(d.name);
+        return v;
+    }();
+    return n;
+}
+
+std::string styleHelp(const std::string& name) {
+    for (const StyleDef& d : styles())
+        if (name == d.name) return d.help;
+    return "";
+}
+
 const std::vector<Option>& optionTable() {
     static const std::vector<Option> t = {
+        {"style", "NAME", "a preset of every fibre, shadow and light setting; options after it change them", Kind::Style, FIELD(s.style)},
         {"seed", "N", "random seed; the same seed gives identical output at any thread count", Kind::UInt64, FIELD(s.seed)},
         {"threads", "N", "worker threads (0: all cores)", Kind::Int, FIELD(s.threads)},
         {"mask", "FILE", "grey image (any size, read as data): strands grow where it is white, fade where grey", Kind::Path, FIELD(s.mask)},
@@ -37,9 +91,20 @@ const std::vector<Option>& optionTable() {
         {"layer-spacing", "X", "distance between layers, in output pixels", Kind::Float, FIELD(s.fibers.layerSpacing)},
         {"size", "M", "the longer side, metres (0: 0.3 for an image; a model keeps its own size)", Kind::Float, FIELD(s.fibers.size)},
         {"roots", "N", "roots per layer on a model (0: one per (0.3 m / 256)^2, the paper's density)", Kind::Int, FIELD(s.fibers.roots)},
+        {"dense-layers", "N", "the bottom N layers take --dense-opacity: a denser base of wool", Kind::Int, FIELD(s.fibers.denseLayers)},
+        {"dense-opacity", "X", "opacity of the dense base's strands, 0..1", Kind::Float, FIELD(s.fibers.denseOpacity)},
+        {"crimp", "RAD", "wool crimp: how far each strand's direction waves, radians (0: straight, as the paper's)", Kind::Float, FIELD(s.fibers.crimp)},
+        {"crimp-period", "N", "segments per crimp wave", Kind::Float, FIELD(s.fibers.crimpPeriod)},
+        {"isotropic", "on|off", "undirected directions uniform on the circle (off: Eq. 3's square, which favours diagonals)", Kind::Bool, FIELD(s.fibers.isotropic)},
+        {"edge-contrast", "on|off", "Eq. 4's edges at the picture's own contrast, so faint ones are followed", Kind::Bool, FIELD(s.fibers.edgeContrast)},
+        {"edge-gain-max", "X", "the most --edge-contrast may scale the picture's gradient", Kind::Float, FIELD(s.fibers.edgeGainMax)},
+        {"variation", "X", "natural variation of wool: each strand's lightness lognormal with this sigma, mean kept (0: the paper's)", Kind::Float, FIELD(s.fibers.variation)},
         {"light", "X,Y,Z", "direction toward the light (world: +Y up, +Z toward the viewer)", Kind::Vec3, FIELD(s.shadow.lightDir)},
         {"ambient", "R,G,B", "ambient light colour, Eq. 5", Kind::Vec3, FIELD(s.light.ambient)},
         {"diffuse", "R,G,B", "diffuse light colour, Eq. 5", Kind::Vec3, FIELD(s.light.diffuse)},
+        {"fiber-shading", "X", "Kajiya-Kay fibre shading, 0..1: diffuse light times sin(strand, light) (0: the paper's)", Kind::Float, FIELD(s.light.fiberShading)},
+        {"response", "KIND", "how Eq. 5's light acts on a colour c (wool: 1 - (1 - c)^light, never past white)", Kind::Choice, FIELD(s.light.response), {"linear", "wool"}},
+        {"exposure", "X", "Eq. 5's light times X, to bring back the picture's lightness (1: the paper's); a colour past white keeps its hue", Kind::Float, FIELD(s.light.exposure)},
         {"voxel", "X", "shadow grid cell size, in output pixels", Kind::Float, FIELD(s.shadow.voxelSize)},
         {"density-scale", "X", "f of Eq. 1: a strand's absorbing width, in output pixels", Kind::Float, FIELD(s.shadow.fiberWidth)},
         {"no-shadow", "", "no self-shadowing, T = 1 (the paper's Fig. 14 comparison)", Kind::Flag, FIELD(s.shadow.enabled), {}, false},
@@ -113,6 +178,8 @@ std::string optionValue(const Settings& cs, const Option& o) {
         if (std::string(o.name) == "preview-format") return s.preview.format;
         return o.choices[size_t(field<int>(s, o))];  // enums are int-sized, first choice = 0
     case Kind::Path: return field<std::string>(s, o);
+    case Kind::Style: return s.style;
+    case Kind::Bool: return field<bool>(s, o) ? "on" : "off";
     case Kind::Angles:  // --view
         return s.preview.autoView ? "auto" : fmtFloat(s.preview.azimuth) + "," + fmtFloat(s.preview.elevation);
     case Kind::Size: {
@@ -170,6 +237,11 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
             for (auto& ch : o.choices) c += (c.empty() ? "" : ", ") + ch;
             return bad + "one of " + c;
         }
+    case Kind::Style: return applyStyle(s, v);
+    case Kind::Bool:
+        if (v == "on" || v == "true" || v == "1") { field<bool>(s, o) = true; return ""; }
+        if (v == "off" || v == "false" || v == "0") { field<bool>(s, o) = false; return ""; }
+        return bad + "on or off";
     case Kind::Path:
         if (v.empty()) return "--" + std::string(o.name) + " needs a file name";
         field<std::string>(s, o) = v;
@@ -220,6 +292,14 @@ std::string validate(const Settings& s) {
     if (!finite(f.layerSpacing) || f.layerSpacing < 0) return "--layer-spacing must be >= 0";
     if (!finite(f.size) || f.size < 0) return "--size must be >= 0 metres (0: automatic)";
     if (f.roots < 0) return "--roots must be >= 0 (0: the paper's density)";
+    if (!finite(s.light.exposure) || s.light.exposure <= 0 || s.light.exposure > 100) return "--exposure must be in (0, 100]";
+    if (!finite(f.variation) || f.variation < 0 || f.variation > 2) return "--variation must be 0..2";
+    if (!finite(s.light.fiberShading) || s.light.fiberShading < 0 || s.light.fiberShading > 1) return "--fiber-shading must be 0..1";
+    if (f.denseLayers < 0 || f.denseLayers > 2000) return "--dense-layers must be 0..2000";
+    if (!finite(f.denseOpacity) || f.denseOpacity <= 0 || f.denseOpacity > 1) return "--dense-opacity must be in (0, 1]";
+    if (!finite(f.crimp) || f.crimp < 0 || f.crimp > 0.6f) return "--crimp must be 0..0.6 radians (a wave, not a loop)";
+    if (!finite(f.crimpPeriod) || f.crimpPeriod < 2 || f.crimpPeriod > 1000) return "--crimp-period must be 2..1000 segments";
+    if (!finite(f.edgeGainMax) || f.edgeGainMax < 1 || f.edgeGainMax > 1000) return "--edge-gain-max must be 1..1000";
     if (s.preview.size.x < 0 || s.preview.size.y < 0 || s.preview.size.x > 16384 || s.preview.size.y > 16384)
         return "--preview-size must be 1..16384 pixels a side";
     if (s.threads < 0 || s.threads > 1024) return "--threads must be 0..1024";

@@ -9,7 +9,7 @@
 
 namespace felt {
 
-enum class OptionKind { Int, UInt64, Float, Double, Flag, Vec3, Color, Path, Angles, Size, Choice };
+enum class OptionKind { Int, UInt64, Float, Double, Flag, Vec3, Color, Path, Angles, Size, Choice, Style, Bool };
 
 struct Option {
     const char* name;          // without the leading --
@@ -22,6 +22,13 @@ struct Option {
 };
 
 const std::vector<Option>& optionTable();
+
+// Styles: named presets of every fibre, shadow and light setting (not the input, outputs, preview or run
+// options). "paper" is the paper's configuration exactly; "picture" felt's default look. applyStyle
+// returns "" or what is wrong.
+std::string applyStyle(Settings& s, const std::string& name);
+const std::vector<std::string>& styleNames();
+std::string styleHelp(const std::string& name);  // one line: what the style is
 std::string optionValue(const Settings& s, const Option& o);                       // as the CLI takes it
 std::string setOption(Settings& s, const Option& o, const std::string& value);     // "" or what is wrong
 std::vector<std::pair<std::string, std::string>> settingsList(const Settings& s);  // option name -> value

@@ -56,6 +56,20 @@ ImagePlane::ImagePlane(const Image& img, const std::vector<float>& mask, const F
         coverage_[p] = std::clamp(c.a * (mask.empty() ? 1.0f : mask[p]), 0.0f, 1.0f);
     }
     if (s.directedLayers > 0) gradient_ = sobel(color_, coverage_, width, height);
+    if (s.edgeContrast && !gradient_.empty()) {
+        // The picture's own contrast: its 90th percentile gradient (where wool grows) made that of a
+        // full-contrast step, |G| = 4, by at most edgeGainMax (a flat picture's noise stays noise).
+        std::vector<float> mag;
+        mag.reserve(gradient_.size());
+        for (size_t p = 0; p < gradient_.size(); ++p)
+            if (coverage_[p] > 0.0f) mag.push_back(glm::length(gradient_[p]));
+        if (!mag.empty()) {
+            std::nth_element(mag.begin(), mag.begin() + ptrdiff_t(0.9 * double(mag.size() - 1)), mag.end());
+            const float p90 = mag[size_t(0.9 * double(mag.size() - 1))];
+            const float gain = p90 > 0.0f ? std::clamp(4.0f / p90, 1.0f, s.edgeGainMax) : 1.0f;
+            for (glm::vec2& g : gradient_) g *= gain;
+        }
+    }
 }
 
 Root ImagePlane::root(size_t id) const {

@@ -45,15 +45,40 @@ void expectOneErrorLine(const std::string& err) {
 
 }  // namespace
 
-TEST(Options, DefaultsAreThePapers) {
-    Settings s = parse({"in.png"});
+TEST(Options, StylePaperIsThePapersConfiguration) {
+    Settings s = parse({"in.png", "--style", "paper"});
     EXPECT_EQ(s.fibers.undirectedLayers, 9);
     EXPECT_EQ(s.fibers.directedLayers, 3);
     EXPECT_EQ(s.fibers.segments, 10);
     EXPECT_FLOAT_EQ(s.fibers.sigma, 0.2f);
     EXPECT_FLOAT_EQ(s.fibers.opacity, 0.1f);
     EXPECT_EQ(s.fibers.scale, 4);
+    EXPECT_EQ(s.fibers.denseLayers, 0) << "nothing beyond the paper";
+    EXPECT_EQ(s.fibers.crimp, 0.0f);
+    EXPECT_FALSE(s.fibers.isotropic);
+    EXPECT_FALSE(s.fibers.edgeContrast);
     EXPECT_EQ(validate(s), "");
+    Settings d;  // the core's defaults are the paper's
+    d.input = "in.png";
+    EXPECT_EQ(settingsList(s), settingsList(d));
+}
+
+TEST(Options, TheDefaultStyleIsPictureAndOptionsChangeItWhereverTheStyleStands) {
+    Settings s = parse({"in.png"});
+    EXPECT_EQ(s.style, "picture");
+    EXPECT_GT(s.fibers.denseLayers, 0);
+    EXPECT_GT(s.fibers.crimp, 0.0f);
+    EXPECT_TRUE(s.fibers.isotropic);
+    EXPECT_EQ(s.fibers.undirectedLayers, 9) << "picture keeps the paper's layers";
+    EXPECT_EQ(s.fibers.segments, 10);
+    EXPECT_EQ(validate(s), "");
+    Settings before = parse({"in.png", "--crimp", "0", "--style", "paper"});
+    Settings after = parse({"in.png", "--style", "paper", "--crimp=0"});
+    EXPECT_EQ(settingsList(before), settingsList(after));
+    EXPECT_EQ(before.style, "paper");
+    Settings crimped = parse({"in.png", "--style=paper", "--crimp", "0.2"});
+    EXPECT_FLOAT_EQ(crimped.fibers.crimp, 0.2f);
+    EXPECT_EQ(crimped.fibers.denseLayers, 0);
 }
 
 TEST(Options, ParsesEveryKind) {
@@ -105,6 +130,9 @@ TEST(Options, BadValuesNameTheOption) {
     EXPECT_NE(err({"in.png", "--segments", "1.5"}).find("--segments"), std::string::npos);
     EXPECT_NE(err({"in.png", "--light", "1,2"}).find("--light"), std::string::npos);
     EXPECT_NE(err({"in.png", "--compress", "zip"}).find("draco, meshopt, none"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--style", "tweed"}).find("unknown style 'tweed' (expected one of picture, paper"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--style", "paper", "--style=picture"}).find("--style given more than once"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--isotropic", "maybe"}).find("--isotropic"), std::string::npos);
     EXPECT_NE(err({"in.png", "--frobnicate"}).find("unknown option '--frobnicate'"), std::string::npos);
     EXPECT_NE(err({}).find("no input image"), std::string::npos);
     EXPECT_NE(err({"a.png", "b.png"}).find("more than one input"), std::string::npos);
@@ -121,6 +149,10 @@ TEST(Options, ValidateRejectsAbsurdSettings) {
     EXPECT_NE(bad([](Settings& s) { s.fibers.sigma = -0.1f; }).find("--sigma"), std::string::npos);
     EXPECT_NE(bad([](Settings& s) { s.fibers.opacity = 0; }).find("--opacity"), std::string::npos);
     EXPECT_NE(bad([](Settings& s) { s.fibers.scale = 0; }).find("--scale"), std::string::npos);
+    EXPECT_NE(bad([](Settings& s) { s.fibers.crimp = 2; }).find("--crimp"), std::string::npos);
+    EXPECT_NE(bad([](Settings& s) { s.fibers.crimpPeriod = 1; }).find("--crimp-period"), std::string::npos);
+    EXPECT_NE(bad([](Settings& s) { s.fibers.denseOpacity = 0; }).find("--dense-opacity"), std::string::npos);
+    EXPECT_NE(bad([](Settings& s) { s.fibers.denseLayers = -1; }).find("--dense-layers"), std::string::npos);
     EXPECT_NE(bad([](Settings& s) { s.shadow.lightDir = glm::vec3(0); }).find("--light"), std::string::npos);
     EXPECT_NE(bad([](Settings& s) { s.fibers.undirectedLayers = s.fibers.directedLayers = 0; }).find("layer"), std::string::npos);
 }

@@ -154,7 +154,7 @@ Expected expectedLayer(const Source& src, size_t L, bool ribbons) {
     const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1], v0 = f.fiberStart[fb];
     for (uint32_t fi = fb; fi < fe; ++fi) {
         for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
-            const glm::vec4 c = src.lit.rgba(v);
+            const glm::vec4 c = src.lit.rgba(v, L);
             const std::array<uint8_t, 4> rgba = {unorm8(c.r), unorm8(c.g), unorm8(c.b), unorm8(c.a)};
             const int copies = ribbons ? 2 : 1;
             for (int k = 0; k < copies; ++k) {

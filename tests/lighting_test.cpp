@@ -58,9 +58,10 @@ TEST(Lighting, VertexColourIsEq5WithStrandOpacity) {
             const float T = sampleTransmittance(g, f.positions[v]);
             const glm::vec3 want = f.color[fi] * s.light.ambient + f.color[fi] * T * s.light.diffuse;  // Eq. 5
             ASSERT_NEAR(glm::length(lit.color[v] - want), 0.0f, 1e-5f);
-            ASSERT_EQ(lit.rgba(v).a, f.opacity);
+            ASSERT_EQ(lit.rgba(v, f.layerOf(fi)).a, f.layerOpacity[f.layerOf(fi)]);
         }
-    EXPECT_EQ(lit.opacity, s.fibers.opacity);
+    ASSERT_EQ(lit.layerOpacity.size(), f.layerCount());
+    for (float a : lit.layerOpacity) EXPECT_EQ(a, s.fibers.opacity) << "the paper: one strand opacity";
 }
 
 TEST(Lighting, NoShadowGivesFullDiffuse) {

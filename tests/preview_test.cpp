@@ -89,18 +89,18 @@ double stddevOf(const std::vector<double>& v) {
 }
 
 // A hand-made felt: straight fibers in the XY plane, one per layer, given in output pixels of a W x H
-// picture (x right, y down, as the preview draws them), with the colour of every vertex and the alpha of all.
+// picture (x right, y down, as the preview draws them), with the colour of every vertex and its layer's alpha.
 struct Strand { glm::vec2 a, b; int segments; glm::vec4 color; };
 Piece handMade(int W, int H, const std::vector<Strand>& strands) {
     Piece f;
     FiberSet& fs = f.fibers;
     fs.pitch = 0.001f;
     fs.normal = {glm::vec3(0, 0, 1)};
-    // One alpha for the whole felt, as LitFibers has it (the strand opacity).
-    fs.opacity = f.lit.opacity = strands.empty() ? 1.0f : strands[0].color.a;
     for (size_t L = 0; L < strands.size(); ++L) {
         const Strand& s = strands[L];
-        EXPECT_EQ(s.color.a, fs.opacity) << "handMade: every strand of one felt has the same alpha";
+        // One alpha per layer, as LitFibers has it (the layer's strand opacity).
+        fs.layerOpacity.push_back(s.color.a);
+        f.lit.layerOpacity.push_back(s.color.a);
         fs.layerStart.push_back(uint32_t(L));
         fs.layerKind.push_back(StrandKind::Undirected);
         fs.fiberStart.push_back(uint32_t(fs.positions.size()));

@@ -112,10 +112,14 @@ try {
     if (!o.vertexColors) throw new Error(`object '${o.name}' material does not use vertex colours`);
     if (!o.transparent) throw new Error(`object '${o.name}' material is not transparent (alphaMode BLEND)`);
     if (!o.doubleSided) throw new Error(`object '${o.name}' material is not double-sided`);
-    const opacity = report.settings.opacity;
+    // Each layer's alpha is its strands' opacity ("layer NN kind": the report lists them bottom first).
+    const m = /^layer (\d+)/.exec(o.name || '');
+    if (!m) throw new Error(`object '${o.name}' is not named after its layer`);
+    const opacity = report.layers.opacity[Number(m[1])];
+    if (typeof opacity !== 'number') throw new Error(`object '${o.name}': the report has no opacity for its layer`);
     // RGBA8 alpha: within half a step of the opacity (plus float slack).
-    if (typeof opacity === 'number' && !(Math.abs(o.minAlpha - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(o.maxAlpha - opacity) <= 0.5 / 255 + 1e-6))
-      throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the strand opacity ${opacity}`);
+    if (!(Math.abs(o.minAlpha - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(o.maxAlpha - opacity) <= 0.5 / 255 + 1e-6))
+      throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the layer's strand opacity ${opacity}`);
   }
   // A sculpture's core: opaque triangles, as many as the report says.
   const core = report.glb.core;

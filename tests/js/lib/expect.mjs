@@ -23,8 +23,11 @@ export function checkAgainstFile(got, report, file) {
     if (!(Math.abs(lo - file.color.min[k]) <= COLOR_TOLERANCE && Math.abs(hi - file.color.max[k]) <= COLOR_TOLERANCE))
       return `COLOR_0 channel ${'rgba'[k]}: client ${lo.toFixed(4)}..${hi.toFixed(4)}, file ${file.color.min[k].toFixed(4)}..${file.color.max[k].toFixed(4)}`;
   }
-  const opacity = report.settings && report.settings.opacity;
-  if (typeof opacity === 'number' && !(Math.abs(got.colorMin[3] - opacity) <= COLOR_TOLERANCE && Math.abs(got.colorMax[3] - opacity) <= COLOR_TOLERANCE))
-    return `alpha ${got.colorMin[3].toFixed(4)}..${got.colorMax[3].toFixed(4)}, expected the strand opacity ${opacity}`;
+  // Alpha over the whole file: from the lowest to the highest of the layers' strand opacities.
+  const opacity = report.layers && report.layers.opacity;
+  if (!Array.isArray(opacity) || !opacity.length) return 'the report lists no layer opacities';
+  const aLo = Math.min(...opacity), aHi = Math.max(...opacity);
+  if (!(Math.abs(got.colorMin[3] - aLo) <= COLOR_TOLERANCE && Math.abs(got.colorMax[3] - aHi) <= COLOR_TOLERANCE))
+    return `alpha ${got.colorMin[3].toFixed(4)}..${got.colorMax[3].toFixed(4)}, expected the layers' strand opacities ${aLo}..${aHi}`;
   return '';
 }

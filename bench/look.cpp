@@ -1,0 +1,320 @@
+// felt_look: how the felt looks, measured (issue "the felt looks like real felt"). For each input image
+// it runs the pipeline in-process with the given style and prints:
+//   dL*     the preview's mean L* minus the input's, both at the input's resolution (the preview box-
+//           filtered down by --scale), over the background
+//   R G B   each channel's mean (linear) in the preview over the input's, as a ratio
+//   specks  the fraction of preview pixels darker than half the mean of their 9 x 9 neighbourhood where
+//           the background shows through (the felt covers under half the pixel) and the input is not
+//           itself that dark beside its neighbours: black holes
+//   fine    fine texture: the luminance's standard deviation over its mean in 4 x 4 blocks, averaged
+//   |cos|   directed strands rooted on the top 10% of the input's gradient: mean |cos| of their chord to
+//           the edge's direction (the gradient turned 90 degrees)
+//   spill   on the synthetic checkerboard: the 10-90% width of the step across a cell border, output px
+//   heather colour variation at 4-16 output pixels inside flat patches (ratio to the input's), and the
+//           patches' mean colour difference (CIE76 dE) from the input
+//
+//   felt_look [--style NAME] [--seed N] [--OPTION VALUE]... IMAGE... [--synthetic]
+// (any of felt's options that take a value, applied after the style)
+#include "felt.h"
+#include "samples.h"
+#include "settings.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using namespace felt;
+
+namespace {
+
+float luminance(glm::vec3 c) { return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b; }
+float lstar(float Y) { return Y > 0.008856f ? 116.0f * std::cbrt(Y) - 16.0f : 903.3f * Y; }
+
+glm::vec3 lab(glm::vec3 c) {
+    // Linear sRGB (D65) to CIE Lab.
+    const float X = 0.4124f * c.r + 0.3576f * c.g + 0.1805f * c.b, Y = 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b,
+                Z = 0.0193f * c.r + 0.1192f * c.g + 0.9505f * c.b;
+    auto f = [](float t) { return t > 0.008856f ? std::cbrt(t) : 7.787f * t + 16.0f / 116.0f; };
+    const float fx = f(X / 0.9505f), fy = f(Y), fz = f(Z / 1.089f);
+    return {116.0f * fy - 16.0f, 500.0f * (fx - fy), 200.0f * (fy - fz)};
+}
+
+struct Metrics { double dL, ratio[3], cover, specks, fine, cosTop, heather, patchDE, spill = NAN, spillStd = NAN; size_t patches; };
+
+Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, const FiberSet& f, const Picture& p, int cell) {
+    Metrics m{};
+    const int k = s.fibers.scale, w = in.width, h = in.height;
+    // 1. Lightness and channel means, at the input's resolution, over the input's opaque pixels.
+    double Lin = 0, Lout = 0, cin[3] = {0, 0, 0}, cout[3] = {0, 0, 0};
+    size_t opaque = 0;
+    std::vector<glm::vec3> down(size_t(w) * h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            glm::vec3 a(0.0f);
+            for (int dy = 0; dy < k; ++dy)
+                for (int dx = 0; dx < k; ++dx) {
+                    const glm::vec4 c = p.at(x * k + dx, y * k + dy);
+                    a += glm::vec3(c) * c.a;  // over black
+                }
+            a /= float(k * k);
+            down[size_t(y) * w + x] = a;
+            if (in.at(x, y).a < 0.999f) continue;
+            const glm::vec3 src(in.at(x, y));
+            Lin += lstar(luminance(src));
+            Lout += lstar(luminance(a));
+            for (int c = 0; c < 3; ++c) { cin[c] += src[c]; cout[c] += a[c]; }
+            ++opaque;
+        }
+    m.dL = (Lout - Lin) / double(std::max<size_t>(opaque, 1));
+    for (int c = 0; c < 3; ++c) m.ratio[c] = cin[c] > 1e-6 * double(opaque) ? cout[c] / cin[c] : NAN;
+    double cover = 0;  // mean alpha of the preview over a transparent background, where the input is opaque
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x)
+            if (in.at(std::min(x / k, w - 1), std::min(y / k, h - 1)).a >= 0.999f) cover += p.at(x, y).a;
+    m.cover = cover / double(std::max<size_t>(opaque, 1) * k * k);
+    // 2. Dark specks and 3. fine texture, on the full preview, where the input is opaque. A speck is a
+    // pixel darker than half the mean of its 9 x 9 neighbourhood where the input (nearest, at the output's
+    // resolution) is not itself so dark beside its own neighbourhood: holes the felt made, not the picture's.
+    const int W = p.width, H = p.height;
+    std::vector<float> lum(size_t(W) * H), lumIn(size_t(W) * H);
+    std::vector<uint8_t> inside(size_t(W) * H);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const size_t i = size_t(y) * W + x;
+            lum[i] = luminance(glm::vec3(p.pixels[i]) * p.pixels[i].a);
+            const glm::vec4 q = in.at(std::min(x / k, w - 1), std::min(y / k, h - 1));
+            lumIn[i] = luminance(glm::vec3(q));
+            inside[i] = q.a >= 0.999f;
+        }
+    auto integralOf = [&](const std::vector<float>& v) {
+        std::vector<double> t(size_t(W + 1) * (H + 1), 0.0);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                t[size_t(y + 1) * (W + 1) + x + 1] = v[size_t(y) * W + x] + t[size_t(y) * (W + 1) + x + 1] +
+                                                     t[size_t(y + 1) * (W + 1) + x] - t[size_t(y) * (W + 1) + x];
+        return t;
+    };
+    const std::vector<double> integral = integralOf(lum), integralIn = integralOf(lumIn);
+    auto boxMeanOf = [&](const std::vector<double>& t, int x0, int y0, int x1, int y1) {  // [x0, x1) x [y0, y1)
+        x0 = std::max(x0, 0); y0 = std::max(y0, 0); x1 = std::min(x1, W); y1 = std::min(y1, H);
+        const double sum = t[size_t(y1) * (W + 1) + x1] - t[size_t(y0) * (W + 1) + x1] - t[size_t(y1) * (W + 1) + x0] + t[size_t(y0) * (W + 1) + x0];
+        return sum / double((x1 - x0) * (y1 - y0));
+    };
+    auto boxMean = [&](int x0, int y0, int x1, int y1) { return boxMeanOf(integral, x0, y0, x1, y1); };
+    size_t specks = 0, counted = 0;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const size_t i = size_t(y) * W + x;
+            if (!inside[i]) continue;
+            ++counted;
+            if (lumIn[i] < 0.5 * boxMeanOf(integralIn, x - 4, y - 4, x + 5, y + 5)) continue;  // the picture's own
+            specks += lum[i] < 0.5 * boxMean(x - 4, y - 4, x + 5, y + 5) && p.pixels[i].a < 0.5f;
+        }
+    m.specks = counted ? double(specks) / double(counted) : 0.0;
+    double fine = 0;
+    size_t blocks = 0;
+    for (int y = 0; y + 4 <= H; y += 4)
+        for (int x = 0; x + 4 <= W; x += 4) {
+            const double mean = boxMean(x, y, x + 4, y + 4);
+            if (!(mean > 1e-4) || !inside[size_t(y) * W + x]) continue;
+            double var = 0;
+            for (int dy = 0; dy < 4; ++dy)
+                for (int dx = 0; dx < 4; ++dx) var += std::pow(lum[size_t(y + dy) * W + x + dx] - mean, 2);
+            fine += std::sqrt(var / 16.0) / mean;
+            ++blocks;
+        }
+    m.fine = blocks ? fine / double(blocks) : 0.0;
+    // 4. Edge following: the input's Sobel gradient (display luminance, as Eq. 4 has it).
+    std::vector<float> L(size_t(w) * h);
+    for (size_t i = 0; i < L.size(); ++i) L[i] = linearToSrgb(luminance(glm::vec3(in.pixels[i])));
+    auto at = [&](int x, int y) { return L[size_t(std::clamp(y, 0, h - 1)) * w + std::clamp(x, 0, w - 1)]; };
+    std::vector<glm::vec2> g(L.size());
+    std::vector<float> mag(L.size());
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float gx = (at(x + 1, y - 1) + 2 * at(x + 1, y) + at(x + 1, y + 1)) - (at(x - 1, y - 1) + 2 * at(x - 1, y) + at(x - 1, y + 1));
+            const float gy = -((at(x - 1, y + 1) + 2 * at(x, y + 1) + at(x + 1, y + 1)) - (at(x - 1, y - 1) + 2 * at(x, y - 1) + at(x + 1, y - 1)));
+            g[size_t(y) * w + x] = {gx, gy};
+            mag[size_t(y) * w + x] = std::hypot(gx, gy);
+        }
+    std::vector<float> sorted = mag;
+    std::sort(sorted.begin(), sorted.end());
+    const float top = sorted[size_t(0.9 * double(sorted.size() - 1))];
+    double cs = 0;
+    size_t cn = 0, L0 = 0;
+    for (size_t i = 0; i < f.fiberCount(); ++i) {
+        while (i >= f.layerStart[L0 + 1]) ++L0;
+        if (f.layerKind[L0] != StrandKind::Directed) continue;
+        const size_t r = f.root[i];
+        if (!(mag[r] >= top) || !(mag[r] > 0.0f)) continue;
+        const glm::vec2 e = glm::normalize(glm::vec2(-g[r].y, g[r].x));
+        const glm::vec2 chord = glm::vec2(f.positions[f.fiberStart[i + 1] - 1] - f.positions[f.fiberStart[i]]);
+        if (!(glm::length(chord) > 0.0f)) continue;
+        cs += std::fabs(glm::dot(glm::normalize(chord), e));
+        ++cn;
+    }
+    m.cosTop = cn ? cs / double(cn) : 0.0;
+    // 6. Heather: in flat patches of the input (16 x 16 input pixels whose Lab spread is under 3), the
+    // preview's colour variation between 4 x 4 output-pixel blocks (mean |dLab| to the patch mean), over
+    // the input's own (which is at most its spread), and the patch means' difference from the input's.
+    double varOut = 0, varIn = 0, dE = 0;
+    size_t np = 0;
+    const int P = 16;
+    for (int y0 = 0; y0 + P <= h; y0 += P)
+        for (int x0 = 0; x0 + P <= w; x0 += P) {
+            glm::vec3 mean(0.0f), lo(INFINITY), hi(-INFINITY);
+            for (int y = y0; y < y0 + P; ++y)
+                for (int x = x0; x < x0 + P; ++x) {
+                    const glm::vec3 q = lab(glm::vec3(in.at(x, y)));
+                    mean += q;
+                    lo = glm::min(lo, q);
+                    hi = glm::max(hi, q);
+                }
+            mean /= float(P * P);
+            if (glm::length(hi - lo) > 3.0f || plane.root(size_t(y0) * w + x0).coverage < 1.0f) continue;
+            // Blocks of 4 x 4 output pixels, inset by a strand's reach from the patch's edge.
+            std::vector<glm::vec3> blocksLab;
+            glm::vec3 bmean(0.0f);
+            for (int by = y0 * k + 8; by + 4 <= (y0 + P) * k - 8; by += 4)
+                for (int bx = x0 * k + 8; bx + 4 <= (x0 + P) * k - 8; bx += 4) {
+                    glm::vec3 a(0.0f);
+                    for (int dy = 0; dy < 4; ++dy)
+                        for (int dx = 0; dx < 4; ++dx) {
+                            const glm::vec4 c = p.at(bx + dx, by + dy);
+                            a += glm::vec3(c) * c.a;
+                        }
+                    blocksLab.push_back(lab(a / 16.0f));
+                    bmean += blocksLab.back();
+                }
+            if (blocksLab.empty()) continue;
+            bmean /= float(blocksLab.size());
+            double v = 0;
+            for (const glm::vec3& q : blocksLab) v += glm::length(q - bmean);
+            varOut += v / double(blocksLab.size());
+            varIn += glm::length(hi - lo) / 2.0 + 0.1;
+            glm::vec3 dmean(0.0f);
+            for (int y = y0; y < y0 + P; ++y)
+                for (int x = x0; x < x0 + P; ++x) dmean += down[size_t(y) * w + x];
+            dE += glm::length(lab(dmean / float(P * P)) - mean);
+            ++np;
+        }
+    m.patches = np;
+    // 7. Colour spill across a border, on the checkerboard (cells of `cell` input pixels): the 10-90%
+    // width, in output pixels, of the luminance step across every vertical border, averaged over the rows
+    // of a cell away from its horizontal borders.
+    if (cell > 0) {
+        const int C = cell * k, m0 = C / 5;
+        std::vector<double> widths;
+        for (int xb = C; xb + C / 2 <= W; xb += C)
+            for (int y0 = 0; y0 + C <= H; y0 += C) {
+                std::vector<double> prof(size_t(2 * m0));
+                for (int x = xb - m0; x < xb + m0; ++x) {
+                    double a = 0;
+                    for (int y = y0 + m0; y < y0 + C - m0; ++y) a += lum[size_t(y) * W + x];
+                    prof[size_t(x - xb + m0)] = a / double(C - 2 * m0);
+                }
+                double A = 0, B = 0;
+                const int far = m0 / 3;
+                for (int i = 0; i < far; ++i) A += prof[size_t(i)], B += prof[prof.size() - 1 - size_t(i)];
+                A /= far, B /= far;
+                if (std::fabs(B - A) < 1e-6) continue;
+                auto crossing = [&](double level) -> double {  // the first crossing of the level, interpolated
+                    for (size_t i = 1; i < prof.size(); ++i) {
+                        const double s0 = (prof[i - 1] - A) / (B - A), s1 = (prof[i] - A) / (B - A);
+                        if (s0 < level && s1 >= level) return double(i - 1) + (level - s0) / (s1 - s0);
+                    }
+                    return NAN;
+                };
+                const double wdt = crossing(0.9) - crossing(0.1);
+                if (std::isfinite(wdt)) widths.push_back(wdt);
+            }
+        double sum = 0, sq = 0;
+        for (double x : widths) sum += x, sq += x * x;
+        if (!widths.empty()) {
+            m.spill = sum / double(widths.size());
+            m.spillStd = std::sqrt(std::max(0.0, sq / double(widths.size()) - m.spill * m.spill));
+        }
+    }
+    m.heather = np ? varOut / double(np) : 0.0;
+    m.patchDE = np ? dE / double(np) : 0.0;
+    (void)varIn;
+    return m;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::string style;
+    uint64_t seed = 1;
+    std::vector<std::string> inputs;
+    bool synthetic = false;
+    std::vector<std::pair<std::string, std::string>> options;  // any of felt's options, after the style
+    for (int i = 1; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--style") && i + 1 < argc) style = argv[++i];
+        else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
+        else if (!std::strcmp(argv[i], "--synthetic")) synthetic = true;
+        else if (!std::strncmp(argv[i], "--", 2) && i + 1 < argc) options.push_back({argv[i] + 2, argv[i + 1]}), ++i;
+        else inputs.push_back(argv[i]);
+    }
+    try {
+        Settings s;
+        if (!style.empty()) {
+            const std::string err = applyStyle(s, style);
+            if (!err.empty()) throw Error(Phase::Usage, err);
+        }
+        for (const auto& [name, value] : options) {
+            const Option* opt = nullptr;
+            for (const Option& o : optionTable())
+                if (name == o.name) opt = &o;
+            if (!opt) throw Error(Phase::Usage, "unknown option '--" + name + "'");
+            if (std::string err = setOption(s, *opt, value); !err.empty()) throw Error(Phase::Usage, err);
+        }
+        if (std::string err = validate(s); !err.empty()) throw Error(Phase::Usage, err);
+        s.seed = seed;
+        s.preview.background = glm::vec4(0.0f);  // transparent: its alpha is the strands' coverage; measured over black
+        std::printf("felt_look: style %s, seed %llu\n", style.empty() ? "(library defaults: paper)" : style.c_str(), (unsigned long long)seed);
+        std::printf("%-22s %7s %6s %6s %6s %6s %7s %6s %6s %8s %6s %5s %11s\n", "input", "dL*", "R", "G", "B", "cover", "specks", "fine", "|cos|", "heather", "dE", "n", "spill px");
+        std::vector<std::pair<std::string, Image>> images;
+        for (const std::string& path : inputs) images.push_back({fs::path(path).filename().string(), readImage(path)});
+        if (synthetic)
+            for (const char* n : {"photo", "checker", "flat"}) images.push_back({std::string("(") + n + ")", samples::byName(n, 256, 256)});
+        for (auto& [name, img] : images) {
+            const ImagePlane plane(img, {}, s.fibers);
+            const FiberSet f = growFibers(plane, planStrands(plane, s.fibers, s.seed), s.fibers, s.seed);
+            const ShadowGrid g = buildShadowGrid(f, s.shadow);
+            const LitFibers lit = bakeLighting(f, g, s.light);
+            const Picture p = renderPreview(f, lit, plane.framing(f), s.preview);
+            if (std::getenv("FELT_LOOK_LAYERS")) {  // each layer's mean shading: lit over strand luminance
+                for (size_t L = 0; L < f.layerCount(); ++L) {
+                    double sh = 0, lo = INFINITY, hi = 0;
+                    size_t n = 0;
+                    for (uint32_t fi = f.layerStart[L]; fi < f.layerStart[L + 1]; ++fi) {
+                        const float c = luminance(f.color[fi]);
+                        if (!(c > 1e-3f)) continue;
+                        for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
+                            const double x = luminance(lit.color[v]) / c;
+                            sh += x, lo = std::min(lo, x), hi = std::max(hi, x), ++n;
+                        }
+                    }
+                    std::printf("  layer %2zu  opacity %.2f  shading %.3f (%.3f..%.3f)\n", L, double(f.layerOpacity[L]), sh / double(std::max<size_t>(n, 1)), lo, hi);
+                }
+            }
+            const Metrics m = measure(img, s, plane, f, p, name == "(checker)" ? std::max(1, img.width / 8) : 0);
+            char spill[32] = "-";
+            if (std::isfinite(m.spill)) std::snprintf(spill, sizeof spill, "%.1f +- %.1f", m.spill, m.spillStd);
+            std::printf("%-22s %+7.2f %6.3f %6.3f %6.3f %6.3f %6.3f%% %6.3f %6.3f %8.3f %6.2f %5zu %11s\n", name.c_str(), m.dL, m.ratio[0], m.ratio[1],
+                        m.ratio[2], m.cover, 100.0 * m.specks, m.fine, m.cosTop, m.heather, m.patchDE, m.patches, spill);
+            std::fflush(stdout);
+        }
+    } catch (const Error& e) {
+        std::fprintf(stderr, "felt_look: error: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}
