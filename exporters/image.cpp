@@ -6,6 +6,7 @@
 // premultiplied alpha, so the colour is multiplied by alpha here.
 #include "felt.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
@@ -20,8 +21,14 @@ void writeImage(const std::string& path, const Picture& pic) {
     const bool linear = ext == ".exr" || ext == ".hdr";
     if (pic.width <= 0 || pic.height <= 0 || pic.pixels.size() != size_t(pic.width) * pic.height)
         throw Error(Phase::Internal, "cannot write '" + path + "': empty or malformed picture");
+    // Encoded into memory, then written by writeFileBytes, which checks every write and the close:
+    // OpenImageIO's PNG writer ignores a failed write (a full disk, a file-size limit) and reports
+    // success on a truncated file.
+    std::vector<unsigned char> encoded;
+    OIIO::Filesystem::IOVecOutput memory(encoded);
     auto out = OIIO::ImageOutput::create(path);
     if (!out) throw Error(Phase::Output, "cannot write '" + path + "': " + OIIO::geterror());
+    const bool inMemory = out->supports("ioproxy") && out->set_ioproxy(&memory);
     OIIO::ImageSpec spec(pic.width, pic.height, 4, linear ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
     spec.alpha_channel = 3;
     spec.attribute("oiio:ColorSpace", linear ? "Linear" : "sRGB");
@@ -56,6 +63,7 @@ void writeImage(const std::string& path, const Picture& pic) {
     }
     // Deterministic bytes: OIIO's PNG writer adds no timestamp, and the EXR's is set empty above.
     if (!ok || !out->close()) throw Error(Phase::Output, "cannot write '" + path + "': " + out->geterror());
+    if (inMemory) writeFileBytes(path, encoded.data(), encoded.size());
 }
 
 }  // namespace felt

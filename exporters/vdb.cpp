@@ -12,6 +12,7 @@
 #include <vector>
 #include <filesystem>
 #include <mutex>
+#include <sstream>
 
 namespace felt {
 
@@ -49,34 +50,39 @@ openvdb::Vec3d vec3d(glm::vec3 v) { return {double(v.x), double(v.y), double(v.z
 // magic, version numbers and grid-offsets flag), so two runs with the same seed would differ. Same seed
 // must mean same bytes: the UUID is replaced by one hashed from the rest of the file (RFC 9562 version 8,
 // "custom"), which still tells different files apart. Left alone if the header is not as expected.
-void makeUuidDeterministic(const std::string& path) {
-    FILE* fp = std::fopen(path.c_str(), "r+b");
-    if (!fp) throw Error(Phase::Output, "cannot reopen '" + path + "' to finish it");
-    std::vector<unsigned char> bytes;
-    unsigned char buf[1 << 16];
-    for (size_t n; (n = std::fread(buf, 1, sizeof buf, fp)) > 0;) bytes.insert(bytes.end(), buf, buf + n);
+void makeUuidDeterministic(std::string& bytes) {
     constexpr size_t kAt = 21, kLen = 36;
     const bool looksLikeUuid = bytes.size() > kAt + kLen && bytes[kAt + 8] == '-' && bytes[kAt + 13] == '-' &&
                                bytes[kAt + 18] == '-' && bytes[kAt + 23] == '-';
-    if (looksLikeUuid) {
-        uint64_t h1 = 0xcbf29ce484222325ULL, h2 = 0x84222325cbf29ce4ULL;  // two FNV-1a streams
-        for (size_t i = 0; i < bytes.size(); ++i) {
-            if (i >= kAt && i < kAt + kLen) continue;
-            h1 = (h1 ^ bytes[i]) * 0x100000001b3ULL;
-            h2 = (h2 ^ bytes[i]) * 0x100000001b3ULL + 0x9e3779b97f4a7c15ULL;
-        }
-        h1 = (h1 & ~0xf000ULL) | 0x8000ULL;                        // version nibble: 8
-        h2 = (h2 & 0x3fffffffffffffffULL) | 0x8000000000000000ULL;  // RFC variant
-        char uuid[40];
-        std::snprintf(uuid, sizeof uuid, "%08x-%04x-%04x-%04x-%012llx", unsigned(h1 >> 32), unsigned((h1 >> 16) & 0xffff),
-                      unsigned(h1 & 0xffff), unsigned(h2 >> 48), (unsigned long long)(h2 & 0xffffffffffffULL));
-        if (std::fseek(fp, long(kAt), SEEK_SET) != 0 || std::fwrite(uuid, 1, kLen, fp) != kLen) {
-            std::fclose(fp);
-            throw Error(Phase::Output, "cannot write '" + path + "'");
-        }
+    if (!looksLikeUuid) return;
+    uint64_t h1 = 0xcbf29ce484222325ULL, h2 = 0x84222325cbf29ce4ULL;  // two FNV-1a streams
+    for (size_t i = 0; i < bytes.size(); ++i) {
+        if (i >= kAt && i < kAt + kLen) continue;
+        const unsigned char b = static_cast<unsigned char>(bytes[i]);
+        h1 = (h1 ^ b) * 0x100000001b3ULL;
+        h2 = (h2 ^ b) * 0x100000001b3ULL + 0x9e3779b97f4a7c15ULL;
     }
-    if (std::fclose(fp) != 0) throw Error(Phase::Output, "cannot write '" + path + "'");
+    h1 = (h1 & ~0xf000ULL) | 0x8000ULL;                        // version nibble: 8
+    h2 = (h2 & 0x3fffffffffffffffULL) | 0x8000000000000000ULL;  // RFC variant
+    char uuid[40];
+    std::snprintf(uuid, sizeof uuid, "%08x-%04x-%04x-%04x-%012llx", unsigned(h1 >> 32), unsigned((h1 >> 16) & 0xffff),
+                  unsigned(h1 & 0xffff), unsigned(h2 >> 48), (unsigned long long)(h2 & 0xffffffffffffULL));
+    bytes.replace(kAt, kLen, uuid, kLen);
 }
+
+// io::File::write opens its own std::ofstream and never looks at its state again (OpenVDB 10): a failed
+// write (a full disk, a file-size limit) left a truncated file and no error. The same Archive::write
+// (protected, hence the subclass) into memory instead; writeFileBytes then checks every real write.
+class VdbFile : public openvdb::io::File {
+public:
+    using File::File;
+    std::string encode(const openvdb::GridCPtrVec& grids) const {
+        std::ostringstream os(std::ios_base::out | std::ios_base::binary);
+        Archive::write(os, grids, /*seekable=*/true, openvdb::MetaMap());
+        if (!os) throw Error(Phase::Internal, "OpenVDB could not encode the grids");
+        return std::move(os).str();
+    }
+};
 
 }  // namespace
 
@@ -149,14 +155,13 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
             if (s.exporter.halfFloat) g->setSaveFloatAsHalf(true);
         }
 
-        openvdb::io::File file(path);
+        VdbFile file(path);
         uint32_t compression = openvdb::io::COMPRESS_ACTIVE_MASK;
         compression |= openvdb::io::Archive::hasBloscCompression() ? openvdb::io::COMPRESS_BLOSC : openvdb::io::COMPRESS_ZIP;
         file.setCompression(compression);
-        openvdb::GridPtrVec grids{density, trans};  // density first
-        file.write(grids);
-        file.close();
-        makeUuidDeterministic(path);
+        std::string bytes = file.encode({density, trans});  // density first
+        makeUuidDeterministic(bytes);
+        writeFileBytes(path, bytes.data(), bytes.size());
     } catch (const Error&) {
         throw;
     } catch (const std::exception& e) {  // OpenVDB's exceptions too

@@ -150,16 +150,19 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
 
     if (s.exporter.glb) {
         Timer t(r, hooks, "glb");
-        r.glb = writeGlb(out.add(stem + ".glb"), fibers, lit, s.exporter, fs::path(s.input).filename().string());
+        r.glb = out.write(stem + ".glb", [&](const std::string& path) {
+            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string());
+        });
     }
     if (s.exporter.vdb) {
         Timer t(r, hooks, "vdb");
-        writeVdb(out.add(stem + ".vdb"), grid, fibers, s);
+        out.write(stem + ".vdb", [&](const std::string& path) { writeVdb(path, grid, fibers, s); });
     }
     const Framing frame = plane.framing(fibers);
     if (s.preview.enabled) {
         Timer t(r, hooks, "preview");
-        writeImage(out.add(stem + "." + s.preview.format), renderPreview(fibers, lit, frame, s.preview));
+        const Picture pic = renderPreview(fibers, lit, frame, s.preview);
+        out.write(stem + "." + s.preview.format, [&](const std::string& path) { writeImage(path, pic); });
     }
 
     r.strands = fibers.fiberCount();
@@ -177,7 +180,7 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
         std::string ext = fs::path(f.final).extension().string().substr(1);
         r.files.push_back({ext == "exr" || ext == "png" ? "preview" : ext, f.final, size_t(fs::file_size(f.temp, ec))});
     }
-    const std::string jsonPath = out.add(stem + ".json");
+
     r.seconds.push_back({"total", std::chrono::duration<double>(Clock::now() - t0).count()});
     r.files.push_back({"report", (fs::path(s.outDir) / (stem + ".json")).string(), 0});
     std::string json = reportJson(s, r);
@@ -186,9 +189,7 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
         r.files.back().bytes = json.size();
         json = reportJson(s, r);
     }
-    FILE* fp = std::fopen(jsonPath.c_str(), "wb");
-    if (!fp || std::fwrite(json.data(), 1, json.size(), fp) != json.size() || std::fclose(fp) != 0)
-        throw Error(Phase::Output, "cannot write '" + jsonPath + "'");
+    out.write(stem + ".json", [&](const std::string& path) { writeFileBytes(path, json.data(), json.size()); });
     out.commit();
     return r;
 }

@@ -10,9 +10,11 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <random>
@@ -228,6 +230,25 @@ void OutputSet::commit() {
     committed_ = true;
     for (const std::string& a : aside)
         if (!a.empty()) fs::remove(a, ec);
+}
+
+std::string replaceAll(std::string s, const std::string& from, const std::string& to) {
+    if (from.empty()) return s;
+    for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) s.replace(at, from.size(), to);
+    return s;
+}
+
+void writeFileBytes(const std::string& path, const void* data, size_t n) {
+    FILE* fp = std::fopen(path.c_str(), "wb");
+    if (!fp) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(errno));
+    errno = 0;
+    bool ok = n == 0 || std::fwrite(data, 1, n, fp) == n;
+    int err = errno;
+    if (std::fclose(fp) != 0) {
+        ok = false;
+        if (!err) err = errno;
+    }
+    if (!ok) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(err ? err : EIO));
 }
 
 std::string jsonQuote(const std::string& s) {

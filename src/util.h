@@ -67,6 +67,9 @@ uint32_t permutationElement(uint32_t i, uint32_t n, uint32_t seed);
 float srgbToLinear(float v);
 float linearToSrgb(float v);
 
+// s with every occurrence of from replaced by to.
+std::string replaceAll(std::string s, const std::string& from, const std::string& to);
+
 // Outputs go to a temporary file beside the target; commit() renames all of them at once on success,
 // the destructor removes whatever was not committed: a failed run leaves no half file, and a failed
 // commit leaves the files that were there before.
@@ -77,6 +80,15 @@ public:
     OutputSet(const OutputSet&) = delete;
     OutputSet& operator=(const OutputSet&) = delete;
     std::string add(const std::string& name);   // returns the temporary path to write
+    // add(name), then writer(temporary path); an error it throws names the final file, not the temporary.
+    template <class Writer> auto write(const std::string& name, Writer&& writer) {
+        const std::string temp = add(name);
+        try {
+            return writer(temp);
+        } catch (const Error& e) {
+            throw Error(e.phase, replaceAll(e.what(), temp, files_.back().final));
+        }
+    }
     void commit();                              // renames temp -> final; throws Error(Output) with the cause
     struct File { std::string temp, final; };
     const std::vector<File>& files() const { return files_; }
@@ -101,6 +113,10 @@ private:
     std::atomic<int> lastPercent_{-1};
     bool enabled_;
 };
+
+// Writes bytes to path, checking every write and the close; throws Error(Output) naming path and the
+// system's reason.
+void writeFileBytes(const std::string& path, const void* data, size_t n);
 
 // JSON string literal: quotes, backslashes and control characters escaped.
 std::string jsonQuote(const std::string& s);

@@ -244,6 +244,30 @@ TEST(Tool, FailedRunLeavesThePreviousOutputsAsTheyWere) {
     EXPECT_EQ(filesIn(d.file("out")), 4u) << "a temporary or moved-aside file was left behind";
 }
 
+TEST(Tool, AFailedWriteIsAnErrorNotATruncatedFile) {
+    // Under a file-size limit (SIGXFSZ ignored, so a write past it fails with EFBIG) every writer reports
+    // its failed write: exit 4, one line naming the output and the system's reason, nothing committed.
+    // Each case lets the outputs before the one under test fit.
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(32, 32));
+    struct Case { const char* flags; int limitKiB; const char* file; };
+    for (const Case& c : {Case{"--no-vdb --no-preview", 100, "in.glb"}, Case{"--no-glb", 100, "in.vdb"},
+                          Case{"--no-glb --no-vdb", 20, "in.png"}, Case{"--no-glb --no-vdb --preview-format exr", 20, "in.exr"},
+                          Case{"--no-glb --no-vdb --no-preview", 1, "in.json"}}) {
+        fs::remove_all(d.file("out"));
+        fs::create_directory(d.file("out"));
+        std::string err;
+        const int code = runToolAfter("trap \"\" XFSZ; ulimit -f " + std::to_string(c.limitKiB),
+                                      d.file("in.png") + " -o " + d.file("out") + " -q " + c.flags, &err);
+        EXPECT_EQ(code, 4) << c.file << ": " << err;
+        expectOneErrorLine(err);
+        const std::string named = std::string("'").append(d.file("out/")).append(c.file).append("'");  // append: GCC 12 -Wrestrict
+        EXPECT_NE(err.find(named), std::string::npos) << err;
+        EXPECT_NE(err.find("File too large"), std::string::npos) << err;
+        EXPECT_EQ(filesIn(d.file("out")), 0u) << c.file << ": a file was left behind";
+    }
+}
+
 TEST(Tool, SameSeedSameBytesAtAnyThreadCount) {
     // Every output file but the report (which records timings and the thread count) is byte-identical
     // for the same seed at --threads 1 and --threads 2; another seed changes them.

@@ -25,10 +25,12 @@ TempDir::~TempDir() {
 
 void writePng(const std::string& path, const Image& img) { writeImage(path, img); }
 
-int runTool(const std::string& args, std::string* err, std::string* out) {
+namespace {
+
+int runCommand(const std::string& command, std::string* err, std::string* out) {
     static int n = 0;
     std::string errFile = fs::temp_directory_path() / ("felt-run-" + std::to_string(getpid()) + "-" + std::to_string(n++));
-    std::string cmd = std::string(FELT_BINARY) + " " + args + " 2>" + errFile;
+    std::string cmd = command + " 2>" + errFile;
     FILE* p = popen(cmd.c_str(), "r");
     std::string o;
     char buf[4096];
@@ -39,6 +41,16 @@ int runTool(const std::string& args, std::string* err, std::string* out) {
     if (err) *err = readFile(errFile);
     fs::remove(errFile);
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+}
+
+}  // namespace
+
+int runTool(const std::string& args, std::string* err, std::string* out) {
+    return runCommand(std::string(FELT_BINARY) + " " + args, err, out);
+}
+
+int runToolAfter(const std::string& setup, const std::string& args, std::string* err) {
+    return runCommand("bash -c '" + setup + "; exec " + FELT_BINARY + " " + args + "'", err, nullptr);
 }
 
 Settings smallSettings() {

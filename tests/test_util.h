@@ -24,6 +24,8 @@ void writePng(const std::string& path, const Image& img);
 
 // Runs the felt binary with args (a shell-quoted string), returns the exit code; stderr into *err.
 int runTool(const std::string& args, std::string* err = nullptr, std::string* out = nullptr);
+// The same, in a bash that first runs setup (e.g. "trap '' XFSZ; ulimit -f 100"); args without single quotes.
+int runToolAfter(const std::string& setup, const std::string& args, std::string* err = nullptr);
 
 // Paper-like settings scaled down for fast tests.
 Settings smallSettings();
