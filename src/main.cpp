@@ -9,6 +9,7 @@
 
 int main(int argc, char** argv) {
     using namespace felt;
+    removeOutputsOnSignal();
     try {
         bool help = false, version = false;
         Settings s = parseArgs(argc, argv, help, version);

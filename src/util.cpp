@@ -7,9 +7,11 @@
 #include <tbb/parallel_for.h>
 
 #include <malloc.h>
+#include <signal.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -169,9 +171,90 @@ float linearToSrgb(float v) {
 
 // ---------------------------------------------------------------------------------------------
 
+namespace {
+
+// What the signal handler removes: fixed slots written before the handler may read them (no allocation
+// or locking in a handler). Slots are never reused, so a handler never reads a path being rewritten; a
+// process with more temporaries than slots (the tests, not the CLI) leaves the rest to the destructor.
+constexpr int kSignalSlots = 256;
+struct SignalSlot {
+    std::atomic<int> state{0};  // 0 free, 1 being written, 2 remove on a signal, 3 done with
+    char path[4096];
+};
+SignalSlot gSlots[kSignalSlots];
+std::atomic<int> gNextSlot{0};
+std::atomic<int> gCommitting{0}, gPendingSignal{0};
+
+int registerTemporary(const std::string& path) {
+    if (path.size() >= sizeof gSlots[0].path) return -1;
+    const int i = gNextSlot.fetch_add(1);
+    if (i >= kSignalSlots) return -1;
+    gSlots[i].state.store(1);
+    std::memcpy(gSlots[i].path, path.c_str(), path.size() + 1);
+    gSlots[i].state.store(2, std::memory_order_release);
+    return i;
+}
+
+void releaseTemporary(int slot) {
+    if (slot >= 0) gSlots[slot].state.store(3, std::memory_order_release);
+}
+
+const char* signalLine(int sig) {
+    switch (sig) {
+        case SIGINT: return "felt: error: interrupted (SIGINT); temporary files removed\n";
+        case SIGTERM: return "felt: error: terminated (SIGTERM); temporary files removed\n";
+        case SIGHUP: return "felt: error: hung up (SIGHUP); temporary files removed\n";
+        case SIGXFSZ: return "felt: error: file size limit exceeded (SIGXFSZ); temporary files removed\n";
+    }
+    return "felt: error: stopped by a signal; temporary files removed\n";
+}
+
+// Async-signal-safe: atomics, unlink, write, _exit.
+[[noreturn]] void removeTemporariesAndExit(int sig) {
+    const int n = std::min(gNextSlot.load(), kSignalSlots);
+    for (int i = 0; i < n; ++i)
+        if (gSlots[i].state.load(std::memory_order_acquire) == 2) unlink(gSlots[i].path);
+    const char* line = signalLine(sig);
+    [[maybe_unused]] const ssize_t w = write(2, line, std::strlen(line));
+    _exit(128 + sig);
+}
+
+extern "C" void onOutputSignal(int sig) {
+    if (gCommitting.load()) {  // the renames finish first; commit() then exits
+        gPendingSignal.store(sig);
+        return;
+    }
+    removeTemporariesAndExit(sig);
+}
+
+// commit()'s renames run whole: a signal meanwhile is acted on after them (the run then ends as
+// interrupted, with the new set complete, or the old one restored).
+struct CommitWindow {
+    CommitWindow() { gCommitting.store(1); }
+    ~CommitWindow() {
+        gCommitting.store(0);
+        if (const int sig = gPendingSignal.exchange(0)) removeTemporariesAndExit(sig);
+    }
+};
+
+}  // namespace
+
+void removeOutputsOnSignal() {
+    struct sigaction sa {};
+    sa.sa_handler = onOutputSignal;
+    sigemptyset(&sa.sa_mask);
+    for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGXFSZ}) sigaddset(&sa.sa_mask, sig);
+    for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGXFSZ}) {
+        struct sigaction old {};
+        if (sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+        sigaction(sig, &sa, nullptr);
+    }
+}
+
 OutputSet::OutputSet(std::string dir) : dir_(std::move(dir)) {}
 
 OutputSet::~OutputSet() {
+    for (auto& f : files_) releaseTemporary(f.slot);
     if (committed_) return;
     for (auto& f : files_) {
         std::error_code ec;
@@ -196,7 +279,7 @@ std::string hiddenBeside(const std::string& final, const char* tag) {
 std::string OutputSet::add(const std::string& name) {
     std::string fin = (fs::path(dir_) / name).string();
     std::string tmp = hiddenBeside(fin, "tmp");
-    files_.push_back({tmp, fin});
+    files_.push_back({tmp, fin, registerTemporary(tmp)});
     return tmp;
 }
 
@@ -204,6 +287,7 @@ void OutputSet::commit() {
     // All or nothing, and a failure loses nothing: every final name that holds a file is first moved
     // aside; if a rename fails, the new files are removed and the old ones moved back, so a failed run
     // leaves the previous output set as it was. (A directory in the way is not moved: its rename fails.)
+    const CommitWindow window;
     std::vector<std::string> aside(files_.size());
     auto fail = [&](size_t movedIn, const std::string& name, const std::error_code& cause) {
         std::error_code ignored;
@@ -228,6 +312,7 @@ void OutputSet::commit() {
         if (ec) fail(i, files_[i].final, ec);
     }
     committed_ = true;
+    for (File& f : files_) releaseTemporary(f.slot);
     for (const std::string& a : aside)
         if (!a.empty()) fs::remove(a, ec);
 }

@@ -73,6 +73,9 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
 // Outputs go to a temporary file beside the target; commit() renames all of them at once on success,
 // the destructor removes whatever was not committed: a failed run leaves no half file, and a failed
 // commit leaves the files that were there before.
+//
+// A signal (SIGINT, SIGTERM, SIGHUP, SIGXFSZ) removes the temporaries too, once the CLI has called
+// removeOutputsOnSignal(); a signal during commit() waits for its renames to finish.
 class OutputSet {
 public:
     explicit OutputSet(std::string dir);
@@ -90,13 +93,18 @@ public:
         }
     }
     void commit();                              // renames temp -> final; throws Error(Output) with the cause
-    struct File { std::string temp, final; };
+    struct File { std::string temp, final; int slot = -1; };  // slot: the signal handler's entry
     const std::vector<File>& files() const { return files_; }
 private:
     std::string dir_;
     std::vector<File> files_;
     bool committed_ = false;
 };
+
+// On SIGINT, SIGTERM, SIGHUP or SIGXFSZ: remove every uncommitted OutputSet's temporaries (async-signal-
+// safe: unlink only), print one error line and exit with 128 + the signal (130 for SIGINT, 143 for
+// SIGTERM). A signal ignored at start-up (nohup, trap '' XFSZ) stays ignored. The CLI's call at start-up.
+void removeOutputsOnSignal();
 
 // A progress line on stderr for long stages, only when stderr is a terminal and progress is on
 // (setProgress, like setThreadCount, is process-wide: the CLI sets it, stages only report).

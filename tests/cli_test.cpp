@@ -11,6 +11,9 @@
 #include <map>
 #include <thread>
 
+#include <signal.h>
+#include <sys/wait.h>
+
 namespace fs = std::filesystem;
 using namespace felt;
 using namespace felt::test;
@@ -266,6 +269,44 @@ TEST(Tool, AFailedWriteIsAnErrorNotATruncatedFile) {
         EXPECT_NE(err.find("File too large"), std::string::npos) << err;
         EXPECT_EQ(filesIn(d.file("out")), 0u) << c.file << ": a file was left behind";
     }
+}
+
+TEST(Tool, ASignalRemovesTheTemporariesAndExitsWith128PlusIt) {
+    // SIGINT, SIGTERM and SIGHUP while outputs are being written (a temporary is already there): exit
+    // 128 + the signal, one error line, no file left. SIGXFSZ (a file-size limit, the signal at its
+    // default) the same.
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(96, 96));
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+        fs::remove_all(d.file("out"));
+        fs::create_directory(d.file("out"));
+        const pid_t pid = spawnTool({d.file("in.png"), "-o", d.file("out"), "-q"}, d.file("err.txt"));
+        ASSERT_GT(pid, 0);
+        bool sent = false;
+        int status = 0;
+        for (int i = 0; i < 20000 && !sent; ++i) {
+            for (auto& e : fs::directory_iterator(d.file("out")))
+                if (e.path().filename().string().find(".tmp-") != std::string::npos) sent = kill(pid, sig) == 0;
+            if (!sent) {
+                if (waitpid(pid, &status, WNOHANG) == pid) break;  // finished before a temporary was seen
+                std::this_thread::sleep_for(std::chrono::microseconds(500));
+            }
+        }
+        ASSERT_TRUE(sent) << "no temporary file appeared while felt ran (signal " << sig << ")";
+        ASSERT_EQ(waitpid(pid, &status, 0), pid);
+        const std::string err = readFile(d.file("err.txt"));
+        ASSERT_TRUE(WIFEXITED(status)) << "signal " << sig << " killed felt: " << err;
+        EXPECT_EQ(WEXITSTATUS(status), 128 + sig) << err;
+        expectOneErrorLine(err);
+        EXPECT_EQ(filesIn(d.file("out")), 0u) << "signal " << sig << " left a file behind";
+    }
+    fs::remove_all(d.file("out"));
+    fs::create_directory(d.file("out"));
+    std::string err;
+    EXPECT_EQ(runToolAfter("ulimit -f 100", d.file("in.png") + " -o " + d.file("out") + " -q --no-glb", &err), 128 + SIGXFSZ) << err;
+    expectOneErrorLine(err);
+    EXPECT_NE(err.find("SIGXFSZ"), std::string::npos) << err;
+    EXPECT_EQ(filesIn(d.file("out")), 0u) << "SIGXFSZ left a file behind";
 }
 
 TEST(Tool, SameSeedSameBytesAtAnyThreadCount) {

@@ -4,6 +4,8 @@
 #include "samples.h"
 
 #include <string>
+#include <sys/types.h>
+#include <vector>
 
 namespace felt::test {
 
@@ -26,6 +28,10 @@ void writePng(const std::string& path, const Image& img);
 int runTool(const std::string& args, std::string* err = nullptr, std::string* out = nullptr);
 // The same, in a bash that first runs setup (e.g. "trap '' XFSZ; ulimit -f 100"); args without single quotes.
 int runToolAfter(const std::string& setup, const std::string& args, std::string* err = nullptr);
+
+// Starts the felt binary with args (no shell), stderr into errFile, the signals felt handles at their
+// defaults; returns its pid (waitpid it).
+pid_t spawnTool(const std::vector<std::string>& args, const std::string& errFile);
 
 // Paper-like settings scaled down for fast tests.
 Settings smallSettings();
