@@ -45,6 +45,34 @@ struct Raw {
     std::vector<float> px;
 };
 
+// Float files can hold NaN and infinities, which no stage expects (a NaN colour reached the preview and,
+// through an undefined float-to-int conversion, the glb). NaN becomes 0; an infinity the largest (or
+// smallest) finite value of its channel, 0 or 1 if the channel has none. One warning says how many.
+void sanitise(Raw& r, const std::string& path) {
+    size_t nans = 0, infs = 0;
+    for (const float v : r.px) {
+        nans += std::isnan(v);
+        infs += std::isinf(v);
+    }
+    if (nans + infs == 0) return;
+    for (int c = 0; c < r.nc; ++c) {
+        float lo = INFINITY, hi = -INFINITY;
+        for (size_t i = size_t(c); i < r.px.size(); i += size_t(r.nc))
+            if (std::isfinite(r.px[i])) {
+                lo = std::min(lo, r.px[i]);
+                hi = std::max(hi, r.px[i]);
+            }
+        if (lo > hi) lo = 0.0f, hi = 1.0f;
+        for (size_t i = size_t(c); i < r.px.size(); i += size_t(r.nc)) {
+            float& v = r.px[i];
+            if (std::isnan(v)) v = 0.0f;
+            else if (std::isinf(v)) v = v > 0 ? hi : lo;
+        }
+    }
+    warn("'" + path + "' holds " + std::to_string(nans) + " NaN and " + std::to_string(infs) +
+         " infinite values: NaN read as 0, infinities as the largest or smallest finite value of their channel");
+}
+
 Raw readRaw(const std::string& path) {
     auto in = openImage(path);
     const OIIO::ImageSpec& spec = in->spec();
@@ -65,6 +93,7 @@ Raw readRaw(const std::string& path) {
     r.alpha = spec.alpha_channel >= 0 && spec.alpha_channel < r.nc ? spec.alpha_channel
                                                                    : (r.nc == 2 ? 1 : (r.nc >= 4 ? 3 : -1));
     r.associated = r.alpha >= 0 && spec.get_int_attribute("oiio:UnassociatedAlpha", 0) == 0;
+    sanitise(r, path);
     return r;
 }
 

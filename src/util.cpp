@@ -323,6 +323,8 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
     return s;
 }
 
+void warn(const std::string& what) { std::fprintf(stderr, "felt: warning: %s\n", what.c_str()); }
+
 void writeFileBytes(const std::string& path, const void* data, size_t n) {
     FILE* fp = std::fopen(path.c_str(), "wb");
     if (!fp) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(errno));

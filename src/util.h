@@ -122,6 +122,9 @@ private:
     bool enabled_;
 };
 
+// One line `felt: warning: <what>` on stderr. Warnings never stop a run.
+void warn(const std::string& what);
+
 // Writes bytes to path, checking every write and the close; throws Error(Output) naming path and the
 // system's reason.
 void writeFileBytes(const std::string& path, const void* data, size_t n);

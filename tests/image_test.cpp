@@ -1,0 +1,75 @@
+// Reading images (src/image.cpp): whatever a file holds, the stages get finite linear colours, and every
+// problem the reader meets is one line.
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+namespace fs = std::filesystem;
+using namespace felt;
+using namespace felt::test;
+
+namespace {
+
+// An RGBA float EXR of w x h, flat colour c, with a NaN, +Inf and -Inf scattered over its channels.
+void writeBadExr(const std::string& path, int w, int h, glm::vec4 c) {
+    std::vector<float> px(size_t(w) * h * 4);
+    for (size_t p = 0; p < size_t(w) * h; ++p)
+        for (int k = 0; k < 4; ++k) px[p * 4 + k] = c[k];
+    const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+    for (size_t p = 0; p < px.size() / 4; p += 7) px[p * 4 + p % 4] = nan;
+    px[4 * 3 + 0] = inf;
+    px[4 * 5 + 1] = -inf;
+    px[4 * 9 + 3] = inf;  // alpha
+    auto out = OIIO::ImageOutput::create(path);
+    ASSERT_TRUE(out);
+    OIIO::ImageSpec spec(w, h, 4, OIIO::TypeDesc::FLOAT);
+    spec.alpha_channel = 3;
+    ASSERT_TRUE(out->open(path, spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data()) && out->close());
+}
+
+size_t nonFinite(const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    EXPECT_TRUE(in) << path;
+    if (!in) return 1;
+    const OIIO::ImageSpec& spec = in->spec();
+    std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
+    EXPECT_TRUE(in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, px.data()));
+    size_t n = 0;
+    for (float v : px) n += !std::isfinite(v);
+    return n;
+}
+
+}  // namespace
+
+TEST(Image, NanAndInfinityAreReadAsFiniteValues) {
+    TempDir d;
+    writeBadExr(d.file("bad.exr"), 16, 12, {0.25f, 0.5f, 0.75f, 1.0f});
+    ASSERT_GT(nonFinite(d.file("bad.exr")), 0u) << "the test file should hold NaN and infinities";
+    const Image img = readImage(d.file("bad.exr"));
+    for (const glm::vec4& p : img.pixels)
+        for (int k = 0; k < 4; ++k) ASSERT_TRUE(std::isfinite(p[k]));
+    // NaN is 0; an infinity the channel's largest or smallest finite value, here the flat colour.
+    EXPECT_EQ(img.pixels[3].r, 0.25f);
+    EXPECT_EQ(img.pixels[5].g, 0.5f);
+    EXPECT_EQ(img.pixels[9].a, 1.0f);
+    EXPECT_EQ(img.pixels[0].r, 0.0f);  // pixel 0 channel 0 was NaN
+}
+
+TEST(Image, NanInputGivesFiniteOutputsAndOneWarning) {
+    TempDir d;
+    writeBadExr(d.file("bad.exr"), 16, 12, {0.25f, 0.5f, 0.75f, 1.0f});
+    fs::create_directory(d.file("out"));
+    std::string err;
+    ASSERT_EQ(runTool(d.file("bad.exr") + " -o " + d.file("out") + " -q --preview-format exr --compress none", &err), 0) << err;
+    EXPECT_EQ(err.rfind("felt: warning: ", 0), 0u) << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find("bad.exr"), std::string::npos) << err;
+    EXPECT_NE(err.find("NaN"), std::string::npos) << err;
+    EXPECT_EQ(nonFinite(d.file("out/bad.exr")), 0u) << "the preview holds NaN or infinities";
+}
