@@ -75,6 +75,23 @@ void checkMemory(const ImageInfo& info, const Settings& s) {
     }
 }
 
+void checkGeometry(const ImageInfo& info, const Settings& s) {
+    // OpenVDB's AffineMap refuses a matrix whose determinant (the cell's volume) is below 3e-15:
+    // cells under 1.44e-5 m. The cell as the shadow grid computes it (ImagePlane's pitch x --voxel).
+    constexpr float kMinVdbCell = 1.5e-5f;
+    const float pitch = s.fibers.size / float(std::max(info.width, info.height)) / float(s.fibers.scale);
+    const float cell = s.shadow.voxelSize * pitch;
+    if (s.exporter.vdb && !(cell >= kMinVdbCell)) {
+        char buf[320];
+        std::snprintf(buf, sizeof buf,
+                      "--voxel %g at --size %g gives this %dx%d input shadow-grid cells of %.3g m; the .vdb needs %.3g m "
+                      "or more (OpenVDB's transforms): use a larger --voxel or --size, or --no-vdb",
+                      double(s.shadow.voxelSize), double(s.fibers.size), info.width, info.height, double(cell),
+                      double(kMinVdbCell));
+        throw Error(Phase::Usage, buf);
+    }
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -119,6 +136,7 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
     r.input = probeImage(s.input);
     if (!s.mask.empty()) probeImage(s.mask);
     checkMemory(r.input, s);
+    checkGeometry(r.input, s);
 
     OutputSet out(s.outDir);
 

@@ -324,6 +324,9 @@ struct MemoryEstimate {
 MemoryEstimate estimateMemory(int width, int height, const Settings& s);
 // Throws Error(Input) naming the input when the estimate passes --max-memory or 32-bit vertex indices.
 void checkMemory(const ImageInfo& info, const Settings& s);
+// Throws Error(Usage) when the settings on this input's size would fail only at the end: a .vdb whose
+// shadow-grid cells are below what OpenVDB's transforms take.
+void checkGeometry(const ImageInfo& info, const Settings& s);
 
 struct OutputFile { std::string kind, path; size_t bytes = 0; };
 struct StageTime { std::string name; double seconds = 0.0; };

@@ -76,6 +76,15 @@ bool parseDouble(const std::string& t, double& v) {
     return end == t.c_str() + t.size() && std::isfinite(v);
 }
 
+// Float settings hold 32-bit floats: a value past their range would become infinity.
+constexpr double kFloatMax = 3.4028234663852886e38;
+
+std::string pastFloat(const std::string& bad, const std::vector<double>& values) {
+    for (double v : values)
+        if (std::fabs(v) > kFloatMax) return bad + "values within +-3.4e38 (" + fmtFloat(v) + " is past a 32-bit float)";
+    return "";
+}
+
 bool parseList(const std::string& t, int minN, int maxN, std::vector<double>& out) {
     out.clear();
     std::stringstream ss(t);
@@ -124,19 +133,20 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
     case Kind::Int: {
         int x;
         auto r = std::from_chars(v.data(), v.data() + v.size(), x);
-        if (r.ec != std::errc() || r.ptr != v.data() + v.size()) return bad + "a whole number";
+        if (r.ec != std::errc() || r.ptr != v.data() + v.size()) return bad + "a whole number from -2147483648 to 2147483647";
         field<int>(s, o) = x;
         return "";
     }
     case Kind::UInt64: {
         uint64_t x;
         auto r = std::from_chars(v.data(), v.data() + v.size(), x);
-        if (r.ec != std::errc() || r.ptr != v.data() + v.size()) return bad + "a whole number >= 0";
+        if (r.ec != std::errc() || r.ptr != v.data() + v.size()) return bad + "a whole number from 0 to 18446744073709551615";
         field<uint64_t>(s, o) = x;
         return "";
     }
     case Kind::Float:
         if (!parseDouble(v, d)) return bad + "a number";
+        if (std::string e = pastFloat(bad, {d}); !e.empty()) return e;
         field<float>(s, o) = float(d);
         return "";
     case Kind::Double:
@@ -145,10 +155,12 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
         return "";
     case Kind::Vec3:
         if (!parseList(v, 3, 3, list)) return bad + "three numbers x,y,z";
+        if (std::string e = pastFloat(bad, list); !e.empty()) return e;
         field<glm::vec3>(s, o) = glm::vec3(list[0], list[1], list[2]);
         return "";
     case Kind::Color:
         if (!parseList(v, 3, 4, list)) return bad + "r,g,b or r,g,b,a";
+        if (std::string e = pastFloat(bad, list); !e.empty()) return e;
         field<glm::vec4>(s, o) = glm::vec4(list[0], list[1], list[2], list.size() == 4 ? list[3] : 1.0);
         return "";
     case Kind::Choice:
@@ -169,6 +181,7 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
         return "";
     case Kind::Angles:  // --view AZ,EL
         if (!parseList(v, 2, 2, list)) return bad + "two angles az,el in degrees";
+        if (std::string e = pastFloat(bad, list); !e.empty()) return e;
         s.preview.azimuth = float(list[0]);
         s.preview.elevation = float(list[1]);
         return "";
@@ -193,8 +206,17 @@ std::string validate(const Settings& s) {
     if (f.scale < 1 || f.scale > 64) return "--scale must be 1..64";
     if (!finite(f.segmentLength) || f.segmentLength <= 0) return "--segment-length must be > 0";
     if (!finite(f.layerSpacing) || f.layerSpacing < 0) return "--layer-spacing must be >= 0";
-    if (!finite(f.size) || f.size <= 0) return "--size must be > 0 metres";
+    // Millimetres to a thousand kilometres: below, the glb's quantisation grid and OpenVDB's transforms
+    // (checkGeometry: the .vdb needs cells of 15 micrometres or more) fail on a felt's micrometre detail; above is a generous
+    // ceiling that keeps squared lengths far inside float range.
+    if (!finite(f.size) || f.size < 1e-3f || f.size > 1e6f)
+        return "--size must be 0.001..1e6 metres (smaller pieces are below what the glb's quantisation and OpenVDB's "
+               "cells can hold)";
     if (s.threads < 0 || s.threads > 1024) return "--threads must be 0..1024";
+    // A direction: only the ratios count. Components past 1e6 would overflow a float when squared on the
+    // way to its length (1e20 made the shadow grid's frame NaN, and OpenVDB's transform singular).
+    for (int k = 0; k < 3; ++k)
+        if (!(std::fabs(s.shadow.lightDir[k]) <= 1e6f)) return "--light components must be within -1e6..1e6 (a direction: only their ratios count)";
     if (!(glm::length(s.shadow.lightDir) > 1e-6f)) return "--light must be a non-zero direction";
     for (int k = 0; k < 3; ++k) {
         if (!(s.light.ambient[k] >= 0)) return "--ambient components must be >= 0";

@@ -128,6 +128,52 @@ TEST(Options, ValidateRejectsAbsurdSettings) {
     EXPECT_NE(bad([](Settings& s) { s.fibers.undirectedLayers = s.fibers.directedLayers = 0; }).find("layer"), std::string::npos);
 }
 
+TEST(Options, ValuesPastTheirTypeAreRefusedWithTheReason) {
+    auto err = [](std::vector<std::string> a) {
+        try { parse(a); } catch (const Error& e) { EXPECT_EQ(e.phase, Phase::Usage); return std::string(e.what()); }
+        return std::string("no error");
+    };
+    // A float option given a value a float cannot hold (it became infinity, accepted or refused for the
+    // wrong reason).
+    for (const char* opt : {"--ambient", "--background", "--diffuse", "--light"}) {
+        const std::string m = err({"in.png", opt, "1e39,0,0"});
+        EXPECT_NE(m.find(opt), std::string::npos) << m;
+        EXPECT_NE(m.find("32-bit float"), std::string::npos) << m;
+    }
+    EXPECT_NE(err({"in.png", "--sigma", "1e39"}).find("32-bit float"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--view", "1e39,0"}).find("32-bit float"), std::string::npos);
+    // Whole numbers say which range they take.
+    EXPECT_NE(err({"in.png", "--seed", "1e39"}).find("from 0 to 18446744073709551615"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--seed", "18446744073709551616"}).find("from 0 to 18446744073709551615"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--segments", "1e39"}).find("from -2147483648 to 2147483647"), std::string::npos);
+}
+
+TEST(Options, GeometryThatWouldFailOnlyAtTheEndIsRefusedUpFront) {
+    auto bad = [](auto mutate) {
+        Settings s;
+        mutate(s);
+        return validate(s);
+    };
+    EXPECT_NE(bad([](Settings& s) { s.shadow.lightDir = {1e20f, 0, 0}; }).find("--light"), std::string::npos);
+    EXPECT_EQ(bad([](Settings& s) { s.shadow.lightDir = {1e6f, 1, 1}; }), "");
+    for (float size : {1e-4f, 1e-7f, 2e6f}) EXPECT_NE(bad([&](Settings& s) { s.fibers.size = size; }).find("--size"), std::string::npos);
+    EXPECT_EQ(bad([](Settings& s) { s.fibers.size = 1e-3f; }), "");
+    // Cells too small for OpenVDB depend on the input's size too: refused once its header is read.
+    Settings s;
+    s.fibers.size = 1e-3f;
+    EXPECT_NO_THROW(checkGeometry({16, 16, 3, "png"}, s));
+    try {
+        checkGeometry({256, 256, 3, "png"}, s);
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.phase, Phase::Usage);
+        EXPECT_NE(std::string(e.what()).find("--voxel"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("--no-vdb"), std::string::npos) << e.what();
+    }
+    s.exporter.vdb = false;
+    EXPECT_NO_THROW(checkGeometry({256, 256, 3, "png"}, s));
+}
+
 // ---------------------------------------------------------------------------------------------
 // Whole-tool runs.
 
@@ -179,6 +225,12 @@ TEST(Tool, BadInputEndsWithOneLineNonZeroExitAndNoFiles) {
         {"bad number", ok + out + " --opacity lots", 2, "--opacity"},
         {"missing output folder", ok + " -o " + d.file("absent"), 4, "absent"},
         {"absurd size", ok + out + " --scale 4 --segments 1000 --undirected 1000 --max-memory 0.001", 3, "GiB"},
+        // Values that once failed only at the end, in OpenVDB or Draco (exit 4 or 5).
+        {"light past float", ok + out + " --light 1e20,0,0", 2, "--light"},
+        {"tiny size", ok + out + " --size 1e-4", 2, "--size"},
+        {"tinier size", ok + out + " --size 1e-7", 2, "--size"},
+        {"vdb cells too small", ok + out + " --size 0.001 --scale 64", 2, "--no-vdb"},
+        {"float overflow", ok + out + " --ambient 1e39,0,0", 2, "32-bit float"},
     };
     // Root ignores permission bits, so the read-only folder is a real case only for other users.
     if (geteuid() != 0) cases.push_back({"unwritable output folder", ok + " -o " + d.file("ro"), 4, "ro"});
