@@ -6,18 +6,45 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 namespace felt {
 
 namespace {
 
-std::string oiioError() {
-    std::string e = OIIO::geterror();
-    while (!e.empty() && (e.back() == '\n' || e.back() == ' ')) e.pop_back();
-    if (auto nl = e.find('\n'); nl != std::string::npos) e = e.substr(0, nl);
-    return e.empty() ? "not a readable image" : e;
+// What a reader reports, in one line: the error text OpenImageIO kept (on the ImageInput, or globally
+// when there is none yet) and the lines its libraries printed on stderr (libpng's "libpng error: ..."),
+// joined with "; ", each said once.
+std::string readerError(const std::string& kept, const std::string& printed) {
+    std::vector<std::string> parts;
+    auto add = [&](const std::string& text) {
+        size_t at = 0;
+        while (at < text.size()) {
+            size_t nl = text.find('\n', at);
+            if (nl == std::string::npos) nl = text.size();
+            std::string line = text.substr(at, nl - at);
+            at = nl + 1;
+            for (const char* prefix : {"libpng error: ", "libpng warning: "})
+                if (line.rfind(prefix, 0) == 0) line.erase(0, std::strlen(prefix));
+            while (!line.empty() && (line.back() == ' ' || line.back() == '\r')) line.pop_back();
+            if (line.empty()) continue;
+            bool said = false;
+            for (std::string& p : parts) {
+                if (p.find(line) != std::string::npos) said = true;
+                else if (line.find(p) != std::string::npos) p = line, said = true;
+            }
+            if (!said) parts.push_back(line);
+        }
+    };
+    add(kept);
+    add(printed);
+    std::string e;
+    for (const std::string& p : parts) e += (e.empty() ? "" : "; ") + p;
+    return e;
 }
+
+std::string orUnreadable(const std::string& e) { return e.empty() ? "not a readable image" : e; }
 
 std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path) {
     std::error_code ec;
@@ -27,8 +54,15 @@ std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path) {
     // by alpha in their sRGB encoding on the way in.
     OIIO::ImageSpec config;
     config.attribute("oiio:UnassociatedAlpha", 1);
-    auto in = OIIO::ImageInput::open(path, &config);
-    if (!in) throw Error(Phase::Input, "cannot read '" + path + "': " + oiioError());
+    std::unique_ptr<OIIO::ImageInput> in;
+    std::string e;
+    {
+        CaptureStderr printed;
+        in = OIIO::ImageInput::open(path, &config);
+        e = readerError(in ? in->geterror() : OIIO::geterror(), printed.text());
+    }
+    if (!in) throw Error(Phase::Input, "cannot read '" + path + "': " + orUnreadable(e));
+    if (!e.empty()) warn("'" + path + "': " + e);
     const OIIO::ImageSpec& spec = in->spec();
     if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
         throw Error(Phase::Input, "'" + path + "' has no pixels (" + std::to_string(spec.width) + "x" +
@@ -81,8 +115,17 @@ Raw readRaw(const std::string& path) {
     r.h = spec.height;
     r.nc = spec.nchannels;
     r.px.resize(size_t(r.w) * r.h * r.nc);
-    if (!in->read_image(0, 0, 0, r.nc, OIIO::TypeDesc::FLOAT, r.px.data()))
-        throw Error(Phase::Input, "cannot read '" + path + "': " + oiioError());
+    bool ok;
+    std::string e;
+    {
+        CaptureStderr printed;
+        ok = in->read_image(0, 0, 0, r.nc, OIIO::TypeDesc::FLOAT, r.px.data());
+        e = readerError(in->geterror(), printed.text() + (ok ? "" : OIIO::geterror()));
+    }
+    if (!ok) throw Error(Phase::Input, "cannot read '" + path + "': " + orUnreadable(e));
+    // A reader that finished with an error kept (libjpeg on a file cut short: "Premature end of JPEG
+    // file") gave pixels it did not read: the felt would be partly grey.
+    if (!e.empty()) warn("'" + path + "' was read with an error, its pixels may be incomplete: " + e);
     // 8- and 16-bit integer files (PNG, JPEG, TIFF, ...) are sRGB-encoded unless they say otherwise;
     // float files (EXR, HDR) are already linear.
     const std::string cs = spec.get_string_attribute("oiio:ColorSpace");

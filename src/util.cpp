@@ -19,7 +19,9 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <random>
+#include <set>
 
 namespace fs = std::filesystem;
 
@@ -184,6 +186,7 @@ struct SignalSlot {
 SignalSlot gSlots[kSignalSlots];
 std::atomic<int> gNextSlot{0};
 std::atomic<int> gCommitting{0}, gPendingSignal{0};
+std::atomic<int> gStderr{2};  // where the handler writes: stderr, or its saved copy while captured
 
 int registerTemporary(const std::string& path) {
     if (path.size() >= sizeof gSlots[0].path) return -1;
@@ -215,7 +218,7 @@ const char* signalLine(int sig) {
     for (int i = 0; i < n; ++i)
         if (gSlots[i].state.load(std::memory_order_acquire) == 2) unlink(gSlots[i].path);
     const char* line = signalLine(sig);
-    [[maybe_unused]] const ssize_t w = write(2, line, std::strlen(line));
+    [[maybe_unused]] const ssize_t w = write(gStderr.load(), line, std::strlen(line));
     _exit(128 + sig);
 }
 
@@ -323,7 +326,47 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
     return s;
 }
 
-void warn(const std::string& what) { std::fprintf(stderr, "felt: warning: %s\n", what.c_str()); }
+CaptureStderr::CaptureStderr() {
+    std::fflush(stderr);
+    file_ = std::tmpfile();
+    saved_ = file_ ? dup(2) : -1;
+    if (saved_ < 0 || dup2(fileno(file_), 2) < 0) {  // no capture: the lines go where they went
+        if (saved_ >= 0) close(saved_);
+        if (file_) std::fclose(file_);
+        saved_ = -1;
+        file_ = nullptr;
+        return;
+    }
+    gStderr.store(saved_);
+}
+
+CaptureStderr::~CaptureStderr() {
+    if (!file_) return;
+    std::fflush(stderr);
+    dup2(saved_, 2);
+    gStderr.store(2);
+    close(saved_);
+    std::fclose(file_);
+}
+
+std::string CaptureStderr::text() {
+    if (!file_) return "";
+    std::fflush(stderr);
+    std::string t;
+    char buf[4096];
+    std::rewind(file_);
+    for (size_t n; (n = std::fread(buf, 1, sizeof buf, file_)) > 0;) t.append(buf, n);
+    std::fseek(file_, 0, SEEK_END);
+    return t;
+}
+
+void warn(const std::string& what) {
+    // Each warning once: the input's header is read twice (probed, then read).
+    static std::mutex m;
+    static std::set<std::string> said;
+    const std::lock_guard<std::mutex> lock(m);
+    if (said.insert(what).second) std::fprintf(stderr, "felt: warning: %s\n", what.c_str());
+}
 
 void writeFileBytes(const std::string& path, const void* data, size_t n) {
     FILE* fp = std::fopen(path.c_str(), "wb");

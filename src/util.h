@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <stdexcept>
 #include <string>
@@ -120,6 +121,21 @@ private:
     std::atomic<size_t> done_{0};
     std::atomic<int> lastPercent_{-1};
     bool enabled_;
+};
+
+// While it lives, what is written to stderr (file descriptor 2) goes to a temporary file instead: a
+// library that prints its own lines (libpng's "libpng error: ...") has them captured, so that felt's one
+// line can carry them. The signal handler's line still reaches the real stderr.
+class CaptureStderr {
+public:
+    CaptureStderr();
+    ~CaptureStderr();
+    CaptureStderr(const CaptureStderr&) = delete;
+    CaptureStderr& operator=(const CaptureStderr&) = delete;
+    std::string text();  // what was printed so far
+private:
+    int saved_ = -1;
+    std::FILE* file_ = nullptr;
 };
 
 // One line `felt: warning: <what>` on stderr. Warnings never stop a run.

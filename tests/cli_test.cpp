@@ -251,20 +251,7 @@ TEST(Tool, ZeroSizeAndHugeImagesAreRefusedUpFront) {
     // A 60000 x 60000 PNG header (a few hundred bytes on disk, 3.6e9 pixels): refused with the memory
     // estimate from the header alone, before any pixel is read.
     writePng(d.file("big.png"), samples::flatImage(2, 2, glm::vec3(0.5f)));
-    {
-        std::string png = readFile(d.file("big.png"));
-        // IHDR width/height live at bytes 16..23; patch them and fix the chunk CRC.
-        auto put32 = [&](size_t at, uint32_t v) { for (int k = 0; k < 4; ++k) png[at + k] = char((v >> (24 - 8 * k)) & 0xff); };
-        put32(16, 60000);
-        put32(20, 60000);
-        uint32_t crc = 0xffffffffu;
-        for (size_t i = 12; i < 29; ++i) {
-            crc ^= uint8_t(png[i]);
-            for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
-        }
-        put32(29, crc ^ 0xffffffffu);
-        std::ofstream(d.file("big.png"), std::ios::binary) << png;
-    }
+    setPngSize(d.file("big.png"), 60000, 60000);
     std::string err;
     EXPECT_EQ(runTool(d.file("big.png") + " -o " + d.file("out"), &err), 3) << err;
     expectOneErrorLine(err);

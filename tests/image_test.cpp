@@ -7,7 +7,9 @@
 #include <OpenImageIO/imageio.h>
 
 #include <cmath>
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 
 namespace fs = std::filesystem;
@@ -72,4 +74,56 @@ TEST(Image, NanInputGivesFiniteOutputsAndOneWarning) {
     EXPECT_NE(err.find("bad.exr"), std::string::npos) << err;
     EXPECT_NE(err.find("NaN"), std::string::npos) << err;
     EXPECT_EQ(nonFinite(d.file("out/bad.exr")), 0u) << "the preview holds NaN or infinities";
+}
+
+TEST(Image, ATruncatedPngIsOneLineWithTheLibrarysReason) {
+    // libpng printed its own line before felt's, and felt's said only "not a readable image".
+    TempDir d;
+    writePng(d.file("whole.png"), photoLike(64, 64));
+    const std::string png = readFile(d.file("whole.png"));
+    std::ofstream(d.file("cut.png"), std::ios::binary) << png.substr(0, png.size() / 3);
+    fs::create_directory(d.file("out"));
+    std::string err;
+    EXPECT_EQ(runTool(d.file("cut.png") + " -o " + d.file("out"), &err), 3) << err;
+    EXPECT_EQ(err.rfind("felt: error: cannot read '" + d.file("cut.png") + "': ", 0), 0u) << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find("end of file"), std::string::npos) << err;
+    EXPECT_EQ(err.find("not a readable image"), std::string::npos) << err;
+}
+
+TEST(Image, AnOverWidePngIsOneLineWithTheLibrarysReason) {
+    TempDir d;
+    writePng(d.file("wide.png"), photoLike(8, 8));
+    setPngSize(d.file("wide.png"), 0x80000000u, 1);
+    fs::create_directory(d.file("out"));
+    std::string err;
+    EXPECT_EQ(runTool(d.file("wide.png") + " -o " + d.file("out"), &err), 3) << err;
+    EXPECT_EQ(err.rfind("felt: error: ", 0), 0u) << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find("out of range"), std::string::npos) << err;
+}
+
+TEST(Image, AJpegCutInHalfIsFeltedWithAWarning) {
+    // libjpeg fills what is missing with grey and OpenImageIO reports success: felt says so.
+    TempDir d;
+    const Image img = photoLike(64, 64);
+    {
+        std::vector<uint8_t> px(size_t(64) * 64 * 3);
+        for (size_t p = 0; p < img.pixels.size(); ++p)
+            for (int k = 0; k < 3; ++k) px[p * 3 + k] = uint8_t(std::lround(linearToSrgb(img.pixels[p][k]) * 255.0f));
+        auto out = OIIO::ImageOutput::create(d.file("whole.jpg"));
+        ASSERT_TRUE(out);
+        OIIO::ImageSpec spec(64, 64, 3, OIIO::TypeDesc::UINT8);
+        ASSERT_TRUE(out->open(d.file("whole.jpg"), spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+    }
+    const std::string jpg = readFile(d.file("whole.jpg"));
+    std::ofstream(d.file("half.jpg"), std::ios::binary) << jpg.substr(0, jpg.size() / 2);
+    fs::create_directory(d.file("out"));
+    std::string err;
+    EXPECT_EQ(runTool(d.file("whole.jpg") + " -o " + d.file("out") + " -q --no-glb --no-vdb --no-preview", &err), 0) << err;
+    EXPECT_EQ(err, "") << "an intact JPEG gives no warning";
+    EXPECT_EQ(runTool(d.file("half.jpg") + " -o " + d.file("out") + " -q --no-glb --no-vdb --no-preview", &err), 0) << err;
+    EXPECT_EQ(err.rfind("felt: warning: '" + d.file("half.jpg") + "'", 0), 0u) << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find("Premature end of JPEG file"), std::string::npos) << err;
 }

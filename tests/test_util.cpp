@@ -117,4 +117,19 @@ std::string readFile(const std::string& path) {
     return ss.str();
 }
 
+void setPngSize(const std::string& path, uint32_t width, uint32_t height) {
+    std::string png = readFile(path);
+    // IHDR width/height live at bytes 16..23; patch them and fix the chunk CRC.
+    auto put32 = [&](size_t at, uint32_t v) { for (int k = 0; k < 4; ++k) png[at + k] = char((v >> (24 - 8 * k)) & 0xff); };
+    put32(16, width);
+    put32(20, height);
+    uint32_t crc = 0xffffffffu;
+    for (size_t i = 12; i < 29; ++i) {
+        crc ^= uint8_t(png[i]);
+        for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
+    }
+    put32(29, crc ^ 0xffffffffu);
+    std::ofstream(path, std::ios::binary) << png;
+}
+
 }  // namespace felt::test

@@ -55,4 +55,8 @@ Framing rasterFraming(int W, int H, float pitch, const FiberSet& f);
 
 std::string readFile(const std::string& path);
 
+// Rewrites the width and height in a PNG file's header (and the header chunk's CRC): a file that claims
+// any size, a few hundred bytes long.
+void setPngSize(const std::string& path, uint32_t width, uint32_t height);
+
 }  // namespace felt::test
