@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
         if (help) { std::fputs(helpText().c_str(), stdout); return 0; }
         if (version) { std::printf("felt %s\n", kVersion); return 0; }
         if (std::string err = validate(s); !err.empty()) throw Error(Phase::Usage, err);
-        if (s.verbose) std::fprintf(stderr, "felt: %s\n", commandLine(s).c_str());
+        if (s.verbose) std::fprintf(stderr, "felt: %s\n", printable(commandLine(s)).c_str());
         setThreadCount(s.threads);
         keepFreedMemory();
         setProgress(!s.quiet);
@@ -36,17 +36,17 @@ int main(int argc, char** argv) {
         if (!s.quiet) {
             double total = r.seconds.empty() ? 0.0 : r.seconds.back().seconds;
             std::fprintf(stderr, "felt: %zu strands, %zu vertices in %.2f s\n", r.strands, r.vertices, total);
-            for (const OutputFile& f : r.files) std::fprintf(stderr, "felt: wrote %s (%zu bytes)\n", f.path.c_str(), f.bytes);
+            for (const OutputFile& f : r.files) std::fprintf(stderr, "felt: wrote %s (%zu bytes)\n", printable(f.path).c_str(), f.bytes);
         }
         return 0;
     } catch (const Error& e) {
-        std::fprintf(stderr, "felt: error: %s\n", e.what());
+        std::fprintf(stderr, "felt: error: %s\n", printable(e.what()).c_str());
         return int(e.phase);
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "felt: error: out of memory\n");
         return int(Phase::Internal);
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "felt: error: internal: %s\n", e.what());
+        std::fprintf(stderr, "felt: error: internal: %s\n", printable(e.what()).c_str());
         return int(Phase::Internal);
     }
 }

@@ -365,7 +365,7 @@ void warn(const std::string& what) {
     static std::mutex m;
     static std::set<std::string> said;
     const std::lock_guard<std::mutex> lock(m);
-    if (said.insert(what).second) std::fprintf(stderr, "felt: warning: %s\n", what.c_str());
+    if (said.insert(what).second) std::fprintf(stderr, "felt: warning: %s\n", printable(what).c_str());
 }
 
 void writeFileBytes(const std::string& path, const void* data, size_t n) {
@@ -381,14 +381,53 @@ void writeFileBytes(const std::string& path, const void* data, size_t n) {
     if (!ok) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(err ? err : EIO));
 }
 
+namespace {
+
+// The length of the valid UTF-8 sequence starting at s[i] (RFC 3629: no overlong forms, no surrogates,
+// nothing past U+10FFFF), or 0.
+size_t utf8Sequence(const std::string& s, size_t i) {
+    const auto at = [&](size_t k) { return i + k < s.size() ? static_cast<unsigned char>(s[i + k]) : 0u; };
+    const unsigned c = at(0);
+    const auto cont = [&](size_t k, unsigned lo = 0x80, unsigned hi = 0xBF) { return at(k) >= lo && at(k) <= hi; };
+    if (c < 0x80) return 1;
+    if (c >= 0xC2 && c <= 0xDF) return cont(1) ? 2 : 0;
+    if (c == 0xE0) return cont(1, 0xA0) && cont(2) ? 3 : 0;
+    if (c == 0xED) return cont(1, 0x80, 0x9F) && cont(2) ? 3 : 0;
+    if (c >= 0xE1 && c <= 0xEF) return cont(1) && cont(2) ? 3 : 0;
+    if (c == 0xF0) return cont(1, 0x90) && cont(2) && cont(3) ? 4 : 0;
+    if (c >= 0xF1 && c <= 0xF3) return cont(1) && cont(2) && cont(3) ? 4 : 0;
+    if (c == 0xF4) return cont(1, 0x80, 0x8F) && cont(2) && cont(3) ? 4 : 0;
+    return 0;
+}
+
+}  // namespace
+
 std::string jsonQuote(const std::string& s) {
     std::string o = "\"";
-    for (unsigned char c : s) {
+    for (size_t i = 0; i < s.size();) {
+        const unsigned char c = static_cast<unsigned char>(s[i]);
+        const size_t n = utf8Sequence(s, i);
+        if (n == 0) { o += "\\ufffd"; ++i; continue; }
         if (c == '"' || c == '\\') { o += '\\'; o += char(c); }
         else if (c < 0x20) { char b[8]; std::snprintf(b, sizeof b, "\\u%04x", c); o += b; }
-        else o += char(c);
+        else o.append(s, i, n);
+        i += n;
     }
     return o + "\"";
+}
+
+std::string printable(const std::string& s) {
+    std::string o;
+    for (size_t i = 0; i < s.size();) {
+        const unsigned char c = static_cast<unsigned char>(s[i]);
+        const size_t n = utf8Sequence(s, i);
+        if (c == '\n') o += "\\n";
+        else if (c == '\t') o += "\\t";
+        else if (n == 0 || c < 0x20 || c == 0x7f) { char b[8]; std::snprintf(b, sizeof b, "\\x%02x", c); o += b; }
+        else o.append(s, i, n);
+        i += n ? n : 1;
+    }
+    return o;
 }
 
 // ---------------------------------------------------------------------------------------------

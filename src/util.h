@@ -145,7 +145,11 @@ void warn(const std::string& what);
 // system's reason.
 void writeFileBytes(const std::string& path, const void* data, size_t n);
 
-// JSON string literal: quotes, backslashes and control characters escaped.
+// JSON string literal: quotes, backslashes and control characters escaped; a byte that is not part of
+// valid UTF-8 (a file name can hold any byte but '/' and NUL) becomes \ufffd, so the JSON is valid UTF-8.
 std::string jsonQuote(const std::string& s);
+// s for one line of text: control characters and bytes that are not valid UTF-8 written as escapes
+// (\n, \t, \xff), so a file name with a newline cannot split an error line.
+std::string printable(const std::string& s);
 
 }  // namespace felt

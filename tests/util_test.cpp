@@ -1,11 +1,15 @@
-// The utilities (src/util.cpp): all-or-nothing output sets, JSON strings.
+// The utilities (src/util.cpp): all-or-nothing output sets, JSON strings and printable lines.
 #include "test_util.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <set>
+
+#include <sys/wait.h>
 
 namespace fs = std::filesystem;
 using namespace felt;
@@ -73,4 +77,67 @@ TEST(OutputSet, UncommittedFilesAreRemoved) {
         writeText(out.add("a.glb"), "new a");
     }
     EXPECT_TRUE(namesIn(d.path).empty());
+}
+
+// Valid UTF-8 (RFC 3629), checked independently of util.cpp's reader: decode each sequence and check its
+// code point's range.
+bool validUtf8(const std::string& s) {
+    for (size_t i = 0; i < s.size();) {
+        const unsigned char c = static_cast<unsigned char>(s[i]);
+        const int n = c < 0x80 ? 1 : (c >> 5) == 6 ? 2 : (c >> 4) == 14 ? 3 : (c >> 3) == 30 ? 4 : 0;
+        if (n == 0 || i + size_t(n) > s.size()) return false;
+        uint32_t cp = n == 1 ? c : c & (0x7f >> n);
+        for (int k = 1; k < n; ++k) {
+            const unsigned char d = static_cast<unsigned char>(s[i + size_t(k)]);
+            if ((d >> 6) != 2) return false;
+            cp = cp << 6 | (d & 0x3f);
+        }
+        const uint32_t least[5] = {0, 0, 0x80, 0x800, 0x10000};
+        if (cp < least[n] || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return false;
+        i += size_t(n);
+    }
+    return true;
+}
+
+TEST(Json, QuoteKeepsValidUtf8AndReplacesWhatIsNot) {
+    EXPECT_EQ(jsonQuote("caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\xa7\xb6"), "\"caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\xa7\xb6\"");
+    EXPECT_EQ(jsonQuote("a\"b\\c\nd"), "\"a\\\"b\\\\c\\u000ad\"");
+    EXPECT_EQ(jsonQuote("x\xffy"), "\"x\\ufffdy\"");
+    // Overlong, surrogate, past U+10FFFF, cut short, a lone continuation byte: every byte of them replaced.
+    for (const char* bad : {"\xc0\xaf", "\xed\xa0\x80", "\xf4\x90\x80\x80", "\xe2\x82", "\x80"}) {
+        const std::string q = jsonQuote(bad);
+        EXPECT_TRUE(validUtf8(q)) << q;
+        std::string replaced;
+        for (size_t i = 0; i < std::strlen(bad); ++i) replaced += "\\ufffd";
+        EXPECT_EQ(q, "\"" + replaced + "\"");
+    }
+}
+
+TEST(Json, PrintableIsOneLine) {
+    EXPECT_EQ(printable("a\nb\tc\rd\xff\xc3\xa9"), "a\\nb\\tc\\x0dd\\xff\xc3\xa9");
+    EXPECT_EQ(printable("plain/path.png"), "plain/path.png");
+}
+
+TEST(Tool, OddFileNamesGiveValidJsonAndOneErrorLine) {
+    // A name with byte 0xFF made the report invalid UTF-8; a name with a newline split the error line.
+    TempDir d;
+    const std::string odd = d.file("odd\xff\nname.png");
+    writePng(odd, photoLike(8, 8));
+    fs::create_directory(d.file("out"));
+    const pid_t ok = spawnTool({odd, "-o", d.file("out"), "-q", "--no-glb", "--no-vdb", "--no-preview"}, d.file("err.txt"));
+    int status = 0;
+    ASSERT_EQ(waitpid(ok, &status, 0), ok);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << readFile(d.file("err.txt"));
+    const std::string json = readFile(d.file("out/odd\xff\nname.json"));
+    ASSERT_FALSE(json.empty());
+    EXPECT_TRUE(validUtf8(json)) << json;
+    EXPECT_NE(json.find("odd\\ufffd\\u000aname.png"), std::string::npos) << json;
+
+    const pid_t bad = spawnTool({d.file("missing\xff\nname.png"), "-o", d.file("out")}, d.file("err.txt"));
+    ASSERT_EQ(waitpid(bad, &status, 0), bad);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 3);
+    const std::string err = readFile(d.file("err.txt"));
+    EXPECT_EQ(err.rfind("felt: error: ", 0), 0u) << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find("missing\\xff\\nname.png"), std::string::npos) << err;
 }
