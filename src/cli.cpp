@@ -2,14 +2,45 @@
 // (settings.cpp) and the default Settings, so they cannot disagree with the code.
 #include "cli.h"
 
+#include <filesystem>
+
+namespace fs = std::filesystem;
+
 namespace felt {
 
 using Kind = OptionKind;
+
+namespace {
+
+// -o DIR, or -o NAME.glb (as gltfpack and gltf-transform take it): the glb there, the other outputs
+// beside it with its stem. A folder that exists is a folder whatever its name.
+void setOut(Settings& s, const std::string& v) {
+    if (v.empty()) throw Error(Phase::Usage, "-o needs a folder or a NAME.glb");
+    std::string ext = fs::path(v).extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    std::error_code ec;
+    if (ext == ".glb" && !fs::is_directory(v, ec) && !fs::path(v).stem().empty()) {
+        const fs::path parent = fs::path(v).parent_path();
+        s.outDir = parent.empty() ? "." : parent.string();
+        s.outStem = fs::path(v).stem().string();
+    } else {
+        s.outDir = v;
+        s.outStem.clear();
+    }
+}
+
+}  // namespace
 
 Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
     Settings s;
     wantHelp = wantVersion = false;
     bool haveInput = false;
+    auto setInput = [&](const std::string& in) {
+        if (haveInput) throw Error(Phase::Usage, "more than one input image ('" + s.input + "', '" + in + "')");
+        if (in.empty()) throw Error(Phase::Usage, "-i needs an input image");
+        s.input = in;
+        haveInput = true;
+    };
     for (int i = 1; i < argc; ++i) {
         std::string a = argv[i];
         if (a == "-h" || a == "--help") { wantHelp = true; return s; }
@@ -17,8 +48,13 @@ Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
         if (a == "-q") a = "--quiet";
         if (a == "-v") a = "--verbose";
         if (a == "-o" || a == "--out") {
-            if (i + 1 >= argc) throw Error(Phase::Usage, a + " needs a folder");
-            s.outDir = argv[++i];
+            if (i + 1 >= argc) throw Error(Phase::Usage, a + " needs a folder or a NAME.glb");
+            setOut(s, argv[++i]);
+            continue;
+        }
+        if (a == "-i" || a == "--input") {
+            if (i + 1 >= argc) throw Error(Phase::Usage, a + " needs an input image");
+            setInput(argv[++i]);
             continue;
         }
         if (a.size() > 1 && a[0] == '-' && !(a.size() > 2 && a[1] == '-'))
@@ -31,7 +67,8 @@ Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
                 name = name.substr(0, eq);
                 inlineValue = true;
             }
-            if (name == "out") { s.outDir = value; continue; }
+            if (name == "out") { setOut(s, value); continue; }
+            if (name == "input") { setInput(value); continue; }
             const Option* opt = nullptr;
             for (const Option& o : optionTable())
                 if (name == o.name) opt = &o;
@@ -49,9 +86,7 @@ Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
             if (!err.empty()) throw Error(Phase::Usage, err);
             continue;
         }
-        if (haveInput) throw Error(Phase::Usage, "more than one input image ('" + s.input + "', '" + a + "')");
-        s.input = a;
-        haveInput = true;
+        setInput(a);
     }
     if (!haveInput) throw Error(Phase::Usage, "no input image (usage: felt INPUT -o DIR [options]; see felt --help)");
     return s;
@@ -61,15 +96,18 @@ std::string helpText() {
     const Settings d;
     std::string out =
         "felt " + std::string(kVersion) + ": turn an image into a 3D felt object (O'Donovan and Mould, NPAR 2006)\n\n"
-        "usage: felt INPUT -o DIR [options]\n\n"
+        "usage: felt INPUT -o DIR [options]\n"
+        "       felt INPUT -o NAME.glb [options]\n\n"
         "Reads INPUT (any format OpenImageIO reads; where it is transparent no strand grows, where partly\n"
-        "transparent fewer do) and writes into DIR, named after INPUT's stem:\n"
+        "transparent fewer do) and writes into DIR (made if missing), named after INPUT's stem, or beside\n"
+        "NAME.glb with its stem:\n"
         "  <stem>.glb   the fibers as glTF 2.0 lines with baked self-shadowed lighting\n"
         "  <stem>.vdb   the shadow grid: 'density' and 'transmittance' OpenVDB float grids\n"
         "  <stem>.png   a preview of the felt at the output resolution, framing the part that grew\n"
         "  <stem>.json  a report of what was made\n\n"
         "options (default in brackets):\n"
-        "  -o, --out DIR          output folder [.]\n";
+        "  -i, --input FILE       the input image (or give it first, without -i)\n"
+        "  -o, --out DIR          output folder, or NAME.glb: the glb's path, the other outputs beside it [.]\n";
     for (const Option& o : optionTable()) {
         std::string left = std::string("  --").append(o.name);  // append: see hiddenBeside (util.cpp) on GCC 12
         if (o.metavar[0]) left.append(" ").append(o.metavar);
@@ -91,7 +129,8 @@ std::string helpText() {
 }
 
 std::string commandLine(const Settings& s) {
-    std::string out = "felt " + s.input + " -o " + s.outDir;
+    const std::string out0 = s.outStem.empty() ? s.outDir : (fs::path(s.outDir) / (s.outStem + ".glb")).string();
+    std::string out = "felt " + s.input + " -o " + out0;
     for (const Option& o : optionTable()) {
         if (o.kind == Kind::Flag) {
             if (optionValue(s, o) == "on" && std::string(o.name) != "verbose")

@@ -113,6 +113,34 @@ struct Timer {
 
 std::string stemOf(const std::string& path) { return fs::path(path).stem().string(); }
 
+// The output folder, or its nearest existing parent when it is still to be made (OutputSet makes it),
+// is a writable folder; no name this run writes is a directory, the input or the mask (writing into the
+// input's own folder is fine otherwise).
+void checkOutputs(const Settings& s, const std::string& stem) {
+    std::error_code ec;
+    fs::path existing = s.outDir;
+    while (!existing.empty() && !fs::exists(existing, ec)) existing = existing.parent_path();
+    if (existing.empty()) existing = ".";
+    if (!fs::is_directory(existing, ec))
+        throw Error(Phase::Output, existing == fs::path(s.outDir) ? "output folder '" + s.outDir + "' is not a folder"
+                                                                  : "cannot make output folder '" + s.outDir + "': '" +
+                                                                        existing.string() + "' is not a folder");
+    if (access(existing.c_str(), W_OK) != 0) throw Error(Phase::Output, "output folder '" + existing.string() + "' is not writable");
+    std::vector<std::string> names;
+    if (s.exporter.glb) names.push_back(stem + ".glb");
+    if (s.exporter.vdb) names.push_back(stem + ".vdb");
+    if (s.preview.enabled) names.push_back(stem + "." + s.preview.format);
+    names.push_back(stem + ".json");
+    for (const std::string& name : names) {
+        const fs::path target = fs::path(s.outDir) / name;
+        if (fs::is_directory(target, ec)) throw Error(Phase::Output, "cannot write '" + target.string() + "': is a directory");
+        for (const std::string& source : {s.input, s.mask})
+            if (!source.empty() && fs::weakly_canonical(target, ec) == fs::weakly_canonical(source, ec))
+                throw Error(Phase::Output, "output '" + target.string() + "' would overwrite '" + source +
+                                               "'; choose another -o folder or name");
+    }
+}
+
 }  // namespace
 
 RunReport runFelt(const Settings& s, const RunHooks& hooks) {
@@ -120,23 +148,13 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
     const auto t0 = Clock::now();
     RunReport r;
 
-    // Everything that can be checked cheaply is checked before the heavy work.
-    std::error_code ec;
-    if (!fs::is_directory(s.outDir, ec)) throw Error(Phase::Output, "output folder '" + s.outDir + "' does not exist");
-    if (access(s.outDir.c_str(), W_OK) != 0) throw Error(Phase::Output, "output folder '" + s.outDir + "' is not writable");
-    const std::string stem = stemOf(s.input);
-    for (const std::string& source : {s.input, s.mask}) {
-        if (source.empty()) continue;
-        const fs::path in = fs::weakly_canonical(source, ec);
-        for (const char* ext : {".glb", ".vdb", ".png", ".exr", ".json"})
-            if (fs::weakly_canonical(fs::path(s.outDir) / (stem + ext), ec) == in)
-                throw Error(Phase::Output, "output '" + (fs::path(s.outDir) / (stem + ext)).string() + "' would overwrite '" +
-                                               source + "'; choose another -o folder");
-    }
+    // Everything that can be checked cheaply is checked before the heavy work, the input first.
     r.input = probeImage(s.input);
     if (!s.mask.empty()) probeImage(s.mask);
     checkMemory(r.input, s);
     checkGeometry(r.input, s);
+    const std::string stem = s.outStem.empty() ? stemOf(s.input) : s.outStem;
+    checkOutputs(s, stem);
 
     OutputSet out(s.outDir);
 
@@ -194,6 +212,7 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks) {
 
     // The report lists every file with its size, itself included: it is written last, then all
     // temporaries are renamed into place together.
+    std::error_code ec;
     for (const OutputSet::File& f : out.files()) {
         std::string ext = fs::path(f.final).extension().string().substr(1);
         r.files.push_back({ext == "exr" || ext == "png" ? "preview" : ext, f.final, size_t(fs::file_size(f.temp, ec))});

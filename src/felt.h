@@ -104,6 +104,7 @@ struct Settings {
     std::string input;
     std::string mask;            // grey image: where strands grow (multiplies the input's alpha)
     std::string outDir = ".";
+    std::string outStem;         // the outputs' stem when -o names the glb (NAME.glb); else the input's
     uint64_t seed = 1;
     int threads = 0;             // 0: all cores
     bool verbose = false;

@@ -180,7 +180,7 @@ namespace {
 // process with more temporaries than slots (the tests, not the CLI) leaves the rest to the destructor.
 constexpr int kSignalSlots = 256;
 struct SignalSlot {
-    std::atomic<int> state{0};  // 0 free, 1 being written, 2 remove on a signal, 3 done with
+    std::atomic<int> state{0};  // 0 free, 1 being written, 2 remove on a signal, 3 done with, 4 rmdir on a signal
     char path[4096];
 };
 SignalSlot gSlots[kSignalSlots];
@@ -188,13 +188,13 @@ std::atomic<int> gNextSlot{0};
 std::atomic<int> gCommitting{0}, gPendingSignal{0};
 std::atomic<int> gStderr{2};  // where the handler writes: stderr, or its saved copy while captured
 
-int registerTemporary(const std::string& path) {
+int registerTemporary(const std::string& path, bool folder = false) {
     if (path.size() >= sizeof gSlots[0].path) return -1;
     const int i = gNextSlot.fetch_add(1);
     if (i >= kSignalSlots) return -1;
     gSlots[i].state.store(1);
     std::memcpy(gSlots[i].path, path.c_str(), path.size() + 1);
-    gSlots[i].state.store(2, std::memory_order_release);
+    gSlots[i].state.store(folder ? 4 : 2, std::memory_order_release);
     return i;
 }
 
@@ -214,9 +214,12 @@ const char* signalLine(int sig) {
 
 // Async-signal-safe: atomics, unlink, write, _exit.
 [[noreturn]] void removeTemporariesAndExit(int sig) {
-    const int n = std::min(gNextSlot.load(), kSignalSlots);
-    for (int i = 0; i < n; ++i)
-        if (gSlots[i].state.load(std::memory_order_acquire) == 2) unlink(gSlots[i].path);
+    // Newest first: a made folder's files were registered after it, its subfolders too.
+    for (int i = std::min(gNextSlot.load(), kSignalSlots) - 1; i >= 0; --i) {
+        const int state = gSlots[i].state.load(std::memory_order_acquire);
+        if (state == 2) unlink(gSlots[i].path);
+        if (state == 4) rmdir(gSlots[i].path);
+    }
     const char* line = signalLine(sig);
     [[maybe_unused]] const ssize_t w = write(gStderr.load(), line, std::strlen(line));
     _exit(128 + sig);
@@ -258,10 +261,22 @@ OutputSet::OutputSet(std::string dir) : dir_(std::move(dir)) {}
 
 OutputSet::~OutputSet() {
     for (auto& f : files_) releaseTemporary(f.slot);
+    for (auto& m : made_) releaseTemporary(m.slot);
     if (committed_) return;
-    for (auto& f : files_) {
-        std::error_code ec;
-        fs::remove(f.temp, ec);
+    std::error_code ec;
+    for (auto& f : files_) fs::remove(f.temp, ec);
+    for (auto m = made_.rbegin(); m != made_.rend(); ++m) fs::remove(m->path, ec);  // empty by now
+}
+
+void OutputSet::makeFolder() {
+    // Like mkdir -p, remembering each folder made, so that a failed run removes them again.
+    std::vector<fs::path> missing;
+    std::error_code ec;
+    for (fs::path p = dir_; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) missing.push_back(p);
+    for (auto p = missing.rbegin(); p != missing.rend(); ++p) {
+        if (!fs::create_directory(*p, ec) && ec)
+            throw Error(Phase::Output, "cannot make output folder '" + p->string() + "': " + ec.message());
+        made_.push_back({p->string(), registerTemporary(p->string(), true)});
     }
 }
 
@@ -280,6 +295,7 @@ std::string hiddenBeside(const std::string& final, const char* tag) {
 }  // namespace
 
 std::string OutputSet::add(const std::string& name) {
+    if (files_.empty()) makeFolder();
     std::string fin = (fs::path(dir_) / name).string();
     std::string tmp = hiddenBeside(fin, "tmp");
     files_.push_back({tmp, fin, registerTemporary(tmp)});
@@ -316,6 +332,7 @@ void OutputSet::commit() {
     }
     committed_ = true;
     for (File& f : files_) releaseTemporary(f.slot);
+    for (Made& m : made_) releaseTemporary(m.slot);
     for (const std::string& a : aside)
         if (!a.empty()) fs::remove(a, ec);
 }

@@ -73,7 +73,8 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
 
 // Outputs go to a temporary file beside the target; commit() renames all of them at once on success,
 // the destructor removes whatever was not committed: a failed run leaves no half file, and a failed
-// commit leaves the files that were there before.
+// commit leaves the files that were there before. The folder is made (mkdir -p) at the first add(), and
+// removed again unless committed.
 //
 // A signal (SIGINT, SIGTERM, SIGHUP, SIGXFSZ) removes the temporaries too, once the CLI has called
 // removeOutputsOnSignal(); a signal during commit() waits for its renames to finish.
@@ -97,8 +98,11 @@ public:
     struct File { std::string temp, final; int slot = -1; };  // slot: the signal handler's entry
     const std::vector<File>& files() const { return files_; }
 private:
+    void makeFolder();
+    struct Made { std::string path; int slot = -1; };
     std::string dir_;
     std::vector<File> files_;
+    std::vector<Made> made_;   // folders this set made, parents first
     bool committed_ = false;
 };
 

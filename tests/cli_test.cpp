@@ -99,6 +99,21 @@ TEST(Options, HelpPrintsTheDefaultsOfTheCode) {
     EXPECT_NE(h.find("draco, meshopt, none [draco]"), std::string::npos);
 }
 
+TEST(Options, InputByPositionOrByOptionAndOutputAsAFolderOrAGlb) {
+    EXPECT_EQ(parse({"-i", "in.png"}).input, "in.png");
+    EXPECT_EQ(parse({"--input=in.png", "-o", "out"}).input, "in.png");
+    EXPECT_THROW(parse({"a.png", "-i", "b.png"}), Error);
+    const Settings folder = parse({"in.png", "-o", "some/out"});
+    EXPECT_EQ(folder.outDir, "some/out");
+    EXPECT_EQ(folder.outStem, "");
+    const Settings glb = parse({"in.png", "-o", "some/out/model.glb"});
+    EXPECT_EQ(glb.outDir, "some/out");
+    EXPECT_EQ(glb.outStem, "model");
+    EXPECT_NE(commandLine(glb).find(" -o some/out/model.glb "), std::string::npos) << commandLine(glb);
+    EXPECT_EQ(parse({"in.png", "-o", "model.GLB"}).outDir, ".");
+    EXPECT_EQ(parse({"in.png", "-o", "model.GLB"}).outStem, "model");
+}
+
 TEST(Options, BadValuesNameTheOption) {
     auto err = [](std::vector<std::string> a) {
         try { parse(a); } catch (const Error& e) { EXPECT_EQ(e.phase, Phase::Usage); return std::string(e.what()); }
@@ -223,7 +238,7 @@ TEST(Tool, BadInputEndsWithOneLineNonZeroExitAndNoFiles) {
         {"negative sigma", ok + out + " --sigma -1", 2, "--sigma"},
         {"unknown option", ok + out + " --bogus", 2, "--bogus"},
         {"bad number", ok + out + " --opacity lots", 2, "--opacity"},
-        {"missing output folder", ok + " -o " + d.file("absent"), 4, "absent"},
+        {"output folder under a file", ok + " -o " + d.file("ok.png/sub"), 4, "is not a folder"},
         {"absurd size", ok + out + " --scale 4 --segments 1000 --undirected 1000 --max-memory 0.001", 3, "GiB"},
         // Values that once failed only at the end, in OpenVDB or Draco (exit 4 or 5).
         {"light past float", ok + out + " --light 1e20,0,0", 2, "--light"},
@@ -319,12 +334,14 @@ TEST(Tool, ASignalRemovesTheTemporariesAndExitsWith128PlusIt) {
     for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
         fs::remove_all(d.file("out"));
         fs::create_directory(d.file("out"));
-        const pid_t pid = spawnTool({d.file("in.png"), "-o", d.file("out"), "-q"}, d.file("err.txt"));
+        // Into a folder felt makes: it goes too.
+        const pid_t pid = spawnTool({d.file("in.png"), "-o", d.file("out/made"), "-q"}, d.file("err.txt"));
         ASSERT_GT(pid, 0);
         bool sent = false;
         int status = 0;
         for (int i = 0; i < 20000 && !sent; ++i) {
-            for (auto& e : fs::directory_iterator(d.file("out")))
+            std::error_code ec;
+            for (auto& e : fs::recursive_directory_iterator(d.file("out"), ec))
                 if (e.path().filename().string().find(".tmp-") != std::string::npos) sent = kill(pid, sig) == 0;
             if (!sent) {
                 if (waitpid(pid, &status, WNOHANG) == pid) break;  // finished before a temporary was seen
@@ -346,6 +363,54 @@ TEST(Tool, ASignalRemovesTheTemporariesAndExitsWith128PlusIt) {
     expectOneErrorLine(err);
     EXPECT_NE(err.find("SIGXFSZ"), std::string::npos) << err;
     EXPECT_EQ(filesIn(d.file("out")), 0u) << "SIGXFSZ left a file behind";
+}
+
+TEST(Tool, AMissingOutputFolderIsMadeAndAFailedRunRemovesItAgain) {
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(32, 32));
+    std::string err;
+    ASSERT_EQ(runTool(d.file("in.png") + " -o " + d.file("new/deeper") + " -q", &err), 0) << err;
+    for (const char* ext : {".glb", ".vdb", ".png", ".json"})
+        EXPECT_TRUE(fs::is_regular_file(d.file(std::string("new/deeper/in") + ext))) << ext;
+    // A run that fails once it writes (the .vdb past a file-size limit) leaves no folder it made.
+    EXPECT_EQ(runToolAfter("trap \"\" XFSZ; ulimit -f 100", d.file("in.png") + " -o " + d.file("fresh/a/b") + " -q --no-glb", &err), 4) << err;
+    EXPECT_FALSE(fs::exists(d.file("fresh"))) << "a made folder was left behind";
+}
+
+TEST(Tool, OutputNamedAsAGlbPutsTheOthersBesideIt) {
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(16, 16));
+    std::string err;
+    ASSERT_EQ(runTool(d.file("in.png") + " -o " + d.file("out/model.glb") + " -q", &err), 0) << err;
+    EXPECT_EQ(filesIn(d.file("out")), 4u);
+    for (const char* ext : {".glb", ".vdb", ".png", ".json"})
+        EXPECT_TRUE(fs::is_regular_file(d.file(std::string("out/model") + ext))) << ext;
+    EXPECT_NE(readFile(d.file("out/model.json")).find(d.file("out/model.glb")), std::string::npos);
+}
+
+TEST(Tool, ABadInputIsReportedBeforeABadOutputFolder) {
+    TempDir d;
+    writePng(d.file("file.png"), samples::photoLike(4, 4));
+    std::string err;
+    EXPECT_EQ(runTool(d.file("missing.png") + " -o " + d.file("file.png/out"), &err), 3) << err;
+    expectOneErrorLine(err);
+    EXPECT_NE(err.find("missing.png"), std::string::npos) << err;
+}
+
+TEST(Tool, WritingIntoTheInputsFolderIsRefusedOnlyForARealClash) {
+    // felt in.png -o <its folder>: the PNG preview would be in.png itself; with --no-preview or an EXR
+    // preview nothing clashes (both were refused).
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(8, 8));
+    const std::string input = readFile(d.file("in.png"));
+    std::string err;
+    EXPECT_EQ(runTool(d.file("in.png") + " -o " + d.path + " -q", &err), 4) << err;
+    expectOneErrorLine(err);
+    EXPECT_NE(err.find("would overwrite"), std::string::npos) << err;
+    EXPECT_EQ(runTool(d.file("in.png") + " -o " + d.path + " -q --no-preview", &err), 0) << err;
+    EXPECT_EQ(runTool(d.file("in.png") + " -o " + d.path + " -q --preview-format exr", &err), 0) << err;
+    EXPECT_TRUE(readFile(d.file("in.png")) == input) << "the input was overwritten";
+    EXPECT_TRUE(fs::is_regular_file(d.file("in.exr")));
 }
 
 TEST(Tool, SameSeedSameBytesAtAnyThreadCount) {
