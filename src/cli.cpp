@@ -130,7 +130,8 @@ std::string helpText() {
 
 std::string commandLine(const Settings& s) {
     const std::string out0 = s.outStem.empty() ? s.outDir : (fs::path(s.outDir) / (s.outStem + ".glb")).string();
-    std::string out = "felt " + s.input + " -o " + out0;
+    // An input that looks like an option is given with -i.
+    std::string out = "felt " + std::string(s.input.rfind('-', 0) == 0 ? "-i " : "") + s.input + " -o " + out0;
     for (const Option& o : optionTable()) {
         if (o.kind == Kind::Flag) {
             if (optionValue(s, o) == "on" && std::string(o.name) != "verbose")

@@ -13,6 +13,8 @@ namespace felt {
 
 namespace {
 
+constexpr float kMaxColour = 65504.0f;  // the largest half float
+
 // What a reader reports, in one line: the error text OpenImageIO kept (on the ImageInput, or globally
 // when there is none yet) and the lines its libraries printed on stderr (libpng's "libpng error: ..."),
 // joined with "; ", each said once.
@@ -46,6 +48,18 @@ std::string readerError(const std::string& kept, const std::string& printed) {
 
 std::string orUnreadable(const std::string& e) { return e.empty() ? "not a readable image" : e; }
 
+// A reader can throw on a bad file (OpenImageIO's GIF reader sizes a vector from the header's canvas and
+// throws std::length_error): that is the file's fault, an input error, not felt's.
+template <class F> auto guarded(const std::string& path, F&& call) {
+    try {
+        return call();
+    } catch (const std::bad_alloc&) {
+        throw Error(Phase::Input, "cannot read '" + path + "': its reader ran out of memory (the file claims a huge image)");
+    } catch (const std::exception& x) {
+        throw Error(Phase::Input, "cannot read '" + path + "': its reader failed (" + x.what() + ")");
+    }
+}
+
 std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': no such file");
@@ -58,7 +72,7 @@ std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path) {
     std::string e;
     {
         CaptureStderr printed;
-        in = OIIO::ImageInput::open(path, &config);
+        in = guarded(path, [&] { return OIIO::ImageInput::open(path, &config); });
         e = readerError(in ? in->geterror() : OIIO::geterror(), printed.text());
     }
     if (!in) throw Error(Phase::Input, "cannot read '" + path + "': " + orUnreadable(e));
@@ -119,7 +133,7 @@ Raw readRaw(const std::string& path) {
     std::string e;
     {
         CaptureStderr printed;
-        ok = in->read_image(0, 0, 0, r.nc, OIIO::TypeDesc::FLOAT, r.px.data());
+        ok = guarded(path, [&] { return in->read_image(0, 0, 0, r.nc, OIIO::TypeDesc::FLOAT, r.px.data()); });
         e = readerError(in->geterror(), printed.text() + (ok ? "" : OIIO::geterror()));
     }
     if (!ok) throw Error(Phase::Input, "cannot read '" + path + "': " + orUnreadable(e));
@@ -166,6 +180,10 @@ Image readImage(const std::string& path) {
         }
         if (!r.linear)
             for (int k = 0; k < 3; ++k) c[k] = srgbToLinear(c[k]);
+        // A finite value can still overflow on the way (a colour divided by a tiny alpha, a huge one
+        // through the sRGB curve): colours stay within the EXR preview's half floats, whose largest value
+        // is far above any light a picture holds.
+        for (int k = 0; k < 3; ++k) c[k] = std::clamp(c[k], -kMaxColour, kMaxColour);
         img.pixels[p] = c;
     }
     return img;

@@ -90,6 +90,18 @@ TEST(Options, CommandLineEchoReproducesTheSettings) {
     EXPECT_EQ(back.exporter.compress, Compression::None);
 }
 
+TEST(Options, AnInputThatLooksLikeAnOptionEchoesWithDashI) {
+    // -i -x.png: echoed as a positional '-x.png' it no longer parsed (found by the fuzz).
+    Settings s = parse({"-i", "-x.png", "-o", "out"});
+    EXPECT_EQ(s.input, "-x.png");
+    std::vector<std::string> words;
+    std::stringstream ss(commandLine(s));
+    for (std::string w; ss >> w;) words.push_back(w);
+    const Settings back = parse(std::vector<std::string>(words.begin() + 1, words.end()));
+    EXPECT_EQ(back.input, "-x.png");
+    EXPECT_EQ(commandLine(back), commandLine(s));
+}
+
 TEST(Options, HelpPrintsTheDefaultsOfTheCode) {
     std::string h = helpText();
     const Settings d;

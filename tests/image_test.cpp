@@ -63,6 +63,18 @@ TEST(Image, NanAndInfinityAreReadAsFiniteValues) {
     EXPECT_EQ(img.pixels[0].r, 0.0f);  // pixel 0 channel 0 was NaN
 }
 
+TEST(Image, ColoursStayFiniteThroughUnpremultiplying) {
+    // A finite premultiplied colour over a tiny alpha overflowed to infinity when divided back (found by
+    // the fuzz): colours are held within the largest half float, the EXR preview's type.
+    TempDir d;
+    writeBadExr(d.file("thin.exr"), 4, 4, {3e38f, 0.5f, 1e-3f, 1e-30f});
+    const Image img = readImage(d.file("thin.exr"));
+    for (const glm::vec4& p : img.pixels)
+        for (int k = 0; k < 4; ++k) ASSERT_TRUE(std::isfinite(p[k])) << k;
+    EXPECT_EQ(img.pixels[1].r, 65504.0f);
+    EXPECT_EQ(img.pixels[1].a, 1e-30f);
+}
+
 TEST(Image, NanInputGivesFiniteOutputsAndOneWarning) {
     TempDir d;
     writeBadExr(d.file("bad.exr"), 16, 12, {0.25f, 0.5f, 0.75f, 1.0f});
@@ -126,4 +138,32 @@ TEST(Image, AJpegCutInHalfIsFeltedWithAWarning) {
     EXPECT_EQ(err.rfind("felt: warning: '" + d.file("half.jpg") + "'", 0), 0u) << err;
     EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
     EXPECT_NE(err.find("Premature end of JPEG file"), std::string::npos) << err;
+}
+
+TEST(Image, AReaderThatThrowsIsAnInputError) {
+    // A GIF whose screen claims 65535 x 65535: OpenImageIO's reader threw std::length_error, which ended
+    // as "internal" (exit 5), or, where nothing caught it, in std::terminate (found by the fuzz).
+    TempDir d;
+    {
+        auto out = OIIO::ImageOutput::create(d.file("s.gif"));
+        ASSERT_TRUE(out);
+        std::vector<uint8_t> px(8 * 8 * 3, 100);
+        OIIO::ImageSpec spec(8, 8, 3, OIIO::TypeDesc::UINT8);
+        ASSERT_TRUE(out->open(d.file("s.gif"), spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+    }
+    std::string gif = readFile(d.file("s.gif"));
+    ASSERT_EQ(gif.substr(0, 6), "GIF89a");
+    gif[6] = gif[7] = gif[8] = gif[9] = char(0xff);  // logical screen width and height, little-endian
+    std::ofstream(d.file("huge.gif"), std::ios::binary) << gif;
+    try {
+        probeImage(d.file("huge.gif"));
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.phase, Phase::Input) << e.what();
+        EXPECT_NE(std::string(e.what()).find("huge.gif"), std::string::npos) << e.what();
+    }
+    fs::create_directory(d.file("out"));
+    std::string err;
+    EXPECT_EQ(runTool(d.file("huge.gif") + " -o " + d.file("out"), &err), 3) << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
