@@ -30,6 +30,14 @@ add_compile_options(-Wall -Wextra -Wshadow)
 if(FELT_NATIVE)
   add_compile_options(-march=native)
 endif()
+# AddressSanitizer + UndefinedBehaviorSanitizer (float-to-int overflow included; GCC's "undefined" leaves
+# it out), every report fatal: scripts/test --sanitize, and the fuzz label (tests/fuzz).
+option(FELT_SANITIZE "Build with ASan and UBSan" OFF)
+if(FELT_SANITIZE)
+  set(FELT_SANITIZE_FLAGS -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_compile_options(${FELT_SANITIZE_FLAGS})
+  add_link_options(${FELT_SANITIZE_FLAGS})
+endif()
 
 # The felt model and its stages (src/), and the exporters, the only code that includes tinygltf, Draco,
 # meshoptimizer and OpenVDB headers (exporters/).

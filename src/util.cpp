@@ -25,6 +25,14 @@
 
 namespace fs = std::filesystem;
 
+#if defined(__SANITIZE_ADDRESS__)
+// The sanitized build's defaults (FELT_SANITIZE), for every program and test without an environment
+// variable: LeakSanitizer off, since libpng's longjmp out of OpenImageIO 2.4's PNG reader leaks its error
+// strings and, without frame pointers in the system libraries, those stacks cannot be told from felt's.
+extern "C" const char* __asan_default_options() { return "detect_leaks=0"; }
+extern "C" const char* __ubsan_default_options() { return "print_stacktrace=1"; }
+#endif
+
 namespace felt {
 
 void* bigAlloc(size_t bytes) {
@@ -377,11 +385,19 @@ std::string CaptureStderr::text() {
     return t;
 }
 
+static std::mutex gWarnMutex;
+static std::function<void(const std::string&)> gWarningSink;
+
+void setWarningSink(std::function<void(const std::string&)> sink) {
+    const std::lock_guard<std::mutex> lock(gWarnMutex);
+    gWarningSink = std::move(sink);
+}
+
 void warn(const std::string& what) {
+    const std::lock_guard<std::mutex> lock(gWarnMutex);
+    if (gWarningSink) return gWarningSink(what);
     // Each warning once: the input's header is read twice (probed, then read).
-    static std::mutex m;
     static std::set<std::string> said;
-    const std::lock_guard<std::mutex> lock(m);
     if (said.insert(what).second) std::fprintf(stderr, "felt: warning: %s\n", printable(what).c_str());
 }
 

@@ -142,8 +142,10 @@ private:
     std::FILE* file_ = nullptr;
 };
 
-// One line `felt: warning: <what>` on stderr. Warnings never stop a run.
+// One line `felt: warning: <what>` on stderr, each text once. Warnings never stop a run.
 void warn(const std::string& what);
+// Where warnings go instead (the fuzz driver counts them); an empty function restores stderr.
+void setWarningSink(std::function<void(const std::string&)> sink);
 
 // Writes bytes to path, checking every write and the close; throws Error(Output) naming path and the
 // system's reason.

@@ -24,3 +24,18 @@ file(GLOB FELT_TOOL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/*.
 foreach(f ${FELT_TOOL_TESTS})
   include(${f})
 endforeach()
+
+# Fuzzing (tests/fuzz): felt_fuzz, a seeded mutation loop over the image reader and the option parser.
+# Under FELT_SANITIZE the label 'fuzz' runs each target for FELT_FUZZ_SECONDS (ASan and UBSan find
+# what a plain build would not), in parallel on two cores: about that long in all.
+#   cmake -S . -B build-sanitize -DFELT_SANITIZE=ON && cmake --build build-sanitize --target felt_fuzz
+#   ctest --test-dir build-sanitize -L fuzz
+add_executable(felt_fuzz fuzz/fuzz.cpp fuzz/main.cpp)
+target_link_libraries(felt_fuzz PRIVATE felt_core)
+set(FELT_FUZZ_SECONDS 30 CACHE STRING "Seconds each fuzz target runs in the 'fuzz' test label")
+if(FELT_SANITIZE)
+  foreach(target image options)
+    add_test(NAME fuzz_${target} COMMAND felt_fuzz ${target} --seconds ${FELT_FUZZ_SECONDS} --seed 1)
+    set_tests_properties(fuzz_${target} PROPERTIES LABELS fuzz TIMEOUT 600)
+  endforeach()
+endif()
