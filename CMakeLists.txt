@@ -13,8 +13,16 @@ option(FELT_NATIVE "Tune for this CPU (-march=native)" OFF)
 option(FELT_TESTS "Build the tests" ON)
 option(FELT_BENCH "Build the benchmark" ON)
 
-# Debian 12 packages. OpenVDB ships its Find module outside CMake's default search path.
-list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+# Debian 12 packages. OpenVDB ships its Find module outside CMake's default search path, in the
+# architecture's library folder (x86_64-linux-gnu, aarch64-linux-gnu, ...).
+find_path(FELT_OPENVDB_MODULE_DIR FindOpenVDB.cmake
+  PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB /usr/local/lib/cmake/OpenVDB /usr/lib/cmake/OpenVDB
+        /usr/local/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
+  DOC "folder holding OpenVDB's FindOpenVDB.cmake")
+if(NOT FELT_OPENVDB_MODULE_DIR)
+  message(FATAL_ERROR "FindOpenVDB.cmake not found (apt-get install libopenvdb-dev; or set FELT_OPENVDB_MODULE_DIR)")
+endif()
+list(APPEND CMAKE_MODULE_PATH ${FELT_OPENVDB_MODULE_DIR})
 find_package(OpenVDB REQUIRED)
 find_package(TBB REQUIRED)
 find_package(glm REQUIRED)
@@ -22,7 +30,6 @@ find_package(glm REQUIRED)
 # path, which CMake rejects; pkg-config describes the same library without it.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
-find_package(TinyGLTF CONFIG REQUIRED)     # a shared library on Debian: never define TINYGLTF_IMPLEMENTATION
 find_package(draco CONFIG REQUIRED)
 find_package(meshoptimizer CONFIG REQUIRED)
 
@@ -39,15 +46,16 @@ if(FELT_SANITIZE)
   add_link_options(${FELT_SANITIZE_FLAGS})
 endif()
 
-# The felt model and its stages (src/), and the exporters, the only code that includes tinygltf, Draco,
-# meshoptimizer and OpenVDB headers (exporters/).
+# The felt model and its stages (src/), and the exporters, the only code that includes Draco,
+# meshoptimizer and OpenVDB headers (exporters/; the GLB is written by hand, and only the tests read it
+# back with tinygltf).
 add_library(felt_core STATIC
   src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/fibers.cpp
   src/shadow.cpp src/lighting.cpp src/preview.cpp src/samples.cpp
   exporters/gltf.cpp exporters/vdb.cpp exporters/image.cpp)
 target_include_directories(felt_core PUBLIC src exporters)
 target_link_libraries(felt_core PUBLIC glm::glm TBB::tbb PkgConfig::OIIO
-  PRIVATE OpenVDB::openvdb TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer)
+  PRIVATE OpenVDB::openvdb draco::draco meshoptimizer::meshoptimizer)
 
 add_executable(felt src/main.cpp)
 target_link_libraries(felt PRIVATE felt_core)

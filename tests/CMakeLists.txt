@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)  # gltf_test reads the GLB back; a shared library on Debian: never define TINYGLTF_IMPLEMENTATION
 
 # One test binary: one *_test.cpp per module.
 file(GLOB FELT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
@@ -19,7 +20,8 @@ function(felt_add_run name input out)
       ${input} -o ${out} ${ARGN})
 endfunction()
 
-# Whole-tool runs: each area adds its own file here (cli.cmake, vdb.cmake, gltf.cmake, viewer.cmake, ...).
+# Whole-tool runs: each area adds its own file here (gltf.cmake, preview.cmake, vdb.cmake, viewer.cmake);
+# the command line's own whole-tool runs are in cli_test.cpp, through runTool().
 file(GLOB FELT_TOOL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/*.cmake)
 foreach(f ${FELT_TOOL_TESTS})
   include(${f})
