@@ -103,12 +103,29 @@ TEST(Options, AnInputThatLooksLikeAnOptionEchoesWithDashI) {
 }
 
 TEST(Options, HelpPrintsTheDefaultsOfTheCode) {
-    std::string h = helpText();
+    // Every option has a help line, and each that takes a value ends it with the value a default
+    // Settings holds, in the form the option takes.
+    const std::string h = helpText();
     const Settings d;
-    EXPECT_NE(h.find("--sigma X"), std::string::npos);
-    EXPECT_NE(h.find(std::string("[").append(std::to_string(d.fibers.segments)).append("]")), std::string::npos);  // append: GCC 12 -Wrestrict
-    EXPECT_NE(h.find("[0.2]"), std::string::npos);
-    EXPECT_NE(h.find("draco, meshopt, none [draco]"), std::string::npos);
+    size_t checked = 0;
+    for (const Option& o : optionTable()) {
+        const std::string head = std::string("  --").append(o.name).append(o.metavar[0] ? " " : "");  // append: GCC 12 -Wrestrict
+        const size_t at = h.find(head.back() == ' ' ? head : head + " ");
+        ASSERT_NE(at, std::string::npos) << o.name;
+        if (o.kind == OptionKind::Flag) continue;
+        const std::string line = h.substr(at, h.find('\n', at) - at);
+        const size_t open = line.rfind('[');
+        ASSERT_NE(open, std::string::npos) << line;
+        const std::string shown = line.substr(open + 1, line.size() - open - 2);
+        const std::string value = optionValue(d, o);
+        EXPECT_EQ(shown, value.empty() ? "none" : value) << line;
+        ++checked;
+    }
+    EXPECT_GT(checked, 25u);
+    // Two read straight from the struct, not through the table.
+    EXPECT_NE(h.find(std::string("[").append(std::to_string(d.fibers.segments)).append("]")), std::string::npos);
+    EXPECT_NE(h.find(std::string("draco, meshopt, none [").append(d.exporter.compress == Compression::Draco ? "draco" : "?").append("]")),
+              std::string::npos);
 }
 
 TEST(Options, InputByPositionOrByOptionAndOutputAsAFolderOrAGlb) {

@@ -16,11 +16,12 @@ using namespace felt::test;
 
 namespace {
 
-// What the preview draws: lit fibers and their framing.
+// What the preview draws: lit fibers and their framing (and the shadow grid that lit them).
 struct Piece {
     FiberSet fibers;
     LitFibers lit;
     Framing frame;
+    ShadowGrid grid;
 };
 
 // The pipeline up to the lit fibers, with the self-shadow on or off (--no-shadow).
@@ -30,7 +31,7 @@ Piece makeFelt(const Image& img, const FiberSettings& fs = {}, bool shadow = fal
     s.shadow.enabled = shadow;
     Felt f = feltOf(img, s, seed);
     const Framing frame = f.frame();
-    return {std::move(f.fibers), std::move(f.lit), frame};
+    return {std::move(f.fibers), std::move(f.lit), frame, std::move(f.grid)};
 }
 
 PreviewSettings transparent() {
@@ -378,8 +379,7 @@ TEST(Preview, SelfShadowChangesTheTexture) {
     Image img = flatImage(64, 64, glm::vec3(0.6f, 0.5f, 0.4f));
     Piece lit = makeFelt(img, {}, true);
     bool shadowed = false;
-    const ShadowGrid grid = buildShadowGrid(lit.fibers, ShadowSettings{});
-    for (const glm::vec3& p : lit.fibers.positions) shadowed |= sampleTransmittance(grid, p) < 0.999f;
+    for (const glm::vec3& p : lit.fibers.positions) shadowed |= sampleTransmittance(lit.grid, p) < 0.999f;
     ASSERT_TRUE(shadowed) << "the shadow stage gives T = 1 everywhere";
     Piece flat = makeFelt(img, {}, false);
     Picture ps = renderPreview(lit.fibers, lit.lit, lit.frame, transparent());

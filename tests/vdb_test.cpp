@@ -34,8 +34,9 @@ Written writeAndRead(const TempDir& dir, bool half = false) {
     Written w;
     w.s.input = "/some/folder/photo.png";
     w.s.exporter.halfFloat = half;
-    w.fibers = grow(photoLike(32, 24), w.s.fibers, 4);
-    w.grid = buildShadowGrid(w.fibers, w.s.shadow);
+    Felt f = feltOf(photoLike(32, 24), w.s, 4);
+    w.fibers = std::move(f.fibers);
+    w.grid = std::move(f.grid);
     const std::string path = dir.file("felt.vdb");
     writeVdb(path, w.grid, w.fibers, w.s);
     openvdb::io::File file(path);
@@ -145,10 +146,9 @@ TEST(Vdb, HalfFloatsStillReadBack) {
 
 TEST(Vdb, UnwritablePathIsAnOutputError) {
     const Settings s;
-    const FiberSet f = grow(photoLike(8, 8), s.fibers, 1);
-    const ShadowGrid g = buildShadowGrid(f, s.shadow);
+    const Felt f = feltOf(photoLike(8, 8), s, 1);
     try {
-        writeVdb("/nonexistent-folder/x.vdb", g, f, s);
+        writeVdb("/nonexistent-folder/x.vdb", f.grid, f.fibers, s);
         FAIL() << "expected an error";
     } catch (const Error& e) {
         EXPECT_EQ(e.phase, Phase::Output);
@@ -161,8 +161,9 @@ TEST(Vdb, SameGridSameBytes) {
     // same seed gives the same bytes (and a different grid a different UUID), and OpenVDB still reads it.
     TempDir dir;
     const Settings s;
-    const FiberSet f = grow(photoLike(16, 12), s.fibers, 3);
-    const ShadowGrid g = buildShadowGrid(f, s.shadow);
+    const Felt felt = feltOf(photoLike(16, 12), s, 3);
+    const FiberSet& f = felt.fibers;
+    const ShadowGrid& g = felt.grid;
     writeVdb(dir.file("a.vdb"), g, f, s);
     writeVdb(dir.file("b.vdb"), g, f, s);
     const std::string a = readFile(dir.file("a.vdb")), b = readFile(dir.file("b.vdb"));
