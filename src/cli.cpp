@@ -106,7 +106,7 @@ std::string helpText() {
         "  <stem>.png   a preview of the felt at the output resolution, framing the part that grew\n"
         "  <stem>.json  a report of what was made\n\n"
         "options (default in brackets):\n"
-        "  -i, --input FILE       the input image (or give it first, without -i)\n"
+        "  -i, --input FILE       the input image (or give it without -i)\n"
         "  -o, --out DIR          output folder, or NAME.glb: the glb's path, the other outputs beside it [.]\n";
     for (const Option& o : optionTable()) {
         std::string left = std::string("  --").append(o.name);  // append: see hiddenBeside (util.cpp) on GCC 12

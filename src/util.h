@@ -1,6 +1,7 @@
 // Utilities shared by the stages (util.cpp): storage for the big arrays, the one parallel loop, the
-// counter-based random stream, sRGB transfer, all-or-nothing outputs and progress lines. Nothing here
-// knows about felt's model (felt.h).
+// counter-based random stream, sRGB transfer, all-or-nothing outputs (and their removal on a signal),
+// checked file writes, progress and warning lines, library output captured from stderr, JSON strings.
+// Nothing here knows about felt's model (felt.h).
 #pragma once
 
 #include <glm/glm.hpp>
