@@ -13,8 +13,16 @@ option(FELT_NATIVE "Tune for this CPU (-march=native)" OFF)
 option(FELT_TESTS "Build the tests" ON)
 option(FELT_BENCH "Build the benchmark" ON)
 
-# Debian 12 packages. OpenVDB ships its Find module outside CMake's default search path.
-list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+# Debian 12 packages. OpenVDB ships its Find module outside CMake's default search path, in the
+# architecture's library folder (x86_64-linux-gnu, aarch64-linux-gnu, ...).
+find_path(FELT_OPENVDB_MODULE_DIR FindOpenVDB.cmake
+  PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB /usr/local/lib/cmake/OpenVDB /usr/lib/cmake/OpenVDB
+        /usr/local/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
+  DOC "folder holding OpenVDB's FindOpenVDB.cmake")
+if(NOT FELT_OPENVDB_MODULE_DIR)
+  message(FATAL_ERROR "FindOpenVDB.cmake not found (apt-get install libopenvdb-dev; or set FELT_OPENVDB_MODULE_DIR)")
+endif()
+list(APPEND CMAKE_MODULE_PATH ${FELT_OPENVDB_MODULE_DIR})
 find_package(OpenVDB REQUIRED)
 find_package(TBB REQUIRED)
 find_package(glm REQUIRED)
@@ -22,7 +30,7 @@ find_package(glm REQUIRED)
 # path, which CMake rejects; pkg-config describes the same library without it.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
-find_package(TinyGLTF CONFIG REQUIRED)     # a shared library on Debian: never define TINYGLTF_IMPLEMENTATION
+find_package(TinyGLTF CONFIG REQUIRED)     # models are read with it; a shared library on Debian: never define TINYGLTF_IMPLEMENTATION
 find_package(draco CONFIG REQUIRED)
 find_package(meshoptimizer CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)             # OBJ, FBX, Collada, PLY, STL models (libassimp-dev)
@@ -37,9 +45,18 @@ add_compile_options(-Wall -Wextra -Wshadow)
 if(FELT_NATIVE)
   add_compile_options(-march=native)
 endif()
+# AddressSanitizer + UndefinedBehaviorSanitizer (float-to-int overflow included; GCC's "undefined" leaves
+# it out), every report fatal: scripts/test --sanitize, and the fuzz label (tests/fuzz).
+option(FELT_SANITIZE "Build with ASan and UBSan" OFF)
+if(FELT_SANITIZE)
+  set(FELT_SANITIZE_FLAGS -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_compile_options(${FELT_SANITIZE_FLAGS})
+  add_link_options(${FELT_SANITIZE_FLAGS})
+endif()
 
-# The felt model and its stages (src/), and the exporters, the only code that includes tinygltf, Draco,
-# meshoptimizer and OpenVDB headers (exporters/).
+# The felt model and its stages (src/), and the exporters, the only code that includes Draco,
+# meshoptimizer, OpenVDB and Assimp headers (exporters/; the GLB is written by hand; tinygltf reads
+# models, exporters/model.cpp, and the tests read the GLB back with it).
 add_library(felt_core STATIC
   src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/mesh.cpp
   src/fibers.cpp src/shadow.cpp src/lighting.cpp src/preview.cpp src/samples.cpp

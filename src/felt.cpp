@@ -152,6 +152,23 @@ void checkMemory(const Model& m, const Settings& s) {
     refuseAbove(estimateMemory(m, s), what, s);
 }
 
+void checkGeometry(const ImageInfo& info, const Settings& s) {
+    // OpenVDB's AffineMap refuses a matrix whose determinant (the cell's volume) is below 3e-15:
+    // cells under 1.44e-5 m. The cell as the shadow grid computes it (ImagePlane's pitch x --voxel).
+    constexpr float kMinVdbCell = 1.5e-5f;
+    const float pitch = (s.fibers.size > 0.0f ? s.fibers.size : kImageSize) / float(std::max(info.width, info.height)) / float(s.fibers.scale);
+    const float cell = s.shadow.voxelSize * pitch;
+    if (s.exporter.vdb && !(cell >= kMinVdbCell)) {
+        char buf[320];
+        std::snprintf(buf, sizeof buf,
+                      "--voxel %g at --size %g gives this %dx%d input shadow-grid cells of %.3g m; the .vdb needs %.3g m "
+                      "or more (OpenVDB's transforms): use a larger --voxel or --size, or --no-vdb",
+                      double(s.shadow.voxelSize), double(s.fibers.size), info.width, info.height, double(cell),
+                      double(kMinVdbCell));
+        throw Error(Phase::Usage, buf);
+    }
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -173,6 +190,35 @@ struct Timer {
 
 std::string stemOf(const std::string& path) { return fs::path(path).stem().string(); }
 
+// The output folder, or its nearest existing parent when it is still to be made (OutputSet makes it),
+// is a writable folder; no name this run writes is a directory, the input or the mask (writing into the
+// input's own folder is fine otherwise).
+void checkOutputs(const Settings& s, const std::string& stem) {
+    std::error_code ec;
+    fs::path existing = s.outDir;
+    while (!existing.empty() && !fs::exists(existing, ec)) existing = existing.parent_path();
+    if (existing.empty()) existing = ".";
+    if (!fs::is_directory(existing, ec))
+        throw Error(Phase::Output, existing == fs::path(s.outDir) ? "output folder '" + s.outDir + "' is not a folder"
+                                                                  : "cannot make output folder '" + s.outDir + "': '" +
+                                                                        existing.string() + "' is not a folder");
+    if (access(existing.c_str(), W_OK) != 0) throw Error(Phase::Output, "output folder '" + existing.string() + "' is not writable");
+    std::vector<std::string> names;
+    if (s.exporter.glb) names.push_back(stem + ".glb");
+    if (s.exporter.vdb) names.push_back(stem + ".vdb");
+    if (s.exporter.nanovdb) names.push_back(stem + ".nvdb");
+    if (s.preview.enabled) names.push_back(stem + "." + s.preview.format);
+    names.push_back(stem + ".json");
+    for (const std::string& name : names) {
+        const fs::path target = fs::path(s.outDir) / name;
+        if (fs::is_directory(target, ec)) throw Error(Phase::Output, "cannot write '" + target.string() + "': is a directory");
+        for (const std::string& source : {s.input, s.mask})
+            if (!source.empty() && fs::weakly_canonical(target, ec) == fs::weakly_canonical(source, ec))
+                throw Error(Phase::Output, "output '" + target.string() + "' would overwrite '" + source +
+                                               "'; choose another -o folder or name");
+    }
+}
+
 }  // namespace
 
 RunReport runFelt(const Settings& given, const RunHooks& hooks) {
@@ -193,25 +239,16 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         if (hooks.warning) hooks.warning(w);
     };
 
-    // Everything that can be checked cheaply is checked before the heavy work.
-    std::error_code ec;
-    if (!fs::is_directory(s.outDir, ec)) throw Error(Phase::Output, "output folder '" + s.outDir + "' does not exist");
-    if (access(s.outDir.c_str(), W_OK) != 0) throw Error(Phase::Output, "output folder '" + s.outDir + "' is not writable");
-    const std::string stem = stemOf(s.input);
-    for (const std::string& source : {s.input, s.mask}) {
-        if (source.empty()) continue;
-        const fs::path in = fs::weakly_canonical(source, ec);
-        for (const char* ext : {".glb", ".vdb", ".nvdb", ".png", ".exr", ".json"})
-            if (fs::weakly_canonical(fs::path(s.outDir) / (stem + ext), ec) == in)
-                throw Error(Phase::Output, "output '" + (fs::path(s.outDir) / (stem + ext)).string() + "' would overwrite '" +
-                                               source + "'; choose another -o folder");
-    }
+    // Everything that can be checked cheaply is checked before the heavy work, the input first.
     if (sculpture && !s.mask.empty()) throw Error(Phase::Usage, "--mask is for images; a model's texture alpha says where felt grows");
     if (!sculpture) {
         r.input = probeImage(s.input);
         if (!s.mask.empty()) probeImage(s.mask);
         checkMemory(r.input, s);
+        checkGeometry(r.input, s);
     }
+    const std::string stem = s.outStem.empty() ? stemOf(s.input) : s.outStem;
+    checkOutputs(s, stem);
 
     OutputSet out(s.outDir);
 
@@ -267,23 +304,28 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
 
     if (s.exporter.glb) {
         Timer t(r, hooks, "glb");
-        r.glb = writeGlb(out.add(stem + ".glb"), fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
+        r.glb = out.write(stem + ".glb", [&](const std::string& path) {
+            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
+        });
     }
     std::string vdbTemp;
     if (s.exporter.vdb) {
         Timer t(r, hooks, "vdb");
-        vdbTemp = out.add(stem + ".vdb");
-        writeVdb(vdbTemp, grid, fibers, s);
+        out.write(stem + ".vdb", [&](const std::string& path) {
+            vdbTemp = path;
+            writeVdb(path, grid, fibers, s);
+        });
     }
     if (s.exporter.nanovdb) {
         Timer t(r, hooks, "nanovdb");
-        writeNanoVdb(out.add(stem + ".nvdb"), vdbTemp);
+        out.write(stem + ".nvdb", [&](const std::string& path) { writeNanoVdb(path, vdbTemp); });
     }
     const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)
                                     : static_cast<const ImagePlane&>(*surface).framing(fibers);
     if (s.preview.enabled) {
         Timer t(r, hooks, "preview");
-        writeImage(out.add(stem + "." + s.preview.format), renderPreview(fibers, lit, frame, s.preview, core));
+        const Picture pic = renderPreview(fibers, lit, frame, s.preview, core);
+        out.write(stem + "." + s.preview.format, [&](const std::string& path) { writeImage(path, pic); });
     }
 
     r.strands = fibers.fiberCount();
@@ -299,11 +341,12 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
 
     // The report lists every file with its size, itself included: it is written last, then all
     // temporaries are renamed into place together.
+    std::error_code ec;
     for (const OutputSet::File& f : out.files()) {
         std::string ext = fs::path(f.final).extension().string().substr(1);
         r.files.push_back({ext == "exr" || ext == "png" ? "preview" : ext, f.final, size_t(fs::file_size(f.temp, ec))});
     }
-    const std::string jsonPath = out.add(stem + ".json");
+
     r.seconds.push_back({"total", std::chrono::duration<double>(Clock::now() - t0).count()});
     r.files.push_back({"report", (fs::path(s.outDir) / (stem + ".json")).string(), 0});
     std::string json = reportJson(given, r);
@@ -312,9 +355,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         r.files.back().bytes = json.size();
         json = reportJson(given, r);
     }
-    FILE* fp = std::fopen(jsonPath.c_str(), "wb");
-    if (!fp || std::fwrite(json.data(), 1, json.size(), fp) != json.size() || std::fclose(fp) != 0)
-        throw Error(Phase::Output, "cannot write '" + jsonPath + "'");
+    out.write(stem + ".json", [&](const std::string& path) { writeFileBytes(path, json.data(), json.size()); });
     out.commit();
     return r;
 }

@@ -153,6 +153,7 @@ struct Settings {
     std::string input;
     std::string mask;            // grey image: where strands grow (multiplies the input's alpha)
     std::string outDir = ".";
+    std::string outStem;         // the outputs' stem when -o names the glb (NAME.glb); else the input's
     uint64_t seed = 1;
     int threads = 0;             // 0: all cores
     bool verbose = false;
@@ -461,6 +462,9 @@ MemoryEstimate estimateMemory(const Model& m, const Settings& s);          // a 
 // Throws Error(Input) naming the input when the estimate passes --max-memory or 32-bit vertex indices.
 void checkMemory(const ImageInfo& info, const Settings& s);
 void checkMemory(const Model& m, const Settings& s);
+// Throws Error(Usage) when the settings on this image's size would fail only at the end: a .vdb whose
+// shadow-grid cells are below what OpenVDB's transforms take.
+void checkGeometry(const ImageInfo& info, const Settings& s);
 
 struct OutputFile { std::string kind, path; size_t bytes = 0; };
 struct StageTime { std::string name; double seconds = 0.0; };

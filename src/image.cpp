@@ -7,17 +7,58 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 namespace felt {
 
 namespace {
 
-std::string oiioError() {
-    std::string e = OIIO::geterror();
-    while (!e.empty() && (e.back() == '\n' || e.back() == ' ')) e.pop_back();
-    if (auto nl = e.find('\n'); nl != std::string::npos) e = e.substr(0, nl);
-    return e.empty() ? "not a readable image" : e;
+constexpr float kMaxColour = 65504.0f;  // the largest half float
+
+// What a reader reports, in one line: the error text OpenImageIO kept (on the ImageInput, or globally
+// when there is none yet) and the lines its libraries printed on stderr (libpng's "libpng error: ..."),
+// joined with "; ", each said once.
+std::string readerError(const std::string& kept, const std::string& printed) {
+    std::vector<std::string> parts;
+    auto add = [&](const std::string& text) {
+        size_t at = 0;
+        while (at < text.size()) {
+            size_t nl = text.find('\n', at);
+            if (nl == std::string::npos) nl = text.size();
+            std::string line = text.substr(at, nl - at);
+            at = nl + 1;
+            for (const char* prefix : {"libpng error: ", "libpng warning: "})
+                if (line.rfind(prefix, 0) == 0) line.erase(0, std::strlen(prefix));
+            while (!line.empty() && (line.back() == ' ' || line.back() == '\r')) line.pop_back();
+            if (line.empty()) continue;
+            bool said = false;
+            for (std::string& p : parts) {
+                if (p.find(line) != std::string::npos) said = true;
+                else if (line.find(p) != std::string::npos) p = line, said = true;
+            }
+            if (!said) parts.push_back(line);
+        }
+    };
+    add(kept);
+    add(printed);
+    std::string e;
+    for (const std::string& p : parts) e += (e.empty() ? "" : "; ") + p;
+    return e;
+}
+
+std::string orUnreadable(const std::string& e) { return e.empty() ? "not a readable image" : e; }
+
+// A reader can throw on a bad file (OpenImageIO's GIF reader sizes a vector from the header's canvas and
+// throws std::length_error): that is the file's fault, an input error, not felt's.
+template <class F> auto guarded(const std::string& path, F&& call) {
+    try {
+        return call();
+    } catch (const std::bad_alloc&) {
+        throw Error(Phase::Input, "cannot read '" + path + "': its reader ran out of memory (the file claims a huge image)");
+    } catch (const std::exception& x) {
+        throw Error(Phase::Input, "cannot read '" + path + "': its reader failed (" + x.what() + ")");
+    }
 }
 
 // proxy: the file's bytes in memory (path then only names it, and its extension picks the format).
@@ -29,9 +70,18 @@ std::unique_ptr<OIIO::ImageInput> openImage(const std::string& path, OIIO::Files
     // by alpha in their sRGB encoding on the way in.
     OIIO::ImageSpec config;
     config.attribute("oiio:UnassociatedAlpha", 1);
-    // (open() with a proxy fails on OIIO 2.4's PNG reader; create() with do_open takes it.)
-    auto in = proxy ? OIIO::ImageInput::create(path, true, &config, proxy) : OIIO::ImageInput::open(path, &config);
-    if (!in) throw Error(Phase::Input, "cannot read '" + path + "': " + oiioError());
+    std::unique_ptr<OIIO::ImageInput> in;
+    std::string e;
+    {
+        CaptureStderr printed;
+        // (open() with a proxy fails on OIIO 2.4's PNG reader; create() with do_open takes it.)
+        in = guarded(path, [&] {
+            return proxy ? OIIO::ImageInput::create(path, true, &config, proxy) : OIIO::ImageInput::open(path, &config);
+        });
+        e = readerError(in ? in->geterror() : OIIO::geterror(), printed.text());
+    }
+    if (!in) throw Error(Phase::Input, "cannot read '" + path + "': " + orUnreadable(e));
+    if (!e.empty()) warn("'" + path + "': " + e);
     const OIIO::ImageSpec& spec = in->spec();
     if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
         throw Error(Phase::Input, "'" + path + "' has no pixels (" + std::to_string(spec.width) + "x" +
@@ -48,6 +98,34 @@ struct Raw {
     std::vector<float> px;
 };
 
+// Float files can hold NaN and infinities, which no stage expects (a NaN colour reached the preview and,
+// through an undefined float-to-int conversion, the glb). NaN becomes 0; an infinity the largest (or
+// smallest) finite value of its channel, 0 or 1 if the channel has none. One warning says how many.
+void sanitise(Raw& r, const std::string& path) {
+    size_t nans = 0, infs = 0;
+    for (const float v : r.px) {
+        nans += std::isnan(v);
+        infs += std::isinf(v);
+    }
+    if (nans + infs == 0) return;
+    for (int c = 0; c < r.nc; ++c) {
+        float lo = INFINITY, hi = -INFINITY;
+        for (size_t i = size_t(c); i < r.px.size(); i += size_t(r.nc))
+            if (std::isfinite(r.px[i])) {
+                lo = std::min(lo, r.px[i]);
+                hi = std::max(hi, r.px[i]);
+            }
+        if (lo > hi) lo = 0.0f, hi = 1.0f;
+        for (size_t i = size_t(c); i < r.px.size(); i += size_t(r.nc)) {
+            float& v = r.px[i];
+            if (std::isnan(v)) v = 0.0f;
+            else if (std::isinf(v)) v = v > 0 ? hi : lo;
+        }
+    }
+    warn("'" + path + "' holds " + std::to_string(nans) + " NaN and " + std::to_string(infs) +
+         " infinite values: NaN read as 0, infinities as the largest or smallest finite value of their channel");
+}
+
 Raw readRaw(const std::string& path, OIIO::Filesystem::IOProxy* proxy = nullptr) {
     auto in = openImage(path, proxy);
     const OIIO::ImageSpec& spec = in->spec();
@@ -56,8 +134,17 @@ Raw readRaw(const std::string& path, OIIO::Filesystem::IOProxy* proxy = nullptr)
     r.h = spec.height;
     r.nc = spec.nchannels;
     r.px.resize(size_t(r.w) * r.h * r.nc);
-    if (!in->read_image(0, 0, 0, r.nc, OIIO::TypeDesc::FLOAT, r.px.data()))
-        throw Error(Phase::Input, "cannot read '" + path + "': " + oiioError());
+    bool ok;
+    std::string e;
+    {
+        CaptureStderr printed;
+        ok = guarded(path, [&] { return in->read_image(0, 0, 0, r.nc, OIIO::TypeDesc::FLOAT, r.px.data()); });
+        e = readerError(in->geterror(), printed.text() + (ok ? "" : OIIO::geterror()));
+    }
+    if (!ok) throw Error(Phase::Input, "cannot read '" + path + "': " + orUnreadable(e));
+    // A reader that finished with an error kept (libjpeg on a file cut short: "Premature end of JPEG
+    // file") gave pixels it did not read: the felt would be partly grey.
+    if (!e.empty()) warn("'" + path + "' was read with an error, its pixels may be incomplete: " + e);
     // 8- and 16-bit integer files (PNG, JPEG, TIFF, ...) are sRGB-encoded unless they say otherwise;
     // float files (EXR, HDR) are already linear.
     const std::string cs = spec.get_string_attribute("oiio:ColorSpace");
@@ -68,6 +155,7 @@ Raw readRaw(const std::string& path, OIIO::Filesystem::IOProxy* proxy = nullptr)
     r.alpha = spec.alpha_channel >= 0 && spec.alpha_channel < r.nc ? spec.alpha_channel
                                                                    : (r.nc == 2 ? 1 : (r.nc >= 4 ? 3 : -1));
     r.associated = r.alpha >= 0 && spec.get_int_attribute("oiio:UnassociatedAlpha", 0) == 0;
+    sanitise(r, path);
     return r;
 }
 
@@ -96,6 +184,10 @@ static Image toLinear(const Raw& r) {
         }
         if (!r.linear)
             for (int k = 0; k < 3; ++k) c[k] = srgbToLinear(c[k]);
+        // A finite value can still overflow on the way (a colour divided by a tiny alpha, a huge one
+        // through the sRGB curve): colours stay within the EXR preview's half floats, whose largest value
+        // is far above any light a picture holds.
+        for (int k = 0; k < 3; ++k) c[k] = std::clamp(c[k], -kMaxColour, kMaxColour);
         img.pixels[p] = c;
     }
     return img;

@@ -7,17 +7,31 @@
 #include <tbb/parallel_for.h>
 
 #include <malloc.h>
+#include <signal.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <random>
+#include <set>
 
 namespace fs = std::filesystem;
+
+#if defined(__SANITIZE_ADDRESS__)
+// The sanitized build's defaults (FELT_SANITIZE), for every program and test without an environment
+// variable: LeakSanitizer off, since libpng's longjmp out of OpenImageIO 2.4's PNG reader leaks its error
+// strings and, without frame pointers in the system libraries, those stacks cannot be told from felt's.
+extern "C" const char* __asan_default_options() { return "detect_leaks=0"; }
+extern "C" const char* __ubsan_default_options() { return "print_stacktrace=1"; }
+#endif
 
 namespace felt {
 
@@ -167,13 +181,110 @@ float linearToSrgb(float v) {
 
 // ---------------------------------------------------------------------------------------------
 
+namespace {
+
+// What the signal handler removes: fixed slots written before the handler may read them (no allocation
+// or locking in a handler). Slots are never reused, so a handler never reads a path being rewritten; a
+// process with more temporaries than slots (the tests, not the CLI) leaves the rest to the destructor.
+constexpr int kSignalSlots = 256;
+struct SignalSlot {
+    std::atomic<int> state{0};  // 0 free, 1 being written, 2 remove on a signal, 3 done with, 4 rmdir on a signal
+    char path[4096];
+};
+SignalSlot gSlots[kSignalSlots];
+std::atomic<int> gNextSlot{0};
+std::atomic<int> gCommitting{0}, gPendingSignal{0};
+std::atomic<int> gStderr{2};  // where the handler writes: stderr, or its saved copy while captured
+
+int registerTemporary(const std::string& path, bool folder = false) {
+    if (path.size() >= sizeof gSlots[0].path) return -1;
+    const int i = gNextSlot.fetch_add(1);
+    if (i >= kSignalSlots) return -1;
+    gSlots[i].state.store(1);
+    std::memcpy(gSlots[i].path, path.c_str(), path.size() + 1);
+    gSlots[i].state.store(folder ? 4 : 2, std::memory_order_release);
+    return i;
+}
+
+void releaseTemporary(int slot) {
+    if (slot >= 0) gSlots[slot].state.store(3, std::memory_order_release);
+}
+
+const char* signalLine(int sig) {
+    switch (sig) {
+        case SIGINT: return "felt: error: interrupted (SIGINT); temporary files removed\n";
+        case SIGTERM: return "felt: error: terminated (SIGTERM); temporary files removed\n";
+        case SIGHUP: return "felt: error: hung up (SIGHUP); temporary files removed\n";
+        case SIGXFSZ: return "felt: error: file size limit exceeded (SIGXFSZ); temporary files removed\n";
+    }
+    return "felt: error: stopped by a signal; temporary files removed\n";
+}
+
+// Async-signal-safe: atomics, unlink, write, _exit.
+[[noreturn]] void removeTemporariesAndExit(int sig) {
+    // Newest first: a made folder's files were registered after it, its subfolders too.
+    for (int i = std::min(gNextSlot.load(), kSignalSlots) - 1; i >= 0; --i) {
+        const int state = gSlots[i].state.load(std::memory_order_acquire);
+        if (state == 2) unlink(gSlots[i].path);
+        if (state == 4) rmdir(gSlots[i].path);
+    }
+    const char* line = signalLine(sig);
+    [[maybe_unused]] const ssize_t w = write(gStderr.load(), line, std::strlen(line));
+    _exit(128 + sig);
+}
+
+extern "C" void onOutputSignal(int sig) {
+    if (gCommitting.load()) {  // the renames finish first; commit() then exits
+        gPendingSignal.store(sig);
+        return;
+    }
+    removeTemporariesAndExit(sig);
+}
+
+// commit()'s renames run whole: a signal meanwhile is acted on after them (the run then ends as
+// interrupted, with the new set complete, or the old one restored).
+struct CommitWindow {
+    CommitWindow() { gCommitting.store(1); }
+    ~CommitWindow() {
+        gCommitting.store(0);
+        if (const int sig = gPendingSignal.exchange(0)) removeTemporariesAndExit(sig);
+    }
+};
+
+}  // namespace
+
+void removeOutputsOnSignal() {
+    struct sigaction sa {};
+    sa.sa_handler = onOutputSignal;
+    sigemptyset(&sa.sa_mask);
+    for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGXFSZ}) sigaddset(&sa.sa_mask, sig);
+    for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGXFSZ}) {
+        struct sigaction old {};
+        if (sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+        sigaction(sig, &sa, nullptr);
+    }
+}
+
 OutputSet::OutputSet(std::string dir) : dir_(std::move(dir)) {}
 
 OutputSet::~OutputSet() {
+    for (auto& f : files_) releaseTemporary(f.slot);
+    for (auto& m : made_) releaseTemporary(m.slot);
     if (committed_) return;
-    for (auto& f : files_) {
-        std::error_code ec;
-        fs::remove(f.temp, ec);
+    std::error_code ec;
+    for (auto& f : files_) fs::remove(f.temp, ec);
+    for (auto m = made_.rbegin(); m != made_.rend(); ++m) fs::remove(m->path, ec);  // empty by now
+}
+
+void OutputSet::makeFolder() {
+    // Like mkdir -p, remembering each folder made, so that a failed run removes them again.
+    std::vector<fs::path> missing;
+    std::error_code ec;
+    for (fs::path p = dir_; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) missing.push_back(p);
+    for (auto p = missing.rbegin(); p != missing.rend(); ++p) {
+        if (!fs::create_directory(*p, ec) && ec)
+            throw Error(Phase::Output, "cannot make output folder '" + p->string() + "': " + ec.message());
+        made_.push_back({p->string(), registerTemporary(p->string(), true)});
     }
 }
 
@@ -192,9 +303,10 @@ std::string hiddenBeside(const std::string& final, const char* tag) {
 }  // namespace
 
 std::string OutputSet::add(const std::string& name) {
+    if (files_.empty()) makeFolder();
     std::string fin = (fs::path(dir_) / name).string();
     std::string tmp = hiddenBeside(fin, "tmp");
-    files_.push_back({tmp, fin});
+    files_.push_back({tmp, fin, registerTemporary(tmp)});
     return tmp;
 }
 
@@ -202,6 +314,7 @@ void OutputSet::commit() {
     // All or nothing, and a failure loses nothing: every final name that holds a file is first moved
     // aside; if a rename fails, the new files are removed and the old ones moved back, so a failed run
     // leaves the previous output set as it was. (A directory in the way is not moved: its rename fails.)
+    const CommitWindow window;
     std::vector<std::string> aside(files_.size());
     auto fail = [&](size_t movedIn, const std::string& name, const std::error_code& cause) {
         std::error_code ignored;
@@ -226,18 +339,128 @@ void OutputSet::commit() {
         if (ec) fail(i, files_[i].final, ec);
     }
     committed_ = true;
+    for (File& f : files_) releaseTemporary(f.slot);
+    for (Made& m : made_) releaseTemporary(m.slot);
     for (const std::string& a : aside)
         if (!a.empty()) fs::remove(a, ec);
 }
 
+std::string replaceAll(std::string s, const std::string& from, const std::string& to) {
+    if (from.empty()) return s;
+    for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) s.replace(at, from.size(), to);
+    return s;
+}
+
+CaptureStderr::CaptureStderr() {
+    std::fflush(stderr);
+    file_ = std::tmpfile();
+    saved_ = file_ ? dup(2) : -1;
+    if (saved_ < 0 || dup2(fileno(file_), 2) < 0) {  // no capture: the lines go where they went
+        if (saved_ >= 0) close(saved_);
+        if (file_) std::fclose(file_);
+        saved_ = -1;
+        file_ = nullptr;
+        return;
+    }
+    gStderr.store(saved_);
+}
+
+CaptureStderr::~CaptureStderr() {
+    if (!file_) return;
+    std::fflush(stderr);
+    dup2(saved_, 2);
+    gStderr.store(2);
+    close(saved_);
+    std::fclose(file_);
+}
+
+std::string CaptureStderr::text() {
+    if (!file_) return "";
+    std::fflush(stderr);
+    std::string t;
+    char buf[4096];
+    std::rewind(file_);
+    for (size_t n; (n = std::fread(buf, 1, sizeof buf, file_)) > 0;) t.append(buf, n);
+    std::fseek(file_, 0, SEEK_END);
+    return t;
+}
+
+static std::mutex gWarnMutex;
+static std::function<void(const std::string&)> gWarningSink;
+
+void setWarningSink(std::function<void(const std::string&)> sink) {
+    const std::lock_guard<std::mutex> lock(gWarnMutex);
+    gWarningSink = std::move(sink);
+}
+
+void warn(const std::string& what) {
+    const std::lock_guard<std::mutex> lock(gWarnMutex);
+    if (gWarningSink) return gWarningSink(what);
+    // Each warning once: the input's header is read twice (probed, then read).
+    static std::set<std::string> said;
+    if (said.insert(what).second) std::fprintf(stderr, "felt: warning: %s\n", printable(what).c_str());
+}
+
+void writeFileBytes(const std::string& path, const void* data, size_t n) {
+    FILE* fp = std::fopen(path.c_str(), "wb");
+    if (!fp) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(errno));
+    errno = 0;
+    bool ok = n == 0 || std::fwrite(data, 1, n, fp) == n;
+    int err = errno;
+    if (std::fclose(fp) != 0) {
+        ok = false;
+        if (!err) err = errno;
+    }
+    if (!ok) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(err ? err : EIO));
+}
+
+namespace {
+
+// The length of the valid UTF-8 sequence starting at s[i] (RFC 3629: no overlong forms, no surrogates,
+// nothing past U+10FFFF), or 0.
+size_t utf8Sequence(const std::string& s, size_t i) {
+    const auto at = [&](size_t k) { return i + k < s.size() ? static_cast<unsigned char>(s[i + k]) : 0u; };
+    const unsigned c = at(0);
+    const auto cont = [&](size_t k, unsigned lo = 0x80, unsigned hi = 0xBF) { return at(k) >= lo && at(k) <= hi; };
+    if (c < 0x80) return 1;
+    if (c >= 0xC2 && c <= 0xDF) return cont(1) ? 2 : 0;
+    if (c == 0xE0) return cont(1, 0xA0) && cont(2) ? 3 : 0;
+    if (c == 0xED) return cont(1, 0x80, 0x9F) && cont(2) ? 3 : 0;
+    if (c >= 0xE1 && c <= 0xEF) return cont(1) && cont(2) ? 3 : 0;
+    if (c == 0xF0) return cont(1, 0x90) && cont(2) && cont(3) ? 4 : 0;
+    if (c >= 0xF1 && c <= 0xF3) return cont(1) && cont(2) && cont(3) ? 4 : 0;
+    if (c == 0xF4) return cont(1, 0x80, 0x8F) && cont(2) && cont(3) ? 4 : 0;
+    return 0;
+}
+
+}  // namespace
+
 std::string jsonQuote(const std::string& s) {
     std::string o = "\"";
-    for (unsigned char c : s) {
+    for (size_t i = 0; i < s.size();) {
+        const unsigned char c = static_cast<unsigned char>(s[i]);
+        const size_t n = utf8Sequence(s, i);
+        if (n == 0) { o += "\\ufffd"; ++i; continue; }
         if (c == '"' || c == '\\') { o += '\\'; o += char(c); }
         else if (c < 0x20) { char b[8]; std::snprintf(b, sizeof b, "\\u%04x", c); o += b; }
-        else o += char(c);
+        else o.append(s, i, n);
+        i += n;
     }
     return o + "\"";
+}
+
+std::string printable(const std::string& s) {
+    std::string o;
+    for (size_t i = 0; i < s.size();) {
+        const unsigned char c = static_cast<unsigned char>(s[i]);
+        const size_t n = utf8Sequence(s, i);
+        if (c == '\n') o += "\\n";
+        else if (c == '\t') o += "\\t";
+        else if (n == 0 || c < 0x20 || c == 0x7f) { char b[8]; std::snprintf(b, sizeof b, "\\x%02x", c); o += b; }
+        else o.append(s, i, n);
+        i += n ? n : 1;
+    }
+    return o;
 }
 
 // ---------------------------------------------------------------------------------------------

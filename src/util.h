@@ -1,12 +1,14 @@
 // Utilities shared by the stages (util.cpp): storage for the big arrays, the one parallel loop, the
-// counter-based random stream, sRGB transfer, all-or-nothing outputs and progress lines. Nothing here
-// knows about felt's model (felt.h).
+// counter-based random stream, sRGB transfer, all-or-nothing outputs (and their removal on a signal),
+// checked file writes, progress and warning lines, library output captured from stderr, JSON strings.
+// Nothing here knows about felt's model (felt.h).
 #pragma once
 
 #include <glm/glm.hpp>
 
 #include <atomic>
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <stdexcept>
 #include <string>
@@ -67,9 +69,16 @@ uint32_t permutationElement(uint32_t i, uint32_t n, uint32_t seed);
 float srgbToLinear(float v);
 float linearToSrgb(float v);
 
+// s with every occurrence of from replaced by to.
+std::string replaceAll(std::string s, const std::string& from, const std::string& to);
+
 // Outputs go to a temporary file beside the target; commit() renames all of them at once on success,
 // the destructor removes whatever was not committed: a failed run leaves no half file, and a failed
-// commit leaves the files that were there before.
+// commit leaves the files that were there before. The folder is made (mkdir -p) at the first add(), and
+// removed again unless committed.
+//
+// A signal (SIGINT, SIGTERM, SIGHUP, SIGXFSZ) removes the temporaries too, once the CLI has called
+// removeOutputsOnSignal(); a signal during commit() waits for its renames to finish.
 class OutputSet {
 public:
     explicit OutputSet(std::string dir);
@@ -77,14 +86,31 @@ public:
     OutputSet(const OutputSet&) = delete;
     OutputSet& operator=(const OutputSet&) = delete;
     std::string add(const std::string& name);   // returns the temporary path to write
+    // add(name), then writer(temporary path); an error it throws names the final file, not the temporary.
+    template <class Writer> auto write(const std::string& name, Writer&& writer) {
+        const std::string temp = add(name);
+        try {
+            return writer(temp);
+        } catch (const Error& e) {
+            throw Error(e.phase, replaceAll(e.what(), temp, files_.back().final));
+        }
+    }
     void commit();                              // renames temp -> final; throws Error(Output) with the cause
-    struct File { std::string temp, final; };
+    struct File { std::string temp, final; int slot = -1; };  // slot: the signal handler's entry
     const std::vector<File>& files() const { return files_; }
 private:
+    void makeFolder();
+    struct Made { std::string path; int slot = -1; };
     std::string dir_;
     std::vector<File> files_;
+    std::vector<Made> made_;   // folders this set made, parents first
     bool committed_ = false;
 };
+
+// On SIGINT, SIGTERM, SIGHUP or SIGXFSZ: remove every uncommitted OutputSet's temporaries (async-signal-
+// safe: unlink only), print one error line and exit with 128 + the signal (130 for SIGINT, 143 for
+// SIGTERM). A signal ignored at start-up (nohup, trap '' XFSZ) stays ignored. The CLI's call at start-up.
+void removeOutputsOnSignal();
 
 // A progress line on stderr for long stages, only when stderr is a terminal and progress is on
 // (setProgress, like setThreadCount, is process-wide: the CLI sets it, stages only report).
@@ -102,7 +128,35 @@ private:
     bool enabled_;
 };
 
-// JSON string literal: quotes, backslashes and control characters escaped.
+// While it lives, what is written to stderr (file descriptor 2) goes to a temporary file instead: a
+// library that prints its own lines (libpng's "libpng error: ...") has them captured, so that felt's one
+// line can carry them. The signal handler's line still reaches the real stderr.
+class CaptureStderr {
+public:
+    CaptureStderr();
+    ~CaptureStderr();
+    CaptureStderr(const CaptureStderr&) = delete;
+    CaptureStderr& operator=(const CaptureStderr&) = delete;
+    std::string text();  // what was printed so far
+private:
+    int saved_ = -1;
+    std::FILE* file_ = nullptr;
+};
+
+// One line `felt: warning: <what>` on stderr, each text once. Warnings never stop a run.
+void warn(const std::string& what);
+// Where warnings go instead (the fuzz driver counts them); an empty function restores stderr.
+void setWarningSink(std::function<void(const std::string&)> sink);
+
+// Writes bytes to path, checking every write and the close; throws Error(Output) naming path and the
+// system's reason.
+void writeFileBytes(const std::string& path, const void* data, size_t n);
+
+// JSON string literal: quotes, backslashes and control characters escaped; a byte that is not part of
+// valid UTF-8 (a file name can hold any byte but '/' and NUL) becomes \ufffd, so the JSON is valid UTF-8.
 std::string jsonQuote(const std::string& s);
+// s for one line of text: control characters and bytes that are not valid UTF-8 written as escapes
+// (\n, \t, \xff), so a file name with a newline cannot split an error line.
+std::string printable(const std::string& s);
 
 }  // namespace felt

@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)  # gltf_test reads the GLB back; a shared library on Debian: never define TINYGLTF_IMPLEMENTATION
 
 # One test binary: one *_test.cpp per module.
 file(GLOB FELT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
@@ -19,8 +20,24 @@ function(felt_add_run name input out)
       ${input} -o ${out} ${ARGN})
 endfunction()
 
-# Whole-tool runs: each area adds its own file here (cli.cmake, vdb.cmake, gltf.cmake, viewer.cmake, ...).
+# Whole-tool runs: each area adds its own file here (gltf.cmake, preview.cmake, vdb.cmake, viewer.cmake);
+# the command line's own whole-tool runs are in cli_test.cpp, through runTool().
 file(GLOB FELT_TOOL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/*.cmake)
 foreach(f ${FELT_TOOL_TESTS})
   include(${f})
 endforeach()
+
+# Fuzzing (tests/fuzz): felt_fuzz, a seeded mutation loop over the image reader and the option parser.
+# Under FELT_SANITIZE the label 'fuzz' runs each target for FELT_FUZZ_SECONDS (ASan and UBSan find
+# what a plain build would not), in parallel on two cores: about that long in all.
+#   cmake -S . -B build-sanitize -DFELT_SANITIZE=ON && cmake --build build-sanitize --target felt_fuzz
+#   ctest --test-dir build-sanitize -L fuzz
+add_executable(felt_fuzz fuzz/fuzz.cpp fuzz/main.cpp)
+target_link_libraries(felt_fuzz PRIVATE felt_core)
+set(FELT_FUZZ_SECONDS 30 CACHE STRING "Seconds each fuzz target runs in the 'fuzz' test label")
+if(FELT_SANITIZE)
+  foreach(target image options)
+    add_test(NAME fuzz_${target} COMMAND felt_fuzz ${target} --seconds ${FELT_FUZZ_SECONDS} --seed 1)
+    set_tests_properties(fuzz_${target} PROPERTIES LABELS fuzz TIMEOUT 600)
+  endforeach()
+endif()

@@ -11,6 +11,9 @@
 #include <map>
 #include <thread>
 
+#include <signal.h>
+#include <sys/wait.h>
+
 namespace fs = std::filesystem;
 using namespace felt;
 using namespace felt::test;
@@ -112,13 +115,57 @@ TEST(Options, CommandLineEchoReproducesTheSettings) {
     EXPECT_EQ(back.exporter.compress, Compression::None);
 }
 
+TEST(Options, AnInputThatLooksLikeAnOptionEchoesWithDashI) {
+    // -i -x.png: echoed as a positional '-x.png' it no longer parsed (found by the fuzz).
+    Settings s = parse({"-i", "-x.png", "-o", "out"});
+    EXPECT_EQ(s.input, "-x.png");
+    std::vector<std::string> words;
+    std::stringstream ss(commandLine(s));
+    for (std::string w; ss >> w;) words.push_back(w);
+    const Settings back = parse(std::vector<std::string>(words.begin() + 1, words.end()));
+    EXPECT_EQ(back.input, "-x.png");
+    EXPECT_EQ(commandLine(back), commandLine(s));
+}
+
 TEST(Options, HelpPrintsTheDefaultsOfTheCode) {
-    std::string h = helpText();
+    // Every option has a help line, and each that takes a value ends it with the value a default
+    // Settings holds, in the form the option takes.
+    const std::string h = helpText();
     const Settings d;
-    EXPECT_NE(h.find("--sigma X"), std::string::npos);
-    EXPECT_NE(h.find(std::string("[").append(std::to_string(d.fibers.segments)).append("]")), std::string::npos);  // append: GCC 12 -Wrestrict
-    EXPECT_NE(h.find("[0.2]"), std::string::npos);
-    EXPECT_NE(h.find("draco, meshopt, none [draco]"), std::string::npos);
+    size_t checked = 0;
+    for (const Option& o : optionTable()) {
+        const std::string head = std::string("  --").append(o.name).append(o.metavar[0] ? " " : "");  // append: GCC 12 -Wrestrict
+        const size_t at = h.find(head.back() == ' ' ? head : head + " ");
+        ASSERT_NE(at, std::string::npos) << o.name;
+        if (o.kind == OptionKind::Flag) continue;
+        const std::string line = h.substr(at, h.find('\n', at) - at);
+        const size_t open = line.rfind('[');
+        ASSERT_NE(open, std::string::npos) << line;
+        const std::string shown = line.substr(open + 1, line.size() - open - 2);
+        const std::string value = optionValue(d, o);
+        EXPECT_EQ(shown, value.empty() ? "none" : value) << line;
+        ++checked;
+    }
+    EXPECT_GT(checked, 25u);
+    // Two read straight from the struct, not through the table.
+    EXPECT_NE(h.find(std::string("[").append(std::to_string(d.fibers.segments)).append("]")), std::string::npos);
+    EXPECT_NE(h.find(std::string("draco, meshopt, none [").append(d.exporter.compress == Compression::Draco ? "draco" : "?").append("]")),
+              std::string::npos);
+}
+
+TEST(Options, InputByPositionOrByOptionAndOutputAsAFolderOrAGlb) {
+    EXPECT_EQ(parse({"-i", "in.png"}).input, "in.png");
+    EXPECT_EQ(parse({"--input=in.png", "-o", "out"}).input, "in.png");
+    EXPECT_THROW(parse({"a.png", "-i", "b.png"}), Error);
+    const Settings folder = parse({"in.png", "-o", "some/out"});
+    EXPECT_EQ(folder.outDir, "some/out");
+    EXPECT_EQ(folder.outStem, "");
+    const Settings glb = parse({"in.png", "-o", "some/out/model.glb"});
+    EXPECT_EQ(glb.outDir, "some/out");
+    EXPECT_EQ(glb.outStem, "model");
+    EXPECT_NE(commandLine(glb).find(" -o some/out/model.glb "), std::string::npos) << commandLine(glb);
+    EXPECT_EQ(parse({"in.png", "-o", "model.GLB"}).outDir, ".");
+    EXPECT_EQ(parse({"in.png", "-o", "model.GLB"}).outStem, "model");
 }
 
 TEST(Options, BadValuesNameTheOption) {
@@ -155,6 +202,52 @@ TEST(Options, ValidateRejectsAbsurdSettings) {
     EXPECT_NE(bad([](Settings& s) { s.fibers.denseLayers = -1; }).find("--dense-layers"), std::string::npos);
     EXPECT_NE(bad([](Settings& s) { s.shadow.lightDir = glm::vec3(0); }).find("--light"), std::string::npos);
     EXPECT_NE(bad([](Settings& s) { s.fibers.undirectedLayers = s.fibers.directedLayers = 0; }).find("layer"), std::string::npos);
+}
+
+TEST(Options, ValuesPastTheirTypeAreRefusedWithTheReason) {
+    auto err = [](std::vector<std::string> a) {
+        try { parse(a); } catch (const Error& e) { EXPECT_EQ(e.phase, Phase::Usage); return std::string(e.what()); }
+        return std::string("no error");
+    };
+    // A float option given a value a float cannot hold (it became infinity, accepted or refused for the
+    // wrong reason).
+    for (const char* opt : {"--ambient", "--background", "--diffuse", "--light"}) {
+        const std::string m = err({"in.png", opt, "1e39,0,0"});
+        EXPECT_NE(m.find(opt), std::string::npos) << m;
+        EXPECT_NE(m.find("32-bit float"), std::string::npos) << m;
+    }
+    EXPECT_NE(err({"in.png", "--sigma", "1e39"}).find("32-bit float"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--view", "1e39,0"}).find("32-bit float"), std::string::npos);
+    // Whole numbers say which range they take.
+    EXPECT_NE(err({"in.png", "--seed", "1e39"}).find("from 0 to 18446744073709551615"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--seed", "18446744073709551616"}).find("from 0 to 18446744073709551615"), std::string::npos);
+    EXPECT_NE(err({"in.png", "--segments", "1e39"}).find("from -2147483648 to 2147483647"), std::string::npos);
+}
+
+TEST(Options, GeometryThatWouldFailOnlyAtTheEndIsRefusedUpFront) {
+    auto bad = [](auto mutate) {
+        Settings s;
+        mutate(s);
+        return validate(s);
+    };
+    EXPECT_NE(bad([](Settings& s) { s.shadow.lightDir = {1e20f, 0, 0}; }).find("--light"), std::string::npos);
+    EXPECT_EQ(bad([](Settings& s) { s.shadow.lightDir = {1e6f, 1, 1}; }), "");
+    for (float size : {1e-4f, 1e-7f, 2e6f}) EXPECT_NE(bad([&](Settings& s) { s.fibers.size = size; }).find("--size"), std::string::npos);
+    EXPECT_EQ(bad([](Settings& s) { s.fibers.size = 1e-3f; }), "");
+    // Cells too small for OpenVDB depend on the input's size too: refused once its header is read.
+    Settings s;
+    s.fibers.size = 1e-3f;
+    EXPECT_NO_THROW(checkGeometry({16, 16, 3, "png"}, s));
+    try {
+        checkGeometry({256, 256, 3, "png"}, s);
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.phase, Phase::Usage);
+        EXPECT_NE(std::string(e.what()).find("--voxel"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("--no-vdb"), std::string::npos) << e.what();
+    }
+    s.exporter.vdb = false;
+    EXPECT_NO_THROW(checkGeometry({256, 256, 3, "png"}, s));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -206,8 +299,14 @@ TEST(Tool, BadInputEndsWithOneLineNonZeroExitAndNoFiles) {
         {"negative sigma", ok + out + " --sigma -1", 2, "--sigma"},
         {"unknown option", ok + out + " --bogus", 2, "--bogus"},
         {"bad number", ok + out + " --opacity lots", 2, "--opacity"},
-        {"missing output folder", ok + " -o " + d.file("absent"), 4, "absent"},
+        {"output folder under a file", ok + " -o " + d.file("ok.png/sub"), 4, "is not a folder"},
         {"absurd size", ok + out + " --scale 4 --segments 1000 --undirected 1000 --max-memory 0.001", 3, "GiB"},
+        // Values that once failed only at the end, in OpenVDB or Draco (exit 4 or 5).
+        {"light past float", ok + out + " --light 1e20,0,0", 2, "--light"},
+        {"tiny size", ok + out + " --size 1e-4", 2, "--size"},
+        {"tinier size", ok + out + " --size 1e-7", 2, "--size"},
+        {"vdb cells too small", ok + out + " --size 0.001 --scale 64", 2, "--no-vdb"},
+        {"float overflow", ok + out + " --ambient 1e39,0,0", 2, "32-bit float"},
     };
     // Root ignores permission bits, so the read-only folder is a real case only for other users.
     if (geteuid() != 0) cases.push_back({"unwritable output folder", ok + " -o " + d.file("ro"), 4, "ro"});
@@ -228,20 +327,7 @@ TEST(Tool, ZeroSizeAndHugeImagesAreRefusedUpFront) {
     // A 60000 x 60000 PNG header (a few hundred bytes on disk, 3.6e9 pixels): refused with the memory
     // estimate from the header alone, before any pixel is read.
     writePng(d.file("big.png"), samples::flatImage(2, 2, glm::vec3(0.5f)));
-    {
-        std::string png = readFile(d.file("big.png"));
-        // IHDR width/height live at bytes 16..23; patch them and fix the chunk CRC.
-        auto put32 = [&](size_t at, uint32_t v) { for (int k = 0; k < 4; ++k) png[at + k] = char((v >> (24 - 8 * k)) & 0xff); };
-        put32(16, 60000);
-        put32(20, 60000);
-        uint32_t crc = 0xffffffffu;
-        for (size_t i = 12; i < 29; ++i) {
-            crc ^= uint8_t(png[i]);
-            for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
-        }
-        put32(29, crc ^ 0xffffffffu);
-        std::ofstream(d.file("big.png"), std::ios::binary) << png;
-    }
+    setPngSize(d.file("big.png"), 60000, 60000);
     std::string err;
     EXPECT_EQ(runTool(d.file("big.png") + " -o " + d.file("out"), &err), 3) << err;
     expectOneErrorLine(err);
@@ -274,6 +360,118 @@ TEST(Tool, FailedRunLeavesThePreviousOutputsAsTheyWere) {
         EXPECT_TRUE(readFile(d.file("out/in" + ext)) == bytes) << ext << " was lost or changed";
     }
     EXPECT_EQ(filesIn(d.file("out")), 4u) << "a temporary or moved-aside file was left behind";
+}
+
+TEST(Tool, AFailedWriteIsAnErrorNotATruncatedFile) {
+    // Under a file-size limit (SIGXFSZ ignored, so a write past it fails with EFBIG) every writer reports
+    // its failed write: exit 4, one line naming the output and the system's reason, nothing committed.
+    // Each case lets the outputs before the one under test fit.
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(32, 32));
+    struct Case { const char* flags; int limitKiB; const char* file; };
+    for (const Case& c : {Case{"--no-vdb --no-preview", 100, "in.glb"}, Case{"--no-glb", 100, "in.vdb"},
+                          Case{"--no-glb --no-vdb", 20, "in.png"}, Case{"--no-glb --no-vdb --preview-format exr", 20, "in.exr"},
+                          Case{"--no-glb --no-vdb --no-preview", 1, "in.json"}}) {
+        fs::remove_all(d.file("out"));
+        fs::create_directory(d.file("out"));
+        std::string err;
+        const int code = runToolAfter("trap \"\" XFSZ; ulimit -f " + std::to_string(c.limitKiB),
+                                      d.file("in.png") + " -o " + d.file("out") + " -q " + c.flags, &err);
+        EXPECT_EQ(code, 4) << c.file << ": " << err;
+        expectOneErrorLine(err);
+        const std::string named = std::string("'").append(d.file("out/")).append(c.file).append("'");  // append: GCC 12 -Wrestrict
+        EXPECT_NE(err.find(named), std::string::npos) << err;
+        EXPECT_NE(err.find("File too large"), std::string::npos) << err;
+        EXPECT_EQ(filesIn(d.file("out")), 0u) << c.file << ": a file was left behind";
+    }
+}
+
+TEST(Tool, ASignalRemovesTheTemporariesAndExitsWith128PlusIt) {
+    // SIGINT, SIGTERM and SIGHUP while outputs are being written (a temporary is already there): exit
+    // 128 + the signal, one error line, no file left. SIGXFSZ (a file-size limit, the signal at its
+    // default) the same.
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(96, 96));
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+        fs::remove_all(d.file("out"));
+        fs::create_directory(d.file("out"));
+        // Into a folder felt makes: it goes too.
+        const pid_t pid = spawnTool({d.file("in.png"), "-o", d.file("out/made"), "-q"}, d.file("err.txt"));
+        ASSERT_GT(pid, 0);
+        bool sent = false;
+        int status = 0;
+        for (int i = 0; i < 20000 && !sent; ++i) {
+            std::error_code ec;
+            for (auto& e : fs::recursive_directory_iterator(d.file("out"), ec))
+                if (e.path().filename().string().find(".tmp-") != std::string::npos) sent = kill(pid, sig) == 0;
+            if (!sent) {
+                if (waitpid(pid, &status, WNOHANG) == pid) break;  // finished before a temporary was seen
+                std::this_thread::sleep_for(std::chrono::microseconds(500));
+            }
+        }
+        ASSERT_TRUE(sent) << "no temporary file appeared while felt ran (signal " << sig << ")";
+        ASSERT_EQ(waitpid(pid, &status, 0), pid);
+        const std::string err = readFile(d.file("err.txt"));
+        ASSERT_TRUE(WIFEXITED(status)) << "signal " << sig << " killed felt: " << err;
+        EXPECT_EQ(WEXITSTATUS(status), 128 + sig) << err;
+        expectOneErrorLine(err);
+        EXPECT_EQ(filesIn(d.file("out")), 0u) << "signal " << sig << " left a file behind";
+    }
+    fs::remove_all(d.file("out"));
+    fs::create_directory(d.file("out"));
+    std::string err;
+    EXPECT_EQ(runToolAfter("ulimit -f 100", d.file("in.png") + " -o " + d.file("out") + " -q --no-glb", &err), 128 + SIGXFSZ) << err;
+    expectOneErrorLine(err);
+    EXPECT_NE(err.find("SIGXFSZ"), std::string::npos) << err;
+    EXPECT_EQ(filesIn(d.file("out")), 0u) << "SIGXFSZ left a file behind";
+}
+
+TEST(Tool, AMissingOutputFolderIsMadeAndAFailedRunRemovesItAgain) {
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(32, 32));
+    std::string err;
+    ASSERT_EQ(runTool(d.file("in.png") + " -o " + d.file("new/deeper") + " -q", &err), 0) << err;
+    for (const char* ext : {".glb", ".vdb", ".png", ".json"})
+        EXPECT_TRUE(fs::is_regular_file(d.file(std::string("new/deeper/in") + ext))) << ext;
+    // A run that fails once it writes (the .vdb past a file-size limit) leaves no folder it made.
+    EXPECT_EQ(runToolAfter("trap \"\" XFSZ; ulimit -f 100", d.file("in.png") + " -o " + d.file("fresh/a/b") + " -q --no-glb", &err), 4) << err;
+    EXPECT_FALSE(fs::exists(d.file("fresh"))) << "a made folder was left behind";
+}
+
+TEST(Tool, OutputNamedAsAGlbPutsTheOthersBesideIt) {
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(16, 16));
+    std::string err;
+    ASSERT_EQ(runTool(d.file("in.png") + " -o " + d.file("out/model.glb") + " -q", &err), 0) << err;
+    EXPECT_EQ(filesIn(d.file("out")), 4u);
+    for (const char* ext : {".glb", ".vdb", ".png", ".json"})
+        EXPECT_TRUE(fs::is_regular_file(d.file(std::string("out/model") + ext))) << ext;
+    EXPECT_NE(readFile(d.file("out/model.json")).find(d.file("out/model.glb")), std::string::npos);
+}
+
+TEST(Tool, ABadInputIsReportedBeforeABadOutputFolder) {
+    TempDir d;
+    writePng(d.file("file.png"), samples::photoLike(4, 4));
+    std::string err;
+    EXPECT_EQ(runTool(d.file("missing.png") + " -o " + d.file("file.png/out"), &err), 3) << err;
+    expectOneErrorLine(err);
+    EXPECT_NE(err.find("missing.png"), std::string::npos) << err;
+}
+
+TEST(Tool, WritingIntoTheInputsFolderIsRefusedOnlyForARealClash) {
+    // felt in.png -o <its folder>: the PNG preview would be in.png itself; with --no-preview or an EXR
+    // preview nothing clashes (both were refused).
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(8, 8));
+    const std::string input = readFile(d.file("in.png"));
+    std::string err;
+    EXPECT_EQ(runTool(d.file("in.png") + " -o " + d.path + " -q", &err), 4) << err;
+    expectOneErrorLine(err);
+    EXPECT_NE(err.find("would overwrite"), std::string::npos) << err;
+    EXPECT_EQ(runTool(d.file("in.png") + " -o " + d.path + " -q --no-preview", &err), 0) << err;
+    EXPECT_EQ(runTool(d.file("in.png") + " -o " + d.path + " -q --preview-format exr", &err), 0) << err;
+    EXPECT_TRUE(readFile(d.file("in.png")) == input) << "the input was overwritten";
+    EXPECT_TRUE(fs::is_regular_file(d.file("in.exr")));
 }
 
 TEST(Tool, SameSeedSameBytesAtAnyThreadCount) {

@@ -7,6 +7,10 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 namespace fs = std::filesystem;
@@ -25,10 +29,12 @@ TempDir::~TempDir() {
 
 void writePng(const std::string& path, const Image& img) { writeImage(path, img); }
 
-int runTool(const std::string& args, std::string* err, std::string* out) {
+namespace {
+
+int runCommand(const std::string& command, std::string* err, std::string* out) {
     static int n = 0;
     std::string errFile = fs::temp_directory_path() / ("felt-run-" + std::to_string(getpid()) + "-" + std::to_string(n++));
-    std::string cmd = std::string(FELT_BINARY) + " " + args + " 2>" + errFile;
+    std::string cmd = command + " 2>" + errFile;
     FILE* p = popen(cmd.c_str(), "r");
     std::string o;
     char buf[4096];
@@ -39,6 +45,40 @@ int runTool(const std::string& args, std::string* err, std::string* out) {
     if (err) *err = readFile(errFile);
     fs::remove(errFile);
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+}
+
+}  // namespace
+
+int runTool(const std::string& args, std::string* err, std::string* out) {
+    return runCommand(std::string(FELT_BINARY) + " " + args, err, out);
+}
+
+int runToolAfter(const std::string& setup, const std::string& args, std::string* err) {
+    return runCommand("bash -c '" + setup + "; exec " + FELT_BINARY + " " + args + "'", err, nullptr);
+}
+
+pid_t spawnTool(const std::vector<std::string>& args, const std::string& errFile) {
+    std::vector<std::string> a = {FELT_BINARY};
+    a.insert(a.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (std::string& s : a) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t files;
+    posix_spawn_file_actions_init(&files);
+    posix_spawn_file_actions_addopen(&files, 1, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&files, 2, errFile.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    sigset_t defaults;
+    sigemptyset(&defaults);
+    for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGXFSZ}) sigaddset(&defaults, sig);
+    posix_spawnattr_setsigdefault(&attr, &defaults);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF);
+    pid_t pid = -1;
+    if (posix_spawn(&pid, argv[0], &files, &attr, argv.data(), environ) != 0) pid = -1;
+    posix_spawnattr_destroy(&attr);
+    posix_spawn_file_actions_destroy(&files);
+    return pid;
 }
 
 Settings smallSettings() {
@@ -75,6 +115,21 @@ std::string readFile(const std::string& path) {
     std::stringstream ss;
     ss << f.rdbuf();
     return ss.str();
+}
+
+void setPngSize(const std::string& path, uint32_t width, uint32_t height) {
+    std::string png = readFile(path);
+    // IHDR width/height live at bytes 16..23; patch them and fix the chunk CRC.
+    auto put32 = [&](size_t at, uint32_t v) { for (int k = 0; k < 4; ++k) png[at + k] = char((v >> (24 - 8 * k)) & 0xff); };
+    put32(16, width);
+    put32(20, height);
+    uint32_t crc = 0xffffffffu;
+    for (size_t i = 12; i < 29; ++i) {
+        crc ^= uint8_t(png[i]);
+        for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
+    }
+    put32(29, crc ^ 0xffffffffu);
+    std::ofstream(path, std::ios::binary) << png;
 }
 
 }  // namespace felt::test

@@ -4,6 +4,8 @@
 #include "samples.h"
 
 #include <string>
+#include <sys/types.h>
+#include <vector>
 
 namespace felt::test {
 
@@ -24,6 +26,12 @@ void writePng(const std::string& path, const Image& img);
 
 // Runs the felt binary with args (a shell-quoted string), returns the exit code; stderr into *err.
 int runTool(const std::string& args, std::string* err = nullptr, std::string* out = nullptr);
+// The same, in a bash that first runs setup (e.g. "trap '' XFSZ; ulimit -f 100"); args without single quotes.
+int runToolAfter(const std::string& setup, const std::string& args, std::string* err = nullptr);
+
+// Starts the felt binary with args (no shell), stderr into errFile, the signals felt handles at their
+// defaults; returns its pid (waitpid it).
+pid_t spawnTool(const std::vector<std::string>& args, const std::string& errFile);
 
 // Paper-like settings scaled down for fast tests.
 Settings smallSettings();
@@ -46,5 +54,9 @@ Felt feltOf(const Image& img, const Settings& s, uint64_t seed);
 Framing rasterFraming(int W, int H, float pitch, const FiberSet& f);
 
 std::string readFile(const std::string& path);
+
+// Rewrites the width and height in a PNG file's header (and the header chunk's CRC): a file that claims
+// any size, a few hundred bytes long.
+void setPngSize(const std::string& path, uint32_t width, uint32_t height);
 
 }  // namespace felt::test
