@@ -135,7 +135,7 @@ std::string helpText() {
         if (o.kind != Kind::Flag) h += " [" + (optionValue(d, o).empty() ? std::string("none") : optionValue(d, o)) + "]";
         out += left + h + "\n";
     }
-    out += "\nstyles (--style NAME, the first option it should be: it sets every fibre, shadow and light option):\n";
+    out += "\nstyles (--style NAME sets every fibre, shadow and light option first, wherever it stands; other options change them):\n";
     for (const std::string& n : styleNames()) {
         std::string left = "  " + n;
         left.resize(std::max<size_t>(left.size() + 1, 25), ' ');

@@ -25,15 +25,25 @@ struct StyleDef { const char* name; const char* help; void (*set)(Settings&); };
 
 const std::vector<StyleDef>& styles() {
     static const std::vector<StyleDef> t = {
-        {"picture", "felt's default: the paper's felt with a denser base, crimped wool, isotropic fuzz and edges followed at the picture's own contrast",
+        {"picture", "felt's default: the paper's felt on a dense, shadowed base of wool, crimped, isotropic, edges followed at the picture's own contrast, heathered, at the picture's lightness",
          [](Settings& s) {
+             // Tuned with felt_look (bench/look.cpp) over ten photos and the synthetic inputs: the README's
+             // "The look" table. The paper's strands cover 52% of a pixel over black and shadow by 0.78;
+             // the base's 8 opaque layers give 99.5% cover and the shadowed depth between them and the
+             // translucent top is the fibre texture.
              FiberSettings& f = s.fibers;
-             f.denseLayers = 4;
-             f.denseOpacity = 0.3f;
+             f.denseLayers = 8;
+             f.denseOpacity = 1.0f;
              f.crimp = 0.35f;
              f.crimpPeriod = 6.0f;
              f.isotropic = true;
              f.edgeContrast = true;
+             f.edgeGainMax = 64.0f;
+             f.variation = 0.5f;
+             LightSettings& l = s.light;
+             l.fiberShading = 0.7f;
+             l.response = Response::Wool;
+             l.exposure = 1.45f;
          }},
         {"paper", "the paper's configuration exactly (O'Donovan and Mould 2006): 9 + 3 layers, 10 segments, sigma 0.2, opacity 0.1",
          [](Settings&) {}},

@@ -128,10 +128,11 @@ TEST(Options, AnInputThatLooksLikeAnOptionEchoesWithDashI) {
 }
 
 TEST(Options, HelpPrintsTheDefaultsOfTheCode) {
-    // Every option has a help line, and each that takes a value ends it with the value a default
-    // Settings holds, in the form the option takes.
+    // Every option has a help line, and each that takes a value ends it with the value the CLI's
+    // default holds (a default Settings in the picture style), in the form the option takes.
     const std::string h = helpText();
-    const Settings d;
+    Settings d;
+    ASSERT_EQ(applyStyle(d, "picture"), "");
     size_t checked = 0;
     for (const Option& o : optionTable()) {
         const std::string head = std::string("  --").append(o.name).append(o.metavar[0] ? " " : "");  // append: GCC 12 -Wrestrict
