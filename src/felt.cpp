@@ -334,6 +334,8 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     r.undirectedLayers = s.fibers.undirectedLayers;
     r.directedLayers = s.fibers.directedLayers;
     r.layerOpacity = fibers.layerOpacity;
+    r.palette = fibers.palette;
+    r.paletteCount = fibers.paletteCount;
     r.outputSize = {frame.width, frame.height};
     r.outputOrigin = frame.origin;
     r.view = {s.preview.azimuth, s.preview.elevation};
@@ -400,6 +402,22 @@ std::string reportJson(const Settings& s, const RunReport& r) {
     o += "  \"layers\": {\"undirected\": " + std::to_string(r.undirectedLayers) + ", \"directed\": " +
          std::to_string(r.directedLayers) + ", \"total\": " + std::to_string(r.undirectedLayers + r.directedLayers) +
          ", \"opacity\": [" + opacity + "]},\n";
+    if (!r.palette.empty()) {
+        // The wool palette (linear RGB and its sRGB hex, as a felter would pick it) and each colour's
+        // share of the strands.
+        o += "  \"palette\": [";
+        size_t all = 0;
+        for (size_t n : r.paletteCount) all += n;
+        for (size_t k = 0; k < r.palette.size(); ++k) {
+            const glm::vec3 c = r.palette[k];
+            auto hex = [](float v) { return int(std::lround(255.0f * linearToSrgb(std::clamp(v, 0.0f, 1.0f)))); };
+            std::snprintf(buf, sizeof buf, "%s\n    {\"linear\": [%.5f, %.5f, %.5f], \"srgb\": \"#%02x%02x%02x\", \"share\": %.5f}",
+                          k ? "," : "", double(c.r), double(c.g), double(c.b), hex(c.r), hex(c.g), hex(c.b),
+                          all ? double(r.paletteCount[k]) / double(all) : 0.0);
+            o += buf;
+        }
+        o += "\n  ],\n";
+    }
     // The preview covers what grew: output_size pixels from output_origin of the whole output raster
     // (input size x --scale).
     o += "  \"output_size\": [" + std::to_string(r.outputSize.x) + ", " + std::to_string(r.outputSize.y) + "],\n";

@@ -78,8 +78,14 @@ struct FiberSettings {
     float edgeGainMax = 8.0f;
     // Natural variation of wool: each strand's colour c becomes 1 - (1 - c)^V, V = exp(variation N(0, 1))
     // / its mean (lognormal, mean 1): V c for dark wool, never past white. Neighbouring fibres differ as a
-    // fleece's do and the mean colour stays. 0: the paper's, every strand exactly its root's colour.
+    // fleece's do; the mean stays for dark wool, light wool darkens a little (0.9 -> 0.84 at 0.5). 0: the paper's.
     float variation = 0.0f;
+    // Heathered colour (the paper's future work: felters layer a few wool colours and the eye mixes
+    // them): palette > 0 picks that many wool colours from the picture (k-means), and each root's
+    // strands take palette colours, one per layer, in shares whose mean is the root's colour, spread over
+    // the colours within about paletteSpread of it (fibers.cpp, paletteWeights). 0: off.
+    int palette = 0;
+    float paletteSpread = 0.15f;
 };
 
 inline constexpr float kImageSize = 0.3f;            // an image's longer side when --size is 0
@@ -335,10 +341,14 @@ struct StrandPlan {
     std::vector<StrandKind> layerKind;    // per layer
     std::vector<float> layerHeight;       // per layer: metres above the surface where its strands start
     std::vector<float> layerOpacity;      // per layer: its strands' alpha
+    std::vector<glm::vec3> palette;       // the wool colours (linear), when FiberSettings::palette > 0
     size_t candidates = 0;                // strands that could grow (layers x roots)
 };
 // Partial coverage c grows each of a root's strands with probability c, drawn from (seed, layer, root).
 StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed);
+// A root of colour c's shares of the palette P (FiberSettings::palette), as |P| cumulative weights;
+// returns what the mix's mean lacks of c (outside the palette's hull).
+glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spread, float* cdf);
 
 // All strands. Fiber i owns vertices [fiberStart[i], fiberStart[i+1]). Layers are stored bottom to top,
 // so array order is the painter's order seen from the front; layer L owns fibers
@@ -352,6 +362,8 @@ struct FiberSet {
     std::vector<StrandKind> layerKind;  // per layer
     std::vector<glm::vec3> normal;      // the surface normal at each fiber's root; one entry if all share it
     std::vector<float> layerOpacity;    // per layer: its strands' alpha (the paper's "transparency")
+    std::vector<glm::vec3> palette;     // the plan's wool colours (empty: every strand its root's colour)
+    std::vector<size_t> paletteCount;   // strands of each palette colour
     float pitch = 0.0f;                 // metres per output pixel (the settings' length unit)
     glm::vec3 boundsMin{0.0f}, boundsMax{0.0f};
 
@@ -476,6 +488,8 @@ struct RunReport {
     size_t roots = 0, strands = 0, vertices = 0, segments = 0, candidates = 0;
     int undirectedLayers = 0, directedLayers = 0;
     std::vector<float> layerOpacity;           // each layer's strand alpha, bottom first
+    std::vector<glm::vec3> palette;            // the wool palette (empty: none)
+    std::vector<size_t> paletteCount;          // strands of each colour
     glm::ivec2 outputSize{0}, outputOrigin{0}; // the preview raster over what grew, and its top-left pixel
     glm::vec2 view{0.0f};                      // the preview's azimuth, elevation
     std::vector<std::string> warnings;

@@ -23,8 +23,129 @@ namespace {
 constexpr uint64_t kFootprintStream = 0xfe17;
 constexpr uint64_t kCoverageStream = uint64_t(0xc0fe) << 32;
 constexpr uint64_t kVariationStream = uint64_t(0x7a41) << 32;  // + layer: a strand's lightness
+constexpr uint64_t kPaletteStream = uint64_t(0x9a1e) << 32;    // + layer: a strand's palette colour
+constexpr uint64_t kPaletteOrder = 0x9a1f;                     // a root's order of its layers' draws
+constexpr uint64_t kPaletteMeans = 0x9a20;                     // k-means' start
+
+bool byLightness(glm::vec3 a, glm::vec3 b) {
+    const float la = glm::dot(a, glm::vec3(0.2126f, 0.7152f, 0.0722f)), lb = glm::dot(b, glm::vec3(0.2126f, 0.7152f, 0.0722f));
+    return la != lb ? la < lb : (a.r != b.r ? a.r < b.r : (a.g != b.g ? a.g < b.g : a.b < b.b));
+}
+
+// The wool palette: k-means (Lloyd, k-means++ start) of the root colours in linear RGB, on at most 16384
+// roots spread evenly over the surface, n / 2 clusters, each giving two wools either side of its mean
+// (below); deterministic, and sorted dark to light.
+std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, uint64_t seed) {
+    n = std::max(1, n / 2);
+    const size_t roots = surface.rootCount();
+    std::vector<glm::vec3> x;
+    const size_t stride = std::max<size_t>(1, roots / 16384);
+    for (size_t r = 0; r < roots; r += stride)
+        if (surface.root(r).coverage > 0.0f) x.push_back(glm::clamp(surface.root(r).color, 0.0f, 1.0f));
+    if (x.empty()) return {};
+    auto d2 = [](glm::vec3 a, glm::vec3 b) { return glm::dot(a - b, a - b); };
+    std::vector<glm::vec3> c{x[size_t(Rng(seed, kPaletteMeans, 0).uniform() * float(x.size())) % x.size()]};
+    std::vector<float> nearest(x.size());
+    for (int k = 1; k < n; ++k) {
+        double total = 0.0;
+        for (size_t i = 0; i < x.size(); ++i) {
+            float m = INFINITY;
+            for (const glm::vec3& ck : c) m = std::min(m, d2(x[i], ck));
+            total += nearest[i] = m;
+        }
+        if (total <= 0.0) break;  // fewer distinct colours than asked
+        double u = double(Rng(seed, kPaletteMeans, uint64_t(k)).uniform()) * total;
+        size_t i = 0;
+        for (; i + 1 < x.size() && (u -= nearest[i]) > 0.0; ++i) {}
+        c.push_back(x[i]);
+    }
+    std::vector<glm::dvec3> sum(c.size());
+    std::vector<size_t> count(c.size());
+    std::vector<size_t> label(x.size());
+    for (int it = 0; it < 30; ++it) {
+        std::fill(sum.begin(), sum.end(), glm::dvec3(0.0));
+        std::fill(count.begin(), count.end(), 0);
+        for (size_t i = 0; i < x.size(); ++i) {
+            size_t best = 0;
+            for (size_t k = 1; k < c.size(); ++k)
+                if (d2(x[i], c[k]) < d2(x[i], c[best])) best = k;
+            sum[best] += glm::dvec3(x[i]);
+            ++count[best];
+            label[i] = best;
+        }
+        for (size_t k = 0; k < c.size(); ++k)
+            if (count[k]) c[k] = glm::vec3(sum[k] / double(count[k]));
+    }
+    // A felter heathers a colour from two wools either side of it: each cluster gives the pair
+    // mean +- delta, delta along the cluster's principal axis by its standard deviation, and at least
+    // kHeather of the mean itself (a lighter and a darker wool of its hue) where the cluster is flat.
+    constexpr float kHeather = 0.5f;
+    std::vector<glm::dmat3> cov(c.size(), glm::dmat3(0.0));
+    for (size_t i = 0; i < x.size(); ++i) {
+        const glm::dvec3 d = glm::dvec3(x[i]) - glm::dvec3(c[label[i]]);
+        cov[label[i]] += glm::outerProduct(d, d);
+    }
+    std::vector<glm::vec3> out;
+    for (size_t k = 0; k < c.size(); ++k) {
+        const glm::dmat3 C = count[k] ? cov[k] / double(count[k]) : glm::dmat3(0.0);
+        glm::dvec3 v(1.0, 1.0, 1.0);
+        for (int it = 0; it < 20; ++it) {  // power iteration: the principal axis
+            const glm::dvec3 w = C * v;
+            if (glm::length(w) < 1e-12) break;
+            v = glm::normalize(w);
+        }
+        const float sd = float(std::sqrt(std::max(0.0, glm::dot(v, C * v))));
+        const float lum = glm::length(c[k]);
+        glm::vec3 delta = sd >= kHeather * lum ? glm::vec3(v) * sd : c[k] * kHeather;
+        out.push_back(glm::clamp(c[k] - delta, 0.0f, 1.0f));
+        out.push_back(glm::clamp(c[k] + delta, 0.0f, 1.0f));
+    }
+    std::sort(out.begin(), out.end(), byLightness);
+    return out;
+}
 
 }  // namespace
+
+// The shares of the palette's colours in one root's strands: the most spread-out mix whose mean is the
+// root's colour c, within the colours near it. Of all weights w with sum w_i p_i = c, the one closest
+// (least relative entropy) to the prior q_i = exp(-|c - p_i|^2 / (2 spread^2)) is w_i ~ q_i exp(l . p_i)
+// (an exponential family), l found by Newton's method on log sum q_i exp(l . p_i) - l . c, whose
+// gradient is mean(w) - c and Hessian the mix's covariance. A colour outside the palette's hull gets the
+// nearest mix the iterations reach. Writes n cumulative weights, the last 1; returns c minus the mix's
+// mean (0 inside the hull), which the root's strands add to their palette colour so the mean is kept.
+glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spread, float* cdf) {
+    const size_t n = P.size();
+    std::vector<double> logq(n), w(n);
+    for (size_t i = 0; i < n; ++i) logq[i] = -double(glm::dot(c - P[i], c - P[i])) / (2.0 * double(spread) * spread);
+    glm::dvec3 l(0.0);
+    for (int it = 0; it < 20; ++it) {
+        double top = -INFINITY;
+        for (size_t i = 0; i < n; ++i) top = std::max(top, w[i] = logq[i] + glm::dot(l, glm::dvec3(P[i])));
+        double total = 0.0;
+        for (size_t i = 0; i < n; ++i) total += w[i] = std::exp(w[i] - top);
+        glm::dvec3 m(0.0);
+        for (size_t i = 0; i < n; ++i) m += (w[i] /= total) * glm::dvec3(P[i]);
+        const glm::dvec3 g = m - glm::dvec3(c);
+        if (glm::length(g) < 1e-5 || it == 19) break;
+        glm::dmat3 C(1e-6);
+        for (size_t i = 0; i < n; ++i) {
+            const glm::dvec3 d = glm::dvec3(P[i]) - m;
+            C += w[i] * glm::outerProduct(d, d);
+        }
+        glm::dvec3 step = glm::inverse(C) * g;
+        const double len = glm::length(step);
+        if (len > 50.0) step *= 50.0 / len;  // damped: far outside the hull the step would run away
+        l -= step;
+    }
+    double acc = 0.0;
+    glm::dvec3 m(0.0);
+    for (size_t i = 0; i < n; ++i) {
+        cdf[i] = float(acc += w[i]);
+        m += w[i] * glm::dvec3(P[i]);
+    }
+    cdf[n - 1] = 1.0f;
+    return c - glm::vec3(m / acc);
+}
 
 StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed) {
     const int layers = s.undirectedLayers + s.directedLayers;
@@ -92,6 +213,7 @@ StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t 
     }, 1);
     plan.layerStart.resize(size_t(layers) + 1);
     for (int L = 0; L <= layers; ++L) plan.layerStart[L] = uint32_t(count[size_t(L) * chunksPerLayer]);
+    if (s.palette > 0) plan.palette = kMeansPalette(surface, s.palette, seed);
     return plan;
 }
 
@@ -119,6 +241,17 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
     // A flat surface has one normal for all; any other, one per fiber.
     const bool flat = surface.flat();
     f.normal.resize(flat ? 1 : strands, surface.rootCount() ? surface.root(0).N : glm::vec3(0, 0, 1));
+
+    // Heathered colour: each root's palette shares, and per strand its colour's index.
+    f.palette = plan.palette;
+    const size_t nPal = f.palette.size(), layers = plan.layerStart.size() - 1;
+    std::vector<float> shares(nPal ? surface.rootCount() * nPal : 0);
+    std::vector<glm::vec3> residual(nPal ? surface.rootCount() : 0);
+    std::vector<uint8_t> colourOf(nPal ? strands : 0);
+    if (nPal)
+        parallelFor(0, surface.rootCount(), [&](size_t b, size_t e) {
+            for (size_t r = b; r < e; ++r) residual[r] = paletteShares(f.palette, glm::clamp(surface.root(r).color, 0.0f, 1.0f), s.paletteSpread, &shares[r * nPal]);
+        }, 1024);
 
     const float segLen = s.segmentLength * surface.pitch;
     const uint32_t side = uint32_t(surface.footprint), strata = side * side;
@@ -214,18 +347,30 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             }
             if (!flat) surface.conform(p, out, size_t(segs) + 1);  // onto a curved surface
             f.color[fi] = root.color;  // the strand keeps its root's colour along its length
+            if (nPal) {
+                // The root's layers draw its shares stratified: layer L takes the (perm(L) + u) / layers
+                // quantile, so over a root's layers each colour's count is its share, rounded.
+                const uint32_t order = permutationElement(uint32_t(L), uint32_t(layers), uint32_t(Rng(seed, kPaletteOrder, p).next()));
+                const float u = (float(order) + Rng(seed, kPaletteStream + uint64_t(L), p).uniform()) / float(layers);
+                const float* cdf = &shares[p * nPal];
+                const size_t k = std::min(nPal - 1, size_t(std::upper_bound(cdf, cdf + nPal, u) - cdf));
+                colourOf[fi] = uint8_t(k);
+                f.color[fi] = glm::clamp(f.palette[k] + residual[p], 0.0f, 1.0f);
+            }
             if (s.variation > 0.0f) {
                 // V lognormal, mean 1: exp(v N - v^2 / 2); c -> 1 - (1 - c)^V. Its own stream: the shape
                 // does not depend on it.
                 const float z = Rng(seed, kVariationStream + uint64_t(L), p).normal2().x;
                 const float V = std::exp(s.variation * z - 0.5f * s.variation * s.variation);
-                const glm::vec3 c = glm::clamp(root.color, 0.0f, 1.0f);
+                const glm::vec3 c = glm::clamp(f.color[fi], 0.0f, 1.0f);
                 f.color[fi] = 1.0f - glm::vec3(std::pow(1.0f - c.r, V), std::pow(1.0f - c.g, V), std::pow(1.0f - c.b, V));
             }
             f.root[fi] = uint32_t(p);
             if (!flat) f.normal[fi] = root.N;
         }
     }, 256);
+    f.paletteCount.assign(nPal, 0);
+    for (const uint8_t k : colourOf) ++f.paletteCount[k];
 
     positionBounds(f, f.boundsMin, f.boundsMax);
     return f;

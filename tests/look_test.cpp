@@ -1,0 +1,248 @@
+// Properties of the look beyond the paper (the picture style, settings.cpp): isotropic fuzz, crimp,
+// faint edges followed, colour variation, heathered palette, wool response and exposure.
+#include "settings.h"
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <numbers>
+#include <tuple>
+
+using namespace felt;
+using namespace felt::test;
+
+namespace {
+
+Settings pictureStyle() {
+    Settings s;
+    EXPECT_EQ(applyStyle(s, "picture"), "");
+    return s;
+}
+
+// Mean cos(4 theta) of the undirected strands' chords in the plane: 0 for directions uniform on the
+// circle, negative when the diagonals are favoured (Eq. 3's uniform square).
+double fourFold(const FiberSet& f) {
+    double c4 = 0;
+    size_t n = 0;
+    for (size_t L = 0; L < f.layerCount(); ++L) {
+        if (f.layerKind[L] != StrandKind::Undirected) continue;
+        for (uint32_t i = f.layerStart[L]; i < f.layerStart[L + 1]; ++i) {
+            const glm::vec3 d = f.positions[f.fiberStart[i + 1] - 1] - f.positions[f.fiberStart[i]];
+            c4 += std::cos(4.0 * std::atan2(double(d.y), double(d.x)));
+            ++n;
+        }
+    }
+    return c4 / double(n);
+}
+
+// Turning angles (radians, in the plane) between consecutive segments of every strand.
+std::vector<float> turningAngles(const FiberSet& f) {
+    std::vector<float> a;
+    for (size_t i = 0; i < f.fiberCount(); ++i)
+        for (uint32_t v = f.fiberStart[i] + 2; v < f.fiberStart[i + 1]; ++v) {
+            const glm::vec3 d0 = f.positions[v - 1] - f.positions[v - 2], d1 = f.positions[v] - f.positions[v - 1];
+            a.push_back(float(std::atan2(double(d0.x * d1.y - d0.y * d1.x), double(d0.x * d1.x + d0.y * d1.y))));
+        }
+    return a;
+}
+
+// Mean |cos| between directed strands' chords and the edge direction, at roots beside the faint edges
+// of vertical stripes 4 px wide of the given contrast (the edges run along y; the picture's own
+// contrast is its 90th percentile gradient, so its edges must be a good part of it, as a photo's are).
+double alongFaintEdge(const FiberSettings& s, float contrast) {
+    const int w = 64, h = 64;
+    Image img = flatImage(w, h, glm::vec3(0.4f));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            if ((x / 4) % 2) img.pixels[size_t(y) * w + x] = glm::vec4(glm::vec3(0.4f + contrast), 1.0f);
+    const FiberSet f = grow(img, s, 11);
+    double sum = 0;
+    size_t n = 0;
+    for (size_t L = 0; L < f.layerCount(); ++L) {
+        if (f.layerKind[L] != StrandKind::Directed) continue;
+        for (uint32_t i = f.layerStart[L]; i < f.layerStart[L + 1]; ++i) {
+            const int x = int(f.root[i] % w), y = int(f.root[i] / w);
+            if ((x % 4 != 0 && x % 4 != 3) || x < 4 || x >= w - 4 || y < 4 || y >= h - 4) continue;
+            const glm::vec2 c = glm::vec2(f.positions[f.fiberStart[i + 1] - 1] - f.positions[f.fiberStart[i]]);
+            sum += std::fabs(c.y) / glm::length(c);
+            ++n;
+        }
+    }
+    EXPECT_GT(n, 300u);
+    return sum / double(n);
+}
+
+}  // namespace
+
+TEST(Look, IsotropicUndirectedStrandsHaveNoFourFoldBias) {
+    // Eq. 3's uniform square: directions favour the diagonals (cos 4 theta < 0); --isotropic draws the
+    // in-plane term on the circle. (sigma 0 and no crimp, so only the overall direction counts.)
+    Image img = flatImage(96, 96, glm::vec3(0.5f));
+    FiberSettings s;
+    s.sigma = 0.0f;
+    const double square = fourFold(grow(img, s, 3));
+    s.isotropic = true;
+    const double circle = fourFold(grow(img, s, 3));
+    std::printf("mean cos(4 theta) of undirected chords: square %.4f, isotropic %.4f\n", square, circle);
+    EXPECT_LT(square, -0.05) << "the paper's square favours the diagonals";
+    EXPECT_LT(std::fabs(circle), 0.01) << "isotropic: no preferred axis";
+}
+
+TEST(Look, CrimpWavesStrandsByItsAmplitudeAndPeriod) {
+    // Without noise (sigma 0) a crimped strand turns by crimp (sin(phase + a) - sin(phase)) per segment,
+    // a = 2 pi / period: its turning angles are bounded by 2 crimp sin(a / 2) and their rms is
+    // crimp sin(a / 2) sqrt(2). Straight strands do not turn at all.
+    Image img = flatImage(40, 40, glm::vec3(0.5f));
+    FiberSettings s;
+    s.sigma = 0.0f;
+    s.segments = 24;
+    s.beta = 0.0f;  // in the plane, so the plane's turning angle is the whole turn
+    for (const float crimp : {0.0f, 0.2f, 0.4f}) {
+        s.crimp = crimp;
+        s.crimpPeriod = 8.0f;
+        const std::vector<float> a = turningAngles(grow(img, s, 5));
+        double sq = 0, mx = 0;
+        for (float t : a) sq += double(t) * t, mx = std::max(mx, double(std::fabs(t)));
+        const double rms = std::sqrt(sq / double(a.size())), half = std::sin(std::numbers::pi / 8.0);
+        EXPECT_NEAR(rms, crimp * half * std::sqrt(2.0), 0.01 + 0.03 * crimp) << "crimp " << crimp;
+        EXPECT_LE(mx, 2.0 * crimp * half + 1e-3) << "crimp " << crimp;
+    }
+}
+
+TEST(Look, CrimpedStrandsTurningAnglesWithTheStylesNoise) {
+    // The picture style's strands (sigma 0.2, crimp 0.35 over 6 segments): the distribution the README
+    // documents. Crimp widens the paper's turning angles and keeps them a wave (no loops).
+    Image img = flatImage(48, 48, glm::vec3(0.5f));
+    FiberSettings paper;
+    const Settings picture = pictureStyle();
+    auto stats = [&](const FiberSettings& s, const char* name) {
+        std::vector<float> a = turningAngles(grow(img, s, 8));
+        std::sort(a.begin(), a.end(), [](float x, float y) { return std::fabs(x) < std::fabs(y); });
+        auto q = [&](double p) { return std::fabs(a[size_t(p * double(a.size() - 1))]) * 180.0 / std::numbers::pi; };
+        std::printf("%s turning angles |deg|: median %.1f, 90%% %.1f, 99%% %.1f\n", name, q(0.5), q(0.9), q(0.99));
+        return q(0.5);
+    };
+    const double p = stats(paper, "paper"), c = stats(picture.fibers, "picture");
+    EXPECT_GT(c, p * 1.1) << "crimp adds turning";
+    EXPECT_LT(c, 60.0) << "a wave, not a tangle";
+}
+
+TEST(Look, EdgeContrastFollowsFaintEdges) {
+    // A step of 0.03 in linear light: its Sobel gradient is far below Eq. 4's uniform term, so the
+    // paper's directed strands barely notice it; at the picture's own contrast they follow it.
+    FiberSettings s;
+    const double paper = alongFaintEdge(s, 0.03f);
+    s.edgeContrast = true;
+    s.edgeGainMax = 64.0f;
+    const double scaled = alongFaintEdge(s, 0.03f);
+    std::printf("|cos| to a faint edge: paper %.3f, edge contrast %.3f\n", paper, scaled);
+    EXPECT_LT(paper, 0.8);
+    EXPECT_GE(scaled, 0.9);
+}
+
+TEST(Look, VariationKeepsTheMeanColourAndVaries) {
+    // c -> 1 - (1 - c)^V with V lognormal of mean 1: the mean is kept for dark wool (V c, to first
+    // order), light wool darkens a little on average (the map is concave in V: 0.9 -> 0.84 at
+    // variation 0.5, which the picture style's exposure takes back), strands differ, none passes white.
+    for (const float grey : {0.05f, 0.4f, 0.9f}) {
+        Image img = flatImage(64, 64, glm::vec3(grey));
+        FiberSettings s;
+        s.variation = 0.5f;
+        const FiberSet f = grow(img, s, 4);
+        double sum = 0, sq = 0, mx = 0;
+        for (const glm::vec3& c : f.color) sum += c.g, sq += double(c.g) * c.g, mx = std::max(mx, double(c.g));
+        const double mean = sum / double(f.color.size()), sd = std::sqrt(sq / double(f.color.size()) - mean * mean);
+        if (grey < 0.5f) EXPECT_NEAR(mean, grey, 0.06 * grey) << "grey " << grey;
+        else EXPECT_NEAR(mean, grey - 0.06, 0.02) << "grey " << grey;
+        EXPECT_GT(sd, 0.1 * grey * (1.0 - grey)) << "grey " << grey;
+        EXPECT_LE(mx, 1.0);
+    }
+}
+
+TEST(Look, PaletteSharesMixToTheColour) {
+    // Inside the palette's hull the shares' mean is the colour exactly (no residual); outside, the
+    // residual is what the mix lacks.
+    const std::vector<glm::vec3> P = {{0.1f, 0.1f, 0.1f}, {0.8f, 0.2f, 0.1f}, {0.2f, 0.7f, 0.2f}, {0.2f, 0.2f, 0.9f}, {0.9f, 0.9f, 0.8f}};
+    float cdf[5];
+    for (const glm::vec3 c : {glm::vec3(0.4f, 0.4f, 0.4f), glm::vec3(0.5f, 0.3f, 0.2f), glm::vec3(0.3f, 0.5f, 0.4f)}) {
+        const glm::vec3 res = paletteShares(P, c, 0.3f, cdf);
+        glm::vec3 mean(0.0f);
+        float prev = 0.0f;
+        int used = 0;
+        for (int i = 0; i < 5; ++i) {
+            ASSERT_GE(cdf[i], prev);
+            mean += (cdf[i] - prev) * P[i];
+            used += cdf[i] - prev > 0.05f;
+            prev = cdf[i];
+        }
+        EXPECT_FLOAT_EQ(cdf[4], 1.0f);
+        EXPECT_LT(glm::length(mean - c), 1e-3f) << "inside the hull";
+        EXPECT_LT(glm::length(res), 1e-3f);
+        EXPECT_GE(used, 2) << "a mix, not one colour";
+    }
+    const glm::vec3 outside(0.0f, 0.0f, 0.0f);
+    const glm::vec3 res = paletteShares(P, outside, 0.3f, cdf);
+    EXPECT_GT(glm::length(res), 0.05f);
+}
+
+TEST(Look, PaletteHeathersAFlatPatchAndKeepsItsMean) {
+    // A flat patch: every strand one of a few wools, each root's layers mixed so their mean is the
+    // patch's colour, and the strands' colours differ (palette off: all alike).
+    Image img = flatImage(48, 48, glm::vec3(0.5f, 0.25f, 0.1f));
+    FiberSettings s;
+    s.palette = 6;
+    const FiberSet f = grow(img, s, 6);
+    ASSERT_FALSE(f.palette.empty());
+    ASSERT_EQ(f.paletteCount.size(), f.palette.size());
+    size_t total = 0, kinds = 0;
+    for (size_t n : f.paletteCount) total += n, kinds += n > 0;
+    EXPECT_EQ(total, f.fiberCount());
+    EXPECT_GE(kinds, 2u);
+    glm::dvec3 mean(0.0);
+    std::map<std::tuple<float, float, float>, size_t> distinct;
+    for (const glm::vec3& c : f.color) mean += glm::dvec3(c), ++distinct[{c.r, c.g, c.b}];
+    mean /= double(f.color.size());
+    EXPECT_LT(glm::length(glm::vec3(mean) - glm::vec3(0.5f, 0.25f, 0.1f)), 0.01f);
+    EXPECT_GE(distinct.size(), 2u);
+}
+
+TEST(Look, WoolResponseAndExposureNeverPassWhite) {
+    // At any exposure the wool response 1 - (1 - c)^k stays below 1, and the linear path scales a
+    // colour past white down keeping its hue.
+    for (const Response r : {Response::Wool, Response::Linear}) {
+        Settings s = pictureStyle();
+        s.light.response = r;
+        s.light.exposure = 20.0f;
+        s.fibers.variation = 0.0f;  // every strand the input's hue
+        const Felt w = feltOf(flatImage(24, 24, glm::vec3(0.9f, 0.6f, 0.3f)), s, 3);
+        size_t atTop = 0;
+        for (const glm::vec3& c : w.lit.color) {
+            ASSERT_LE(std::max({c.r, c.g, c.b}), 1.0f + 1e-6f);
+            ASSERT_GE(std::min({c.r, c.g, c.b}), 0.0f);
+            if (r == Response::Linear && c.r > 0.999f) {
+                EXPECT_NEAR(c.g / c.r, 0.6f / 0.9f, 0.01f) << "hue kept";
+                ++atTop;
+            }
+        }
+        if (r == Response::Linear) EXPECT_GT(atTop, 0u);
+    }
+}
+
+TEST(Look, ThePictureStyleGivesTheSameBytesAtAnyThreadCount) {
+    Settings s = pictureStyle();
+    s.fibers.palette = 6;
+    const Image img = photoLike(48, 40);
+    setThreadCount(1);
+    const Felt a = feltOf(img, s, 21);
+    setThreadCount(2);
+    const Felt b = feltOf(img, s, 21);
+    setThreadCount(0);
+    ASSERT_EQ(a.lit.color.size(), b.lit.color.size());
+    EXPECT_EQ(0, std::memcmp(a.fibers.positions.data(), b.fibers.positions.data(), a.fibers.positions.size() * sizeof(glm::vec3)));
+    EXPECT_EQ(a.fibers.color, b.fibers.color);
+    EXPECT_EQ(0, std::memcmp(a.lit.color.data(), b.lit.color.data(), a.lit.color.size() * sizeof(glm::vec3)));
+}
