@@ -5,17 +5,34 @@
 //   felt_bench [--size N] [--repeat N] [--threads N] [--out DIR] [--image-only | --sculpture-only]
 //
 // Each stage runs --repeat times; the minimum and median wall times are printed, with file sizes.
+//
+//   felt_bench --size 256,512,1024 [--input PATTERN] [--style NAME] [--threads N] [--out DIR] [-- FELT ARGS]
+//
+// Scaling: several sizes (a comma in --size) run the whole default pipeline (runFelt, as the CLI does)
+// once per size, each in a child process of its own so that its peak RSS (VmHWM) is its own. The table
+// gives each stage's wall and CPU seconds, its ratio to the first size's, the peak RSS when the stage
+// ended, and the up-front memory estimate beside the measured peak. PATTERN names the input, %d for the
+// size (e.g. baboon%d.png); without it a felt-sample photo of each size is made.
 #include "felt.h"
 #include "samples.h"
+#include "settings.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <map>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
 #include <thread>
+#include <unistd.h>
+
+extern char** environ;
 
 namespace fs = std::filesystem;
 using namespace felt;
@@ -38,6 +55,156 @@ Timing timeIt(int repeat, const std::function<void()>& fn) {
 void row(const char* stage, Timing t, const std::string& extra = "") {
     std::printf("%-26s %8.3f s  %8.3f s  %s\n", stage, t.min, t.median, extra.c_str());
     std::fflush(stdout);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scaling over input sizes.
+
+// Peak resident set of this process so far, in bytes (VmHWM).
+double peakRss() {
+    std::FILE* f = std::fopen("/proc/self/status", "r");
+    if (!f) return 0.0;
+    char line[256];
+    double kb = 0.0;
+    while (std::fgets(line, sizeof line, f))
+        if (!std::strncmp(line, "VmHWM:", 6)) kb = std::atof(line + 6);
+    std::fclose(f);
+    return kb * 1024.0;
+}
+
+double cpuSeconds() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+struct ScaleArgs {
+    std::string input, style = "picture", outDir;
+    std::vector<std::string> feltArgs;  // after --: more felt options, as the CLI takes them
+};
+
+Settings scaleSettings(int size, const ScaleArgs& a) {
+    Settings s;
+    if (std::string err = applyStyle(s, a.style); !err.empty()) throw Error(Phase::Usage, "--style: " + err);
+    for (size_t i = 0; i < a.feltArgs.size(); ++i) {
+        const std::string name = a.feltArgs[i].substr(a.feltArgs[i].find_first_not_of('-'));
+        const Option* o = nullptr;
+        for (const Option& opt : optionTable())
+            if (name == opt.name) o = &opt;
+        if (!o) throw Error(Phase::Usage, "unknown felt option " + a.feltArgs[i]);
+        const std::string value = o->kind == OptionKind::Flag ? "" : i + 1 < a.feltArgs.size() ? a.feltArgs[++i] : "";
+        if (std::string err = setOption(s, *o, value); !err.empty()) throw Error(Phase::Usage, err);
+    }
+    s.quiet = true;
+    s.outDir = a.outDir + "/scale" + std::to_string(size);
+    if (a.input.empty()) {
+        s.input = a.outDir + "/photo" + std::to_string(size) + ".png";
+        writeImage(s.input, samples::photoLike(size, size));
+    } else {
+        char buf[1024];
+        std::snprintf(buf, sizeof buf, a.input.c_str(), size);
+        s.input = buf;
+    }
+    return s;
+}
+
+// The child: one run, its stages printed one a line for the parent ("stage NAME WALL CPU PEAK").
+int scaleChild(int size, const ScaleArgs& a) {
+    const Settings s = scaleSettings(size, a);
+    const ImageInfo info = probeImage(s.input);
+    std::printf("input %d %d\n", info.width, info.height);
+    std::printf("estimate %.0f\n", estimateMemory(info.width, info.height, s).total);
+    double cpu0 = 0.0;
+    RunHooks hooks;
+    hooks.started = [&](const char*) { cpu0 = cpuSeconds(); };
+    hooks.finished = [&](const StageTime& t) {
+        std::printf("stage %s %.4f %.4f %.0f\n", t.name.c_str(), t.seconds, cpuSeconds() - cpu0, peakRss());
+    };
+    const double cpuStart = cpuSeconds();
+    const RunReport r = runFelt(s, hooks);
+    std::printf("stage total %.4f %.4f %.0f\n", r.seconds.back().seconds, cpuSeconds() - cpuStart, peakRss());
+    std::printf("strands %zu\nvertices %zu\nglb %zu\n", r.strands, r.vertices, r.glb.bytes);
+    return 0;
+}
+
+struct ScaleRun {
+    int size = 0;
+    std::vector<std::string> order;
+    std::map<std::string, std::array<double, 3>> stage;  // wall, cpu, peak RSS at its end
+    std::map<std::string, double> facts;
+};
+
+ScaleRun runChild(int size, const std::vector<std::string>& childArgs) {
+    int fd[2];
+    if (pipe(fd) != 0) throw Error(Phase::Internal, "pipe failed");
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, fd[1], 1);
+    posix_spawn_file_actions_addclose(&fa, fd[0]);
+    std::vector<std::string> args = {"felt_bench", "--child", std::to_string(size)};
+    args.insert(args.end(), childArgs.begin(), childArgs.end());
+    std::vector<char*> argv;
+    for (std::string& x : args) argv.push_back(x.data());
+    argv.push_back(nullptr);
+    pid_t pid = 0;
+    if (posix_spawn(&pid, "/proc/self/exe", &fa, nullptr, argv.data(), environ) != 0)
+        throw Error(Phase::Internal, "cannot start a child felt_bench");
+    posix_spawn_file_actions_destroy(&fa);
+    close(fd[1]);
+    ScaleRun run;
+    run.size = size;
+    std::FILE* in = fdopen(fd[0], "r");
+    char line[512], name[64];
+    while (std::fgets(line, sizeof line, in)) {
+        double w = 0, c = 0, m = 0;
+        if (std::sscanf(line, "stage %63s %lf %lf %lf", name, &w, &c, &m) == 4) {
+            run.order.push_back(name);
+            run.stage[name] = {w, c, m};
+        } else if (std::sscanf(line, "%63s %lf", name, &w) == 2) {
+            run.facts[name] = w;
+        }
+    }
+    std::fclose(in);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+        throw Error(Phase::Internal, "the run at size " + std::to_string(size) + " failed");
+    return run;
+}
+
+int benchScaling(const std::vector<int>& sizes, const std::vector<std::string>& childArgs) {
+    std::vector<ScaleRun> runs;
+    for (int size : sizes) {
+        std::fprintf(stderr, "felt_bench: %d ...\n", size);
+        runs.push_back(runChild(size, childArgs));
+    }
+    const ScaleRun& base = runs.front();
+    std::printf("felt %s scaling: the default pipeline (runFelt), one child process per size, %u hardware threads\n", kVersion,
+                std::thread::hardware_concurrency());
+    std::printf("wall seconds (ratio to %d), CPU seconds, peak RSS at the stage's end\n\n", base.size);
+    std::printf("| stage |");
+    for (const ScaleRun& r : runs) std::printf(" %dx%d wall | cpu | peak |", int(r.facts.at("input")), int(r.facts.at("input")));
+    std::printf("\n|---|");
+    for (size_t i = 0; i < runs.size(); ++i) std::printf("---|---|---|");
+    std::printf("\n");
+    for (const std::string& st : base.order) {
+        std::printf("| %s |", st.c_str());
+        for (const ScaleRun& r : runs) {
+            auto it = r.stage.find(st);
+            if (it == r.stage.end()) { std::printf(" - | - | - |"); continue; }
+            const double ratio = it->second[0] / std::max(base.stage.at(st)[0], 1e-9);
+            if (&r == &base) std::printf(" %.2f s | %.2f s | %.2f GB |", it->second[0], it->second[1], it->second[2] / 1e9);
+            else std::printf(" %.2f s (%.1fx) | %.2f s | %.2f GB |", it->second[0], ratio, it->second[1], it->second[2] / 1e9);
+        }
+        std::printf("\n");
+    }
+    std::printf("\n| size | strands | vertices | glb bytes | peak RSS | estimate | estimate / peak |\n|---|---|---|---|---|---|---|\n");
+    for (const ScaleRun& r : runs) {
+        const double peak = r.stage.at("total")[2], est = r.facts.at("estimate");
+        std::printf("| %d | %.0f | %.0f | %.0f | %.2f GB | %.2f GB | %.2f |\n", r.size, r.facts.at("strands"), r.facts.at("vertices"),
+                    r.facts.at("glb"), peak / 1e9, est / 1e9, est / peak);
+    }
+    return 0;
 }
 
 }  // namespace
@@ -86,19 +253,37 @@ void benchSculpture(int repeat, const std::string& outDir) {
 }
 
 int main(int argc, char** argv) {
-    int size = 256, repeat = 3, threads = 0;
+    int size = 256, repeat = 3, threads = 0, child = 0;
     bool sculpture = true, image = true;
     std::string outDir = fs::temp_directory_path() / "felt-bench";
+    std::vector<int> sizes;
+    ScaleArgs scale;
+    std::vector<std::string> childArgs;  // what every child of a scaling run is given
     for (int i = 1; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--")) {
+            for (int k = i + 1; k < argc; ++k) scale.feltArgs.push_back(argv[k]);
+            break;
+        }
         if (!std::strcmp(argv[i], "--image-only")) { sculpture = false; continue; }
         if (!std::strcmp(argv[i], "--sculpture-only")) { image = false; continue; }
         if (i + 1 >= argc) { std::fprintf(stderr, "felt_bench: %s needs a value\n", argv[i]); return 2; }
-        if (!std::strcmp(argv[i], "--size")) size = std::atoi(argv[i + 1]);
+        if (!std::strcmp(argv[i], "--size")) {
+            for (const char* p = argv[i + 1]; *p;) {
+                sizes.push_back(std::atoi(p));
+                while (*p && *p != ',') ++p;
+                if (*p == ',') ++p;
+            }
+            size = sizes.empty() ? 0 : sizes.front();
+        }
+        else if (!std::strcmp(argv[i], "--child")) child = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--input")) scale.input = argv[i + 1];
+        else if (!std::strcmp(argv[i], "--style")) scale.style = argv[i + 1];
         else if (!std::strcmp(argv[i], "--repeat")) repeat = std::max(1, std::atoi(argv[i + 1]));
         else if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--out")) outDir = argv[i + 1];
         else {
-            std::fprintf(stderr, "usage: felt_bench [--size N] [--repeat N] [--threads N] [--out DIR] [--image-only | --sculpture-only]\n");
+            std::fprintf(stderr, "usage: felt_bench [--size N] [--repeat N] [--threads N] [--out DIR] [--image-only | --sculpture-only]\n"
+                                 "       felt_bench --size N,N,... [--input PATTERN] [--style NAME] [--threads N] [--out DIR] [-- FELT OPTIONS]\n");
             return 2;
         }
         ++i;
@@ -106,7 +291,18 @@ int main(int argc, char** argv) {
     fs::create_directories(outDir);
     setThreadCount(threads);
     keepFreedMemory();  // as the CLI does, so the glb timings are the CLI's
+    scale.outDir = outDir;
     try {
+      if (child > 0) return scaleChild(child, scale);
+      if (sizes.size() > 1) {
+        childArgs = {"--out", outDir, "--threads", std::to_string(threads), "--style", scale.style};
+        if (!scale.input.empty()) childArgs.insert(childArgs.end(), {"--input", scale.input});
+        if (!scale.feltArgs.empty()) {
+            childArgs.push_back("--");
+            childArgs.insert(childArgs.end(), scale.feltArgs.begin(), scale.feltArgs.end());
+        }
+        return benchScaling(sizes, childArgs);
+      }
       if (image) {
         Settings s;
         Image img = samples::photoLike(size, size);
