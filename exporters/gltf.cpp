@@ -1,5 +1,9 @@
-// glTF 2.0 (.glb) export of the fibers: one primitive per felt layer, bottom to top (the painter's order
-// seen from the front), baked Eq. 5 lighting in COLOR_0, unlit blended material.
+// glTF 2.0 (.glb) export of the fibers: one node and mesh per felt layer, bottom to top (the painter's
+// order seen from the front), baked Eq. 5 lighting in COLOR_0, unlit blended material. A layer's mesh has
+// one primitive per chunk: its fibers in order, cut (between fibers) into runs of at most
+// ExportSettings::chunkVertices fibre vertices. Bounded chunks keep every encoder's working memory small
+// (and in the heap it reuses: Draco's cost per vertex grew with the buffer's size, 51x at 16x the
+// vertices), and give the encoders parallel work; the cut depends only on the layer, never on threads.
 //
 //   --compress draco    KHR_draco_mesh_compression. Lines go in Draco's *sequential triangular mesh* form:
 //                       the LINES index list taken three at a time as "faces" (padded with zero-length
@@ -14,10 +18,10 @@
 //   --compress none     plain glTF.
 //   --geometry ribbons  each fiber a flat triangle strip facing +Z (as an indexed TRIANGLES list).
 //
-// GlbStats, as written: primitives = one per non-empty layer; vertices = the sum of the POSITION
+// GlbStats, as written: primitives = one per chunk (at the paper's size one per non-empty layer); vertices = the sum of the POSITION
 // accessors' counts (what a decoder hands the GPU: for Draco the decoded point count; ribbons have two
 // per fiber vertex); indices = the sum of the index accessors' counts (Draco lines include the zero-length
-// padding pairs, at most 4 per layer); bytes = the file's size.
+// padding pairs, at most 4 per primitive); bytes = the file's size.
 //
 // The GLB is written by hand (gltfpack style): tinygltf cannot express meshopt's fallback buffer, and a
 // hand-written writer gives byte-exact, deterministic output for every mode.
@@ -45,8 +49,8 @@ namespace {
 constexpr int kModeLines = 1, kModeTriangles = 4;
 constexpr int kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125, kFloat = 5126;
 
-// One layer's geometry as written: vertices local to the layer, indices into them. Built, encoded and
-// freed layer by layer in plain (malloc) vectors, so that the next layer on the same thread reuses the
+// One chunk's geometry as written: vertices local to the chunk, indices into them. Built, encoded and
+// freed chunk by chunk in plain (malloc) vectors, so that the next chunk on the same thread reuses the
 // pages (the CLI keeps freed memory in the heap: keepFreedMemory, util.h): on this kind of VM a
 // first-touch page fault costs more than the encoding work per vertex.
 struct LayerGeom {
@@ -58,7 +62,7 @@ struct LayerGeom {
     std::vector<glm::vec3> ownPos;
     std::vector<uint32_t> rgba;     // RGBA8, r in the low byte (memory order r, g, b, a)
     std::vector<uint32_t> idx;
-    glm::vec3 lo{FLT_MAX}, hi{-FLT_MAX};  // bounds of pos[0, n), from layerBounds
+    glm::vec3 lo{FLT_MAX}, hi{-FLT_MAX};  // bounds of pos[0, n)
 };
 
 uint32_t packColor(glm::vec4 c) {
@@ -108,23 +112,24 @@ void layerBounds(const FiberSet& f, size_t L, const ExportSettings& s, glm::vec3
         });
 }
 
-// Builds layer L. Lines: a fiber of n vertices gives n-1 segments (v, v+1). Ribbons: each vertex becomes
-// a pair offset by +-halfWidth across the strand in its surface's plane, so the strip faces the surface
-// normal N; two counter-clockwise (seen from N) triangles per segment. lo / hi: layerBounds of the same
-// layer.
-void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L, const ExportSettings& s, glm::vec3 lo,
-                glm::vec3 hi) {
+// Builds fibers [fb, fe) of layer L, one chunk. Lines: a fiber of n vertices gives n-1 segments (v, v+1).
+// Ribbons: each vertex becomes a pair offset by +-halfWidth across the strand in its surface's plane, so
+// the strip faces the surface normal N; two counter-clockwise (seen from N) triangles per segment.
+void buildChunk(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L, uint32_t fb, uint32_t fe, const ExportSettings& s) {
     g.layer = int(L);
-    g.lo = lo;
-    g.hi = hi;
     g.kind = f.layerKind[L];
-    const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1];
     const uint32_t v0 = f.fiberStart[fb], v1 = f.fiberStart[fe];
     const size_t nv = v1 - v0, segs = nv - (fe - fb);
+    g.lo = glm::vec3(FLT_MAX);
+    g.hi = glm::vec3(-FLT_MAX);
     if (s.geometry == Geometry::Lines) {
         g.mode = kModeLines;
         g.pos = f.positions.data() + v0;
         g.n = nv;
+        for (size_t v = 0; v < nv; ++v) {
+            g.lo = glm::min(g.lo, g.pos[v]);
+            g.hi = glm::max(g.hi, g.pos[v]);
+        }
         g.rgba.resize(nv);
         for (size_t v = 0; v < nv; ++v) g.rgba[v] = packColor(lit.rgba(v0 + v, L));
         g.idx.resize(2 * segs);
@@ -149,6 +154,8 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
                 const size_t o = 2 * size_t(v - v0);
                 g.ownPos[o] = right;
                 g.ownPos[o + 1] = left;
+                g.lo = glm::min(g.lo, glm::min(right, left));
+                g.hi = glm::max(g.hi, glm::max(right, left));
                 g.rgba[o] = g.rgba[o + 1] = packColor(lit.rgba(v, L));
             });
             for (uint32_t v = a; v + 1 < b; ++v) {
@@ -170,7 +177,7 @@ struct Grid {
 };
 
 // ------------------------------------------------------------------------------------------------
-// What one layer contributes to the file: up to three byte runs in the BIN chunk (each padded to 4
+// What one chunk (a primitive) contributes to the file: up to three byte runs in the BIN chunk (each padded to 4
 // bytes when written) and the accessor facts.
 
 struct LayerOut {
@@ -430,23 +437,48 @@ Grid quantisationGrid(const std::vector<LayerBox>& boxes, int bits) {
     return grid;
 }
 
-// Every layer built and encoded, in parallel. geom keeps each layer's name and mode, and with
-// --compress none its whole geometry: that mode writes straight from it.
+// A layer's fibers cut into chunks of at most maxVertices fibre vertices each (a fiber longer than that
+// is a chunk of its own), greedily in fiber order: the cut depends on the layer alone.
+struct Chunk { size_t layer = 0; uint32_t fb = 0, fe = 0; };
+
+std::vector<Chunk> chunksOf(const FiberSet& f, const std::vector<LayerBox>& boxes, size_t maxVertices, std::vector<size_t>& layerFirst) {
+    std::vector<Chunk> chunks;
+    layerFirst.assign(1, 0);
+    maxVertices = std::max<size_t>(maxVertices, 1);
+    for (const LayerBox& box : boxes) {
+        const uint32_t fb = f.layerStart[box.layer], fe = f.layerStart[box.layer + 1];
+        for (uint32_t a = fb; a < fe;) {
+            uint32_t b = a + 1;
+            while (b < fe && size_t(f.fiberStart[b + 1] - f.fiberStart[a]) <= maxVertices) ++b;
+            chunks.push_back({box.layer, a, b});
+            a = b;
+        }
+        layerFirst.push_back(chunks.size());
+    }
+    return chunks;
+}
+
+// Every chunk built and encoded, in parallel. Layer i (of the written ones) owns chunks [layerFirst[i],
+// layerFirst[i + 1]). geom keeps each chunk's name and mode, and with --compress none its whole geometry:
+// that mode writes straight from it.
 struct Encoded {
-    std::vector<LayerOut> out;
-    std::vector<LayerGeom> geom;
+    std::vector<LayerOut> out;       // per chunk
+    std::vector<LayerGeom> geom;     // per chunk
+    std::vector<size_t> layerFirst;  // per written layer, + 1
+    size_t layers() const { return layerFirst.size() - 1; }
 };
 
 Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
                      const std::vector<LayerBox>& boxes, const Grid& grid) {
     Encoded enc;
-    const size_t nl = boxes.size();
-    enc.out.resize(nl);
-    enc.geom.resize(nl);
-    parallelFor(0, nl, [&](size_t b, size_t e) {
+    const std::vector<Chunk> chunks = chunksOf(fibers, boxes, s.chunkVertices, enc.layerFirst);
+    const size_t nc = chunks.size();
+    enc.out.resize(nc);
+    enc.geom.resize(nc);
+    parallelFor(0, nc, [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) {
             LayerGeom g;
-            buildLayer(g, fibers, lit, boxes[i].layer, s, boxes[i].lo, boxes[i].hi);
+            buildChunk(g, fibers, lit, chunks[i].layer, chunks[i].fb, chunks[i].fe, s);
             switch (s.compress) {
                 case Compression::None: encodeNone(enc.out[i], g); break;
                 case Compression::Meshopt: encodeMeshopt(enc.out[i], g, grid); break;
@@ -540,13 +572,14 @@ CoreOut encodeCore(const Model& m, const LitFibers& lit) {
     return c;
 }
 
-// The glTF document. Layer i has mesh i, node i, accessors 3i (POSITION), 3i+1 (COLOR_0), 3i+2
-// (indices) and bufferView i (Draco) or 3i+k (run k); the root node, last, holds the layer nodes. A
-// sculpture's core follows the layers: mesh and node nl (the root's first child), its accessors and
-// bufferViews after theirs, its materials after the strands' one.
+// The glTF document. Layer i has mesh i and node i; its mesh has a primitive per chunk c (numbered over
+// all layers, bottom first) with accessors 3c (POSITION), 3c+1 (COLOR_0), 3c+2 (indices) and bufferView
+// c (Draco) or 3c+k (run k); the root node, last, holds the layer nodes. A sculpture's core follows the
+// layers: mesh and node nl (the root's first child), its accessors and bufferViews after the chunks',
+// its materials after the strands' one.
 std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, const ExportSettings& s,
                     const std::string& sourceName, const Model* core = nullptr, const CoreOut* co = nullptr, size_t coreAt = 0) {
-    const size_t nl = enc.out.size();
+    const size_t nl = enc.layers(), nc = enc.out.size();
     const size_t root = core ? nl + 1 : nl;
     const bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
     JsonWriter j;
@@ -567,7 +600,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
 
     j.key("nodes").beginArray();
     for (size_t i = 0; i < nl; ++i) {
-        const LayerGeom& g = enc.geom[i];
+        const LayerGeom& g = enc.geom[enc.layerFirst[i]];
         j.beginObject().field("name", layerName(g)).field("mesh", i);
         if (meshopt) {  // KHR_mesh_quantization: metres = origin + q * step
             const double t[3] = {grid.origin.x, grid.origin.y, grid.origin.z};
@@ -585,21 +618,24 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
     j.endArray().endObject().endArray();
 
     // The core's accessors and bufferViews are numbered after the layers'.
-    const size_t layerViews = draco ? nl : 3 * nl, layerAccessors = 3 * nl;
+    const size_t layerViews = draco ? nc : 3 * nc, layerAccessors = 3 * nc;
     if (nl || core) {
         j.key("meshes").beginArray();
         for (size_t i = 0; i < nl; ++i) {
-            const LayerOut& o = enc.out[i];
-            const LayerGeom& g = enc.geom[i];
-            j.beginObject().field("name", layerName(g)).key("primitives").beginArray().beginObject();
-            j.key("attributes").beginObject().field("POSITION", 3 * i).field("COLOR_0", 3 * i + 1).endObject();
-            j.field("indices", 3 * i + 2).field("material", 0).field("mode", g.mode);
-            if (draco) {
-                j.key("extensions").beginObject().key("KHR_draco_mesh_compression").beginObject().field("bufferView", i);
-                j.key("attributes").beginObject().field("POSITION", size_t(o.dracoPosId)).field("COLOR_0", size_t(o.dracoColId));
-                j.endObject().endObject().endObject();
+            j.beginObject().field("name", layerName(enc.geom[enc.layerFirst[i]])).key("primitives").beginArray();
+            for (size_t c = enc.layerFirst[i]; c < enc.layerFirst[i + 1]; ++c) {
+                const LayerOut& o = enc.out[c];
+                j.beginObject();
+                j.key("attributes").beginObject().field("POSITION", 3 * c).field("COLOR_0", 3 * c + 1).endObject();
+                j.field("indices", 3 * c + 2).field("material", 0).field("mode", enc.geom[c].mode);
+                if (draco) {
+                    j.key("extensions").beginObject().key("KHR_draco_mesh_compression").beginObject().field("bufferView", c);
+                    j.key("attributes").beginObject().field("POSITION", size_t(o.dracoPosId)).field("COLOR_0", size_t(o.dracoColId));
+                    j.endObject().endObject().endObject();
+                }
+                j.endObject();
             }
-            j.endObject().endArray().endObject();
+            j.endArray().endObject();
         }
         if (core) {
             // Accessors: POSITION, NORMAL, TEXCOORD_0?, COLOR_0, then one index list per material used.
@@ -618,7 +654,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
         j.endArray();
 
         j.key("accessors").beginArray();
-        for (size_t i = 0; i < nl; ++i) {
+        for (size_t i = 0; i < nc; ++i) {
             const LayerOut& o = enc.out[i];
             j.beginObject();
             if (!draco) j.field("bufferView", 3 * i);
@@ -654,7 +690,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
         j.key("bufferViews").beginArray();
         const int targets[3] = {34962, 34962, 34963};
         const int plainStride[2] = {12, 4};
-        for (size_t i = 0; i < nl; ++i) {
+        for (size_t i = 0; i < nc; ++i) {
             const LayerOut& o = enc.out[i];
             if (draco) {
                 j.beginObject().field("buffer", 0).field("byteOffset", lay.at[i][0]).field("byteLength", o.length[0]).endObject();
@@ -777,6 +813,16 @@ size_t writeFile(const std::string& path, const std::string& json, const std::ve
 }
 
 }  // namespace
+
+double uncompressedGlbBytes(double vertices, double fibers, int layers, const ExportSettings& s) {
+    const double segments = std::max(vertices - fibers, 0.0);
+    // Per chunk a primitive, 3 accessors and 3 bufferViews of JSON (under 1 KiB) and 3 runs' padding; a
+    // layer's last chunk can be short, so count one more per layer.
+    const double chunks = vertices / double(std::max<size_t>(s.chunkVertices, 1)) + double(std::max(layers, 1));
+    const double bin = s.geometry == Geometry::Lines ? vertices * (12 + 4) + segments * 2 * 4   // pos, RGBA8, LINES
+                                                     : vertices * 2 * (12 + 4) + segments * 6 * 4;  // two per vertex, 2 triangles
+    return 12 + 16 + bin + chunks * (1024 + 12) + 4096;
+}
 
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
                   const std::string& sourceName, const Model* core) {

@@ -67,6 +67,8 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
                                                          (x.coreTriangles > 0 ? strands * 12 : 0);
     e.vertices = vertices;
+    if (s.exporter.glb && s.exporter.compress == Compression::None)
+        e.glbBytes = uncompressedGlbBytes(vertices, strands, layers, s.exporter) + x.coreVertices * 48 + x.coreTriangles * 12;
     e.total = x.inputBytes + plan + fibers + e.shadowGrid + lit + exportBytes + preview;
     return e;
 }
@@ -128,6 +130,11 @@ void refuseAbove(const MemoryEstimate& e, const std::string& what, const Setting
                           e.total / gib, grid, s.maxMemoryGiB);
         else
             std::snprintf(buf, sizeof buf, "%s cannot be felted%s", what.c_str(), grid);
+        throw Error(Phase::Input, "'" + s.input + "': " + buf);
+    }
+    if (e.glbBytes > kGlbLimit) {
+        std::snprintf(buf, sizeof buf, "%s would make a .glb of up to %.1f GiB with --compress none, past the 4 GiB a GLB can "
+                      "hold; use --compress draco or meshopt (or --no-glb)", what.c_str(), e.glbBytes / gib);
         throw Error(Phase::Input, "'" + s.input + "': " + buf);
     }
     if (e.vertices >= 4294967295.0) {

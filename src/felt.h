@@ -134,6 +134,10 @@ struct ExportSettings {
     float ribbonWidth = 0.5f;    // ribbons: width in output pixels
     bool halfFloat = false;      // VDB grids stored as half floats
     bool nanovdb = false;        // also <stem>.nvdb: the .vdb's grids as NanoVDB
+    // Not an option: a layer's glTF primitives hold at most this many fibre vertices each (cut between
+    // fibers), so every encoder works on a bounded buffer. 2^20: at the paper's size a layer (720,896
+    // vertices) is one primitive; each chunk's buffers stay under glibc's 32 MiB mmap threshold.
+    size_t chunkVertices = size_t(1) << 20;
 };
 
 struct PreviewSettings {
@@ -438,6 +442,10 @@ struct GlbStats {
     size_t bytes = 0, vertices = 0, indices = 0, primitives = 0;  // the fibres'
     struct { size_t vertices = 0, triangles = 0, primitives = 0; } core;  // a sculpture's core mesh
 };
+// The most a .glb written with --compress none can hold for this many fibre vertices, fibers and layers (its
+// JSON and padding included, 32-bit indices throughout): what checkMemory holds against kGlbLimit.
+double uncompressedGlbBytes(double vertices, double fibers, int layers, const ExportSettings& s);
+inline constexpr double kGlbLimit = 4294967295.0;  // a GLB's length fields are 32 bits: 4 GiB - 1
 // core: a sculpture's model, written as an opaque "core" mesh under the fibres.
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
                   const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr);
@@ -456,10 +464,12 @@ void writeModel(const std::string& path, const Model& m);
 struct MemoryEstimate {
     double total = 0.0, shadowGrid = 0.0;
     double vertices = 0.0;               // at most, if every root grows every strand
+    double glbBytes = 0.0;               // --compress none: the .glb's size at most (uncompressedGlbBytes)
 };
 MemoryEstimate estimateMemory(int width, int height, const Settings& s);   // an image of this size
 MemoryEstimate estimateMemory(const Model& m, const Settings& s);          // a sculpture of this model
-// Throws Error(Input) naming the input when the estimate passes --max-memory or 32-bit vertex indices.
+// Throws Error(Input) naming the input when the estimate passes --max-memory or 32-bit vertex indices, or
+// an uncompressed .glb would pass the 4 GiB a GLB can hold.
 void checkMemory(const ImageInfo& info, const Settings& s);
 void checkMemory(const Model& m, const Settings& s);
 // Throws Error(Usage) when the settings on this image's size would fail only at the end: a .vdb whose

@@ -184,8 +184,20 @@ const char* bufferViewBytes(const Glb& g, size_t view) {
     return g.bin.data() + bv["byteOffset"].u();
 }
 
-// Checks the structure every mode shares; returns the layer index of each primitive.
-std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats& st) {
+// The primitives layer L is cut into: its fibers in order, a new primitive wherever the next fiber would
+// take the current one past maxVertices fibre vertices (ExportSettings::chunkVertices).
+size_t expectedChunks(const FiberSet& f, size_t L, size_t maxVertices) {
+    size_t chunks = 0, inChunk = 0;
+    for (uint32_t fi = f.layerStart[L]; fi < f.layerStart[L + 1]; ++fi) {
+        const size_t n = f.fiberStart[fi + 1] - f.fiberStart[fi];
+        if (chunks == 0 || inChunk + n > maxVertices) { ++chunks; inChunk = 0; }
+        inChunk += n;
+    }
+    return chunks;
+}
+
+// Checks the structure every mode shares; returns the layer index of each layer node.
+std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats& st, size_t chunkVertices) {
     const Json& j = g.json;
     EXPECT_EQ(j["asset"]["version"].s, "2.0");
     EXPECT_EQ(j["asset"]["generator"].s, std::string("felt ") + kVersion);
@@ -197,7 +209,7 @@ std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats&
     // The scene's root lists the layer nodes bottom to top, each naming its layer and kind.
     const Json& root = j["nodes"][j["scenes"][0]["nodes"][0].u()];
     std::vector<size_t> layers;
-    size_t vertices = 0, indices = 0;
+    size_t vertices = 0, indices = 0, primitives = 0;
     EXPECT_EQ(root["children"].size(), src.fibers.layerCount());
     for (size_t c = 0; c < root["children"].size(); ++c) {
         const Json& node = j["nodes"][root["children"][c].u()];
@@ -210,17 +222,19 @@ std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats&
         std::snprintf(name, sizeof name, "layer %02zu %s", L, kindName(src.fibers.layerKind[L]));
         EXPECT_EQ(node["name"].s, name);
         const Json& prims = j["meshes"][node["mesh"].u()]["primitives"];
-        EXPECT_EQ(prims.size(), 1u);
-        const Json& p = prims[0];
-        EXPECT_EQ(p["material"].u(), 0u);
-        vertices += j["accessors"][p["attributes"]["POSITION"].u()]["count"].u();
-        indices += j["accessors"][p["indices"].u()]["count"].u();
-        const Json& col = j["accessors"][p["attributes"]["COLOR_0"].u()];
-        EXPECT_EQ(col["componentType"].u(), 5121u);
-        EXPECT_TRUE(col["normalized"].b);
-        EXPECT_EQ(col["type"].s, "VEC4");
+        EXPECT_EQ(prims.size(), expectedChunks(src.fibers, L, chunkVertices)) << node["name"].s;
+        primitives += prims.size();
+        for (const Json& p : prims.a) {
+            EXPECT_EQ(p["material"].u(), 0u);
+            vertices += j["accessors"][p["attributes"]["POSITION"].u()]["count"].u();
+            indices += j["accessors"][p["indices"].u()]["count"].u();
+            const Json& col = j["accessors"][p["attributes"]["COLOR_0"].u()];
+            EXPECT_EQ(col["componentType"].u(), 5121u);
+            EXPECT_TRUE(col["normalized"].b);
+            EXPECT_EQ(col["type"].s, "VEC4");
+        }
     }
-    EXPECT_EQ(st.primitives, layers.size());
+    EXPECT_EQ(st.primitives, primitives);
     EXPECT_EQ(st.vertices, vertices);
     EXPECT_EQ(st.indices, indices);
     return layers;
@@ -237,7 +251,7 @@ Written writeAndRead(const Source& src, const ExportSettings& e, const std::stri
     Written w;
     w.st = writeGlb(path, src.fibers, src.lit, e, sourceName);
     w.g = readGlb(path);
-    w.layers = checkCommon(w.g, src, w.st);
+    w.layers = checkCommon(w.g, src, w.st, e.chunkVertices);
     return w;
 }
 
@@ -557,12 +571,155 @@ TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
     }
 }
 
+// One primitive's data as a reader gets it: world positions (dequantised), RGBA8 colours, indices.
+struct Decoded {
+    std::vector<glm::vec3> pos;
+    std::vector<std::array<uint8_t, 4>> rgba;
+    std::vector<uint32_t> idx;
+};
+
+Decoded decodePrimitive(const Glb& g, const Json& node, const Json& p) {
+    const Json& j = g.json;
+    Decoded d;
+    const Json& pa = j["accessors"][p["attributes"]["POSITION"].u()];
+    const Json& ia = j["accessors"][p["indices"].u()];
+    if (p["extensions"].has("KHR_draco_mesh_compression")) {
+        const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
+        draco::DecoderBuffer db;
+        db.Init(bufferViewBytes(g, ext["bufferView"].u()), j["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
+        draco::Decoder dec;
+        auto res = dec.DecodeMeshFromBuffer(&db);
+        EXPECT_TRUE(res.ok()) << res.status().error_msg();
+        if (!res.ok()) return d;
+        const std::unique_ptr<draco::Mesh> mesh = std::move(res).value();
+        const draco::PointAttribute* dp = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["POSITION"].u()));
+        const draco::PointAttribute* dc = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+        EXPECT_TRUE(dp && dc);
+        if (!dp || !dc) return d;
+        for (uint32_t v = 0; v < mesh->num_points(); ++v) {
+            glm::vec3 q;
+            std::array<uint8_t, 4> c;
+            dp->GetMappedValue(draco::PointIndex(v), &q.x);
+            dc->GetMappedValue(draco::PointIndex(v), c.data());
+            d.pos.push_back(q);
+            d.rgba.push_back(c);
+        }
+        for (uint32_t t = 0; t < mesh->num_faces(); ++t)
+            for (int c = 0; c < 3; ++c) d.idx.push_back(mesh->face(draco::FaceIndex(t))[c].value());
+        EXPECT_EQ(pa["count"].u(), d.pos.size());
+        EXPECT_EQ(ia["count"].u(), d.idx.size());
+        return d;
+    }
+    // Plain or meshopt: the bufferView behind an accessor in its uncompressed layout.
+    auto view = [&](const Json& acc, size_t stride) {
+        const Json& bv = j["bufferViews"][acc["bufferView"].u()];
+        const size_t count = acc["count"].u();
+        std::vector<uint8_t> out(count * stride);
+        if (bv.has("extensions")) {
+            const Json& mx = bv["extensions"]["EXT_meshopt_compression"];
+            const auto* in = reinterpret_cast<const unsigned char*>(g.bin.data() + mx["byteOffset"].u());
+            const int rc = mx["mode"].s == "INDICES" ? meshopt_decodeIndexSequence(out.data(), count, stride, in, mx["byteLength"].u())
+                                                     : meshopt_decodeVertexBuffer(out.data(), count, stride, in, mx["byteLength"].u());
+            EXPECT_EQ(rc, 0);
+        } else {
+            std::memcpy(out.data(), bufferViewBytes(g, acc["bufferView"].u()), out.size());
+        }
+        return out;
+    };
+    const bool quantised = pa["componentType"].u() == 5123u;
+    const std::vector<uint8_t> pos = view(pa, quantised ? 8 : 12);
+    const std::vector<uint8_t> col = view(j["accessors"][p["attributes"]["COLOR_0"].u()], 4);
+    const int itype = int(ia["componentType"].u());
+    const std::vector<uint8_t> idx = view(ia, itype == 5123 ? 2 : 4);
+    for (size_t v = 0; v < pa["count"].u(); ++v) {
+        glm::vec3 q;
+        if (quantised) {
+            uint16_t u[4];
+            std::memcpy(u, pos.data() + 8 * v, 8);
+            for (int k = 0; k < 3; ++k) q[k] = float(node["translation"][k].n + u[k] * node["scale"][k].n);
+        } else {
+            std::memcpy(&q.x, pos.data() + 12 * v, 12);
+        }
+        // POSITION's min / max bound this primitive's own data (exact for float, the integers for meshopt).
+        for (int k = 0; k < 3; ++k) {
+            const double raw = quantised ? double(reinterpret_cast<const uint16_t*>(pos.data())[4 * v + k]) : double(q[k]);
+            EXPECT_GE(raw, pa["min"][k].n);
+            EXPECT_LE(raw, pa["max"][k].n);
+        }
+        std::array<uint8_t, 4> c;
+        std::memcpy(c.data(), col.data() + 4 * v, 4);
+        d.pos.push_back(q);
+        d.rgba.push_back(c);
+    }
+    for (size_t k = 0; k < ia["count"].u(); ++k) d.idx.push_back(readIndex(reinterpret_cast<const char*>(idx.data()), itype, k));
+    return d;
+}
+
+// A layer cut into several primitives (a small chunkVertices here, 2^20 by default) is still the whole
+// layer: its primitives, each within the bound and under the layer's own node and mesh, decode in order
+// to the layer's vertices, colours and segments, in every mode.
+TEST_F(GltfTest, ChunkedLayersDecodeToTheWholeLayer) {
+    const Source& src = *large;
+    for (Compression c : {Compression::None, Compression::Meshopt, Compression::Draco}) {
+        ExportSettings e;
+        e.compress = c;
+        e.chunkVertices = 5000;
+        const std::string path = dir.file("chunks.glb");
+        const auto [st, g, layers] = writeAndRead(src, e, path);
+        const Json& j = g.json;
+        const double halfStep = 0.5 * gridStep(src.fibers.positions, e.positionBits);
+        const Json& root = j["nodes"][j["scenes"][0]["nodes"][0].u()];
+        EXPECT_GT(st.primitives, 2 * layers.size());
+        size_t longest = 0;
+        for (size_t f = 0; f < src.fibers.fiberCount(); ++f)
+            longest = std::max<size_t>(longest, src.fibers.fiberStart[f + 1] - src.fibers.fiberStart[f]);
+        for (size_t i = 0; i < layers.size(); ++i) {
+            const Expected ex = expectedLayer(src, layers[i], false);
+            const Json& node = j["nodes"][root["children"][i].u()];
+            const Json& prims = j["meshes"][node["mesh"].u()]["primitives"];
+            ASSERT_GT(prims.size(), 1u);
+            std::vector<glm::vec3> pos;
+            std::vector<std::array<uint8_t, 4>> rgba;
+            std::vector<uint32_t> idx;
+            for (const Json& p : prims.a) {
+                const Decoded d = decodePrimitive(g, node, p);
+                EXPECT_LE(d.pos.size(), e.chunkVertices);
+                // Full but for the fiber that did not fit; the layer's last may be short.
+                if (&p != &prims.a.back()) {
+                    EXPECT_GT(d.pos.size() + longest, e.chunkVertices);
+                }
+                const uint32_t base = uint32_t(pos.size());
+                pos.insert(pos.end(), d.pos.begin(), d.pos.end());
+                rgba.insert(rgba.end(), d.rgba.begin(), d.rgba.end());
+                // Draco's padding: zero-length (0, 0) segments after the chunk's own.
+                size_t n = d.idx.size();
+                if (c == Compression::Draco)
+                    while (n >= 2 && d.idx[n - 1] == 0 && d.idx[n - 2] == 0) n -= 2;
+                for (size_t k = 0; k < n; ++k) idx.push_back(base + d.idx[k]);
+            }
+            ASSERT_EQ(pos.size(), ex.pos.size()) << node["name"].s;
+            EXPECT_TRUE(rgba == ex.rgba) << node["name"].s;
+            EXPECT_TRUE(idx == ex.idx) << node["name"].s;
+            double worst = 0;
+            for (size_t v = 0; v < pos.size(); ++v)
+                for (int k = 0; k < 3; ++k) worst = std::max(worst, std::fabs(double(pos[v][k]) - double(ex.pos[v][k])));
+            if (c == Compression::None) {
+                EXPECT_EQ(worst, 0.0);
+            } else {
+                EXPECT_LE(worst, halfStep * (1 + 1e-5) + 1e-7) << "compress " << int(c);
+            }
+        }
+    }
+}
+
 TEST_F(GltfTest, SameBytesAtOneAndTwoThreads) {
     for (Compression c : {Compression::Draco, Compression::Meshopt, Compression::None})
-        for (Geometry geo : {Geometry::Lines, Geometry::Ribbons}) {
+        for (Geometry geo : {Geometry::Lines, Geometry::Ribbons})
+          for (size_t chunk : {ExportSettings{}.chunkVertices, size_t(5000)}) {
             ExportSettings e;
             e.compress = c;
             e.geometry = geo;
+            e.chunkVertices = chunk;
             setThreadCount(1);
             writeGlb(dir.file("t1.glb"), large->fibers, large->lit, e, "photo.png");
             setThreadCount(2);
@@ -570,7 +727,7 @@ TEST_F(GltfTest, SameBytesAtOneAndTwoThreads) {
             setThreadCount(0);
             const std::string a = test::readFile(dir.file("t1.glb")), b = test::readFile(dir.file("t2.glb"));
             EXPECT_GT(a.size(), 0u);
-            EXPECT_TRUE(a == b) << "compress " << int(c) << " geometry " << int(geo);
+            EXPECT_TRUE(a == b) << "compress " << int(c) << " geometry " << int(geo) << " chunk " << chunk;
         }
 }
 

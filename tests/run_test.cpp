@@ -97,6 +97,63 @@ TEST(Memory, EveryStageGrowsTheEstimate) {
     EXPECT_GT(estimateMemory(64, 64, twice).total - all, 64.0 * 64 * 12 * 11 * 12);
 }
 
+TEST(GlbLimit, UncompressedSizeBoundsTheFileWritten) {
+    // uncompressedGlbBytes is at least the .glb --compress none writes (lines and ribbons, one chunk per
+    // layer or many, 16- or 32-bit indices), and with 32-bit indices (an 80 x 80 input's layers of 70,400
+    // vertices) within 2% of it plus its fixed allowance: the 4 GiB refusal rests on it.
+    Settings s;
+    TempDir dir;
+    for (int size : {40, 80}) {
+        const Felt f = feltOf(photoLike(size, size), s, 5);
+        for (Geometry g : {Geometry::Lines, Geometry::Ribbons})
+            for (size_t chunk : {ExportSettings{}.chunkVertices, size_t(3000)}) {
+                ExportSettings e;
+                e.compress = Compression::None;
+                e.geometry = g;
+                e.chunkVertices = chunk;
+                const GlbStats st = writeGlb(dir.file("none.glb"), f.fibers, f.lit, e, "in.png");
+                const double bound = uncompressedGlbBytes(double(f.fibers.vertexCount()), double(f.fibers.fiberCount()),
+                                                          int(f.fibers.layerCount()), e);
+                EXPECT_GE(bound, double(st.bytes)) << size << " " << int(g) << " " << chunk;
+                if (size == 80 && chunk > 70400) {
+                    EXPECT_LE(bound, 1.02 * double(st.bytes) + (double(st.primitives) + 12) * 1036 + 4200) << int(g);
+                }
+            }
+    }
+}
+
+TEST(GlbLimit, AnUncompressedGlbPastFourGiBIsRefusedUpFront) {
+    // 1400 x 1400 at the default 12 layers of 11 vertices: 259 M vertices, about 5.6 GiB as plain lines.
+    // Refused before any work, naming the limit and --compress; Draco or meshopt, or no glb, go ahead.
+    Settings s;
+    s.input = "big.png";
+    s.maxMemoryGiB = 1000.0;  // the memory limit is not what is tested here
+    s.exporter.compress = Compression::None;
+    const MemoryEstimate e = estimateMemory(1400, 1400, s);
+    EXPECT_GT(e.glbBytes, kGlbLimit);
+    try {
+        checkMemory(info(1400, 1400), s);
+        FAIL() << "expected a refusal";
+    } catch (const Error& err) {
+        EXPECT_EQ(err.phase, Phase::Input);
+        const std::string m = err.what();
+        EXPECT_NE(m.find("big.png"), std::string::npos) << m;
+        EXPECT_NE(m.find("4 GiB"), std::string::npos) << m;
+        EXPECT_NE(m.find("--compress"), std::string::npos) << m;
+    }
+    // The same size fits as plain lines when the strands are fewer: 1024 x 1024 is about 3.2 GiB.
+    EXPECT_LT(estimateMemory(1024, 1024, s).glbBytes, kGlbLimit);
+    EXPECT_NO_THROW(checkMemory(info(1024, 1024), s));
+    for (Compression c : {Compression::Draco, Compression::Meshopt}) {
+        s.exporter.compress = c;
+        EXPECT_EQ(estimateMemory(1400, 1400, s).glbBytes, 0.0);
+        EXPECT_NO_THROW(checkMemory(info(1400, 1400), s));
+    }
+    s.exporter.compress = Compression::None;
+    s.exporter.glb = false;
+    EXPECT_NO_THROW(checkMemory(info(1400, 1400), s));
+}
+
 TEST(Memory, ASculpturesGridEstimateIsNeverBelowTheGridBuilt) {
     // A sculpture's grid holds the felt shell in front of its core: the estimate counts it from the
     // surface's area (not the model's volume), and is still at least the grid built, on a sphere, a torus

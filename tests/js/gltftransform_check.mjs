@@ -83,8 +83,13 @@ const perIndex = { LINES: 2, TRIANGLES: 3 };
 const modes = [...new Set(meshes.map((m) => m.mode))];
 let vertices = 0, indices = 0;
 for (const [i, m] of meshes.entries()) {
-  const f = file.perPrimitive[i];
-  if (m.meshPrimitives !== '1') fail(`mesh ${i} '${m.name}': ${m.meshPrimitives} primitives, felt writes 1`);
+  // A layer's mesh has one primitive per chunk (one at the paper's size): inspect's row sums them.
+  const prims = file.perPrimitive.filter((p) => p.mesh === i);
+  if (!prims.length) fail(`mesh ${i} '${m.name}': the file has no primitives for it`);
+  const f = { name: prims[0].name, modeName: prims[0].modeName, vertices: prims.reduce((s, p) => s + p.vertices, 0),
+    indices: prims.reduce((s, p) => s + p.indices, 0) };
+  if (m.meshPrimitives !== String(prims.length)) fail(`mesh ${i} '${m.name}': ${m.meshPrimitives} primitives, the file has ${prims.length}`);
+  if (prims.some((p) => p.modeName !== f.modeName)) fail(`mesh ${i}: primitives of several modes`);
   if (m.name !== f.name) fail(`mesh ${i}: inspect names it '${m.name}', the file '${f.name}'`);
   if (m.mode !== f.modeName.toUpperCase()) fail(`mesh ${i}: inspect mode ${m.mode}, the file ${f.modeName}`);
   const v = Number(m.vertices), n = Number(m.glPrimitives) * perIndex[m.mode];

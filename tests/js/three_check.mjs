@@ -100,7 +100,9 @@ try {
   const ribbons = report.settings && report.settings.geometry === 'ribbons';
   const compress = report.settings && report.settings.compress;
   eq('primitives', v.primitives, report.glb.primitives);
-  eq('layers', v.primitives, report.layers.total);
+  // A layer is one mesh of one primitive per chunk (one at the paper's size): its objects all carry its
+  // "layer NN" name (three.js writes layer_NN, and adds _1, _2 ... to the later ones).
+  eq('layers', new Set(v.objects.map((o) => (/^layer[ _](\d+)/.exec(o.name || '') || [])[1])).size, report.layers.total);
   eq('glb vertices', v.vertices, report.glb.vertices);
   eq('glb indices', v.indices, report.glb.indices);
   eq('file bytes', v.bytes, report.glb.bytes);
