@@ -129,6 +129,7 @@ for (const mesh of doc.getRoot().listMeshes()) for (const prim of mesh.listPrimi
 const f3 = (v) => v.map((x) => x.toFixed(3)).join(',');
 console.log(`gltftransform_check: ${label}: glTF-Transform ${version}: ${meshes.length} meshes, ${modes.join('/')}, ` +
   `${vertices} vertices, ${indices} indices, attributes ${meshes[0].attributes}, COLOR_0 min ${f3(lo)} max ${f3(hi)}`);
-const err = checkAgainstFile({ meshes: meshes.length, vertices, indices, colorMin: lo, colorMax: hi }, report, file);
+const primitives = meshes.reduce((s, m) => s + Number(m.meshPrimitives), 0);
+const err = checkAgainstFile({ meshes: meshes.length, primitives, vertices, indices, colorMin: lo, colorMax: hi }, report, file);
 if (err) fail(err);
 console.log(`gltftransform_check: ok ${label}`);

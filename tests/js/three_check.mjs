@@ -115,7 +115,7 @@ try {
     if (!o.transparent) throw new Error(`object '${o.name}' material is not transparent (alphaMode BLEND)`);
     if (!o.doubleSided) throw new Error(`object '${o.name}' material is not double-sided`);
     // Each layer's alpha is its strands' opacity ("layer NN kind": the report lists them bottom first).
-    const m = /^layer (\d+)/.exec(o.name || '');
+    const m = /^layer[ _](\d+)/.exec(o.name || '');
     if (!m) throw new Error(`object '${o.name}' is not named after its layer`);
     const opacity = report.layers.opacity[Number(m[1])];
     if (typeof opacity !== 'number') throw new Error(`object '${o.name}': the report has no opacity for its layer`);

@@ -1,20 +1,24 @@
 // What every client check asserts once a client has loaded a felt .glb: its counts equal felt's report
 // (<stem>.json) and the file's own (glb_facts.mjs), and the COLOR_0 it holds is the file's, per channel.
 //
-// got: { meshes, vertices, indices, colorMin: [r,g,b,a], colorMax: [r,g,b,a] } as the client reports them.
-// Returns "" when all hold, else what does not.
+// got: { meshes, vertices, indices, colorMin: [r,g,b,a], colorMax: [r,g,b,a] } as the client reports them;
+// meshes are the client's objects, one per glTF primitive, unless the client also gives primitives (then
+// meshes are glTF meshes, one per layer, and primitives a layer's chunks summed). Returns "" when all
+// hold, else what does not.
 
 // Half an 8-bit step, plus float slack: a client may hold the colours as floats.
 export const COLOR_TOLERANCE = 0.5 / 255 + 1e-6;
 
 export function checkAgainstFile(got, report, file) {
   const pairs = [
-    ['meshes', got.meshes, report.glb.primitives, 'report glb.primitives'],
+    [got.primitives === undefined ? 'meshes' : 'primitives', got.primitives ?? got.meshes, report.glb.primitives, 'report glb.primitives'],
     ['vertices', got.vertices, report.glb.vertices, 'report glb.vertices'],
     ['indices', got.indices, report.glb.indices, 'report glb.indices'],
     ['vertices', got.vertices, file.vertices, 'the file'],
     ['indices', got.indices, file.indices, 'the file'],
   ];
+  if (got.primitives !== undefined)
+    pairs.push(['meshes', got.meshes, new Set(file.perPrimitive.map((p) => p.mesh)).size, "the file's meshes"]);
   for (const [what, g, want, from] of pairs) if (g !== want) return `${what}: client ${g}, ${from} ${want}`;
   if (!got.colorMin || !got.colorMax) return 'no COLOR_0 in what the client built';
   if (!file.color) return 'the file has no COLOR_0';
