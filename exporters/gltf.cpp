@@ -475,6 +475,7 @@ Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitF
     const size_t nc = chunks.size();
     enc.out.resize(nc);
     enc.geom.resize(nc);
+    Progress progress("glb", nc, "chunks");
     parallelFor(0, nc, [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) {
             LayerGeom g;
@@ -488,6 +489,7 @@ Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitF
             enc.geom[i].kind = g.kind;
             enc.geom[i].mode = g.mode;
             if (s.compress == Compression::None) enc.geom[i] = std::move(g);
+            progress.add(1);
         }
     }, 1);
     return enc;

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
@@ -468,20 +469,36 @@ std::string printable(const std::string& s) {
 static bool gProgress = false;
 void setProgress(bool enabled) { gProgress = enabled; }
 
-Progress::Progress(const char* what, size_t total)
-    : what_(what), total_(total), enabled_(gProgress && isatty(2)) {}
+static int64_t nowMs() {
+    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+std::string progressLine(const char* what, size_t done, size_t total, const char* unit, double seconds) {
+    char b[160];
+    const double f = total ? double(done) / double(total) : 0.0;
+    int n = std::snprintf(b, sizeof b, "%s %zu/%zu%s%s %d%%", what, done, total, unit[0] ? " " : "", unit, int(100.0 * f));
+    if (done > 0 && done < total && seconds > 0.0) {
+        const double left = seconds * (1.0 - f) / f;
+        if (left < 90.0) std::snprintf(b + n, sizeof b - size_t(n), " %.0f s left", left);
+        else std::snprintf(b + n, sizeof b - size_t(n), " %.1f min left", left / 60.0);
+    }
+    return b;
+}
+
+Progress::Progress(const char* what, size_t total, const char* unit)
+    : what_(what), unit_(unit), total_(total), startMs_(nowMs()), enabled_(gProgress && isatty(2)) {}
 
 Progress::~Progress() {
-    if (enabled_ && lastPercent_ >= 0) std::fprintf(stderr, "\r\033[K");  // the stage line is the Timer's
+    if (enabled_ && lastShownMs_.load() != 0) std::fprintf(stderr, "\r\033[K");  // the stage line is the CLI's
 }
 
 void Progress::add(size_t n) {
     if (!enabled_ || total_ == 0) return;
-    size_t d = done_.fetch_add(n) + n;
-    int pct = int(100.0 * double(d) / double(total_));
-    int last = lastPercent_.load();
-    if (pct > last && lastPercent_.compare_exchange_strong(last, pct))
-        std::fprintf(stderr, "\rfelt: %s %3d%%", what_, pct);
+    const size_t d = done_.fetch_add(n) + n;
+    const int64_t now = nowMs();
+    int64_t last = lastShownMs_.load();
+    if (now - startMs_ < 2000 || now - last < 250 || !lastShownMs_.compare_exchange_strong(last, now)) return;
+    std::fprintf(stderr, "\r\033[Kfelt: %s", progressLine(what_, d, total_, unit_, 1e-3 * double(now - startMs_)).c_str());
 }
 
 }  // namespace felt

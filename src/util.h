@@ -113,20 +113,26 @@ private:
 void removeOutputsOnSignal();
 
 // A progress line on stderr for long stages, only when stderr is a terminal and progress is on
-// (setProgress, like setThreadCount, is process-wide: the CLI sets it, stages only report).
+// (setProgress, like setThreadCount, is process-wide: the CLI sets it, stages only report). Nothing is
+// shown in a stage's first 2 seconds (a quick stage stays quiet); after that the line says done / total
+// and the time left at the rate so far, at most 4 times a second.
 void setProgress(bool enabled);
 class Progress {
 public:
-    Progress(const char* what, size_t total);
+    Progress(const char* what, size_t total, const char* unit = "");
     ~Progress();
     void add(size_t n);
 private:
     const char* what_;
+    const char* unit_;
     size_t total_;
     std::atomic<size_t> done_{0};
-    std::atomic<int> lastPercent_{-1};
+    std::atomic<int64_t> lastShownMs_{0};  // 0: nothing shown yet
+    int64_t startMs_ = 0;
     bool enabled_;
 };
+// The line Progress shows: "glb 12/144 chunks 8% 41 s left" (without the time left until some is done).
+std::string progressLine(const char* what, size_t done, size_t total, const char* unit, double seconds);
 
 // While it lives, what is written to stderr (file descriptor 2) goes to a temporary file instead: a
 // library that prints its own lines (libpng's "libpng error: ...") has them captured, so that felt's one

@@ -141,3 +141,12 @@ TEST(Tool, OddFileNamesGiveValidJsonAndOneErrorLine) {
     EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
     EXPECT_NE(err.find("missing\\xff\\nname.png"), std::string::npos) << err;
 }
+
+TEST(Progress, TheLineSaysDoneOfTotalAndTheTimeLeftAtTheRateSoFar) {
+    // A quarter done in 10 s: three quarters left at that rate, 30 s.
+    EXPECT_EQ(progressLine("glb", 36, 144, "chunks", 10.0), "glb 36/144 chunks 25% 30 s left");
+    // Long waits in minutes; nothing done yet, or all, says no time left.
+    EXPECT_EQ(progressLine("glb", 10, 110, "chunks", 30.0), "glb 10/110 chunks 9% 5.0 min left");
+    EXPECT_EQ(progressLine("preview", 0, 64, "", 3.0), "preview 0/64 0%");
+    EXPECT_EQ(progressLine("preview", 64, 64, "", 3.0), "preview 64/64 100%");
+}
