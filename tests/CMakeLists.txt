@@ -9,8 +9,31 @@ target_link_libraries(felt_tests PRIVATE felt_core GTest::gtest GTest::gtest_mai
 target_compile_definitions(felt_tests PRIVATE FELT_BINARY="$<TARGET_FILE:felt>"
   FELT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(felt_tests felt)
-include(GoogleTest)
-gtest_discover_tests(felt_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+# One CTest entry per test suite (TEST(Suite, ...) in the sources), not one per test: each entry pays the
+# binary's start-up (the dynamic loader maps about 260 shared libraries, OpenImageIO's and OpenVDB's, 0.3-1 s
+# on this kind of VM) once for the whole suite. Run one test with ctest -R unit_Suite, or the binary itself
+# with --gtest_filter. unit_suites_registered fails when the binary has a suite this list lacks.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${FELT_UNIT_TESTS})  # a new suite re-runs cmake
+set(FELT_UNIT_SUITES "")
+foreach(f ${FELT_UNIT_TESTS})
+  file(STRINGS ${f} heads REGEX "^(TEST|TEST_F)\\([A-Za-z0-9_]+,")
+  foreach(h ${heads})
+    string(REGEX REPLACE "^(TEST|TEST_F)\\(([A-Za-z0-9_]+),.*" "\\2" suite "${h}")
+    list(APPEND FELT_UNIT_SUITES ${suite})
+  endforeach()
+endforeach()
+list(REMOVE_DUPLICATES FELT_UNIT_SUITES)
+list(SORT FELT_UNIT_SUITES)
+foreach(suite ${FELT_UNIT_SUITES})
+  add_test(NAME unit_${suite} COMMAND felt_tests --gtest_filter=${suite}.* --gtest_brief=1)
+  set_tests_properties(unit_${suite} PROPERTIES LABELS unit TIMEOUT 600)
+endforeach()
+list(JOIN FELT_UNIT_SUITES "\n" suites)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/unit_suites.txt "${suites}\n")
+add_test(NAME unit_suites_registered
+  COMMAND sh -c "\"$0\" --gtest_list_tests | grep '^[A-Za-z0-9_]*[.]$' | tr -d . | LC_ALL=C sort | diff - \"$1\"" $<TARGET_FILE:felt_tests>
+    ${CMAKE_CURRENT_BINARY_DIR}/unit_suites.txt)
+set_tests_properties(unit_suites_registered PROPERTIES LABELS unit)
 
 # felt_add_run(NAME INPUT OUT [felt args...]): a test that runs felt on INPUT into a fresh folder OUT
 # (emptied first, so a stale output can never satisfy a later check).
