@@ -16,6 +16,12 @@ namespace felt {
 
 namespace {
 
+// Measured (felt_bench --size 256,512,1024, peak RSS at each stage's end): the resident pages of the
+// process before any work (its ~260 shared libraries' mapped code and data), OpenVDB's trees and write
+// buffers per shadow-grid cell, and a glb worker's buffers per vertex of its chunk (Draco's mesh, its
+// quantised copy, symbols, the encoded buffer and the decode check).
+constexpr double kProcessBytes = 150e6, kVdbBytesPerCell = 16.0, kGlbBytesPerChunkVertex = 160.0;
+
 // What a run will grow, known before it grows: the basis of the memory estimate.
 struct Extent {
     double roots = 0.0;             // per layer, at most (every root grows every strand)
@@ -60,16 +66,32 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
         cells = std::min(cells, x.area / (voxel * voxel) * shellCells);
     }
     e.shadowGrid = cells * (x.coreTriangles > 0 ? 9 : 8) + strands * 12;
-    // glTF: quantised copies and encoder working memory; ribbons write two vertices per fiber vertex and
-    // hold about 54 bytes per fiber vertex until written (measured with --compress none).
-    const double exportBytes = !s.exporter.glb ? 0 : vertices * (s.exporter.geometry == Geometry::Ribbons ? 56 : 24) + x.coreVertices * 48;
+    // The .vdb: OpenVDB's float trees of density and T over the grid's cells, and its write buffers.
+    const double vdb = !s.exporter.vdb ? 0 : cells * kVdbBytesPerCell;
+    // glTF: the encoded file in memory (--compress none keeps each chunk's geometry: its whole size;
+    // ribbons two vertices per fiber vertex), and each worker's chunk being built and encoded.
+    const double chunk = double(std::min<size_t>(s.exporter.chunkVertices, size_t(vertices) + 1));
+    const double glbFile = s.exporter.compress == Compression::None ? uncompressedGlbBytes(vertices, strands, layers, s.exporter)
+                                                                    : vertices * (s.exporter.geometry == Geometry::Ribbons ? 12 : 6);
+    const double exportBytes = !s.exporter.glb ? 0 : glbFile + double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex +
+                                                         x.coreVertices * 48;
     // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order.
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
                                                          (x.coreTriangles > 0 ? strands * 12 : 0);
     e.vertices = vertices;
     if (s.exporter.glb && s.exporter.compress == Compression::None)
         e.glbBytes = uncompressedGlbBytes(vertices, strands, layers, s.exporter) + x.coreVertices * 48 + x.coreTriangles * 12;
-    e.total = x.inputBytes + plan + fibers + e.shadowGrid + lit + exportBytes + preview;
+    // The peak is the largest stage's (runFelt frees what no later stage needs): every stage holds the
+    // process's own pages, the input and the fibers; the plan lives while the fibers grow, the grid
+    // until the lighting is baked, the colours from then on.
+    const double held = kProcessBytes + x.inputBytes + fibers;
+    e.phases.fibers = held + plan;
+    e.phases.shadow = held + e.shadowGrid;
+    e.phases.vdb = held + e.shadowGrid + vdb;
+    e.phases.lighting = held + e.shadowGrid + lit;
+    e.phases.glb = held + lit + exportBytes;
+    e.phases.preview = held + lit + preview;
+    e.total = std::max({e.phases.fibers, e.phases.shadow, e.phases.vdb, e.phases.lighting, e.phases.glb, e.phases.preview});
     return e;
 }
 
@@ -306,21 +328,26 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     }
     ShadowGrid grid;
     { Timer t(r, hooks, "shadow"); grid = buildShadowGrid(fibers, s.shadow, core); }
-    LitFibers lit;
-    { Timer t(r, hooks, "lighting"); lit = bakeLighting(fibers, grid, s.light, core); }
-
-    if (s.exporter.glb) {
-        Timer t(r, hooks, "glb");
-        r.glb = out.write(stem + ".glb", [&](const std::string& path) {
-            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
-        });
-    }
+    // The .vdb needs the grid and the fibers, not the light: written before the lighting, its OpenVDB
+    // trees are gone before the baked colours are made, and the grid is freed once the lighting has
+    // looked it up, before the glb's and the preview's working memory is taken. Each stage's peak is
+    // then the fibers, the colours and its own memory (memoryPhases).
     std::string vdbTemp;
     if (s.exporter.vdb) {
         Timer t(r, hooks, "vdb");
         out.write(stem + ".vdb", [&](const std::string& path) {
             vdbTemp = path;
             writeVdb(path, grid, fibers, s);
+        });
+    }
+    LitFibers lit;
+    { Timer t(r, hooks, "lighting"); lit = bakeLighting(fibers, grid, s.light, core); }
+    r.gridDims = grid.dims;
+    grid = ShadowGrid{};
+    if (s.exporter.glb) {
+        Timer t(r, hooks, "glb");
+        r.glb = out.write(stem + ".glb", [&](const std::string& path) {
+            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
         });
     }
     if (s.exporter.nanovdb) {
@@ -344,7 +371,6 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     r.outputSize = {frame.width, frame.height};
     r.outputOrigin = frame.origin;
     r.view = {s.preview.azimuth, s.preview.elevation};
-    r.gridDims = grid.dims;
 
     // The report lists every file with its size, itself included: it is written last, then all
     // temporaries are renamed into place together.

@@ -465,6 +465,9 @@ struct MemoryEstimate {
     double total = 0.0, shadowGrid = 0.0;
     double vertices = 0.0;               // at most, if every root grows every strand
     double glbBytes = 0.0;               // --compress none: the .glb's size at most (uncompressedGlbBytes)
+    // What is resident at each stage's peak (total is the largest): what the stage holds of the earlier
+    // stages' data, and its own working memory.
+    struct { double fibers = 0, shadow = 0, vdb = 0, lighting = 0, glb = 0, preview = 0; } phases;
 };
 MemoryEstimate estimateMemory(int width, int height, const Settings& s);   // an image of this size
 MemoryEstimate estimateMemory(const Model& m, const Settings& s);          // a sculpture of this model

@@ -59,6 +59,8 @@ void setThreadCount(int threads) {
         gThreads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
 }
 
+int threadCount() { return int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)); }
+
 // The glb export's layers (and Draco inside them) allocate, zero-fill and free tens of MB each in plain
 // vectors; glibc hands blocks that large back to the kernel on free, so every layer would fault its pages
 // in afresh (on this kind of VM a fault costs more than the coding). Keeping freed memory in the heap for

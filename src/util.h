@@ -48,6 +48,7 @@ template <class T> using BigArray = std::vector<T, BigAllocator<T>>;
 void parallelFor(size_t begin, size_t end, const std::function<void(size_t, size_t)>& body, size_t grain = 1024);
 // Sets the worker count for the rest of the process (0: all cores). The CLI's call, not a stage's.
 void setThreadCount(int threads);
+int threadCount();  // the workers a parallelFor may use now
 // Keeps freed memory in the heap for the next allocation instead of handing it back to the kernel
 // (glibc's mallopt). Process-wide, like setThreadCount: the CLI's call at start-up.
 void keepFreedMemory();

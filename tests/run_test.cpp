@@ -78,18 +78,26 @@ TEST(Memory, ALongThinHeaderIsJudgedFromItsSizeAlone) {
 }
 
 TEST(Memory, EveryStageGrowsTheEstimate) {
-    // Each stage's memory is in the estimate: turning an output off or shrinking a stage lowers it.
+    // Each stage's memory is in the estimate of that stage's peak, and the total is the largest of them
+    // (runFelt frees what later stages do not need): turning an output off or shrinking a stage lowers
+    // its stage's, and the total with it when that stage is the largest.
     const Settings d;
-    const double all = estimateMemory(64, 64, d).total;
-    Settings noGlb = d, noPreview = d, coarse = d, masked = d;
+    const MemoryEstimate e = estimateMemory(64, 64, d);
+    const double all = e.total;
+    EXPECT_EQ(all, std::max({e.phases.fibers, e.phases.shadow, e.phases.vdb, e.phases.lighting, e.phases.glb, e.phases.preview}));
+    Settings noGlb = d, noPreview = d, noVdb = d, coarse = d, masked = d;
     noGlb.exporter.glb = false;
     noPreview.preview.enabled = false;
+    noVdb.exporter.vdb = false;
     coarse.shadow.voxelSize = 6.0f;
     masked.mask = "m.png";
-    EXPECT_LT(estimateMemory(64, 64, noGlb).total, all);
-    EXPECT_LT(estimateMemory(64, 64, noPreview).total, all);
-    EXPECT_LT(estimateMemory(64, 64, coarse).total, all);
+    EXPECT_LT(estimateMemory(64, 64, noGlb).phases.glb, e.phases.glb);
+    EXPECT_LT(estimateMemory(64, 64, noPreview).phases.preview, e.phases.preview);
+    EXPECT_LT(estimateMemory(64, 64, noVdb).phases.vdb, e.phases.vdb);
+    EXPECT_LT(estimateMemory(64, 64, coarse).phases.shadow, e.phases.shadow);
+    EXPECT_LT(estimateMemory(64, 64, coarse).phases.lighting, e.phases.lighting);
     EXPECT_GT(estimateMemory(64, 64, masked).total, all);
+    for (const Settings* off : {&noGlb, &noPreview, &noVdb, &coarse}) EXPECT_LE(estimateMemory(64, 64, *off).total, all);
     // Twice the layers: at least twice the fibers' 12 bytes per vertex more.
     Settings twice = d;
     twice.fibers.undirectedLayers *= 2;
