@@ -131,7 +131,8 @@ TEST(Options, HelpPrintsTheDefaultsOfTheCode) {
     // Every option has a help line, and each that takes a value ends it with the value a default
     // Settings holds, in the form the option takes.
     const std::string h = helpText();
-    const Settings d;
+    Settings d;
+    applyStyle(d, "picture");  // the CLI's default style, whose values the help prints
     size_t checked = 0;
     for (const Option& o : optionTable()) {
         const std::string head = std::string("  --").append(o.name).append(o.metavar[0] ? " " : "");  // append: GCC 12 -Wrestrict
