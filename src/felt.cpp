@@ -62,7 +62,11 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     e.shadowGrid = cells * (x.coreTriangles > 0 ? 9 : 8) + strands * 12;
     // glTF: quantised copies and encoder working memory; ribbons write two vertices per fiber vertex and
     // hold about 54 bytes per fiber vertex until written (measured with --compress none).
-    const double exportBytes = !s.exporter.glb ? 0 : vertices * (s.exporter.geometry == Geometry::Ribbons ? 56 : 24) + x.coreVertices * 48;
+    // Shells: one float raster per group at a time, its texture and encoded copy, every texture kept.
+    const double groups = s.exporter.shells > 0 ? std::min(s.exporter.shells, layers) : layers;
+    const double exportBytes = !s.exporter.glb ? 0
+                               : s.exporter.geometry == Geometry::Shells ? x.previewPixels * (16 * 2 + groups * 24)
+                                                                         : vertices * (s.exporter.geometry == Geometry::Ribbons ? 56 : 24) + x.coreVertices * 48;
     // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order.
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
                                                          (x.coreTriangles > 0 ? strands * 12 : 0);
@@ -241,6 +245,9 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
 
     // Everything that can be checked cheaply is checked before the heavy work, the input first.
     if (sculpture && !s.mask.empty()) throw Error(Phase::Usage, "--mask is for images; a model's texture alpha says where felt grows");
+    if (sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)
+        throw Error(Phase::Usage, "--geometry shells is for images: a model's shells (offset copies of its surface in its UV "
+                                  "space) are not made yet; use lines or ribbons");
     if (!sculpture) {
         r.input = probeImage(s.input);
         if (!s.mask.empty()) probeImage(s.mask);
@@ -302,7 +309,15 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     LitFibers lit;
     { Timer t(r, hooks, "lighting"); lit = bakeLighting(fibers, grid, s.light, core); }
 
-    if (s.exporter.glb) {
+    const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)
+                                    : static_cast<const ImagePlane&>(*surface).framing(fibers);
+    if (s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
+        Timer t(r, hooks, "glb");  // the shells' textures drawn and encoded, and the file
+        const ShellSet shells = renderShells(fibers, lit, frame, s.exporter, s.preview.background);
+        r.glb = out.write(stem + ".glb", [&](const std::string& path) {
+            return writeShellsGlb(path, shells, fs::path(s.input).filename().string());
+        });
+    } else if (s.exporter.glb) {
         Timer t(r, hooks, "glb");
         r.glb = out.write(stem + ".glb", [&](const std::string& path) {
             return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
@@ -320,8 +335,6 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         Timer t(r, hooks, "nanovdb");
         out.write(stem + ".nvdb", [&](const std::string& path) { writeNanoVdb(path, vdbTemp); });
     }
-    const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)
-                                    : static_cast<const ImagePlane&>(*surface).framing(fibers);
     if (s.preview.enabled) {
         Timer t(r, hooks, "preview");
         const Picture pic = renderPreview(fibers, lit, frame, s.preview, core);
@@ -417,6 +430,22 @@ std::string reportJson(const Settings& s, const RunReport& r) {
         o += "  \"glb\": {\"primitives\": " + std::to_string(r.glb.primitives) + ", \"vertices\": " +
              std::to_string(r.glb.vertices) + ", \"indices\": " + std::to_string(r.glb.indices) + ", \"bytes\": " +
              std::to_string(r.glb.bytes);
+        if (s.exporter.geometry == Geometry::Shells) {
+            // What the shells hold: textures (sRGB PNG, straight alpha), their size, the GPU memory they
+            // take with mipmaps, and each one's layers and height.
+            const auto& sh = r.glb.shells;
+            std::string layers, heights;
+            for (size_t i = 0; i < sh.layers.size(); ++i) {
+                layers += (i ? ", [" : "[") + std::to_string(sh.layers[i][0]) + ", " + std::to_string(sh.layers[i][1]) + "]";
+                std::snprintf(buf, sizeof buf, "%s%.6g", i ? ", " : "", double(sh.heights[i]));
+                heights += buf;
+            }
+            std::snprintf(buf, sizeof buf, "%.0f", sh.gpuBytes);
+            o += ", \"shells\": {\"textures\": " + std::to_string(sh.textures) + ", \"width\": " + std::to_string(sh.width) +
+                 ", \"height\": " + std::to_string(sh.height) + ", \"format\": \"image/png\", \"image_bytes\": " +
+                 std::to_string(sh.imageBytes) + ", \"gpu_bytes\": " + buf + ", \"layers\": [" + layers +
+                 "], \"heights_m\": [" + heights + "]}";
+        }
         if (r.sculpture)
             o += ", \"core\": {\"primitives\": " + std::to_string(r.glb.core.primitives) + ", \"vertices\": " +
                  std::to_string(r.glb.core.vertices) + ", \"triangles\": " + std::to_string(r.glb.core.triangles) + "}";

@@ -23,6 +23,7 @@
 
 #include <glm/glm.hpp>
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -123,7 +124,8 @@ struct LightSettings {
 };
 
 enum class Compression : int { Draco, Meshopt, None };
-enum class Geometry : int { Lines, Ribbons };
+// Shells: the felt as a stack of textured layers (Lengyel et al. 2001), drawn by felt's own rasteriser.
+enum class Geometry : int { Lines, Ribbons, Shells };
 
 struct ExportSettings {
     bool glb = true;
@@ -134,6 +136,10 @@ struct ExportSettings {
     float ribbonWidth = 0.5f;    // ribbons: width in output pixels
     bool halfFloat = false;      // VDB grids stored as half floats
     bool nanovdb = false;        // also <stem>.nvdb: the .vdb's grids as NanoVDB
+    // Shells: the layers in this many groups, one texture each, bottom to top (0: one per layer). Four
+    // textures of 1024 x 1024 at the paper's size take 22.4 MB of GPU memory with their mipmaps.
+    int shells = 4;
+    int shellSize = 1024;        // a shell texture's longer side, pixels (0: the output raster)
 };
 
 struct PreviewSettings {
@@ -433,14 +439,43 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
 Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s,
                       const Model* core = nullptr);
 
+// Shells (Lengyel et al. 2001): each group of layers drawn from the front by renderPreview's rasteriser
+// into its own straight-alpha picture over nothing, to go on a quad at the group's height. "Over" is
+// associative, so the shells composited bottom to top over the base (the preview's background) are the
+// preview itself, up to the textures' resolution and 8-bit quantisation.
+struct Shell {
+    Picture image;               // linear RGBA, straight alpha, texture size
+    uint32_t firstLayer = 0, endLayer = 0;  // layers [firstLayer, endLayer)
+    float height = 0.0f;         // metres along the stack normal: the mean of the group's vertices
+};
+struct ShellSet {
+    std::vector<Shell> shells;   // bottom to top
+    glm::vec2 lo{0.0f}, hi{0.0f};  // the quads' extent in the image plane (what the textures cover)
+    float baseHeight = 0.0f;     // the base quad's height, below every fibre
+    glm::vec4 base{0, 0, 0, 1};  // the base's colour: the preview's background, linear RGBA
+};
+// An image's felt only (a flat piece seen along its stack normal). s.shells groups, textures s.shellSize.
+ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
+                      glm::vec4 background);
+
 // Exporters (exporters/): each writes `path` directly; the caller hands them a temporary path.
 struct GlbStats {
     size_t bytes = 0, vertices = 0, indices = 0, primitives = 0;  // the fibres'
     struct { size_t vertices = 0, triangles = 0, primitives = 0; } core;  // a sculpture's core mesh
+    // --geometry shells: the textures as written.
+    struct {
+        size_t textures = 0, width = 0, height = 0, imageBytes = 0;
+        double gpuBytes = 0.0;   // RGBA8 with a full mip chain: what a client uploads
+        std::vector<std::array<uint32_t, 2>> layers;  // per texture: [first, end) layers
+        std::vector<float> heights;                   // per texture: metres
+    } shells;
 };
 // core: a sculpture's model, written as an opaque "core" mesh under the fibres.
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
                   const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr);
+// The shells as a .glb: one quad per shell, textured (sRGB PNG), alpha-blended, unlit with a lit fallback,
+// bottom to top in node order, over an opaque base quad. exporters/shells.cpp.
+GlbStats writeShellsGlb(const std::string& path, const ShellSet& shells, const std::string& sourceName);
 void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
 void writeNanoVdb(const std::string& path, const std::string& vdbPath);  // the .vdb at vdbPath, converted
 void writeImage(const std::string& path, const Picture& pic);    // png: sRGB 8-bit; exr: linear half

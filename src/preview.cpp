@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace felt {
 
@@ -243,8 +244,12 @@ void binToBands(size_t items, int nb, int H, Rows rows, std::vector<size_t>& ban
 
 }  // namespace
 
-Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s,
-                      const Model* core) {
+namespace {
+
+// The preview of layers [layerLo, layerHi) (a flat piece's; a sculpture's strands are depth-sorted and
+// all drawn).
+Picture render(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s, const Model* core,
+               size_t layerLo, size_t layerHi, const char* stage) {
     Picture pic;
     const int W = frame.width, H = frame.height;
     pic.width = W;
@@ -267,7 +272,8 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
     if (!frame.depthSort) {
         std::vector<std::pair<uint32_t, uint32_t>> layers;
         if (fibers.layerStart.size() >= 2) {
-            for (size_t L = 0; L + 1 < fibers.layerStart.size(); ++L) layers.push_back({fibers.layerStart[L], fibers.layerStart[L + 1]});
+            for (size_t L = layerLo; L < std::min(fibers.layerStart.size() - 1, layerHi); ++L)
+                layers.push_back({fibers.layerStart[L], fibers.layerStart[L + 1]});
         } else {
             layers.push_back({0u, uint32_t(nf)});
         }
@@ -295,7 +301,7 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
     // Fibers to bands: a pixel row y is touched when its centre is within 1 px of the fiber's extent.
     std::vector<size_t> bandStart;
     std::vector<uint32_t> list;
-    binToBands(nf, nb, H, [&](size_t i, int& rlo, int& rhi) {
+    binToBands(order.size(), nb, H, [&](size_t i, int& rlo, int& rhi) {
         const uint32_t f = order[i];
         float ylo = INFINITY, yhi = -INFINITY, xlo = INFINITY, xhi = -INFINITY;
         for (uint32_t v = fibers.fiberStart[f]; v < fibers.fiberStart[f + 1]; ++v) {
@@ -337,7 +343,7 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
     const glm::vec4 bgPremul(glm::vec3(bg) * bg.a, bg.a);
     const bool opaque = bg.a >= 1.0f;
     glm::vec4* px = pic.pixels.data();
-    Progress progress("preview", size_t(nb));
+    Progress progress(stage, size_t(nb));
     parallelFor(0, size_t(nb), [&](size_t bb, size_t be) {
         for (size_t b = bb; b < be; ++b) {
             const int rowLo = int(b) * kBandRows, rowHi = std::min(H, rowLo + kBandRows);
@@ -373,6 +379,99 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
         }
     }, 1);
     return pic;
+}
+
+}  // namespace
+
+Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s,
+                      const Model* core) {
+    return render(fibers, lit, frame, s, core, 0, SIZE_MAX, "preview");
+}
+
+// Box-filters a straight-alpha picture to w x h (area weights, in premultiplied light), covering the same
+// rectangle: a texture smaller than the output raster keeps the strands' coverage, not their pixel width.
+static Picture downsample(const Picture& src, int w, int h) {
+    if (w == src.width && h == src.height) return src;
+    Picture out;
+    out.width = w;
+    out.height = h;
+    out.pixels.assign(size_t(w) * h, glm::vec4(0.0f));
+    // Per axis, the source pixels each target pixel covers and their weights.
+    struct Tap { int i; float w; };
+    auto taps = [](int n, int m) {
+        std::vector<std::vector<Tap>> t(static_cast<size_t>(m));
+        const double r = double(n) / m;
+        for (int j = 0; j < m; ++j) {
+            const double a = j * r, b = (j + 1) * r;
+            for (int i = int(a); i < std::min(n, int(std::ceil(b))); ++i) {
+                const double wt = std::min(b, double(i + 1)) - std::max(a, double(i));
+                if (wt > 0) t[size_t(j)].push_back({i, float(wt / r)});
+            }
+        }
+        return t;
+    };
+    const auto tx = taps(src.width, w), ty = taps(src.height, h);
+    parallelFor(0, size_t(h), [&](size_t yb, size_t ye) {
+        for (size_t y = yb; y < ye; ++y)
+            for (int x = 0; x < w; ++x) {
+                glm::vec4 acc(0.0f);
+                for (const Tap& a : ty[y])
+                    for (const Tap& b : tx[size_t(x)]) {
+                        const glm::vec4 c = src.at(b.i, a.i);
+                        acc += a.w * b.w * glm::vec4(glm::vec3(c) * c.a, c.a);
+                    }
+                out.at(x, int(y)) = acc.a > 0.0f ? glm::vec4(glm::vec3(acc) / acc.a, acc.a) : glm::vec4(0.0f);
+            }
+    }, 16);
+    return out;
+}
+
+ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
+                      glm::vec4 background) {
+    ShellSet set;
+    const size_t nl = fibers.layerCount();
+    const glm::vec3 n = glm::normalize(frame.stackNormal);
+    if (frame.depthSort || !(std::fabs(n.z) > 0.999f))
+        throw Error(Phase::Internal, "shells: only a flat piece facing +Z has them");
+    // The front view over nothing: each shell holds its own layers' light and alpha only.
+    PreviewSettings ps;
+    ps.autoView = false;
+    ps.azimuth = ps.elevation = 0.0f;
+    ps.background = glm::vec4(0.0f);
+    // The texture's size: its longer side shellSize (never above the raster, which has every detail).
+    const int W = frame.width, H = frame.height;
+    const int longer = std::max(W, H);
+    const double f = s.shellSize > 0 && s.shellSize < longer ? double(s.shellSize) / longer : 1.0;
+    const int tw = std::max(1, int(std::lround(W * f))), th = std::max(1, int(std::lround(H * f)));
+    // What the raster covers (makeView's fit of the framed box, front view): its centre, pitch k.
+    const float ex = std::max(frame.hi.x - frame.lo.x, 1e-12f), ey = std::max(frame.hi.y - frame.lo.y, 1e-12f);
+    const float k = std::min(float(W) / ex, float(H) / ey);
+    const glm::vec2 c = 0.5f * (glm::vec2(frame.lo) + glm::vec2(frame.hi));
+    set.lo = c - 0.5f * glm::vec2(float(W), float(H)) / k;
+    set.hi = c + 0.5f * glm::vec2(float(W), float(H)) / k;
+    set.base = background;
+    // Groups: the layers split as evenly as they go, the lower groups taking the remainder.
+    const size_t groups = s.shells > 0 ? std::min(size_t(s.shells), nl) : nl;
+    float lowest = INFINITY;
+    for (size_t g = 0, L = 0; g < groups; ++g) {
+        const size_t count = nl / groups + (g < nl % groups ? 1 : 0);
+        Shell sh;
+        sh.firstLayer = uint32_t(L);
+        sh.endLayer = uint32_t(L + count);
+        L += count;
+        const uint32_t v0 = fibers.fiberStart[fibers.layerStart[sh.firstLayer]], v1 = fibers.fiberStart[fibers.layerStart[sh.endLayer]];
+        double sum = 0.0;
+        for (uint32_t v = v0; v < v1; ++v) {
+            sum += double(fibers.positions[v].z);
+            lowest = std::min(lowest, fibers.positions[v].z);
+        }
+        sh.height = v1 > v0 ? float(sum / double(v1 - v0)) : (set.shells.empty() ? 0.0f : set.shells.back().height);
+        sh.image = downsample(render(fibers, lit, frame, ps, nullptr, sh.firstLayer, sh.endLayer, "shells"), tw, th);
+        set.shells.push_back(std::move(sh));
+    }
+    // The base lies a strand's width under the lowest vertex: under everything, from any side.
+    set.baseHeight = (std::isfinite(lowest) ? lowest : 0.0f) - fibers.pitch;
+    return set;
 }
 
 }  // namespace felt

@@ -109,7 +109,9 @@ const std::vector<Option>& optionTable() {
         {"density-scale", "X", "f of Eq. 1: a strand's absorbing width, in output pixels", Kind::Float, FIELD(s.shadow.fiberWidth)},
         {"no-shadow", "", "no self-shadowing, T = 1 (the paper's Fig. 14 comparison)", Kind::Flag, FIELD(s.shadow.enabled), {}, false},
         {"compress", "MODE", "glTF compression", Kind::Choice, FIELD(s.exporter.compress), {"draco", "meshopt", "none"}},
-        {"geometry", "KIND", "glTF geometry (ribbons: flat triangle strips, for engines that draw no lines)", Kind::Choice, FIELD(s.exporter.geometry), {"lines", "ribbons"}},
+        {"geometry", "KIND", "glTF geometry (ribbons: flat triangle strips, for engines that draw no lines; shells: textured layers, for game engines)", Kind::Choice, FIELD(s.exporter.geometry), {"lines", "ribbons", "shells"}},
+        {"shells", "N", "--geometry shells: the layers in N groups, one texture each (0: one per layer)", Kind::Int, FIELD(s.exporter.shells)},
+        {"shell-size", "PX", "--geometry shells: a texture's longer side in pixels (0: the output raster)", Kind::Int, FIELD(s.exporter.shellSize)},
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},
@@ -335,6 +337,9 @@ std::string validate(const Settings& s) {
     if (!finite(s.shadow.fiberWidth) || s.shadow.fiberWidth < 0) return "--density-scale must be >= 0";
     if (s.exporter.positionBits < 8 || s.exporter.positionBits > 16) return "--position-bits must be 8..16";
     if (!finite(s.exporter.ribbonWidth) || s.exporter.ribbonWidth <= 0) return "--ribbon-width must be > 0";
+    if (s.exporter.shells < 0 || s.exporter.shells > 2000) return "--shells must be 0..2000 (0: one per layer)";
+    if (s.exporter.shellSize != 0 && (s.exporter.shellSize < 16 || s.exporter.shellSize > 16384))
+        return "--shell-size must be 0 (the output raster) or 16..16384 pixels";
     if (s.exporter.nanovdb && !s.exporter.vdb) return "--nanovdb converts the .vdb: it cannot go with --no-vdb";
     for (int k = 0; k < 4; ++k)
         if (!(s.preview.background[k] >= 0)) return "--background components must be >= 0";

@@ -6,6 +6,9 @@ import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { EffectComposer } from 'three/addons/postprocessing/EffectComposer.js';
+import { RenderPass } from 'three/addons/postprocessing/RenderPass.js';
+import { OutputPass } from 'three/addons/postprocessing/OutputPass.js';
 
 // The background the harness compares screenshot pixels against (sRGB 8-bit, as displayed).
 const BACKGROUND = [26, 26, 26];
@@ -40,7 +43,24 @@ loader.setMeshoptDecoder(MeshoptDecoder);
 
 let current = null;   // the loaded glTF scene
 
-function render() { renderer.render(scene, camera); }
+// ?linear=1: blend in linear light, as felt's preview composites, through a half-float target and
+// three.js's OutputPass. By default three.js blends transparent objects in the canvas's sRGB values,
+// which darkens translucent layers over a dark background (README, "Shells").
+const linear = new URLSearchParams(location.search).get('linear') === '1';
+let composer = null, renderPass = null;
+if (linear) {
+  composer = new EffectComposer(renderer);
+  renderPass = new RenderPass(scene, camera);
+  composer.addPass(renderPass);
+  composer.addPass(new OutputPass());
+}
+function draw(cam) {
+  if (!composer) { renderer.render(scene, cam); return; }
+  renderPass.camera = cam;
+  composer.setSize(renderer.domElement.width, renderer.domElement.height);
+  composer.render();
+}
+function render() { draw(camera); }
 
 window.addEventListener('resize', () => {
   camera.aspect = view.clientWidth / view.clientHeight;
@@ -99,6 +119,10 @@ function describe(obj, order) {
     transparent: !!obj.material.transparent,
     depthWrite: !!obj.material.depthWrite,
     doubleSided: obj.material.side === THREE.DoubleSide,
+    renderOrder: obj.renderOrder,
+    // Shells (--geometry shells): the layer group's texture.
+    map: obj.material.map ? [obj.material.map.image.width, obj.material.map.image.height] : null,
+    mapColorSpace: obj.material.map ? obj.material.map.colorSpace : '',
   };
   if (obj.isLineSegments) {
     for (let i = 0; i + 1 < n; i += 2) {
@@ -242,6 +266,41 @@ window.addEventListener('drop', (e) => {
   if (f) loadFile(f);
 });
 document.getElementById('file').addEventListener('change', (e) => { if (e.target.files[0]) loadFile(e.target.files[0]); });
+
+// For scripts: draws the loaded felt with an orthographic camera from azimuth az and elevation el
+// (degrees, felt's --view: the object turned by az about +Y, then el about +X, seen down -Z), the box
+// fitted to a width x height canvas as felt's preview fits it, with only the objects whose indices (in
+// feltViewer.objects order) are in `only` visible (null: all). The canvas keeps the frame.
+window.feltRender = ({ az = 0, el = 0, width, height, only = null }) => {
+  const objs = [];
+  current.traverse((o) => { if (o.geometry) objs.push(o); });
+  objs.forEach((o, i) => { o.visible = !only || only.includes(i); });
+  renderer.setSize(width, height, false);
+  renderer.domElement.style.width = width + 'px';
+  renderer.domElement.style.height = height + 'px';
+  const box = new THREE.Box3().setFromObject(current);
+  const centre = box.getCenter(new THREE.Vector3());
+  const q = new THREE.Quaternion().setFromEuler(new THREE.Euler(THREE.MathUtils.degToRad(-el), THREE.MathUtils.degToRad(-az), 0, 'YXZ'));
+  const size = box.getSize(new THREE.Vector3()).length();
+  const cam = new THREE.OrthographicCamera(-1, 1, 1, -1, 0.001 * size, 10 * size);
+  cam.quaternion.copy(q);
+  cam.position.copy(new THREE.Vector3(0, 0, 2 * size).applyQuaternion(q).add(centre));
+  cam.updateMatrixWorld();
+  let lox = Infinity, hix = -Infinity, loy = Infinity, hiy = -Infinity;
+  for (let c = 0; c < 8; c++) {
+    const p = new THREE.Vector3(c & 1 ? box.max.x : box.min.x, c & 2 ? box.max.y : box.min.y, c & 4 ? box.max.z : box.min.z);
+    p.applyMatrix4(cam.matrixWorldInverse);
+    lox = Math.min(lox, p.x); hix = Math.max(hix, p.x); loy = Math.min(loy, p.y); hiy = Math.max(hiy, p.y);
+  }
+  const k = Math.min(width / (hix - lox), height / (hiy - loy));
+  const cx = (lox + hix) / 2, cy = (loy + hiy) / 2;
+  cam.left = cx - width / (2 * k); cam.right = cx + width / (2 * k);
+  cam.bottom = cy - height / (2 * k); cam.top = cy + height / (2 * k);
+  cam.updateProjectionMatrix();
+  draw(cam);
+  objs.forEach((o) => { o.visible = true; });
+  return { pixelsPerMetre: k };
+};
 
 const src = new URLSearchParams(location.search).get('src');
 if (src) loadUrl(src);

@@ -2,8 +2,9 @@
 // three.js check of a felt .glb: opens viewer_samples/ in headless Debian Chromium (playwright-core; WebGL
 // through SwiftShader) on GLB and compares what three.js's GLTFLoader built with felt's own report.
 //
-//   node tests/js/three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS]
+//   node tests/js/three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS] [--linear]
 //
+// --linear: the viewer blends in linear light (?linear=1), as felt's preview composites.
 // JSON defaults to <stem>.json next to GLB. Exit 0: every check passed; 1: a check failed (one line
 // "three_check: FAIL <file>: <what>" on stderr); 77: cannot run here (no Chromium / node_modules).
 import http from 'node:http';
@@ -21,12 +22,13 @@ function usage() {
 }
 
 const args = process.argv.slice(2);
-let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180;
+let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, linearBlend = false;
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
   if (a === '--report') reportPath = args[++i];
   else if (a === '--screenshot') shotPath = args[++i];
   else if (a === '--timeout') timeoutS = Number(args[++i]);
+  else if (a === '--linear') linearBlend = true;
   else if (a.startsWith('--') || glbPath) usage();
   else glbPath = a;
 }
@@ -51,6 +53,107 @@ try { ({ chromium } = await import('playwright-core')); } catch (e) {
 if (!fs.existsSync(glbPath)) fail(`no such file ${glbPath}`);
 if (!fs.existsSync(reportPath)) fail(`no report ${reportPath}`);
 const report = JSON.parse(fs.readFileSync(reportPath, 'utf8'));
+// Shells are compared with felt's own preview, beside the .glb.
+const previewFile = (report.files || []).find((f) => f.kind === 'preview' && /\.png$/.test(f.path));
+const previewPath = previewFile ? path.join(path.dirname(glbPath), path.basename(previewFile.path)) : null;
+
+// --geometry shells: one textured quad per shell over a base, drawn bottom to top. Checks the counts
+// and materials against the report, that a front render correlates with felt's preview (>= 0.95 per
+// channel on a block-averaged grid; with --linear, means within 8/255 too), and that from 35 degrees the top shell is
+// displaced against the bottom one by their height difference x sin 35 (parallax). "" or what failed.
+async function checkShells(page, v, eq) {
+  const sh = report.glb.shells;
+  eq('meshes', v.primitives, report.glb.primitives);
+  eq('vertices', v.vertices, report.glb.vertices);
+  eq('indices', v.indices, report.glb.indices);
+  const shells = v.objects.filter((o) => /^shell[ _]/.test(o.name));
+  eq('shell meshes', shells.length, sh.textures);
+  let last = -Infinity;
+  for (const o of v.objects) {
+    if (o.type !== 'Mesh') return `object '${o.name}' is ${o.type}, expected Mesh`;
+    if (!o.doubleSided) return `object '${o.name}' is not double-sided`;
+    if (!(o.renderOrder > last)) return `object '${o.name}' is drawn out of order (renderOrder ${o.renderOrder} after ${last})`;
+    last = o.renderOrder;
+  }
+  for (const o of shells) {
+    if (!o.map) return `shell '${o.name}' has no texture`;
+    if (o.map[0] !== sh.width || o.map[1] !== sh.height) return `shell '${o.name}' texture ${o.map.join('x')}, report ${sh.width}x${sh.height}`;
+    if (o.mapColorSpace !== 'srgb') return `shell '${o.name}' texture colour space '${o.mapColorSpace}', expected srgb`;
+    if (!o.transparent || o.depthWrite) return `shell '${o.name}' is not alpha-blended without depth writes`;
+    if (o.material !== 'MeshBasicMaterial') return `shell '${o.name}' material ${o.material}, expected unlit (MeshBasicMaterial)`;
+  }
+  if (!previewPath || !fs.existsSync(previewPath)) return 'no PNG preview beside the .glb to compare with';
+  await page.evaluate(() => { document.getElementById('panel').style.display = 'none'; });
+  const [pw, ph] = report.output_size;
+  const f = 640 / Math.max(pw, ph);
+  const W = Math.round(pw * f), H = Math.round(ph * f);
+  const G = Math.min(64, Math.floor(Math.min(pw, ph) / 2));
+  // Block means of an image on a G x G grid, per channel, 0..255 sRGB.
+  const blocks = async (b64) => page.evaluate(async ([data, g]) => {
+    const bmp = await createImageBitmap(await (await fetch(data)).blob());
+    const c = new OffscreenCanvas(bmp.width, bmp.height);
+    const x2 = c.getContext('2d');
+    x2.drawImage(bmp, 0, 0);
+    const d = x2.getImageData(0, 0, bmp.width, bmp.height).data;
+    const out = [new Float64Array(g * g), new Float64Array(g * g), new Float64Array(g * g)];
+    const n = new Float64Array(g * g);
+    for (let y = 0; y < bmp.height; y++) for (let x = 0; x < bmp.width; x++) {
+      const b = Math.floor(y * g / bmp.height) * g + Math.floor(x * g / bmp.width), i = 4 * (y * bmp.width + x);
+      for (let k = 0; k < 3; k++) out[k][b] += d[i + k];
+      n[b]++;
+    }
+    return out.map((a) => Array.from(a, (s, j) => s / n[j]));
+  }, [b64, G]);
+  const pearson = (a, b) => {
+    const n = a.length, ma = a.reduce((s, x) => s + x, 0) / n, mb = b.reduce((s, x) => s + x, 0) / n;
+    let sab = 0, saa = 0, sbb = 0;
+    for (let i = 0; i < n; i++) { sab += (a[i] - ma) * (b[i] - mb); saa += (a[i] - ma) ** 2; sbb += (b[i] - mb) ** 2; }
+    return { r: sab / Math.sqrt(saa * sbb), dm: mb - ma };
+  };
+  await page.evaluate(([w, h]) => window.feltRender({ az: 0, el: 0, width: w, height: h }), [W, H]);
+  const front = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
+  const a = await blocks('data:image/png;base64,' + fs.readFileSync(previewPath).toString('base64'));
+  const b = await blocks('data:image/png;base64,' + front.toString('base64'));
+  const stats = [0, 1, 2].map((k) => pearson(a[k], b[k]));
+  // From 35 degrees: the top and the bottom shell alone, their centroids' shift along the screen's x.
+  const idx = (o) => v.objects.indexOf(o);
+  const centroid = async (only) => {
+    const r = await page.evaluate(([w, h, o]) => window.feltRender({ az: 35, el: 0, width: w, height: h, only: o }), [W, H, only]);
+    const png = await page.locator('canvas').screenshot();
+    const c = await page.evaluate(async ([data, bg]) => {
+      const bmp = await createImageBitmap(await (await fetch(data)).blob());
+      const cv = new OffscreenCanvas(bmp.width, bmp.height);
+      const x2 = cv.getContext('2d');
+      x2.drawImage(bmp, 0, 0);
+      const d = x2.getImageData(0, 0, bmp.width, bmp.height).data;
+      let sw = 0, sx = 0;
+      for (let y = 0; y < bmp.height; y++) for (let x = 0; x < bmp.width; x++) {
+        const i = 4 * (y * bmp.width + x);
+        const w = Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]);
+        sw += w; sx += w * (x + 0.5);
+      }
+      return sw ? sx / sw : NaN;
+    }, ['data:image/png;base64,' + png.toString('base64'), v.background]);
+    return { x: c, k: r.pixelsPerMetre };
+  };
+  const bottom = await centroid([idx(shells[0])]), top = await centroid([idx(shells[shells.length - 1])]);
+  const want = (sh.heights_m[sh.heights_m.length - 1] - sh.heights_m[0]) * Math.sin(35 * Math.PI / 180) * bottom.k;
+  const shift = top.x - bottom.x;
+  console.log(`three_check: ${label}: shells (${linearBlend ? 'linear blending' : "three.js's default sRGB blending"}): ${sh.textures} textures ${sh.width}x${sh.height}, front render against felt's preview ` +
+    `on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255; ` +
+    `35 degrees: top shell ${shift.toFixed(2)} px right of the bottom one (their heights predict ${want.toFixed(2)} px)`);
+  for (let k = 0; k < 3; k++) {
+    if (!(stats[k].r >= 0.95)) return `front render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= 0.95)`;
+    // Three.js's default blends in sRGB values (darker over black); --linear blends as felt does.
+    if (linearBlend && !(Math.abs(stats[k].dm) <= 8)) return `front render's mean differs from the preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`;
+  }
+  if (sh.textures > 1) {
+    if (!(want >= 2)) return `shells too close for a parallax test (${want.toFixed(2)} px apart at 35 degrees)`;
+    if (!(Math.abs(shift - want) <= 0.15 * want + 1)) return `no parallax: from 35 degrees the top shell is ${shift.toFixed(2)} px from the bottom one, expected ${want.toFixed(2)}`;
+  }
+  console.log(`three_check: ok ${label}: ${v.primitives} meshes (${sh.textures} shells + base), ${v.bytes} bytes, loaded in ${v.loadMs.toFixed(0)} ms`);
+  return '';
+}
 
 // A static server on a free port of 127.0.0.1: the repo root (page, node_modules) and /input/<name>, the file.
 const types = { '.html': 'text/html', '.js': 'text/javascript', '.mjs': 'text/javascript', '.wasm': 'application/wasm',
@@ -58,8 +161,8 @@ const types = { '.html': 'text/html', '.js': 'text/javascript', '.mjs': 'text/ja
 const inputUrl = '/input/' + encodeURIComponent(path.basename(glbPath));
 const server = http.createServer((req, res) => {
   const url = decodeURIComponent(new URL(req.url, 'http://x').pathname);
-  let file = url === decodeURIComponent(inputUrl) ? glbPath : path.join(root, path.normalize(url));
-  if (file !== glbPath && !file.startsWith(root + path.sep)) { res.writeHead(403); res.end(); return; }
+  let file = url === decodeURIComponent(inputUrl) ? glbPath : url === '/preview.png' && previewPath ? previewPath : path.join(root, path.normalize(url));
+  if (file !== glbPath && file !== previewPath && !file.startsWith(root + path.sep)) { res.writeHead(403); res.end(); return; }
   fs.stat(file, (err, st) => {
     if (!err && st.isDirectory()) { file = path.join(file, 'index.html'); }
     fs.readFile(file, (err2, data) => {
@@ -85,7 +188,7 @@ try {
   page.on('pageerror', (e) => pageErrors.push(e.message));
   page.on('console', (m) => { if (m.type() === 'error' && !/Failed to load resource/.test(m.text())) pageErrors.push(m.text()); });
   page.on('response', (r) => { if (r.status() >= 400) pageErrors.push(`HTTP ${r.status()} for ${r.url()}`); });
-  await page.goto(`http://127.0.0.1:${port}/viewer_samples/?src=${inputUrl}`);
+  await page.goto(`http://127.0.0.1:${port}/viewer_samples/?src=${inputUrl}${linearBlend ? '&linear=1' : ''}`);
   try {
     await page.waitForFunction(() => window.feltViewer && window.feltViewer.ready, null, { timeout: timeoutS * 1000 });
   } catch {
@@ -97,79 +200,84 @@ try {
 
   // Counts: what three.js built must equal what felt says it wrote.
   const eq = (what, got, want) => { if (got !== want) throw new Error(`${what}: viewer ${got}, report ${want}`); };
-  const ribbons = report.settings && report.settings.geometry === 'ribbons';
-  const compress = report.settings && report.settings.compress;
-  eq('primitives', v.primitives, report.glb.primitives);
-  eq('layers', v.primitives, report.layers.total);
-  eq('glb vertices', v.vertices, report.glb.vertices);
-  eq('glb indices', v.indices, report.glb.indices);
-  eq('file bytes', v.bytes, report.glb.bytes);
-  const wantType = ribbons ? 'Mesh' : 'LineSegments';
-  for (const o of v.objects) {
-    if (o.type !== wantType) throw new Error(`object '${o.name}' is ${o.type}, expected ${wantType}`);
-    // COLOR_0: normalized RGBA8, alpha = strand opacity, used by the material.
-    if (o.colorItemSize !== 4) throw new Error(`object '${o.name}' colour has ${o.colorItemSize} components, expected 4 (RGBA)`);
-    if (!o.vertexColors) throw new Error(`object '${o.name}' material does not use vertex colours`);
-    if (!o.transparent) throw new Error(`object '${o.name}' material is not transparent (alphaMode BLEND)`);
-    if (!o.doubleSided) throw new Error(`object '${o.name}' material is not double-sided`);
-    // Each layer's alpha is its strands' opacity ("layer NN kind": the report lists them bottom first).
-    const m = /^layer (\d+)/.exec(o.name || '');
-    if (!m) throw new Error(`object '${o.name}' is not named after its layer`);
-    const opacity = report.layers.opacity[Number(m[1])];
-    if (typeof opacity !== 'number') throw new Error(`object '${o.name}': the report has no opacity for its layer`);
-    // RGBA8 alpha: within half a step of the opacity (plus float slack).
-    if (!(Math.abs(o.minAlpha - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(o.maxAlpha - opacity) <= 0.5 / 255 + 1e-6))
-      throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the layer's strand opacity ${opacity}`);
-  }
-  // A sculpture's core: opaque triangles, as many as the report says.
-  const core = report.glb.core;
-  if (core) {
-    eq('core primitives', v.core.primitives, core.primitives);
-    eq('core vertices', v.core.vertices, core.vertices);
-    eq('core triangles', v.core.triangles, core.triangles);
-    for (const o of v.core.objects) if (o.type !== 'Mesh') throw new Error(`core object '${o.name}' is ${o.type}, expected Mesh`);
-  } else if (v.core.primitives) throw new Error(`${v.core.primitives} core objects but the report has no core`);
-  if (ribbons) {
-    // A ribbon strip has two triangles per fiber segment.
-    eq('ribbon triangles', v.triangles, 2 * report.segments);
+  if (report.settings && report.settings.geometry === 'shells') {
+    const msg = await checkShells(page, v, eq);
+    if (msg) throw new Error(msg);
   } else {
-    eq('vertices', v.vertices, report.vertices);
-    eq('segments', v.segments, report.segments);
-  }
-  const ext = { draco: 'KHR_draco_mesh_compression', meshopt: 'EXT_meshopt_compression' };
-  for (const [mode, name] of Object.entries(ext)) {
-    if ((mode === compress) !== v.extensionsUsed.includes(name))
-      throw new Error(`--compress ${compress} but extensionsUsed is [${v.extensionsUsed.join(', ')}]`);
-  }
-
-  // Front-view screenshot of the canvas: the felt fills the framed view, so many pixels differ from the
-  // background, and their centroid sits near the centre (the camera is framed on the bounding box).
-  // The panel floats over the canvas: hide it, or its text would count as lit pixels.
-  await page.evaluate(() => { document.getElementById('panel').style.display = 'none'; });
-  const png = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
-  const s = await page.evaluate(async ([b64, bg]) => {
-    const blob = await (await fetch('data:image/png;base64,' + b64)).blob();
-    const bmp = await createImageBitmap(blob);
-    const c = new OffscreenCanvas(bmp.width, bmp.height);
-    const g = c.getContext('2d');
-    g.drawImage(bmp, 0, 0);
-    const d = g.getImageData(0, 0, bmp.width, bmp.height).data;
-    let n = 0, sx = 0, sy = 0;
-    for (let y = 0; y < bmp.height; y++) for (let x = 0; x < bmp.width; x++) {
-      const i = 4 * (y * bmp.width + x);
-      if (Math.abs(d[i] - bg[0]) > 4 || Math.abs(d[i + 1] - bg[1]) > 4 || Math.abs(d[i + 2] - bg[2]) > 4) { n++; sx += x; sy += y; }
+    const ribbons = report.settings && report.settings.geometry === 'ribbons';
+    const compress = report.settings && report.settings.compress;
+    eq('primitives', v.primitives, report.glb.primitives);
+    eq('layers', v.primitives, report.layers.total);
+    eq('glb vertices', v.vertices, report.glb.vertices);
+    eq('glb indices', v.indices, report.glb.indices);
+    eq('file bytes', v.bytes, report.glb.bytes);
+    const wantType = ribbons ? 'Mesh' : 'LineSegments';
+    for (const o of v.objects) {
+      if (o.type !== wantType) throw new Error(`object '${o.name}' is ${o.type}, expected ${wantType}`);
+      // COLOR_0: normalized RGBA8, alpha = strand opacity, used by the material.
+      if (o.colorItemSize !== 4) throw new Error(`object '${o.name}' colour has ${o.colorItemSize} components, expected 4 (RGBA)`);
+      if (!o.vertexColors) throw new Error(`object '${o.name}' material does not use vertex colours`);
+      if (!o.transparent) throw new Error(`object '${o.name}' material is not transparent (alphaMode BLEND)`);
+      if (!o.doubleSided) throw new Error(`object '${o.name}' material is not double-sided`);
+      // Each layer's alpha is its strands' opacity ("layer NN kind": the report lists them bottom first).
+      const m = /^layer[ _](\d+)/.exec(o.name || '');  // three.js writes spaces in node names as _
+      if (!m) throw new Error(`object '${o.name}' is not named after its layer`);
+      const opacity = report.layers.opacity[Number(m[1])];
+      if (typeof opacity !== 'number') throw new Error(`object '${o.name}': the report has no opacity for its layer`);
+      // RGBA8 alpha: within half a step of the opacity (plus float slack).
+      if (!(Math.abs(o.minAlpha - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(o.maxAlpha - opacity) <= 0.5 / 255 + 1e-6))
+        throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the layer's strand opacity ${opacity}`);
     }
-    return { w: bmp.width, h: bmp.height, n, cx: n ? sx / n / bmp.width : 0, cy: n ? sy / n / bmp.height : 0 };
-  }, [png.toString('base64'), v.background]);
-  const frac = s.n / (s.w * s.h);
-  if (frac < 0.05) throw new Error(`screenshot nearly blank: ${(100 * frac).toFixed(2)}% of ${s.w}x${s.h} pixels differ from the background (need >= 5%)`);
-  if (Math.abs(s.cx - 0.5) > 0.1 || Math.abs(s.cy - 0.5) > 0.1)
-    throw new Error(`felt not centred: non-background centroid at (${s.cx.toFixed(2)}, ${s.cy.toFixed(2)}) of the canvas`);
+    // A sculpture's core: opaque triangles, as many as the report says.
+    const core = report.glb.core;
+    if (core) {
+      eq('core primitives', v.core.primitives, core.primitives);
+      eq('core vertices', v.core.vertices, core.vertices);
+      eq('core triangles', v.core.triangles, core.triangles);
+      for (const o of v.core.objects) if (o.type !== 'Mesh') throw new Error(`core object '${o.name}' is ${o.type}, expected Mesh`);
+    } else if (v.core.primitives) throw new Error(`${v.core.primitives} core objects but the report has no core`);
+    if (ribbons) {
+      // A ribbon strip has two triangles per fiber segment.
+      eq('ribbon triangles', v.triangles, 2 * report.segments);
+    } else {
+      eq('vertices', v.vertices, report.vertices);
+      eq('segments', v.segments, report.segments);
+    }
+    const ext = { draco: 'KHR_draco_mesh_compression', meshopt: 'EXT_meshopt_compression' };
+    for (const [mode, name] of Object.entries(ext)) {
+      if ((mode === compress) !== v.extensionsUsed.includes(name))
+        throw new Error(`--compress ${compress} but extensionsUsed is [${v.extensionsUsed.join(', ')}]`);
+    }
 
-  console.log(`three_check: ok ${label}: ${v.primitives} ${wantType} layers, ${v.vertices} vertices, ` +
-    (ribbons ? `${v.triangles} triangles` : `${v.segments} segments (+${v.padding} padding)`) +
-    (core ? `, core ${v.core.triangles} triangles` : '') +
-    `, ${v.bytes} bytes, extensions [${v.extensionsUsed.join(', ')}], ${(100 * frac).toFixed(1)}% of pixels lit, loaded in ${v.loadMs.toFixed(0)} ms`);
+    // Front-view screenshot of the canvas: the felt fills the framed view, so many pixels differ from the
+    // background, and their centroid sits near the centre (the camera is framed on the bounding box).
+    // The panel floats over the canvas: hide it, or its text would count as lit pixels.
+    await page.evaluate(() => { document.getElementById('panel').style.display = 'none'; });
+    const png = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
+    const s = await page.evaluate(async ([b64, bg]) => {
+      const blob = await (await fetch('data:image/png;base64,' + b64)).blob();
+      const bmp = await createImageBitmap(blob);
+      const c = new OffscreenCanvas(bmp.width, bmp.height);
+      const g = c.getContext('2d');
+      g.drawImage(bmp, 0, 0);
+      const d = g.getImageData(0, 0, bmp.width, bmp.height).data;
+      let n = 0, sx = 0, sy = 0;
+      for (let y = 0; y < bmp.height; y++) for (let x = 0; x < bmp.width; x++) {
+        const i = 4 * (y * bmp.width + x);
+        if (Math.abs(d[i] - bg[0]) > 4 || Math.abs(d[i + 1] - bg[1]) > 4 || Math.abs(d[i + 2] - bg[2]) > 4) { n++; sx += x; sy += y; }
+      }
+      return { w: bmp.width, h: bmp.height, n, cx: n ? sx / n / bmp.width : 0, cy: n ? sy / n / bmp.height : 0 };
+    }, [png.toString('base64'), v.background]);
+    const frac = s.n / (s.w * s.h);
+    if (frac < 0.05) throw new Error(`screenshot nearly blank: ${(100 * frac).toFixed(2)}% of ${s.w}x${s.h} pixels differ from the background (need >= 5%)`);
+    if (Math.abs(s.cx - 0.5) > 0.1 || Math.abs(s.cy - 0.5) > 0.1)
+      throw new Error(`felt not centred: non-background centroid at (${s.cx.toFixed(2)}, ${s.cy.toFixed(2)}) of the canvas`);
+
+    console.log(`three_check: ok ${label}: ${v.primitives} ${wantType} layers, ${v.vertices} vertices, ` +
+      (ribbons ? `${v.triangles} triangles` : `${v.segments} segments (+${v.padding} padding)`) +
+      (core ? `, core ${v.core.triangles} triangles` : '') +
+      `, ${v.bytes} bytes, extensions [${v.extensionsUsed.join(', ')}], ${(100 * frac).toFixed(1)}% of pixels lit, loaded in ${v.loadMs.toFixed(0)} ms`);
+  }
 } catch (e) {
   exitMsg = e.message;
 } finally {

@@ -1,0 +1,192 @@
+// Properties of --geometry shells (renderShells, src/preview.cpp; writeShellsGlb, exporters/shells.cpp):
+// the shells composited bottom to top over their base are felt's own preview; their textures keep the
+// strands' coverage at any size; the .glb holds what a client needs to draw them in order.
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cmath>
+
+using namespace felt;
+using namespace felt::test;
+
+namespace {
+
+Settings shellSettings() {
+    Settings s;
+    s.shadow.enabled = true;
+    return s;
+}
+
+// "over", straight alpha in and out.
+glm::vec4 over(glm::vec4 top, glm::vec4 under) {
+    const float a = top.a + under.a * (1.0f - top.a);
+    if (!(a > 0.0f)) return glm::vec4(0.0f);
+    const glm::vec3 c = (glm::vec3(top) * top.a + glm::vec3(under) * under.a * (1.0f - top.a)) / a;
+    return glm::vec4(c, a);
+}
+
+}  // namespace
+
+TEST(Shells, CompositedBottomToTopOverTheBaseTheyAreThePreview) {
+    const Image img = photoLike(20, 16);
+    const Settings s = shellSettings();
+    const Felt f = feltOf(img, s, 7);
+    const Framing frame = f.frame();
+    PreviewSettings ps;
+    ps.background = {0.1f, 0.2f, 0.05f, 1.0f};
+    const Picture preview = renderPreview(f.fibers, f.lit, frame, ps);
+    for (int groups : {0, 1, 4, 5}) {
+        ExportSettings e;
+        e.shells = groups;
+        e.shellSize = 0;  // the raster itself: the composite must be the preview up to float rounding
+        const ShellSet set = renderShells(f.fibers, f.lit, frame, e, ps.background);
+        const size_t want = groups == 0 ? f.fibers.layerCount() : size_t(groups);
+        ASSERT_EQ(set.shells.size(), want);
+        // The groups cover every layer once, in order, bottom to top, and rise.
+        EXPECT_EQ(set.shells.front().firstLayer, 0u);
+        EXPECT_EQ(set.shells.back().endLayer, f.fibers.layerCount());
+        for (size_t i = 1; i < set.shells.size(); ++i) {
+            EXPECT_EQ(set.shells[i].firstLayer, set.shells[i - 1].endLayer);
+            EXPECT_GT(set.shells[i].height, set.shells[i - 1].height);
+        }
+        EXPECT_LT(set.baseHeight, set.shells.front().height);
+        double worst = 0.0;
+        for (int y = 0; y < preview.height; ++y)
+            for (int x = 0; x < preview.width; ++x) {
+                glm::vec4 c = set.base;
+                for (const Shell& sh : set.shells) {
+                    ASSERT_EQ(sh.image.width, preview.width);
+                    c = over(sh.image.at(x, y), c);
+                }
+                for (int k = 0; k < 4; ++k) worst = std::max(worst, double(std::fabs(c[k] - preview.at(x, y)[k])));
+            }
+        EXPECT_LT(worst, 1e-4) << groups << " groups";
+    }
+}
+
+TEST(Shells, ASmallerTextureKeepsTheStrandsCoverageAndCoversTheSameRectangle) {
+    const Image img = photoLike(32, 32);
+    const Felt f = feltOf(img, shellSettings(), 3);
+    const Framing frame = f.frame();
+    ExportSettings full, half;
+    full.shellSize = 0;
+    half.shellSize = frame.width / 2 + 3;  // not a whole ratio: area weights
+    const ShellSet a = renderShells(f.fibers, f.lit, frame, full, glm::vec4(0, 0, 0, 1));
+    const ShellSet b = renderShells(f.fibers, f.lit, frame, half, glm::vec4(0, 0, 0, 1));
+    ASSERT_EQ(a.shells.size(), b.shells.size());
+    EXPECT_EQ(b.shells[0].image.width, half.shellSize);
+    EXPECT_EQ(a.lo, b.lo);
+    EXPECT_EQ(a.hi, b.hi);
+    // The quads span the raster: its width in pixels times the pitch.
+    EXPECT_NEAR(a.hi.x - a.lo.x, frame.width * f.fibers.pitch, 1e-3 * f.fibers.pitch * frame.width);
+    for (size_t i = 0; i < a.shells.size(); ++i) {
+        // The mean premultiplied colour and alpha (what the felt looks like from afar) are the same at both sizes.
+        auto mean = [](const Picture& p) {
+            glm::dvec4 m(0.0);
+            for (const glm::vec4& c : p.pixels) m += glm::dvec4(glm::dvec3(glm::vec3(c) * c.a), c.a);
+            return m / double(p.pixels.size());
+        };
+        const glm::dvec4 ma = mean(a.shells[i].image), mb = mean(b.shells[i].image);
+        EXPECT_GT(ma.a, 0.01);
+        for (int k = 0; k < 4; ++k) EXPECT_NEAR(mb[k], ma[k], 1e-3 + 1e-3 * ma[k]) << "shell " << i << " channel " << k;
+    }
+}
+
+TEST(Shells, TheGlbDrawsTexturedBlendedDoubleSidedUnlitQuadsBottomToTop) {
+    const Image img = photoLike(24, 20);
+    const Felt f = feltOf(img, shellSettings(), 1);
+    ExportSettings e;
+    e.shells = 3;
+    e.shellSize = 40;
+    const ShellSet set = renderShells(f.fibers, f.lit, f.frame(), e, glm::vec4(0, 0, 0, 1));
+    TempDir dir;
+    const std::string path = dir.file("s.glb");
+    const GlbStats st = writeShellsGlb(path, set, "in.png");
+    EXPECT_EQ(st.shells.textures, 3u);
+    EXPECT_EQ(st.shells.width, 40u);
+    EXPECT_EQ(st.shells.height, 33u);  // 96 x 80 raster: 40 x 33.3
+    EXPECT_NEAR(st.shells.gpuBytes, 3 * 40 * 33 * 4 * 4.0 / 3.0, 1.0);
+
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, path)) << err;
+    EXPECT_EQ(size_t(st.bytes), readFile(path).size());
+    ASSERT_EQ(m.images.size(), 3u);
+    ASSERT_EQ(m.materials.size(), 4u);  // the base, then one per shell
+    ASSERT_EQ(m.nodes.size(), 5u);      // base, 3 shells, the root
+    const tinygltf::Node& root = m.nodes[4];
+    ASSERT_EQ(root.children, (std::vector<int>{0, 1, 2, 3}));
+    double lastZ = -1e9;
+    for (int n = 0; n < 4; ++n) {
+        const tinygltf::Node& node = m.nodes[size_t(n)];
+        ASSERT_EQ(node.translation.size(), 3u);
+        EXPECT_GT(node.translation[2], lastZ) << "node " << n << " is not above the one before it";
+        lastZ = node.translation[2];
+        const tinygltf::Material& mat = m.materials[size_t(m.meshes[size_t(node.mesh)].primitives[0].material)];
+        EXPECT_TRUE(mat.doubleSided);
+        EXPECT_TRUE(mat.extensions.count("KHR_materials_unlit"));
+        if (n == 0) {
+            EXPECT_EQ(mat.alphaMode, "OPAQUE");
+            continue;
+        }
+        EXPECT_NEAR(node.translation[2], set.shells[size_t(n - 1)].height, 1e-7);
+        EXPECT_EQ(mat.alphaMode, "BLEND");
+        const int tex = mat.pbrMetallicRoughness.baseColorTexture.index;
+        ASSERT_GE(tex, 0);
+        // The image decodes to the shell's picture: 8-bit sRGB, straight alpha.
+        const tinygltf::Image& im = m.images[size_t(m.textures[size_t(tex)].source)];
+        const Picture& want = set.shells[size_t(n - 1)].image;
+        ASSERT_EQ(im.width, want.width);
+        ASSERT_EQ(im.height, want.height);
+        ASSERT_EQ(im.component, 4);
+        double worstAlpha = 0.0, worstColour = 0.0;
+        for (int y = 0; y < im.height; ++y)
+            for (int x = 0; x < im.width; ++x) {
+                const unsigned char* p = &im.image[(size_t(y) * im.width + x) * 4];
+                const glm::vec4 c = want.at(x, y);
+                worstAlpha = std::max(worstAlpha, std::fabs(p[3] / 255.0 - c.a));
+                if (c.a > 0.02f)
+                    for (int k = 0; k < 3; ++k)
+                        worstColour = std::max(worstColour, std::fabs(p[k] / 255.0 - linearToSrgb(std::min(c[k], 1.0f))));
+            }
+        EXPECT_LE(worstAlpha, 0.5 / 255 + 1e-6);
+        EXPECT_LE(worstColour, 0.5 / 255 + 1e-5);
+    }
+    // One shared quad: its UVs put the image's top row (v = 0) at the top (+Y).
+    const tinygltf::Accessor& uvAcc = m.accessors[size_t(m.meshes[1].primitives[0].attributes.at("TEXCOORD_0"))];
+    const tinygltf::Accessor& posAcc = m.accessors[size_t(m.meshes[1].primitives[0].attributes.at("POSITION"))];
+    const auto& buf = m.buffers[0].data;
+    const float* uv = reinterpret_cast<const float*>(&buf[m.bufferViews[size_t(uvAcc.bufferView)].byteOffset]);
+    const float* pos = reinterpret_cast<const float*>(&buf[m.bufferViews[size_t(posAcc.bufferView)].byteOffset]);
+    for (int v = 0; v < 4; ++v) {
+        EXPECT_EQ(uv[2 * v + 1] == 0.0f, pos[3 * v + 1] == set.hi.y) << "vertex " << v;
+        EXPECT_EQ(uv[2 * v] == 0.0f, pos[3 * v] == set.lo.x) << "vertex " << v;
+    }
+}
+
+TEST(Shells, TheToolWritesThemAndReportsTheTexturesAndRefusesThemForAModel) {
+    TempDir dir;
+    writePng(dir.file("in.png"), photoLike(16, 16));
+    std::string err;
+    ASSERT_EQ(runTool("'" + dir.file("in.png") + "' -o '" + dir.file("out") + "' --geometry shells --shells 3 --shell-size 32 --no-vdb --quiet", &err), 0) << err;
+    const std::string report = readFile(dir.file("out/in.json"));
+    EXPECT_NE(report.find("\"shells\": {\"textures\": 3, \"width\": 32, \"height\": 32, \"format\": \"image/png\""), std::string::npos) << report;
+    EXPECT_NE(report.find("\"layers\": [[0, 4], [4, 8], [8, 12]]"), std::string::npos) << report;
+    EXPECT_NE(report.find("\"geometry\": \"shells\""), std::string::npos);
+
+    ASSERT_EQ(runTool("'" + dir.file("in.png") + "' -o '" + dir.file("bad") + "' --geometry shells --shell-size 8", &err), 2);
+    EXPECT_NE(err.find("--shell-size"), std::string::npos) << err;
+    Model model;
+    model.positions = {{0, 0, 0}, {0.1f, 0, 0}, {0, 0.1f, 0}};
+    model.normals = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}};
+    model.triangles = {{0, 1, 2}};
+    model.triangleMaterial = {0};
+    model.materials.resize(1);
+    writeModel(dir.file("tri.glb"), model);
+    ASSERT_EQ(runTool("'" + dir.file("tri.glb") + "' -o '" + dir.file("m") + "' --geometry shells", &err), 2);
+    EXPECT_NE(err.find("--geometry shells is for images"), std::string::npos) << err;
+}
