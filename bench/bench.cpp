@@ -161,6 +161,19 @@ int main(int argc, char** argv) {
             Timing t = timeIt(repeat, [&] { writeImage(path, pic); });
             row("preview png write", t, std::to_string(fs::file_size(path)) + " bytes");
         }
+        {
+            // --geometry shells at its defaults: the textures drawn, then encoded and written.
+            ShellSet shells;
+            row("shells render", timeIt(repeat, [&] { shells = renderShells(fibers, lit, frame, s.exporter, s.preview.background); }),
+                std::to_string(shells.shells.size()) + " x " + std::to_string(shells.shells[0].image.width) + "x" +
+                    std::to_string(shells.shells[0].image.height));
+            GlbStats st;
+            const std::string path = outDir + "/bench-shells.glb";
+            Timing t = timeIt(repeat, [&] { st = writeShellsGlb(path, shells, "bench"); });
+            char extra[128];
+            std::snprintf(extra, sizeof extra, "%zu bytes, %.1f MB of GPU textures", st.bytes, st.shells.gpuBytes / 1e6);
+            row("glb shells (PNG encode)", t, extra);
+        }
       }
       if (sculpture) benchSculpture(repeat, outDir);
     } catch (const Error& e) {

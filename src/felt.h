@@ -136,10 +136,11 @@ struct ExportSettings {
     float ribbonWidth = 0.5f;    // ribbons: width in output pixels
     bool halfFloat = false;      // VDB grids stored as half floats
     bool nanovdb = false;        // also <stem>.nvdb: the .vdb's grids as NanoVDB
-    // Shells: the layers in this many groups, one texture each, bottom to top (0: one per layer). Four
-    // textures of 1024 x 1024 at the paper's size take 22.4 MB of GPU memory with their mipmaps.
+    // Shells: the layers in this many groups, one texture each, bottom to top (0: one per layer). At the
+    // paper's size four 768 x 768 textures take 12.6 MB of GPU memory with their mipmaps and 4-6 MB of
+    // PNG (four of 1024 x 1024: 22.4 MB and 8-12 MB, past the 8 MB a .glb may take).
     int shells = 4;
-    int shellSize = 1024;        // a shell texture's longer side, pixels (0: the output raster)
+    int shellSize = 768;         // a shell texture's longer side, pixels (0: the output raster)
 };
 
 struct PreviewSettings {

@@ -201,6 +201,31 @@ def main():
         line += '; %d glTF import errors in the log, first: "%s"' % (len(import_errors), import_errors[0])
     print("godot_check: %s: Godot %s: import %s in %.1f s: %s" % (label, version, how, secs, line))
 
+    if report["settings"].get("geometry") == "shells":
+        # Textured quads, no COLOR_0: one surface per mesh, triangles, each shell's albedo texture at the
+        # report's size, transparent; every material double-sided (cull mode 2, disabled).
+        sh = report["glb"]["shells"]
+        if import_errors:
+            fail("glTF import errors in Godot's log: " + import_errors[0])
+        if len(surfaces) != report["glb"]["primitives"] or verts != report["glb"]["vertices"] or idx != report["glb"]["indices"]:
+            fail("%d surfaces, %d vertices, %d indices; report %d, %d, %d" % (len(surfaces), verts, idx, report["glb"]["primitives"],
+                                                                           report["glb"]["vertices"], report["glb"]["indices"]))
+        if prims != ["triangles"]:
+            fail("primitive types %s, expected triangles" % prims)
+        textured = [s for s in surfaces if "albedo_texture" in s]
+        if len(textured) != sh["textures"]:
+            fail("%d surfaces with an albedo texture, report %d shells" % (len(textured), sh["textures"]))
+        for s in textured:
+            if s["albedo_texture"] != [sh["width"], sh["height"]]:
+                fail("surface %s texture %s, report %dx%d" % (s["node"], s["albedo_texture"], sh["width"], sh["height"]))
+            if not s.get("transparent"):
+                fail("shell surface %s is not transparent" % s["node"])
+        if any(s.get("cull_mode") != 2 for s in surfaces):
+            fail("a material culls faces (the file asks for double-sided): %s" % [s.get("cull_mode") for s in surfaces])
+        print("godot_check: ok %s: %d shells %dx%d + base, transparent, double-sided (unshaded: %s)" % (
+            label, len(textured), sh["width"], sh["height"], ",".join(str(s.get("unshaded")) for s in surfaces)))
+        return
+
     want_prim = {"lines": "lines", "triangles": "triangles"}[facts["modes"][0]]
     if known == "empty-scene":
         if surfaces:

@@ -55,4 +55,9 @@ func _surface(node, m, s):
 			out["vertex_color_use_as_albedo"] = mat.vertex_color_use_as_albedo
 			out["unshaded"] = mat.flags_unshaded
 			out["transparent"] = mat.flags_transparent
+			out["cull_mode"] = mat.params_cull_mode
+			var tex = mat.albedo_texture
+			if tex:
+				out["albedo_texture"] = [tex.get_width(), tex.get_height()]
+				out["albedo_texture_srgb"] = mat.flags_albedo_tex_force_srgb
 	print("FELT ", to_json(out))

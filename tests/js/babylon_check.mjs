@@ -112,6 +112,32 @@ if (knownFailure) {
 if (b.error) fail(`Babylon error: ${b.error}`);
 if (b.problems.length) fail(b.problems[0]);
 
+// --geometry shells: textured quads, no COLOR_0. Counts as the report says; every shell textured at the
+// report's size (sRGB), alpha-blended, double-sided, unlit; the base opaque; the front view shows them.
+if (report.settings.geometry === 'shells') {
+  const sh = report.glb.shells;
+  for (const [what, got, want] of [['meshes', b.meshes, report.glb.primitives], ['vertices', b.vertices, report.glb.vertices],
+    ['indices', b.indices, report.glb.indices]])
+    if (got !== want) fail(`${what}: Babylon ${got}, report ${want}`);
+  if (modes.length !== 1 || modes[0] !== 'triangles') fail(`draw mode ${modes.join('/')}, expected triangles`);
+  const shells = b.objects.filter((o) => o.texture);
+  if (shells.length !== sh.textures) fail(`${shells.length} textured meshes, report ${sh.textures} shells`);
+  for (const o of b.objects) {
+    if (!o.unlit) fail(`mesh '${o.name}' is not unlit (KHR_materials_unlit)`);
+    if (o.backFaceCulling) fail(`mesh '${o.name}' culls its back faces (the file asks for double-sided)`);
+  }
+  for (const o of shells) {
+    if (o.texture.width !== sh.width || o.texture.height !== sh.height) fail(`mesh '${o.name}' texture ${o.texture.width}x${o.texture.height}, report ${sh.width}x${sh.height}`);
+    if (!o.blends || !o.textureHasAlpha) fail(`shell '${o.name}' is not alpha-blended with its texture's alpha`);
+  }
+  if (b.shot.lit < 0.05) fail(`screenshot nearly blank: ${(100 * b.shot.lit).toFixed(2)}% of pixels lit (need >= 5%)`);
+  if (Math.abs(b.shot.cx - 0.5) > 0.1 || Math.abs(b.shot.cy - 0.5) > 0.1)
+    fail(`felt not centred: lit centroid at (${b.shot.cx.toFixed(2)}, ${b.shot.cy.toFixed(2)})`);
+  console.log(`babylon_check: ok ${label}: ${shells.length} shells ${sh.width}x${sh.height} + base, blended, unlit, double-sided` +
+    ` (texture gammaSpace ${shells.map((o) => o.textureGamma).join(',')})`);
+  process.exit(0);
+}
+
 // Counts and colours: what Babylon built must be what felt wrote.
 const ribbons = report.settings.geometry === 'ribbons';
 const err = checkAgainstFile({ meshes: b.meshes, vertices: b.vertices, indices: b.indices, colorMin: b.colorMin, colorMax: b.colorMax },

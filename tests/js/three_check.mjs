@@ -117,8 +117,8 @@ async function checkShells(page, v, eq) {
   const stats = [0, 1, 2].map((k) => pearson(a[k], b[k]));
   // From 35 degrees: the top and the bottom shell alone, their centroids' shift along the screen's x.
   const idx = (o) => v.objects.indexOf(o);
-  const centroid = async (only) => {
-    const r = await page.evaluate(([w, h, o]) => window.feltRender({ az: 35, el: 0, width: w, height: h, only: o }), [W, H, only]);
+  const centroid = async (only, az) => {
+    const r = await page.evaluate(([w, h, o, a]) => window.feltRender({ az: a, el: 0, width: w, height: h, only: o }), [W, H, only, az]);
     const png = await page.locator('canvas').screenshot();
     const c = await page.evaluate(async ([data, bg]) => {
       const bmp = await createImageBitmap(await (await fetch(data)).blob());
@@ -136,12 +136,15 @@ async function checkShells(page, v, eq) {
     }, ['data:image/png;base64,' + png.toString('base64'), v.background]);
     return { x: c, k: r.pixelsPerMetre };
   };
-  const bottom = await centroid([idx(shells[0])]), top = await centroid([idx(shells[shells.length - 1])]);
-  const want = (sh.heights_m[sh.heights_m.length - 1] - sh.heights_m[0]) * Math.sin(35 * Math.PI / 180) * bottom.k;
-  const shift = top.x - bottom.x;
+  // The shells hold different strands, so their centroids differ from the front too: the parallax is
+  // what the 35-degree view adds to the front view's (cos 35 x) difference, in the 35-degree view's pixels.
+  const lo = [idx(shells[0])], hi = [idx(shells[shells.length - 1])];
+  const b0 = await centroid(lo, 0), t0 = await centroid(hi, 0), b35 = await centroid(lo, 35), t35 = await centroid(hi, 35);
+  const want = (sh.heights_m[sh.heights_m.length - 1] - sh.heights_m[0]) * Math.sin(35 * Math.PI / 180) * b35.k;
+  const shift = (t35.x - b35.x) - Math.cos(35 * Math.PI / 180) * (t0.x - b0.x) * b35.k / b0.k;
   console.log(`three_check: ${label}: shells (${linearBlend ? 'linear blending' : "three.js's default sRGB blending"}): ${sh.textures} textures ${sh.width}x${sh.height}, front render against felt's preview ` +
     `on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255; ` +
-    `35 degrees: top shell ${shift.toFixed(2)} px right of the bottom one (their heights predict ${want.toFixed(2)} px)`);
+    `35 degrees: the top shell moves ${shift.toFixed(2)} px against the bottom one (their heights predict ${want.toFixed(2)} px)`);
   for (let k = 0; k < 3; k++) {
     if (!(stats[k].r >= 0.95)) return `front render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= 0.95)`;
     // Three.js's default blends in sRGB values (darker over black); --linear blends as felt does.

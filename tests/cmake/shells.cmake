@@ -1,0 +1,49 @@
+# --geometry shells (exporters/shells.cpp) in the real clients: felt writes shells for a 24x24
+# `felt-sample photo` (its PNG preview beside them) and glTF-Validator, three.js, Babylon.js and Godot 3
+# load them headless; three.js's front render must correlate with felt's own preview (>= 0.95 per channel;
+# with linear blending, means within 8/255) and from 35 degrees the top shell must move against the
+# bottom one as their heights predict (tests/js/three_check.mjs). At the paper's size (a 256x256 input,
+# --style paper) the file must stay within the budget: at most 32 MB of GPU texture memory (RGBA8 with
+# mipmaps, the report's glb.shells.gpu_bytes) and a .glb of at most 8 MB.
+#   ctest --test-dir build-<you> -L shells
+set(SHELLS_DIR ${CMAKE_CURRENT_BINARY_DIR}/shells)
+set(SHELLS_NEED_NODE "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }")
+
+add_test(NAME shells_sample_image
+  COMMAND sh -c "mkdir -p '${SHELLS_DIR}' && \"$0\" photo '${SHELLS_DIR}/photo24.png' 24 && exec \"$0\" photo '${SHELLS_DIR}/photo256.png' 256" $<TARGET_FILE:felt-sample>)
+set_tests_properties(shells_sample_image PROPERTIES FIXTURES_SETUP shells_image LABELS shells)
+
+felt_add_run(shells_felt ${SHELLS_DIR}/photo24.png ${SHELLS_DIR}/s24 --geometry shells --no-vdb --quiet)
+set_tests_properties(shells_felt PROPERTIES FIXTURES_REQUIRED shells_image FIXTURES_SETUP shells_glb LABELS shells)
+
+macro(shells_client name)
+  set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED shells_glb LABELS "shells;clients" SKIP_RETURN_CODE 77 TIMEOUT 300)
+endmacro()
+add_test(NAME shells_validator
+  COMMAND sh -c "${SHELLS_NEED_NODE}; [ -d '${PROJECT_SOURCE_DIR}/node_modules/gltf-validator' ] || { echo 'SKIP: node_modules/gltf-validator missing (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${SHELLS_DIR}/s24/photo24.glb)
+shells_client(shells_validator)
+add_test(NAME shells_three
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+    ${SHELLS_DIR}/s24/photo24.glb --screenshot ${SHELLS_DIR}/s24/three.png)
+shells_client(shells_three)
+add_test(NAME shells_three_linear
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+    ${SHELLS_DIR}/s24/photo24.glb --linear --screenshot ${SHELLS_DIR}/s24/three-linear.png)
+shells_client(shells_three_linear)
+add_test(NAME shells_babylon
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/babylon_check.mjs
+    ${SHELLS_DIR}/s24/photo24.glb --screenshot ${SHELLS_DIR}/s24/babylon.png)
+shells_client(shells_babylon)
+add_test(NAME shells_godot
+  COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${SHELLS_DIR}/s24/photo24.glb --work ${SHELLS_DIR}/s24/godot)
+shells_client(shells_godot)
+
+# The paper's size: the budget, from the report (and the file's own size).
+felt_add_run(shells_felt_paper ${SHELLS_DIR}/photo256.png ${SHELLS_DIR}/s256 --style paper --geometry shells --no-vdb --no-preview --quiet)
+set_tests_properties(shells_felt_paper PROPERTIES FIXTURES_REQUIRED shells_image FIXTURES_SETUP shells_paper LABELS shells)
+add_test(NAME shells_paper_budget
+  COMMAND python3 -c "import json, os, sys; r = json.load(open(sys.argv[1])); g = r['glb']; s = g['shells']; b = os.path.getsize(sys.argv[2]); print('shells at the paper size: %d textures %dx%d, %.1f MB GPU, .glb %.2f MB' % (s['textures'], s['width'], s['height'], s['gpu_bytes'] / 1e6, b / 1e6)); sys.exit(0 if s['gpu_bytes'] <= 32e6 and b <= 8e6 and b == g['bytes'] and s['width'] * s['height'] * 4 * 4 / 3 * s['textures'] <= s['gpu_bytes'] + 1 else 1)"
+    ${SHELLS_DIR}/s256/photo256.json ${SHELLS_DIR}/s256/photo256.glb)
+set_tests_properties(shells_paper_budget PROPERTIES FIXTURES_REQUIRED shells_paper LABELS shells)
