@@ -4,8 +4,9 @@
 //   --compress draco    KHR_draco_mesh_compression. Lines go in Draco's *sequential triangular mesh* form:
 //                       the LINES index list taken three at a time as "faces" (padded with zero-length
 //                       segments). Outside the extension's letter (TRIANGLES/TRIANGLE_STRIP only) but the
-//                       form that three.js, model-viewer, glTF-Transform and Blender were found to decode
-//                       (three.js is checked here by tests/js/three_check.mjs); point clouds, the kd-tree
+//                       form that three.js, model-viewer and glTF-Transform decode (tests/js/*_check.mjs;
+//                       Debian's Blender 3.4 decodes no Draco at all: its libextern_draco.so is missing,
+//                       tests/cmake/clients.cmake); point clouds, the kd-tree
 //                       method (reorders points) and edgebreaker (drops degenerate faces) all break.
 //                       Babylon.js rejects Draco on non-triangle primitives. glTF-Validator does not decode
 //                       Draco, so it cannot judge these buffers: every buffer is decoded once here and
@@ -13,6 +14,9 @@
 //   --compress meshopt  EXT_meshopt_compression + KHR_mesh_quantization (spec-conformant for lines).
 //   --compress none     plain glTF.
 //   --geometry ribbons  each fiber a flat triangle strip facing +Z (as an indexed TRIANGLES list).
+//   --colors            COLOR_0 as normalized bytes, normalized shorts or floats (auto: floats for none,
+//                       which Godot 3.2 reads right where it reads normalized integers as 0 or 1; bytes
+//                       for meshopt; Draco always bytes). (--geometry shells: exporters/shells.cpp.)
 //
 // GlbStats, as written: primitives = one per non-empty layer; vertices = the sum of the POSITION
 // accessors' counts (what a decoder hands the GPU: for Draco the decoded point count; ribbons have two
@@ -58,6 +62,8 @@ struct LayerGeom {
     size_t n = 0;                   // vertices
     std::vector<glm::vec3> ownPos;
     std::vector<uint32_t> rgba;     // RGBA8, r in the low byte (memory order r, g, b, a)
+    std::vector<uint8_t> wide;      // --colors u16 / float (not Draco): COLOR_0 as written, colorStride bytes each
+    int colorStride = 4;
     std::vector<uint32_t> idx;
     glm::vec3 lo{FLT_MAX}, hi{-FLT_MAX};  // bounds of pos[0, n), from layerBounds
 };
@@ -66,6 +72,22 @@ uint32_t packColor(glm::vec4 c) {
     // COLOR_0 is linear (glTF), so no transfer curve; Eq. 5 can exceed 1 under strong light: clamp.
     auto b = [](float v) { return uint32_t(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f); };
     return b(c.r) | b(c.g) << 8 | b(c.b) << 16 | b(c.a) << 24;
+}
+
+// COLOR_0 in the wider encodings, from the lit colour itself (not the byte): no 8-bit banding.
+bool wideColors(const ExportSettings& s) { return resolvedColors(s.colors, s.compress) != ColorFormat::U8; }
+int colorStrideOf(const ExportSettings& s) { return !wideColors(s) ? 4 : resolvedColors(s.colors, s.compress) == ColorFormat::U16 ? 8 : 16; }
+void putWide(LayerGeom& g, size_t i, glm::vec4 c) {
+    uint8_t* d = g.wide.data() + i * size_t(g.colorStride);
+    for (int k = 0; k < 4; ++k) {
+        const float v = std::clamp(c[k], 0.0f, 1.0f);
+        if (g.colorStride == 8) {
+            const uint16_t q = uint16_t(v * 65535.0f + 0.5f);
+            std::memcpy(d + 2 * k, &q, 2);
+        } else {
+            std::memcpy(d + 4 * k, &v, 4);
+        }
+    }
 }
 
 // The two ribbon vertices of each vertex v of fiber fi: offset by +-h across the strand in the plane of
@@ -128,6 +150,11 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
         g.n = nv;
         g.rgba.resize(nv);
         for (size_t v = 0; v < nv; ++v) g.rgba[v] = packColor(lit.rgba(v0 + v, L));
+        if (wideColors(s)) {
+            g.colorStride = colorStrideOf(s);
+            g.wide.resize(nv * size_t(g.colorStride));
+            for (size_t v = 0; v < nv; ++v) putWide(g, v, lit.rgba(v0 + v, L));
+        }
         g.idx.resize(2 * segs);
         size_t k = 0;
         for (uint32_t fi = fb; fi < fe; ++fi)
@@ -143,6 +170,10 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
         g.n = 2 * nv;
         g.rgba.resize(2 * nv);
         g.idx.resize(6 * segs);
+        if (wideColors(s)) {
+            g.colorStride = colorStrideOf(s);
+            g.wide.resize(2 * nv * size_t(g.colorStride));
+        }
         size_t k = 0;
         for (uint32_t fi = fb; fi < fe; ++fi) {
             const uint32_t a = f.fiberStart[fi], b = f.fiberStart[fi + 1];
@@ -151,6 +182,10 @@ void buildLayer(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
                 g.ownPos[o] = right;
                 g.ownPos[o + 1] = left;
                 g.rgba[o] = g.rgba[o + 1] = packColor(lit.rgba(v, L));
+                if (!g.wide.empty()) {
+                    putWide(g, o, lit.rgba(v, L));
+                    putWide(g, o + 1, lit.rgba(v, L));
+                }
             });
             for (uint32_t v = a; v + 1 < b; ++v) {
                 const uint32_t o = 2 * (v - v0);
@@ -201,7 +236,8 @@ void encodeNone(LayerOut& o, const LayerGeom& g) {
     o.indexType = indexTypeFor(o.vertices);
     for (int k = 0; k < 3; ++k) { o.lo[k] = g.lo[k]; o.hi[k] = g.hi[k]; }
     o.run(g.pos, g.n * 12);
-    o.run(g.rgba.data(), g.n * 4);
+    if (g.wide.empty()) o.run(g.rgba.data(), g.n * 4);
+    else o.run(g.wide.data(), g.wide.size());
     if (o.indexType == kUnsignedShort) {
         o.own[2].resize(g.idx.size() * 2);
         uint16_t* d = reinterpret_cast<uint16_t*>(o.own[2].data());
@@ -240,10 +276,11 @@ void encodeMeshopt(LayerOut& o, const LayerGeom& g, const Grid& grid) {
     o.rawLength[0] = n * 8;
     o.rawStride[0] = 8;
 
-    o.own[1].resize(meshopt_encodeVertexBufferBound(n, 4));
-    o.ownRun(meshopt_encodeVertexBuffer(o.own[1].data(), o.own[1].size(), g.rgba.data(), n, 4));
-    o.rawLength[1] = n * 4;
-    o.rawStride[1] = 4;
+    const size_t cs = size_t(g.colorStride);
+    o.own[1].resize(meshopt_encodeVertexBufferBound(n, cs));
+    o.ownRun(meshopt_encodeVertexBuffer(o.own[1].data(), o.own[1].size(), g.wide.empty() ? static_cast<const void*>(g.rgba.data()) : g.wide.data(), n, cs));
+    o.rawLength[1] = n * cs;
+    o.rawStride[1] = int(cs);
 
     // Mode INDICES: the codec for index data that is not a triangle list (our LINES).
     const int isz = o.indexType == kUnsignedShort ? 2 : 4;
@@ -588,7 +625,10 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
             j.key("min").vec3(o.lo).key("max").vec3(o.hi).endObject();
             j.beginObject();
             if (!draco) j.field("bufferView", 3 * i + 1);
-            j.field("componentType", kUnsignedByte).field("normalized", true).field("count", o.vertices).field("type", "VEC4");
+            if (!wideColors(s)) j.field("componentType", kUnsignedByte).field("normalized", true);
+            else if (colorStrideOf(s) == 8) j.field("componentType", kUnsignedShort).field("normalized", true);
+            else j.field("componentType", kFloat);
+            j.field("count", o.vertices).field("type", "VEC4");
             j.endObject();
             j.beginObject();
             if (!draco) j.field("bufferView", 3 * i + 2);
@@ -634,7 +674,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
                     j.field("count", k < 2 ? o.vertices : o.indices).endObject().endObject();
                 } else {
                     j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
-                    if (k < 2) j.field("byteStride", plainStride[k]);
+                    if (k < 2) j.field("byteStride", k == 1 ? colorStrideOf(s) : plainStride[k]);
                     j.field("target", targets[k]);
                 }
                 j.endObject();

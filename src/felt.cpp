@@ -66,7 +66,10 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     const double groups = s.exporter.shells > 0 ? std::min(s.exporter.shells, layers) : layers;
     const double exportBytes = !s.exporter.glb ? 0
                                : s.exporter.geometry == Geometry::Shells ? x.previewPixels * (16 * 2 + groups * 24)
-                                                                         : vertices * (s.exporter.geometry == Geometry::Ribbons ? 56 : 24) + x.coreVertices * 48;
+                                                                         : vertices * (s.exporter.geometry == Geometry::Ribbons ? 56 : 24) + x.coreVertices * 48 +
+                                                                               // --colors u16 / float: the wider COLOR_0, twice for ribbons
+                                                                               (s.exporter.compress == Compression::Draco ? 0.0 : vertices * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) *
+                                                                                (resolvedColors(s.exporter.colors, s.exporter.compress) == ColorFormat::U16 ? 4 : resolvedColors(s.exporter.colors, s.exporter.compress) == ColorFormat::Float ? 12 : 0));
     // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order.
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
                                                          (x.coreTriangles > 0 ? strands * 12 : 0);

@@ -124,6 +124,15 @@ struct LightSettings {
 };
 
 enum class Compression : int { Draco, Meshopt, None };
+// COLOR_0's encoding (glTF allows these three): normalized unsigned bytes, normalized unsigned shorts, or
+// floats. Draco's COLOR_0 stays bytes whatever is asked (its decoders were checked with bytes only). Auto:
+// float for --compress none (Godot 3.2 reads normalized integers as 0 or 1, floats right; and 8-bit
+// linear light bands in the darks), bytes for meshopt and Draco (their files stay small).
+enum class ColorFormat : int { Auto, U8, U16, Float };
+inline ColorFormat resolvedColors(ColorFormat f, Compression c) {
+    if (c == Compression::Draco) return ColorFormat::U8;
+    return f != ColorFormat::Auto ? f : c == Compression::None ? ColorFormat::Float : ColorFormat::U8;
+}
 // Shells: the felt as a stack of textured layers (Lengyel et al. 2001), drawn by felt's own rasteriser.
 enum class Geometry : int { Lines, Ribbons, Shells };
 
@@ -132,6 +141,7 @@ struct ExportSettings {
     bool vdb = true;
     Compression compress = Compression::Draco;
     Geometry geometry = Geometry::Lines;
+    ColorFormat colors = ColorFormat::Auto;
     int positionBits = 14;       // Draco / meshopt position quantisation
     float ribbonWidth = 0.5f;    // ribbons: width in output pixels
     bool halfFloat = false;      // VDB grids stored as half floats

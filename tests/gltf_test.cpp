@@ -185,7 +185,8 @@ const char* bufferViewBytes(const Glb& g, size_t view) {
 }
 
 // Checks the structure every mode shares; returns the layer index of each primitive.
-std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats& st) {
+// colors: the COLOR_0 encoding the file must have (ExportSettings::colors as resolved for its compression).
+std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats& st, ColorFormat colors = ColorFormat::U8) {
     const Json& j = g.json;
     EXPECT_EQ(j["asset"]["version"].s, "2.0");
     EXPECT_EQ(j["asset"]["generator"].s, std::string("felt ") + kVersion);
@@ -216,8 +217,8 @@ std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats&
         vertices += j["accessors"][p["attributes"]["POSITION"].u()]["count"].u();
         indices += j["accessors"][p["indices"].u()]["count"].u();
         const Json& col = j["accessors"][p["attributes"]["COLOR_0"].u()];
-        EXPECT_EQ(col["componentType"].u(), 5121u);
-        EXPECT_TRUE(col["normalized"].b);
+        EXPECT_EQ(col["componentType"].u(), colors == ColorFormat::U8 ? 5121u : colors == ColorFormat::U16 ? 5123u : 5126u);
+        EXPECT_EQ(col["normalized"].b, colors != ColorFormat::Float);
         EXPECT_EQ(col["type"].s, "VEC4");
     }
     EXPECT_EQ(st.primitives, layers.size());
@@ -237,7 +238,7 @@ Written writeAndRead(const Source& src, const ExportSettings& e, const std::stri
     Written w;
     w.st = writeGlb(path, src.fibers, src.lit, e, sourceName);
     w.g = readGlb(path);
-    w.layers = checkCommon(w.g, src, w.st);
+    w.layers = checkCommon(w.g, src, w.st, resolvedColors(e.colors, e.compress));
     return w;
 }
 
@@ -276,6 +277,7 @@ TEST_F(GltfTest, NoneReadsBackWithTinygltfExactly) {
     for (const Source* src : {small, large}) {
         ExportSettings e;
         e.compress = Compression::None;
+        e.colors = ColorFormat::U8;  // the byte layout (the default for none is float: NoneWideColours...)
         const std::string path = dir.file("none.glb");
         const auto [st, g, layers] = writeAndRead(*src, e, path, "photo \"q\".png");
         EXPECT_EQ(g.json["asset"]["extras"]["source"].s, "photo \"q\".png");
@@ -482,10 +484,82 @@ TEST_F(GltfTest, MeshoptDecodesBackToTheQuantisedSource) {
 
 // Ribbons: each vertex becomes a pair straddling the strand, ribbonWidth output pixels apart in the XY
 // plane at the strand's depth, two counter-clockwise triangles (seen from +Z) per segment.
+// --colors u16 and float (float is what --compress none writes by default): COLOR_0 holds the lit colour
+// itself, clamped to [0, 1] (float: exactly; u16: rounded to 1/65535), for lines and ribbons, plain and
+// meshopt; Draco keeps bytes whatever is asked.
+TEST_F(GltfTest, NoneAndMeshoptWideColoursAreTheLitColours) {
+    const Source& src = *small;
+    EXPECT_EQ(resolvedColors(ColorFormat::Auto, Compression::None), ColorFormat::Float);
+    EXPECT_EQ(resolvedColors(ColorFormat::Auto, Compression::Meshopt), ColorFormat::U8);
+    EXPECT_EQ(resolvedColors(ColorFormat::Float, Compression::Draco), ColorFormat::U8);
+    for (ColorFormat cf : {ColorFormat::Auto, ColorFormat::U16, ColorFormat::Float})
+        for (Compression c : {Compression::None, Compression::Meshopt})
+            for (Geometry geo : {Geometry::Lines, Geometry::Ribbons}) {
+                ExportSettings e;
+                e.compress = c;
+                e.geometry = geo;
+                e.colors = cf;
+                const ColorFormat want = resolvedColors(cf, c);
+                if (want == ColorFormat::U8) continue;  // the byte paths: the tests above
+                const std::string path = dir.file("wide.glb");
+                const auto [st, g, layers] = writeAndRead(src, e, path);
+                tinygltf::Model m;
+                tinygltf::TinyGLTF loader;
+                std::string err, warn;
+                if (c == Compression::None) {
+                    ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, path)) << err;
+                }
+                const size_t stride = want == ColorFormat::U16 ? 8 : 16;
+                for (size_t i = 0; i < layers.size(); ++i) {
+                    const size_t L = layers[i];
+                    const uint32_t fb = src.fibers.layerStart[L], fe = src.fibers.layerStart[L + 1];
+                    const uint32_t v0 = src.fibers.fiberStart[fb], v1 = src.fibers.fiberStart[fe];
+                    const int copies = geo == Geometry::Ribbons ? 2 : 1;
+                    std::vector<uint8_t> bytes;
+                    if (c == Compression::None) {
+                        const tinygltf::Accessor& ca = m.accessors[size_t(m.meshes[i].primitives.at(0).attributes.at("COLOR_0"))];
+                        const tinygltf::BufferView& bv = m.bufferViews[size_t(ca.bufferView)];
+                        ASSERT_EQ(ca.count, size_t(v1 - v0) * copies);
+                        ASSERT_EQ(bv.byteStride, stride);
+                        const uint8_t* d = m.buffers[0].data.data() + bv.byteOffset + ca.byteOffset;
+                        bytes.assign(d, d + ca.count * stride);
+                    } else {
+                        const Json& j = g.json;
+                        const Json& view = j["bufferViews"][j["accessors"][j["meshes"][i]["primitives"][0]["attributes"]["COLOR_0"].u()]["bufferView"].u()];
+                        const Json& mx = view["extensions"]["EXT_meshopt_compression"];
+                        ASSERT_EQ(mx["byteStride"].u(), stride);
+                        bytes.resize(mx["count"].u() * stride);
+                        ASSERT_EQ(meshopt_decodeVertexBuffer(bytes.data(), mx["count"].u(), stride,
+                                                             reinterpret_cast<const unsigned char*>(g.bin.data()) + mx["byteOffset"].u(),
+                                                             mx["byteLength"].u()), 0);
+                    }
+                    size_t bad = 0;
+                    for (uint32_t v = v0; v < v1; ++v)
+                        for (int k = 0; k < copies; ++k) {
+                            const glm::vec4 c4 = glm::clamp(src.lit.rgba(v, L), 0.0f, 1.0f);
+                            const uint8_t* d = bytes.data() + (size_t(v - v0) * copies + k) * stride;
+                            for (int ch = 0; ch < 4; ++ch) {
+                                if (want == ColorFormat::Float) {
+                                    float f;
+                                    std::memcpy(&f, d + 4 * ch, 4);
+                                    bad += f != c4[ch];
+                                } else {
+                                    uint16_t q;
+                                    std::memcpy(&q, d + 2 * ch, 2);
+                                    bad += q != uint16_t(std::lround(c4[ch] * 65535.0f));
+                                }
+                            }
+                        }
+                    EXPECT_EQ(bad, 0u) << "layer " << L;
+                }
+            }
+}
+
 TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
     const Source& src = *small;
     ExportSettings e;
     e.compress = Compression::None;
+    e.colors = ColorFormat::U8;
     e.geometry = Geometry::Ribbons;
     e.ribbonWidth = 0.8f;
     const std::string path = dir.file("ribbons.glb");

@@ -67,12 +67,14 @@ foreach(mode ${CLIENTS_MODES})
 endforeach()
 
 # Godot 3 (tests/godot/godot_check.py): compressed files import as empty scenes, plain ones with their
-# colours read as 0 or 1. Two Godot runs per test, each stopped by the check at its own 120 s limit.
+# colours right but unused by the material (a u8 COLOR_0, --colors u8, reads as 0 or 1: clients_godot_none_u8). Two Godot runs per test, each stopped by the check at its own 120 s limit.
 foreach(mode draco meshopt draco_ribbons meshopt_ribbons)
   set(GODOT_${mode} --known-failure empty-scene)
 endforeach()
-set(GODOT_none --known-failure colours)
-set(GODOT_none_ribbons --known-failure colours)
+# --compress none writes a float COLOR_0 (--colors auto), which Godot reads right; its material still
+# ignores the vertex colours.
+set(GODOT_none --known-failure material)
+set(GODOT_none_ribbons --known-failure material)
 foreach(mode ${CLIENTS_MODES})
   add_test(NAME clients_godot_${mode}
     COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
@@ -102,3 +104,12 @@ foreach(mode meshopt_ribbons none_ribbons)
       ${CLIENTS_DIR}/${mode}/photo24.glb --screenshot ${CLIENTS_DIR}/${mode}/three.png)
   clients_props(three ${mode} 120)
 endforeach()
+
+# --colors u8 on --compress none (the encoding before --colors auto chose float for it): Godot reads each
+# channel as 0 or 1. Kept so the README's colour table stays measured.
+felt_add_run(clients_felt_none_u8 ${CLIENTS_DIR}/photo24.png ${CLIENTS_DIR}/none_u8 --compress none --colors u8 --no-vdb --quiet)
+set_tests_properties(clients_felt_none_u8 PROPERTIES FIXTURES_REQUIRED clients_image FIXTURES_SETUP clients_glb_none_u8 LABELS clients)
+add_test(NAME clients_godot_none_u8
+  COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${CLIENTS_DIR}/none_u8/photo24.glb --work ${CLIENTS_DIR}/none_u8/godot --known-failure colours)
+clients_props(godot none_u8 300)

@@ -19,6 +19,9 @@ fails if Godot stops failing that way, so a change is noticed:
                ERROR from Godot's glTF importer in its log (Draco and meshopt files)
   colours      counts right, but each COLOR_0 channel reads as 0 or 1 (exactly min(byte, 1)), and the
                material neither uses the vertex colours nor is unshaded (KHR_materials_unlit ignored)
+  material     counts and COLOR_0 right (float COLOR_0, felt's default for --compress none), but the
+               material neither uses the vertex colours nor is unshaded (KHR_materials_unlit ignored)
+Godot keeps vertex colours as 8-bit values, truncated: a float COLOR_0 is read within 1/255 below.
 Exit 0: as expected; 1: a check failed ("godot_check: FAIL <file>: <what>"); 77: cannot run here.
 """
 import glob
@@ -123,7 +126,7 @@ def main():
             sys.exit(2)
         glb = a
         i += 1
-    if not glb or known not in (None, "empty-scene", "colours"):
+    if not glb or known not in (None, "empty-scene", "colours", "material"):
         print(__doc__, file=sys.stderr)
         sys.exit(2)
     glb = os.path.abspath(glb)
@@ -251,7 +254,11 @@ def main():
     if not lo or any(s["colors"] != s["vertices"] for s in surfaces):
         fail("COLOR_0 missing on some surface")
     fmin, fmax = facts["color"]["min"], facts["color"]["max"]
-    right = all(abs(lo[k] - fmin[k]) <= TOL and abs(hi[k] - fmax[k]) <= TOL for k in range(4))
+    # Godot stores vertex colours in 8 bits, truncating: a float file's values come back up to 1/255 lower.
+    if facts["color"].get("componentType") == 5126:
+        right = all(-1.0 / 255 - 1e-6 <= lo[k] - fmin[k] <= 1e-6 and -1.0 / 255 - 1e-6 <= hi[k] - fmax[k] <= 1e-6 for k in range(4))
+    else:
+        right = all(abs(lo[k] - fmin[k]) <= TOL and abs(hi[k] - fmax[k]) <= TOL for k in range(4))
     if known == "colours":
         if right:
             fail("expected the known failure 'colours read as 0 or 1' but Godot reads COLOR_0 right now: update README's client table and this test")
@@ -270,6 +277,12 @@ def main():
         return
     if not right:
         fail("COLOR_0: Godot %s..%s, file %s..%s" % (f3(lo), f3(hi), f3(fmin), f3(fmax)))
+    if known == "material":
+        if any(m[1] or m[2] for m in mats):
+            fail("expected the known failure 'material ignores vertex colours and unlit' but a material now uses them (%s): update README and this test" % mats)
+        print("godot_check: KNOWN FAILURE (documented in README): %s in Godot %s: counts and COLOR_0 right (file %s..%s, Godot %s..%s), "
+              "but the material ignores vertex colours and KHR_materials_unlit" % (label, version, f3(fmin), f3(fmax), f3(lo), f3(hi)))
+        return
     if not all(m[1] and m[3] for m in mats):
         fail("material does not use the vertex colours with transparency: %s" % mats)
     print("godot_check: ok " + label)

@@ -155,6 +155,7 @@ export async function glbFacts(file) {
       if (color) {
         f.color = { components: color.width, componentType: color.componentType, normalized: color.normalized, ...channelStats(color) };
         all.width = color.width;
+        all.componentType = color.componentType;
         all.values.push(color.values);
       }
       prims.push(f);
@@ -174,7 +175,7 @@ export async function glbFacts(file) {
     const flat = new Float64Array(all.values.reduce((s, v) => s + v.length, 0));
     let o = 0;
     for (const v of all.values) { flat.set(v, o); o += v.length; }
-    facts.color = { components: all.width, ...channelStats({ values: flat, width: all.width }) };
+    facts.color = { components: all.width, componentType: all.componentType, ...channelStats({ values: flat, width: all.width }) };
   }
   return facts;
 }
