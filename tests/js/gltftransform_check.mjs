@@ -89,7 +89,9 @@ for (const [i, m] of meshes.entries()) {
   if (m.mode !== f.modeName.toUpperCase()) fail(`mesh ${i}: inspect mode ${m.mode}, the file ${f.modeName}`);
   const v = Number(m.vertices), n = Number(m.glPrimitives) * perIndex[m.mode];
   if (v !== f.vertices || n !== f.indices) fail(`mesh ${i}: inspect ${v} vertices, ${n} indices; the file ${f.vertices}, ${f.indices}`);
-  if (!/COLOR_0:u8_norm/.test(m.attributes)) fail(`mesh ${i}: attributes '${m.attributes}', expected COLOR_0:u8_norm`);
+  // The file's own COLOR_0 encoding (--colors): inspect's name for it.
+  const want = { 5121: 'u8_norm', 5123: 'u16_norm', 5126: 'f32' }[f.color && f.color.componentType];
+  if (!want || !new RegExp(`COLOR_0:${want}\\b`).test(m.attributes)) fail(`mesh ${i}: attributes '${m.attributes}', expected COLOR_0:${want} (the file's)`);
   vertices += v; indices += n;
 }
 if (scenes.length !== 1 || Number(scenes[0].renderVertexCount) !== report.glb.indices || Number(scenes[0].uploadVertexCount) !== report.glb.vertices)
