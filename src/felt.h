@@ -136,7 +136,13 @@ inline ColorFormat resolvedColors(ColorFormat f, Compression c) {
 // Shells: the felt as a stack of textured layers (Lengyel et al. 2001), drawn by felt's own rasteriser.
 enum class Geometry : int { Lines, Ribbons, Shells };
 
+// --target: a client's preset of geometry, compression and COLOR_0 encoding, from what each was measured
+// to draw (README, "Viewing the output"): three.js Draco lines; Babylon.js and Godot 3 shells (Babylon
+// draws Draco lines not at all, Godot no compressed file and no vertex colours); Blender plain ribbons.
+enum class Target : int { Any, Three, Babylon, Godot, Blender };
+
 struct ExportSettings {
+    Target target = Target::Any;  // the preset last applied (applyTarget, settings.cpp)
     bool glb = true;
     bool vdb = true;
     Compression compress = Compression::Draco;

@@ -73,6 +73,16 @@ std::string styleHelp(const std::string& name) {
     return "";
 }
 
+void applyTarget(ExportSettings& e) {
+    switch (e.target) {
+    case Target::Any: break;
+    case Target::Three: e.geometry = Geometry::Lines; e.compress = Compression::Draco; e.colors = ColorFormat::Auto; break;
+    case Target::Babylon:
+    case Target::Godot: e.geometry = Geometry::Shells; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
+    case Target::Blender: e.geometry = Geometry::Ribbons; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
+    }
+}
+
 const std::vector<Option>& optionTable() {
     static const std::vector<Option> t = {
         {"style", "NAME", "a preset of every fibre, shadow and light setting; options after it change them", Kind::Style, FIELD(s.style)},
@@ -108,6 +118,7 @@ const std::vector<Option>& optionTable() {
         {"voxel", "X", "shadow grid cell size, in output pixels", Kind::Float, FIELD(s.shadow.voxelSize)},
         {"density-scale", "X", "f of Eq. 1: a strand's absorbing width, in output pixels", Kind::Float, FIELD(s.shadow.fiberWidth)},
         {"no-shadow", "", "no self-shadowing, T = 1 (the paper's Fig. 14 comparison)", Kind::Flag, FIELD(s.shadow.enabled), {}, false},
+        {"target", "CLIENT", "a client's preset of --geometry, --compress and --colors (three: draco lines; babylon, godot: shells; blender: none ribbons); options after it change them", Kind::Choice, FIELD(s.exporter.target), {"any", "three", "babylon", "godot", "blender"}},
         {"compress", "MODE", "glTF compression", Kind::Choice, FIELD(s.exporter.compress), {"draco", "meshopt", "none"}},
         {"geometry", "KIND", "glTF geometry (ribbons: flat triangle strips, for engines that draw no lines; shells: textured layers, for game engines)", Kind::Choice, FIELD(s.exporter.geometry), {"lines", "ribbons", "shells"}},
         {"colors", "KIND", "COLOR_0 encoding (auto: float for none, which Godot 3 reads right, u8 for meshopt; draco: always u8)", Kind::Choice, FIELD(s.exporter.colors), {"auto", "u8", "u16", "float"}},
@@ -245,6 +256,7 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
             if (v == o.choices[i]) {
                 if (std::string(o.name) == "preview-format") s.preview.format = v;
                 else field<int>(s, o) = int(i);
+                if (std::string(o.name) == "target") applyTarget(s.exporter);
                 return "";
             }
         {

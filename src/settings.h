@@ -27,6 +27,8 @@ const std::vector<Option>& optionTable();
 // options). "paper" is the paper's configuration exactly; "picture" felt's default look. applyStyle
 // returns "" or what is wrong.
 std::string applyStyle(Settings& s, const std::string& name);
+// --target's preset: sets geometry, compression and COLOR_0 encoding for e.target (Any: nothing).
+void applyTarget(ExportSettings& e);
 const std::vector<std::string>& styleNames();
 std::string styleHelp(const std::string& name);  // one line: what the style is
 std::string optionValue(const Settings& s, const Option& o);                       // as the CLI takes it

@@ -1,6 +1,7 @@
 // Properties of --geometry shells (renderShells, src/preview.cpp; writeShellsGlb, exporters/shells.cpp):
 // the shells composited bottom to top over their base are felt's own preview; their textures keep the
 // strands' coverage at any size; the .glb holds what a client needs to draw them in order.
+#include "settings.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -189,4 +190,30 @@ TEST(Shells, TheToolWritesThemAndReportsTheTexturesAndRefusesThemForAModel) {
     writeModel(dir.file("tri.glb"), model);
     ASSERT_EQ(runTool("'" + dir.file("tri.glb") + "' -o '" + dir.file("m") + "' --geometry shells", &err), 2);
     EXPECT_NE(err.find("--geometry shells is for images"), std::string::npos) << err;
+}
+
+TEST(Targets, EachPresetChoosesWhatItsClientDrawsAndLaterOptionsWin) {
+    const Option* target = nullptr;
+    const Option* compress = nullptr;
+    for (const Option& o : optionTable()) {
+        if (std::string(o.name) == "target") target = &o;
+        if (std::string(o.name) == "compress") compress = &o;
+    }
+    ASSERT_TRUE(target && compress);
+    struct Want { const char* name; Geometry g; Compression c; };
+    for (Want w : {Want{"three", Geometry::Lines, Compression::Draco}, Want{"babylon", Geometry::Shells, Compression::None},
+                   Want{"godot", Geometry::Shells, Compression::None}, Want{"blender", Geometry::Ribbons, Compression::None}}) {
+        Settings s;
+        ASSERT_EQ(setOption(s, *target, w.name), "");
+        EXPECT_EQ(s.exporter.geometry, w.g) << w.name;
+        EXPECT_EQ(s.exporter.compress, w.c) << w.name;
+        EXPECT_EQ(optionValue(s, *target), w.name);
+        EXPECT_EQ(validate(s), "");
+    }
+    Settings s;
+    ASSERT_EQ(setOption(s, *target, "blender"), "");
+    ASSERT_EQ(setOption(s, *compress, "meshopt"), "");
+    EXPECT_EQ(s.exporter.compress, Compression::Meshopt);
+    EXPECT_EQ(s.exporter.geometry, Geometry::Ribbons);
+    EXPECT_NE(setOption(s, *target, "unreal"), "");
 }
