@@ -69,12 +69,22 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     // The .vdb: OpenVDB's float trees of density and T over the grid's cells, and its write buffers.
     const double vdb = !s.exporter.vdb ? 0 : cells * kVdbBytesPerCell;
     // glTF: the encoded file in memory (--compress none keeps each chunk's geometry: its whole size;
-    // ribbons two vertices per fiber vertex), and each worker's chunk being built and encoded.
+    // ribbons two vertices per fiber vertex), and each worker's chunk being built and encoded; with
+    // meshopt, --colors u16 / float widen COLOR_0 (twice for ribbons).
+    // Shells: one float raster per group at a time, its texture and encoded copy, every texture kept.
     const double chunk = double(std::min<size_t>(s.exporter.chunkVertices, size_t(vertices) + 1));
+    const ColorFormat colors = resolvedColors(s.exporter.colors, s.exporter.compress);
+    const double wideColors = s.exporter.compress != Compression::Meshopt ? 0.0  // none: in glbFile
+                              : vertices * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) *
+                                    (colors == ColorFormat::U16 ? 4 : colors == ColorFormat::Float ? 12 : 0);
     const double glbFile = s.exporter.compress == Compression::None ? uncompressedGlbBytes(vertices, strands, layers, s.exporter)
                                                                     : vertices * (s.exporter.geometry == Geometry::Ribbons ? 12 : 6);
-    const double exportBytes = !s.exporter.glb ? 0 : glbFile + double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex +
-                                                         x.coreVertices * 48;
+    const double groups = s.exporter.shells > 0 ? std::min(s.exporter.shells, layers) : layers;
+    const double exportBytes = !s.exporter.glb ? 0
+                               : s.exporter.geometry == Geometry::Shells
+                                   ? x.previewPixels * (16 * 2 + groups * 24)
+                                   : glbFile + double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex +
+                                         x.coreVertices * 48 + wideColors;
     // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order.
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
                                                          (x.coreTriangles > 0 ? strands * 12 : 0);
@@ -139,14 +149,15 @@ void refuseAbove(const MemoryEstimate& e, const std::string& what, const Setting
     const double limit = s.maxMemoryGiB * 1073741824.0, gib = 1073741824.0;
     char buf[320];
     if (!(e.total <= limit)) {
-        // Name the part to change when the shadow grid is most of it.
+        // Name the part to change when the shadow grid (with its .vdb, as many cells) is most of it.
+        const double gridBytes = e.shadowGrid + (e.phases.vdb - e.phases.shadow);
         char grid[160] = "";
         if (!std::isfinite(e.shadowGrid))
             std::snprintf(grid, sizeof grid, " (the shadow grid at --voxel %g would be absurdly large: use a larger --voxel)",
                           double(s.shadow.voxelSize));
-        else if (e.shadowGrid > 0.5 * e.total)
-            std::snprintf(grid, sizeof grid, ", %.1f GiB of it the shadow grid at --voxel %g (a larger --voxel makes it smaller)",
-                          e.shadowGrid / gib, double(s.shadow.voxelSize));
+        else if (gridBytes > 0.5 * e.total)
+            std::snprintf(grid, sizeof grid, ", %.1f GiB of it the shadow grid and its .vdb at --voxel %g (a larger --voxel makes them smaller)",
+                          gridBytes / gib, double(s.shadow.voxelSize));
         if (std::isfinite(e.total))
             std::snprintf(buf, sizeof buf, "%s would need about %.1f GiB%s; the limit is %.1f GiB (--max-memory)", what.c_str(),
                           e.total / gib, grid, s.maxMemoryGiB);
@@ -155,8 +166,10 @@ void refuseAbove(const MemoryEstimate& e, const std::string& what, const Setting
         throw Error(Phase::Input, "'" + s.input + "': " + buf);
     }
     if (e.glbBytes > kGlbLimit) {
+        const bool wide = resolvedColors(s.exporter.colors, s.exporter.compress) != ColorFormat::U8;
         std::snprintf(buf, sizeof buf, "%s would make a .glb of up to %.1f GiB with --compress none, past the 4 GiB a GLB can "
-                      "hold; use --compress draco or meshopt (or --no-glb)", what.c_str(), e.glbBytes / gib);
+                      "hold; use --compress draco or meshopt%s (or --no-glb)", what.c_str(), e.glbBytes / gib,
+                      wide ? ", or --colors u8" : "");
         throw Error(Phase::Input, "'" + s.input + "': " + buf);
     }
     if (e.vertices >= 4294967295.0) {
@@ -270,6 +283,9 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
 
     // Everything that can be checked cheaply is checked before the heavy work, the input first.
     if (sculpture && !s.mask.empty()) throw Error(Phase::Usage, "--mask is for images; a model's texture alpha says where felt grows");
+    if (sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)
+        throw Error(Phase::Usage, "--geometry shells is for images: a model's shells (offset copies of its surface in its UV "
+                                  "space) are not made yet; use lines or ribbons");
     if (!sculpture) {
         r.input = probeImage(s.input);
         if (!s.mask.empty()) probeImage(s.mask);
@@ -344,7 +360,15 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     { Timer t(r, hooks, "lighting"); lit = bakeLighting(fibers, grid, s.light, core); }
     r.gridDims = grid.dims;
     grid = ShadowGrid{};
-    if (s.exporter.glb) {
+    const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)
+                                    : static_cast<const ImagePlane&>(*surface).framing(fibers);
+    if (s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
+        Timer t(r, hooks, "glb");  // the shells' textures drawn and encoded, and the file
+        const ShellSet shells = renderShells(fibers, lit, frame, s.exporter, s.preview.background);
+        r.glb = out.write(stem + ".glb", [&](const std::string& path) {
+            return writeShellsGlb(path, shells, fs::path(s.input).filename().string());
+        });
+    } else if (s.exporter.glb) {
         Timer t(r, hooks, "glb");
         r.glb = out.write(stem + ".glb", [&](const std::string& path) {
             return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
@@ -354,8 +378,6 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         Timer t(r, hooks, "nanovdb");
         out.write(stem + ".nvdb", [&](const std::string& path) { writeNanoVdb(path, vdbTemp); });
     }
-    const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)
-                                    : static_cast<const ImagePlane&>(*surface).framing(fibers);
     if (s.preview.enabled) {
         Timer t(r, hooks, "preview");
         const Picture pic = renderPreview(fibers, lit, frame, s.preview, core);
@@ -468,6 +490,22 @@ std::string reportJson(const Settings& s, const RunReport& r) {
         o += "  \"glb\": {\"primitives\": " + std::to_string(r.glb.primitives) + ", \"vertices\": " +
              std::to_string(r.glb.vertices) + ", \"indices\": " + std::to_string(r.glb.indices) + ", \"bytes\": " +
              std::to_string(r.glb.bytes);
+        if (s.exporter.geometry == Geometry::Shells) {
+            // What the shells hold: textures (sRGB PNG, straight alpha), their size, the GPU memory they
+            // take with mipmaps, and each one's layers and height.
+            const auto& sh = r.glb.shells;
+            std::string layers, heights;
+            for (size_t i = 0; i < sh.layers.size(); ++i) {
+                layers += (i ? ", [" : "[") + std::to_string(sh.layers[i][0]) + ", " + std::to_string(sh.layers[i][1]) + "]";
+                std::snprintf(buf, sizeof buf, "%s%.6g", i ? ", " : "", double(sh.heights[i]));
+                heights += buf;
+            }
+            std::snprintf(buf, sizeof buf, "%.0f", sh.gpuBytes);
+            o += ", \"shells\": {\"textures\": " + std::to_string(sh.textures) + ", \"width\": " + std::to_string(sh.width) +
+                 ", \"height\": " + std::to_string(sh.height) + ", \"format\": \"image/png\", \"image_bytes\": " +
+                 std::to_string(sh.imageBytes) + ", \"gpu_bytes\": " + buf + ", \"layers\": [" + layers +
+                 "], \"heights_m\": [" + heights + "]}";
+        }
         if (r.sculpture)
             o += ", \"core\": {\"primitives\": " + std::to_string(r.glb.core.primitives) + ", \"vertices\": " +
                  std::to_string(r.glb.core.vertices) + ", \"triangles\": " + std::to_string(r.glb.core.triangles) + "}";

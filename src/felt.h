@@ -23,6 +23,7 @@
 
 #include <glm/glm.hpp>
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -129,13 +130,30 @@ struct LightSettings {
 };
 
 enum class Compression : int { Draco, Meshopt, None };
-enum class Geometry : int { Lines, Ribbons };
+// COLOR_0's encoding (glTF allows these three): normalized unsigned bytes, normalized unsigned shorts, or
+// floats. Draco's COLOR_0 stays bytes whatever is asked (its decoders were checked with bytes only). Auto:
+// float for --compress none (Godot 3.2 reads normalized integers as 0 or 1, floats right; and 8-bit
+// linear light bands in the darks), bytes for meshopt and Draco (their files stay small).
+enum class ColorFormat : int { Auto, U8, U16, Float };
+inline ColorFormat resolvedColors(ColorFormat f, Compression c) {
+    if (c == Compression::Draco) return ColorFormat::U8;
+    return f != ColorFormat::Auto ? f : c == Compression::None ? ColorFormat::Float : ColorFormat::U8;
+}
+// Shells: the felt as a stack of textured layers (Lengyel et al. 2001), drawn by felt's own rasteriser.
+enum class Geometry : int { Lines, Ribbons, Shells };
+
+// --target: a client's preset of geometry, compression and COLOR_0 encoding, from what each was measured
+// to draw (README, "Viewing the output"): three.js Draco lines; Babylon.js and Godot 3 shells (Babylon
+// draws Draco lines not at all, Godot no compressed file and no vertex colours); Blender plain ribbons.
+enum class Target : int { Any, Three, Babylon, Godot, Blender };
 
 struct ExportSettings {
+    Target target = Target::Any;  // the preset last applied (applyTarget, settings.cpp)
     bool glb = true;
     bool vdb = true;
     Compression compress = Compression::Draco;
     Geometry geometry = Geometry::Lines;
+    ColorFormat colors = ColorFormat::Auto;
     int positionBits = 14;       // Draco / meshopt position quantisation
     float ribbonWidth = 0.5f;    // ribbons: width in output pixels
     bool halfFloat = false;      // VDB grids stored as half floats
@@ -144,6 +162,11 @@ struct ExportSettings {
     // fibers), so every encoder works on a bounded buffer. 2^20: at the paper's size a layer (720,896
     // vertices) is one primitive; each chunk's buffers stay under glibc's 32 MiB mmap threshold.
     size_t chunkVertices = size_t(1) << 20;
+    // Shells: the layers in this many groups, one texture each, bottom to top (0: one per layer). At the
+    // paper's size four 768 x 768 textures take 12.6 MB of GPU memory with their mipmaps and 4-6 MB of
+    // PNG (four of 1024 x 1024: 22.4 MB and 8-12 MB, past the 8 MB a .glb may take).
+    int shells = 4;
+    int shellSize = 768;         // a shell texture's longer side, pixels (0: the output raster)
 };
 
 struct PreviewSettings {
@@ -449,10 +472,36 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
 Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s,
                       const Model* core = nullptr);
 
+// Shells (Lengyel et al. 2001): each group of layers drawn from the front by renderPreview's rasteriser
+// into its own straight-alpha picture over nothing, to go on a quad at the group's height. "Over" is
+// associative, so the shells composited bottom to top over the base (the preview's background) are the
+// preview itself, up to the textures' resolution and 8-bit quantisation.
+struct Shell {
+    Picture image;               // linear RGBA, straight alpha, texture size
+    uint32_t firstLayer = 0, endLayer = 0;  // layers [firstLayer, endLayer)
+    float height = 0.0f;         // metres along the stack normal: the mean of the group's vertices
+};
+struct ShellSet {
+    std::vector<Shell> shells;   // bottom to top
+    glm::vec2 lo{0.0f}, hi{0.0f};  // the quads' extent in the image plane (what the textures cover)
+    float baseHeight = 0.0f;     // the base quad's height, below every fibre
+    glm::vec4 base{0, 0, 0, 1};  // the base's colour: the preview's background, linear RGBA
+};
+// An image's felt only (a flat piece seen along its stack normal). s.shells groups, textures s.shellSize.
+ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
+                      glm::vec4 background);
+
 // Exporters (exporters/): each writes `path` directly; the caller hands them a temporary path.
 struct GlbStats {
     size_t bytes = 0, vertices = 0, indices = 0, primitives = 0;  // the fibres'
     struct { size_t vertices = 0, triangles = 0, primitives = 0; } core;  // a sculpture's core mesh
+    // --geometry shells: the textures as written.
+    struct {
+        size_t textures = 0, width = 0, height = 0, imageBytes = 0;
+        double gpuBytes = 0.0;   // RGBA8 with a full mip chain: what a client uploads
+        std::vector<std::array<uint32_t, 2>> layers;  // per texture: [first, end) layers
+        std::vector<float> heights;                   // per texture: metres
+    } shells;
 };
 // The most a .glb written with --compress none can hold for this many fibre vertices, fibers and layers (its
 // JSON and padding included, 32-bit indices throughout): what checkMemory holds against kGlbLimit.
@@ -461,6 +510,9 @@ inline constexpr double kGlbLimit = 4294967295.0;  // a GLB's length fields are 
 // core: a sculpture's model, written as an opaque "core" mesh under the fibres.
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
                   const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr);
+// The shells as a .glb: one quad per shell, textured (sRGB PNG), alpha-blended, unlit with a lit fallback,
+// bottom to top in node order, over an opaque base quad. exporters/shells.cpp.
+GlbStats writeShellsGlb(const std::string& path, const ShellSet& shells, const std::string& sourceName);
 void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
 void writeNanoVdb(const std::string& path, const std::string& vdbPath);  // the .vdb at vdbPath, converted
 void writeImage(const std::string& path, const Picture& pic);    // png: sRGB 8-bit; exr: linear half

@@ -83,6 +83,16 @@ std::string styleHelp(const std::string& name) {
     return "";
 }
 
+void applyTarget(ExportSettings& e) {
+    switch (e.target) {
+    case Target::Any: break;
+    case Target::Three: e.geometry = Geometry::Lines; e.compress = Compression::Draco; e.colors = ColorFormat::Auto; break;
+    case Target::Babylon:
+    case Target::Godot: e.geometry = Geometry::Shells; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
+    case Target::Blender: e.geometry = Geometry::Ribbons; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
+    }
+}
+
 const std::vector<Option>& optionTable() {
     static const std::vector<Option> t = {
         {"style", "NAME", "a preset of every fibre, shadow and light setting; options after it change them", Kind::Style, FIELD(s.style)},
@@ -120,8 +130,12 @@ const std::vector<Option>& optionTable() {
         {"voxel", "X", "shadow grid cell size, in output pixels", Kind::Float, FIELD(s.shadow.voxelSize)},
         {"density-scale", "X", "f of Eq. 1: a strand's absorbing width, in output pixels", Kind::Float, FIELD(s.shadow.fiberWidth)},
         {"no-shadow", "", "no self-shadowing, T = 1 (the paper's Fig. 14 comparison)", Kind::Flag, FIELD(s.shadow.enabled), {}, false},
+        {"target", "CLIENT", "a client's preset of --geometry, --compress and --colors (three: draco lines; babylon, godot: shells; blender: none ribbons); options after it change them", Kind::Choice, FIELD(s.exporter.target), {"any", "three", "babylon", "godot", "blender"}},
         {"compress", "MODE", "glTF compression", Kind::Choice, FIELD(s.exporter.compress), {"draco", "meshopt", "none"}},
-        {"geometry", "KIND", "glTF geometry (ribbons: flat triangle strips, for engines that draw no lines)", Kind::Choice, FIELD(s.exporter.geometry), {"lines", "ribbons"}},
+        {"geometry", "KIND", "glTF geometry (ribbons: flat triangle strips, for engines that draw no lines; shells: textured layers, for game engines)", Kind::Choice, FIELD(s.exporter.geometry), {"lines", "ribbons", "shells"}},
+        {"colors", "KIND", "COLOR_0 encoding (auto: float for none, which Godot 3 reads right, u8 for meshopt; draco: always u8)", Kind::Choice, FIELD(s.exporter.colors), {"auto", "u8", "u16", "float"}},
+        {"shells", "N", "--geometry shells: the layers in N groups, one texture each (0: one per layer)", Kind::Int, FIELD(s.exporter.shells)},
+        {"shell-size", "PX", "--geometry shells: a texture's longer side in pixels (0: the output raster)", Kind::Int, FIELD(s.exporter.shellSize)},
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},
@@ -254,6 +268,7 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
             if (v == o.choices[i]) {
                 if (std::string(o.name) == "preview-format") s.preview.format = v;
                 else field<int>(s, o) = int(i);
+                if (std::string(o.name) == "target") applyTarget(s.exporter);
                 return "";
             }
         {
@@ -349,6 +364,9 @@ std::string validate(const Settings& s) {
     if (!finite(s.shadow.fiberWidth) || s.shadow.fiberWidth < 0) return "--density-scale must be >= 0";
     if (s.exporter.positionBits < 8 || s.exporter.positionBits > 16) return "--position-bits must be 8..16";
     if (!finite(s.exporter.ribbonWidth) || s.exporter.ribbonWidth <= 0) return "--ribbon-width must be > 0";
+    if (s.exporter.shells < 0 || s.exporter.shells > 2000) return "--shells must be 0..2000 (0: one per layer)";
+    if (s.exporter.shellSize != 0 && (s.exporter.shellSize < 16 || s.exporter.shellSize > 16384))
+        return "--shell-size must be 0 (the output raster) or 16..16384 pixels";
     if (s.exporter.nanovdb && !s.exporter.vdb) return "--nanovdb converts the .vdb: it cannot go with --no-vdb";
     for (int k = 0; k < 4; ++k)
         if (!(s.preview.background[k] >= 0)) return "--background components must be >= 0";

@@ -41,7 +41,7 @@ TEST(Memory, OneLimitForEveryStageSetByMaxMemory) {
     s.input = "in.png";
     s.shadow.voxelSize = 0.2f;
     const MemoryEstimate e = estimateMemory(128, 128, s);
-    ASSERT_GT(e.shadowGrid, 0.5 * e.total);
+    ASSERT_GT(e.shadowGrid + (e.phases.vdb - e.phases.shadow), 0.5 * e.total);  // the grid and its .vdb
     const double gib = e.total / 1073741824.0;
     ASSERT_GT(gib, 4.0) << "the case is meant to need more than the old grid limit of 4 GiB";
     s.maxMemoryGiB = gib * 0.9;
@@ -149,7 +149,11 @@ TEST(GlbLimit, AnUncompressedGlbPastFourGiBIsRefusedUpFront) {
         EXPECT_NE(m.find("4 GiB"), std::string::npos) << m;
         EXPECT_NE(m.find("--compress"), std::string::npos) << m;
     }
-    // The same size fits as plain lines when the strands are fewer: 1024 x 1024 is about 3.2 GiB.
+    // The same size fits as plain lines with 8-bit colours when the strands are fewer: 1024 x 1024 is
+    // about 3.2 GiB; with --compress none's float COLOR_0 (--colors auto) it is past the limit.
+    EXPECT_GT(estimateMemory(1024, 1024, s).glbBytes, kGlbLimit);
+    EXPECT_THROW(checkMemory(info(1024, 1024), s), Error);
+    s.exporter.colors = ColorFormat::U8;
     EXPECT_LT(estimateMemory(1024, 1024, s).glbBytes, kGlbLimit);
     EXPECT_NO_THROW(checkMemory(info(1024, 1024), s));
     for (Compression c : {Compression::Draco, Compression::Meshopt}) {
