@@ -228,7 +228,9 @@ TEST(Look, WoolResponseAndExposureNeverPassWhite) {
                 ++atTop;
             }
         }
-        if (r == Response::Linear) EXPECT_GT(atTop, 0u);
+        if (r == Response::Linear) {
+            EXPECT_GT(atTop, 0u);
+        }
     }
 }
 

@@ -150,8 +150,8 @@ TEST(Sculpture, RootDensityIsUniformOverTrianglesOfVeryDifferentSizes) {
             for (int dx = -1; dx <= 1; ++dx) {
                 const int x = c.x + dx, y = c.y + dy;
                 if (x < 0 || y < 0 || x >= cells || y >= cells) continue;
-                for (uint32_t o : bin[size_t(y) * cells + x])
-                    if (o != r) nearest = std::min(nearest, glm::length(pts[o] - pts[r]));
+                for (uint32_t q : bin[size_t(y) * cells + x])
+                    if (q != r) nearest = std::min(nearest, glm::length(pts[q] - pts[r]));
             }
         close += nearest < 0.25f * sp;
     }
@@ -160,10 +160,10 @@ TEST(Sculpture, RootDensityIsUniformOverTrianglesOfVeryDifferentSizes) {
     for (int y = 0; y + 1 < inside; y += 2)
         for (int x = 0; x + 1 < inside; x += 2, ++total)
         {
-            const bool e = bin[size_t(y) * cells + x].empty() && bin[size_t(y) * cells + x + 1].empty() &&
-                           bin[size_t(y + 1) * cells + x].empty() && bin[size_t(y + 1) * cells + x + 1].empty();
-            if (e) std::printf("[ fan ] empty at %.4f, %.4f m\n", x * sp, y * sp);
-            empty += e;
+            const bool hole = bin[size_t(y) * cells + x].empty() && bin[size_t(y) * cells + x + 1].empty() &&
+                              bin[size_t(y + 1) * cells + x].empty() && bin[size_t(y + 1) * cells + x + 1].empty();
+            if (hole) std::printf("[ fan ] empty at %.4f, %.4f m\n", x * sp, y * sp);
+            empty += hole;
         }
     std::printf("[ fan ] %.2f%% of roots have a neighbour within spacing/4, %zu of %zu 2x2 cells empty\n", 100.0 * close / pts.size(), empty, total);
     EXPECT_LT(double(close) / pts.size(), 0.03);

@@ -195,8 +195,9 @@ TEST(ShadowGrid, WindowsHoldAllDensityAndEndsAreEmpty) {
             expectBase += size_t(g.dims.z);
             ASSERT_EQ(g.density[g.index(i, j, c.lo)], 0.0f);
             ASSERT_EQ(g.density[g.index(i, j, c.hi)], 0.0f);
-            if (i == 0 || i == g.dims.x - 1)
+            if (i == 0 || i == g.dims.x - 1) {
                 for (int K = c.lo; K <= c.hi; ++K) ASSERT_EQ(g.density[g.index(i, j, K)], 0.0f);
+            }
         }
     EXPECT_EQ(expectBase, g.density.size());
     for (float t : g.transmittance) {

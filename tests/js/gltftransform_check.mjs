@@ -87,7 +87,9 @@ for (const [i, m] of meshes.entries()) {
   const prims = file.perPrimitive.filter((p) => p.mesh === i);
   if (!prims.length) fail(`mesh ${i} '${m.name}': the file has no primitives for it`);
   const f = { name: prims[0].name, modeName: prims[0].modeName, vertices: prims.reduce((s, p) => s + p.vertices, 0),
-    indices: prims.reduce((s, p) => s + p.indices, 0) };
+    indices: prims.reduce((s, p) => s + p.indices, 0), color: prims[0].color };
+  if (prims.some((p) => (p.color && p.color.componentType) !== (f.color && f.color.componentType)))
+    fail(`mesh ${i}: primitives of several COLOR_0 encodings`);
   if (m.meshPrimitives !== String(prims.length)) fail(`mesh ${i} '${m.name}': ${m.meshPrimitives} primitives, the file has ${prims.length}`);
   if (prims.some((p) => p.modeName !== f.modeName)) fail(`mesh ${i}: primitives of several modes`);
   if (m.name !== f.name) fail(`mesh ${i}: inspect names it '${m.name}', the file '${f.name}'`);
