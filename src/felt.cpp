@@ -72,7 +72,8 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     // ribbons two vertices per fiber vertex), and each worker's chunk being built and encoded; with
     // meshopt, --colors u16 / float widen COLOR_0 (twice for ribbons).
     // Shells: one float raster per group at a time, its texture and encoded copy, every texture kept.
-    const double chunk = double(std::min<size_t>(s.exporter.chunkVertices, size_t(vertices) + 1));
+    // A chunk never spans layers: at most a layer's vertices (every layer has the same roots).
+    const double chunk = double(std::min<size_t>(s.exporter.chunkVertices, size_t(vertices / std::max(layers, 1)) + 1));
     const ColorFormat colors = resolvedColors(s.exporter.colors, s.exporter.compress);
     const double wideColors = s.exporter.compress != Compression::Meshopt ? 0.0  // none: in glbFile
                               : vertices * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) *
