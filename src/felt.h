@@ -87,6 +87,11 @@ struct FiberSettings {
     // the colours within about paletteSpread of it (fibers.cpp, paletteWeights). 0: off.
     int palette = 0;
     float paletteSpread = 0.15f;
+    // Tufts: roots whose nearest jittered centre (one per paletteTuft x paletteTuft roots' spacing) is the
+    // same take one quantile of their shares in every layer, so a tuft is of one wool where its roots'
+    // shares agree, as a felter lays a tuft of one wool; the shares hold over many tufts. 0: each root
+    // draws its own, stratified over its layers (each wool's count its share).
+    float paletteTuft = 3.0f;
 };
 
 inline constexpr float kImageSize = 0.3f;            // an image's longer side when --size is 0

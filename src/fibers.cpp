@@ -26,6 +26,7 @@ constexpr uint64_t kVariationStream = uint64_t(0x7a41) << 32;  // + layer: a str
 constexpr uint64_t kPaletteStream = uint64_t(0x9a1e) << 32;    // + layer: a strand's palette colour
 constexpr uint64_t kPaletteOrder = 0x9a1f;                     // a root's order of its layers' draws
 constexpr uint64_t kPaletteMeans = 0x9a20;                     // k-means' start
+constexpr uint64_t kPaletteTufts = 0x9a21;                     // the tufts' jittered centres
 
 bool byLightness(glm::vec3 a, glm::vec3 b) {
     const float la = glm::dot(a, glm::vec3(0.2126f, 0.7152f, 0.0722f)), lb = glm::dot(b, glm::vec3(0.2126f, 0.7152f, 0.0722f));
@@ -252,6 +253,48 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
         parallelFor(0, surface.rootCount(), [&](size_t b, size_t e) {
             for (size_t r = b; r < e; ++r) residual[r] = paletteShares(f.palette, glm::clamp(surface.root(r).color, 0.0f, 1.0f), s.paletteSpread, &shares[r * nPal]);
         }, 1024);
+    // Tufts (paletteTuft > 0): a root's tuft is the nearest of one jittered centre per cell of a lattice
+    // with paletteTuft root spacings (a Worley partition, so tufts are irregular; in the plane of a flat
+    // surface, in 3D on a model). Each tuft draws one quantile of its roots' shares for all their layers,
+    // stratified over the 4 x 4 (x 4 on a model) cells of its block: every block's tufts then take its
+    // wools in their shares, to 1/16 (1/64), and the felt keeps its colour at the block's scale.
+    std::vector<float> tuftQuantile;
+    if (nPal && s.paletteTuft > 0.0f) {
+        tuftQuantile.resize(surface.rootCount());
+        const float cell = s.paletteTuft * float(surface.footprint) * surface.pitch;
+        const int depth = flat ? 0 : 1;
+        auto cellKey = [](glm::ivec3 c) {
+            return uint64_t(uint32_t(c.x) & 0x1fffff) << 42 | uint64_t(uint32_t(c.y) & 0x1fffff) << 21 | uint64_t(uint32_t(c.z) & 0x1fffff);
+        };
+        // A flat surface's plane: its first root's tangents (ImagePlane: x, y).
+        const Root r0 = surface.rootCount() ? surface.root(0) : Root{};
+        auto coords = [&](glm::vec3 q) { return flat ? glm::vec3(glm::dot(q, r0.T), glm::dot(q, r0.B), 0.0f) : q; };
+        auto centre = [&](glm::ivec3 c) {
+            Rng r(seed, kPaletteTufts, cellKey(c));
+            const float x = r.uniform(), y = r.uniform(), z = flat ? 0.0f : r.uniform();
+            return (glm::vec3(c) + glm::vec3(x, y, z)) * cell;
+        };
+        parallelFor(0, surface.rootCount(), [&](size_t b, size_t e) {
+            for (size_t r = b; r < e; ++r) {
+                const glm::vec3 q = coords(surface.start(r, {0.5f, 0.5f}));
+                const glm::ivec3 c0 = glm::ivec3(glm::floor(q / cell));
+                float best = INFINITY;
+                glm::ivec3 tuft = c0;
+                for (int dz = -depth; dz <= depth; ++dz)
+                    for (int dy = -1; dy <= 1; ++dy)
+                        for (int dx = -1; dx <= 1; ++dx) {
+                            const glm::ivec3 c = c0 + glm::ivec3(dx, dy, dz);
+                            const glm::vec3 d = centre(c) - q;
+                            const float d2 = glm::dot(d, d);
+                            if (d2 < best) best = d2, tuft = c;
+                        }
+                const glm::ivec3 block(tuft.x >> 2, tuft.y >> 2, tuft.z >> 2), in = tuft & 3;
+                const uint32_t strata = flat ? 16 : 64, i = uint32_t(in.x + 4 * in.y + 16 * in.z);
+                const uint32_t stratum = permutationElement(i, strata, uint32_t(Rng(seed, kPaletteOrder, cellKey(block) | uint64_t(1) << 63).next()));
+                tuftQuantile[r] = (float(stratum) + Rng(seed, kPaletteStream, cellKey(tuft) | uint64_t(1) << 63).uniform()) / float(strata);
+            }
+        }, 1024);
+    }
 
     const float segLen = s.segmentLength * surface.pitch;
     const uint32_t side = uint32_t(surface.footprint), strata = side * side;
@@ -349,9 +392,12 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             f.color[fi] = root.color;  // the strand keeps its root's colour along its length
             if (nPal) {
                 // The root's layers draw its shares stratified: layer L takes the (perm(L) + u) / layers
-                // quantile, so over a root's layers each colour's count is its share, rounded.
+                // quantile, so over a root's layers each colour's count is its share, rounded. With tufts,
+                // every layer of a tuft's roots takes the tuft's one quantile: a tuft of one wool where
+                // the shares agree, each wool's share kept over the tufts.
                 const uint32_t order = permutationElement(uint32_t(L), uint32_t(layers), uint32_t(Rng(seed, kPaletteOrder, p).next()));
-                const float u = (float(order) + Rng(seed, kPaletteStream + uint64_t(L), p).uniform()) / float(layers);
+                const float u = tuftQuantile.empty() ? (float(order) + Rng(seed, kPaletteStream + uint64_t(L), p).uniform()) / float(layers)
+                                                     : tuftQuantile[p];
                 const float* cdf = &shares[p * nPal];
                 const size_t k = std::min(nPal - 1, size_t(std::upper_bound(cdf, cdf + nPal, u) - cdf));
                 colourOf[fi] = uint8_t(k);

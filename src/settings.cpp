@@ -121,6 +121,7 @@ const std::vector<Option>& optionTable() {
         {"variation", "X", "natural variation of wool: each strand's lightness lognormal with this sigma, mean kept (0: the paper's)", Kind::Float, FIELD(s.fibers.variation)},
         {"palette", "N", "heathered colour: N wool colours from the picture, mixed per layer to each pixel's colour (0: off)", Kind::Int, FIELD(s.fibers.palette)},
         {"palette-spread", "X", "how far (linear RGB) from a pixel's colour --palette's mix reaches", Kind::Float, FIELD(s.fibers.paletteSpread)},
+        {"palette-tuft", "X", "--palette's tufts: roots about X input pixels apart draw the same wool per layer (0: each its own)", Kind::Float, FIELD(s.fibers.paletteTuft)},
         {"light", "X,Y,Z", "direction toward the light (world: +Y up, +Z toward the viewer)", Kind::Vec3, FIELD(s.shadow.lightDir)},
         {"ambient", "R,G,B", "ambient light colour, Eq. 5", Kind::Vec3, FIELD(s.light.ambient)},
         {"diffuse", "R,G,B", "diffuse light colour, Eq. 5", Kind::Vec3, FIELD(s.light.diffuse)},
@@ -343,6 +344,7 @@ std::string validate(const Settings& s) {
     if (!finite(s.light.fiberShading) || s.light.fiberShading < 0 || s.light.fiberShading > 1) return "--fiber-shading must be 0..1";
     if (f.palette < 0 || f.palette > 64) return "--palette must be 0..64 colours";
     if (!finite(f.paletteSpread) || f.paletteSpread < 0.01f || f.paletteSpread > 2.0f) return "--palette-spread must be 0.01..2";
+    if (!finite(f.paletteTuft) || f.paletteTuft < 0 || f.paletteTuft > 64) return "--palette-tuft must be 0..64 input pixels";
     if (f.denseLayers < 0 || f.denseLayers > 2000) return "--dense-layers must be 0..2000";
     if (!finite(f.denseOpacity) || f.denseOpacity <= 0 || f.denseOpacity > 1) return "--dense-opacity must be in (0, 1]";
     if (!finite(f.crimp) || f.crimp < 0 || f.crimp > 0.6f) return "--crimp must be 0..0.6 radians (a wave, not a loop)";

@@ -195,6 +195,7 @@ TEST(Look, PaletteHeathersAFlatPatchAndKeepsItsMean) {
     Image img = flatImage(48, 48, glm::vec3(0.5f, 0.25f, 0.1f));
     FiberSettings s;
     s.palette = 6;
+    s.paletteTuft = 0.0f;  // each root's layers stratified: its mean is the colour (tufts: the next test)
     const FiberSet f = grow(img, s, 6);
     ASSERT_FALSE(f.palette.empty());
     ASSERT_EQ(f.paletteCount.size(), f.palette.size());
@@ -208,6 +209,60 @@ TEST(Look, PaletteHeathersAFlatPatchAndKeepsItsMean) {
     mean /= double(f.color.size());
     EXPECT_LT(glm::length(glm::vec3(mean) - glm::vec3(0.5f, 0.25f, 0.1f)), 0.01f);
     EXPECT_GE(distinct.size(), 2u);
+}
+
+TEST(Look, PaletteTuftsAreOfOneWoolAndKeepTheMeanOverTheirBlocks) {
+    // With tufts (--palette-tuft 3, the default) neighbouring roots take the same wool in a layer far
+    // more often than roots drawing alone, and every 12 x 12 block of roots (4 x 4 tufts, stratified)
+    // keeps the patch's colour.
+    const int n = 48;
+    Image img = flatImage(n, n, glm::vec3(0.5f, 0.25f, 0.1f));
+    auto woolOf = [](const FiberSet& f, size_t fi) {
+        size_t best = 0;
+        for (size_t k = 1; k < f.palette.size(); ++k)
+            if (glm::length(f.color[fi] - f.palette[k]) < glm::length(f.color[fi] - f.palette[best])) best = k;
+        return best;
+    };
+    double same[2] = {0, 0};
+    for (int tufts = 0; tufts < 2; ++tufts) {
+        FiberSettings s;
+        s.palette = 6;
+        s.variation = 0.0f;
+        s.paletteTuft = tufts ? 3.0f : 0.0f;
+        const FiberSet f = grow(img, s, 6);
+        ASSERT_EQ(f.fiberCount(), size_t(n * n) * f.layerStart.size() - size_t(n * n));  // every root grows
+        size_t pairs = 0, agree = 0;
+        std::vector<glm::dvec3> block(16, glm::dvec3(0.0));
+        for (size_t L = 0; L + 1 < f.layerStart.size(); ++L) {
+            const uint32_t b = f.layerStart[L];
+            for (int y = 0; y < n; ++y)
+                for (int x = 0; x < n; ++x) {
+                    const size_t fi = b + size_t(y) * n + x;
+                    ASSERT_EQ(f.root[fi], uint32_t(y * n + x));
+                    block[size_t(y / 12) * 4 + size_t(x / 12)] += glm::dvec3(f.color[fi]);
+                    if (x + 1 < n) ++pairs, agree += woolOf(f, fi) == woolOf(f, fi + 1);
+                }
+        }
+        same[tufts] = double(agree) / double(pairs);
+        if (tufts) {
+            // A block holds about 16 tufts, cut irregularly. One draw per tuft with no strata would put
+            // a block's mean some 0.07 (the pair's 0.28 half-distance / 4) from the colour, and the worst
+            // of 16 blocks twice that; the strata keep every block within 0.06, the whole within 0.01.
+            const double perBlock = 144.0 * double(f.layerStart.size() - 1);
+            glm::dvec3 all(0.0);
+            double worst = 0;
+            for (const glm::dvec3& m : block) {
+                all += m;
+                worst = std::max(worst, double(glm::length(glm::vec3(m / perBlock) - glm::vec3(0.5f, 0.25f, 0.1f))));
+            }
+            std::printf("[ tufts ] mean off by %.4f, the worst 12 x 12 block by %.4f\n",
+                        double(glm::length(glm::vec3(all / (16.0 * perBlock)) - glm::vec3(0.5f, 0.25f, 0.1f))), worst);
+            EXPECT_LT(glm::length(glm::vec3(all / (16.0 * perBlock)) - glm::vec3(0.5f, 0.25f, 0.1f)), 0.01f);
+            EXPECT_LT(worst, 0.06);
+        }
+    }
+    std::printf("[ tufts ] neighbours of one wool: %.3f alone, %.3f in tufts of 3\n", same[0], same[1]);
+    EXPECT_GT(same[1], same[0] + 0.25);
 }
 
 TEST(Look, WoolResponseAndExposureNeverPassWhite) {
