@@ -358,7 +358,12 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         });
     }
     LitFibers lit;
-    { Timer t(r, hooks, "lighting"); lit = bakeLighting(fibers, grid, s.light, core); }
+    {
+        Timer t(r, hooks, "lighting");
+        LightSettings light = s.light;
+        light.toViewer = viewerDirection(s.preview.azimuth, s.preview.elevation);  // the sheen's viewer
+        lit = bakeLighting(fibers, grid, light, core);
+    }
     r.gridDims = grid.dims;
     grid = ShadowGrid{};
     const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)

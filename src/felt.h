@@ -132,7 +132,19 @@ struct LightSettings {
     // is lit fully and one along it dimly, and crimped strands shimmer along their length. 0: the paper's.
     float fiberShading = 0.0f;
     Response response = Response::Linear;
+    // Sheen (silk, mohair): Kajiya and Kay's specular term of a thin cylinder, sin(tangent, H)^sheenExponent
+    // with H the half vector of the light and the viewer, times sheen, Eq. 5's diffuse light, T and the
+    // mean of white and the strand's colour (a dyed fibre's highlight keeps some hue), added to the baked
+    // colour. It peaks on strands across H: a narrow bright highlight for a
+    // large exponent (silk), a soft wide halo for a small one (mohair). Baked for one viewer: toViewer,
+    // which runFelt sets from the preview's --view, so every client shows the preview's highlight. 0: off.
+    float sheen = 0.0f;
+    float sheenExponent = 40.0f;
+    glm::vec3 toViewer{0.0f, 0.0f, 1.0f};  // unit; not an option (the preview's view)
 };
+// The unit direction toward the viewer of the preview's --view AZ,EL (preview.cpp's camera: the felt turned
+// by the azimuth about +Y, then the elevation about +X, seen down -Z).
+glm::vec3 viewerDirection(float azimuthDeg, float elevationDeg);
 
 enum class Compression : int { Draco, Meshopt, None };
 // COLOR_0's encoding (glTF allows these three): normalized unsigned bytes, normalized unsigned shorts, or

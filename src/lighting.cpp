@@ -5,6 +5,12 @@
 
 namespace felt {
 
+glm::vec3 viewerDirection(float azimuthDeg, float elevationDeg) {
+    const float az = glm::radians(azimuthDeg), el = glm::radians(elevationDeg);
+    // The third row of R = Rx(el) Ry(az): the world direction that the view's +Z (toward the eye) is.
+    return {-std::sin(az) * std::cos(el), std::sin(el), std::cos(az) * std::cos(el)};
+}
+
 LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light, const Model* core) {
     LitFibers lit;
     const size_t nv = fibers.vertexCount();
@@ -27,14 +33,15 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
         using simd::f4;
         const detail::TransmittanceLookup L = lookup;  // by value, like the pointers: the stores cannot alias them
         const f4 ambient = simd::load3(light.ambient), diffuse = simd::load3(light.diffuse);
-        const float X = light.exposure, kk = light.fiberShading;
+        const float X = light.exposure, kk = light.fiberShading, sheen = light.sheen, sheenExp = light.sheenExponent;
         const bool wool = light.response == Response::Wool;
         const glm::vec3 toLight = -grid.axisW;  // unit
+        const glm::vec3 half = glm::normalize(toLight + glm::normalize(light.toViewer));  // Kajiya-Kay's H
         for (size_t o = b; o < e; ++o) {
             const size_t f = ordered ? order[o] : o;
             const f4 strand = simd::load3(strandColor[f]);
             const f4 amb = strand * ambient, dif = strand * diffuse;
-            if (X == 1.0f && kk == 0.0f && !wool) {
+            if (X == 1.0f && kk == 0.0f && !wool && sheen == 0.0f) {
                 for (uint32_t v = start[f]; v < start[f + 1]; ++v) {
                     const float T = useGrid ? L(P[v]) : 1.0f;
                     // Eq. 5: phi_P = phi_strand * phi_Ambient + phi_strand * Trans(P) * phi_Diffuse
@@ -52,20 +59,33 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
             }
             for (uint32_t v = v0; v < v1; ++v) {
                 float T = useGrid ? L(P[v]) : 1.0f;
+                const float shadowT = T;
+                // The strand's tangent here (a central difference), for the fibre terms.
+                const glm::vec3 t = P[std::min(v + 1, v1 - 1)] - P[v > v0 ? v - 1 : v0];
+                const float tt = glm::dot(t, t);
                 if (kk > 0.0f && v1 - v0 > 1) {
                     // Kajiya-Kay diffuse: sin of the angle between the strand's tangent here and the light.
-                    const glm::vec3 t = P[std::min(v + 1, v1 - 1)] - P[v > v0 ? v - 1 : v0];
-                    const float tt = glm::dot(t, t), tl = glm::dot(t, toLight);
+                    const float tl = glm::dot(t, toLight);
                     const float sin2 = tt > 0.0f ? std::max(0.0f, 1.0f - tl * tl / tt) : 1.0f;
                     T *= (1.0f - kk) + kk * std::sqrt(sin2);
+                }
+                // Kajiya-Kay specular (the sheen): sin(tangent, H)^p, white light under the shadow.
+                glm::vec3 spec(0.0f);
+                if (sheen > 0.0f && tt > 0.0f) {
+                    const float th = glm::dot(t, half);
+                    const float sin2 = std::max(0.0f, 1.0f - th * th / tt);
+                    // Half white, half the fibre's own colour: a dyed silk's highlight keeps some of its hue.
+                    spec = (X * sheen * shadowT * std::pow(sin2, 0.5f * sheenExp)) * light.diffuse *
+                           (0.5f + 0.5f * glm::clamp(strandColor[f], 0.0f, 1.0f));
                 }
                 if (wool) {
                     // Eq. 5's light k = X (A + T D) as the wool's response: 1 - (1 - c)^k, per channel.
                     const glm::vec3 k = X * simd::xyz(ambient + T * diffuse);
                     C[v] = 1.0f - glm::vec3(std::exp2(k.r * logAbs.r), std::exp2(k.g * logAbs.g), std::exp2(k.b * logAbs.b));
+                    if (sheen > 0.0f) C[v] = glm::min(C[v] + spec, 1.0f);
                     continue;
                 }
-                glm::vec3 c = X * simd::xyz(amb + T * dif);  // Eq. 5 under the exposed light
+                glm::vec3 c = X * simd::xyz(amb + T * dif) + spec;  // Eq. 5 under the exposed light, and the sheen
                 const float m = std::max({c.r, c.g, c.b});
                 if (m > 1.0f) c /= m;  // past white: scaled down whole, its hue kept
                 C[v] = c;

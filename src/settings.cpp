@@ -47,6 +47,59 @@ const std::vector<StyleDef>& styles() {
          }},
         {"paper", "the paper's configuration exactly (O'Donovan and Mould 2006): 9 + 3 layers, 10 segments, sigma 0.2, opacity 0.1",
          [](Settings&) {}},
+        // The paper's limitation: "only variations of a single, uniform felting style ... dense felt hats,
+        // to long, loosely matted decorative pieces", and its future work, "shinier felted objects". Each
+        // starts from the picture style.
+        {"hat", "a pressed felt hat: short strands, many dense layers, nearly opaque",
+         [](Settings& s) {
+             applyStyle(s, "picture");
+             FiberSettings& f = s.fibers;
+             f.undirectedLayers = 16;
+             f.directedLayers = 4;
+             f.denseLayers = 14;
+             f.segments = 5;
+             f.sigma = 0.15f;
+             f.opacity = 0.35f;
+             f.layerSpacing = 0.5f;
+             f.crimp = 0.5f;
+             f.crimpPeriod = 3.0f;
+             s.style = "hat";
+         }},
+        {"loose", "a loosely matted decorative piece: long wavy strands in few layers, the base showing through in places",
+         [](Settings& s) {
+             applyStyle(s, "picture");
+             FiberSettings& f = s.fibers;
+             f.undirectedLayers = 4;
+             f.directedLayers = 2;
+             f.denseLayers = 2;
+             f.denseOpacity = 0.8f;
+             f.segments = 28;
+             f.sigma = 0.25f;
+             f.opacity = 0.25f;
+             f.layerSpacing = 1.5f;
+             f.crimp = 0.3f;
+             f.crimpPeriod = 10.0f;
+             s.style = "loose";
+         }},
+        {"silk", "silk fibres: the picture style's felt with a narrow, bright Kajiya-Kay sheen along the strands",
+         [](Settings& s) {
+             applyStyle(s, "picture");
+             s.fibers.crimp = 0.15f;  // silk is smooth: less crimp than wool
+             s.fibers.sigma = 0.1f;
+             s.light.fiberShading = 0.5f;
+             s.light.sheen = 0.5f;
+             s.light.sheenExponent = 150.0f;
+             s.style = "silk";
+         }},
+        {"mohair", "mohair: long fuzzy strands with a soft, wide sheen (a halo)",
+         [](Settings& s) {
+             applyStyle(s, "picture");
+             s.fibers.segments = 16;
+             s.fibers.sigma = 0.35f;
+             s.light.sheen = 0.15f;
+             s.light.sheenExponent = 4.0f;
+             s.style = "mohair";
+         }},
     };
     return t;
 }
@@ -125,6 +178,8 @@ const std::vector<Option>& optionTable() {
         {"light", "X,Y,Z", "direction toward the light (world: +Y up, +Z toward the viewer)", Kind::Vec3, FIELD(s.shadow.lightDir)},
         {"ambient", "R,G,B", "ambient light colour, Eq. 5", Kind::Vec3, FIELD(s.light.ambient)},
         {"diffuse", "R,G,B", "diffuse light colour, Eq. 5", Kind::Vec3, FIELD(s.light.diffuse)},
+        {"sheen", "X", "silk's sheen: a Kajiya-Kay highlight along the strands, baked for the preview's --view (0: off)", Kind::Float, FIELD(s.light.sheen)},
+        {"sheen-exponent", "P", "the sheen's sharpness: large for a narrow highlight (silk), small for a halo (mohair)", Kind::Float, FIELD(s.light.sheenExponent)},
         {"fiber-shading", "X", "Kajiya-Kay fibre shading, 0..1: diffuse light times sin(strand, light) (0: the paper's)", Kind::Float, FIELD(s.light.fiberShading)},
         {"response", "KIND", "how Eq. 5's light acts on a colour c (wool: 1 - (1 - c)^light, never past white)", Kind::Choice, FIELD(s.light.response), {"linear", "wool"}},
         {"exposure", "X", "Eq. 5's light times X, to bring back the picture's lightness (1: the paper's); a colour past white keeps its hue", Kind::Float, FIELD(s.light.exposure)},
@@ -342,6 +397,8 @@ std::string validate(const Settings& s) {
     if (!finite(s.light.exposure) || s.light.exposure <= 0 || s.light.exposure > 100) return "--exposure must be in (0, 100]";
     if (!finite(f.variation) || f.variation < 0 || f.variation > 2) return "--variation must be 0..2";
     if (!finite(s.light.fiberShading) || s.light.fiberShading < 0 || s.light.fiberShading > 1) return "--fiber-shading must be 0..1";
+    if (!finite(s.light.sheen) || s.light.sheen < 0 || s.light.sheen > 4) return "--sheen must be 0..4";
+    if (!finite(s.light.sheenExponent) || s.light.sheenExponent < 1 || s.light.sheenExponent > 1000) return "--sheen-exponent must be 1..1000";
     if (f.palette < 0 || f.palette > 64) return "--palette must be 0..64 colours";
     if (!finite(f.paletteSpread) || f.paletteSpread < 0.01f || f.paletteSpread > 2.0f) return "--palette-spread must be 0.01..2";
     if (!finite(f.paletteTuft) || f.paletteTuft < 0 || f.paletteTuft > 64) return "--palette-tuft must be 0..64 input pixels";

@@ -89,3 +89,49 @@ TEST(Lighting, SameColoursAtAnyThreadCount) {
     ASSERT_EQ(a.color.size(), b.color.size());
     EXPECT_EQ(0, std::memcmp(a.color.data(), b.color.data(), a.color.size() * sizeof(glm::vec3)));
 }
+
+TEST(Lighting, SheenPeaksOnStrandsAcrossTheHalfVector) {
+    // Silk's sheen (Kajiya-Kay specular): for a fixed light and viewer, the highlight it adds to a vertex
+    // is strongest where the strand's tangent is perpendicular to the half vector H, and falls off as
+    // sin(t, H)^p; a small exponent spreads it (mohair's halo), a large one narrows it (silk).
+    Settings s;
+    s.shadow.enabled = false;  // T = 1: the highlight alone
+    s.fibers.isotropic = true;
+    s.fibers.beta = 1.0f;      // strands out of the plane too, so t.H covers -1..1
+    const Felt w = feltOf(flatImage(32, 32, glm::vec3(0.2f)), s, 3);
+    const glm::vec3 toLight = -w.grid.axisW;
+    double at35[2] = {0, 0};
+    for (float exponent : {4.0f, 150.0f}) {
+        LightSettings sheen = s.light;
+        sheen.sheen = 0.5f;
+        sheen.sheenExponent = exponent;
+        sheen.toViewer = viewerDirection(30.0f, 20.0f);
+        const glm::vec3 H = glm::normalize(toLight + sheen.toViewer);
+        const LitFibers a = bakeLighting(w.fibers, w.grid, sheen);
+        // Bin the added light by |cos(t, H)|.
+        double add[10] = {}, n[10] = {}, worstModel = 0;
+        const FiberSet& f = w.fibers;
+        for (size_t fi = 0; fi < f.fiberCount(); ++fi)
+            for (uint32_t v = f.fiberStart[fi] + 1; v + 1 < f.fiberStart[fi + 1]; ++v) {
+                const glm::vec3 t = glm::normalize(f.positions[v + 1] - f.positions[v - 1]);
+                const float c = std::fabs(glm::dot(t, H));
+                const double d = double(a.color[v].g - w.lit.color[v].g);
+                const int b = std::min(9, int(c * 10.0f));
+                add[b] += d, n[b] += 1;
+                // The model: 0.5 x the diffuse light (0.7) x sin^p x (white + colour) / 2.
+                const double want = 0.5 * 0.7 * std::pow(std::max(0.0, 1.0 - double(c) * c), 0.5 * exponent) * (0.5 + 0.5 * 0.2);
+                worstModel = std::max(worstModel, std::fabs(d - want));
+            }
+        for (int b = 0; b < 10; ++b) ASSERT_GT(n[b], 0) << "no strand with |cos(t, H)| in bin " << b;
+        std::printf("[ sheen p=%g ] added light by |cos(t,H)| bin: %.4f (0-0.1) %.4f (0.3-0.4) %.4f (0.9-1); model off by %.2g\n",
+                    exponent, add[0] / n[0], add[3] / n[3], add[9] / n[9], worstModel);
+        for (int b = 0; b + 1 < 10; ++b) EXPECT_GE(add[b] / n[b], add[b + 1] / n[b + 1]) << "bin " << b;
+        EXPECT_GT(add[0] / n[0], add[1] / n[1]);
+        at35[exponent > 10.0f] = add[3] / n[3];
+        EXPECT_GT(add[0] / n[0], 0.1);
+        EXPECT_LT(add[9] / n[9], 0.01);
+        EXPECT_LT(worstModel, 0.02);  // the tangent here is the chord of v-1..v+1, as bakeLighting takes it
+    }
+    // The exponent narrows it: at |cos| 0.3-0.4 silk's highlight is a small part of mohair's.
+    EXPECT_LT(at35[1], 0.05 * at35[0]);
+}

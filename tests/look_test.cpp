@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <numbers>
 #include <tuple>
@@ -302,4 +303,31 @@ TEST(Look, ThePictureStyleGivesTheSameBytesAtAnyThreadCount) {
     EXPECT_EQ(0, std::memcmp(a.fibers.positions.data(), b.fibers.positions.data(), a.fibers.positions.size() * sizeof(glm::vec3)));
     EXPECT_EQ(a.fibers.color, b.fibers.color);
     EXPECT_EQ(0, std::memcmp(a.lit.color.data(), b.lit.color.data(), a.lit.color.size() * sizeof(glm::vec3)));
+}
+
+TEST(Look, EveryStyleRunsOnAnImageAndAModelAndSaysSo) {
+    // Each style (--style NAME) makes every output from an image and from a textured model, and the
+    // report names the style and its settings; the styles differ from each other where they say.
+    TempDir dir;
+    writePng(dir.file("in.png"), photoLike(24, 24));
+    writeModel(dir.file("torus.glb"), samples::torus(12, 24, 0.08f, 0.03f, photoLike(64, 32)));
+    std::map<std::string, std::string> reports;
+    for (const std::string& style : styleNames())
+        for (const char* input : {"in.png", "torus.glb"}) {
+            const std::string stem = std::string(input).substr(0, std::string(input).find('.'));
+            const std::string out = dir.file(style + "-" + stem);
+            std::string err;
+            ASSERT_EQ(runTool("'" + dir.file(input) + "' -o '" + out + "' -q --style " + style + " --roots 3000", &err), 0) << style << " " << input << ": " << err;
+            for (const char* ext : {".glb", ".vdb", ".png", ".json"})
+                EXPECT_GT(std::filesystem::file_size(out + "/" + stem + ext), 100u) << style << " " << input << ext;
+            const std::string report = readFile(out + "/" + stem + ".json");
+            EXPECT_NE(report.find("\"style\": \"" + style + "\""), std::string::npos) << style;
+            if (std::string(input) == "in.png") reports[style] = report;
+        }
+    auto has = [&](const std::string& style, const std::string& text) { return reports[style].find(text) != std::string::npos; };
+    EXPECT_TRUE(has("hat", "\"segments\": 5")) << reports["hat"];
+    EXPECT_TRUE(has("loose", "\"segments\": 28"));
+    EXPECT_TRUE(has("silk", "\"sheen\": 0.5"));
+    EXPECT_TRUE(has("mohair", "\"sheen-exponent\": 4"));
+    EXPECT_TRUE(has("paper", "\"sheen\": 0"));
 }
