@@ -3,6 +3,10 @@
 
 #include "shadow_lookup.h"
 
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
 namespace felt {
 
 glm::vec3 viewerDirection(float azimuthDeg, float elevationDeg) {
@@ -21,11 +25,36 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     const glm::vec3* P = fibers.positions.data();
     glm::vec3* C = lit.color.data();
     // The trilinear lookup is inlined here (not a call per vertex into shadow.cpp): 8.65 M vertices.
-    // Fibers are visited in the grid's fiberOrder (bands of its rows, fiber order within a band): the
-    // fiber array runs layer by layer, each layer sweeping the whole grid, so plain index order would miss
-    // the cache on most lookups.
-    const bool ordered = useGrid && grid.fiberOrder.size() == fibers.fiberCount();
-    const uint32_t* order = grid.fiberOrder.data();
+    // The fiber array runs layer by layer, each layer sweeping the whole grid, so plain index order would
+    // miss the cache on most lookups.
+    // Within a band, the grid's order runs layer after layer across the whole width of the lattice, so
+    // on a large piece each layer's sweep of the band's columns falls out of the cache (at 1024 x 1024 a
+    // band is 4x wider than at the paper's size). The lighting visits fibers by tiles of kTile x kTile
+    // columns of their first vertex instead (a counting sort, stable: fiber order within a tile), a
+    // working set that fits the cache for all of a tile's layers. Each vertex's colour is its own, so the
+    // order changes no value.
+    const bool ordered = useGrid && fibers.fiberCount() > 0;
+    std::vector<uint32_t> tileOrder;
+    if (ordered) {
+        constexpr int kTile = 32;
+        const int tx = std::max(1, (grid.dims.x + kTile - 1) / kTile), ty = std::max(1, (grid.dims.y + kTile - 1) / kTile);
+        const size_t nf = fibers.fiberCount();
+        std::vector<uint32_t> tileOf(nf);
+        parallelFor(0, nf, [&](size_t b, size_t e) {
+            for (size_t f = b; f < e; ++f) {
+                const glm::vec3 d = fibers.positions[fibers.fiberStart[f]] - grid.origin;
+                const int i = std::clamp(int(std::floor(glm::dot(d, grid.axisU) / grid.voxel)), 0, grid.dims.x - 1) / kTile;
+                const int j = std::clamp(int(std::floor(glm::dot(d, grid.axisV) / grid.voxel)), 0, grid.dims.y - 1) / kTile;
+                tileOf[f] = uint32_t(j * tx + i);
+            }
+        }, 4096);
+        std::vector<uint32_t> fill(size_t(tx) * ty + 1, 0);
+        for (size_t f = 0; f < nf; ++f) ++fill[tileOf[f] + 1];
+        for (size_t t = 1; t < fill.size(); ++t) fill[t] += fill[t - 1];
+        tileOrder.resize(nf);
+        for (size_t f = 0; f < nf; ++f) tileOrder[fill[tileOf[f]]++] = uint32_t(f);
+    }
+    const uint32_t* order = tileOrder.data();
     const detail::TransmittanceLookup lookup(grid);
     const uint32_t* start = fibers.fiberStart.data();
     const glm::vec3* strandColor = fibers.color.data();
