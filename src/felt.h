@@ -446,7 +446,7 @@ struct ShadowGrid {
     struct Column { int64_t base = 0; int32_t lo = 0, hi = -1; };
     std::vector<Column> columns;
     // Fibers in bands of the lattice's rows (fiber order within a band): the order in which a per-fiber
-    // pass over the grid stays in cache. The splat deposits in it; the lighting looks up in it.
+    // pass over the grid stays in cache. The splat deposits in it (the lighting sorts its own tiles).
     std::vector<uint32_t> fiberOrder;
     BigArray<float> density;            // fiber length per cell volume, 1/m^2
     // A sculpture's core: per cell the fraction inside the model (0..255), opaque to the light; empty
