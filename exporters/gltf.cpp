@@ -609,7 +609,9 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
             const double scale[3] = {sc, sc, sc};
             j.key("translation").vec3(t).key("scale").vec3(scale);
         }
-        j.key("extras").beginObject().field("layer", g.layer).field("directed", g.kind == StrandKind::Directed).endObject();
+        j.key("extras").beginObject().field("layer", g.layer).field("directed", g.kind == StrandKind::Directed);
+        if (g.kind == StrandKind::Upright) j.field("upright", true);  // only there: the flat layers' bytes stay as they were
+        j.endObject();
         j.endObject();
     }
     if (core) j.beginObject().field("name", "core").field("mesh", nl).endObject();

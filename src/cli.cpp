@@ -155,6 +155,8 @@ std::string commandLine(const Settings& s) {
         if (o.kind == Kind::Flag) {
             if (optionValue(s, o) == "on" && std::string(o.name) != "verbose")
                 out += std::string(" --") + o.name;
+        } else if (o.kind == Kind::Maps) {
+            for (const MapSpec& m : s.maps) out += std::string(" --") + o.name + " " + mapText(m);
         } else if (o.kind != Kind::Path || !optionValue(s, o).empty()) {
             out += std::string(" --") + o.name + " " + optionValue(s, o);
         }

@@ -36,9 +36,19 @@ struct Extent {
 
 MemoryEstimate estimate(const Extent& x, const Settings& s) {
     const FiberSettings& f = s.fibers;
-    const int layers = f.undirectedLayers + f.directedLayers;
+    const int flatLayers = f.undirectedLayers + f.directedLayers, layers = flatLayers + f.uprightLayers;
+    // A segments map sets every strand's count at its root: at most its larger end. A sigma map's larger
+    // end is the noise's.
+    int flatSegs = f.segments, upSegs = f.uprightSegments;
+    float sigma = f.sigma;
+    for (const MapSpec& spec : s.maps) {
+        const MapSpec m = resolvedMap(spec, f);
+        if (m.name == MapName::Segments) flatSegs = upSegs = int(std::clamp(std::lround(std::max(m.lo, m.hi)), 1L, 1000L));
+        if (m.name == MapName::Sigma) sigma = std::max(0.0f, std::max(m.lo, m.hi));
+    }
     const double strands = x.roots * layers;
-    const double vertices = strands * (f.segments + 1);
+    const double vertices = f.uprightLayers == 0 ? strands * (flatSegs + 1)
+                                                 : x.roots * (double(flatLayers) * (flatSegs + 1) + double(f.uprightLayers) * (upSegs + 1));
     const double plan = strands * 8;                                   // PlannedStrand
     const double fibers = vertices * 12 + strands * (4 + 12 + 4);      // positions; start, colour, root
     const double lit = vertices * 12 + x.coreVertices * 12;
@@ -49,7 +59,10 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     const float segLen = f.segmentLength * x.pitch;
     // Per axis a strand moves at most segments x segment length along its unit direction, plus Eq. 2's
     // noise: sigma sqrt(segments) standard deviations of a segment length, 6 of them at most in practice.
-    const float reach = segLen * (float(f.segments) + 6.0f * f.sigma * std::sqrt(float(f.segments)));
+    // Upright strands reach further (their curl adds up to curl a segment).
+    const int segs = std::max(flatSegs, f.uprightLayers > 0 ? upSegs : 0);
+    const float reach = segLen * (float(segs) + 6.0f * sigma * std::sqrt(float(segs)) +
+                                  (f.uprightLayers > 0 ? float(upSegs) * f.curl : 0.0f));
     const float top = float(std::max(layers - 1, 0)) * f.layerSpacing * x.pitch;
     // Layers stack along a flat piece's normal; on a model, every way.
     const glm::vec3 grow = glm::length(x.normal) > 0.0f ? glm::max(x.normal * top, glm::vec3(0.0f)) : glm::vec3(top);
@@ -113,7 +126,8 @@ Extent imageExtent(int width, int height, const Settings& s) {
     x.roots = pixels;
     // The file's pixels as floats (up to 4 channels), the linear RGBA image, the plane's colour,
     // coverage and gradient, the Sobel luminance; a mask's own pixels and its resampled copy.
-    x.inputBytes = pixels * (16 + 16 + 12 + 4 + 8 + 4) + (s.mask.empty() ? 0.0 : pixels * (16 + 4 + 4));
+    x.inputBytes = pixels * (16 + 16 + 12 + 4 + 8 + 4) + (s.mask.empty() ? 0.0 : pixels * (16 + 4 + 4)) +
+                   double(s.maps.size()) * pixels * (16 + 12);  // a map's pixels (at the input's size) and per-root values
     const float pitchIn = (f.size > 0.0f ? f.size : kImageSize) / float(std::max(width, height));
     x.pitch = pitchIn / float(f.scale);
     const float hw = 0.5f * float(width) * pitchIn, hh = 0.5f * float(height) * pitchIn;
@@ -255,7 +269,9 @@ void checkOutputs(const Settings& s, const std::string& stem) {
     for (const std::string& name : names) {
         const fs::path target = fs::path(s.outDir) / name;
         if (fs::is_directory(target, ec)) throw Error(Phase::Output, "cannot write '" + target.string() + "': is a directory");
-        for (const std::string& source : {s.input, s.mask})
+        std::vector<std::string> sources{s.input, s.mask};
+        for (const MapSpec& m : s.maps) sources.push_back(m.file);
+        for (const std::string& source : sources)
             if (!source.empty() && fs::weakly_canonical(target, ec) == fs::weakly_canonical(source, ec))
                 throw Error(Phase::Output, "output '" + target.string() + "' would overwrite '" + source +
                                                "'; choose another -o folder or name");
@@ -287,6 +303,11 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     if (sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)
         throw Error(Phase::Usage, "--geometry shells is for images: a model's shells (offset copies of its surface in its UV "
                                   "space) are not made yet; use lines or ribbons");
+    for (const MapSpec& m : s.maps) {
+        const ImageInfo info = probeImage(m.file);
+        if (m.name == MapName::Direction && info.channels < 3)
+            throw Error(Phase::Input, "--map direction: '" + m.file + "' is grey; a flow map needs R, G (its direction) and B or alpha (its weight)");
+    }
     if (!sculpture) {
         r.input = probeImage(s.input);
         if (!s.mask.empty()) probeImage(s.mask);
@@ -301,6 +322,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     // The surface: an image's plane, or a model's surface (which is also the felt's solid core).
     Image img;
     std::vector<float> mask;
+    std::vector<ParamMap> maps;
     Model model;
     std::unique_ptr<Surface> surface;
     {
@@ -314,6 +336,12 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         } else {
             img = readImage(s.input);
             if (!s.mask.empty()) mask = readMask(s.mask, img.width, img.height);
+        }
+        if (sculpture && !s.maps.empty() && model.uvs.size() != model.positions.size())
+            throw Error(Phase::Input, "--map: '" + s.input + "' has no UVs, and a model's maps are looked up in UV space");
+        for (const MapSpec& m : s.maps) {
+            maps.push_back(readParamMap(resolvedMap(m, s.fibers)));
+            r.maps.push_back(maps.back().spec);
         }
     }
     if (sculpture) {
@@ -331,6 +359,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
                                                           : "'" + s.mask + "' masks out every visible pixel of '" + s.input + "'"));
         surface = std::move(plane);
     }
+    surface->maps = std::move(maps);
     const Model* core = sculpture ? &model : nullptr;
     FiberSet fibers;
     {
@@ -338,7 +367,8 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         const StrandPlan plan = planStrands(*surface, s.fibers, s.seed);
         if (plan.strands.empty())
             throw Error(Phase::Input, "nothing to grow: no strand of '" + s.input + "' grew (its alpha" +
-                                          (sculpture ? std::string(" is") : std::string(" or mask is")) + " nearly 0 everywhere)");
+                                          (sculpture ? std::string(" is") : std::string(" or mask is")) + " nearly 0 everywhere" +
+                                          (s.maps.empty() ? "" : ", or its density or layers map 0") + ")");
         r.candidates = plan.candidates;
         r.roots = surface->rootCount();
         fibers = growFibers(*surface, plan, s.fibers, s.seed);
@@ -390,6 +420,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     r.segments = fibers.segmentCount();
     r.undirectedLayers = s.fibers.undirectedLayers;
     r.directedLayers = s.fibers.directedLayers;
+    r.uprightLayers = s.fibers.uprightLayers;
     r.layerOpacity = fibers.layerOpacity;
     r.palette = fibers.palette;
     r.paletteCount = fibers.paletteCount;
@@ -440,6 +471,16 @@ std::string reportJson(const Settings& s, const RunReport& r) {
              ", \"format\": " + jsonQuote(r.input.format) + "},\n";
     }
     if (!s.mask.empty()) o += "  \"mask\": " + jsonQuote(s.mask) + ",\n";
+    if (!r.maps.empty()) {
+        // The parameter maps used, each with the range its 0..1 became.
+        o += "  \"maps\": [";
+        for (size_t i = 0; i < r.maps.size(); ++i) {
+            const MapSpec& m = r.maps[i];
+            std::snprintf(buf, sizeof buf, ", \"lo\": %g, \"hi\": %g}", double(m.lo), double(m.hi));
+            o += std::string(i ? ",\n" : "\n") + "    {\"name\": " + jsonQuote(kMapNames[size_t(m.name)]) + ", \"file\": " + jsonQuote(m.file) + buf;
+        }
+        o += "\n  ],\n";
+    }
     o += "  \"seed\": " + std::to_string(s.seed) + ",\n";
     o += "  \"kind\": " + std::string(r.sculpture ? "\"sculpture\"" : "\"image\"") + ",\n";
     o += "  \"roots\": " + std::to_string(r.roots) + ",\n";
@@ -456,7 +497,8 @@ std::string reportJson(const Settings& s, const RunReport& r) {
         opacity += (opacity.empty() ? "" : ", ") + std::string(buf);
     }
     o += "  \"layers\": {\"undirected\": " + std::to_string(r.undirectedLayers) + ", \"directed\": " +
-         std::to_string(r.directedLayers) + ", \"total\": " + std::to_string(r.undirectedLayers + r.directedLayers) +
+         std::to_string(r.directedLayers) + ", \"upright\": " + std::to_string(r.uprightLayers) + ", \"total\": " +
+         std::to_string(r.undirectedLayers + r.directedLayers + r.uprightLayers) +
          ", \"opacity\": [" + opacity + "]},\n";
     if (!r.palette.empty()) {
         // The wool palette (linear RGB and its sRGB hex, as a felter would pick it) and each colour's

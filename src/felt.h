@@ -87,6 +87,20 @@ struct FiberSettings {
     // the colours within about paletteSpread of it (fibers.cpp, paletteWeights). 0: off.
     int palette = 0;
     float paletteSpread = 0.15f;
+
+    // Upright strands (the paper's future work and its Fig. 11: "longer strands which grow up out of the
+    // image. The resulting texture bears a resemblance to moss or fur"): uprightLayers extra layers on
+    // top, StrandKind::Upright. Their direction is Eq. 3's in-plane term plus lean times Eq. 4's edge
+    // term (which a direction map replaces: fur's comb), turned out of the surface so that rise is the
+    // normal share of it (0: in the surface, 1: straight up); each segment circles that direction by curl
+    // (a helix of curlPeriod segments a turn, a random phase per strand) besides Eq. 2's noise. 0: none.
+    int uprightLayers = 0;
+    int uprightSegments = 24;
+    float uprightOpacity = 0.5f;
+    float rise = 0.8f;
+    float curl = 0.0f;
+    float curlPeriod = 8.0f;
+    float lean = 0.0f;
 };
 
 inline constexpr float kImageSize = 0.3f;            // an image's longer side when --size is 0
@@ -181,10 +195,23 @@ struct PreviewSettings {
 };
 inline constexpr float kModelAzimuth = 35.0f, kModelElevation = 25.0f;  // the three-quarter view
 
+// --map NAME=FILE[:LO:HI]: a grey image, read as data, whose 0..1 becomes LO..HI at each root, replacing
+// that parameter there (fibers.cpp, mapValue). Direction is a flow map: R, G in [-1, 1] give the direction
+// that replaces Eq. 4's edge direction, by the weight its alpha (or, without alpha, its B) times LO..HI says.
+enum class MapName : uint8_t { Segments, Sigma, Opacity, Density, Layers, Height, Direction };
+inline constexpr const char* kMapNames[] = {"segments", "sigma", "opacity", "density", "layers", "height", "direction"};
+struct MapSpec {
+    MapName name = MapName::Segments;
+    std::string file;
+    bool range = false;        // LO:HI given; else the name's default range (resolvedMap)
+    float lo = 0.0f, hi = 1.0f;
+};
+
 struct Settings {
     std::string style = "paper";  // the preset last applied (applyStyle, settings.cpp)
     std::string input;
     std::string mask;            // grey image: where strands grow (multiplies the input's alpha)
+    std::vector<MapSpec> maps;   // --map, in the order given (a later map of a name replaces an earlier one)
     std::string outDir = ".";
     std::string outStem;         // the outputs' stem when -o names the glb (NAME.glb); else the input's
     uint64_t seed = 1;
@@ -222,6 +249,22 @@ Image decodeImage(const std::string& name, const std::string& bytes);
 // A grey image read as data (no transfer curve): grey x alpha, resampled bilinearly to w x h.
 std::vector<float> readMask(const std::string& path, int w, int h);
 
+// A parameter map as loaded: its pixels as stored (no transfer curve undone, alpha not divided out),
+// grey files as R = G = B; alpha 1 where the file has none.
+struct ParamMap {
+    MapSpec spec;              // resolved: lo, hi are the range used
+    Image data;
+    bool hasAlpha = false;
+    // Bilinear at uv in [0, 1]^2 (v down the image, texel centres at (i + 0.5) / size), edges clamped: the
+    // map resampled to the input as readMask resamples a mask.
+    glm::vec4 sample(glm::vec2 uv) const;
+    // LO..HI from the grey (Rec. 709 luma times alpha) at uv.
+    float value(glm::vec2 uv) const;
+};
+ParamMap readParamMap(const MapSpec& spec);   // throws Error(Input) naming the file
+// The spec with its range: LO:HI as given, else the name's default (README, "Parameter maps").
+MapSpec resolvedMap(const MapSpec& m, const FiberSettings& s);
+
 // ---------------------------------------------------------------------------------------------
 // The surface the felt grows on (Section 3: "a single strand from each pixel of the image").
 
@@ -248,6 +291,16 @@ public:
     // made them) onto itself: each segment is re-based on the local frame, so that every vertex stays
     // above the surface. A flat one needs nothing.
     virtual void conform(size_t /*root*/, glm::vec3* /*v*/, size_t /*n*/) const {}
+    // Where root id looks up a parameter map: (u, v) in [0, 1]^2, v down (an image's pixel centre, a
+    // model's UV like its colour texture's, wrapped).
+    virtual glm::vec2 mapUV(size_t id) const = 0;
+    // The parameter maps of this run (--map), at most one per name; map(n): that name's, or null.
+    std::vector<ParamMap> maps;
+    const ParamMap* map(MapName n) const {
+        for (const ParamMap& m : maps)
+            if (m.spec.name == n) return &m;
+        return nullptr;
+    }
     float pitch = 0.0f;        // metres per output pixel: the unit of FiberSettings' lengths
     int footprint = 1;         // a root's footprint, in output pixels across (the image's --scale)
 };
@@ -277,6 +330,9 @@ public:
     Root root(size_t id) const override;
     glm::vec3 start(size_t id, glm::vec2 j) const override;
     bool flat() const override { return true; }
+    glm::vec2 mapUV(size_t id) const override {
+        return {(float(id % size_t(width)) + 0.5f) / float(width), (float(id / size_t(width)) + 0.5f) / float(height)};
+    }
     glm::ivec2 pixelOf(size_t root) const { return {int(root % size_t(width)), int(root / size_t(width))}; }
     // The output raster over the pixels whose roots grew strands.
     Framing framing(const FiberSet& fibers) const;
@@ -336,6 +392,7 @@ public:
     Root root(size_t id) const override;
     glm::vec3 start(size_t id, glm::vec2 j) const override;
     void conform(size_t root, glm::vec3* v, size_t n) const override;
+    glm::vec2 mapUV(size_t id) const override;  // the root's UV (a model without UVs takes no maps)
     // The model's box over the fibres', seen from the view, at the preview's size.
     Framing framing(const FiberSet& fibers, const PreviewSettings& s) const;
     uint32_t rootTriangle(size_t id) const;     // the triangle root id lies on
@@ -351,7 +408,8 @@ double modelRoots(double area, const FiberSettings& s);
 // ---------------------------------------------------------------------------------------------
 // Strands.
 
-enum class StrandKind : uint8_t { Undirected, Directed };  // Eq. 3, Eq. 4
+// Eq. 3, Eq. 4; Upright: strands that grow out of the surface (moss, fur; FiberSettings::uprightLayers).
+enum class StrandKind : uint8_t { Undirected, Directed, Upright };
 const char* kindName(StrandKind k);
 
 // Which strands grow: one entry per strand, in the FiberSet's order (layers bottom to top, roots in
@@ -389,6 +447,7 @@ struct FiberSet {
     std::vector<StrandKind> layerKind;  // per layer
     std::vector<glm::vec3> normal;      // the surface normal at each fiber's root; one entry if all share it
     std::vector<float> layerOpacity;    // per layer: its strands' alpha (the paper's "transparency")
+    std::vector<float> opacity;         // per fiber, from an opacity map; empty: its layer's
     std::vector<glm::vec3> palette;     // the plan's wool colours (empty: every strand its root's colour)
     std::vector<size_t> paletteCount;   // strands of each palette colour
     float pitch = 0.0f;                 // metres per output pixel (the settings' length unit)
@@ -457,10 +516,11 @@ double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, floa
 struct LitFibers {
     BigArray<glm::vec3> color;          // per vertex
     std::vector<float> layerOpacity;    // alpha of every vertex of a layer
+    BigArray<float> alpha;              // per vertex, from an opacity map; empty: its layer's
     // A sculpture's core: per model vertex the light of Eq. 5 (ambient + T x diffuse, T just outside the
     // surface), which multiplies its own colour.
     std::vector<glm::vec3> coreLight;
-    glm::vec4 rgba(size_t v, size_t layer) const { return glm::vec4(color[v], layerOpacity[layer]); }
+    glm::vec4 rgba(size_t v, size_t layer) const { return glm::vec4(color[v], alpha.empty() ? layerOpacity[layer] : alpha[v]); }
 };
 
 LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light, const Model* core = nullptr);
@@ -551,7 +611,8 @@ struct RunReport {
     bool sculpture = false;
     struct { size_t triangles = 0, vertices = 0, textures = 0; double area = 0.0; } model;  // a sculpture's
     size_t roots = 0, strands = 0, vertices = 0, segments = 0, candidates = 0;
-    int undirectedLayers = 0, directedLayers = 0;
+    int undirectedLayers = 0, directedLayers = 0, uprightLayers = 0;
+    std::vector<MapSpec> maps;                 // the maps used, their ranges resolved
     std::vector<float> layerOpacity;           // each layer's strand alpha, bottom first
     std::vector<glm::vec3> palette;            // the wool palette (empty: none)
     std::vector<size_t> paletteCount;          // strands of each colour

@@ -12,8 +12,26 @@ const char* kindName(StrandKind k) {
     switch (k) {
         case StrandKind::Undirected: return "undirected";
         case StrandKind::Directed: return "directed";
+        case StrandKind::Upright: return "upright";
     }
     return "?";
+}
+
+MapSpec resolvedMap(const MapSpec& m, const FiberSettings& s) {
+    MapSpec r = m;
+    if (m.range) return r;
+    // Without LO:HI a map's white is the option's own value (so a white map changes nothing) and its black
+    // the least: 1 segment, sigma 0, opacity 0, no layer. Density, height and direction's weight: 0..1.
+    r.lo = m.name == MapName::Segments ? 1.0f : 0.0f;
+    switch (m.name) {
+        case MapName::Segments: r.hi = float(s.segments); break;
+        case MapName::Sigma: r.hi = s.sigma; break;
+        case MapName::Opacity: r.hi = s.opacity; break;
+        case MapName::Layers: r.hi = float(s.undirectedLayers + s.directedLayers + s.uprightLayers); break;
+        case MapName::Density: case MapName::Height: case MapName::Direction: r.hi = 1.0f; break;
+    }
+    r.range = true;
+    return r;
 }
 
 namespace {
@@ -148,31 +166,46 @@ glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spre
 }
 
 StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed) {
-    const int layers = s.undirectedLayers + s.directedLayers;
+    const int flatLayers = s.undirectedLayers + s.directedLayers, layers = flatLayers + s.uprightLayers;
     const size_t roots = surface.rootCount();
     StrandPlan plan;
     plan.layerKind.resize(size_t(layers));
     plan.layerHeight.resize(size_t(layers));
     plan.layerOpacity.resize(size_t(layers));
     for (int L = 0; L < layers; ++L) {
-        plan.layerKind[L] = L < s.undirectedLayers ? StrandKind::Undirected : StrandKind::Directed;
+        plan.layerKind[L] = L < s.undirectedLayers ? StrandKind::Undirected : L < flatLayers ? StrandKind::Directed : StrandKind::Upright;
         plan.layerHeight[L] = float(L) * s.layerSpacing * surface.pitch;  // "a small distance above the previous one"
-        plan.layerOpacity[L] = L < s.denseLayers ? s.denseOpacity : s.opacity;
+        plan.layerOpacity[L] = L >= flatLayers ? s.uprightOpacity : L < s.denseLayers ? s.denseOpacity : s.opacity;
     }
     plan.candidates = roots * size_t(layers);
 
+    // Maps of this stage: density thins the roots out as partial alpha does; segments sets every strand's
+    // count at its root, layers how many layers (from the bottom) grow there.
+    const ParamMap* densityMap = surface.map(MapName::Density);
+    const ParamMap* segmentsMap = surface.map(MapName::Segments);
+    const ParamMap* layersMap = surface.map(MapName::Layers);
     std::vector<float> coverage(roots);
-    bool all = true;
+    std::vector<uint16_t> segAt(segmentsMap ? roots : 0), layersAt(layersMap ? roots : 0);
+    bool all = !layersMap;
     parallelFor(0, roots, [&](size_t b, size_t e) {
-        for (size_t r = b; r < e; ++r) coverage[r] = surface.root(r).coverage;
+        for (size_t r = b; r < e; ++r) {
+            coverage[r] = surface.root(r).coverage;
+            if (densityMap) coverage[r] *= std::clamp(densityMap->value(surface.mapUV(r)), 0.0f, 1.0f);
+            if (segmentsMap) segAt[r] = uint16_t(std::clamp(std::lround(segmentsMap->value(surface.mapUV(r))), 1L, 1000L));
+            if (layersMap) layersAt[r] = uint16_t(std::clamp(std::lround(layersMap->value(surface.mapUV(r))), 0L, long(layers)));
+        }
     }, 4096);
     for (float c : coverage) all &= c >= 1.0f;
 
     // A strand of root r in layer L grows when its coverage draw says so: always at coverage 1, never at
     // 0, else with probability c, from a stream of its own (so the strand's shape does not depend on it).
     auto grows = [&](int L, size_t r) {
+        if (layersMap && L >= int(layersAt[r])) return false;
         const float c = coverage[r];
         return c >= 1.0f || (c > 0.0f && Rng(seed, kCoverageStream + uint64_t(L), r).uniform() < c);
+    };
+    auto segmentsOf = [&](int L, size_t r) {
+        return segmentsMap ? segAt[r] : uint16_t(L < flatLayers ? s.segments : s.uprightSegments);
     };
     // Counted, prefix-summed and filled in chunks of (layer, roots): the list's order is (layer, root)
     // whatever the schedule.
@@ -208,7 +241,7 @@ StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t 
             chunkRange(c, L, r0, r1);
             PlannedStrand* out = plan.strands.data() + count[c];
             for (size_t r = r0; r < r1; ++r)
-                if (all || grows(L, r)) *out++ = {uint32_t(r), uint16_t(L), uint16_t(s.segments)};
+                if (all || grows(L, r)) *out++ = {uint32_t(r), uint16_t(L), segmentsOf(L, r)};
         }
     }, 1);
     plan.layerStart.resize(size_t(layers) + 1);
@@ -253,6 +286,32 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             for (size_t r = b; r < e; ++r) residual[r] = paletteShares(f.palette, glm::clamp(surface.root(r).color, 0.0f, 1.0f), s.paletteSpread, &shares[r * nPal]);
         }, 1024);
 
+    // Per-root values of the maps growFibers reads (sigma, height, direction, opacity); empty: none.
+    const ParamMap* sigmaMap = surface.map(MapName::Sigma);
+    const ParamMap* heightMap = surface.map(MapName::Height);
+    const ParamMap* flowMap = surface.map(MapName::Direction);
+    const ParamMap* opacityMap = surface.map(MapName::Opacity);
+    const size_t nr = surface.rootCount();
+    std::vector<float> sigmaAt(sigmaMap ? nr : 0), riseAt(heightMap ? nr : 0), opacityAt(opacityMap ? nr : 0);
+    std::vector<glm::vec3> flowAt(flowMap ? nr : 0);  // (direction in T, B; weight)
+    if (sigmaMap || heightMap || flowMap || opacityMap)
+        parallelFor(0, nr, [&](size_t b, size_t e) {
+            for (size_t r = b; r < e; ++r) {
+                const glm::vec2 uv = surface.mapUV(r);
+                if (sigmaMap) sigmaAt[r] = std::max(0.0f, sigmaMap->value(uv));
+                if (heightMap) riseAt[r] = std::clamp(heightMap->value(uv), 0.0f, 1.0f);
+                if (opacityMap) opacityAt[r] = std::clamp(opacityMap->value(uv), 0.0f, 1.0f);
+                if (flowMap) {
+                    // R, G in [-1, 1]: the flow's (T, B) direction; alpha, or B without one, its weight.
+                    const glm::vec4 c = flowMap->sample(uv);
+                    const float w = flowMap->hasAlpha ? c.a : c.b;
+                    const MapSpec& m = flowMap->spec;
+                    flowAt[r] = {2.0f * c.r - 1.0f, 2.0f * c.g - 1.0f, std::clamp(m.lo + (m.hi - m.lo) * w, 0.0f, 1.0f)};
+                }
+            }
+        }, 4096);
+    if (opacityMap) f.opacity.resize(strands);
+
     const float segLen = s.segmentLength * surface.pitch;
     const uint32_t side = uint32_t(surface.footprint), strata = side * side;
     // A curved surface is visited root by root (every layer of a root, then the next root), so conform's
@@ -289,6 +348,17 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             // Overall strand direction in the root's frame (T, B, N), normalised so strand length does
             // not depend on edge strength.
             glm::vec3 D;
+            const StrandKind kind = plan.layerKind[L];
+            // Eq. 4's edge term: the gradient rotated 90 degrees (along the edge) times |G|; a direction map
+            // replaces it by its flow times 4 (a full-contrast step's |G|) by its weight.
+            auto edgeTerm = [&] {
+                const glm::vec2 g = root.gradient;
+                const glm::vec2 t(-g.y, g.x);
+                const glm::vec2 edge = t * glm::length(g);
+                if (flowAt.empty()) return edge;
+                const glm::vec3 fl = flowAt[p];
+                return edge * (1.0f - fl.z) + glm::vec2(fl.x, fl.y) * (4.0f * fl.z);
+            };
             // Eq. 3 and 4's in-plane uniform term: (alpha U, alpha U), or with isotropic, alpha times a
             // direction uniform on the circle (the square's corners favour the diagonals by 1.4x).
             auto uniformTerm = [&] {
@@ -297,9 +367,18 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                 const float th = glm::pi<float>() * u0;
                 return glm::vec2(s.alpha * std::cos(th), s.alpha * std::sin(th));
             };
-            if (plan.layerKind[L] == StrandKind::Undirected) {
+            if (kind == StrandKind::Undirected) {
                 const glm::vec2 u = uniformTerm();
                 D = {u.x, u.y, s.beta * rng.uniformSigned()};  // Eq. 3
+            } else if (kind == StrandKind::Upright) {
+                // Eq. 3's terms plus lean times Eq. 4's edge term: fur lies along the edges, or as a
+                // direction map combs it; moss (lean 0) every way.
+                const glm::vec2 u = uniformTerm();
+                const glm::vec2 comb = s.lean > 0.0f ? edgeTerm() * s.lean : glm::vec2(0.0f);
+                D = {u.x + comb.x, u.y + comb.y, s.beta * rng.uniformSigned()};
+            } else if (!flowAt.empty()) {
+                const glm::vec2 edge = edgeTerm(), u = uniformTerm();
+                D = {edge.x + u.x, edge.y + u.y, s.beta * rng.uniformSigned()};  // Eq. 4, its edge from the map
             } else {
                 const glm::vec2 g = root.gradient;
                 const glm::vec2 t(-g.y, g.x);       // the gradient rotated 90 degrees: along the edge
@@ -309,6 +388,15 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             }
             const float len = glm::length(D);
             D = len > 1e-12f ? D / len : glm::vec3(1, 0, 0);
+            // Out of the surface: rise is the share of the normal in the direction (upright strands, or a
+            // height map at any strand). 0 leaves the paper's direction as it is.
+            const float rise = !riseAt.empty() ? riseAt[p] : kind == StrandKind::Upright ? s.rise : 0.0f;
+            if (rise > 0.0f) {
+                const glm::vec3 Dr = D * (1.0f - rise) + glm::vec3(0.0f, 0.0f, rise);
+                const float lr = glm::length(Dr);
+                D = lr > 1e-12f ? Dr / lr : glm::vec3(0, 0, 1);
+            }
+            const float sigma = sigmaAt.empty() ? s.sigma : sigmaAt[p];
             // To the world. Eq. 2's noise is isotropic, so it is drawn in world axes: the same
             // distribution as in the root's frame, for no work per segment.
             D = root.T * D.x + root.B * D.y + root.N * D.z;
@@ -319,7 +407,20 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             const float* n = &noise[0].x;
             glm::vec3* out = &f.positions[f.fiberStart[fi]];
             out[0] = pos;
-            if (s.crimp > 0.0f) {
+            if (kind == StrandKind::Upright && s.curl > 0.0f) {
+                // Curl: segment i's mean direction circles D by curl, a helix of curlPeriod segments a
+                // turn from a random phase, so an upright strand twists up as moss and fur do.
+                const glm::vec3 ref = std::fabs(D.z) < 0.9f ? glm::vec3(0, 0, 1) : glm::vec3(1, 0, 0);
+                const glm::vec3 P = glm::normalize(glm::cross(D, ref)), Q = glm::cross(D, P);
+                const float phase = 2.0f * glm::pi<float>() * rng.uniform(), a = 2.0f * glm::pi<float>() / s.curlPeriod;
+                for (int i = 0; i < segs; ++i) {
+                    const float th = phase + a * (float(i) + 0.5f);
+                    const glm::vec3 Di = D + s.curl * (std::cos(th) * P + std::sin(th) * Q);
+                    const glm::vec3 d(Di.x + sigma * n[3 * i], Di.y + sigma * n[3 * i + 1], Di.z + sigma * n[3 * i + 2]);
+                    pos += d * segLen;
+                    out[i + 1] = pos;
+                }
+            } else if (s.crimp > 0.0f && kind != StrandKind::Upright) {
                 // Crimp: segment i's mean direction is D turned about the root's normal by
                 // crimp sin(2 pi (i + 1/2) / period + phase); the sine by its recurrence, the small turn's
                 // cosine and sine by their series (|angle| <= 0.6 rad: error under 1e-4).
@@ -331,7 +432,7 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                     const float x = s.crimp * sCur, x2 = x * x;
                     const float c = 1.0f - x2 * (0.5f - x2 * (1.0f / 24.0f)), sn = x * (1.0f - x2 * (1.0f / 6.0f - x2 * (1.0f / 120.0f)));
                     const glm::vec3 Di = D * c + ND * sn + NN * (1.0f - c);
-                    const glm::vec3 d(Di.x + s.sigma * n[3 * i], Di.y + s.sigma * n[3 * i + 1], Di.z + s.sigma * n[3 * i + 2]);
+                    const glm::vec3 d(Di.x + sigma * n[3 * i], Di.y + sigma * n[3 * i + 1], Di.z + sigma * n[3 * i + 2]);
                     pos += d * segLen;
                     out[i + 1] = pos;
                     const float sNext = twoCos * sCur - sPrev;
@@ -340,7 +441,7 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                 }
             } else {
                 for (int i = 0; i < segs; ++i) {
-                    glm::vec3 d(D.x + s.sigma * n[3 * i], D.y + s.sigma * n[3 * i + 1], D.z + s.sigma * n[3 * i + 2]);
+                    glm::vec3 d(D.x + sigma * n[3 * i], D.y + sigma * n[3 * i + 1], D.z + sigma * n[3 * i + 2]);
                     pos += d * segLen;
                     out[i + 1] = pos;
                 }
@@ -367,6 +468,7 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             }
             f.root[fi] = uint32_t(p);
             if (!flat) f.normal[fi] = root.N;
+            if (opacityMap) f.opacity[fi] = opacityAt[p];
         }
     }, 256);
     f.paletteCount.assign(nPal, 0);

@@ -231,4 +231,45 @@ std::vector<float> readMask(const std::string& path, int w, int h) {
     return out;
 }
 
+ParamMap readParamMap(const MapSpec& spec) {
+    const Raw r = readRaw(spec.file);
+    // Data, like a mask: values as stored, no transfer curve undone; grey as R = G = B.
+    ParamMap m;
+    m.spec = spec;
+    m.hasAlpha = r.alpha >= 0;
+    m.data.width = r.w;
+    m.data.height = r.h;
+    m.data.pixels.resize(size_t(r.w) * r.h);
+    for (size_t p = 0; p < m.data.pixels.size(); ++p) {
+        const float* px = &r.px[p * r.nc];
+        glm::vec4 c = r.nc < 3 ? glm::vec4(px[0], px[0], px[0], 1.0f) : glm::vec4(px[0], px[1], px[2], 1.0f);
+        if (r.alpha >= 0) c.a = px[r.alpha];
+        // A premultiplied file (EXR) holds grey times alpha: straight values, so a map means the same
+        // whatever file it came in.
+        if (r.associated && c.a > 0.0f)
+            for (int k = 0; k < 3; ++k) c[k] /= c.a;
+        for (int k = 0; k < 4; ++k) c[k] = std::isfinite(c[k]) ? std::clamp(c[k], 0.0f, 1.0f) : 0.0f;
+        m.data.pixels[p] = c;
+    }
+    return m;
+}
+
+glm::vec4 ParamMap::sample(glm::vec2 uv) const {
+    const int w = data.width, h = data.height;
+    const float fx = std::clamp(uv.x * float(w) - 0.5f, 0.0f, float(w - 1));
+    const float fy = std::clamp(uv.y * float(h) - 0.5f, 0.0f, float(h - 1));
+    const int x0 = int(fx), y0 = int(fy), x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
+    const float tx = fx - float(x0), ty = fy - float(y0);
+    const glm::vec4 top = data.at(x0, y0) + tx * (data.at(x1, y0) - data.at(x0, y0));
+    const glm::vec4 bottom = data.at(x0, y1) + tx * (data.at(x1, y1) - data.at(x0, y1));
+    return top + ty * (bottom - top);
+}
+
+float ParamMap::value(glm::vec2 uv) const {
+    const glm::vec4 c = sample(uv);
+    // Grey times alpha, as a mask is read: a transparent pixel says LO.
+    const float g = (0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b) * c.a;
+    return spec.lo + (spec.hi - spec.lo) * std::clamp(g, 0.0f, 1.0f);
+}
+
 }  // namespace felt

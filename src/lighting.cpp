@@ -10,6 +10,14 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     const size_t nv = fibers.vertexCount();
     lit.color.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
     lit.layerOpacity = fibers.layerOpacity;
+    if (!fibers.opacity.empty()) {
+        // An opacity map's per-strand alpha on each of its vertices.
+        lit.alpha.resize(nv);
+        parallelFor(0, fibers.fiberCount(), [&](size_t b, size_t e) {
+            for (size_t f = b; f < e; ++f)
+                for (uint32_t v = fibers.fiberStart[f]; v < fibers.fiberStart[f + 1]; ++v) lit.alpha[v] = fibers.opacity[f];
+        }, 4096);
+    }
     // A grid without extinction (no self-shadowing) has T = 1 everywhere: no lookups needed.
     const bool useGrid = grid.extinction > 0.0f && !grid.transmittance.empty();
     const glm::vec3* P = fibers.positions.data();

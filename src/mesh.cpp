@@ -540,7 +540,7 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
     bool anyTexture = false;
     for (uint32_t t = 0; t < nt && !anyTexture; ++t) anyTexture = m.materials[m.triangleMaterial[t]].texture >= 0;
     I.directed = uvs && anyTexture;
-    for (const Texture& t : m.textures) I.mips.push_back(buildMip(t, I.directed && s.directedLayers > 0));
+    for (const Texture& t : m.textures) I.mips.push_back(buildMip(t, I.directed && (s.directedLayers > 0 || (s.uprightLayers > 0 && s.lean > 0.0f))));
 
     // Roots per triangle by systematic sampling of the cumulative area: each triangle gets the floor or
     // the ceiling of its expected share, whatever its size.
@@ -689,6 +689,17 @@ void MeshSurface::conform(size_t id, glm::vec3* v, size_t n) const {
         z = std::max(0.0f, z + c);
         v[k] = at + N * z;
     }
+}
+
+glm::vec2 MeshSurface::mapUV(size_t id) const {
+    // The root's UV as its colour is looked up, wrapped into [0, 1) (glTF's default repeat).
+    const Impl& I = *impl_;
+    const Model& m = I.model;
+    if (m.uvs.size() != m.positions.size()) return glm::vec2(0.5f);
+    const RootData& r = I.roots[id];
+    const glm::uvec3 t = m.triangles[r.tri];
+    const glm::vec2 uv = m.uvs[t.x] * r.bary.x + m.uvs[t.y] * r.bary.y + m.uvs[t.z] * r.bary.z;
+    return uv - glm::floor(uv);
 }
 
 Framing MeshSurface::framing(const FiberSet& f, const PreviewSettings& s) const {

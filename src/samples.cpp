@@ -207,12 +207,64 @@ Model modelByName(const std::string& name, int detail) {
     throw Error(Phase::Usage, "unknown sample model '" + name + "' (expected sphere, torus or cube)");
 }
 
+Image halves(int w, int h) {
+    Image img;
+    img.width = w;
+    img.height = h;
+    img.pixels.resize(size_t(w) * h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) img.at(x, y) = 2 * x < w ? glm::vec4(0, 0, 0, 1) : glm::vec4(1, 1, 1, 1);
+    return img;
+}
+
+Image disc(int w, int h) {
+    Image img;
+    img.width = w;
+    img.height = h;
+    img.pixels.resize(size_t(w) * h);
+    const float r = 0.3f * float(std::min(w, h));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float d = glm::length(glm::vec2(float(x) + 0.5f - 0.5f * float(w), float(y) + 0.5f - 0.5f * float(h)));
+            const float v = std::clamp(r + 0.5f - d, 0.0f, 1.0f);  // one pixel of soft edge
+            img.at(x, y) = glm::vec4(v, v, v, 1.0f);
+        }
+    return img;
+}
+
+Image swirl(int w, int h) {
+    Image img;
+    img.width = w;
+    img.height = h;
+    img.pixels.resize(size_t(w) * h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            // Right and up from the centre (G up the picture); the flow turns counter-clockwise about it.
+            const glm::vec2 q(float(x) + 0.5f - 0.5f * float(w), 0.5f * float(h) - (float(y) + 0.5f));
+            const float len = glm::length(q);
+            const glm::vec2 d = len > 0.0f ? glm::vec2(-q.y, q.x) / len : glm::vec2(1, 0);
+            img.at(x, y) = glm::vec4(0.5f + 0.5f * d.x, 0.5f + 0.5f * d.y, 1.0f, 1.0f);
+        }
+    return img;
+}
+
+Image asData(Image img) {
+    for (glm::vec4& c : img.pixels)
+        for (int k = 0; k < 3; ++k) c[k] = srgbToLinear(c[k]);
+    return img;
+}
+
+bool isMapName(const std::string& name) { return name == "halves" || name == "disc" || name == "swirl"; }
+
 Image byName(const std::string& name, int w, int h) {
+    if (name == "halves") return asData(halves(w, h));
+    if (name == "disc") return asData(disc(w, h));
+    if (name == "swirl") return asData(swirl(w, h));
     if (name == "checker") return checkerboard(w, h, std::max(1, w / 8), glm::vec3(0.6f, 0.05f, 0.04f), glm::vec3(0.9f, 0.75f, 0.3f));
     if (name == "flat") return flatImage(w, h, glm::vec3(0.45f, 0.2f, 0.5f));
     if (name == "photo") return photoLike(w, h);
     if (name == "cutout") return cutout(w, h);
-    throw Error(Phase::Usage, "unknown sample '" + name + "' (expected photo, checker, flat or cutout)");
+    throw Error(Phase::Usage, "unknown sample '" + name + "' (expected photo, checker, flat, cutout, halves, disc or swirl)");
 }
 
 }  // namespace felt::samples

@@ -13,7 +13,16 @@ Image photoLike(int w, int h);
 // real use, a logo or a character on transparency. The background's colour is white at alpha 0, so a
 // reader that ignored alpha would show it.
 Image cutout(int w, int h);
-// "photo", "checker", "flat" or "cutout".
+// Parameter maps (--map), as data values: halves is black on the left half, white on the right; disc a
+// white disc (0.3 of the shorter side in radius) on black; swirl a flow map (R, G = 0.5 + 0.5 direction,
+// G up the picture; B = 1, full weight) that turns counter-clockwise about the centre.
+Image halves(int w, int h);
+Image disc(int w, int h);
+Image swirl(int w, int h);
+// The image to hand the sRGB writer (writeImage) so that the file holds these values as stored: felt reads
+// a map as data, without a transfer curve.
+Image asData(Image img);
+// "photo", "checker", "flat", "cutout"; or the maps "halves", "disc", "swirl" (as data, for writeImage).
 Image byName(const std::string& name, int w, int h);
 
 // Test models (felt-sample writes them as .glb, so the repository ships no binary model). Sizes in metres.

@@ -47,6 +47,30 @@ const std::vector<StyleDef>& styles() {
          }},
         {"paper", "the paper's configuration exactly (O'Donovan and Mould 2006): 9 + 3 layers, 10 segments, sigma 0.2, opacity 0.1",
          [](Settings&) {}},
+        {"moss", "the picture's felt with 4 upright layers on top (the paper's future work, Fig. 11): 24-segment strands rising out of it, curled",
+         [](Settings& s) {
+             applyStyle(s, "picture");
+             FiberSettings& f = s.fibers;
+             f.uprightLayers = 4;
+             f.uprightSegments = 24;
+             f.uprightOpacity = 0.6f;
+             f.rise = 0.75f;
+             f.curl = 0.6f;
+             f.curlPeriod = 8.0f;
+             f.lean = 0.0f;
+         }},
+        {"fur", "the picture's felt with 4 upright layers of 30-segment strands leaning along its edges (a direction map combs them)",
+         [](Settings& s) {
+             applyStyle(s, "picture");
+             FiberSettings& f = s.fibers;
+             f.uprightLayers = 4;
+             f.uprightSegments = 30;
+             f.uprightOpacity = 0.5f;
+             f.rise = 0.45f;
+             f.curl = 0.15f;
+             f.curlPeriod = 10.0f;
+             f.lean = 2.0f;
+         }},
     };
     return t;
 }
@@ -99,6 +123,7 @@ const std::vector<Option>& optionTable() {
         {"seed", "N", "random seed; the same seed gives identical output at any thread count", Kind::UInt64, FIELD(s.seed)},
         {"threads", "N", "worker threads (0: all cores)", Kind::Int, FIELD(s.threads)},
         {"mask", "FILE", "grey image (any size, read as data): strands grow where it is white, fade where grey", Kind::Path, FIELD(s.mask)},
+        {"map", "NAME=FILE", "NAME=FILE[:LO:HI], repeatable: a parameter map, a grey image (any size, read as data) whose 0..1 becomes LO..HI of NAME at each root: segments, sigma, opacity, density, layers, height, direction (a flow map: R,G the direction, alpha or B its weight)", Kind::Maps, FIELD(s.maps)},
         {"undirected", "N", "undirected layers, Eq. 3 (the felt's fuzzy base)", Kind::Int, FIELD(s.fibers.undirectedLayers)},
         {"directed", "N", "directed layers on top, Eq. 4 (strands follow image edges)", Kind::Int, FIELD(s.fibers.directedLayers)},
         {"segments", "N", "segments per strand", Kind::Int, FIELD(s.fibers.segments)},
@@ -120,6 +145,13 @@ const std::vector<Option>& optionTable() {
         {"edge-gain-max", "X", "the most --edge-contrast may scale the picture's gradient", Kind::Float, FIELD(s.fibers.edgeGainMax)},
         {"variation", "X", "natural variation of wool: each strand's lightness lognormal with this sigma, mean kept (0: the paper's)", Kind::Float, FIELD(s.fibers.variation)},
         {"palette", "N", "heathered colour: N wool colours from the picture, mixed per layer to each pixel's colour (0: off)", Kind::Int, FIELD(s.fibers.palette)},
+        {"upright", "N", "upright layers on top, strands that grow out of the surface (moss, fur)", Kind::Int, FIELD(s.fibers.uprightLayers)},
+        {"upright-segments", "N", "segments per upright strand", Kind::Int, FIELD(s.fibers.uprightSegments)},
+        {"upright-opacity", "X", "opacity of the upright strands, 0..1", Kind::Float, FIELD(s.fibers.uprightOpacity)},
+        {"rise", "X", "upright strands' rise: the normal's share of their direction (0: in the surface, 1: straight up)", Kind::Float, FIELD(s.fibers.rise)},
+        {"curl", "X", "upright strands' curl: each segment circles the strand's direction by X segment lengths", Kind::Float, FIELD(s.fibers.curl)},
+        {"curl-period", "N", "segments per turn of --curl", Kind::Float, FIELD(s.fibers.curlPeriod)},
+        {"lean", "X", "upright strands' lean along Eq. 4's edges (or a direction map's flow): fur's comb (0: every way)", Kind::Float, FIELD(s.fibers.lean)},
         {"palette-spread", "X", "how far (linear RGB) from a pixel's colour --palette's mix reaches", Kind::Float, FIELD(s.fibers.paletteSpread)},
         {"light", "X,Y,Z", "direction toward the light (world: +Y up, +Z toward the viewer)", Kind::Vec3, FIELD(s.shadow.lightDir)},
         {"ambient", "R,G,B", "ambient light colour, Eq. 5", Kind::Vec3, FIELD(s.light.ambient)},
@@ -215,6 +247,11 @@ std::string optionValue(const Settings& cs, const Option& o) {
     case Kind::Path: return field<std::string>(s, o);
     case Kind::Style: return s.style;
     case Kind::Bool: return field<bool>(s, o) ? "on" : "off";
+    case Kind::Maps: {
+        std::string v;
+        for (const MapSpec& m : s.maps) v.append(v.empty() ? "" : " ").append(mapText(m));  // append: GCC 12 -Wrestrict
+        return v;
+    }
     case Kind::Angles:  // --view
         return s.preview.autoView ? "auto" : fmtFloat(s.preview.azimuth) + "," + fmtFloat(s.preview.elevation);
     case Kind::Size: {
@@ -281,6 +318,37 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
         if (v == "on" || v == "true" || v == "1") { field<bool>(s, o) = true; return ""; }
         if (v == "off" || v == "false" || v == "0") { field<bool>(s, o) = false; return ""; }
         return bad + "on or off";
+    case Kind::Maps: {
+        // NAME=FILE[:LO:HI]: LO:HI only when both parse as numbers (a file name may hold a ':').
+        const size_t eq = v.find('=');
+        if (eq == std::string::npos || eq == 0) return bad + "NAME=FILE[:LO:HI]";
+        const std::string name = v.substr(0, eq);
+        MapSpec m;
+        bool known = false;
+        std::string names;
+        for (size_t k = 0; k < std::size(kMapNames); ++k) {
+            names += (k ? ", " : "") + std::string(kMapNames[k]);
+            if (name == kMapNames[k]) m.name = MapName(k), known = true;
+        }
+        if (!known) return "--map: unknown map '" + name + "' (expected one of " + names + ")";
+        m.file = v.substr(eq + 1);
+        const size_t c2 = m.file.rfind(':');
+        const size_t c1 = c2 == std::string::npos || c2 == 0 ? std::string::npos : m.file.rfind(':', c2 - 1);
+        double lo, hi;
+        if (c1 != std::string::npos && parseDouble(m.file.substr(c1 + 1, c2 - c1 - 1), lo) && parseDouble(m.file.substr(c2 + 1), hi)) {
+            if (std::string e = pastFloat(bad, {lo, hi}); !e.empty()) return e;
+            if (lo > hi) return "--map " + name + ": LO " + fmtFloat(lo) + " is above HI " + fmtFloat(hi) + " (expected LO <= HI)";
+            m.range = true;
+            m.lo = float(lo);
+            m.hi = float(hi);
+            m.file = m.file.substr(0, c1);
+        }
+        if (m.file.empty()) return "--map " + name + " needs a file name (NAME=FILE[:LO:HI])";
+        for (MapSpec& old : s.maps)
+            if (old.name == m.name) { old = m; return ""; }  // a later map of a name replaces the earlier
+        s.maps.push_back(m);
+        return "";
+    }
     case Kind::Path:
         if (v.empty()) return "--" + std::string(o.name) + " needs a file name";
         field<std::string>(s, o) = v;
@@ -338,6 +406,18 @@ std::string validate(const Settings& s) {
         return "--size must be 0 (automatic) or 0.001..1e6 metres (smaller pieces are below what the glb's "
                "quantisation and OpenVDB's cells can hold)";
     if (f.roots < 0) return "--roots must be >= 0 (0: the paper's density)";
+    if (f.uprightLayers < 0 || f.uprightLayers > 1000) return "--upright must be 0..1000";
+    if (f.uprightSegments < 1 || f.uprightSegments > 1000) return "--upright-segments must be 1..1000";
+    if (!finite(f.uprightOpacity) || f.uprightOpacity <= 0 || f.uprightOpacity > 1) return "--upright-opacity must be in (0, 1]";
+    if (!finite(f.rise) || f.rise < 0 || f.rise > 1) return "--rise must be 0..1";
+    if (!finite(f.curl) || f.curl < 0 || f.curl > 2) return "--curl must be 0..2 segment lengths";
+    if (!finite(f.curlPeriod) || f.curlPeriod < 2 || f.curlPeriod > 1000) return "--curl-period must be 2..1000 segments";
+    if (!finite(f.lean) || f.lean < 0 || f.lean > 100) return "--lean must be 0..100";
+    if (f.undirectedLayers + f.directedLayers + f.uprightLayers > 65535) return "at most 65535 layers in all";
+    for (const MapSpec& m : s.maps) {
+        if (m.file.empty()) return "--map " + std::string(kMapNames[size_t(m.name)]) + " needs a file name";
+        if (m.range && !(m.lo <= m.hi)) return "--map " + std::string(kMapNames[size_t(m.name)]) + ": LO must be <= HI";
+    }
     if (!finite(s.light.exposure) || s.light.exposure <= 0 || s.light.exposure > 100) return "--exposure must be in (0, 100]";
     if (!finite(f.variation) || f.variation < 0 || f.variation > 2) return "--variation must be 0..2";
     if (!finite(s.light.fiberShading) || s.light.fiberShading < 0 || s.light.fiberShading > 1) return "--fiber-shading must be 0..1";
@@ -379,9 +459,18 @@ std::string validate(const Settings& s) {
 
 std::vector<std::pair<std::string, std::string>> settingsList(const Settings& s) {
     std::vector<std::pair<std::string, std::string>> out;
+    // The maps are listed apart in the report (felt.cpp: "maps"), with their ranges resolved.
     for (const Option& o : optionTable())
-        if (std::string(o.name) != "verbose" && std::string(o.name) != "quiet") out.emplace_back(o.name, optionValue(s, o));
+        if (std::string(o.name) != "verbose" && std::string(o.name) != "quiet" && o.kind != Kind::Maps)
+            out.emplace_back(o.name, optionValue(s, o));
     return out;
+}
+
+std::string mapText(const MapSpec& m) {
+    std::string t = kMapNames[size_t(m.name)];
+    t.append("=").append(m.file);  // append: GCC 12 -Wrestrict
+    if (m.range) t.append(":").append(fmtFloat(m.lo)).append(":").append(fmtFloat(m.hi));
+    return t;
 }
 
 }  // namespace felt

@@ -9,7 +9,7 @@
 
 namespace felt {
 
-enum class OptionKind { Int, UInt64, Float, Double, Flag, Vec3, Color, Path, Angles, Size, Choice, Style, Bool };
+enum class OptionKind { Int, UInt64, Float, Double, Flag, Vec3, Color, Path, Angles, Size, Choice, Style, Bool, Maps };
 
 struct Option {
     const char* name;          // without the leading --
@@ -34,5 +34,6 @@ std::string styleHelp(const std::string& name);  // one line: what the style is
 std::string optionValue(const Settings& s, const Option& o);                       // as the CLI takes it
 std::string setOption(Settings& s, const Option& o, const std::string& value);     // "" or what is wrong
 std::vector<std::pair<std::string, std::string>> settingsList(const Settings& s);  // option name -> value
+std::string mapText(const MapSpec& m);  // NAME=FILE[:LO:HI], as --map takes it
 
 }  // namespace felt

@@ -55,7 +55,7 @@ ImagePlane::ImagePlane(const Image& img, const std::vector<float>& mask, const F
         color_[p] = glm::vec3(c);
         coverage_[p] = std::clamp(c.a * (mask.empty() ? 1.0f : mask[p]), 0.0f, 1.0f);
     }
-    if (s.directedLayers > 0) gradient_ = sobel(color_, coverage_, width, height);
+    if (s.directedLayers > 0 || (s.uprightLayers > 0 && s.lean > 0.0f)) gradient_ = sobel(color_, coverage_, width, height);
     if (s.edgeContrast && !gradient_.empty()) {
         // The picture's own contrast: its 90th percentile gradient (where wool grows) made that of a
         // full-contrast step, |G| = 4, by at most edgeGainMax (a flat picture's noise stays noise).
