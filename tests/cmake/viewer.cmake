@@ -12,13 +12,19 @@ set(VIEWER_SKIP 77)
 set(VIEWER_NEED_NODE "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit ${VIEWER_SKIP}; }")
 
 add_test(NAME viewer_sample_image
-  COMMAND sh -c "mkdir -p '${VIEWER_DIR}' && '$<TARGET_FILE:felt-sample>' photo '${VIEWER_DIR}/photo32.png' 32 && '$<TARGET_FILE:felt-sample>' photo '${VIEWER_DIR}/photo16.png' 16")
+  COMMAND sh -c "mkdir -p '${VIEWER_DIR}' && '$<TARGET_FILE:felt-sample>' photo '${VIEWER_DIR}/photo32.png' 32 && '$<TARGET_FILE:felt-sample>' photo '${VIEWER_DIR}/photo16.png' 16 && '$<TARGET_FILE:felt-sample>' halves '${VIEWER_DIR}/halves.png' 32")
 set_tests_properties(viewer_sample_image PROPERTIES FIXTURES_SETUP viewer_image LABELS "browser;blender")
 
-# 32x32 input: 12 layers x 1024 strands x 11 vertices = 135168 vertices, 0.7-2.7 MB per .glb.
-foreach(mode draco meshopt none ribbons)
+# 32x32 input: 12 layers x 1024 strands x 11 vertices = 135168 vertices, 0.7-2.7 MB per .glb. moss and fur:
+# 4 upright layers more, their own primitives ("layer NN upright"); moss_map: moss on the right half only
+# (a layers map: 12 layers on the left, 16 on the right).
+foreach(mode draco meshopt none ribbons moss fur moss_map)
   if(mode STREQUAL "ribbons")
     set(flags --geometry ribbons)
+  elseif(mode STREQUAL "moss" OR mode STREQUAL "fur")
+    set(flags --style ${mode})
+  elseif(mode STREQUAL "moss_map")
+    set(flags --style moss --map layers=${VIEWER_DIR}/halves.png:12:16)
   else()
     set(flags --compress ${mode})
   endif()
