@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -65,7 +66,9 @@ TEST(Maps, SegmentsMapOfFiveAndThirtyGivesStrandsSixTimesLonger) {
     }
     ASSERT_GT(nl, 0u);
     ASSERT_GT(nr, 0u);
-    EXPECT_NEAR((right / double(nr)) / (left / double(nl)), 6.0, 0.3);
+    const double ratio = (right / double(nr)) / (left / double(nl));
+    std::printf("mean strand length, 30 over 5 segments: %.4f (6 within 5%%)\n", ratio);
+    EXPECT_NEAR(ratio, 6.0, 0.3);
 }
 
 TEST(Maps, DensityMapOfZeroGrowsNothingThere) {
@@ -211,6 +214,8 @@ TEST(Styles, MossRisesAtLeastFiveTimesAsFarAlongTheNormalAsPicture) {
         return sum / double(std::max<size_t>(n, 1));
     };
     const double picture = meanRise("picture", false), moss = meanRise("moss", true), fur = meanRise("fur", true);
+    std::printf("mean |rise| along the normal, mm: picture %.3f, moss %.3f (%.1fx), fur %.3f\n", picture * 1e3, moss * 1e3,
+                moss / picture, fur * 1e3);
     EXPECT_GT(picture, 0.0);
     EXPECT_GE(moss, 5.0 * picture) << "moss " << moss << " picture " << picture;
     EXPECT_GT(fur, 2.0 * picture) << "fur rises too, less than moss";
