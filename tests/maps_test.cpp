@@ -273,6 +273,19 @@ TEST(Maps, OptionParsesNamesRangesAndEchoes) {
     EXPECT_EQ(mapText(s.maps[0]), "segments=a:b.png:5:30");
 }
 
+TEST(Maps, TheVerboseEchoRepeatsEachMap) {
+    std::vector<std::string> args = {"felt", "in.png", "--map", "segments=a.png:5:30", "--map=density=b.png", "--map", "segments=c.png"};
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    bool help = false, version = false;
+    const Settings s = parseArgs(int(argv.size()), argv.data(), help, version);
+    ASSERT_EQ(s.maps.size(), 2u) << "a later map of a name replaces the earlier";
+    const std::string echo = commandLine(s);
+    EXPECT_NE(echo.find(" --map segments=c.png --map density=b.png "), std::string::npos) << echo;
+    // The report's settings leave the maps to its own "maps" list.
+    for (const auto& kv : settingsList(s)) EXPECT_NE(kv.first, "map");
+}
+
 TEST(MapsTool, BadMapsAndStylesEndWithOneErrorLineAndNoFile) {
     TempDir d;
     writePng(d.file("ok.png"), samples::photoLike(12, 12));
