@@ -38,3 +38,34 @@ set_tests_properties(sculpture_vdb_print PROPERTIES FIXTURES_REQUIRED sculpture_
 add_test(NAME sculpture_threads_identical
   COMMAND sh -c "rm -rf '${SCULPT_DIR}/t1' '${SCULPT_DIR}/t2' && mkdir -p '${SCULPT_DIR}/t1' '${SCULPT_DIR}/t2' && \"$0\" '${SCULPT_DIR}/cube.glb' -o '${SCULPT_DIR}/t1' --roots 3000 --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/cube.glb' -o '${SCULPT_DIR}/t2' --roots 3000 --threads 2 --quiet && cmp '${SCULPT_DIR}/t1/cube.glb' '${SCULPT_DIR}/t2/cube.glb' && cmp '${SCULPT_DIR}/t1/cube.vdb' '${SCULPT_DIR}/t2/cube.vdb' && cmp '${SCULPT_DIR}/t1/cube.png' '${SCULPT_DIR}/t2/cube.png'" $<TARGET_FILE:felt>)
 set_tests_properties(sculpture_threads_identical PROPERTIES FIXTURES_REQUIRED sculpture_models LABELS sculpture)
+
+# The upright styles on models (issue 14: every style on an image and on a model): moss on the torus, fur on
+# the sphere with a height map in UV space (felt-sample halves: the sphere's u < 0.5 flat, the rest rising
+# straight up); glTF-Validator and three.js as above (4 upright layers, their own primitives), and the
+# same bytes at --threads 1 and 2.
+add_test(NAME sculpture_sample_halves
+  COMMAND sh -c "mkdir -p '${SCULPT_DIR}' && exec \"$0\" halves '${SCULPT_DIR}/halves.png' 64" $<TARGET_FILE:felt-sample>)
+set_tests_properties(sculpture_sample_halves PROPERTIES FIXTURES_SETUP sculpture_halves LABELS sculpture)
+foreach(v moss_torus fur_sphere)
+  string(REGEX MATCH "^[a-z]+" style ${v})
+  string(REGEX REPLACE "^[a-z]+_" "" m ${v})
+  set(flags --style ${style})
+  if(style STREQUAL "fur")
+    list(APPEND flags --map height=${SCULPT_DIR}/halves.png)
+  endif()
+  felt_add_run(sculpture_felt_${v} ${SCULPT_DIR}/${m}.glb ${SCULPT_DIR}/${v} ${flags} --roots 3000 --preview-size 256 --quiet)
+  set_tests_properties(sculpture_felt_${v} PROPERTIES FIXTURES_REQUIRED "sculpture_models;sculpture_halves"
+    FIXTURES_SETUP sculpture_${v} LABELS sculpture)
+  add_test(NAME sculpture_validator_${v}
+    COMMAND sh -c "${GLTF_NEED_VALIDATOR}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${SCULPT_DIR}/${v}/${m}.glb)
+  set_tests_properties(sculpture_validator_${v} PROPERTIES FIXTURES_REQUIRED sculpture_${v} LABELS "sculpture;gltf"
+    SKIP_RETURN_CODE 77 TIMEOUT 120)
+  add_test(NAME sculpture_three_${v}
+    COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+      ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs ${SCULPT_DIR}/${v}/${m}.glb --screenshot ${SCULPT_DIR}/${v}/three.png)
+  set_tests_properties(sculpture_three_${v} PROPERTIES FIXTURES_REQUIRED sculpture_${v} LABELS "sculpture;browser"
+    SKIP_RETURN_CODE 77 TIMEOUT 300)
+endforeach()
+add_test(NAME sculpture_fur_threads_identical
+  COMMAND sh -c "rm -rf '${SCULPT_DIR}/f1' '${SCULPT_DIR}/f2' && mkdir -p '${SCULPT_DIR}/f1' '${SCULPT_DIR}/f2' && \"$0\" '${SCULPT_DIR}/sphere.glb' -o '${SCULPT_DIR}/f1' --style fur --map 'height=${SCULPT_DIR}/halves.png' --roots 2000 --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/sphere.glb' -o '${SCULPT_DIR}/f2' --style fur --map 'height=${SCULPT_DIR}/halves.png' --roots 2000 --threads 2 --quiet && cmp '${SCULPT_DIR}/f1/sphere.glb' '${SCULPT_DIR}/f2/sphere.glb' && cmp '${SCULPT_DIR}/f1/sphere.vdb' '${SCULPT_DIR}/f2/sphere.vdb' && cmp '${SCULPT_DIR}/f1/sphere.png' '${SCULPT_DIR}/f2/sphere.png'" $<TARGET_FILE:felt>)
+set_tests_properties(sculpture_fur_threads_identical PROPERTIES FIXTURES_REQUIRED "sculpture_models;sculpture_halves" LABELS sculpture)
