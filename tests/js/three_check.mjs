@@ -229,9 +229,13 @@ try {
       if (!m) throw new Error(`object '${o.name}' is not named after its layer`);
       const opacity = report.layers.opacity[Number(m[1])];
       if (typeof opacity !== 'number') throw new Error(`object '${o.name}': the report has no opacity for its layer`);
+      // An opacity map (--map opacity=...) sets each strand's alpha instead: within the map's LO..HI.
+      const opacityMap = (report.maps || []).find((x) => x.name === 'opacity');
+      const lo = opacityMap ? Math.max(0, opacityMap.lo) : opacity, hi = opacityMap ? Math.min(1, opacityMap.hi) : opacity;
       // RGBA8 alpha: within half a step of the opacity (plus float slack).
-      if (!(Math.abs(o.minAlpha - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(o.maxAlpha - opacity) <= 0.5 / 255 + 1e-6))
-        throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the layer's strand opacity ${opacity}`);
+      if (!(o.minAlpha >= lo - 0.5 / 255 - 1e-6 && o.minAlpha <= hi + 0.5 / 255 + 1e-6 &&
+            o.maxAlpha >= lo - 0.5 / 255 - 1e-6 && o.maxAlpha <= hi + 0.5 / 255 + 1e-6))
+        throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the layer's strand opacity ${opacityMap ? `in ${lo}..${hi} (an opacity map)` : opacity}`);
     }
     // A sculpture's core: opaque triangles, as many as the report says.
     const core = report.glb.core;
