@@ -426,6 +426,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     r.undirectedLayers = s.fibers.undirectedLayers;
     r.directedLayers = s.fibers.directedLayers;
     r.uprightLayers = s.fibers.uprightLayers;
+    for (size_t L = 0; L < fibers.layerCount(); ++L) r.grownLayers += fibers.layerStart[L + 1] > fibers.layerStart[L];
     r.layerOpacity = fibers.layerOpacity;
     r.palette = fibers.palette;
     r.paletteCount = fibers.paletteCount;
@@ -503,7 +504,7 @@ std::string reportJson(const Settings& s, const RunReport& r) {
     }
     o += "  \"layers\": {\"undirected\": " + std::to_string(r.undirectedLayers) + ", \"directed\": " +
          std::to_string(r.directedLayers) + ", \"upright\": " + std::to_string(r.uprightLayers) + ", \"total\": " +
-         std::to_string(r.undirectedLayers + r.directedLayers + r.uprightLayers) +
+         std::to_string(r.undirectedLayers + r.directedLayers + r.uprightLayers) + ", \"grown\": " + std::to_string(r.grownLayers) +
          ", \"opacity\": [" + opacity + "]},\n";
     if (!r.palette.empty()) {
         // The wool palette (linear RGB and its sRGB hex, as a felter would pick it) and each colour's

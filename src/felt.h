@@ -629,6 +629,7 @@ struct RunReport {
     struct { size_t triangles = 0, vertices = 0, textures = 0; double area = 0.0; } model;  // a sculpture's
     size_t roots = 0, strands = 0, vertices = 0, segments = 0, candidates = 0;
     int undirectedLayers = 0, directedLayers = 0, uprightLayers = 0;
+    int grownLayers = 0;  // layers that hold strands (a mask, alpha or a layers map can leave some empty)
     std::vector<MapSpec> maps;                 // the maps used, their ranges resolved
     std::vector<float> layerOpacity;           // each layer's strand alpha, bottom first
     std::vector<glm::vec3> palette;            // the wool palette (empty: none)

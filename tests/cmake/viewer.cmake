@@ -18,14 +18,17 @@ set_tests_properties(viewer_sample_image PROPERTIES FIXTURES_SETUP viewer_image 
 # 32x32 input: 12 layers x 1024 strands x 11 vertices = 135168 vertices, 0.7-2.7 MB per .glb. moss and fur:
 # 4 upright layers more, their own primitives ("layer NN upright"); moss_map: moss on the right half only
 # (a layers map: 12 layers on the left, 16 on the right); opacity_map: the paper's felt with strand alpha 0.2
-# on the left, 0.8 on the right (every layer's alpha then spans the map's range).
-foreach(mode draco meshopt none ribbons moss fur moss_map opacity_map)
+# on the left, 0.8 on the right (every layer's alpha then spans the map's range); layers_map: 3 layers on
+# the left, 5 on the right, so 7 of the 12 layers grow nothing and are not written (the report's "grown").
+foreach(mode draco meshopt none ribbons moss fur moss_map opacity_map layers_map)
   if(mode STREQUAL "ribbons")
     set(flags --geometry ribbons)
   elseif(mode STREQUAL "moss" OR mode STREQUAL "fur")
     set(flags --style ${mode})
   elseif(mode STREQUAL "moss_map")
     set(flags --style moss --map layers=${VIEWER_DIR}/halves.png:12:16)
+  elseif(mode STREQUAL "layers_map")
+    set(flags --map layers=${VIEWER_DIR}/halves.png:3:5)
   elseif(mode STREQUAL "opacity_map")
     set(flags --style paper --map opacity=${VIEWER_DIR}/halves.png:0.2:0.8)
   else()

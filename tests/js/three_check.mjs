@@ -212,7 +212,9 @@ try {
     eq('primitives', v.primitives, report.glb.primitives);
     // A layer is one mesh of one primitive per chunk (one at the paper's size): its objects all carry its
     // "layer NN" name (three.js writes layer_NN, and adds _1, _2 ... to the later ones).
-    eq('layers', new Set(v.objects.map((o) => (/^layer[ _](\d+)/.exec(o.name || '') || [])[1])).size, report.layers.total);
+    // Layers a mask or a layers map left empty are not written: "grown" counts those that hold strands.
+    eq('layers', new Set(v.objects.map((o) => (/^layer[ _](\d+)/.exec(o.name || '') || [])[1])).size,
+      report.layers.grown ?? report.layers.total);
     eq('glb vertices', v.vertices, report.glb.vertices);
     eq('glb indices', v.indices, report.glb.indices);
     eq('file bytes', v.bytes, report.glb.bytes);
