@@ -18,6 +18,11 @@
 //   --compress meshopt  EXT_meshopt_compression + KHR_mesh_quantization (spec-conformant for lines).
 //   --compress none     plain glTF.
 //   --geometry ribbons  each fiber a flat triangle strip facing +Z (as an indexed TRIANGLES list).
+//                       With Draco, a layer's strand alpha is its material's (baseColorFactor alpha, one
+//                       material per distinct opacity) and COLOR_0 is RGB: Babylon.js (9.28) never sets
+//                       hasVertexAlpha on a Draco-decoded mesh (its KHR_draco_mesh_compression loader
+//                       replaces the path that sets it from a VEC4 COLOR_0), so a vertex alpha is lost
+//                       there; a material's alpha every client reads. alphaInMaterial().
 //   --colors            COLOR_0 as normalized bytes, normalized shorts or floats (auto: floats for none,
 //                       which Godot 3.2 reads right where it reads normalized integers as 0 or 1; bytes
 //                       for meshopt; Draco always bytes). (--geometry shells: exporters/shells.cpp.)
@@ -77,6 +82,11 @@ uint32_t packColor(glm::vec4 c) {
     auto b = [](float v) { return uint32_t(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f); };
     return b(c.r) | b(c.g) << 8 | b(c.b) << 16 | b(c.a) << 24;
 }
+
+// Draco ribbons: the strand alpha in the layer's material and COLOR_0 as RGB (see the file comment).
+// Draco lines keep the alpha in COLOR_0: Babylon.js refuses Draco lines whatever their colours, and the
+// default output stays as it was.
+bool alphaInMaterial(const ExportSettings& s) { return s.compress == Compression::Draco && s.geometry == Geometry::Ribbons; }
 
 // COLOR_0 in the wider encodings, from the lit colour itself (not the byte): no 8-bit banding.
 bool wideColors(const ExportSettings& s) { return resolvedColors(s.colors, s.compress) != ColorFormat::U8; }
@@ -301,7 +311,8 @@ void encodeMeshopt(LayerOut& o, const LayerGeom& g, const Grid& grid) {
 
 // Draco: see the file comment for why this exact form. Colours stay lossless (uint8 attribute, no
 // quantisation); positions use the shared grid through explicit quantisation.
-void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::string& path) {
+// rgb: COLOR_0 as three bytes (alphaInMaterial), the alpha byte dropped.
+void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::string& path, bool rgb) {
     auto fail = [&](const std::string& what) {
         return Error(Phase::Internal, "cannot write '" + path + "': layer " + std::to_string(g.layer) + ": " + what);
     };
@@ -317,11 +328,18 @@ void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::s
     pa.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
     const int posId = mesh.AddAttribute(pa, true, uint32_t(n));
     draco::GeometryAttribute ca;
-    ca.Init(draco::GeometryAttribute::COLOR, nullptr, 4, draco::DT_UINT8, true, 4, 0);
+    const int cn = rgb ? 3 : 4;
+    ca.Init(draco::GeometryAttribute::COLOR, nullptr, int8_t(cn), draco::DT_UINT8, true, cn, 0);
     const int colId = mesh.AddAttribute(ca, true, uint32_t(n));
     if (posId < 0 || colId < 0) throw fail("Draco attribute setup failed");
     mesh.attribute(posId)->buffer()->Write(0, g.pos, n * 12);
-    mesh.attribute(colId)->buffer()->Write(0, g.rgba.data(), n * 4);
+    if (rgb) {
+        std::vector<uint8_t> c3(3 * n);
+        for (size_t v = 0; v < n; ++v) std::memcpy(&c3[3 * v], &g.rgba[v], 3);  // r, g, b: the low bytes
+        mesh.attribute(colId)->buffer()->Write(0, c3.data(), 3 * n);
+    } else {
+        mesh.attribute(colId)->buffer()->Write(0, g.rgba.data(), n * 4);
+    }
     mesh.SetNumFaces(faces);
     for (size_t t = 0; t < faces; ++t)
         mesh.SetFace(draco::FaceIndex(uint32_t(t)), {draco::PointIndex(index(3 * t)), draco::PointIndex(index(3 * t + 1)),
@@ -361,7 +379,7 @@ void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::s
     const draco::PointAttribute* dp = m->GetAttributeByUniqueId(o.dracoPosId);
     const draco::PointAttribute* dc = m->GetAttributeByUniqueId(o.dracoColId);
     if (m->num_points() != n || m->num_faces() != faces || !dp || !dc || dp->data_type() != draco::DT_FLOAT32 ||
-        dp->num_components() != 3 || dc->data_type() != draco::DT_UINT8 || dc->num_components() != 4)
+        dp->num_components() != 3 || dc->data_type() != draco::DT_UINT8 || dc->num_components() != cn)
         throw fail("Draco decode check: decoded mesh has another shape than the source");
     for (size_t t = 0; t < faces; ++t) {
         const draco::Mesh::Face& fc = m->face(draco::FaceIndex(uint32_t(t)));
@@ -373,16 +391,16 @@ void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::s
     float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
     for (size_t v = 0; v < n; ++v) {
         float p[3];
-        uint32_t c;
+        uint32_t c = 0;
         std::memcpy(p, dp->GetAddressOfMappedIndex(draco::PointIndex(uint32_t(v))), 12);
-        std::memcpy(&c, dc->GetAddressOfMappedIndex(draco::PointIndex(uint32_t(v))), 4);
+        std::memcpy(&c, dc->GetAddressOfMappedIndex(draco::PointIndex(uint32_t(v))), size_t(cn));
         for (int k = 0; k < 3; ++k) {
             if (!(std::fabs(double(p[k]) - double(g.pos[v][k])) <= tol))
                 throw fail("Draco decode check: vertex " + std::to_string(v) + " moved more than half a quantisation step");
             lo[k] = std::min(lo[k], p[k]);
             hi[k] = std::max(hi[k], p[k]);
         }
-        if (c != g.rgba[v]) throw fail("Draco decode check: colour of vertex " + std::to_string(v) + " differs");
+        if (c != (rgb ? g.rgba[v] & 0xFFFFFFu : g.rgba[v])) throw fail("Draco decode check: colour of vertex " + std::to_string(v) + " differs");
     }
     for (int k = 0; k < 3; ++k) { o.lo[k] = lo[k]; o.hi[k] = hi[k]; }
 }
@@ -464,13 +482,38 @@ struct Encoded {
     std::vector<LayerOut> out;       // per chunk
     std::vector<LayerGeom> geom;     // per chunk
     std::vector<size_t> layerFirst;  // per written layer, + 1
+    std::vector<float> alpha;        // per written layer: its strands' opacity
     size_t layers() const { return layerFirst.size() - 1; }
 };
+
+// The strands' materials: one ("felt strands", base colour 1) whose alpha COLOR_0 carries, or with
+// alphaInMaterial one per distinct layer opacity, in the order the layers first use them, with that
+// opacity as the base colour's alpha.
+struct StrandMaterials {
+    std::vector<float> alpha;      // per material: baseColorFactor's alpha
+    std::vector<size_t> ofLayer;   // per written layer: its material
+};
+
+StrandMaterials strandMaterials(const Encoded& enc, const ExportSettings& s) {
+    StrandMaterials m;
+    if (!alphaInMaterial(s)) {
+        m.alpha = {1.0f};
+        m.ofLayer.assign(enc.layers(), 0);
+        return m;
+    }
+    for (float a : enc.alpha) {
+        const size_t k = size_t(std::find(m.alpha.begin(), m.alpha.end(), a) - m.alpha.begin());
+        if (k == m.alpha.size()) m.alpha.push_back(a);
+        m.ofLayer.push_back(k);
+    }
+    return m;
+}
 
 Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
                      const std::vector<LayerBox>& boxes, const Grid& grid) {
     Encoded enc;
     const std::vector<Chunk> chunks = chunksOf(fibers, boxes, s.chunkVertices, enc.layerFirst);
+    for (const LayerBox& b : boxes) enc.alpha.push_back(lit.layerOpacity[b.layer]);
     const size_t nc = chunks.size();
     enc.out.resize(nc);
     enc.geom.resize(nc);
@@ -482,7 +525,7 @@ Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitF
             switch (s.compress) {
                 case Compression::None: encodeNone(enc.out[i], g); break;
                 case Compression::Meshopt: encodeMeshopt(enc.out[i], g, grid); break;
-                case Compression::Draco: encodeDraco(enc.out[i], g, grid, path); break;
+                case Compression::Draco: encodeDraco(enc.out[i], g, grid, path, alphaInMaterial(s)); break;
             }
             enc.geom[i].layer = g.layer;
             enc.geom[i].kind = g.kind;
@@ -583,6 +626,8 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
     const size_t nl = enc.layers(), nc = enc.out.size();
     const size_t root = core ? nl + 1 : nl;
     const bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
+    const StrandMaterials sm = strandMaterials(enc, s);
+    const size_t coreMaterial0 = sm.alpha.size();  // the core's materials follow the strands'
     JsonWriter j;
     j.beginObject();
     j.key("asset").beginObject().field("version", "2.0").field("generator", std::string("felt ") + kVersion);
@@ -628,7 +673,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
                 const LayerOut& o = enc.out[c];
                 j.beginObject();
                 j.key("attributes").beginObject().field("POSITION", 3 * c).field("COLOR_0", 3 * c + 1).endObject();
-                j.field("indices", 3 * c + 2).field("material", 0).field("mode", enc.geom[c].mode);
+                j.field("indices", 3 * c + 2).field("material", sm.ofLayer[i]).field("mode", enc.geom[c].mode);
                 if (draco) {
                     j.key("extensions").beginObject().key("KHR_draco_mesh_compression").beginObject().field("bufferView", c);
                     j.key("attributes").beginObject().field("POSITION", size_t(o.dracoPosId)).field("COLOR_0", size_t(o.dracoColId));
@@ -648,7 +693,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
                 j.beginObject().key("attributes").beginObject().field("POSITION", a0).field("NORMAL", a0 + 1);
                 if (co->uvs) j.field("TEXCOORD_0", a0 + 2);
                 j.field("COLOR_0", colorAcc).endObject();
-                j.field("indices", idxAcc++).field("material", 1 + mat).field("mode", kModeTriangles).endObject();
+                j.field("indices", idxAcc++).field("material", coreMaterial0 + mat).field("mode", kModeTriangles).endObject();
             }
             j.endArray().endObject();
         }
@@ -666,7 +711,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
             if (!wideColors(s)) j.field("componentType", kUnsignedByte).field("normalized", true);
             else if (colorStrideOf(s) == 8) j.field("componentType", kUnsignedShort).field("normalized", true);
             else j.field("componentType", kFloat);
-            j.field("count", o.vertices).field("type", "VEC4");
+            j.field("count", o.vertices).field("type", alphaInMaterial(s) ? "VEC3" : "VEC4");
             j.endObject();
             j.beginObject();
             if (!draco) j.field("bufferView", 3 * i + 2);
@@ -752,13 +797,18 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
         j.endArray();
     }
 
-    j.key("materials").beginArray().beginObject().field("name", "felt strands");
-    j.key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
-    for (int k = 0; k < 4; ++k) j.number(1);
-    j.endArray().field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
-    j.field("alphaMode", "BLEND").field("doubleSided", true);
-    j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
-    j.endObject();
+    j.key("materials").beginArray();
+    for (float a : sm.alpha) {
+        j.beginObject().field("name", "felt strands");
+        j.key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
+        for (int k = 0; k < 3; ++k) j.number(1);
+        if (a == 1.0f) j.number(1);
+        else j.shortest(a);
+        j.endArray().field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
+        j.field("alphaMode", "BLEND").field("doubleSided", true);
+        j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
+        j.endObject();
+    }
     if (core)
         for (const Material& m : core->materials) {
             // Opaque, unlit: the baked light is in COLOR_0, which glTF multiplies with the base colour.

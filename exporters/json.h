@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <type_traits>
 
@@ -28,6 +29,17 @@ public:
         char b[32];
         if (v == std::floor(v) && std::fabs(v) < 1e15) std::snprintf(b, sizeof b, "%.0f", v);
         else std::snprintf(b, sizeof b, "%.17g", v);
+        s_ += b;
+        return *this;
+    }
+    // A float in the fewest digits that read back as the same float (0.1f as 0.1, not 0.100000001).
+    JsonWriter& shortest(float v) {
+        separate();
+        char b[32];
+        for (int digits = 6; digits <= 9; ++digits) {
+            std::snprintf(b, sizeof b, "%.*g", digits, double(v));
+            if (std::strtof(b, nullptr) == v) break;
+        }
         s_ += b;
         return *this;
     }

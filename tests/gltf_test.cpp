@@ -198,8 +198,10 @@ size_t expectedChunks(const FiberSet& f, size_t L, size_t maxVertices) {
 
 // Checks the structure every mode shares; returns the layer index of each layer node.
 // colors: the COLOR_0 encoding the file must have (ExportSettings::colors as resolved for its compression).
+// alphaInMaterial (Draco ribbons): each layer's material has its strand opacity as alpha, COLOR_0 is RGB.
 std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats& st, size_t chunkVertices,
-                                ColorFormat colors = ColorFormat::U8) {
+                                ColorFormat colors = ColorFormat::U8, bool alphaInMaterial = false,
+                                const std::vector<float>* opacity = nullptr) {
     const Json& j = g.json;
     EXPECT_EQ(j["asset"]["version"].s, "2.0");
     EXPECT_EQ(j["asset"]["generator"].s, std::string("felt ") + kVersion);
@@ -227,13 +229,19 @@ std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats&
         EXPECT_EQ(prims.size(), expectedChunks(src.fibers, L, chunkVertices)) << node["name"].s;
         primitives += prims.size();
         for (const Json& p : prims.a) {
-            EXPECT_EQ(p["material"].u(), 0u);
+            if (alphaInMaterial) {
+                const Json& m = j["materials"][p["material"].u()];
+                EXPECT_EQ(float(m["pbrMetallicRoughness"]["baseColorFactor"][3].n), (opacity ? *opacity : src.lit.layerOpacity)[L]) << name;
+                EXPECT_EQ(m["alphaMode"].s, "BLEND");
+            } else {
+                EXPECT_EQ(p["material"].u(), 0u);
+            }
             vertices += j["accessors"][p["attributes"]["POSITION"].u()]["count"].u();
             indices += j["accessors"][p["indices"].u()]["count"].u();
             const Json& col = j["accessors"][p["attributes"]["COLOR_0"].u()];
             EXPECT_EQ(col["componentType"].u(), colors == ColorFormat::U8 ? 5121u : colors == ColorFormat::U16 ? 5123u : 5126u);
             EXPECT_EQ(col["normalized"].b, colors != ColorFormat::Float);
-            EXPECT_EQ(col["type"].s, "VEC4");
+            EXPECT_EQ(col["type"].s, alphaInMaterial ? "VEC3" : "VEC4");
         }
     }
     EXPECT_EQ(st.primitives, primitives);
@@ -253,7 +261,8 @@ Written writeAndRead(const Source& src, const ExportSettings& e, const std::stri
     Written w;
     w.st = writeGlb(path, src.fibers, src.lit, e, sourceName);
     w.g = readGlb(path);
-    w.layers = checkCommon(w.g, src, w.st, e.chunkVertices, resolvedColors(e.colors, e.compress));
+    w.layers = checkCommon(w.g, src, w.st, e.chunkVertices, resolvedColors(e.colors, e.compress),
+                           e.compress == Compression::Draco && e.geometry == Geometry::Ribbons);
     return w;
 }
 
@@ -643,6 +652,52 @@ TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
         EXPECT_GE(d.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u(), 3 * size_t(res.value()->num_faces()));
         EXPECT_EQ(res.value()->num_points(), d.json["accessors"][p["attributes"]["POSITION"].u()]["count"].u());
         EXPECT_EQ(3 * size_t(res.value()->num_faces()), d.json["accessors"][p["indices"].u()]["count"].u());
+    }
+}
+
+// Draco ribbons: Babylon.js (9.28) never turns on hasVertexAlpha for a Draco-decoded mesh, so their strand
+// alpha is in the layer's material (one per distinct opacity, bottom first) and COLOR_0 is RGB: what the
+// decoder gives back is each vertex's lit colour bytes, and material alpha x 1 is the layer's opacity.
+TEST_F(GltfTest, DracoRibbonsCarryTheStrandAlphaInTheirMaterials) {
+    const Source& src = *small;
+    LitFibers lit = src.lit;
+    ASSERT_GE(lit.layerOpacity.size(), 3u);
+    lit.layerOpacity[0] = 0.25f;  // a denser bottom layer, as the picture style's: a second material
+    ExportSettings e;
+    e.compress = Compression::Draco;
+    e.geometry = Geometry::Ribbons;
+    const std::string path = dir.file("draco_ribbons.glb");
+    const GlbStats st = writeGlb(path, src.fibers, lit, e, "photo.png");
+    const Glb g = readGlb(path);
+    const std::vector<size_t> layers = checkCommon(g, src, st, e.chunkVertices, ColorFormat::U8, true, &lit.layerOpacity);
+    const Json& j = g.json;
+    std::vector<float> distinct;
+    for (float a : lit.layerOpacity)
+        if (std::find(distinct.begin(), distinct.end(), a) == distinct.end()) distinct.push_back(a);
+    EXPECT_EQ(j["materials"].size(), distinct.size());
+    for (size_t i = 0; i < layers.size(); ++i) {
+        const Json& p = j["meshes"][i]["primitives"][0];
+        const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
+        draco::DecoderBuffer db;
+        db.Init(bufferViewBytes(g, ext["bufferView"].u()), j["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
+        draco::Decoder dec;
+        auto res = dec.DecodeMeshFromBuffer(&db);
+        ASSERT_TRUE(res.ok()) << res.status().error_msg();
+        const draco::PointAttribute* dc = res.value()->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+        ASSERT_TRUE(dc);
+        EXPECT_EQ(dc->num_components(), 3);
+        const size_t L = layers[i];
+        size_t bad = 0, v = 0;
+        for (uint32_t f = src.fibers.layerStart[L]; f < src.fibers.layerStart[L + 1]; ++f)
+            for (uint32_t k = src.fibers.fiberStart[f]; k < src.fibers.fiberStart[f + 1]; ++k)
+                for (int side = 0; side < 2; ++side, ++v) {
+                    uint8_t c[3];
+                    dc->GetMappedValue(draco::PointIndex(uint32_t(v)), c);
+                    const glm::vec3 want = glm::clamp(lit.color[k], 0.0f, 1.0f) * 255.0f + 0.5f;
+                    bad += c[0] != uint8_t(want.r) || c[1] != uint8_t(want.g) || c[2] != uint8_t(want.b);
+                }
+        EXPECT_EQ(v, res.value()->num_points());
+        EXPECT_EQ(bad, 0u) << "layer " << L;
     }
 }
 

@@ -394,7 +394,14 @@ TEST(Models, FeltsOwnCompressedRibbonsReadBackAsTriangles) {
             EXPECT_LT(glm::length(m.boundsMax - plainHi), 1e-4f) << path;
         }
         ASSERT_EQ(m.colors.size(), m.positions.size()) << path;
-        EXPECT_NEAR(m.colors[0].a, s.fibers.opacity, 1.0f / 255) << path;
+        // The strand alpha as drawn: the vertex alpha times its material's (Draco ribbons keep it in the
+        // material, their COLOR_0 RGB: the vertex alpha reads 1).
+        ASSERT_FALSE(m.triangleMaterial.empty()) << path;
+        const float materialAlpha = m.materials[m.triangleMaterial[0]].baseColor.a;
+        EXPECT_NEAR(m.colors[0].a * materialAlpha, s.fibers.opacity, 1.0f / 255) << path;
+        if (c == Compression::Draco) {
+            EXPECT_EQ(m.colors[0].a, 1.0f) << path;
+        }
     }
 }
 

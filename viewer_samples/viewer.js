@@ -115,6 +115,7 @@ function describe(obj, order) {
     colorArray: col ? col.array.constructor.name : '',
     minAlpha: null, maxAlpha: null,
     material: obj.material.type,
+    opacity: obj.material.opacity,
     vertexColors: !!obj.material.vertexColors,
     transparent: !!obj.material.transparent,
     depthWrite: !!obj.material.depthWrite,

@@ -6,7 +6,7 @@
 # output") is these tests' results. Test names: clients_<client>_<mode>.
 #   ctest --test-dir build-<you> -L clients      (or -L babylon, modelviewer, gltftransform, godot, blender, three)
 # Where a client fails on a mode, its test passes only while the client fails exactly as measured and
-# documented (--known-failure / --opaque / --no-line-colours, printed as "KNOWN FAILURE"), so a change in
+# documented (--known-failure / --no-line-colours, printed as "KNOWN FAILURE"), so a change in
 # the client's behaviour fails the test and the table gets updated.
 # A missing client exits 77 (reported as skipped, with the reason): scripts/setup --test installs them
 # all (Debian: chromium, godot3-server, blender; npm: the root package.json and tests/js/model-viewer/).
@@ -40,9 +40,9 @@ endmacro()
 # What each client is expected to do with each mode: nothing set, the file must load and match; else the
 # check's options that assert the failure measured (each documented in README's client table).
 
-# Babylon.js (tests/js/babylon_check.mjs): Draco lines are refused; Draco ribbons lose their alpha.
+# Babylon.js (tests/js/babylon_check.mjs): Draco lines are refused. Every other mode must draw each layer
+# with its strand alpha: Draco ribbons carry it in their materials (Babylon ignores a Draco COLOR_0's alpha).
 set(BABYLON_draco --known-failure "/meshes/0/primitives/0: Unsupported mode 1")
-set(BABYLON_draco_ribbons --opaque)
 foreach(mode ${CLIENTS_MODES})
   add_test(NAME clients_babylon_${mode}
     COMMAND sh -c "${CLIENTS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/babylon_check.mjs

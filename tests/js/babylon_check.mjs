@@ -5,16 +5,17 @@
 // (glb_facts.mjs, decoded by the compressors' reference decoders).
 //
 //   node tests/js/babylon_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS]
-//        [--known-failure REGEX] [--opaque]
+//        [--known-failure REGEX]
 //
 // Prints one line of facts: loaded or Babylon's error, meshes, vertices, indices, draw mode, COLOR_0
 // min/max per channel, alpha, whether the strands blend, and the lit fraction of a front screenshot.
-// With no option the file must load and every fact must match the report and the file.
+// With no option the file must load and every fact must match the report and the file. The strand alpha
+// checked is the one Babylon draws with: the material's alpha times the vertex alpha when the mesh has
+// hasVertexAlpha on (Babylon's shader reads COLOR_0's alpha only then; its Draco loader never sets it, so
+// felt puts Draco ribbons' alpha in the material), per mesh equal to its layer's opacity in the report.
 // --known-failure REGEX: documents a failure measured in this Babylon version (README, "Viewing the
 // output"): the load must fail with an error matching REGEX. If it loads, the check fails, so a changed
 // Babylon is noticed.
-// --opaque: documents that Babylon draws the strands opaque (the file asks for BLEND with a 10% COLOR_0
-// alpha): the check fails unless every mesh has Babylon's hasVertexAlpha off.
 // Exit 0: as expected; 1: a check failed ("babylon_check: FAIL <file>: <what>"); 77: cannot run here.
 import fs from 'node:fs';
 import path from 'node:path';
@@ -25,15 +26,14 @@ import { checkAgainstFile } from './lib/expect.mjs';
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '../..');
 const args = process.argv.slice(2);
-let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, knownFailure = null, opaque = false;
+let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, knownFailure = null;
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
   if (a === '--report') reportPath = args[++i];
   else if (a === '--screenshot') shotPath = args[++i];
   else if (a === '--timeout') timeoutS = Number(args[++i]);
   else if (a === '--known-failure') knownFailure = new RegExp(args[++i]);
-  else if (a === '--opaque') opaque = true;
-  else if (a.startsWith('--') || glbPath) { console.error('usage: babylon_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout S] [--known-failure REGEX] [--opaque]'); process.exit(2); }
+  else if (a.startsWith('--') || glbPath) { console.error('usage: babylon_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout S] [--known-failure REGEX]'); process.exit(2); }
   else glbPath = a;
 }
 if (!glbPath) { console.error('usage: babylon_check.mjs GLB [...]'); process.exit(2); }
@@ -90,6 +90,14 @@ const offline = b.problems.filter((p) => /off this machine/.test(p));
 if (offline.length) fail(offline[0]);
 
 const f3 = (v) => v.map((x) => x.toFixed(3)).join(',');
+// The alpha Babylon draws a mesh's strands with (see the file comment): [min, max].
+const drawnAlpha = (o) => {
+  const m = o.materialAlpha ?? 1;
+  return o.hasVertexAlpha && o.vertexAlpha ? [m * o.vertexAlpha[0], m * o.vertexAlpha[1]] : [m, m];
+};
+const strands = (b.objects || []).filter((o) => !/^core/.test(o.name || ''));  // a sculpture's core is opaque
+const alphaRange = strands.reduce(([lo, hi], o) => { const [a, c] = drawnAlpha(o); return [Math.min(lo, a), Math.max(hi, c)]; },
+  [Infinity, -Infinity]);
 const modeName = { 0: 'triangles', 1: 'wireframe', 2: 'points', 3: 'points', 4: 'lines', 5: 'line_loop', 6: 'line_strip', 7: 'triangle_strip', 8: 'triangle_fan' };
 const modes = [...new Set((b.objects || []).map((o) => modeName[o.fillMode] ?? `fillMode ${o.fillMode}`))];
 const facts = b.error
@@ -97,6 +105,7 @@ const facts = b.error
   : `loaded, ${b.meshes} meshes, ${b.vertices} vertices, ${b.indices} indices, mode ${modes.join('/')}, ` +
     (b.colorMin ? `COLOR_0 min ${f3(b.colorMin)} max ${f3(b.colorMax)}` : 'no COLOR_0') +
     `, vertex alpha ${b.objects.every((o) => o.hasVertexAlpha) ? 'on' : b.objects.some((o) => o.hasVertexAlpha) ? 'partly' : 'off'}` +
+    `, material alpha ${[...new Set(b.objects.map((o) => o.materialAlpha))].join('/')}, drawn alpha ${f3(alphaRange)}` +
     `, ${b.objects.every((o) => o.blends) ? 'blended' : b.objects.some((o) => o.blends) ? 'partly blended' : 'opaque'}` +
     `, ${b.objects.every((o) => o.unlit) ? 'unlit' : 'lit'}`;
 const shot = `${(100 * b.shot.lit).toFixed(1)}% of pixels lit (mean ${b.shot.mean.map((x) => x.toFixed(0)).join(',')})`;
@@ -140,23 +149,26 @@ if (report.settings.geometry === 'shells') {
 
 // Counts and colours: what Babylon built must be what felt wrote.
 const ribbons = report.settings.geometry === 'ribbons';
-const err = checkAgainstFile({ meshes: b.meshes, vertices: b.vertices, indices: b.indices, colorMin: b.colorMin, colorMax: b.colorMax },
-  report, file);
+const err = checkAgainstFile({ meshes: b.meshes, vertices: b.vertices, indices: b.indices, colorMin: b.colorMin, colorMax: b.colorMax,
+  alpha: alphaRange }, report, file);
 if (err) fail(err);
 const wantMode = ribbons ? 'triangles' : 'lines';
 if (modes.length !== 1 || modes[0] !== wantMode) fail(`draw mode ${modes.join('/')}, expected ${wantMode}`);
 if (!b.objects.every((o) => o.unlit)) fail('a material is not unlit (KHR_materials_unlit)');
-if (opaque) {
-  // The material blends (alphaMode BLEND) but with its own alpha 1: without hasVertexAlpha the shader
-  // never reads COLOR_0's alpha.
-  if (b.objects.some((o) => o.hasVertexAlpha))
-    fail('expected the known failure "drawn opaque" but Babylon uses the vertex alpha now: update README\'s client table and this test');
-  console.log(`babylon_check: KNOWN FAILURE (documented in README): ${label} is drawn opaque in Babylon.js ${b.version}: COLOR_0 alpha ${b.colorMax[3].toFixed(3)} is in the vertex buffer but hasVertexAlpha is off, so the 10% strand alpha is lost`);
-} else if (!b.objects.every((o) => o.blends && o.hasVertexAlpha)) {
-  fail('strands are not alpha-blended with their vertex alpha (hasVertexAlpha / needAlphaBlending off)');
+if (!b.objects.every((o) => o.blends)) fail('strands are not alpha-blended (needAlphaBlending off)');
+// Each mesh draws with its layer's strand opacity ("layer NN kind": the report lists them bottom first),
+// within half an 8-bit step: a COLOR_0 alpha Babylon ignores (hasVertexAlpha off) shows here as 1.
+for (const o of strands) {
+  const m = /^layer[ _](\d+)/.exec(o.name || '');
+  if (!m) fail(`mesh '${o.name}' is not named after its layer`);
+  const opacity = report.layers.opacity[Number(m[1])];
+  const [lo, hi] = drawnAlpha(o);
+  if (!(Math.abs(lo - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(hi - opacity) <= 0.5 / 255 + 1e-6))
+    fail(`mesh '${o.name}' is drawn with alpha ${lo.toFixed(4)}..${hi.toFixed(4)} (material ${o.materialAlpha}, hasVertexAlpha ` +
+      `${o.hasVertexAlpha}), its layer's strand opacity is ${opacity}`);
 }
 // The front screenshot shows the felt: lit pixels, centred.
 if (b.shot.lit < 0.05) fail(`screenshot nearly blank: ${(100 * b.shot.lit).toFixed(2)}% of pixels lit (need >= 5%)`);
 if (Math.abs(b.shot.cx - 0.5) > 0.1 || Math.abs(b.shot.cy - 0.5) > 0.1)
   fail(`felt not centred: lit centroid at (${b.shot.cx.toFixed(2)}, ${b.shot.cy.toFixed(2)})`);
-console.log(`babylon_check: ok ${label}${opaque ? " (its known failure asserted)" : ""}`);
+console.log(`babylon_check: ok ${label}: every mesh blended with its layer's strand alpha`);

@@ -7,8 +7,9 @@
 //
 // Facts: per primitive (file order: mesh by mesh) its mode, vertex and index counts, and COLOR_0's
 // component type and per-channel min/max as the shader sees them (normalized integers divided by their
-// maximum); totals over the file; and `levels`, the number of distinct values per channel (a client that
-// reads each channel as 0 or 1 shows 2 where the file has many).
+// maximum); totals over the file; `levels`, the number of distinct values per channel (a client that
+// reads each channel as 0 or 1 shows 2 where the file has many); and `alpha`, the strand alpha a client
+// draws: the material's baseColorFactor alpha times COLOR_0's (1 for an RGB COLOR_0), min and max.
 import fs from 'node:fs';
 import path from 'node:path';
 import { createRequire } from 'node:module';
@@ -152,8 +153,11 @@ export async function glbFacts(file) {
       }
       const f = { mesh: mi, primitive: pi, name: mesh.name || '', mode, modeName: MODE_NAMES[mode], vertices, indices,
         draco: !!ext, material: p.material };
+      const mat = p.material === undefined ? {} : doc.materials[p.material];
+      const factor = ((mat.pbrMetallicRoughness || {}).baseColorFactor || [1, 1, 1, 1])[3];
       if (color) {
         f.color = { components: color.width, componentType: color.componentType, normalized: color.normalized, ...channelStats(color) };
+        f.alpha = color.width === 4 ? { min: factor * f.color.min[3], max: factor * f.color.max[3] } : { min: factor, max: factor };
         all.width = color.width;
         all.componentType = color.componentType;
         all.values.push(color.values);
@@ -171,6 +175,8 @@ export async function glbFacts(file) {
       unlit: !!(m.extensions && m.extensions.KHR_materials_unlit) })),
     perPrimitive: prims,
   };
+  const alphas = prims.filter((p) => p.alpha);
+  if (alphas.length) facts.alpha = { min: Math.min(...alphas.map((p) => p.alpha.min)), max: Math.max(...alphas.map((p) => p.alpha.max)) };
   if (all.width) {
     const flat = new Float64Array(all.values.reduce((s, v) => s + v.length, 0));
     let o = 0;

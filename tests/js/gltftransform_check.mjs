@@ -103,7 +103,10 @@ for (const [i, m] of meshes.entries()) {
 }
 if (scenes.length !== 1 || Number(scenes[0].renderVertexCount) !== report.glb.indices || Number(scenes[0].uploadVertexCount) !== report.glb.vertices)
   fail(`scene table ${JSON.stringify(scenes)}: expected renderVertexCount ${report.glb.indices}, uploadVertexCount ${report.glb.vertices}`);
-if (materials.length !== 1 || materials[0].alphaMode !== 'BLEND') fail(`materials ${JSON.stringify(materials)}: expected one BLEND material`);
+// One BLEND material (Draco ribbons: one per strand opacity, whose alpha is the material's).
+const wantMaterials = new Set(file.perPrimitive.map((p) => p.material)).size;
+if (materials.length !== wantMaterials || !materials.every((x) => x.alphaMode === 'BLEND'))
+  fail(`materials ${JSON.stringify(materials)}: expected ${wantMaterials} BLEND material(s), as the file's primitives use`);
 
 // COLOR_0 through glTF-Transform's reader, decoders registered as its documentation shows.
 const { NodeIO } = await import(require.resolve('@gltf-transform/core'));
@@ -121,19 +124,23 @@ try {
   fail(`glTF-Transform cannot read the file: ${e.message}`);
 }
 const lo = [Infinity, Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity, -Infinity];
+const alpha = [Infinity, -Infinity];  // the material's alpha times COLOR_0's (1 for RGB)
 for (const mesh of doc.getRoot().listMeshes()) for (const prim of mesh.listPrimitives()) {
   const c = prim.getAttribute('COLOR_0');
   if (!c) fail(`mesh '${mesh.getName()}' has no COLOR_0 after reading`);
+  const factor = prim.getMaterial() ? prim.getMaterial().getAlpha() : 1;
   const el = [];
   for (let i = 0; i < c.getCount(); i++) {
     c.getElement(i, el);  // normalized integers come back as 0..1
-    for (let k = 0; k < 4; k++) { lo[k] = Math.min(lo[k], el[k]); hi[k] = Math.max(hi[k], el[k]); }
+    const v = [el[0], el[1], el[2], c.getElementSize() > 3 ? el[3] : 1];
+    for (let k = 0; k < 4; k++) { lo[k] = Math.min(lo[k], v[k]); hi[k] = Math.max(hi[k], v[k]); }
+    alpha[0] = Math.min(alpha[0], factor * v[3]); alpha[1] = Math.max(alpha[1], factor * v[3]);
   }
 }
 const f3 = (v) => v.map((x) => x.toFixed(3)).join(',');
 console.log(`gltftransform_check: ${label}: glTF-Transform ${version}: ${meshes.length} meshes, ${modes.join('/')}, ` +
   `${vertices} vertices, ${indices} indices, attributes ${meshes[0].attributes}, COLOR_0 min ${f3(lo)} max ${f3(hi)}`);
 const primitives = meshes.reduce((s, m) => s + Number(m.meshPrimitives), 0);
-const err = checkAgainstFile({ meshes: meshes.length, primitives, vertices, indices, colorMin: lo, colorMax: hi }, report, file);
+const err = checkAgainstFile({ meshes: meshes.length, primitives, vertices, indices, colorMin: lo, colorMax: hi, alpha }, report, file);
 if (err) fail(err);
 console.log(`gltftransform_check: ok ${label}`);

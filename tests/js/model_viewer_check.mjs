@@ -107,13 +107,13 @@ if (m.problems.length) fail(m.problems[0]);
 if (!m.loaded) fail('the element does not report loaded');
 if (!m.sceneFound) fail("model-viewer's scene symbol not found: cannot count what it built");
 const ribbons = report.settings.geometry === 'ribbons';
-const err = checkAgainstFile({ meshes: m.meshes, vertices: m.vertices, indices: m.indices, colorMin: m.colorMin, colorMax: m.colorMax },
-  report, file);
+const err = checkAgainstFile({ meshes: m.meshes, vertices: m.vertices, indices: m.indices, colorMin: m.colorMin, colorMax: m.colorMax,
+  alpha: m.alpha }, report, file);
 if (err) fail(err);
 const wantType = ribbons ? 'Mesh' : 'LineSegments';
 if (types.length !== 1 || types[0] !== wantType) fail(`objects are ${types.join('/')}, expected ${wantType}`);
 if (!m.objects.every((o) => o.vertexColors && o.transparent)) fail('a material does not use vertex colours or is not transparent');
-// felt writes one material; for lines model-viewer also lists the 'Default' it makes for the line
+// felt writes one material (Draco ribbons: one per strand opacity, all 'felt strands'); for lines model-viewer also lists the 'Default' it makes for the line
 // material three.js builds, with the same settings.
 if (!m.materials.some((x) => x.name === 'felt strands') || !m.materials.every((x) => x.alphaMode === 'BLEND' && x.doubleSided))
   fail(`materials ${JSON.stringify(m.materials)}: expected 'felt strands', every one BLEND and double-sided`);

@@ -219,8 +219,11 @@ try {
     const wantType = ribbons ? 'Mesh' : 'LineSegments';
     for (const o of v.objects) {
       if (o.type !== wantType) throw new Error(`object '${o.name}' is ${o.type}, expected ${wantType}`);
-      // COLOR_0: normalized RGBA8, alpha = strand opacity, used by the material.
-      if (o.colorItemSize !== 4) throw new Error(`object '${o.name}' colour has ${o.colorItemSize} components, expected 4 (RGBA)`);
+      // COLOR_0: normalized RGBA8, alpha = strand opacity, used by the material; Draco ribbons: RGB, the
+      // strand opacity in the layer's material (Babylon.js ignores a Draco COLOR_0's alpha).
+      const rgb = compress === 'draco' && ribbons;
+      if (o.colorItemSize !== (rgb ? 3 : 4))
+        throw new Error(`object '${o.name}' colour has ${o.colorItemSize} components, expected ${rgb ? '3 (RGB)' : '4 (RGBA)'}`);
       if (!o.vertexColors) throw new Error(`object '${o.name}' material does not use vertex colours`);
       if (!o.transparent) throw new Error(`object '${o.name}' material is not transparent (alphaMode BLEND)`);
       if (!o.doubleSided) throw new Error(`object '${o.name}' material is not double-sided`);
@@ -229,9 +232,11 @@ try {
       if (!m) throw new Error(`object '${o.name}' is not named after its layer`);
       const opacity = report.layers.opacity[Number(m[1])];
       if (typeof opacity !== 'number') throw new Error(`object '${o.name}': the report has no opacity for its layer`);
-      // RGBA8 alpha: within half a step of the opacity (plus float slack).
-      if (!(Math.abs(o.minAlpha - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(o.maxAlpha - opacity) <= 0.5 / 255 + 1e-6))
-        throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the layer's strand opacity ${opacity}`);
+      // The alpha drawn, material opacity times the vertex alpha: within half an 8-bit step of the
+      // opacity (plus float slack).
+      const lo = o.opacity * (rgb ? 1 : o.minAlpha), hi = o.opacity * (rgb ? 1 : o.maxAlpha);
+      if (!(Math.abs(lo - opacity) <= 0.5 / 255 + 1e-6 && Math.abs(hi - opacity) <= 0.5 / 255 + 1e-6))
+        throw new Error(`object '${o.name}' alpha ${lo}..${hi} (material ${o.opacity}), expected the layer's strand opacity ${opacity}`);
     }
     // A sculpture's core: opaque triangles, as many as the report says.
     const core = report.glb.core;

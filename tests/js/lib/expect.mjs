@@ -1,10 +1,12 @@
 // What every client check asserts once a client has loaded a felt .glb: its counts equal felt's report
 // (<stem>.json) and the file's own (glb_facts.mjs), and the COLOR_0 it holds is the file's, per channel.
 //
-// got: { meshes, vertices, indices, colorMin: [r,g,b,a], colorMax: [r,g,b,a] } as the client reports them;
-// meshes are the client's objects, one per glTF primitive, unless the client also gives primitives (then
-// meshes are glTF meshes, one per layer, and primitives a layer's chunks summed). Returns "" when all
-// hold, else what does not.
+// got: { meshes, vertices, indices, colorMin: [r,g,b(,a)], colorMax: [r,g,b(,a)], alpha: [min, max] } as the
+// client reports them; meshes are the client's objects, one per glTF primitive, unless the client also
+// gives primitives (then meshes are glTF meshes, one per layer, and primitives a layer's chunks summed).
+// alpha is the strand alpha the client draws with: its material's alpha times its vertex alpha (without
+// it, COLOR_0's alpha is taken). COLOR_0 is compared on the file's channels (RGB, or RGBA). Returns ""
+// when all hold, else what does not.
 
 // Half an 8-bit step, plus float slack: a client may hold the colours as floats.
 export const COLOR_TOLERANCE = 0.5 / 255 + 1e-6;
@@ -22,7 +24,9 @@ export function checkAgainstFile(got, report, file) {
   for (const [what, g, want, from] of pairs) if (g !== want) return `${what}: client ${g}, ${from} ${want}`;
   if (!got.colorMin || !got.colorMax) return 'no COLOR_0 in what the client built';
   if (!file.color) return 'the file has no COLOR_0';
-  for (let k = 0; k < 4; k++) {
+  const channels = file.color.components;
+  if (got.colorMin.length < channels) return `COLOR_0: the client holds ${got.colorMin.length} channels, the file ${channels}`;
+  for (let k = 0; k < channels; k++) {
     const lo = got.colorMin[k], hi = got.colorMax[k];
     if (!(Math.abs(lo - file.color.min[k]) <= COLOR_TOLERANCE && Math.abs(hi - file.color.max[k]) <= COLOR_TOLERANCE))
       return `COLOR_0 channel ${'rgba'[k]}: client ${lo.toFixed(4)}..${hi.toFixed(4)}, file ${file.color.min[k].toFixed(4)}..${file.color.max[k].toFixed(4)}`;
@@ -31,7 +35,10 @@ export function checkAgainstFile(got, report, file) {
   const opacity = report.layers && report.layers.opacity;
   if (!Array.isArray(opacity) || !opacity.length) return 'the report lists no layer opacities';
   const aLo = Math.min(...opacity), aHi = Math.max(...opacity);
-  if (!(Math.abs(got.colorMin[3] - aLo) <= COLOR_TOLERANCE && Math.abs(got.colorMax[3] - aHi) <= COLOR_TOLERANCE))
-    return `alpha ${got.colorMin[3].toFixed(4)}..${got.colorMax[3].toFixed(4)}, expected the layers' strand opacities ${aLo}..${aHi}`;
+  const [gLo, gHi] = got.alpha || [got.colorMin[3], got.colorMax[3]];
+  if (!(Math.abs(gLo - aLo) <= COLOR_TOLERANCE && Math.abs(gHi - aHi) <= COLOR_TOLERANCE))
+    return `alpha ${gLo.toFixed(4)}..${gHi.toFixed(4)}, expected the layers' strand opacities ${aLo}..${aHi}`;
+  if (file.alpha && !(Math.abs(gLo - file.alpha.min) <= COLOR_TOLERANCE && Math.abs(gHi - file.alpha.max) <= COLOR_TOLERANCE))
+    return `alpha ${gLo.toFixed(4)}..${gHi.toFixed(4)}, the file's (material x COLOR_0) ${file.alpha.min.toFixed(4)}..${file.alpha.max.toFixed(4)}`;
   return '';
 }
