@@ -15,7 +15,8 @@
 //                       Babylon.js rejects Draco on non-triangle primitives. glTF-Validator does not decode
 //                       Draco, so it cannot judge these buffers: every buffer is decoded once here and
 //                       checked against the source before we return.
-//   --compress meshopt  EXT_meshopt_compression + KHR_mesh_quantization (spec-conformant for lines).
+//   --compress meshopt  EXT_meshopt_compression + KHR_mesh_quantization (spec-conformant for lines); ribbons'
+//                       indices in its TRIANGLES codec, lines' in INDICES.
 //   --compress none     plain glTF.
 //   --geometry ribbons  each fiber a flat triangle strip facing +Z (as an indexed TRIANGLES list).
 //                       With Draco, a layer's strand alpha is its material's (baseColorFactor alpha, one
@@ -299,10 +300,15 @@ void encodeMeshopt(LayerOut& o, const LayerGeom& g, const Grid& grid) {
     o.rawLength[1] = n * cs;
     o.rawStride[1] = int(cs);
 
-    // Mode INDICES: the codec for index data that is not a triangle list (our LINES).
+    // Ribbons: mode TRIANGLES, meshoptimizer's triangle codec (its edge cache codes a strip's next
+    // triangle, which shares an edge with the last, in about a byte; gltfpack's choice): at 128 px a third
+    // of the index bytes of the INDICES codec. It may rotate a triangle's indices (winding kept). Lines:
+    // mode INDICES, the codec for index data that is not a triangle list.
     const int isz = o.indexType == kUnsignedShort ? 2 : 4;
-    o.own[2].resize(meshopt_encodeIndexSequenceBound(g.idx.size(), n));
-    const size_t len = meshopt_encodeIndexSequence(o.own[2].data(), o.own[2].size(), g.idx.data(), g.idx.size());
+    const bool tri = g.mode == kModeTriangles;
+    o.own[2].resize(tri ? meshopt_encodeIndexBufferBound(g.idx.size(), n) : meshopt_encodeIndexSequenceBound(g.idx.size(), n));
+    const size_t len = tri ? meshopt_encodeIndexBuffer(o.own[2].data(), o.own[2].size(), g.idx.data(), g.idx.size())
+                           : meshopt_encodeIndexSequence(o.own[2].data(), o.own[2].size(), g.idx.data(), g.idx.size());
     if (len == 0 && !g.idx.empty()) throw Error(Phase::Internal, "meshopt index encoding failed");
     o.ownRun(len);
     o.rawLength[2] = g.idx.size() * isz;
@@ -753,7 +759,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
                     j.field("target", targets[k]);
                     j.key("extensions").beginObject().key("EXT_meshopt_compression").beginObject();
                     j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
-                    j.field("byteStride", o.rawStride[k]).field("mode", k < 2 ? "ATTRIBUTES" : "INDICES");
+                    j.field("byteStride", o.rawStride[k]).field("mode", k < 2 ? "ATTRIBUTES" : enc.geom[i].mode == kModeTriangles ? "TRIANGLES" : "INDICES");
                     j.field("count", k < 2 ? o.vertices : o.indices).endObject().endObject();
                 } else {
                     j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
@@ -886,6 +892,11 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     checkSource(path, fibers, lit);
     const std::vector<LayerBox> boxes = layersToWrite(fibers, s);
     const Grid grid = quantisationGrid(boxes, s.positionBits);
+    // meshoptimizer's index codec version, a process-wide setting of the library, set here for every
+    // write: 1 for ribbons' TRIANGLES (its strip codes, last index +- 1, put a strip's triangle in one byte;
+    // decodable by meshoptimizer 0.14 on, gltfpack's choice: 8.5 MB of indices with 0 on a 128 px felt,
+    // 3.9 MB with 1); 0 for lines, Debian's 0.18 default, so their bytes stay as they were.
+    if (s.compress == Compression::Meshopt) meshopt_encodeIndexVersion(s.geometry == Geometry::Ribbons ? 1 : 0);
     const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid);
     const Layout lay = layOut(enc.out, s.compress == Compression::Meshopt);
     GlbStats st;

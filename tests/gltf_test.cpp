@@ -701,6 +701,45 @@ TEST_F(GltfTest, DracoRibbonsCarryTheStrandAlphaInTheirMaterials) {
     }
 }
 
+// Meshopt ribbons' indices in the TRIANGLES codec (gltfpack's choice): each decodes to its source triangle
+// up to a rotation (the codec may rotate one; the winding stays), and a strip's triangle, which shares an
+// edge with the one before, costs about a byte (a fibre's first one more, its vertices coded in full): at
+// most 1.3 bytes per triangle (1.25 measured on a 128 px felt; gltfpack -c, which reorders the vertices,
+// 1.0; the INDICES codec 3.0).
+TEST_F(GltfTest, MeshoptRibbonsUseTheTriangleCodecAtAboutAByteATriangle) {
+    for (const Source* src : {small, large}) {
+        ExportSettings e;
+        e.compress = Compression::Meshopt;
+        e.geometry = Geometry::Ribbons;
+        const std::string path = dir.file("meshopt_ribbons.glb");
+        const auto [st, g, layers] = writeAndRead(*src, e, path);
+        const Json& j = g.json;
+        for (size_t i = 0; i < layers.size(); ++i) {
+            const Expected ex = expectedLayer(*src, layers[i], true);
+            const Json& ia = j["accessors"][j["meshes"][i]["primitives"][0]["indices"].u()];
+            const Json& mx = j["bufferViews"][ia["bufferView"].u()]["extensions"]["EXT_meshopt_compression"];
+            EXPECT_EQ(mx["mode"].s, "TRIANGLES");
+            const size_t count = ia["count"].u(), stride = mx["byteStride"].u();
+            ASSERT_EQ(count, ex.idx.size());
+            std::vector<uint8_t> out(count * stride);
+            ASSERT_EQ(meshopt_decodeIndexBuffer(out.data(), count, stride,
+                                                reinterpret_cast<const unsigned char*>(g.bin.data() + mx["byteOffset"].u()),
+                                                mx["byteLength"].u()), 0);
+            size_t bad = 0;
+            for (size_t t = 0; t < count; t += 3) {
+                uint32_t d[3];
+                for (int k = 0; k < 3; ++k) d[k] = readIndex(reinterpret_cast<const char*>(out.data()), int(ia["componentType"].u()), t + k);
+                bool same = false;
+                for (int r = 0; r < 3; ++r)
+                    same = same || (d[r] == ex.idx[t] && d[(r + 1) % 3] == ex.idx[t + 1] && d[(r + 2) % 3] == ex.idx[t + 2]);
+                bad += !same;
+            }
+            EXPECT_EQ(bad, 0u) << "layer " << layers[i];
+            EXPECT_LE(double(mx["byteLength"].u()), 1.3 * double(count / 3) + 32.0) << "layer " << layers[i];
+        }
+    }
+}
+
 // One primitive's data as a reader gets it: world positions (dequantised), RGBA8 colours, indices.
 struct Decoded {
     std::vector<glm::vec3> pos;

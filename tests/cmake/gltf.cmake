@@ -34,3 +34,22 @@ endforeach()
 add_test(NAME gltf_threads_identical
   COMMAND sh -c "rm -rf '${GLTF_DIR}/t1' '${GLTF_DIR}/t2' && mkdir -p '${GLTF_DIR}/t1' '${GLTF_DIR}/t2' && \"$0\" '${GLTF_DIR}/photo24.png' -o '${GLTF_DIR}/t1' --threads 1 --no-vdb --quiet && \"$0\" '${GLTF_DIR}/photo24.png' -o '${GLTF_DIR}/t2' --threads 2 --no-vdb --quiet && cmp '${GLTF_DIR}/t1/photo24.glb' '${GLTF_DIR}/t2/photo24.glb'" $<TARGET_FILE:felt>)
 set_tests_properties(gltf_threads_identical PROPERTIES FIXTURES_REQUIRED gltf_image LABELS gltf)
+
+# Meshopt ribbons within 5% of `gltfpack -c` on the same geometry (issue 12; tests/js/gltfpack_size.mjs):
+# gltfpack (npm, pinned in package.json) packs felt's plain ribbons of a 64x64 photo, felt's meshopt
+# ribbons of the same run must be at most 1.05 times its size. Skipped (77) without gltfpack.
+set(GLTF_NEED_GLTFPACK "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; [ -d '${PROJECT_SOURCE_DIR}/node_modules/gltfpack' ] || { echo 'SKIP: node_modules/gltfpack missing (scripts/setup --test)'; exit 77; }")
+add_test(NAME gltf_sample_image64
+  COMMAND sh -c "mkdir -p '${GLTF_DIR}' && exec \"$0\" photo '${GLTF_DIR}/photo64.png' 64" $<TARGET_FILE:felt-sample>)
+set_tests_properties(gltf_sample_image64 PROPERTIES FIXTURES_SETUP gltf_image64 LABELS gltf)
+foreach(compress none meshopt)
+  felt_add_run(gltf_felt_gltfpack_${compress} ${GLTF_DIR}/photo64.png ${GLTF_DIR}/gltfpack_${compress}
+    --compress ${compress} --geometry ribbons --colors u8 --no-vdb --no-preview --quiet)
+  set_tests_properties(gltf_felt_gltfpack_${compress} PROPERTIES
+    FIXTURES_REQUIRED gltf_image64 FIXTURES_SETUP gltf_gltfpack_${compress} LABELS gltf)
+endforeach()
+add_test(NAME gltf_gltfpack_meshopt_ribbons
+  COMMAND sh -c "${GLTF_NEED_GLTFPACK}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/gltfpack_size.mjs
+    ${GLTF_DIR}/gltfpack_none/photo64.glb ${GLTF_DIR}/gltfpack_meshopt/photo64.glb --ratio 1.05)
+set_tests_properties(gltf_gltfpack_meshopt_ribbons PROPERTIES
+  FIXTURES_REQUIRED "gltf_gltfpack_none;gltf_gltfpack_meshopt" LABELS gltf SKIP_RETURN_CODE 77 TIMEOUT 180)
