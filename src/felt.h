@@ -145,7 +145,9 @@ enum class Geometry : int { Lines, Ribbons, Shells };
 // --target: a client's preset of geometry, compression and COLOR_0 encoding, from what each was measured
 // to draw (README, "Viewing the output"): three.js Draco lines; Babylon.js and Godot 3 shells (Babylon
 // draws Draco lines not at all, Godot no compressed file and no vertex colours); Blender plain ribbons.
-enum class Target : int { Any, Three, Babylon, Godot, Blender };
+// The family names of issue 12 are aliases: web = three, engine = shells (Babylon's and Godot's), archive
+// = plain lines with float colours (positions and colours as 32-bit floats, nothing quantised to integers).
+enum class Target : int { Any, Three, Babylon, Godot, Blender, Web, Engine, Archive };
 
 struct ExportSettings {
     Target target = Target::Any;  // the preset last applied (applyTarget, settings.cpp)

@@ -86,10 +86,13 @@ std::string styleHelp(const std::string& name) {
 void applyTarget(ExportSettings& e) {
     switch (e.target) {
     case Target::Any: break;
-    case Target::Three: e.geometry = Geometry::Lines; e.compress = Compression::Draco; e.colors = ColorFormat::Auto; break;
+    case Target::Three:
+    case Target::Web: e.geometry = Geometry::Lines; e.compress = Compression::Draco; e.colors = ColorFormat::Auto; break;
     case Target::Babylon:
-    case Target::Godot: e.geometry = Geometry::Shells; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
+    case Target::Godot:
+    case Target::Engine: e.geometry = Geometry::Shells; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
     case Target::Blender: e.geometry = Geometry::Ribbons; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
+    case Target::Archive: e.geometry = Geometry::Lines; e.compress = Compression::None; e.colors = ColorFormat::Float; break;
     }
 }
 
@@ -130,7 +133,7 @@ const std::vector<Option>& optionTable() {
         {"voxel", "X", "shadow grid cell size, in output pixels", Kind::Float, FIELD(s.shadow.voxelSize)},
         {"density-scale", "X", "f of Eq. 1: a strand's absorbing width, in output pixels", Kind::Float, FIELD(s.shadow.fiberWidth)},
         {"no-shadow", "", "no self-shadowing, T = 1 (the paper's Fig. 14 comparison)", Kind::Flag, FIELD(s.shadow.enabled), {}, false},
-        {"target", "CLIENT", "a client's preset of --geometry, --compress and --colors (three: draco lines; babylon, godot: shells; blender: none ribbons); options after it change them", Kind::Choice, FIELD(s.exporter.target), {"any", "three", "babylon", "godot", "blender"}},
+        {"target", "CLIENT", "a client's preset of --geometry, --compress and --colors (three, web: draco lines; babylon, godot, engine: shells; blender: none ribbons; archive: none lines, float colours); options after it change them", Kind::Choice, FIELD(s.exporter.target), {"any", "three", "babylon", "godot", "blender", "web", "engine", "archive"}},
         {"compress", "MODE", "glTF compression", Kind::Choice, FIELD(s.exporter.compress), {"draco", "meshopt", "none"}},
         {"geometry", "KIND", "glTF geometry (ribbons: flat triangle strips, for engines that draw no lines; shells: textured layers, for game engines)", Kind::Choice, FIELD(s.exporter.geometry), {"lines", "ribbons", "shells"}},
         {"colors", "KIND", "COLOR_0 encoding (auto: float for none, which Godot 3 reads right, u8 for meshopt; draco: always u8)", Kind::Choice, FIELD(s.exporter.colors), {"auto", "u8", "u16", "float"}},

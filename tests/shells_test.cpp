@@ -200,13 +200,17 @@ TEST(Targets, EachPresetChoosesWhatItsClientDrawsAndLaterOptionsWin) {
         if (std::string(o.name) == "compress") compress = &o;
     }
     ASSERT_TRUE(target && compress);
-    struct Want { const char* name; Geometry g; Compression c; };
+    struct Want { const char* name; Geometry g; Compression c; ColorFormat colors = ColorFormat::Auto; };
+    // The family names (issue 12) are aliases: web = three, engine = shells, archive = plain lines, float colours.
     for (Want w : {Want{"three", Geometry::Lines, Compression::Draco}, Want{"babylon", Geometry::Shells, Compression::None},
-                   Want{"godot", Geometry::Shells, Compression::None}, Want{"blender", Geometry::Ribbons, Compression::None}}) {
+                   Want{"godot", Geometry::Shells, Compression::None}, Want{"blender", Geometry::Ribbons, Compression::None},
+                   Want{"web", Geometry::Lines, Compression::Draco}, Want{"engine", Geometry::Shells, Compression::None},
+                   Want{"archive", Geometry::Lines, Compression::None, ColorFormat::Float}}) {
         Settings s;
         ASSERT_EQ(setOption(s, *target, w.name), "");
         EXPECT_EQ(s.exporter.geometry, w.g) << w.name;
         EXPECT_EQ(s.exporter.compress, w.c) << w.name;
+        EXPECT_EQ(s.exporter.colors, w.colors) << w.name;
         EXPECT_EQ(optionValue(s, *target), w.name);
         EXPECT_EQ(validate(s), "");
     }
