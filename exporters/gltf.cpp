@@ -626,7 +626,7 @@ CoreOut encodeCore(const Model& m, const LitFibers& lit) {
 // all layers, bottom first) with accessors 3c (POSITION), 3c+1 (COLOR_0), 3c+2 (indices) and bufferView
 // c (Draco) or 3c+k (run k); the root node, last, holds the layer nodes. A sculpture's core follows the
 // layers: mesh and node nl (the root's first child), its accessors and bufferViews after the chunks',
-// its materials after the strands' one.
+// its materials after the strands' (one, or with alphaInMaterial one per distinct opacity).
 std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, const ExportSettings& s,
                     const std::string& sourceName, const Model* core = nullptr, const CoreOut* co = nullptr, size_t coreAt = 0) {
     const size_t nl = enc.layers(), nc = enc.out.size();
