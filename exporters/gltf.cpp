@@ -893,9 +893,11 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     const std::vector<LayerBox> boxes = layersToWrite(fibers, s);
     const Grid grid = quantisationGrid(boxes, s.positionBits);
     // meshoptimizer's index codec version, a process-wide setting of the library, set here for every
-    // write: 1 for ribbons' TRIANGLES (its strip codes, last index +- 1, put a strip's triangle in one byte;
-    // decodable by meshoptimizer 0.14 on, gltfpack's choice: 8.5 MB of indices with 0 on a 128 px felt,
-    // 3.9 MB with 1); 0 for lines, Debian's 0.18 default, so their bytes stay as they were.
+    // write: 1 for ribbons' TRIANGLES (EXT_meshopt_compression requires its header 0xe1; its strip codes,
+    // last index +- 1, put a strip's triangle in one byte: 8.45 MB of indices with 0 on a 128 px felt, 4.92
+    // MB with 1); 0 for lines, Debian's 0.18 default, so their bytes stay as they were (the spec asks
+    // 0xd1 of an INDICES stream, 0 writes 0xd0; every client measured decodes it; 1 would change just that
+    // byte, one per primitive).
     if (s.compress == Compression::Meshopt) meshopt_encodeIndexVersion(s.geometry == Geometry::Ribbons ? 1 : 0);
     const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid);
     const Layout lay = layOut(enc.out, s.compress == Compression::Meshopt);
