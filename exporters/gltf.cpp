@@ -15,9 +15,16 @@
 //                       Babylon.js rejects Draco on non-triangle primitives. glTF-Validator does not decode
 //                       Draco, so it cannot judge these buffers: every buffer is decoded once here and
 //                       checked against the source before we return.
-//   --compress meshopt  EXT_meshopt_compression + KHR_mesh_quantization (spec-conformant for lines).
+//   --compress meshopt  EXT_meshopt_compression + KHR_mesh_quantization (spec-conformant for lines); ribbons'
+//                       indices in its TRIANGLES codec, lines' in INDICES.
 //   --compress none     plain glTF.
 //   --geometry ribbons  each fiber a flat triangle strip facing +Z (as an indexed TRIANGLES list).
+//                       With Draco, a layer's strand alpha is its material's (baseColorFactor alpha, one
+//                       material per distinct opacity) and COLOR_0 is RGB: Babylon.js (9.28) never sets
+//                       hasVertexAlpha on a Draco-decoded mesh (its KHR_draco_mesh_compression loader
+//                       replaces the path that sets it from a VEC4 COLOR_0), so a vertex alpha is lost
+//                       there; a material's alpha every client reads. alphaInMaterial() (not with an
+//                       opacity map: a strand's own alpha stays in COLOR_0).
 //   --colors            COLOR_0 as normalized bytes, normalized shorts or floats (auto: floats for none,
 //                       which Godot 3.2 reads right where it reads normalized integers as 0 or 1; bytes
 //                       for meshopt; Draco always bytes). (--geometry shells: exporters/shells.cpp.)
@@ -76,6 +83,15 @@ uint32_t packColor(glm::vec4 c) {
     // COLOR_0 is linear (glTF), so no transfer curve; Eq. 5 can exceed 1 under strong light: clamp.
     auto b = [](float v) { return uint32_t(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f); };
     return b(c.r) | b(c.g) << 8 | b(c.b) << 16 | b(c.a) << 24;
+}
+
+// Draco ribbons: the strand alpha in the layer's material and COLOR_0 as RGB (see the file comment).
+// Draco lines keep the alpha in COLOR_0: Babylon.js refuses Draco lines whatever their colours, and the
+// default output stays as it was.
+// An opacity map gives every strand its own alpha, which a material cannot hold: then COLOR_0 keeps it
+// (and Babylon.js draws those Draco ribbons opaque).
+bool alphaInMaterial(const ExportSettings& s, const LitFibers& lit) {
+    return s.compress == Compression::Draco && s.geometry == Geometry::Ribbons && lit.alpha.empty();
 }
 
 // COLOR_0 in the wider encodings, from the lit colour itself (not the byte): no 8-bit banding.
@@ -289,10 +305,15 @@ void encodeMeshopt(LayerOut& o, const LayerGeom& g, const Grid& grid) {
     o.rawLength[1] = n * cs;
     o.rawStride[1] = int(cs);
 
-    // Mode INDICES: the codec for index data that is not a triangle list (our LINES).
+    // Ribbons: mode TRIANGLES, meshoptimizer's triangle codec (its edge cache codes a strip's next
+    // triangle, which shares an edge with the last, in about a byte; gltfpack's choice): at 128 px a third
+    // of the index bytes of the INDICES codec. It may rotate a triangle's indices (winding kept). Lines:
+    // mode INDICES, the codec for index data that is not a triangle list.
     const int isz = o.indexType == kUnsignedShort ? 2 : 4;
-    o.own[2].resize(meshopt_encodeIndexSequenceBound(g.idx.size(), n));
-    const size_t len = meshopt_encodeIndexSequence(o.own[2].data(), o.own[2].size(), g.idx.data(), g.idx.size());
+    const bool tri = g.mode == kModeTriangles;
+    o.own[2].resize(tri ? meshopt_encodeIndexBufferBound(g.idx.size(), n) : meshopt_encodeIndexSequenceBound(g.idx.size(), n));
+    const size_t len = tri ? meshopt_encodeIndexBuffer(o.own[2].data(), o.own[2].size(), g.idx.data(), g.idx.size())
+                           : meshopt_encodeIndexSequence(o.own[2].data(), o.own[2].size(), g.idx.data(), g.idx.size());
     if (len == 0 && !g.idx.empty()) throw Error(Phase::Internal, "meshopt index encoding failed");
     o.ownRun(len);
     o.rawLength[2] = g.idx.size() * isz;
@@ -301,7 +322,8 @@ void encodeMeshopt(LayerOut& o, const LayerGeom& g, const Grid& grid) {
 
 // Draco: see the file comment for why this exact form. Colours stay lossless (uint8 attribute, no
 // quantisation); positions use the shared grid through explicit quantisation.
-void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::string& path) {
+// rgb: COLOR_0 as three bytes (alphaInMaterial), the alpha byte dropped.
+void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::string& path, bool rgb) {
     auto fail = [&](const std::string& what) {
         return Error(Phase::Internal, "cannot write '" + path + "': layer " + std::to_string(g.layer) + ": " + what);
     };
@@ -317,11 +339,18 @@ void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::s
     pa.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
     const int posId = mesh.AddAttribute(pa, true, uint32_t(n));
     draco::GeometryAttribute ca;
-    ca.Init(draco::GeometryAttribute::COLOR, nullptr, 4, draco::DT_UINT8, true, 4, 0);
+    const int cn = rgb ? 3 : 4;
+    ca.Init(draco::GeometryAttribute::COLOR, nullptr, int8_t(cn), draco::DT_UINT8, true, cn, 0);
     const int colId = mesh.AddAttribute(ca, true, uint32_t(n));
     if (posId < 0 || colId < 0) throw fail("Draco attribute setup failed");
     mesh.attribute(posId)->buffer()->Write(0, g.pos, n * 12);
-    mesh.attribute(colId)->buffer()->Write(0, g.rgba.data(), n * 4);
+    if (rgb) {
+        std::vector<uint8_t> c3(3 * n);
+        for (size_t v = 0; v < n; ++v) std::memcpy(&c3[3 * v], &g.rgba[v], 3);  // r, g, b: the low bytes
+        mesh.attribute(colId)->buffer()->Write(0, c3.data(), 3 * n);
+    } else {
+        mesh.attribute(colId)->buffer()->Write(0, g.rgba.data(), n * 4);
+    }
     mesh.SetNumFaces(faces);
     for (size_t t = 0; t < faces; ++t)
         mesh.SetFace(draco::FaceIndex(uint32_t(t)), {draco::PointIndex(index(3 * t)), draco::PointIndex(index(3 * t + 1)),
@@ -361,7 +390,7 @@ void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::s
     const draco::PointAttribute* dp = m->GetAttributeByUniqueId(o.dracoPosId);
     const draco::PointAttribute* dc = m->GetAttributeByUniqueId(o.dracoColId);
     if (m->num_points() != n || m->num_faces() != faces || !dp || !dc || dp->data_type() != draco::DT_FLOAT32 ||
-        dp->num_components() != 3 || dc->data_type() != draco::DT_UINT8 || dc->num_components() != 4)
+        dp->num_components() != 3 || dc->data_type() != draco::DT_UINT8 || dc->num_components() != cn)
         throw fail("Draco decode check: decoded mesh has another shape than the source");
     for (size_t t = 0; t < faces; ++t) {
         const draco::Mesh::Face& fc = m->face(draco::FaceIndex(uint32_t(t)));
@@ -373,16 +402,16 @@ void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::s
     float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
     for (size_t v = 0; v < n; ++v) {
         float p[3];
-        uint32_t c;
+        uint32_t c = 0;
         std::memcpy(p, dp->GetAddressOfMappedIndex(draco::PointIndex(uint32_t(v))), 12);
-        std::memcpy(&c, dc->GetAddressOfMappedIndex(draco::PointIndex(uint32_t(v))), 4);
+        std::memcpy(&c, dc->GetAddressOfMappedIndex(draco::PointIndex(uint32_t(v))), size_t(cn));
         for (int k = 0; k < 3; ++k) {
             if (!(std::fabs(double(p[k]) - double(g.pos[v][k])) <= tol))
                 throw fail("Draco decode check: vertex " + std::to_string(v) + " moved more than half a quantisation step");
             lo[k] = std::min(lo[k], p[k]);
             hi[k] = std::max(hi[k], p[k]);
         }
-        if (c != g.rgba[v]) throw fail("Draco decode check: colour of vertex " + std::to_string(v) + " differs");
+        if (c != (rgb ? g.rgba[v] & 0xFFFFFFu : g.rgba[v])) throw fail("Draco decode check: colour of vertex " + std::to_string(v) + " differs");
     }
     for (int k = 0; k < 3; ++k) { o.lo[k] = lo[k]; o.hi[k] = hi[k]; }
 }
@@ -464,13 +493,41 @@ struct Encoded {
     std::vector<LayerOut> out;       // per chunk
     std::vector<LayerGeom> geom;     // per chunk
     std::vector<size_t> layerFirst;  // per written layer, + 1
+    std::vector<float> alpha;        // per written layer: its strands' opacity
+    bool rgb = false;                // alphaInMaterial: COLOR_0 RGB, the alpha in the materials
     size_t layers() const { return layerFirst.size() - 1; }
 };
+
+// The strands' materials: one ("felt strands", base colour 1) whose alpha COLOR_0 carries, or with
+// alphaInMaterial one per distinct layer opacity, in the order the layers first use them, with that
+// opacity as the base colour's alpha.
+struct StrandMaterials {
+    std::vector<float> alpha;      // per material: baseColorFactor's alpha
+    std::vector<size_t> ofLayer;   // per written layer: its material
+};
+
+StrandMaterials strandMaterials(const Encoded& enc, const ExportSettings& s) {
+    StrandMaterials m;
+    (void)s;
+    if (!enc.rgb) {
+        m.alpha = {1.0f};
+        m.ofLayer.assign(enc.layers(), 0);
+        return m;
+    }
+    for (float a : enc.alpha) {
+        const size_t k = size_t(std::find(m.alpha.begin(), m.alpha.end(), a) - m.alpha.begin());
+        if (k == m.alpha.size()) m.alpha.push_back(a);
+        m.ofLayer.push_back(k);
+    }
+    return m;
+}
 
 Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
                      const std::vector<LayerBox>& boxes, const Grid& grid) {
     Encoded enc;
     const std::vector<Chunk> chunks = chunksOf(fibers, boxes, s.chunkVertices, enc.layerFirst);
+    for (const LayerBox& b : boxes) enc.alpha.push_back(lit.layerOpacity[b.layer]);
+    enc.rgb = alphaInMaterial(s, lit);
     const size_t nc = chunks.size();
     enc.out.resize(nc);
     enc.geom.resize(nc);
@@ -482,7 +539,7 @@ Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitF
             switch (s.compress) {
                 case Compression::None: encodeNone(enc.out[i], g); break;
                 case Compression::Meshopt: encodeMeshopt(enc.out[i], g, grid); break;
-                case Compression::Draco: encodeDraco(enc.out[i], g, grid, path); break;
+                case Compression::Draco: encodeDraco(enc.out[i], g, grid, path, enc.rgb); break;
             }
             enc.geom[i].layer = g.layer;
             enc.geom[i].kind = g.kind;
@@ -577,12 +634,14 @@ CoreOut encodeCore(const Model& m, const LitFibers& lit) {
 // all layers, bottom first) with accessors 3c (POSITION), 3c+1 (COLOR_0), 3c+2 (indices) and bufferView
 // c (Draco) or 3c+k (run k); the root node, last, holds the layer nodes. A sculpture's core follows the
 // layers: mesh and node nl (the root's first child), its accessors and bufferViews after the chunks',
-// its materials after the strands' one.
+// its materials after the strands' (one, or with alphaInMaterial one per distinct opacity).
 std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, const ExportSettings& s,
                     const std::string& sourceName, const Model* core = nullptr, const CoreOut* co = nullptr, size_t coreAt = 0) {
     const size_t nl = enc.layers(), nc = enc.out.size();
     const size_t root = core ? nl + 1 : nl;
     const bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
+    const StrandMaterials sm = strandMaterials(enc, s);
+    const size_t coreMaterial0 = sm.alpha.size();  // the core's materials follow the strands'
     JsonWriter j;
     j.beginObject();
     j.key("asset").beginObject().field("version", "2.0").field("generator", std::string("felt ") + kVersion);
@@ -630,7 +689,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
                 const LayerOut& o = enc.out[c];
                 j.beginObject();
                 j.key("attributes").beginObject().field("POSITION", 3 * c).field("COLOR_0", 3 * c + 1).endObject();
-                j.field("indices", 3 * c + 2).field("material", 0).field("mode", enc.geom[c].mode);
+                j.field("indices", 3 * c + 2).field("material", sm.ofLayer[i]).field("mode", enc.geom[c].mode);
                 if (draco) {
                     j.key("extensions").beginObject().key("KHR_draco_mesh_compression").beginObject().field("bufferView", c);
                     j.key("attributes").beginObject().field("POSITION", size_t(o.dracoPosId)).field("COLOR_0", size_t(o.dracoColId));
@@ -650,7 +709,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
                 j.beginObject().key("attributes").beginObject().field("POSITION", a0).field("NORMAL", a0 + 1);
                 if (co->uvs) j.field("TEXCOORD_0", a0 + 2);
                 j.field("COLOR_0", colorAcc).endObject();
-                j.field("indices", idxAcc++).field("material", 1 + mat).field("mode", kModeTriangles).endObject();
+                j.field("indices", idxAcc++).field("material", coreMaterial0 + mat).field("mode", kModeTriangles).endObject();
             }
             j.endArray().endObject();
         }
@@ -668,7 +727,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
             if (!wideColors(s)) j.field("componentType", kUnsignedByte).field("normalized", true);
             else if (colorStrideOf(s) == 8) j.field("componentType", kUnsignedShort).field("normalized", true);
             else j.field("componentType", kFloat);
-            j.field("count", o.vertices).field("type", "VEC4");
+            j.field("count", o.vertices).field("type", enc.rgb ? "VEC3" : "VEC4");
             j.endObject();
             j.beginObject();
             if (!draco) j.field("bufferView", 3 * i + 2);
@@ -710,7 +769,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
                     j.field("target", targets[k]);
                     j.key("extensions").beginObject().key("EXT_meshopt_compression").beginObject();
                     j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
-                    j.field("byteStride", o.rawStride[k]).field("mode", k < 2 ? "ATTRIBUTES" : "INDICES");
+                    j.field("byteStride", o.rawStride[k]).field("mode", k < 2 ? "ATTRIBUTES" : enc.geom[i].mode == kModeTriangles ? "TRIANGLES" : "INDICES");
                     j.field("count", k < 2 ? o.vertices : o.indices).endObject().endObject();
                 } else {
                     j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
@@ -754,13 +813,18 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
         j.endArray();
     }
 
-    j.key("materials").beginArray().beginObject().field("name", "felt strands");
-    j.key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
-    for (int k = 0; k < 4; ++k) j.number(1);
-    j.endArray().field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
-    j.field("alphaMode", "BLEND").field("doubleSided", true);
-    j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
-    j.endObject();
+    j.key("materials").beginArray();
+    for (float a : sm.alpha) {
+        j.beginObject().field("name", "felt strands");
+        j.key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
+        for (int k = 0; k < 3; ++k) j.number(1);
+        if (a == 1.0f) j.number(1);
+        else j.shortest(a);
+        j.endArray().field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
+        j.field("alphaMode", "BLEND").field("doubleSided", true);
+        j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
+        j.endObject();
+    }
     if (core)
         for (const Material& m : core->materials) {
             // Opaque, unlit: the baked light is in COLOR_0, which glTF multiplies with the base colour.
@@ -838,6 +902,12 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     checkSource(path, fibers, lit);
     const std::vector<LayerBox> boxes = layersToWrite(fibers, s);
     const Grid grid = quantisationGrid(boxes, s.positionBits);
+    // meshoptimizer's index codec version, a process-wide setting of the library, set here for every
+    // write: 1, which EXT_meshopt_compression requires (header 0xe1 for ribbons' TRIANGLES, 0xd1 for
+    // lines' INDICES; Debian's 0.18 defaults to 0, which wrote 0xd0 for lines). For ribbons it is also
+    // smaller: its strip codes, last index +- 1, put a strip's triangle in one byte (8.45 MB of indices
+    // with 0 on a 128 px felt, 4.92 MB with 1); for lines only that header byte differs.
+    if (s.compress == Compression::Meshopt) meshopt_encodeIndexVersion(1);
     const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid);
     const Layout lay = layOut(enc.out, s.compress == Compression::Meshopt);
     GlbStats st;

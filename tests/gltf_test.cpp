@@ -198,8 +198,10 @@ size_t expectedChunks(const FiberSet& f, size_t L, size_t maxVertices) {
 
 // Checks the structure every mode shares; returns the layer index of each layer node.
 // colors: the COLOR_0 encoding the file must have (ExportSettings::colors as resolved for its compression).
+// alphaInMaterial (Draco ribbons): each layer's material has its strand opacity as alpha, COLOR_0 is RGB.
 std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats& st, size_t chunkVertices,
-                                ColorFormat colors = ColorFormat::U8) {
+                                ColorFormat colors = ColorFormat::U8, bool alphaInMaterial = false,
+                                const std::vector<float>* opacity = nullptr) {
     const Json& j = g.json;
     EXPECT_EQ(j["asset"]["version"].s, "2.0");
     EXPECT_EQ(j["asset"]["generator"].s, std::string("felt ") + kVersion);
@@ -227,13 +229,19 @@ std::vector<size_t> checkCommon(const Glb& g, const Source& src, const GlbStats&
         EXPECT_EQ(prims.size(), expectedChunks(src.fibers, L, chunkVertices)) << node["name"].s;
         primitives += prims.size();
         for (const Json& p : prims.a) {
-            EXPECT_EQ(p["material"].u(), 0u);
+            if (alphaInMaterial) {
+                const Json& m = j["materials"][p["material"].u()];
+                EXPECT_EQ(float(m["pbrMetallicRoughness"]["baseColorFactor"][3].n), (opacity ? *opacity : src.lit.layerOpacity)[L]) << name;
+                EXPECT_EQ(m["alphaMode"].s, "BLEND");
+            } else {
+                EXPECT_EQ(p["material"].u(), 0u);
+            }
             vertices += j["accessors"][p["attributes"]["POSITION"].u()]["count"].u();
             indices += j["accessors"][p["indices"].u()]["count"].u();
             const Json& col = j["accessors"][p["attributes"]["COLOR_0"].u()];
             EXPECT_EQ(col["componentType"].u(), colors == ColorFormat::U8 ? 5121u : colors == ColorFormat::U16 ? 5123u : 5126u);
             EXPECT_EQ(col["normalized"].b, colors != ColorFormat::Float);
-            EXPECT_EQ(col["type"].s, "VEC4");
+            EXPECT_EQ(col["type"].s, alphaInMaterial ? "VEC3" : "VEC4");
         }
     }
     EXPECT_EQ(st.primitives, primitives);
@@ -253,7 +261,8 @@ Written writeAndRead(const Source& src, const ExportSettings& e, const std::stri
     Written w;
     w.st = writeGlb(path, src.fibers, src.lit, e, sourceName);
     w.g = readGlb(path);
-    w.layers = checkCommon(w.g, src, w.st, e.chunkVertices, resolvedColors(e.colors, e.compress));
+    w.layers = checkCommon(w.g, src, w.st, e.chunkVertices, resolvedColors(e.colors, e.compress),
+                           e.compress == Compression::Draco && e.geometry == Geometry::Ribbons && src.lit.alpha.empty());
     return w;
 }
 
@@ -447,6 +456,9 @@ TEST_F(GltfTest, MeshoptDecodesBackToTheQuantisedSource) {
                                    ? meshopt_decodeIndexSequence(out.data(), count, stride, in, mx["byteLength"].u())
                                    : meshopt_decodeVertexBuffer(out.data(), count, stride, in, mx["byteLength"].u());
                 EXPECT_EQ(rc, 0) << mx["mode"].s;
+                // The stream's header byte: EXT_meshopt_compression asks 0xd1 of INDICES (codec version 1)
+                // and 0xa0 of ATTRIBUTES.
+                EXPECT_EQ(int(in[0]), mx["mode"].s == "INDICES" ? 0xd1 : 0xa0) << mx["mode"].s;
                 return out;
             };
             const Json& pa = j["accessors"][p["attributes"]["POSITION"].u()];
@@ -643,6 +655,128 @@ TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
         EXPECT_GE(d.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u(), 3 * size_t(res.value()->num_faces()));
         EXPECT_EQ(res.value()->num_points(), d.json["accessors"][p["attributes"]["POSITION"].u()]["count"].u());
         EXPECT_EQ(3 * size_t(res.value()->num_faces()), d.json["accessors"][p["indices"].u()]["count"].u());
+    }
+}
+
+// Draco ribbons: Babylon.js (9.28) never turns on hasVertexAlpha for a Draco-decoded mesh, so their strand
+// alpha is in the layer's material (one per distinct opacity, bottom first) and COLOR_0 is RGB: what the
+// decoder gives back is each vertex's lit colour bytes, and material alpha x 1 is the layer's opacity.
+TEST_F(GltfTest, DracoRibbonsCarryTheStrandAlphaInTheirMaterials) {
+    const Source& src = *small;
+    LitFibers lit = src.lit;
+    ASSERT_GE(lit.layerOpacity.size(), 3u);
+    lit.layerOpacity[0] = 0.25f;  // a denser bottom layer, as the picture style's: a second material
+    ExportSettings e;
+    e.compress = Compression::Draco;
+    e.geometry = Geometry::Ribbons;
+    const std::string path = dir.file("draco_ribbons.glb");
+    const GlbStats st = writeGlb(path, src.fibers, lit, e, "photo.png");
+    const Glb g = readGlb(path);
+    const std::vector<size_t> layers = checkCommon(g, src, st, e.chunkVertices, ColorFormat::U8, true, &lit.layerOpacity);
+    const Json& j = g.json;
+    std::vector<float> distinct;
+    for (float a : lit.layerOpacity)
+        if (std::find(distinct.begin(), distinct.end(), a) == distinct.end()) distinct.push_back(a);
+    EXPECT_EQ(j["materials"].size(), distinct.size());
+    for (size_t i = 0; i < layers.size(); ++i) {
+        const Json& p = j["meshes"][i]["primitives"][0];
+        const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
+        draco::DecoderBuffer db;
+        db.Init(bufferViewBytes(g, ext["bufferView"].u()), j["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
+        draco::Decoder dec;
+        auto res = dec.DecodeMeshFromBuffer(&db);
+        ASSERT_TRUE(res.ok()) << res.status().error_msg();
+        const draco::PointAttribute* dc = res.value()->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+        ASSERT_TRUE(dc);
+        EXPECT_EQ(dc->num_components(), 3);
+        const size_t L = layers[i];
+        size_t bad = 0, v = 0;
+        for (uint32_t f = src.fibers.layerStart[L]; f < src.fibers.layerStart[L + 1]; ++f)
+            for (uint32_t k = src.fibers.fiberStart[f]; k < src.fibers.fiberStart[f + 1]; ++k)
+                for (int side = 0; side < 2; ++side, ++v) {
+                    uint8_t c[3];
+                    dc->GetMappedValue(draco::PointIndex(uint32_t(v)), c);
+                    const glm::vec3 want = glm::clamp(lit.color[k], 0.0f, 1.0f) * 255.0f + 0.5f;
+                    bad += c[0] != uint8_t(want.r) || c[1] != uint8_t(want.g) || c[2] != uint8_t(want.b);
+                }
+        EXPECT_EQ(v, res.value()->num_points());
+        EXPECT_EQ(bad, 0u) << "layer " << L;
+    }
+}
+
+TEST_F(GltfTest, DracoRibbonsKeepAnOpacityMapsAlphaInTheirColours) {
+    // An opacity map gives each strand its own alpha, which no per-layer material holds: COLOR_0 stays
+    // RGBA, one material, and every vertex's alpha is its own.
+    const Source& src = *small;
+    LitFibers lit = src.lit;
+    lit.alpha.resize(lit.color.size());
+    for (size_t v = 0; v < lit.alpha.size(); ++v) lit.alpha[v] = (v / 11) % 2 ? 0.8f : 0.2f;
+    ExportSettings e;
+    e.compress = Compression::Draco;
+    e.geometry = Geometry::Ribbons;
+    const std::string path = dir.file("draco_ribbons_map.glb");
+    const GlbStats st = writeGlb(path, src.fibers, lit, e, "photo.png");
+    const Glb g = readGlb(path);
+    Source withMap{src.fibers, lit};
+    checkCommon(g, withMap, st, e.chunkVertices, ColorFormat::U8, false);
+    EXPECT_EQ(g.json["materials"].size(), 1u);
+    const Json& p = g.json["meshes"][0]["primitives"][0];
+    const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
+    draco::DecoderBuffer db;
+    db.Init(bufferViewBytes(g, ext["bufferView"].u()), g.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
+    draco::Decoder dec;
+    auto res = dec.DecodeMeshFromBuffer(&db);
+    ASSERT_TRUE(res.ok()) << res.status().error_msg();
+    const draco::PointAttribute* dc = res.value()->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+    ASSERT_TRUE(dc);
+    ASSERT_EQ(dc->num_components(), 4);
+    size_t bad = 0, v = 0;
+    for (uint32_t f = src.fibers.layerStart[0]; f < src.fibers.layerStart[1]; ++f)
+        for (uint32_t k = src.fibers.fiberStart[f]; k < src.fibers.fiberStart[f + 1]; ++k)
+            for (int side = 0; side < 2; ++side, ++v) {
+                uint8_t c[4];
+                dc->GetMappedValue(draco::PointIndex(uint32_t(v)), c);
+                bad += c[3] != uint8_t(lit.alpha[k] * 255.0f + 0.5f);
+            }
+    EXPECT_EQ(bad, 0u);
+}
+
+// Meshopt ribbons' indices in the TRIANGLES codec (gltfpack's choice): each decodes to its source triangle
+// up to a rotation (the codec may rotate one; the winding stays), and a strip's triangle, which shares an
+// edge with the one before, costs about a byte (a fibre's first one more, its vertices coded in full): at
+// most 1.3 bytes per triangle (1.25 measured on a 128 px felt; gltfpack -c, which reorders the vertices,
+// 1.0; the INDICES codec 3.0).
+TEST_F(GltfTest, MeshoptRibbonsUseTheTriangleCodecAtAboutAByteATriangle) {
+    for (const Source* src : {small, large}) {
+        ExportSettings e;
+        e.compress = Compression::Meshopt;
+        e.geometry = Geometry::Ribbons;
+        const std::string path = dir.file("meshopt_ribbons.glb");
+        const auto [st, g, layers] = writeAndRead(*src, e, path);
+        const Json& j = g.json;
+        for (size_t i = 0; i < layers.size(); ++i) {
+            const Expected ex = expectedLayer(*src, layers[i], true);
+            const Json& ia = j["accessors"][j["meshes"][i]["primitives"][0]["indices"].u()];
+            const Json& mx = j["bufferViews"][ia["bufferView"].u()]["extensions"]["EXT_meshopt_compression"];
+            EXPECT_EQ(mx["mode"].s, "TRIANGLES");
+            const size_t count = ia["count"].u(), stride = mx["byteStride"].u();
+            ASSERT_EQ(count, ex.idx.size());
+            std::vector<uint8_t> out(count * stride);
+            ASSERT_EQ(meshopt_decodeIndexBuffer(out.data(), count, stride,
+                                                reinterpret_cast<const unsigned char*>(g.bin.data() + mx["byteOffset"].u()),
+                                                mx["byteLength"].u()), 0);
+            size_t bad = 0;
+            for (size_t t = 0; t < count; t += 3) {
+                uint32_t d[3];
+                for (int k = 0; k < 3; ++k) d[k] = readIndex(reinterpret_cast<const char*>(out.data()), int(ia["componentType"].u()), t + k);
+                bool same = false;
+                for (int r = 0; r < 3; ++r)
+                    same = same || (d[r] == ex.idx[t] && d[(r + 1) % 3] == ex.idx[t + 1] && d[(r + 2) % 3] == ex.idx[t + 2]);
+                bad += !same;
+            }
+            EXPECT_EQ(bad, 0u) << "layer " << layers[i];
+            EXPECT_LE(double(mx["byteLength"].u()), 1.3 * double(count / 3) + 32.0) << "layer " << layers[i];
+        }
     }
 }
 

@@ -221,8 +221,11 @@ try {
     const wantType = ribbons ? 'Mesh' : 'LineSegments';
     for (const o of v.objects) {
       if (o.type !== wantType) throw new Error(`object '${o.name}' is ${o.type}, expected ${wantType}`);
-      // COLOR_0: normalized RGBA8, alpha = strand opacity, used by the material.
-      if (o.colorItemSize !== 4) throw new Error(`object '${o.name}' colour has ${o.colorItemSize} components, expected 4 (RGBA)`);
+      // COLOR_0: normalized RGBA8, alpha = strand opacity, used by the material; Draco ribbons: RGB, the
+      // strand opacity in the layer's material (Babylon.js ignores a Draco COLOR_0's alpha).
+      const rgb = compress === 'draco' && ribbons;
+      if (o.colorItemSize !== (rgb ? 3 : 4))
+        throw new Error(`object '${o.name}' colour has ${o.colorItemSize} components, expected ${rgb ? '3 (RGB)' : '4 (RGBA)'}`);
       if (!o.vertexColors) throw new Error(`object '${o.name}' material does not use vertex colours`);
       if (!o.transparent) throw new Error(`object '${o.name}' material is not transparent (alphaMode BLEND)`);
       if (!o.doubleSided) throw new Error(`object '${o.name}' material is not double-sided`);
@@ -233,11 +236,14 @@ try {
       if (typeof opacity !== 'number') throw new Error(`object '${o.name}': the report has no opacity for its layer`);
       // An opacity map (--map opacity=...) sets each strand's alpha instead: within the map's LO..HI.
       const opacityMap = (report.maps || []).find((x) => x.name === 'opacity');
-      const lo = opacityMap ? Math.max(0, opacityMap.lo) : opacity, hi = opacityMap ? Math.min(1, opacityMap.hi) : opacity;
-      // RGBA8 alpha: within half a step of the opacity (plus float slack).
-      if (!(o.minAlpha >= lo - 0.5 / 255 - 1e-6 && o.minAlpha <= hi + 0.5 / 255 + 1e-6 &&
-            o.maxAlpha >= lo - 0.5 / 255 - 1e-6 && o.maxAlpha <= hi + 0.5 / 255 + 1e-6))
-        throw new Error(`object '${o.name}' alpha ${o.minAlpha}..${o.maxAlpha}, expected the layer's strand opacity ${opacityMap ? `in ${lo}..${hi} (an opacity map)` : opacity}`);
+      const want = opacityMap ? [Math.max(0, opacityMap.lo), Math.min(1, opacityMap.hi)] : [opacity, opacity];
+      // The alpha drawn, material opacity times the vertex alpha: within half an 8-bit step of the
+      // opacity, or of the map's range (plus float slack).
+      const lo = o.opacity * (rgb ? 1 : o.minAlpha), hi = o.opacity * (rgb ? 1 : o.maxAlpha);
+      const tol = 0.5 / 255 + 1e-6;
+      if (!(lo >= want[0] - tol && lo <= want[1] + tol && hi >= want[0] - tol && hi <= want[1] + tol) ||
+          (!opacityMap && !(Math.abs(lo - opacity) <= tol && Math.abs(hi - opacity) <= tol)))
+        throw new Error(`object '${o.name}' alpha ${lo}..${hi} (material ${o.opacity}), expected the layer's strand opacity ${opacityMap ? `in ${want[0]}..${want[1]} (an opacity map)` : opacity}`);
     }
     // A sculpture's core: opaque triangles, as many as the report says.
     const core = report.glb.core;
