@@ -20,10 +20,11 @@ set_tests_properties(viewer_sample_image PROPERTIES FIXTURES_SETUP viewer_image 
 # (a layers map: 12 layers on the left, 16 on the right); opacity_map: the paper's felt with strand alpha 0.2
 # on the left, 0.8 on the right (every layer's alpha then spans the map's range); layers_map: 3 layers on
 # the left, 5 on the right, so 7 of the 12 layers grow nothing and are not written (the report's "grown").
-foreach(mode draco meshopt none ribbons moss fur moss_map opacity_map layers_map)
+# hat, loose, silk, mohair: the other styles, as the CLI writes them (Draco lines).
+foreach(mode draco meshopt none ribbons moss fur moss_map opacity_map layers_map hat loose silk mohair)
   if(mode STREQUAL "ribbons")
     set(flags --geometry ribbons)
-  elseif(mode STREQUAL "moss" OR mode STREQUAL "fur")
+  elseif(mode MATCHES "^(moss|fur|hat|loose|silk|mohair)$")
     set(flags --style ${mode})
   elseif(mode STREQUAL "moss_map")
     set(flags --style moss --map layers=${VIEWER_DIR}/halves.png:12:16)
