@@ -20,31 +20,34 @@ template <class T> T& field(Settings& s, const Option& o) { return *static_cast<
 
 }  // namespace
 
+// felt's default look; the hat, loose, silk, mohair, moss and fur styles start from it.
+static void pictureStyle(Settings& s) {
+    // Tuned with felt_look (bench/look.cpp) over ten photos and the synthetic inputs: the README's
+    // "The look" table. The paper's strands cover 52% of a pixel over black and shadow by 0.78;
+    // the base's 8 opaque layers give 99.5% cover and the shadowed depth between them and the
+    // translucent top is the fibre texture.
+    FiberSettings& f = s.fibers;
+    f.denseLayers = 8;
+    f.denseOpacity = 1.0f;
+    f.crimp = 0.35f;
+    f.crimpPeriod = 6.0f;
+    f.isotropic = true;
+    f.edgeContrast = true;
+    f.edgeGainMax = 64.0f;
+    f.variation = 0.5f;
+    LightSettings& l = s.light;
+    l.fiberShading = 0.7f;
+    l.response = Response::Wool;
+    l.exposure = 1.45f;
+}
+
 // The styles. Each starts from the paper's settings (Settings{}) and changes what makes it.
 struct StyleDef { const char* name; const char* help; void (*set)(Settings&); };
 
 const std::vector<StyleDef>& styles() {
     static const std::vector<StyleDef> t = {
         {"picture", "felt's default: the paper's felt on a dense, shadowed base of wool, crimped, isotropic, edges followed at the picture's own contrast, heathered, at the picture's lightness",
-         [](Settings& s) {
-             // Tuned with felt_look (bench/look.cpp) over ten photos and the synthetic inputs: the README's
-             // "The look" table. The paper's strands cover 52% of a pixel over black and shadow by 0.78;
-             // the base's 8 opaque layers give 99.5% cover and the shadowed depth between them and the
-             // translucent top is the fibre texture.
-             FiberSettings& f = s.fibers;
-             f.denseLayers = 8;
-             f.denseOpacity = 1.0f;
-             f.crimp = 0.35f;
-             f.crimpPeriod = 6.0f;
-             f.isotropic = true;
-             f.edgeContrast = true;
-             f.edgeGainMax = 64.0f;
-             f.variation = 0.5f;
-             LightSettings& l = s.light;
-             l.fiberShading = 0.7f;
-             l.response = Response::Wool;
-             l.exposure = 1.45f;
-         }},
+         pictureStyle},
         {"paper", "the paper's configuration exactly (O'Donovan and Mould 2006): 9 + 3 layers, 10 segments, sigma 0.2, opacity 0.1",
          [](Settings&) {}},
         // The paper's limitation: "only variations of a single, uniform felting style ... dense felt hats,
@@ -52,7 +55,7 @@ const std::vector<StyleDef>& styles() {
         // starts from the picture style.
         {"hat", "a pressed felt hat: short strands, many dense layers, nearly opaque",
          [](Settings& s) {
-             applyStyle(s, "picture");
+             pictureStyle(s);
              FiberSettings& f = s.fibers;
              f.undirectedLayers = 16;
              f.directedLayers = 4;
@@ -63,11 +66,10 @@ const std::vector<StyleDef>& styles() {
              f.layerSpacing = 0.5f;
              f.crimp = 0.5f;
              f.crimpPeriod = 3.0f;
-             s.style = "hat";
          }},
         {"loose", "a loosely matted decorative piece: long wavy strands in few layers, the base showing through in places",
          [](Settings& s) {
-             applyStyle(s, "picture");
+             pictureStyle(s);
              FiberSettings& f = s.fibers;
              f.undirectedLayers = 4;
              f.directedLayers = 2;
@@ -79,30 +81,27 @@ const std::vector<StyleDef>& styles() {
              f.layerSpacing = 1.5f;
              f.crimp = 0.3f;
              f.crimpPeriod = 10.0f;
-             s.style = "loose";
          }},
         {"silk", "silk fibres: the picture style's felt with a narrow, bright Kajiya-Kay sheen along the strands",
          [](Settings& s) {
-             applyStyle(s, "picture");
+             pictureStyle(s);
              s.fibers.crimp = 0.15f;  // silk is smooth: less crimp than wool
              s.fibers.sigma = 0.1f;
              s.light.fiberShading = 0.5f;
              s.light.sheen = 0.5f;
              s.light.sheenExponent = 150.0f;
-             s.style = "silk";
          }},
         {"mohair", "mohair: long fuzzy strands with a soft, wide sheen (a halo)",
          [](Settings& s) {
-             applyStyle(s, "picture");
+             pictureStyle(s);
              s.fibers.segments = 16;
              s.fibers.sigma = 0.35f;
              s.light.sheen = 0.15f;
              s.light.sheenExponent = 4.0f;
-             s.style = "mohair";
          }},
         {"moss", "the picture's felt with 4 upright layers on top (the paper's future work, Fig. 11): 24-segment strands rising out of it, curled",
          [](Settings& s) {
-             applyStyle(s, "picture");
+             pictureStyle(s);
              FiberSettings& f = s.fibers;
              f.uprightLayers = 4;
              f.uprightSegments = 24;
@@ -114,7 +113,7 @@ const std::vector<StyleDef>& styles() {
          }},
         {"fur", "the picture's felt with 4 upright layers of 30-segment strands leaning along its edges (a direction map combs them)",
          [](Settings& s) {
-             applyStyle(s, "picture");
+             pictureStyle(s);
              FiberSettings& f = s.fibers;
              f.uprightLayers = 4;
              f.uprightSegments = 30;
