@@ -496,9 +496,13 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                 // quantile, so over a root's layers each colour's count is its share, rounded. With tufts,
                 // every layer of a tuft's roots takes the tuft's one quantile: a tuft of one wool where
                 // the shares agree, each wool's share kept over the tufts.
-                const uint32_t order = permutationElement(uint32_t(L), uint32_t(layers), uint32_t(Rng(seed, kPaletteOrder, p).next()));
-                const float u = tuftQuantile.empty() ? (float(order) + Rng(seed, kPaletteStream + uint64_t(L), p).uniform()) / float(layers)
-                                                     : tuftQuantile[p];
+                float u;
+                if (tuftQuantile.empty()) {
+                    const uint32_t order = permutationElement(uint32_t(L), uint32_t(layers), uint32_t(Rng(seed, kPaletteOrder, p).next()));
+                    u = (float(order) + Rng(seed, kPaletteStream + uint64_t(L), p).uniform()) / float(layers);
+                } else {
+                    u = tuftQuantile[p];
+                }
                 const float* cdf = &shares[p * nPal];
                 const size_t k = std::min(nPal - 1, size_t(std::upper_bound(cdf, cdf + nPal, u) - cdf));
                 colourOf[fi] = uint8_t(k);

@@ -97,8 +97,8 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
             for (uint32_t v = v0; v < v1; ++v) {
                 float T = useGrid ? L(P[v]) : 1.0f;
                 const float shadowT = T;
-                // The strand's tangent here (a central difference), for the fibre terms.
-                const glm::vec3 t = P[std::min(v + 1, v1 - 1)] - P[v > v0 ? v - 1 : v0];
+                // The strand's tangent here (a central difference), for the fibre terms only.
+                const glm::vec3 t = kk > 0.0f || sheen > 0.0f ? P[std::min(v + 1, v1 - 1)] - P[v > v0 ? v - 1 : v0] : glm::vec3(0.0f);
                 const float tt = glm::dot(t, t);
                 if (kk > 0.0f && v1 - v0 > 1) {
                     // Kajiya-Kay diffuse: sin of the angle between the strand's tangent here and the light.
