@@ -184,6 +184,20 @@ const char* bufferViewBytes(const Glb& g, size_t view) {
     return g.bin.data() + bv["byteOffset"].u();
 }
 
+// Decodes a primitive's KHR_draco_mesh_compression buffer with Draco's own decoder; null (and *err the
+// decoder's message) when it fails.
+std::unique_ptr<draco::Mesh> decodeDraco(const Glb& g, const Json& ext, std::string* err) {
+    draco::DecoderBuffer db;
+    db.Init(bufferViewBytes(g, ext["bufferView"].u()), g.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
+    draco::Decoder dec;
+    auto res = dec.DecodeMeshFromBuffer(&db);
+    if (!res.ok()) {
+        *err = res.status().error_msg();
+        return nullptr;
+    }
+    return std::move(res).value();
+}
+
 // The primitives layer L is cut into: its fibers in order, a new primitive wherever the next fiber would
 // take the current one past maxVertices fibre vertices (ExportSettings::chunkVertices).
 size_t expectedChunks(const FiberSet& f, size_t L, size_t maxVertices) {
@@ -365,13 +379,9 @@ TEST_F(GltfTest, DracoDecodesBackWithinHalfAStep) {
                 const Json& p = j["meshes"][i]["primitives"][0];
                 EXPECT_EQ(p["mode"].u(), 1u);
                 const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
-                const Json& bv = j["bufferViews"][ext["bufferView"].u()];
-                draco::DecoderBuffer db;
-                db.Init(bufferViewBytes(g, ext["bufferView"].u()), bv["byteLength"].u());
-                draco::Decoder dec;
-                auto res = dec.DecodeMeshFromBuffer(&db);
-                ASSERT_TRUE(res.ok()) << res.status().error_msg();
-                std::unique_ptr<draco::Mesh> mesh = std::move(res).value();
+                std::string err;
+                std::unique_ptr<draco::Mesh> mesh = decodeDraco(g, ext, &err);
+                ASSERT_TRUE(mesh) << err;
                 const Json& pa = j["accessors"][p["attributes"]["POSITION"].u()];
                 const Json& ca = j["accessors"][p["attributes"]["COLOR_0"].u()];
                 const Json& ia = j["accessors"][p["indices"].u()];
@@ -647,14 +657,12 @@ TEST_F(GltfTest, RibbonsStraddleTheStrandAndFacePlusZ) {
         const Json& p = d.json["meshes"][i]["primitives"][0];
         EXPECT_EQ(p["mode"].u(), 4u);
         const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
-        draco::DecoderBuffer db;
-        db.Init(bufferViewBytes(d, ext["bufferView"].u()), d.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
-        draco::Decoder dec;
-        auto res = dec.DecodeMeshFromBuffer(&db);
-        ASSERT_TRUE(res.ok()) << res.status().error_msg();
-        EXPECT_GE(d.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u(), 3 * size_t(res.value()->num_faces()));
-        EXPECT_EQ(res.value()->num_points(), d.json["accessors"][p["attributes"]["POSITION"].u()]["count"].u());
-        EXPECT_EQ(3 * size_t(res.value()->num_faces()), d.json["accessors"][p["indices"].u()]["count"].u());
+        std::string err;
+        const std::unique_ptr<draco::Mesh> mesh = decodeDraco(d, ext, &err);
+        ASSERT_TRUE(mesh) << err;
+        EXPECT_GE(d.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u(), 3 * size_t(mesh->num_faces()));
+        EXPECT_EQ(mesh->num_points(), d.json["accessors"][p["attributes"]["POSITION"].u()]["count"].u());
+        EXPECT_EQ(3 * size_t(mesh->num_faces()), d.json["accessors"][p["indices"].u()]["count"].u());
     }
 }
 
@@ -681,12 +689,10 @@ TEST_F(GltfTest, DracoRibbonsCarryTheStrandAlphaInTheirMaterials) {
     for (size_t i = 0; i < layers.size(); ++i) {
         const Json& p = j["meshes"][i]["primitives"][0];
         const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
-        draco::DecoderBuffer db;
-        db.Init(bufferViewBytes(g, ext["bufferView"].u()), j["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
-        draco::Decoder dec;
-        auto res = dec.DecodeMeshFromBuffer(&db);
-        ASSERT_TRUE(res.ok()) << res.status().error_msg();
-        const draco::PointAttribute* dc = res.value()->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+        std::string err;
+        const std::unique_ptr<draco::Mesh> mesh = decodeDraco(g, ext, &err);
+        ASSERT_TRUE(mesh) << err;
+        const draco::PointAttribute* dc = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
         ASSERT_TRUE(dc);
         EXPECT_EQ(dc->num_components(), 3);
         const size_t L = layers[i];
@@ -699,7 +705,7 @@ TEST_F(GltfTest, DracoRibbonsCarryTheStrandAlphaInTheirMaterials) {
                     const glm::vec3 want = glm::clamp(lit.color[k], 0.0f, 1.0f) * 255.0f + 0.5f;
                     bad += c[0] != uint8_t(want.r) || c[1] != uint8_t(want.g) || c[2] != uint8_t(want.b);
                 }
-        EXPECT_EQ(v, res.value()->num_points());
+        EXPECT_EQ(v, mesh->num_points());
         EXPECT_EQ(bad, 0u) << "layer " << L;
     }
 }
@@ -722,12 +728,10 @@ TEST_F(GltfTest, DracoRibbonsKeepAnOpacityMapsAlphaInTheirColours) {
     EXPECT_EQ(g.json["materials"].size(), 1u);
     const Json& p = g.json["meshes"][0]["primitives"][0];
     const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
-    draco::DecoderBuffer db;
-    db.Init(bufferViewBytes(g, ext["bufferView"].u()), g.json["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
-    draco::Decoder dec;
-    auto res = dec.DecodeMeshFromBuffer(&db);
-    ASSERT_TRUE(res.ok()) << res.status().error_msg();
-    const draco::PointAttribute* dc = res.value()->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+    std::string err;
+    const std::unique_ptr<draco::Mesh> mesh = decodeDraco(g, ext, &err);
+    ASSERT_TRUE(mesh) << err;
+    const draco::PointAttribute* dc = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
     ASSERT_TRUE(dc);
     ASSERT_EQ(dc->num_components(), 4);
     size_t bad = 0, v = 0;
@@ -794,13 +798,10 @@ Decoded decodePrimitive(const Glb& g, const Json& node, const Json& p) {
     const Json& ia = j["accessors"][p["indices"].u()];
     if (p["extensions"].has("KHR_draco_mesh_compression")) {
         const Json& ext = p["extensions"]["KHR_draco_mesh_compression"];
-        draco::DecoderBuffer db;
-        db.Init(bufferViewBytes(g, ext["bufferView"].u()), j["bufferViews"][ext["bufferView"].u()]["byteLength"].u());
-        draco::Decoder dec;
-        auto res = dec.DecodeMeshFromBuffer(&db);
-        EXPECT_TRUE(res.ok()) << res.status().error_msg();
-        if (!res.ok()) return d;
-        const std::unique_ptr<draco::Mesh> mesh = std::move(res).value();
+        std::string err;
+        const std::unique_ptr<draco::Mesh> mesh = decodeDraco(g, ext, &err);
+        EXPECT_TRUE(mesh) << err;
+        if (!mesh) return d;
         const draco::PointAttribute* dp = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["POSITION"].u()));
         const draco::PointAttribute* dc = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
         EXPECT_TRUE(dp && dc);
