@@ -208,20 +208,14 @@ Model modelByName(const std::string& name, int detail) {
 }
 
 Image halves(int w, int h) {
-    Image img;
-    img.width = w;
-    img.height = h;
-    img.pixels.resize(size_t(w) * h);
+    Image img = flatImage(w, h, glm::vec3(0.0f));  // every pixel set below
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) img.at(x, y) = 2 * x < w ? glm::vec4(0, 0, 0, 1) : glm::vec4(1, 1, 1, 1);
     return img;
 }
 
 Image disc(int w, int h) {
-    Image img;
-    img.width = w;
-    img.height = h;
-    img.pixels.resize(size_t(w) * h);
+    Image img = flatImage(w, h, glm::vec3(0.0f));  // every pixel set below
     const float r = 0.3f * float(std::min(w, h));
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
@@ -233,10 +227,7 @@ Image disc(int w, int h) {
 }
 
 Image swirl(int w, int h) {
-    Image img;
-    img.width = w;
-    img.height = h;
-    img.pixels.resize(size_t(w) * h);
+    Image img = flatImage(w, h, glm::vec3(0.0f));  // every pixel set below
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             // Right and up from the centre (G up the picture); the flow turns counter-clockwise about it.
