@@ -37,6 +37,7 @@
 // The GLB is written by hand (gltfpack style): tinygltf cannot express meshopt's fallback buffer, and a
 // hand-written writer gives byte-exact, deterministic output for every mode.
 #include "felt.h"
+#include "glb_internal.h"
 #include "json.h"
 
 #include <draco/compression/config/compression_shared.h>
@@ -578,21 +579,9 @@ Layout layOut(const std::vector<LayerOut>& out, bool meshopt) {
     return lay;
 }
 
-// A sculpture's core: the model as plain, opaque, unlit triangles under the fibres (uncompressed in every
-// mode: it is small beside the felt). POSITION, NORMAL, TEXCOORD_0 when the model has them, COLOR_0 the
-// model's vertex colour times its baked light (Eq. 5's ambient + T diffuse), one primitive per material,
-// each with its base colour texture as the model had it (the encoded file, embedded).
-struct CoreOut {
-    std::vector<glm::vec4> color;              // per vertex, quantised on write
-    std::vector<uint32_t> rgba;
-    std::vector<std::vector<uint32_t>> indices; // per material (empty: none)
-    struct Run { const void* p; size_t n; };
-    std::vector<Run> runs;                     // BIN order: positions, normals, uvs?, colours, indices..., images...
-    std::vector<std::string> png;              // textures that came without an encoded file, as PNG
-    std::vector<std::string> mime;             // per image
-    bool uvs = false;
-    size_t images = 0;
-};
+}  // namespace
+
+namespace detail {
 
 CoreOut encodeCore(const Model& m, const LitFibers& lit) {
     CoreOut c;
@@ -629,6 +618,12 @@ CoreOut encodeCore(const Model& m, const LitFibers& lit) {
     }
     return c;
 }
+
+}  // namespace detail
+
+namespace {
+
+using detail::CoreOut;
 
 // The glTF document. Layer i has mesh i and node i; its mesh has a primitive per chunk c (numbered over
 // all layers, bottom first) with accessors 3c (POSITION), 3c+1 (COLOR_0), 3c+2 (indices) and bufferView
@@ -912,7 +907,7 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     const Layout lay = layOut(enc.out, s.compress == Compression::Meshopt);
     GlbStats st;
     if (core) {
-        const CoreOut co = encodeCore(*core, lit);
+        const CoreOut co = detail::encodeCore(*core, lit);
         const std::string json = glbJson(enc, lay, grid, s, sourceName, core, &co, lay.bin);
         size_t bin = lay.bin;
         for (const CoreOut::Run& r : co.runs) bin += padded(r.n);

@@ -14,8 +14,15 @@
 //              pbrMetallicRoughness fallback, metallic 0, roughness 1: lit, but the same texture);
 //              linear filtering with mipmaps, clamped at the edges.
 //
-// --compress does not apply: the geometry is a few dozen bytes; the textures are PNG already.
+// A sculpture (ShellSet::offsetNormals): node "core" first, the model as writeGlb writes it (opaque, its
+// baked light in COLOR_0, its own textures), then one node per shell: the model's triangles, its NORMAL
+// and TEXCOORD_0 shared, and per shell a POSITION of every vertex moved by the shell's height along its
+// offset normal; the textures lie in the model's UV space, so their sampler repeats as glTF's default.
+//
+// --compress does not apply: the geometry is a few dozen bytes (a sculpture's: the model's, once per
+// shell); the textures are PNG already.
 #include "felt.h"
+#include "glb_internal.h"
 #include "json.h"
 
 #include <cerrno>
@@ -25,7 +32,7 @@ namespace felt {
 
 namespace {
 
-constexpr int kFloat = 5126, kUnsignedShort = 5123, kTriangles = 4;
+constexpr int kFloat = 5126, kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125, kTriangles = 4;
 constexpr int kLinear = 9729, kLinearMipmapLinear = 9987, kClampToEdge = 33071;
 
 size_t padded(size_t n) { return (n + 3) & ~size_t(3); }
@@ -39,25 +46,69 @@ std::string shellName(const Shell& s, size_t i) {
 
 }  // namespace
 
-GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std::string& sourceName) {
+GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std::string& sourceName, const Model* core,
+                        const LitFibers* lit) {
     const size_t ns = set.shells.size();
     if (!ns) throw Error(Phase::Internal, "cannot write '" + path + "': no shells");
+    const bool surface = !set.offsetNormals.empty();
+    if (surface && (!core || !lit || set.offsetNormals.size() != core->positions.size() || core->uvs.size() != core->positions.size()))
+        throw Error(Phase::Internal, "cannot write '" + path + "': a sculpture's shells need its model, with UVs, and its light");
     // The textures, encoded in parallel (each PNG is independent).
     std::vector<std::string> png(ns);
     parallelFor(0, ns, [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) png[i] = encodePng(set.shells[i].image);
     }, 1);
 
-    // The quad at height 0, its corners counter-clockwise seen from +Z; v runs down the image (glTF), so
-    // the top edge (+Y) has v = 0.
+    // The BIN: runs, each a bufferView. An image's: the quad at height 0, its corners counter-clockwise
+    // seen from +Z; v runs down the image (glTF), so the top edge (+Y) has v = 0.
+    struct Run { const void* p; size_t n; int stride; int target; };
+    std::vector<Run> runs;
     const glm::vec2 lo = set.lo, hi = set.hi;
     const float pos[12] = {lo.x, lo.y, 0, hi.x, lo.y, 0, hi.x, hi.y, 0, lo.x, hi.y, 0};
     const float nrm[12] = {0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1};
     const float uv[8] = {0, 1, 1, 1, 1, 0, 0, 0};
     const uint16_t idx[6] = {0, 1, 2, 0, 2, 3};
-    struct Run { const void* p; size_t n; };
-    std::vector<Run> runs = {{pos, sizeof pos}, {nrm, sizeof nrm}, {uv, sizeof uv}, {idx, sizeof idx}};
-    for (const std::string& p : png) runs.push_back({p.data(), p.size()});
+    detail::CoreOut co;
+    std::vector<uint32_t> tris;                      // a sculpture's shells: every triangle
+    std::vector<std::vector<glm::vec3>> moved(surface ? ns : 0);
+    size_t nv = 4, ni = 6;
+    double plo[3] = {lo.x, lo.y, 0.0}, phi[3] = {hi.x, hi.y, 0.0};
+    std::vector<std::array<double, 6>> shellBox;     // per shell: min, max of its POSITION
+    size_t shellRun = 0;                             // a sculpture: where the shells' runs start
+    if (surface) {
+        co = detail::encodeCore(*core, *lit);
+        for (const detail::CoreOut::Run& r : co.runs) runs.push_back({r.p, r.n, 0, 0});
+        const size_t vertexRuns = co.uvs ? 4 : 3;
+        const int strides[4] = {12, 12, 8, 4};
+        for (size_t r = 0; r < runs.size(); ++r) {
+            const bool image = r >= runs.size() - co.images;
+            runs[r].stride = r < vertexRuns ? strides[r] : 0;
+            runs[r].target = r < vertexRuns ? 34962 : image ? 0 : 34963;
+        }
+        nv = core->positions.size();
+        tris.reserve(core->triangles.size() * 3);
+        for (const glm::uvec3& t : core->triangles) tris.insert(tris.end(), {t.x, t.y, t.z});
+        ni = tris.size();
+        shellRun = runs.size();
+        runs.push_back({tris.data(), tris.size() * 4, 0, 34963});
+        for (size_t i = 0; i < ns; ++i) {
+            moved[i].resize(nv);
+            std::array<double, 6> b = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
+            for (size_t v = 0; v < nv; ++v) {
+                moved[i][v] = core->positions[v] + set.offsetNormals[v] * set.shells[i].height;
+                for (int k = 0; k < 3; ++k) {
+                    b[size_t(k)] = std::min(b[size_t(k)], double(moved[i][v][k]));
+                    b[size_t(k) + 3] = std::max(b[size_t(k) + 3], double(moved[i][v][k]));
+                }
+            }
+            shellBox.push_back(b);
+            runs.push_back({moved[i].data(), nv * 12, 12, 34962});
+        }
+    } else {
+        runs = {{pos, sizeof pos, 12, 34962}, {nrm, sizeof nrm, 12, 34962}, {uv, sizeof uv, 8, 34962}, {idx, sizeof idx, 0, 34963}};
+    }
+    const size_t firstPng = runs.size();
+    for (const std::string& p : png) runs.push_back({p.data(), p.size(), 0, 0});
     std::vector<size_t> at;
     size_t bin = 0;
     for (const Run& r : runs) {
@@ -65,7 +116,8 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
         bin += padded(r.n);
     }
 
-    const bool base = set.base.a > 0.0f;
+    // Nodes: the base (an image's quad, a sculpture's core) first, then the shells, under one root.
+    const bool base = surface || set.base.a > 0.0f;
     JsonWriter j;
     j.beginObject();
     j.key("asset").beginObject().field("version", "2.0").field("generator", std::string("felt ") + kVersion);
@@ -77,12 +129,13 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
     j.key("nodes").beginArray().number(root).endArray().endObject().endArray();
 
     auto translation = [&](float z) {
+        if (surface) return;  // a sculpture's shells carry their offsets in their positions
         const double t[3] = {0.0, 0.0, double(z)};
         j.key("translation").vec3(t);
     };
     j.key("nodes").beginArray();
     if (base) {
-        j.beginObject().field("name", "base").field("mesh", size_t(0));
+        j.beginObject().field("name", surface ? "core" : "base").field("mesh", size_t(0));
         translation(set.baseHeight);
         j.key("extras").beginObject().field("renderOrder", 0).endObject().endObject();
     }
@@ -98,45 +151,116 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
     for (size_t i = 0; i < first + ns; ++i) j.number(i);
     j.endArray().endObject().endArray();
 
-    j.key("meshes").beginArray();
-    for (size_t m = 0; m < first + ns; ++m) {
-        j.beginObject().field("name", m < first ? std::string("base") : shellName(set.shells[m - first], m - first));
-        j.key("primitives").beginArray().beginObject();
-        j.key("attributes").beginObject().field("POSITION", 0).field("NORMAL", 1).field("TEXCOORD_0", 2).endObject();
-        j.field("indices", 3).field("material", m).field("mode", kTriangles).endObject().endArray().endObject();
+    // Accessors. An image's: 0 POSITION, 1 NORMAL, 2 TEXCOORD_0, 3 indices, one per run. A sculpture's:
+    // the core's (POSITION, NORMAL, TEXCOORD_0, COLOR_0, one index list per material used), the shells'
+    // indices, then each shell's POSITION.
+    size_t coreIdx0 = 0, shellIdx = 3, shellPos0 = 0;
+    j.key("accessors").beginArray();
+    if (surface) {
+        const double clo[3] = {core->boundsMin.x, core->boundsMin.y, core->boundsMin.z};
+        const double chi[3] = {core->boundsMax.x, core->boundsMax.y, core->boundsMax.z};
+        j.beginObject().field("bufferView", size_t(0)).field("componentType", kFloat).field("count", nv).field("type", "VEC3");
+        j.key("min").vec3(clo).key("max").vec3(chi).endObject();
+        j.beginObject().field("bufferView", size_t(1)).field("componentType", kFloat).field("count", nv).field("type", "VEC3").endObject();
+        j.beginObject().field("bufferView", size_t(2)).field("componentType", kFloat).field("count", nv).field("type", "VEC2").endObject();
+        j.beginObject().field("bufferView", size_t(3)).field("componentType", kUnsignedByte).field("normalized", true);
+        j.field("count", nv).field("type", "VEC4").endObject();
+        coreIdx0 = 4;
+        size_t view = 4;
+        for (const std::vector<uint32_t>& list : co.indices) {
+            if (list.empty()) continue;
+            j.beginObject().field("bufferView", view++).field("componentType", kUnsignedInt).field("count", list.size());
+            j.field("type", "SCALAR").endObject();
+        }
+        view = shellRun;
+        shellIdx = coreIdx0 + (view - 4 - co.images);
+        j.beginObject().field("bufferView", view++).field("componentType", kUnsignedInt).field("count", ni).field("type", "SCALAR").endObject();
+        shellPos0 = shellIdx + 1;
+        for (size_t i = 0; i < ns; ++i) {
+            const double* b = shellBox[i].data();
+            j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC3");
+            j.key("min").vec3(b).key("max").vec3(b + 3).endObject();
+        }
+    } else {
+        j.beginObject().field("bufferView", 0).field("componentType", kFloat).field("count", 4).field("type", "VEC3");
+        j.key("min").vec3(plo).key("max").vec3(phi).endObject();
+        j.beginObject().field("bufferView", 1).field("componentType", kFloat).field("count", 4).field("type", "VEC3").endObject();
+        j.beginObject().field("bufferView", 2).field("componentType", kFloat).field("count", 4).field("type", "VEC2").endObject();
+        j.beginObject().field("bufferView", 3).field("componentType", kUnsignedShort).field("count", 6).field("type", "SCALAR").endObject();
     }
     j.endArray();
 
-    const double pmin[3] = {lo.x, lo.y, 0.0}, pmax[3] = {hi.x, hi.y, 0.0};
-    j.key("accessors").beginArray();
-    j.beginObject().field("bufferView", 0).field("componentType", kFloat).field("count", 4).field("type", "VEC3");
-    j.key("min").vec3(pmin).key("max").vec3(pmax).endObject();
-    j.beginObject().field("bufferView", 1).field("componentType", kFloat).field("count", 4).field("type", "VEC3").endObject();
-    j.beginObject().field("bufferView", 2).field("componentType", kFloat).field("count", 4).field("type", "VEC2").endObject();
-    j.beginObject().field("bufferView", 3).field("componentType", kUnsignedShort).field("count", 6).field("type", "SCALAR").endObject();
+    // Meshes: the base's (a sculpture's core: a primitive per material used), then one per shell.
+    // Materials: the base's first (a sculpture's: one per model material), then one per shell.
+    const size_t baseMaterials = surface ? core->materials.size() : base ? 1 : 0;
+    j.key("meshes").beginArray();
+    if (base) {
+        j.beginObject().field("name", surface ? "core" : "base").key("primitives").beginArray();
+        if (surface) {
+            size_t a = coreIdx0;
+            for (size_t mat = 0; mat < co.indices.size(); ++mat) {
+                if (co.indices[mat].empty()) continue;
+                j.beginObject().key("attributes").beginObject().field("POSITION", 0).field("NORMAL", 1).field("TEXCOORD_0", 2);
+                j.field("COLOR_0", 3).endObject().field("indices", a++).field("material", mat).field("mode", kTriangles).endObject();
+            }
+        } else {
+            j.beginObject().key("attributes").beginObject().field("POSITION", 0).field("NORMAL", 1).field("TEXCOORD_0", 2).endObject();
+            j.field("indices", 3).field("material", size_t(0)).field("mode", kTriangles).endObject();
+        }
+        j.endArray().endObject();
+    }
+    for (size_t i = 0; i < ns; ++i) {
+        j.beginObject().field("name", shellName(set.shells[i], i)).key("primitives").beginArray().beginObject();
+        j.key("attributes").beginObject().field("POSITION", surface ? shellPos0 + i : 0).field("NORMAL", 1).field("TEXCOORD_0", 2).endObject();
+        j.field("indices", shellIdx).field("material", baseMaterials + i).field("mode", kTriangles).endObject().endArray().endObject();
+    }
     j.endArray();
 
     j.key("bufferViews").beginArray();
-    const int strides[3] = {12, 12, 8};
     for (size_t r = 0; r < runs.size(); ++r) {
         j.beginObject().field("buffer", 0).field("byteOffset", at[r]).field("byteLength", runs[r].n);
-        if (r < 3) j.field("byteStride", strides[r]).field("target", 34962);
-        else if (r == 3) j.field("target", 34963);
+        if (runs[r].stride) j.field("byteStride", runs[r].stride);
+        if (runs[r].target) j.field("target", runs[r].target);
         j.endObject();
     }
     j.endArray();
 
+    // Samplers: 0 the shells' (an image's clamped at its edges, a sculpture's repeating over its UVs),
+    // then the core textures' own. Images and textures: the shells', then the core's.
+    const size_t coreImages = surface ? co.images : 0;
     j.key("samplers").beginArray().beginObject().field("magFilter", kLinear).field("minFilter", kLinearMipmapLinear);
-    j.field("wrapS", kClampToEdge).field("wrapT", kClampToEdge).endObject().endArray();
+    if (!surface) j.field("wrapS", kClampToEdge).field("wrapT", kClampToEdge);
+    j.endObject();
+    if (surface)
+        for (const Texture& t : core->textures) {
+            auto wrap = [](Texture::Wrap w) { return w == Texture::Clamp ? 33071 : w == Texture::Mirror ? 33648 : 10497; };
+            j.beginObject().field("magFilter", kLinear).field("minFilter", kLinearMipmapLinear).field("wrapS", wrap(t.wrapU)).field("wrapT", wrap(t.wrapV)).endObject();
+        }
+    j.endArray();
     j.key("images").beginArray();
-    for (size_t i = 0; i < ns; ++i) j.beginObject().field("bufferView", 4 + i).field("mimeType", "image/png").endObject();
+    for (size_t i = 0; i < ns; ++i) j.beginObject().field("bufferView", firstPng + i).field("mimeType", "image/png").endObject();
+    for (size_t i = 0; i < coreImages; ++i)
+        j.beginObject().field("bufferView", shellRun - coreImages + i).field("mimeType", co.mime[i]).endObject();
     j.endArray();
     j.key("textures").beginArray();
     for (size_t i = 0; i < ns; ++i) j.beginObject().field("sampler", 0).field("source", i).endObject();
+    for (size_t i = 0; i < coreImages; ++i) j.beginObject().field("sampler", 1 + i).field("source", ns + i).endObject();
     j.endArray();
 
     j.key("materials").beginArray();
-    if (base) {
+    if (surface) {
+        for (const Material& m : core->materials) {
+            // Opaque, unlit: the baked light is in COLOR_0, which glTF multiplies with the base colour.
+            j.beginObject().field("name", "core " + m.name).key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
+            for (int k = 0; k < 4; ++k) j.number(double(m.baseColor[k]));
+            j.endArray();
+            if (m.texture >= 0) j.key("baseColorTexture").beginObject().field("index", ns + size_t(m.texture)).endObject();
+            j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
+            j.field("doubleSided", true);
+            j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
+            j.endObject();
+        }
+    } else if (base) {
         j.beginObject().field("name", "felt base").key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
         for (int k = 0; k < 4; ++k) j.number(double(set.base[k]));
         j.endArray().field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
@@ -182,9 +306,19 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
 
     GlbStats st;
     st.bytes = file.size();
-    st.primitives = first + ns;
-    st.vertices = 4 * (first + ns);   // what a client builds: one quad per mesh
-    st.indices = 6 * (first + ns);
+    if (surface) {
+        // The felt's (the shells'), and the core apart, as writeGlb counts them.
+        st.primitives = ns;
+        st.vertices = nv * ns;
+        st.indices = ni * ns;
+        st.core.vertices = nv;
+        st.core.triangles = core->triangles.size();
+        for (const std::vector<uint32_t>& list : co.indices) st.core.primitives += !list.empty();
+    } else {
+        st.primitives = first + ns;
+        st.vertices = 4 * (first + ns);   // what a client builds: one quad per mesh
+        st.indices = 6 * (first + ns);
+    }
     st.shells.textures = ns;
     st.shells.width = size_t(set.shells[0].image.width);
     st.shells.height = size_t(set.shells[0].image.height);

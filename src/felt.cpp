@@ -94,9 +94,17 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     const double glbFile = s.exporter.compress == Compression::None ? uncompressedGlbBytes(vertices, strands, layers, s.exporter)
                                                                     : vertices * (s.exporter.geometry == Geometry::Ribbons ? 12 : 6);
     const double groups = s.exporter.shells > 0 ? std::min(s.exporter.shells, layers) : layers;
+    // Shells: a float raster (and its straight-alpha copy) per group at a time, every texture kept (float,
+    // then PNG). A sculpture's textures are shellSize square; a group's strands are copied into texel
+    // space twice (its chunks' pieces, then one list: 28 + 44 bytes a vertex, with seam and tile cuts),
+    // and every shell's moved positions are written.
+    const double shellSide = s.exporter.shellSize > 0 ? s.exporter.shellSize : 1024;
+    const double shellBytes = x.coreTriangles > 0 ? shellSide * shellSide * (16 * 2 + groups * 24) + vertices / groups * 1.1 * 72 +
+                                                        x.coreVertices * 12 * groups
+                                                  : x.previewPixels * (16 * 2 + groups * 24);
     const double exportBytes = !s.exporter.glb ? 0
                                : s.exporter.geometry == Geometry::Shells
-                                   ? x.previewPixels * (16 * 2 + groups * 24)
+                                   ? shellBytes
                                    : glbFile + double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex +
                                          x.coreVertices * 48 + wideColors;
     // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order.
@@ -300,9 +308,6 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
 
     // Everything that can be checked cheaply is checked before the heavy work, the input first.
     if (sculpture && !s.mask.empty()) throw Error(Phase::Usage, "--mask is for images; a model's texture alpha says where felt grows");
-    if (sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)
-        throw Error(Phase::Usage, "--geometry shells is for images: a model's shells (offset copies of its surface in its UV "
-                                  "space) are not made yet; use lines or ribbons");
     for (const MapSpec& m : s.maps) {
         const ImageInfo info = probeImage(m.file);
         if (m.name == MapName::Direction && info.channels < 3)
@@ -339,6 +344,18 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         }
         if (sculpture && !s.maps.empty() && model.uvs.size() != model.positions.size())
             throw Error(Phase::Input, "--map: '" + s.input + "' has no UVs, and a model's maps are looked up in UV space");
+        if (sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
+            // A sculpture's shells are textured in its UV space (Lengyel et al. 2001).
+            if (model.uvs.size() != model.positions.size())
+                throw Error(Phase::Input, "--geometry shells: '" + s.input + "' has no UVs, and a model's shells are textured in its UV space; "
+                                          "use --geometry lines or ribbons");
+            if (const double shared = uvOverlap(model); shared > 0.02) {
+                char b[64];
+                std::snprintf(b, sizeof b, "%.0f%%", 100.0 * shared);
+                warn("'" + s.input + "': " + b + " of its UV area is mapped from more than one part of the surface (mirrored, tiled or "
+                     "overlapping UVs), so there its shells show each other's felt");
+            }
+        }
         for (const MapSpec& m : s.maps) {
             maps.push_back(readParamMap(resolvedMap(m, s.fibers)));
             r.maps.push_back(maps.back().spec);
@@ -400,9 +417,10 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
                                     : static_cast<const ImagePlane&>(*surface).framing(fibers);
     if (s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
         Timer t(r, hooks, "glb");  // the shells' textures drawn and encoded, and the file
-        const ShellSet shells = renderShells(fibers, lit, frame, s.exporter, s.preview.background);
+        const ShellSet shells = sculpture ? renderShells(fibers, lit, static_cast<const MeshSurface&>(*surface), model, s.exporter)
+                                          : renderShells(fibers, lit, frame, s.exporter, s.preview.background);
         r.glb = out.write(stem + ".glb", [&](const std::string& path) {
-            return writeShellsGlb(path, shells, fs::path(s.input).filename().string());
+            return writeShellsGlb(path, shells, fs::path(s.input).filename().string(), core, &lit);
         });
     } else if (s.exporter.glb) {
         Timer t(r, hooks, "glb");
@@ -433,6 +451,8 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     r.outputSize = {frame.width, frame.height};
     r.outputOrigin = frame.origin;
     r.view = {s.preview.azimuth, s.preview.elevation};
+    r.viewLo = frame.lo;
+    r.viewHi = frame.hi;
 
     // The report lists every file with its size, itself included: it is written last, then all
     // temporaries are renamed into place together.
@@ -528,6 +548,10 @@ std::string reportJson(const Settings& s, const RunReport& r) {
     o += "  \"output_origin\": [" + std::to_string(r.outputOrigin.x) + ", " + std::to_string(r.outputOrigin.y) + "],\n";
     std::snprintf(buf, sizeof buf, "[%g, %g]", double(r.view.x), double(r.view.y));
     o += std::string("  \"view\": ") + buf + ",\n";
+    // The world box the preview fits to its raster, as a client must to draw the same picture.
+    std::snprintf(buf, sizeof buf, "[[%.9g, %.9g, %.9g], [%.9g, %.9g, %.9g]]", double(r.viewLo.x), double(r.viewLo.y), double(r.viewLo.z),
+                  double(r.viewHi.x), double(r.viewHi.y), double(r.viewHi.z));
+    o += std::string("  \"view_box\": ") + buf + ",\n";
     if (!r.warnings.empty()) {
         o += "  \"warnings\": [";
         for (size_t i = 0; i < r.warnings.size(); ++i) o += (i ? ", " : "") + jsonQuote(r.warnings[i]);

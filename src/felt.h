@@ -415,6 +415,16 @@ public:
     // The model's box over the fibres', seen from the view, at the preview's size.
     Framing framing(const FiberSet& fibers, const PreviewSettings& s) const;
     uint32_t rootTriangle(size_t id) const;     // the triangle root id lies on
+    // Where the vertices v[0, n) of a strand of root id (as growFibers left them) stand on the surface:
+    // each one's foot, found by conform's walk, as its triangle, its UV there (TEXCOORD_0, not wrapped)
+    // and its height above it along the surface normal. The shells' coordinates (renderShells).
+    struct SurfacePoint { glm::vec2 uv{0.0f}; float height = 0.0f; uint32_t tri = 0; };
+    void locate(size_t id, const glm::vec3* v, size_t n, SurfacePoint* out) const;
+    glm::vec2 uvStep(uint32_t tri, glm::vec3 d) const;  // the UV change of a step d on triangle tri
+    float uvScale(uint32_t tri) const;          // metres per UV unit on tri (the square root of its area ratio)
+    // The normal a shell moves model vertex `vertex` along: over welded positions, so that shells stay
+    // closed across hard edges and UV seams (the strands' own, conform's).
+    glm::vec3 offsetNormal(uint32_t vertex) const;
     float rootPitch() const;                    // metres between neighbouring roots of one layer
     bool directedEdges() const;                 // a texture and UVs give Eq. 4 its edges
     struct Impl;
@@ -564,11 +574,24 @@ struct ShellSet {
     std::vector<Shell> shells;   // bottom to top
     glm::vec2 lo{0.0f}, hi{0.0f};  // the quads' extent in the image plane (what the textures cover)
     float baseHeight = 0.0f;     // the base quad's height, below every fibre
-    glm::vec4 base{0, 0, 0, 1};  // the base's colour: the preview's background, linear RGBA
+    glm::vec4 base{0, 0, 0, 1};  // the base's colour: the preview's background, linear RGBA (a = 0: none)
+    // A sculpture's (Lengyel et al.'s own case): each shell is the model's surface with every vertex moved
+    // by the shell's height along offsetNormals, its texture in the model's UV space (repeating); the
+    // core, not a quad, is the base. Empty: an image's quads.
+    std::vector<glm::vec3> offsetNormals;  // per model vertex
 };
-// An image's felt only (a flat piece seen along its stack normal). s.shells groups, textures s.shellSize.
+// An image's felt (a flat piece seen along its stack normal). s.shells groups, textures s.shellSize.
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
                       glm::vec4 background);
+// A sculpture's: each group's strands drawn at their feet's UV (MeshSurface::locate) into a square
+// texture of s.shellSize (1024 when 0), a strand one output pixel wide (its alpha scaled to the texel's
+// share of it), cut where it crosses a UV seam (each side drawn in its own chart) and repeated where it
+// crosses the texture's edge. The model needs UVs.
+ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSurface& surface, const Model& model,
+                      const ExportSettings& s);
+// The share of a model's UV area that more than one part of its surface maps to (mirrored, tiled or
+// overlapping UVs: its shells show each other's felt there), sampled on a 256 x 256 grid over [0, 1)^2.
+double uvOverlap(const Model& m);
 
 // Exporters (exporters/): each writes `path` directly; the caller hands them a temporary path.
 struct GlbStats {
@@ -589,9 +612,11 @@ inline constexpr double kGlbLimit = 4294967295.0;  // a GLB's length fields are 
 // core: a sculpture's model, written as an opaque "core" mesh under the fibres.
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
                   const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr);
-// The shells as a .glb: one quad per shell, textured (sRGB PNG), alpha-blended, unlit with a lit fallback,
-// bottom to top in node order, over an opaque base quad. exporters/shells.cpp.
-GlbStats writeShellsGlb(const std::string& path, const ShellSet& shells, const std::string& sourceName);
+// The shells as a .glb: one quad per shell (a sculpture: one offset surface), textured (sRGB PNG),
+// alpha-blended, unlit with a lit fallback, bottom to top in node order, over an opaque base quad (a
+// sculpture: its core, lit as writeGlb's). exporters/shells.cpp.
+GlbStats writeShellsGlb(const std::string& path, const ShellSet& shells, const std::string& sourceName,
+                        const Model* core = nullptr, const LitFibers* lit = nullptr);
 void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
 void writeNanoVdb(const std::string& path, const std::string& vdbPath);  // the .vdb at vdbPath, converted
 void writeImage(const std::string& path, const Picture& pic);    // png: sRGB 8-bit; exr: linear half
@@ -637,6 +662,7 @@ struct RunReport {
     std::vector<glm::vec3> palette;            // the wool palette (empty: none)
     std::vector<size_t> paletteCount;          // strands of each colour
     glm::ivec2 outputSize{0}, outputOrigin{0}; // the preview raster over what grew, and its top-left pixel
+    glm::vec3 viewLo{0.0f}, viewHi{0.0f};      // the world box the preview fits to its raster (Framing)
     glm::vec2 view{0.0f};                      // the preview's azimuth, elevation
     std::vector<std::string> warnings;
     glm::ivec3 gridDims{0};

@@ -296,6 +296,7 @@ struct MeshSurface::Impl {
     std::vector<Tri> tris;
     std::vector<HotTri> hot;         // per triangle, from tris and shellN
     std::vector<glm::vec3> shellN;   // per welded id
+    std::vector<uint32_t> weld;      // per model vertex: its welded id
     std::vector<Mip> mips;           // per texture
     std::vector<RootData> roots;
     float spacing = 0.0f;            // metres between a layer's roots
@@ -464,7 +465,8 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
     // triangle adjacency over welded edges (manifold edges only: a border or an edge of 3+ triangles
     // stops a walk).
     uint32_t groups = 0;
-    const std::vector<uint32_t> weld = detail::weldPositions(m.positions, groups);
+    I.weld = detail::weldPositions(m.positions, groups);
+    const std::vector<uint32_t>& weld = I.weld;
     std::vector<glm::vec3> acc(groups, glm::vec3(0.0f));
     for (size_t v = 0; v < m.positions.size(); ++v) acc[weld[v]] += m.normals[v];
     I.shellN.resize(groups);
@@ -690,6 +692,38 @@ void MeshSurface::conform(size_t id, glm::vec3* v, size_t n) const {
         v[k] = at + N * z;
     }
 }
+
+void MeshSurface::locate(size_t id, const glm::vec3* v, size_t n, SurfacePoint* out) const {
+    // conform's walk again, from the root, over the strand as it now is: each vertex's foot is where the
+    // walk toward it, in the tangent plane at the previous foot, ends; its height is along the normal there.
+    const Impl& I = *impl_;
+    const Model& m = I.model;
+    const bool uvs = m.uvs.size() == m.positions.size();
+    const RootData& r = I.roots[id];
+    uint32_t tri = r.tri;
+    glm::vec3 bary = r.bary, at = r.pos, N = r.root.N;
+    for (size_t k = 0; k < n; ++k) {
+        I.walk(tri, bary, v[k] - N * glm::dot(v[k] - at, N));
+        at = I.position(tri, bary);
+        N = I.normal(tri, bary);
+        const glm::uvec3 t = m.triangles[tri];
+        out[k].uv = uvs ? m.uvs[t.x] * bary.x + m.uvs[t.y] * bary.y + m.uvs[t.z] * bary.z : glm::vec2(0.0f);
+        out[k].height = std::max(0.0f, glm::dot(v[k] - at, N));
+        out[k].tri = tri;
+    }
+}
+
+glm::vec2 MeshSurface::uvStep(uint32_t tri, glm::vec3 d) const {
+    const Tri& T = impl_->tris[tri];
+    return T.uvOk ? glm::vec2(glm::dot(T.gU, d), glm::dot(T.gV, d)) : glm::vec2(0.0f);
+}
+
+float MeshSurface::uvScale(uint32_t tri) const {
+    const Tri& T = impl_->tris[tri];
+    return T.uvOk ? std::sqrt(glm::length(glm::cross(T.dPdu, T.dPdv))) : 0.0f;
+}
+
+glm::vec3 MeshSurface::offsetNormal(uint32_t vertex) const { return impl_->shellN[impl_->weld[vertex]]; }
 
 glm::vec2 MeshSurface::mapUV(size_t id) const {
     // The root's UV as its colour is looked up, wrapped into [0, 1) (glTF's default repeat).

@@ -426,6 +426,55 @@ static Picture downsample(const Picture& src, int w, int h) {
     return out;
 }
 
+// Gives the transparent texels of a straight-alpha texture the colour around them (pull-push over a
+// pyramid of alpha-weighted means): a client's bilinear and mipmap filters average a texel's colour with
+// its neighbours' whatever their alpha, and black there would darken every strand's edge and every
+// minified shell. Only texels of alpha 0 change (so the shells still composite to the preview exactly);
+// alpha never does.
+static void bleedColours(Picture& pic) {
+    struct Level { int w, h; std::vector<glm::vec4> c; };  // pulled: alpha-weighted RGB sum, weight
+    std::vector<Level> L;
+    L.push_back({pic.width, pic.height, std::vector<glm::vec4>(pic.pixels.size())});
+    for (size_t i = 0; i < pic.pixels.size(); ++i) {
+        const glm::vec4 p = pic.pixels[i];
+        L[0].c[i] = glm::vec4(glm::vec3(p) * p.a, p.a);
+    }
+    while (L.back().w > 1 || L.back().h > 1) {
+        const Level& f = L.back();
+        Level g{(f.w + 1) / 2, (f.h + 1) / 2, {}};
+        g.c.assign(size_t(g.w) * g.h, glm::vec4(0.0f));
+        for (int y = 0; y < f.h; ++y)
+            for (int x = 0; x < f.w; ++x) g.c[size_t(y / 2) * g.w + size_t(x / 2)] += f.c[size_t(y) * f.w + x];
+        L.push_back(std::move(g));
+    }
+    // Push, coarse to fine: every texel becomes its mean colour (weight 1), or its parent's where it has
+    // no weight of its own.
+    for (size_t l = L.size(); l-- > 0;) {
+        Level& f = L[l];
+        for (int y = 0; y < f.h; ++y)
+            for (int x = 0; x < f.w; ++x) {
+                glm::vec4& c = f.c[size_t(y) * f.w + x];
+                if (c.a > 0.0f) c = glm::vec4(glm::vec3(c) / c.a, 1.0f);
+                else if (l + 1 < L.size()) c = L[l + 1].c[size_t(y / 2) * L[l + 1].w + size_t(x / 2)];
+            }
+    }
+    for (size_t i = 0; i < pic.pixels.size(); ++i)
+        if (!(pic.pixels[i].a > 0.0f)) pic.pixels[i] = glm::vec4(glm::vec3(L[0].c[i]), 0.0f);
+}
+
+// The layer groups of --shells N: the layers split as evenly as they go, the lower groups taking the
+// remainder (0: one per layer).
+static std::vector<std::pair<uint32_t, uint32_t>> shellGroups(size_t nl, int shells) {
+    std::vector<std::pair<uint32_t, uint32_t>> g;
+    const size_t groups = shells > 0 ? std::min(size_t(shells), nl) : nl;
+    for (size_t i = 0, L = 0; i < groups; ++i) {
+        const size_t count = nl / groups + (i < nl % groups ? 1 : 0);
+        g.push_back({uint32_t(L), uint32_t(L + count)});
+        L += count;
+    }
+    return g;
+}
+
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
                       glm::vec4 background) {
     ShellSet set;
@@ -450,15 +499,11 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framin
     set.lo = c - 0.5f * glm::vec2(float(W), float(H)) / k;
     set.hi = c + 0.5f * glm::vec2(float(W), float(H)) / k;
     set.base = background;
-    // Groups: the layers split as evenly as they go, the lower groups taking the remainder.
-    const size_t groups = s.shells > 0 ? std::min(size_t(s.shells), nl) : nl;
     float lowest = INFINITY;
-    for (size_t g = 0, L = 0; g < groups; ++g) {
-        const size_t count = nl / groups + (g < nl % groups ? 1 : 0);
+    for (const auto& [first, end] : shellGroups(nl, s.shells)) {
         Shell sh;
-        sh.firstLayer = uint32_t(L);
-        sh.endLayer = uint32_t(L + count);
-        L += count;
+        sh.firstLayer = first;
+        sh.endLayer = end;
         const uint32_t v0 = fibers.fiberStart[fibers.layerStart[sh.firstLayer]], v1 = fibers.fiberStart[fibers.layerStart[sh.endLayer]];
         double sum = 0.0;
         for (uint32_t v = v0; v < v1; ++v) {
@@ -467,11 +512,196 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framin
         }
         sh.height = v1 > v0 ? float(sum / double(v1 - v0)) : (set.shells.empty() ? 0.0f : set.shells.back().height);
         sh.image = downsample(render(fibers, lit, frame, ps, nullptr, sh.firstLayer, sh.endLayer, "shells"), tw, th);
+        bleedColours(sh.image);
         set.shells.push_back(std::move(sh));
     }
     // The base lies a strand's width under the lowest vertex: under everything, from any side.
     set.baseHeight = (std::isfinite(lowest) ? lowest : 0.0f) - fibers.pitch;
     return set;
+}
+
+// A sculpture's shells. Each group's strands become polylines in texel space (x = u T, y = v T: glTF's v
+// runs down the image, as a picture's rows do), drawn by render() over nothing as a front view of the
+// plane z = 0 whose box is the texture: so the shells get the preview's lines, painter's order and bands.
+ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSurface& surface, const Model& model,
+                      const ExportSettings& s) {
+    ShellSet set;
+    if (model.uvs.size() != model.positions.size()) throw Error(Phase::Internal, "shells: the model has no UVs");
+    const int T = s.shellSize > 0 ? s.shellSize : 1024;
+    const float Tf = float(T);
+    set.base = glm::vec4(0.0f);  // the core is the base
+    set.offsetNormals.resize(model.positions.size());
+    for (size_t v = 0; v < model.positions.size(); ++v) set.offsetNormals[v] = surface.offsetNormal(uint32_t(v));
+    PreviewSettings ps;
+    ps.autoView = false;
+    ps.background = glm::vec4(0.0f);
+    Framing frame;
+    frame.width = frame.height = T;
+    frame.lo = glm::vec3(0.0f, -Tf, 0.0f);
+    frame.hi = glm::vec3(Tf, 0.0f, 0.0f);
+
+    // Polylines of one chunk of fibres, in fibre order: texel positions (x, -y, 0), RGBA per vertex.
+    struct Pieces {
+        std::vector<glm::vec3> pos;
+        std::vector<glm::vec4> rgba;
+        std::vector<uint32_t> start;  // per piece, into pos
+        double heightSum = 0.0;
+        size_t heightCount = 0;
+    };
+    const float pitch = fibers.pitch;
+    for (const auto& [first, end] : shellGroups(fibers.layerCount(), s.shells)) {
+        const uint32_t f0 = fibers.layerStart[first], f1 = fibers.layerStart[end];
+        const size_t nChunks = (size_t(f1 - f0) + kChunkFibers - 1) / kChunkFibers;
+        std::vector<Pieces> chunk(nChunks);
+        parallelFor(0, nChunks, [&](size_t cb, size_t ce) {
+            std::vector<MeshSurface::SurfacePoint> sp;
+            std::vector<glm::vec3> line;
+            std::vector<glm::vec4> col;
+            for (size_t c = cb; c < ce; ++c) {
+                Pieces& P = chunk[c];
+                const uint32_t fa = f0 + uint32_t(c * kChunkFibers), fb = std::min<uint32_t>(f1, fa + uint32_t(kChunkFibers));
+                for (uint32_t f = fa; f < fb; ++f) {
+                    const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
+                    const size_t n = v1 - v0;
+                    if (n < 2) continue;
+                    const size_t L = fibers.layerOf(f);
+                    sp.resize(n);
+                    surface.locate(fibers.root[f], &fibers.positions[v0], n, sp.data());
+                    for (size_t k = 0; k < n; ++k) P.heightSum += double(sp[k].height);
+                    P.heightCount += n;
+                    // The strand is an output pixel wide: a texel of side texel metres holds w of it across.
+                    const float scale = surface.uvScale(sp[0].tri);
+                    if (!(scale > 0.0f)) continue;  // no UV mapping here: nowhere to draw it
+                    const float w = pitch * Tf / scale;
+                    auto rgba = [&](size_t k) {
+                        glm::vec4 q = lit.rgba(v0 + k, L);
+                        q.a = w <= 1.0f ? q.a * w : 1.0f - std::pow(1.0f - q.a, w);
+                        return q;
+                    };
+                    auto texel = [&](glm::vec2 uv) { return glm::vec2(uv.x * Tf, uv.y * Tf); };
+                    // Cut into pieces at UV seams: where the next foot is not where this triangle's UV mapping
+                    // carries the step (by more than a texel), each side gets the segment in its own chart.
+                    auto emit = [&]() {
+                        if (line.size() < 2) { line.clear(); col.clear(); return; }
+                        // Into the texture's tile of the piece's first vertex, then copies for the tiles its
+                        // box reaches into (repeat wrap).
+                        const glm::vec2 tile = glm::floor(glm::vec2(line[0]) / Tf);
+                        glm::vec2 lo(INFINITY), hi(-INFINITY);
+                        for (glm::vec3& q : line) {
+                            q.x -= tile.x * Tf;
+                            q.y -= tile.y * Tf;
+                            lo = glm::min(lo, glm::vec2(q));
+                            hi = glm::max(hi, glm::vec2(q));
+                        }
+                        for (int dy = -1; dy <= 1; ++dy)
+                            for (int dx = -1; dx <= 1; ++dx) {
+                                const glm::vec2 o(float(dx) * Tf, float(dy) * Tf);
+                                if (hi.x + o.x < -2.0f || lo.x + o.x > Tf + 2.0f || hi.y + o.y < -2.0f || lo.y + o.y > Tf + 2.0f) continue;
+                                P.start.push_back(uint32_t(P.pos.size()));
+                                for (size_t k = 0; k < line.size(); ++k) {
+                                    P.pos.push_back(glm::vec3(line[k].x + o.x, -(line[k].y + o.y), 0.0f));
+                                    P.rgba.push_back(col[k]);
+                                }
+                            }
+                        line.clear();
+                        col.clear();
+                    };
+                    line.push_back(glm::vec3(texel(sp[0].uv), 0.0f));
+                    col.push_back(rgba(0));
+                    for (size_t k = 1; k < n; ++k) {
+                        const glm::vec3 d = fibers.positions[v0 + k] - fibers.positions[v0 + k - 1];
+                        const glm::vec2 here = texel(sp[k].uv);
+                        const glm::vec2 carried = glm::vec2(line.back()) + texel(surface.uvStep(sp[k - 1].tri, d));
+                        if (sp[k].tri != sp[k - 1].tri && glm::length(here - carried) > 1.0f) {
+                            line.push_back(glm::vec3(carried, 0.0f));
+                            col.push_back(rgba(k));
+                            emit();
+                            line.push_back(glm::vec3(here - texel(surface.uvStep(sp[k].tri, d)), 0.0f));
+                            col.push_back(rgba(k - 1));
+                        }
+                        line.push_back(glm::vec3(here, 0.0f));
+                        col.push_back(rgba(k));
+                    }
+                    emit();
+                }
+            }
+        }, 1);
+        // The chunks' pieces, in order, as one FiberSet of one layer and its colours.
+        FiberSet uv;
+        LitFibers ul;
+        size_t nv = 0, np = 0, hn = 0;
+        double hs = 0.0;
+        for (const Pieces& P : chunk) {
+            nv += P.pos.size();
+            np += P.start.size();
+            hs += P.heightSum;
+            hn += P.heightCount;
+        }
+        uv.positions.resize(nv);
+        ul.color.resize(nv);
+        ul.alpha.resize(nv);
+        uv.fiberStart.reserve(np + 1);
+        size_t at = 0;
+        for (const Pieces& P : chunk) {
+            for (uint32_t st : P.start) uv.fiberStart.push_back(uint32_t(at + st));
+            for (size_t k = 0; k < P.pos.size(); ++k, ++at) {
+                uv.positions[at] = P.pos[k];
+                ul.color[at] = glm::vec3(P.rgba[k]);
+                ul.alpha[at] = P.rgba[k].a;
+            }
+        }
+        uv.fiberStart.push_back(uint32_t(nv));
+        uv.color.assign(np, glm::vec3(0.0f));
+        uv.layerStart = {0u, uint32_t(np)};
+        uv.layerKind = {StrandKind::Undirected};
+        uv.layerOpacity = {1.0f};
+        ul.layerOpacity = {1.0f};
+        uv.pitch = 1.0f;
+        Shell sh;
+        sh.firstLayer = first;
+        sh.endLayer = end;
+        sh.height = hn ? float(hs / double(hn)) : (set.shells.empty() ? 0.0f : set.shells.back().height);
+        sh.image = render(uv, ul, frame, ps, nullptr, 0, SIZE_MAX, "shells");
+        bleedColours(sh.image);
+        set.shells.push_back(std::move(sh));
+    }
+    return set;
+}
+
+double uvOverlap(const Model& m) {
+    if (m.uvs.size() != m.positions.size()) return 0.0;
+    constexpr int G = 256;
+    std::vector<uint16_t> count(size_t(G) * G, 0);
+    for (const glm::uvec3& t : m.triangles) {
+        // Wrapped into the unit square by the triangle's first corner's tile (repeat); a triangle reaching
+        // past the square's edge is counted where it lies, its part beyond ignored.
+        glm::vec2 q[3] = {m.uvs[t.x], m.uvs[t.y], m.uvs[t.z]};
+        const glm::vec2 tile = glm::floor(q[0]);
+        for (glm::vec2& p : q) p = (p - tile) * float(G);
+        const float area = (q[1].x - q[0].x) * (q[2].y - q[0].y) - (q[1].y - q[0].y) * (q[2].x - q[0].x);
+        if (!(std::fabs(area) > 1e-9f)) continue;
+        const int x0 = std::max(0, int(std::floor(std::min({q[0].x, q[1].x, q[2].x})))), x1 = std::min(G - 1, int(std::ceil(std::max({q[0].x, q[1].x, q[2].x}))));
+        const int y0 = std::max(0, int(std::floor(std::min({q[0].y, q[1].y, q[2].y})))), y1 = std::min(G - 1, int(std::ceil(std::max({q[0].y, q[1].y, q[2].y}))));
+        for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) {
+                const glm::vec2 p(float(x) + 0.5f, float(y) + 0.5f);
+                float w[3];
+                for (int k = 0; k < 3; ++k) {
+                    const glm::vec2 a = q[(k + 1) % 3], b = q[(k + 2) % 3];
+                    w[k] = ((b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)) / area;
+                }
+                if (w[0] >= 0.0f && w[1] >= 0.0f && w[2] >= 0.0f) {
+                    uint16_t& c = count[size_t(y) * G + x];
+                    if (c < 0xffff) ++c;
+                }
+            }
+    }
+    size_t covered = 0, shared = 0;
+    for (uint16_t c : count) {
+        covered += c > 0;
+        shared += c > 1;
+    }
+    return covered ? double(shared) / double(covered) : 0.0;
 }
 
 }  // namespace felt

@@ -5,6 +5,7 @@
 #include "test_util.h"
 
 #include <gtest/gtest.h>
+#include <tiny_gltf.h>
 
 #include <glm/gtc/constants.hpp>
 
@@ -571,4 +572,179 @@ TEST(SculptureTool, BadModelsEndWithOneLineAndNoFileOrRunWithOneWarning) {
         EXPECT_NE(err.find(b.mention), std::string::npos) << err;
         EXPECT_TRUE(fs::exists(d.file("ok/" + fs::path(b.args).stem().string() + ".glb"))) << err;
     }
+}
+
+// --geometry shells on a model (renderShells' sculpture form, writeShellsGlb with a core): textures in
+// the model's UV space, each shell the surface moved along its welded normals.
+namespace {
+
+Settings flatLight() {
+    // Each strand shows its root's colour exactly: no shadow, all ambient.
+    Settings s;
+    s.fibers.roots = 12000;
+    s.shadow.enabled = false;
+    s.light.ambient = glm::vec3(1.0f);
+    s.light.diffuse = glm::vec3(0.0f);
+    return s;
+}
+
+// Pearson correlation of two series.
+double pearson(const std::vector<double>& a, const std::vector<double>& b) {
+    const double n = double(a.size());
+    double ma = 0, mb = 0;
+    for (size_t i = 0; i < a.size(); ++i) { ma += a[i]; mb += b[i]; }
+    ma /= n;
+    mb /= n;
+    double sab = 0, saa = 0, sbb = 0;
+    for (size_t i = 0; i < a.size(); ++i) {
+        sab += (a[i] - ma) * (b[i] - mb);
+        saa += (a[i] - ma) * (a[i] - ma);
+        sbb += (b[i] - mb) * (b[i] - mb);
+    }
+    return sab / std::sqrt(saa * sbb);
+}
+
+}  // namespace
+
+TEST(SculptureShells, EachTexelShowsTheWoolGrownOverItsPlaceInTheModelsTexture) {
+    TempDir d;
+    const Settings s = flatLight();
+    const Sculpture sc = sculpt(loadedSample("torus", 48, d), s);
+    ExportSettings e;
+    e.shellSize = 256;
+    const ShellSet set = renderShells(sc.fibers, sc.lit, *sc.surface, sc.model, e);
+    ASSERT_EQ(set.shells.size(), 4u);
+    ASSERT_EQ(set.offsetNormals.size(), sc.model.positions.size());
+    EXPECT_EQ(set.base.a, 0.0f);  // the core is the base
+    const Texture& tex = sc.model.textures[0];
+    for (size_t i = 0; i < set.shells.size(); ++i) {
+        const Shell& sh = set.shells[i];
+        ASSERT_EQ(sh.image.width, 256);
+        ASSERT_EQ(sh.image.height, 256);
+        if (i) {
+            EXPECT_GT(sh.height, set.shells[i - 1].height);
+        }
+        EXPECT_GT(sh.height, 0.0f);
+        EXPECT_LT(sh.height, 12.0f * sc.fibers.pitch);  // within the felt's 12 layers
+        // Where a shell holds wool, its colour is the model's texture there (the torus's patches, 43 x 64
+        // texels each here: a strand spills a few texels over a border). Against the texture moved by a
+        // patch (another colour in every patch) the same texels must not agree: the comparison can tell.
+        std::vector<double> got[3], want[3], moved[3];
+        double covered = 0;
+        for (int y = 0; y < 256; ++y)
+            for (int x = 0; x < 256; ++x) {
+                const glm::vec4 c = sh.image.at(x, y);
+                covered += c.a > 0.0f;
+                if (c.a < 0.05f) continue;
+                const glm::vec2 uv((float(x) + 0.5f) / 256.0f, (float(y) + 0.5f) / 256.0f);
+                const glm::vec4 t = sampleTexture(tex, uv), u = sampleTexture(tex, uv + glm::vec2(1.0f / 12.0f, 0.0f));
+                for (int k = 0; k < 3; ++k) {
+                    got[k].push_back(c[k]);
+                    want[k].push_back(t[k]);
+                    moved[k].push_back(u[k]);
+                }
+            }
+        EXPECT_GT(covered / (256.0 * 256.0), 0.5) << "shell " << i << " holds wool over too little of the texture";
+        for (int k = 0; k < 3; ++k) {
+            const double r = pearson(got[k], want[k]), r0 = pearson(got[k], moved[k]);
+            EXPECT_GE(r, 0.9) << "shell " << i << " channel " << k;  // measured 0.975-0.980, moved -0.68-0.07
+            EXPECT_LT(r0, 0.3) << "shell " << i << " channel " << k << ": moved texture agrees too (r " << r0 << ")";
+        }
+    }
+}
+
+TEST(SculptureShells, TheGlbMovesTheSurfaceAlongItsWeldedNormalsOverTheCoreAndStaysClosedAtHardEdges) {
+    TempDir d;
+    Settings s = flatLight();
+    s.fibers.roots = 3000;
+    const Sculpture sc = sculpt(loadedSample("cube", 8, d), s);
+    ExportSettings e;
+    e.shells = 3;
+    e.shellSize = 64;
+    const ShellSet set = renderShells(sc.fibers, sc.lit, *sc.surface, sc.model, e);
+    const std::string path = d.file("c.glb");
+    const GlbStats st = writeShellsGlb(path, set, "cube.glb", &sc.model, &sc.lit);
+    const size_t nv = sc.model.positions.size(), nt = sc.model.triangles.size();
+    EXPECT_EQ(st.primitives, 3u);
+    EXPECT_EQ(st.vertices, 3 * nv);
+    EXPECT_EQ(st.indices, 3 * 3 * nt);
+    EXPECT_EQ(st.core.vertices, nv);
+    EXPECT_EQ(st.core.triangles, nt);
+
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, path)) << err;
+    ASSERT_EQ(m.nodes.size(), 5u);  // core, 3 shells, the root
+    EXPECT_EQ(m.nodes[0].name, "core");
+    EXPECT_EQ(m.nodes[4].children, (std::vector<int>{0, 1, 2, 3}));
+    auto floats = [&](int accessor) {
+        const tinygltf::Accessor& a = m.accessors[size_t(accessor)];
+        const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
+        return reinterpret_cast<const float*>(&m.buffers[0].data[v.byteOffset + a.byteOffset]);
+    };
+    const tinygltf::Primitive& core = m.meshes[size_t(m.nodes[0].mesh)].primitives[0];
+    EXPECT_EQ(m.materials[size_t(core.material)].alphaMode, "OPAQUE");
+    const float* cp = floats(core.attributes.at("POSITION"));
+    for (int n = 1; n <= 3; ++n) {
+        const tinygltf::Primitive& p = m.meshes[size_t(m.nodes[size_t(n)].mesh)].primitives[0];
+        EXPECT_EQ(p.attributes.at("TEXCOORD_0"), core.attributes.at("TEXCOORD_0"));  // the model's UVs
+        EXPECT_EQ(m.accessors[size_t(p.indices)].count, 3 * nt);
+        const tinygltf::Material& mat = m.materials[size_t(p.material)];
+        EXPECT_EQ(mat.alphaMode, "BLEND");
+        EXPECT_TRUE(mat.doubleSided);
+        EXPECT_TRUE(mat.extensions.count("KHR_materials_unlit"));
+        const int tex = mat.pbrMetallicRoughness.baseColorTexture.index;
+        ASSERT_GE(tex, 0);
+        const tinygltf::Texture& t = m.textures[size_t(tex)];
+        EXPECT_EQ(m.samplers[size_t(t.sampler)].wrapS, 10497);  // repeat, as UVs past [0, 1] need
+        EXPECT_EQ(m.images[size_t(t.source)].width, 64);
+        const float h = set.shells[size_t(n - 1)].height;
+        const float* sp = floats(p.attributes.at("POSITION"));
+        double worst = 0.0;
+        for (size_t v = 0; v < nv; ++v) {
+            const glm::vec3 want = glm::vec3(cp[3 * v], cp[3 * v + 1], cp[3 * v + 2]) + set.offsetNormals[v] * h;
+            worst = std::max(worst, double(glm::length(glm::vec3(sp[3 * v], sp[3 * v + 1], sp[3 * v + 2]) - want)));
+            EXPECT_NEAR(glm::length(set.offsetNormals[v]), 1.0f, 1e-5f);
+        }
+        EXPECT_LT(worst, 1e-7);
+        // The cube's faces have their own vertices (hard edges): a shell moved along the faces' normals
+        // would open at every edge. Along the welded ones, vertices at one place stay at one place.
+        size_t pairs = 0;
+        for (size_t a = 0; a < nv; ++a)
+            for (size_t b = a + 1; b < nv; ++b)
+                if (sc.model.positions[a] == sc.model.positions[b]) {
+                    ++pairs;
+                    EXPECT_EQ(glm::vec3(sp[3 * a], sp[3 * a + 1], sp[3 * a + 2]), glm::vec3(sp[3 * b], sp[3 * b + 1], sp[3 * b + 2]));
+                }
+        EXPECT_GT(pairs, 0u);
+    }
+}
+
+TEST(SculptureShells, TheToolRefusesAModelWithoutUvsAndWarnsOfSharedUvs) {
+    TempDir d;
+    std::string err;
+    Model tri;
+    tri.positions = {{0, 0, 0}, {0.1f, 0, 0}, {0, 0.1f, 0}};
+    tri.normals = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}};
+    tri.triangles = {{0, 1, 2}};
+    tri.triangleMaterial = {0};
+    tri.materials.resize(1);
+    writeModel(d.file("tri.glb"), tri);
+    ASSERT_EQ(runTool("'" + d.file("tri.glb") + "' -o '" + d.file("m") + "' --geometry shells --quiet", &err), 3);  // an input error
+    EXPECT_NE(err.find("felt: error: --geometry shells: '" + d.file("tri.glb") + "' has no UVs"), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(d.file("m/tri.glb")));
+    // The cube maps every face onto the whole texture: warned, and written.
+    writeModel(d.file("cube.glb"), samples::modelByName("cube", 8));
+    ASSERT_EQ(runTool("'" + d.file("cube.glb") + "' -o '" + d.file("c") + "' --geometry shells --roots 500 --no-vdb --preview-size 64 --quiet", &err), 0) << err;
+    EXPECT_NE(err.find("100% of its UV area is mapped from more than one part of the surface"), std::string::npos) << err;
+    const std::string report = readFile(d.file("c/cube.json"));
+    EXPECT_NE(report.find("\"core\": {\"primitives\": 1, \"vertices\": 24, \"triangles\": 12}"), std::string::npos) << report;
+    EXPECT_NE(report.find("\"shells\": {\"textures\": 4, \"width\": 768, \"height\": 768"), std::string::npos) << report;
+    // The torus's UVs are its own: no warning.
+    writeModel(d.file("torus.glb"), samples::modelByName("torus", 16));
+    ASSERT_EQ(runTool("'" + d.file("torus.glb") + "' -o '" + d.file("t") + "' --geometry shells --roots 500 --no-vdb --preview-size 64 --quiet", &err), 0) << err;
+    EXPECT_EQ(err.find("UV area"), std::string::npos) << err;
+    EXPECT_NEAR(uvOverlap(samples::modelByName("torus", 16)), 0.0, 0.02);
+    EXPECT_NEAR(uvOverlap(samples::modelByName("cube", 8)), 1.0, 1e-9);
 }

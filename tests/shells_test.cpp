@@ -169,7 +169,7 @@ TEST(Shells, TheGlbDrawsTexturedBlendedDoubleSidedUnlitQuadsBottomToTop) {
     }
 }
 
-TEST(Shells, TheToolWritesThemAndReportsTheTexturesAndRefusesThemForAModel) {
+TEST(Shells, TheToolWritesThemAndReportsTheTexturesAndRefusesThemForAModelWithoutUvs) {
     TempDir dir;
     writePng(dir.file("in.png"), photoLike(16, 16));
     std::string err;
@@ -188,8 +188,8 @@ TEST(Shells, TheToolWritesThemAndReportsTheTexturesAndRefusesThemForAModel) {
     model.triangleMaterial = {0};
     model.materials.resize(1);
     writeModel(dir.file("tri.glb"), model);
-    ASSERT_EQ(runTool("'" + dir.file("tri.glb") + "' -o '" + dir.file("m") + "' --geometry shells", &err), 2);
-    EXPECT_NE(err.find("--geometry shells is for images"), std::string::npos) << err;
+    ASSERT_EQ(runTool("'" + dir.file("tri.glb") + "' -o '" + dir.file("m") + "' --geometry shells", &err), 3);
+    EXPECT_NE(err.find("has no UVs, and a model's shells are textured in its UV space"), std::string::npos) << err;
 }
 
 TEST(Targets, EachPresetChoosesWhatItsClientDrawsAndLaterOptionsWin) {

@@ -1,0 +1,29 @@
+// Between the two .glb writers (gltf.cpp: lines and ribbons; shells.cpp): a sculpture's core, written
+// the same way under either.
+#pragma once
+#include "felt.h"
+
+#include <string>
+#include <vector>
+
+namespace felt::detail {
+
+// A sculpture's core: the model as plain, opaque, unlit triangles under the fibres (uncompressed in every
+// mode: it is small beside the felt). POSITION, NORMAL, TEXCOORD_0 when the model has them, COLOR_0 the
+// model's vertex colour times its baked light (Eq. 5's ambient + T diffuse), one primitive per material,
+// each with its base colour texture as the model had it (the encoded file, embedded).
+struct CoreOut {
+    std::vector<glm::vec4> color;              // per vertex, quantised on write
+    std::vector<uint32_t> rgba;
+    std::vector<std::vector<uint32_t>> indices; // per material (empty: none)
+    struct Run { const void* p; size_t n; };
+    std::vector<Run> runs;                     // BIN order: positions, normals, uvs?, colours, indices..., images...
+    std::vector<std::string> png;              // textures that came without an encoded file, as PNG
+    std::vector<std::string> mime;             // per image
+    bool uvs = false;
+    size_t images = 0;
+};
+
+CoreOut encodeCore(const Model& m, const LitFibers& lit);  // gltf.cpp
+
+}  // namespace felt::detail
