@@ -271,15 +271,16 @@ document.getElementById('file').addEventListener('change', (e) => { if (e.target
 // For scripts: draws the loaded felt with an orthographic camera from azimuth az and elevation el
 // (degrees, felt's --view: the object turned by az about +Y, then el about +X, seen down -Z), the box
 // fitted to a width x height canvas as felt's preview fits it, with only the objects whose indices (in
-// feltViewer.objects order) are in `only` visible (null: all). The canvas keeps the frame.
-window.feltRender = ({ az = 0, el = 0, width, height, only = null }) => {
+// feltViewer.objects order) are in `only` visible (null: all). The canvas keeps the frame. box: the world
+// box to fit, [[x, y, z], [x, y, z]] (felt's report's view_box: its preview's), else the scene's.
+window.feltRender = ({ az = 0, el = 0, width, height, only = null, box: given = null }) => {
   const objs = [];
   current.traverse((o) => { if (o.geometry) objs.push(o); });
   objs.forEach((o, i) => { o.visible = !only || only.includes(i); });
   renderer.setSize(width, height, false);
   renderer.domElement.style.width = width + 'px';
   renderer.domElement.style.height = height + 'px';
-  const box = new THREE.Box3().setFromObject(current);
+  const box = given ? new THREE.Box3(new THREE.Vector3(...given[0]), new THREE.Vector3(...given[1])) : new THREE.Box3().setFromObject(current);
   const centre = box.getCenter(new THREE.Vector3());
   const q = new THREE.Quaternion().setFromEuler(new THREE.Euler(THREE.MathUtils.degToRad(-el), THREE.MathUtils.degToRad(-az), 0, 'YXZ'));
   const size = box.getSize(new THREE.Vector3()).length();

@@ -69,3 +69,34 @@ endforeach()
 add_test(NAME sculpture_fur_threads_identical
   COMMAND sh -c "rm -rf '${SCULPT_DIR}/f1' '${SCULPT_DIR}/f2' && mkdir -p '${SCULPT_DIR}/f1' '${SCULPT_DIR}/f2' && \"$0\" '${SCULPT_DIR}/sphere.glb' -o '${SCULPT_DIR}/f1' --style fur --map 'height=${SCULPT_DIR}/halves.png' --roots 2000 --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/sphere.glb' -o '${SCULPT_DIR}/f2' --style fur --map 'height=${SCULPT_DIR}/halves.png' --roots 2000 --threads 2 --quiet && cmp '${SCULPT_DIR}/f1/sphere.glb' '${SCULPT_DIR}/f2/sphere.glb' && cmp '${SCULPT_DIR}/f1/sphere.vdb' '${SCULPT_DIR}/f2/sphere.vdb' && cmp '${SCULPT_DIR}/f1/sphere.png' '${SCULPT_DIR}/f2/sphere.png'" $<TARGET_FILE:felt>)
 set_tests_properties(sculpture_fur_threads_identical PROPERTIES FIXTURES_REQUIRED "sculpture_models;sculpture_halves" LABELS sculpture)
+
+# --geometry shells on a model (Lengyel et al.'s own case): the torus's shells, offset copies of its surface
+# textured in its UV space, over its core. glTF-Validator; three.js from the preview's view (35,25, fitted to
+# the report's view_box) against felt's preview, >= 0.95 per channel on 64x64 blocks and, blending in linear
+# light, means within 8/255 (the preview at 768 px, about a strand's width a pixel, over the viewer's
+# background, sRGB 26); Babylon.js and Godot 3 (the shells and the core counted apart, textures at the
+# report's size, blended, double-sided).
+set(SCULPT_SHELLS_BG 0.01032,0.01032,0.01032)
+felt_add_run(sculpture_felt_shells_torus ${SCULPT_DIR}/torus.glb ${SCULPT_DIR}/shells_torus --geometry shells --roots 6000
+  --preview-size 768 --background ${SCULPT_SHELLS_BG} --no-vdb --quiet)
+set_tests_properties(sculpture_felt_shells_torus PROPERTIES FIXTURES_REQUIRED sculpture_models FIXTURES_SETUP sculpture_shells_torus
+  LABELS "sculpture;shells")
+set(SCULPT_SHELLS_GLB ${SCULPT_DIR}/shells_torus/torus.glb)
+add_test(NAME sculpture_shells_validator
+  COMMAND sh -c "${GLTF_NEED_VALIDATOR}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${SCULPT_SHELLS_GLB})
+add_test(NAME sculpture_shells_three
+  COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs ${SCULPT_SHELLS_GLB} --screenshot ${SCULPT_DIR}/shells_torus/three.png)
+add_test(NAME sculpture_shells_three_linear
+  COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs ${SCULPT_SHELLS_GLB} --linear --screenshot ${SCULPT_DIR}/shells_torus/three-linear.png)
+add_test(NAME sculpture_shells_babylon
+  COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/js/babylon_check.mjs ${SCULPT_SHELLS_GLB} --screenshot ${SCULPT_DIR}/shells_torus/babylon.png)
+add_test(NAME sculpture_shells_godot
+  COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${SCULPT_SHELLS_GLB} --work ${SCULPT_DIR}/shells_torus/godot)
+foreach(t validator three three_linear babylon godot)
+  set_tests_properties(sculpture_shells_${t} PROPERTIES FIXTURES_REQUIRED sculpture_shells_torus LABELS "sculpture;shells;clients"
+    SKIP_RETURN_CODE 77 TIMEOUT 300)
+endforeach()

@@ -207,15 +207,18 @@ def main():
     if report["settings"].get("geometry") == "shells":
         # Textured quads, no COLOR_0: one surface per mesh, triangles, each shell's albedo texture at the
         # report's size, transparent; every material double-sided (cull mode 2, disabled).
+        # A sculpture's shells lie over its core (node "core", opaque, its own texture): counted apart.
         sh = report["glb"]["shells"]
+        core = report["glb"].get("core", {"primitives": 0, "vertices": 0, "triangles": 0})
         if import_errors:
             fail("glTF import errors in Godot's log: " + import_errors[0])
-        if len(surfaces) != report["glb"]["primitives"] or verts != report["glb"]["vertices"] or idx != report["glb"]["indices"]:
-            fail("%d surfaces, %d vertices, %d indices; report %d, %d, %d" % (len(surfaces), verts, idx, report["glb"]["primitives"],
-                                                                           report["glb"]["vertices"], report["glb"]["indices"]))
+        want = (report["glb"]["primitives"] + core["primitives"], report["glb"]["vertices"] + core["vertices"],
+                report["glb"]["indices"] + 3 * core["triangles"])
+        if (len(surfaces), verts, idx) != want:
+            fail("%d surfaces, %d vertices, %d indices; report %d, %d, %d" % ((len(surfaces), verts, idx) + want))
         if prims != ["triangles"]:
             fail("primitive types %s, expected triangles" % prims)
-        textured = [s for s in surfaces if "albedo_texture" in s]
+        textured = [s for s in surfaces if "albedo_texture" in s and not str(s["node"]).startswith("core")]
         if len(textured) != sh["textures"]:
             fail("%d surfaces with an albedo texture, report %d shells" % (len(textured), sh["textures"]))
         for s in textured:
@@ -225,8 +228,9 @@ def main():
                 fail("shell surface %s is not transparent" % s["node"])
         if any(s.get("cull_mode") != 2 for s in surfaces):
             fail("a material culls faces (the file asks for double-sided): %s" % [s.get("cull_mode") for s in surfaces])
-        print("godot_check: ok %s: %d shells %dx%d + base, transparent, double-sided (unshaded: %s)" % (
-            label, len(textured), sh["width"], sh["height"], ",".join(str(s.get("unshaded")) for s in surfaces)))
+        print("godot_check: ok %s: %d shells %dx%d + %s, transparent, double-sided (unshaded: %s)" % (
+            label, len(textured), sh["width"], sh["height"], "core" if report["glb"].get("core") else "base",
+            ",".join(str(s.get("unshaded")) for s in surfaces)))
         return
 
     want_prim = {"lines": "lines", "triangles": "triangles"}[facts["modes"][0]]

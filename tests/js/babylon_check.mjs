@@ -125,11 +125,13 @@ if (b.problems.length) fail(b.problems[0]);
 // report's size (sRGB), alpha-blended, double-sided, unlit; the base opaque; the front view shows them.
 if (report.settings.geometry === 'shells') {
   const sh = report.glb.shells;
-  for (const [what, got, want] of [['meshes', b.meshes, report.glb.primitives], ['vertices', b.vertices, report.glb.vertices],
-    ['indices', b.indices, report.glb.indices]])
+  // A sculpture's shells lie over its core (node "core", opaque, its own texture): counted apart.
+  const core = report.glb.core || { primitives: 0, vertices: 0, triangles: 0 };
+  for (const [what, got, want] of [['meshes', b.meshes, report.glb.primitives + core.primitives],
+    ['vertices', b.vertices, report.glb.vertices + core.vertices], ['indices', b.indices, report.glb.indices + 3 * core.triangles]])
     if (got !== want) fail(`${what}: Babylon ${got}, report ${want}`);
   if (modes.length !== 1 || modes[0] !== 'triangles') fail(`draw mode ${modes.join('/')}, expected triangles`);
-  const shells = b.objects.filter((o) => o.texture);
+  const shells = b.objects.filter((o) => o.texture && !/^core/.test(o.name || ''));
   if (shells.length !== sh.textures) fail(`${shells.length} textured meshes, report ${sh.textures} shells`);
   for (const o of b.objects) {
     if (!o.unlit) fail(`mesh '${o.name}' is not unlit (KHR_materials_unlit)`);
@@ -142,7 +144,7 @@ if (report.settings.geometry === 'shells') {
   if (b.shot.lit < 0.05) fail(`screenshot nearly blank: ${(100 * b.shot.lit).toFixed(2)}% of pixels lit (need >= 5%)`);
   if (Math.abs(b.shot.cx - 0.5) > 0.1 || Math.abs(b.shot.cy - 0.5) > 0.1)
     fail(`felt not centred: lit centroid at (${b.shot.cx.toFixed(2)}, ${b.shot.cy.toFixed(2)})`);
-  console.log(`babylon_check: ok ${label}: ${shells.length} shells ${sh.width}x${sh.height} + base, blended, unlit, double-sided` +
+  console.log(`babylon_check: ok ${label}: ${shells.length} shells ${sh.width}x${sh.height} + ${report.glb.core ? 'core' : 'base'}, blended, unlit, double-sided` +
     ` (texture gammaSpace ${shells.map((o) => o.textureGamma).join(',')})`);
   process.exit(0);
 }

@@ -110,11 +110,40 @@ async function checkShells(page, v, eq) {
     for (let i = 0; i < n; i++) { sab += (a[i] - ma) * (b[i] - mb); saa += (a[i] - ma) ** 2; sbb += (b[i] - mb) ** 2; }
     return { r: sab / Math.sqrt(saa * sbb), dm: mb - ma };
   };
-  await page.evaluate(([w, h]) => window.feltRender({ az: 0, el: 0, width: w, height: h }), [W, H]);
-  const front = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
+  // A sculpture's preview is from its view (a three-quarter one by default), fitted to its view box.
+  const sculpture = report.kind === 'sculpture';
+  const [az, el] = sculpture ? report.view : [0, 0];
+  const box = sculpture ? report.view_box : null;
+  if (sculpture) {
+    const core = report.glb.core;
+    eq('core primitives', v.core.primitives, core.primitives);
+    eq('core vertices', v.core.vertices, core.vertices);
+    eq('core triangles', v.core.triangles, core.triangles);
+    for (const o of v.core.objects) if (o.transparent) return `core object '${o.name}' is blended, expected opaque`;
+  }
+  await page.evaluate(([w, h, a, e, b]) => window.feltRender({ az: a, el: e, width: w, height: h, box: b }), [W, H, az, el, box]);
+  const shot = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
   const a = await blocks('data:image/png;base64,' + fs.readFileSync(previewPath).toString('base64'));
-  const b = await blocks('data:image/png;base64,' + front.toString('base64'));
+  const b = await blocks('data:image/png;base64,' + shot.toString('base64'));
   const stats = [0, 1, 2].map((k) => pearson(a[k], b[k]));
+  const compared = `${sculpture ? `view ${az},${el}` : 'front'} render against felt's preview on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, ` +
+    `mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255`;
+  const correlated = () => {
+    for (let k = 0; k < 3; k++) {
+      if (!(stats[k].r >= 0.95)) return `${sculpture ? 'the view' : 'front'} render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= 0.95)`;
+      // Three.js's default blends in sRGB values (darker over black); --linear blends as felt does.
+      if (linearBlend && !(Math.abs(stats[k].dm) <= 8)) return `the render's mean differs from the preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`;
+    }
+    return '';
+  };
+  if (sculpture) {
+    // A sculpture's shells are offset surfaces, not planes: no single parallax to predict.
+    console.log(`three_check: ${label}: sculpture shells (${linearBlend ? 'linear blending' : "three.js's default sRGB blending"}): ${sh.textures} textures ${sh.width}x${sh.height} over a core of ${v.core.triangles} triangles, ${compared}`);
+    const bad = correlated();
+    if (bad) return bad;
+    console.log(`three_check: ok ${label}: ${v.primitives} shells + ${v.core.primitives} core meshes, ${v.bytes} bytes, loaded in ${v.loadMs.toFixed(0)} ms`);
+    return '';
+  }
   // From 35 degrees: the top and the bottom shell alone, their centroids' shift along the screen's x.
   const idx = (o) => v.objects.indexOf(o);
   const centroid = async (only, az) => {
@@ -142,14 +171,10 @@ async function checkShells(page, v, eq) {
   const b0 = await centroid(lo, 0), t0 = await centroid(hi, 0), b35 = await centroid(lo, 35), t35 = await centroid(hi, 35);
   const want = (sh.heights_m[sh.heights_m.length - 1] - sh.heights_m[0]) * Math.sin(35 * Math.PI / 180) * b35.k;
   const shift = (t35.x - b35.x) - Math.cos(35 * Math.PI / 180) * (t0.x - b0.x) * b35.k / b0.k;
-  console.log(`three_check: ${label}: shells (${linearBlend ? 'linear blending' : "three.js's default sRGB blending"}): ${sh.textures} textures ${sh.width}x${sh.height}, front render against felt's preview ` +
-    `on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255; ` +
+  console.log(`three_check: ${label}: shells (${linearBlend ? 'linear blending' : "three.js's default sRGB blending"}): ${sh.textures} textures ${sh.width}x${sh.height}, ${compared}; ` +
     `35 degrees: the top shell moves ${shift.toFixed(2)} px against the bottom one (their heights predict ${want.toFixed(2)} px)`);
-  for (let k = 0; k < 3; k++) {
-    if (!(stats[k].r >= 0.95)) return `front render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= 0.95)`;
-    // Three.js's default blends in sRGB values (darker over black); --linear blends as felt does.
-    if (linearBlend && !(Math.abs(stats[k].dm) <= 8)) return `front render's mean differs from the preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`;
-  }
+  const bad = correlated();
+  if (bad) return bad;
   if (sh.textures > 1) {
     if (!(want >= 2)) return `shells too close for a parallax test (${want.toFixed(2)} px apart at 35 degrees)`;
     if (!(Math.abs(shift - want) <= 0.15 * want + 1)) return `no parallax: from 35 degrees the top shell is ${shift.toFixed(2)} px from the bottom one, expected ${want.toFixed(2)}`;
