@@ -1,0 +1,242 @@
+// felt's --geometry shells in the client checks (model_viewer_check.mjs, gltftransform_check.mjs,
+// blender_facts.py): what the .glb holds, read with no glTF library (glb_facts.mjs's readGlb) and its PNG
+// textures decoded by png.mjs; the properties every client's view of it must have against felt's report;
+// and the image comparisons the colour facts use.
+//
+//   node tests/js/lib/shells.mjs GLB [--report JSON] [--check]
+//        prints shellFacts as JSON, every decoded image as base64 RGBA; with --check, judges a client's
+//        facts given as JSON on stdin (blender_facts.py: see the CLI at the end)
+import fs from 'node:fs';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { readGlb } from '../glb_facts.mjs';
+import { decodePng, imageStats } from './png.mjs';
+
+export const isShells = (report) => !!(report && report.settings && report.settings.geometry === 'shells');
+
+// Node names as the file spells them: three.js writes the spaces of "shell 00 layers 0-2" as '_'.
+export const plainName = (s) => String(s || '').replace(/_/g, ' ');
+
+// What the file says, per drawn node in its draw order (extras.renderOrder, bottom to top): name, height
+// (its translation along the felt's normal, +z), material (alphaMode, doubleSided, unlit, baseColorFactor)
+// and its baseColorTexture's image, decoded (null for the base). The preview: felt's PNG beside the .glb,
+// as the report names it.
+export function shellFacts(glbPath, report) {
+  const { json, bin } = readGlb(new Uint8Array(fs.readFileSync(glbPath)));
+  const geometry = ((json.asset || {}).extras || {}).geometry;
+  const images = (json.images || []).map((im, i) => {
+    const v = json.bufferViews[im.bufferView];
+    const bytes = bin.subarray(v.byteOffset || 0, (v.byteOffset || 0) + v.byteLength);
+    const img = decodePng(bytes);
+    return { index: i, mimeType: im.mimeType, bytes, ...img, stats: imageStats(img) };
+  });
+  const nodes = [];
+  for (const [i, n] of (json.nodes || []).entries()) {
+    if (n.mesh === undefined) continue;
+    if (n.matrix || n.rotation || n.scale) throw new Error(`node ${i} '${n.name}': a matrix, rotation or scale (felt writes translations only)`);
+    const mesh = json.meshes[n.mesh];
+    if (mesh.primitives.length !== 1) throw new Error(`mesh '${mesh.name}': ${mesh.primitives.length} primitives, felt writes one quad`);
+    const p = mesh.primitives[0];
+    const m = p.material === undefined ? {} : json.materials[p.material];
+    const pbr = m.pbrMetallicRoughness || {};
+    const tex = pbr.baseColorTexture ? json.textures[pbr.baseColorTexture.index] : null;
+    nodes.push({
+      node: i, name: n.name || '', mesh: mesh.name || '', renderOrder: (n.extras || {}).renderOrder,
+      height: (n.translation || [0, 0, 0])[2],
+      vertices: json.accessors[p.attributes.POSITION].count, indices: p.indices === undefined ? 0 : json.accessors[p.indices].count,
+      material: { name: m.name || '', alphaMode: m.alphaMode || 'OPAQUE', doubleSided: !!m.doubleSided,
+        unlit: !!(m.extensions && m.extensions.KHR_materials_unlit), baseColorFactor: pbr.baseColorFactor || [1, 1, 1, 1] },
+      image: tex ? images[tex.source] : null,
+    });
+  }
+  if (nodes.some((n) => typeof n.renderOrder !== 'number')) throw new Error('a drawn node has no extras.renderOrder');
+  nodes.sort((a, b) => a.renderOrder - b.renderOrder);
+  const pf = report && (report.files || []).find((f) => f.kind === 'preview' && /\.png$/i.test(f.path));
+  const previewPath = pf ? path.join(path.dirname(path.resolve(glbPath)), path.basename(pf.path)) : null;
+  const preview = previewPath && fs.existsSync(previewPath) ? { path: previewPath, ...decodePng(fs.readFileSync(previewPath)) } : null;
+  return { geometry, nodes, images, preview };
+}
+
+// What a client built, against felt's report and the file. got:
+//   { primitives, vertices?, indices?, objects: [{ name, texture: { width, height } | null, blend, doubleSided,
+//     unlit? (undefined: the client does not say), height? (m along the felt's normal, any origin) }] }
+// with objects in the order the client draws them (or, for a client that sorts by depth, the order of
+// their heights). Returns "" when all hold, else what does not.
+export function checkShells(got, report, file) {
+  if (!isShells(report)) return `the report's settings.geometry is '${report.settings && report.settings.geometry}', not shells`;
+  const sh = report.glb && report.glb.shells;
+  if (!sh) return 'the report has no glb.shells';
+  if (file.geometry !== 'shells') return `the file's asset.extras.geometry is '${file.geometry}', not shells`;
+  for (const [what, g, want, from] of [
+    ['primitives', got.primitives, report.glb.primitives, 'report glb.primitives'],
+    ['primitives', got.primitives, file.nodes.length, "the file's drawn nodes"],
+    ['vertices', got.vertices, report.glb.vertices, 'report glb.vertices'],
+    ['indices', got.indices, report.glb.indices, 'report glb.indices'],
+    ['textured objects', got.objects.filter((o) => o.texture).length, sh.textures, 'report glb.shells.textures']])
+    if (g !== undefined && g !== want) return `${what}: client ${g}, ${from} ${want}`;
+  const names = got.objects.map((o) => plainName(o.name)), want = file.nodes.map((n) => n.name);
+  if ([...names].sort().join('|') !== [...want].sort().join('|')) return `the client's objects [${names.join(', ')}], the file draws [${want.join(', ')}]`;
+  // What felt writes (exporters/shells.cpp), object by object; then the order.
+  for (const o of got.objects) {
+    const f = file.nodes.find((n) => n.name === plainName(o.name)), what = `'${f.name}'`;
+    if (!o.doubleSided) return `${what} is not double-sided`;
+    if (o.unlit === false) return `${what} is lit (felt writes KHR_materials_unlit)`;
+    if (!f.image) {
+      if (o.texture) return `${what}: the base has a texture in the client`;
+      if (o.blend) return `${what}: the base is alpha-blended (felt writes it OPAQUE)`;
+      continue;
+    }
+    if (!o.texture) return `${what} has no texture`;
+    if (o.texture.width !== sh.width || o.texture.height !== sh.height)
+      return `${what}: texture ${o.texture.width}x${o.texture.height}, report ${sh.width}x${sh.height}`;
+    if (!o.blend) return `${what} is not alpha-blended`;
+  }
+  if (names.join('|') !== want.join('|'))
+    return `draw order: the client draws [${names.join(', ')}], the file's renderOrder (bottom to top) is [${want.join(', ')}]`;
+  // Heights: the shells' spacing as the report's heights_m (to 1 um), the base below the bottom shell.
+  if (got.objects.every((o) => typeof o.height === 'number')) {
+    const shells = got.objects.filter((o) => o.texture), base = got.objects.find((o) => !o.texture);
+    if (shells.length !== sh.heights_m.length) return `${shells.length} shells, report heights_m lists ${sh.heights_m.length}`;
+    for (const [k, o] of shells.entries()) {
+      const d = o.height - shells[0].height, w = sh.heights_m[k] - sh.heights_m[0];
+      if (!(Math.abs(d - w) <= 1e-6))
+        return `shell ${k} '${plainName(o.name)}' is ${(1e3 * d).toFixed(4)} mm above the bottom shell in the client, report heights_m ${(1e3 * w).toFixed(4)} mm`;
+    }
+    if (base && !(base.height < shells[0].height)) return 'the base is not below the bottom shell';
+  }
+  return '';
+}
+
+// Block means of an RGB(A) image's region on a g x g grid, per channel (0..255): the pixels whose centres
+// fall in rect = [x0, y0, x1, y1] (pixels; default the whole image), each block the mean of its pixels.
+export function blockMeans(img, g, rect = [0, 0, img.width, img.height]) {
+  const [x0, y0, x1, y1] = rect, out = [0, 1, 2].map(() => new Float64Array(g * g)), n = new Float64Array(g * g);
+  for (let y = Math.max(0, Math.floor(y0)); y < Math.min(img.height, Math.ceil(y1)); y++) {
+    const v = (y + 0.5 - y0) / (y1 - y0);
+    if (v < 0 || v >= 1) continue;
+    for (let x = Math.max(0, Math.floor(x0)); x < Math.min(img.width, Math.ceil(x1)); x++) {
+      const u = (x + 0.5 - x0) / (x1 - x0);
+      if (u < 0 || u >= 1) continue;
+      const b = Math.floor(v * g) * g + Math.floor(u * g), i = 4 * (y * img.width + x);
+      for (let k = 0; k < 3; k++) out[k][b] += img.rgba[i + k];
+      n[b]++;
+    }
+  }
+  if (n.some((c) => c === 0)) throw new Error(`a ${g}x${g} block of the ${img.width}x${img.height} image's region [${rect.map((x) => x.toFixed(1))}] holds no pixel`);
+  return out.map((a) => Array.from(a, (s, j) => s / n[j]));
+}
+
+// Pearson r of two equal-length series, and the mean of b minus the mean of a.
+export function pearson(a, b) {
+  const n = a.length, ma = a.reduce((s, x) => s + x, 0) / n, mb = b.reduce((s, x) => s + x, 0) / n;
+  let sab = 0, saa = 0, sbb = 0;
+  for (let i = 0; i < n; i++) { sab += (a[i] - ma) * (b[i] - mb); saa += (a[i] - ma) ** 2; sbb += (b[i] - mb) ** 2; }
+  return { r: sab / Math.sqrt(saa * sbb), dm: mb - ma };
+}
+
+// Per channel r and mean difference of b against a on a g x g grid of block means.
+export function compareBlocks(a, b, g, rectA, rectB) {
+  const ba = blockMeans(a, g, rectA), bb = blockMeans(b, g, rectB);
+  return [0, 1, 2].map((k) => pearson(ba[k], bb[k]));
+}
+
+// b against a, RGB: the largest and the mean absolute difference (0..255), per pixel when the two are the
+// same size, else on 64x64 block means (a texture smaller than the preview, --shell-size). what says which.
+export function compareImages(a, b) {
+  let max = 0, sum = 0, n = 0;
+  if (a.width === b.width && a.height === b.height) {
+    for (let i = 0; i < a.width * a.height; i++) for (let k = 0; k < 3; k++) {
+      const d = Math.abs(a.rgba[4 * i + k] - b.rgba[4 * i + k]);
+      max = Math.max(max, d); sum += d; n++;
+    }
+  } else {
+    const ba = blockMeans(a, 64), bb = blockMeans(b, 64);
+    for (let k = 0; k < 3; k++) for (let j = 0; j < ba[k].length; j++) {
+      const d = Math.abs(ba[k][j] - bb[k][j]);
+      max = Math.max(max, d); sum += d; n++;
+    }
+  }
+  const on = a.width === b.width && a.height === b.height ? `${a.width}x${a.height} pixels` : '64x64 blocks';
+  return { max, mean: sum / n, what: `on ${on} max difference ${max.toFixed(2)}, mean ${(sum / n).toFixed(3)} of 255` };
+}
+
+const toLinear = (c) => (c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4);
+const toSrgb = (l) => (l <= 0.0031308 ? 12.92 * l : 1.055 * l ** (1 / 2.4) - 0.055);
+
+// The layers (decoded straight-alpha sRGB images of one size), composited in this order (first at the
+// bottom) "over" a base of linear colour baseRgb, in linear light as felt's preview composites: an sRGB
+// RGBA8 image.
+export function compositeOver(layers, baseRgb) {
+  const { width, height } = layers[0];
+  if (layers.some((l) => l.width !== width || l.height !== height)) throw new Error('layers of different sizes');
+  const lut = Float64Array.from({ length: 256 }, (_, i) => toLinear(i / 255));
+  const rgba = new Uint8Array(width * height * 4);
+  for (let i = 0; i < width * height; i++) {
+    const c = [...baseRgb];
+    for (const l of layers) {
+      const a = l.rgba[4 * i + 3] / 255;
+      for (let k = 0; k < 3; k++) c[k] = lut[l.rgba[4 * i + k]] * a + c[k] * (1 - a);
+    }
+    for (let k = 0; k < 3; k++) rgba[4 * i + k] = Math.round(255 * toSrgb(Math.min(Math.max(c[k], 0), 1)));
+    rgba[4 * i + 3] = 255;
+  }
+  return { width, height, rgba };
+}
+
+// The colour a client holds: objects (in its draw order, as for checkShells) with image, the texture's
+// pixels as the client holds them ({ width, height, rgba }, RGBA8, top row first), and base, the linear RGB
+// it gives the base. Each shell's pixels must be the file's PNG decoded here (png.mjs), exactly, and the
+// shells composited in the client's order over its base, in linear light, must be felt's preview (per
+// pixel within 2/255, mean within 0.5/255: textures and preview are 8-bit; the reverse order is 203 and
+// 26 on the 24x24 test input). Returns { err: "" or what fails, what: the measures }.
+export function checkShellPixels(got, file) {
+  const shells = got.objects.filter((o) => o.texture), want = file.nodes.filter((n) => n.image);
+  const parts = [];
+  for (const [k, o] of shells.entries()) {
+    if (!o.image) return { err: `'${plainName(o.name)}': no pixels from the client` };
+    const d = compareImages(want[k].image, o.image), st = imageStats(o.image);
+    parts.push(`${plainName(o.name).split(' layers')[0]} mean ${st.mean.map((x) => x.toFixed(1)).join(',')} alpha>0 ${(100 * st.coverage).toFixed(1)}%`);
+    if (d.max !== 0) return { err: `'${plainName(o.name)}': the client's texture is not the file's PNG: ${d.what}` };
+  }
+  if (!file.preview) return { err: 'no PNG preview beside the .glb to compare with' };
+  if (!Array.isArray(got.base) || got.base.length < 3) return { err: "no base colour from the client" };
+  const c = compareImages(file.preview, compositeOver(shells.map((o) => o.image), got.base.slice(0, 3)));
+  const what = `textures the file's PNGs exactly (${parts.join('; ')}); composited in the client's order over its base against felt's preview: ${c.what}`;
+  if (!(c.max <= 2 && c.mean <= 0.5))
+    return { err: `the client's textures composited in its order over its base are not felt's preview: ${c.what} (need max <= 2, mean <= 0.5)`, what };
+  return { err: '', what, composite: c.what };
+}
+
+// The CLI: facts as JSON, or with --check, a client's facts (JSON on stdin: checkShells' got, each
+// texture's pixels as base64 RGBA8 in image.rgba) judged by checkShells and checkShellPixels: prints
+// what checkShellPixels measured, or "FAIL <what>" and exits 1.
+if (process.argv[1] && path.resolve(process.argv[1]) === fileURLToPath(import.meta.url)) {
+  const args = process.argv.slice(2);
+  const at = args.indexOf('--report');
+  const glb = args.find((a, i) => !a.startsWith('--') && (at < 0 || i !== at + 1));
+  if (!glb) { console.error('usage: shells.mjs GLB [--report JSON] [--check]'); process.exit(2); }
+  const reportPath = at >= 0 ? args[at + 1] : glb.replace(/\.glb$/i, '') + '.json';
+  try {
+    const report = fs.existsSync(reportPath) ? JSON.parse(fs.readFileSync(reportPath, 'utf8')) : null;
+    const f = shellFacts(glb, report);
+    if (args.includes('--check')) {
+      if (!report) throw new Error(`no report ${reportPath}`);
+      const got = JSON.parse(fs.readFileSync(0, 'utf8'));
+      for (const o of got.objects) if (o.image) o.image.rgba = new Uint8Array(Buffer.from(o.image.rgba, 'base64'));
+      let err = checkShells(got, report, f), what = '';
+      if (!err) ({ err, what } = checkShellPixels(got, f));
+      console.log(err ? `FAIL ${err}` : what);
+      process.exit(err ? 1 : 0);
+    }
+    const img = (x) => x && { width: x.width, height: x.height, srgb: x.srgb, rgba: Buffer.from(x.rgba).toString('base64') };
+    console.log(JSON.stringify({
+      geometry: f.geometry,
+      nodes: f.nodes.map((n) => ({ ...n, image: n.image && { index: n.image.index, mimeType: n.image.mimeType, bytes: n.image.bytes.length,
+        stats: n.image.stats, ...img(n.image) } })),
+      preview: f.preview && { path: f.preview.path, ...img(f.preview) },
+    }));
+  } catch (e) {
+    console.error(`shells: FAIL ${path.basename(glb)}: ${e.message}`);
+    process.exit(1);
+  }
+}
