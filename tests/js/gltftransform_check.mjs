@@ -7,14 +7,19 @@
 //   node tests/js/gltftransform_check.mjs GLB [--report JSON]
 //
 // Prints one line of facts: meshes, mode, vertices, index count (from inspect's primitive counts), the
-// attributes inspect lists, and COLOR_0 min/max per channel. Exit 0: every check passed; 1: a check
-// failed ("gltftransform_check: FAIL <file>: <what>"); 77: cannot run here.
+// attributes inspect lists, and COLOR_0 min/max per channel. --geometry shells (the report's
+// settings.geometry): inspect's meshes, materials and textures, and the reader's nodes, materials and
+// images, against the report and the file (checkShellsHere, below). Exit 0: every check passed; 1: a
+// check failed ("gltftransform_check: FAIL <file>: <what>"); 77: cannot run here.
 import fs from 'node:fs';
 import path from 'node:path';
+import os from 'node:os';
 import { execFileSync } from 'node:child_process';
 import { createRequire } from 'node:module';
 import { fileURLToPath } from 'node:url';
 import { checkAgainstFile } from './lib/expect.mjs';
+import { decodePng } from './lib/png.mjs';
+import { isShells, shellFacts, checkShells, checkShellPixels } from './lib/shells.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '../..');
@@ -78,6 +83,7 @@ const meshes = section('MESHES');
 const scenes = section('SCENES');
 const materials = section('MATERIALS');
 if (!meshes.length) fail(`inspect printed no MESHES table:\n${text}`);
+if (isShells(report)) await checkShellsHere();
 
 const perIndex = { LINES: 2, TRIANGLES: 3 };
 const modes = [...new Set(meshes.map((m) => m.mode))];
@@ -144,3 +150,90 @@ const primitives = meshes.reduce((s, m) => s + Number(m.meshPrimitives), 0);
 const err = checkAgainstFile({ meshes: meshes.length, primitives, vertices, indices, colorMin: lo, colorMax: hi, alpha }, report, file);
 if (err) fail(err);
 console.log(`gltftransform_check: ok ${label}`);
+
+// --geometry shells: inspect's tables and the reader's document, through checkShells (lib/shells.mjs); the
+// order is the reader's nodes sorted by the extras.renderOrder it keeps (glTF-Transform draws nothing).
+// Colour: each shell's texture, as the reader holds it, is the file's PNG byte for byte, and those
+// textures decoded (lib/png.mjs) and composited in that order over the base's baseColorFactor are felt's
+// preview (checkShellPixels). Then the document written back by glTF-Transform's writer keeps all of it
+// (renderOrder, unlit, the PNGs).
+async function checkShellsHere() {
+  const facts = (from, what) => { try { return shellFacts(from, report); } catch (e) { fail(`${what}: ${e.message}`); } };
+  const file = facts(glbPath, 'the file'), sh = report.glb.shells;
+  const textures = section('TEXTURES');
+  const named = (name) => file.nodes.find((n) => n.mesh === name);
+  for (const m of meshes) {
+    const f = named(m.name);
+    if (!f) fail(`inspect lists mesh '${m.name}', the file draws no node of it`);
+    if (m.meshPrimitives !== '1' || m.mode !== 'TRIANGLES' || Number(m.vertices) !== f.vertices || 3 * Number(m.glPrimitives) !== f.indices)
+      fail(`mesh '${m.name}': inspect ${m.meshPrimitives} primitives ${m.mode}, ${m.vertices} vertices, ${m.glPrimitives} triangles; the file 1 TRIANGLES, ${f.vertices}, ${f.indices / 3}`);
+  }
+  const inspected = { primitives: meshes.reduce((s, m) => s + Number(m.meshPrimitives), 0), vertices: meshes.reduce((s, m) => s + Number(m.vertices), 0),
+    indices: meshes.reduce((s, m) => s + 3 * Number(m.glPrimitives), 0) };
+  for (const k of ['primitives', 'vertices', 'indices'])
+    if (inspected[k] !== report.glb[k]) fail(`${k}: inspect's meshes ${inspected[k]}, report glb.${k} ${report.glb[k]}`);
+  // uploadVertexCount counts shared accessors once (every quad is the same 4 vertices); the naive count each use.
+  if (scenes.length !== 1 || Number(scenes[0].renderVertexCount) !== report.glb.indices || Number(scenes[0].uploadNaiveVertexCount) !== report.glb.vertices)
+    fail(`scene table ${JSON.stringify(scenes)}: expected renderVertexCount ${report.glb.indices}, uploadNaiveVertexCount ${report.glb.vertices}`);
+  // inspect's material table as the file's (what felt asks of them is checkShells's, on the reader's).
+  for (const n of file.nodes) {
+    const x = materials.find((y) => y.name === n.material.name);
+    if (!x || x.alphaMode !== n.material.alphaMode || (x.doubleSided === '✓') !== n.material.doubleSided || x.textures !== (n.image ? 'baseColorTexture' : ''))
+      fail(`inspect's material '${n.material.name}' is ${JSON.stringify(x)}, the file's ${n.material.alphaMode}, ` +
+        `${n.material.doubleSided ? 'double-sided' : 'single-sided'}${n.image ? ', baseColorTexture' : ''}`);
+  }
+  const size = (k) => textures.reduce((s, t) => s + Number(t[k]), 0);
+  if (textures.length !== sh.textures || textures.some((t) => t.resolution !== `${sh.width}x${sh.height}` || t.mimeType !== sh.format))
+    fail(`inspect's textures ${textures.map((t) => `${t.resolution} ${t.mimeType}`).join(', ')}; report ${sh.textures} of ${sh.width}x${sh.height} ${sh.format}`);
+  if (size('size') !== sh.image_bytes) fail(`inspect's textures are ${size('size')} bytes, report glb.shells.image_bytes ${sh.image_bytes}`);
+  // Both count RGBA8 with mipmaps: glTF-Transform each level, felt 4/3 of the top one.
+  if (!(Math.abs(size('gpuSize') - sh.gpu_bytes) <= 0.01 * sh.gpu_bytes))
+    fail(`inspect's textures take ${size('gpuSize')} bytes of GPU memory, report glb.shells.gpu_bytes ${sh.gpu_bytes} (need within 1%)`);
+
+  const { NodeIO } = await import(require.resolve('@gltf-transform/core'));
+  const { ALL_EXTENSIONS } = await import(require.resolve('@gltf-transform/extensions'));
+  const io = new NodeIO().registerExtensions(ALL_EXTENSIONS);
+  const read = async (from) => {
+    let doc;
+    try { doc = await io.read(from); } catch (e) { fail(`glTF-Transform cannot read ${path.basename(from)}: ${e.message}`); }
+    const nodes = doc.getRoot().listNodes().filter((n) => n.getMesh()).map((n) => {
+      const prims = n.getMesh().listPrimitives(), mat = prims[0] && prims[0].getMaterial(), tex = mat && mat.getBaseColorTexture();
+      return { name: n.getName(), renderOrder: n.getExtras().renderOrder, height: n.getTranslation()[2], primitives: prims.length,
+        vertices: prims.reduce((s, p) => s + p.getAttribute('POSITION').getCount(), 0), indices: prims.reduce((s, p) => s + (p.getIndices() ? p.getIndices().getCount() : 0), 0),
+        texture: tex ? { width: tex.getSize()[0], height: tex.getSize()[1] } : null, image: tex ? tex.getImage() : null, mimeType: tex && tex.getMimeType(),
+        blend: mat.getAlphaMode() === 'BLEND', doubleSided: mat.getDoubleSided(), unlit: !!mat.getExtension('KHR_materials_unlit'),
+        base: mat.getBaseColorFactor() };
+    }).sort((a, b) => a.renderOrder - b.renderOrder);
+    return { doc, nodes };
+  };
+  const judge = async (what, nodes, fileNow) => {
+    const got = { primitives: nodes.reduce((s, n) => s + n.primitives, 0), vertices: nodes.reduce((s, n) => s + n.vertices, 0),
+      indices: nodes.reduce((s, n) => s + n.indices, 0), objects: nodes };
+    const err = checkShells(got, report, fileNow);
+    if (err) fail(`${what}: ${err}`);
+    for (const [i, n] of nodes.entries()) {
+      const f = fileNow.nodes[i];
+      if (f.image && !(n.image && Buffer.compare(Buffer.from(n.image), Buffer.from(f.image.bytes)) === 0))
+        fail(`${what}: '${n.name}' texture is not the file's PNG (${n.image ? n.image.length : 0} bytes, the file's ${f.image.bytes.length})`);
+    }
+    const c = checkShellPixels({ objects: nodes.map((n) => ({ ...n, image: n.image && decodePng(n.image) })),
+      base: nodes.find((n) => !n.texture).base }, fileNow);
+    if (c.err) fail(`${what}: ${c.err}`);
+    return c;
+  };
+  const first = await read(glbPath);
+  const c = await judge('the reader', first.nodes, file);
+  // Written back by glTF-Transform (as a pipeline that reads, edits and writes the file would): still shells.
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'felt-gltftransform-')), out = path.join(dir, path.basename(glbPath));
+  process.on('exit', () => fs.rmSync(dir, { recursive: true, force: true }));  // fail() exits at once
+  fs.writeFileSync(out, await io.writeBinary(first.doc));
+  if (file.preview) fs.copyFileSync(file.preview.path, path.join(dir, path.basename(file.preview.path)));
+  const again = await read(out);
+  const c2 = await judge('written back', again.nodes, facts(out, 'written back'));
+  console.log(`gltftransform_check: ${label}: glTF-Transform ${version}: shells: ${meshes.length} meshes, ${inspected.vertices} vertices, ${inspected.indices} indices; ` +
+    `materials ${materials.map((x) => `${x.name} ${x.alphaMode}${x.doubleSided === '✓' ? ' double-sided' : ''}`).join('; ')}; textures ${textures.map((t) => t.resolution).join(',')}, ` +
+    `${size('size')} bytes, ${size('gpuSize')} bytes GPU (report ${sh.gpu_bytes}); reader: order ${first.nodes.map((n) => n.renderOrder).join('<')}, unlit ${first.nodes.every((n) => n.unlit)}, ` +
+    `${c.what}; written back: composited ${c2.composite}`);
+  console.log(`gltftransform_check: ok ${label}`);
+  process.exit(0);
+}
