@@ -11,6 +11,8 @@
 // Prints one line of facts: loaded or model-viewer's error event, the materials its public API lists,
 // and, from its three.js scene (reached through the element's 'scene' symbol), objects, vertices,
 // indices, object type, COLOR_0 min/max per channel and the lit fraction of a front screenshot.
+// --geometry shells (the report's settings.geometry): a second line, the shells as model-viewer built and
+// drew them and its front screenshot against felt's preview (checkShellsHere, below).
 // --known-failure REGEX: the load must fail with an error matching REGEX (see babylon_check.mjs).
 // Exit 0: as expected; 1: a check failed ("model_viewer_check: FAIL <file>: <what>"); 77: cannot run here.
 import fs from 'node:fs';
@@ -18,6 +20,8 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { SKIP, Skip, serve, launch, guardPage, measureShot } from './lib/browser.mjs';
 import { checkAgainstFile } from './lib/expect.mjs';
+import { decodePng } from './lib/png.mjs';
+import { isShells, shellFacts, checkShells, compareBlocks } from './lib/shells.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '../..');
@@ -51,6 +55,45 @@ const report = JSON.parse(fs.readFileSync(reportPath, 'utf8'));
 const version = JSON.parse(fs.readFileSync(path.join(mvDir, 'node_modules/@google/model-viewer/package.json'), 'utf8')).version;
 const { glbFacts } = await import('./glb_facts.mjs');
 const file = await glbFacts(glbPath);
+let shells = null;
+try { if (isShells(report)) shells = shellFacts(glbPath, report); } catch (e) { fail(e.message); }
+
+// --geometry shells, in the page: per mesh of model-viewer's three.js scene its material (three.js's
+// MeshBasicMaterial is glTF's unlit), texture size, blending, sides and height along the felt's normal
+// (world z: model-viewer recentres the model); the order one frame draws them in (each mesh's
+// onBeforeRender, called as the renderer draws it); and each mesh's rectangle on the screen (its
+// bounding box's x-y corners through model-viewer's camera, in the element's pixels).
+async function inspectShells() {
+  const mv = document.querySelector('model-viewer');
+  const sym = Object.getOwnPropertySymbols(mv).find((s) => s.description === 'scene');
+  const scene = mv[sym];
+  const objects = [], drawn = [];
+  scene.target.traverse((o) => {
+    if (!o.isMesh) return;
+    const m = o.material;
+    o.updateMatrixWorld();
+    o.onBeforeRender = () => drawn.push(o.name);
+    objects.push({ o, name: o.name, type: o.type, material: m.type, transparent: m.transparent, depthWrite: m.depthWrite,
+      doubleSided: m.side === 2, renderOrder: o.renderOrder, userRenderOrder: o.userData.renderOrder,
+      map: m.map ? { width: m.map.image.width, height: m.map.image.height, colorSpace: m.map.colorSpace } : null,
+      height: o.matrixWorld.elements[14] });
+  });
+  scene.queueRender();
+  for (let i = 0; i < 600 && drawn.length < objects.length; i++) await new Promise((r) => requestAnimationFrame(r));
+  const cam = scene.getCamera(), box = mv.getBoundingClientRect();
+  cam.updateMatrixWorld();
+  for (const x of objects) {
+    const g = x.o.geometry;
+    g.computeBoundingBox();
+    const c = [[g.boundingBox.min.x, g.boundingBox.max.y], [g.boundingBox.max.x, g.boundingBox.min.y]].map(([px, py]) => {
+      const v = g.boundingBox.min.clone().set(px, py, 0).applyMatrix4(x.o.matrixWorld).project(cam);
+      return [(v.x + 1) / 2 * box.width, (1 - v.y) / 2 * box.height];
+    });
+    x.rect = [c[0][0], c[0][1], c[1][0], c[1][1]];
+    delete x.o;
+  }
+  return { objects, drawn: drawn.slice(0, objects.length), camera: cam.type, toneMapping: scene.toneMapping };
+}
 
 const { server, origin } = await serve({ '/mv/': mvDir, '/input/felt.glb': glbPath });
 let browser;
@@ -72,7 +115,9 @@ try {
     throw new Error(`page not ready after ${timeoutS} s${problems.length ? ': ' + problems[0] : ''}`);
   }
   m = await page.evaluate(() => window.feltModelViewer);
+  if (shells && !m.error) m.shells = await page.evaluate(inspectShells);
   const png = await page.locator('model-viewer').screenshot(shotPath ? { path: shotPath } : {});
+  if (shells) m.png = png;
   m.shot = await measureShot(page, png, [0, 0, 0]);
   m.problems = problems.filter((p) => !/HTTP 404 for .*favicon/.test(p));
 } catch (e) {
@@ -91,8 +136,7 @@ const facts = m.error
   ? `not loaded: "${m.error}"`
   : `loaded, materials [${m.materials.map((x) => x.error ? `${x.name}: ${x.error}` : `${x.name} ${x.alphaMode}${x.doubleSided ? ' double-sided' : ''}`).join('; ')}], ` +
     `${m.meshes} objects, ${m.vertices} vertices, ${m.indices} indices, ${types.join('/')}, ` +
-    (m.colorMin ? `COLOR_0 min ${f3(m.colorMin)} max ${f3(m.colorMax)}` : 'no COLOR_0') +
-    `, ${m.objects.every((o) => o.vertexColors) ? 'vertex colours used' : 'vertex colours NOT used'}`;
+    (m.colorMin ? `COLOR_0 min ${f3(m.colorMin)} max ${f3(m.colorMax)}, ${m.objects.every((o) => o.vertexColors) ? 'vertex colours used' : 'vertex colours NOT used'}` : 'no COLOR_0');
 console.log(`model_viewer_check: ${label}: model-viewer ${version}: ${facts}; ` +
   `${(100 * m.shot.lit).toFixed(1)}% of pixels lit (mean ${m.shot.mean.map((x) => x.toFixed(0)).join(',')})`);
 
@@ -106,6 +150,7 @@ if (m.error) fail(`model-viewer error: ${m.error}`);
 if (m.problems.length) fail(m.problems[0]);
 if (!m.loaded) fail('the element does not report loaded');
 if (!m.sceneFound) fail("model-viewer's scene symbol not found: cannot count what it built");
+if (shells) checkShellsHere();
 const ribbons = report.settings.geometry === 'ribbons';
 const err = checkAgainstFile({ meshes: m.meshes, vertices: m.vertices, indices: m.indices, colorMin: m.colorMin, colorMax: m.colorMax,
   alpha: m.alpha }, report, file);
@@ -121,3 +166,43 @@ if (m.shot.lit < 0.05) fail(`screenshot nearly blank: ${(100 * m.shot.lit).toFix
 if (Math.abs(m.shot.cx - 0.5) > 0.1 || Math.abs(m.shot.cy - 0.5) > 0.1)
   fail(`felt not centred: lit centroid at (${m.shot.cx.toFixed(2)}, ${m.shot.cy.toFixed(2)})`);
 console.log(`model_viewer_check: ok ${label}`);
+
+// --geometry shells: what checkShells (lib/shells.mjs) asks of every client, with model-viewer's draw order
+// as measured in one frame, and the front screenshot, cropped to where the shells land (their rectangles'
+// mean: the preview is orthographic, model-viewer's camera perspective), against felt's preview on block
+// means: r >= 0.98 per channel (felt's own shells composited in the reverse order correlate 0.93 with the
+// preview) and means within 8/255 (model-viewer blends in the canvas's sRGB values, not in linear light
+// as the preview: the file's textures blended so are 2.7-3.1/255 darker than the preview).
+function checkShellsHere() {
+  const s = m.shells, sh = report.glb.shells, byName = new Map(s.objects.map((o) => [o.name, o]));
+  const drawn = s.drawn.map((n) => byName.get(n));
+  const textured = s.objects.filter((o) => o.map);
+  let stats = null, rect = null, G = 0;
+  if (shells.preview && textured.length) {
+    rect = [0, 1, 2, 3].map((k) => textured.reduce((a, o) => a + o.rect[k], 0) / textured.length);
+    G = Math.min(48, Math.floor(Math.min(shells.preview.width, shells.preview.height) / 2));
+    stats = compareBlocks(shells.preview, decodePng(m.png), G, undefined, rect);
+  }
+  console.log(`model_viewer_check: ${label}: shells: textures ${textured.map((o) => `${o.map.width}x${o.map.height} ${o.map.colorSpace}`).join(', ')}; ` +
+    `drawn ${s.drawn.join(' < ')} (renderOrder ${[...new Set(s.objects.map((o) => o.renderOrder))].join('/')}, userData.renderOrder ` +
+    `${drawn.map((o) => o.userRenderOrder).join(',')}); materials ${[...new Set(s.objects.map((o) => o.material))].join('/')}; ` +
+    (stats ? `front screenshot on [${rect.map((x) => x.toFixed(1)).join(',')}] against felt's preview on ${G}x${G} blocks: ` +
+      `r ${stats.map((x) => x.r.toFixed(4)).join(',')}, mean difference ${stats.map((x) => x.dm.toFixed(2)).join(',')} of 255` : 'no screenshot comparison'));
+  if (s.drawn.length !== s.objects.length) fail(`one frame drew ${s.drawn.length} of the ${s.objects.length} meshes`);
+  const got = { primitives: m.meshes, vertices: m.vertices, indices: m.indices,
+    objects: drawn.map((o) => ({ name: o.name, texture: o.map, blend: o.transparent && !o.depthWrite, doubleSided: o.doubleSided,
+      unlit: o.material === 'MeshBasicMaterial', height: o.height })) };
+  const err = checkShells(got, report, shells);
+  if (err) fail(err);
+  for (const o of s.objects) {
+    if (o.type !== 'Mesh') fail(`'${o.name}' is a ${o.type}, expected Mesh`);
+    if (o.map && o.map.colorSpace !== 'srgb') fail(`'${o.name}' texture colour space '${o.map.colorSpace}', expected srgb`);
+  }
+  if (!stats) fail('no PNG preview beside the .glb to compare the screenshot with');
+  for (let k = 0; k < 3; k++) {
+    if (!(stats[k].r >= 0.98)) fail(`front screenshot correlates ${stats[k].r.toFixed(4)} with felt's preview in channel ${'rgb'[k]} (need >= 0.98)`);
+    if (!(Math.abs(stats[k].dm) <= 8)) fail(`front screenshot's mean differs from felt's preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`);
+  }
+  console.log(`model_viewer_check: ok ${label}: ${m.meshes} meshes (${sh.textures} shells + base) textured, blended, double-sided, unlit, drawn bottom to top`);
+  process.exit(0);
+}
