@@ -14,6 +14,10 @@
 # with the right counts and a colour attribute that holds no values (it lives on face corners, and edges
 # have none). Either check fails if Blender stops failing that way, so a change is noticed.
 # (scripts/blender_felt.py, which renders felt's output in Blender, works around the missing colours.)
+# --geometry shells (the report's settings.geometry): a second line of facts, the objects bottom to top
+# with their blend mode, sides, unlit or lit, texture size and imported extras.renderOrder; they, and each
+# texture's pixels, are judged by tests/js/lib/shells.mjs --check (see check_shells).
+import base64
 import json
 import os
 import shutil
@@ -43,6 +47,60 @@ def srgb_byte(linear):
     v = float(linear)
     s = v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055
     return int(round(min(max(s, 0.0), 1.0) * 255))
+
+
+def unlit_texture(mat):
+    """What the importer built for a material: (whether it is its KHR_materials_unlit tree, the image
+    feeding the colour, the colour socket's own value). Blender 3.4's importer writes unlit as an Emission
+    mixed with a Transparent BSDF on "Is Camera Ray" (io_scene_gltf2/blender/imp/
+    gltf2_blender_KHR_materials_unlit.py); the base colour texture feeds the Emission."""
+    nodes = mat.node_tree.nodes if mat and mat.use_nodes else []
+    emission = [n for n in nodes if n.bl_idname == "ShaderNodeEmission"]
+    camera_ray = any(l.from_socket.name == "Is Camera Ray" for n in nodes if n.bl_idname == "ShaderNodeMixShader" for l in n.inputs["Fac"].links)
+    lit = any(n.bl_idname.startswith("ShaderNodeBsdf") and n.bl_idname != "ShaderNodeBsdfTransparent" for n in nodes)
+    # The colour: what feeds the Emission (unlit) or the Principled BSDF's Base Color (lit).
+    sockets = [n.inputs["Color"] for n in emission] + [n.inputs["Base Color"] for n in nodes if n.bl_idname == "ShaderNodeBsdfPrincipled"]
+    image = next((l.from_node.image for so in sockets for l in so.links if l.from_node.bl_idname == "ShaderNodeTexImage"), None)
+    colour = sockets[0].default_value[:3] if sockets else None
+    return bool(emission) and camera_ray and not lit, image, colour
+
+
+def check_shells(glb, report_path, report, objs):
+    """--geometry shells: Blender's objects, materials and images, judged by tests/js/lib/shells.mjs --check
+    (checkShells and checkShellPixels, as the other clients): counts, textures at the report's size,
+    blend, double-sided, unlit, the heights, and each image's pixels the file's PNG decoded there, composited
+    in Blender's order over its base into felt's preview. Blender has no draw order: Eevee sorts
+    alpha-blended objects by their origins' distance to the view, so the order is the objects' heights
+    along the felt's normal (glTF +Z is Blender's -Y), bottom to top, as seen from the front."""
+    got = {"primitives": len(objs), "vertices": sum(len(o.data.vertices) for o in objs),
+           "indices": sum(3 * sum(len(p.vertices) - 2 for p in o.data.polygons) for o in objs), "objects": []}
+    shown = []
+    for o in sorted(objs, key=lambda o: -o.matrix_world.translation.y):
+        mat = o.active_material
+        unlit, image, colour = unlit_texture(mat)
+        entry = {"name": o.name, "blend": bool(mat) and mat.blend_method == "BLEND", "doubleSided": bool(mat) and not mat.use_backface_culling,
+                 "unlit": unlit, "height": -o.matrix_world.translation.y, "texture": None}
+        if image:
+            w, h = image.size
+            px = np.empty(w * h * 4, np.float32)
+            image.pixels.foreach_get(px)
+            # Blender's rows run bottom to top; its pixels of an 8-bit image are the bytes / 255.
+            rgba = np.flipud(np.round(px.reshape(h, w, 4) * 255).astype(np.uint8))
+            entry["texture"] = {"width": w, "height": h}
+            entry["image"] = {"width": w, "height": h, "rgba": base64.b64encode(rgba.tobytes()).decode()}
+        else:
+            got["base"] = list(colour) if colour is not None else None
+        got["objects"].append(entry)
+        shown.append("%s %s%s%s%s%s" % (o.name, mat.blend_method if mat else "no material", " double-sided" if entry["doubleSided"] else "",
+                                         " unlit" if unlit else " lit", " %dx%d %s" % (image.size[0], image.size[1], image.colorspace_settings.name) if image else "",
+                                         " renderOrder %s" % o.get("renderOrder")))
+    run = subprocess.run(["node", os.path.join(ROOT, "tests/js/lib/shells.mjs"), glb, "--report", report_path, "--check"],
+                         input=json.dumps(got), capture_output=True, text=True)
+    out = run.stdout.strip() or run.stderr.strip()
+    print("blender_facts: %s: shells, bottom to top: %s%s" % (label, "; ".join(shown), "" if run.returncode else "; " + out))
+    if run.returncode != 0:
+        fail(out[5:] if out.startswith("FAIL ") else "tests/js/lib/shells.mjs: " + out)
+    print("blender_facts: ok " + label)
 
 
 def main():
@@ -131,6 +189,9 @@ def main():
         return
     if error:
         fail("import error: " + error)
+    if report.get("settings", {}).get("geometry") == "shells":
+        check_shells(glb, report_path, report, objs)
+        return
     lines = facts["modes"] == ["lines"]
     if len(objs) != report["glb"]["primitives"]:
         fail("%d mesh objects, report glb.primitives %d" % (len(objs), report["glb"]["primitives"]))
