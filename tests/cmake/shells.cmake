@@ -1,8 +1,9 @@
 # --geometry shells (exporters/shells.cpp) in the real clients: felt writes shells for a 24x24
-# `felt-sample photo` (its PNG preview beside them) and glTF-Validator, three.js, Babylon.js and Godot 3
-# load them headless; three.js's front render must correlate with felt's own preview (>= 0.95 per channel;
-# with linear blending, means within 8/255) and from 35 degrees the top shell must move against the
-# bottom one as their heights predict (tests/js/three_check.mjs). At the paper's size (a 256x256 input,
+# `felt-sample photo` (its PNG preview beside them) and glTF-Validator, three.js, Babylon.js, Godot 3,
+# model-viewer, glTF-Transform and Blender load them headless; three.js's front render must correlate
+# with felt's own preview (>= 0.95 per channel; with linear blending, means within 8/255) and from 35
+# degrees the top shell must move against the bottom one as their heights predict
+# (tests/js/three_check.mjs). At the paper's size (a 256x256 input,
 # --style paper) the file must stay within the budget: at most 32 MB of GPU texture memory (RGBA8 with
 # mipmaps, the report's glb.shells.gpu_bytes) and a .glb of at most 8 MB.
 #   ctest --test-dir build-<you> -L shells
@@ -39,6 +40,23 @@ add_test(NAME shells_godot
   COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
     ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${SHELLS_DIR}/s24/photo24.glb --work ${SHELLS_DIR}/s24/godot)
 shells_client(shells_godot)
+# model-viewer, glTF-Transform and Blender's own importer (the checks clients.cmake runs on every other
+# mode), each judged on shells by tests/js/lib/shells.mjs: counts, textures at the report's size, blended,
+# double-sided, unlit, drawn bottom to top at the report's heights, and a colour fact (model-viewer: its
+# front screenshot against felt's preview; glTF-Transform and Blender: each texture the file's PNG
+# decoded independently, composited in the client's order over its base into felt's preview).
+add_test(NAME shells_modelviewer
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/model_viewer_check.mjs
+    ${SHELLS_DIR}/s24/photo24.glb --screenshot ${SHELLS_DIR}/s24/model-viewer.png)
+shells_client(shells_modelviewer)
+add_test(NAME shells_gltftransform
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/gltftransform_check.mjs
+    ${SHELLS_DIR}/s24/photo24.glb)
+shells_client(shells_gltftransform)
+add_test(NAME shells_blender
+  COMMAND sh -c "command -v blender >/dev/null || { echo 'SKIP: blender not on PATH (apt-get install blender python3-numpy)'; exit 77; }; exec blender -b --factory-startup --python-exit-code 1 --python \"$0\" -- \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/blender/blender_facts.py ${SHELLS_DIR}/s24/photo24.glb)
+shells_client(shells_blender)
 
 # The paper's size: the budget, from the report (and the file's own size).
 felt_add_run(shells_felt_paper ${SHELLS_DIR}/photo256.png ${SHELLS_DIR}/s256 --style paper --geometry shells --no-vdb --no-preview --quiet)
