@@ -141,23 +141,22 @@ export function compareBlocks(a, b, g, rectA, rectB) {
 }
 
 // b against a, RGB: the largest and the mean absolute difference (0..255), per pixel when the two are the
-// same size, else on 64x64 block means (a texture smaller than the preview, --shell-size). what says which.
+// same size, else on block means (textures smaller than the preview, --shell-size): a grid that divides
+// both (their sizes' common divisor, at most 64; 32 when there is none of at least 8). what says which.
 export function compareImages(a, b) {
+  const same = a.width === b.width && a.height === b.height;
+  const gcd = (x, y) => (y ? gcd(y, x % y) : x);
+  const gw = gcd(a.width, b.width), gh = gcd(a.height, b.height);
+  const g = gw === gh && gw >= 8 ? Math.min(64, gw) : 32;
+  const [pa, pb] = same ? [[0, 1, 2].map((k) => Array.from({ length: a.width * a.height }, (_, i) => a.rgba[4 * i + k])),
+    [0, 1, 2].map((k) => Array.from({ length: b.width * b.height }, (_, i) => b.rgba[4 * i + k]))] : [blockMeans(a, g), blockMeans(b, g)];
   let max = 0, sum = 0, n = 0;
-  if (a.width === b.width && a.height === b.height) {
-    for (let i = 0; i < a.width * a.height; i++) for (let k = 0; k < 3; k++) {
-      const d = Math.abs(a.rgba[4 * i + k] - b.rgba[4 * i + k]);
-      max = Math.max(max, d); sum += d; n++;
-    }
-  } else {
-    const ba = blockMeans(a, 64), bb = blockMeans(b, 64);
-    for (let k = 0; k < 3; k++) for (let j = 0; j < ba[k].length; j++) {
-      const d = Math.abs(ba[k][j] - bb[k][j]);
-      max = Math.max(max, d); sum += d; n++;
-    }
+  for (let k = 0; k < 3; k++) for (let j = 0; j < pa[k].length; j++) {
+    const d = Math.abs(pa[k][j] - pb[k][j]);
+    max = Math.max(max, d); sum += d; n++;
   }
-  const on = a.width === b.width && a.height === b.height ? `${a.width}x${a.height} pixels` : '64x64 blocks';
-  return { max, mean: sum / n, what: `on ${on} max difference ${max.toFixed(2)}, mean ${(sum / n).toFixed(3)} of 255` };
+  const on = same ? `${a.width}x${a.height} pixels` : `${g}x${g} blocks (${b.width}x${b.height} against ${a.width}x${a.height})`;
+  return { max, mean: sum / n, resampled: !same, what: `on ${on} max difference ${max.toFixed(2)}, mean ${(sum / n).toFixed(3)} of 255` };
 }
 
 const toLinear = (c) => (c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4);
@@ -186,9 +185,11 @@ export function compositeOver(layers, baseRgb) {
 // The colour a client holds: objects (in its draw order, as for checkShells) with image, the texture's
 // pixels as the client holds them ({ width, height, rgba }, RGBA8, top row first), and base, the linear RGB
 // it gives the base. Each shell's pixels must be the file's PNG decoded here (png.mjs), exactly, and the
-// shells composited in the client's order over its base, in linear light, must be felt's preview (per
-// pixel within 2/255, mean within 0.5/255: textures and preview are 8-bit; the reverse order is 203 and
-// 26 on the 24x24 test input). Returns { err: "" or what fails, what: the measures }.
+// shells composited in the client's order over its base, in linear light, must be felt's preview: per
+// pixel within 2/255, mean within 0.5/255 (textures and preview are 8-bit; the reverse order is 203 and
+// 26 on the 24x24 test input). Textures smaller than the preview are box-filtered layers, whose
+// composite is the filtered preview only roughly: block means within 4/255 on average (64 px shells of
+// the 96 px test raster: 1.9; the reverse order 16). Returns { err: "" or what fails, what: the measures }.
 export function checkShellPixels(got, file) {
   const shells = got.objects.filter((o) => o.texture), want = file.nodes.filter((n) => n.image);
   const parts = [];
@@ -202,8 +203,9 @@ export function checkShellPixels(got, file) {
   if (!Array.isArray(got.base) || got.base.length < 3) return { err: "no base colour from the client" };
   const c = compareImages(file.preview, compositeOver(shells.map((o) => o.image), got.base.slice(0, 3)));
   const what = `textures the file's PNGs exactly (${parts.join('; ')}); composited in the client's order over its base against felt's preview: ${c.what}`;
-  if (!(c.max <= 2 && c.mean <= 0.5))
-    return { err: `the client's textures composited in its order over its base are not felt's preview: ${c.what} (need max <= 2, mean <= 0.5)`, what };
+  if (c.resampled ? !(c.mean <= 4) : !(c.max <= 2 && c.mean <= 0.5))
+    return { err: `the client's textures composited in its order over its base are not felt's preview: ${c.what} ` +
+      `(need ${c.resampled ? 'mean <= 4' : 'max <= 2, mean <= 0.5'})`, what };
   return { err: '', what, composite: c.what };
 }
 
