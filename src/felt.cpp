@@ -115,14 +115,18 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
         e.glbBytes = uncompressedGlbBytes(vertices, strands, layers, s.exporter) + x.coreVertices * 48 + x.coreTriangles * 12;
     // The peak is the largest stage's (runFelt frees what no later stage needs): every stage holds the
     // process's own pages, the input and the fibers; the plan lives while the fibers grow, the grid
-    // until the lighting is baked, the colours from then on.
+    // until the lighting is baked (its density only until the .vdb is written), the colours from then on.
     const double held = kProcessBytes + x.inputBytes + fibers;
     e.phases.fibers = held + plan;
     e.phases.shadow = held + e.shadowGrid;
     e.phases.vdb = held + e.shadowGrid + vdb;
-    e.phases.lighting = held + e.shadowGrid + lit;
-    e.phases.glb = held + lit + exportBytes;
-    e.phases.preview = held + lit + preview;
+    // The lighting holds T alone of the grid (4 bytes a cell) and sorts the fibers into tiles (8 bytes
+    // each); after it, the fibers' colours and (but for a sculpture's shells) roots are gone.
+    const double lighting = cells * 4 + strands * 8;
+    const double after = held - strands * (x.coreTriangles > 0 && s.exporter.geometry == Geometry::Shells ? 12 : 16);
+    e.phases.lighting = held + lighting + lit;
+    e.phases.glb = after + lit + exportBytes;
+    e.phases.preview = after + lit + preview;
     e.total = std::max({e.phases.fibers, e.phases.shadow, e.phases.vdb, e.phases.lighting, e.phases.glb, e.phases.preview});
     return e;
 }
@@ -404,6 +408,13 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
             writeVdb(path, grid, fibers, s);
         });
     }
+    // The lighting looks up T alone: the density (the .vdb's), the core's solid fractions and the
+    // splat's fibre order go now, and the heap OpenVDB's trees were built in is handed back, so the
+    // baked colours do not come on top of them.
+    grid.density = BigArray<float>();
+    grid.solid = BigArray<uint8_t>();
+    grid.fiberOrder = std::vector<uint32_t>();
+    releaseFreedMemory();
     LitFibers lit;
     {
         Timer t(r, hooks, "lighting");
@@ -415,6 +426,10 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     grid = ShadowGrid{};
     const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)
                                     : static_cast<const ImagePlane&>(*surface).framing(fibers);
+    // The strands' own colours are in the baked ones now; past the framing, their roots only a
+    // sculpture's shells look up.
+    fibers.color = std::vector<glm::vec3>();
+    if (!(sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)) fibers.root = std::vector<uint32_t>();
     if (s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
         Timer t(r, hooks, "glb");  // the shells' textures drawn and encoded, and the file
         const ShellSet shells = sculpture ? renderShells(fibers, lit, static_cast<const MeshSurface&>(*surface), model, s.exporter)

@@ -470,7 +470,7 @@ glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spre
 struct FiberSet {
     BigArray<glm::vec3> positions;      // world, metres
     std::vector<uint32_t> fiberStart;   // size fibers + 1
-    std::vector<glm::vec3> color;       // per fiber, linear RGB of its root
+    std::vector<glm::vec3> color;       // per fiber, linear RGB of its root (the lighting's; freed after it)
     std::vector<uint32_t> root;         // per fiber: the surface root it grew from
     std::vector<uint32_t> layerStart;   // size layers + 1
     std::vector<StrandKind> layerKind;  // per layer
@@ -482,9 +482,9 @@ struct FiberSet {
     float pitch = 0.0f;                 // metres per output pixel (the settings' length unit)
     glm::vec3 boundsMin{0.0f}, boundsMax{0.0f};
 
-    size_t fiberCount() const { return color.size(); }
+    size_t fiberCount() const { return fiberStart.empty() ? 0 : fiberStart.size() - 1; }
     size_t vertexCount() const { return positions.size(); }
-    size_t segmentCount() const { return positions.size() - color.size(); }
+    size_t segmentCount() const { return positions.size() - fiberCount(); }
     size_t layerCount() const { return layerKind.size(); }
     glm::vec3 normalOf(size_t fiber) const { return normal.size() == 1 ? normal[0] : normal[fiber]; }
     size_t layerOf(size_t fiber) const;  // by a search of layerStart

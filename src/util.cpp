@@ -70,6 +70,8 @@ void keepFreedMemory() {
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
 }
 
+void releaseFreedMemory() { malloc_trim(0); }
+
 void parallelFor(size_t begin, size_t end, const std::function<void(size_t, size_t)>& body, size_t grain) {
     if (end <= begin) return;
     tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, grain),

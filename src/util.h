@@ -52,6 +52,10 @@ int threadCount();  // the workers a parallelFor may use now
 // Keeps freed memory in the heap for the next allocation instead of handing it back to the kernel
 // (glibc's mallopt). Process-wide, like setThreadCount: the CLI's call at start-up.
 void keepFreedMemory();
+// Hands the heap's free memory back to the kernel now (glibc's malloc_trim): after a stage whose many
+// small blocks (OpenVDB's trees) are gone, so the next stage's big arrays (mapped apart) do not stack on
+// a heap nobody will reuse.
+void releaseFreedMemory();
 
 // Counter-based random stream: the same (seed, a, b) always gives the same numbers, on any thread.
 struct Rng {
