@@ -19,7 +19,7 @@ import { createRequire } from 'node:module';
 import { fileURLToPath } from 'node:url';
 import { checkAgainstFile } from './lib/expect.mjs';
 import { decodePng } from './lib/png.mjs';
-import { isShells, shellFacts, checkShells, checkShellPixels } from './lib/shells.mjs';
+import { isShells, shellFacts, checkShells, checkShellPixels, offsetStats, boxOf, sculptureMeasures } from './lib/shells.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '../..');
@@ -155,60 +155,104 @@ console.log(`gltftransform_check: ok ${label}`);
 // order is the reader's nodes sorted by the extras.renderOrder it keeps (glTF-Transform draws nothing).
 // Colour: each shell's texture, as the reader holds it, is the file's PNG byte for byte, and those
 // textures decoded (lib/png.mjs) and composited in that order over the base's baseColorFactor are felt's
-// preview (checkShellPixels). Then the document written back by glTF-Transform's writer keeps all of it
-// (renderOrder, unlit, the PNGs).
+// preview (checkShellPixels). A sculpture's core (node "core") is counted apart against report glb.core,
+// its textures the file's bytes too, and each shell's positions, as the reader holds them, are the core's
+// moved outward by its height (offsetStats, boxOf). Then the document written back by glTF-Transform's
+// writer keeps all of it (renderOrder, unlit, the PNGs).
 async function checkShellsHere() {
   const facts = (from, what) => { try { return shellFacts(from, report); } catch (e) { fail(`${what}: ${e.message}`); } };
-  const file = facts(glbPath, 'the file'), sh = report.glb.shells;
+  const file = facts(glbPath, 'the file'), sh = report.glb.shells, sculpture = !!file.core;
+  const core = report.glb.core || { primitives: 0, vertices: 0, triangles: 0 };
   const textures = section('TEXTURES');
   const named = (name) => file.nodes.find((n) => n.mesh === name);
   for (const m of meshes) {
+    if (sculpture && m.name === file.core.mesh) {
+      if (Number(m.meshPrimitives) !== core.primitives || m.mode !== 'TRIANGLES' || Number(m.vertices) !== core.vertices || Number(m.glPrimitives) !== core.triangles)
+        fail(`core mesh '${m.name}': inspect ${m.meshPrimitives} primitives ${m.mode}, ${m.vertices} vertices, ${m.glPrimitives} triangles; ` +
+          `report glb.core ${core.primitives} TRIANGLES, ${core.vertices}, ${core.triangles}`);
+      continue;
+    }
     const f = named(m.name);
     if (!f) fail(`inspect lists mesh '${m.name}', the file draws no node of it`);
     if (m.meshPrimitives !== '1' || m.mode !== 'TRIANGLES' || Number(m.vertices) !== f.vertices || 3 * Number(m.glPrimitives) !== f.indices)
       fail(`mesh '${m.name}': inspect ${m.meshPrimitives} primitives ${m.mode}, ${m.vertices} vertices, ${m.glPrimitives} triangles; the file 1 TRIANGLES, ${f.vertices}, ${f.indices / 3}`);
   }
-  const inspected = { primitives: meshes.reduce((s, m) => s + Number(m.meshPrimitives), 0), vertices: meshes.reduce((s, m) => s + Number(m.vertices), 0),
-    indices: meshes.reduce((s, m) => s + 3 * Number(m.glPrimitives), 0) };
+  if (sculpture && !meshes.some((m) => m.name === file.core.mesh)) fail(`inspect lists no core mesh '${file.core.mesh}'`);
+  const felt = meshes.filter((m) => !(sculpture && m.name === file.core.mesh));
+  const inspected = { primitives: felt.reduce((s, m) => s + Number(m.meshPrimitives), 0), vertices: felt.reduce((s, m) => s + Number(m.vertices), 0),
+    indices: felt.reduce((s, m) => s + 3 * Number(m.glPrimitives), 0) };
   for (const k of ['primitives', 'vertices', 'indices'])
-    if (inspected[k] !== report.glb[k]) fail(`${k}: inspect's meshes ${inspected[k]}, report glb.${k} ${report.glb[k]}`);
-  // uploadVertexCount counts shared accessors once (every quad is the same 4 vertices); the naive count each use.
-  if (scenes.length !== 1 || Number(scenes[0].renderVertexCount) !== report.glb.indices || Number(scenes[0].uploadNaiveVertexCount) !== report.glb.vertices)
-    fail(`scene table ${JSON.stringify(scenes)}: expected renderVertexCount ${report.glb.indices}, uploadNaiveVertexCount ${report.glb.vertices}`);
+    if (inspected[k] !== report.glb[k]) fail(`${k}: inspect's meshes${sculpture ? ' but the core' : ''} ${inspected[k]}, report glb.${k} ${report.glb[k]}`);
+  // uploadVertexCount counts shared POSITION accessors once (an image's quads share one; a sculpture's core
+  // has its own, each shell its own); the naive count each use.
+  const upload = sculpture ? ['uploadVertexCount', report.glb.vertices + core.vertices] : ['uploadNaiveVertexCount', report.glb.vertices];
+  if (scenes.length !== 1 || Number(scenes[0].renderVertexCount) !== report.glb.indices + 3 * core.triangles || Number(scenes[0][upload[0]]) !== upload[1])
+    fail(`scene table ${JSON.stringify(scenes)}: expected renderVertexCount ${report.glb.indices + 3 * core.triangles}, ${upload[0]} ${upload[1]}`);
   // inspect's material table as the file's (what felt asks of them is checkShells's, on the reader's).
-  for (const n of file.nodes) {
+  for (const n of [...file.nodes, ...(sculpture ? file.core.primitives : [])]) {
     const x = materials.find((y) => y.name === n.material.name);
     if (!x || x.alphaMode !== n.material.alphaMode || (x.doubleSided === '✓') !== n.material.doubleSided || x.textures !== (n.image ? 'baseColorTexture' : ''))
       fail(`inspect's material '${n.material.name}' is ${JSON.stringify(x)}, the file's ${n.material.alphaMode}, ` +
         `${n.material.doubleSided ? 'double-sided' : 'single-sided'}${n.image ? ', baseColorTexture' : ''}`);
   }
-  const size = (k) => textures.reduce((s, t) => s + Number(t[k]), 0);
-  if (textures.length !== sh.textures || textures.some((t) => t.resolution !== `${sh.width}x${sh.height}` || t.mimeType !== sh.format))
-    fail(`inspect's textures ${textures.map((t) => `${t.resolution} ${t.mimeType}`).join(', ')}; report ${sh.textures} of ${sh.width}x${sh.height} ${sh.format}`);
-  if (size('size') !== sh.image_bytes) fail(`inspect's textures are ${size('size')} bytes, report glb.shells.image_bytes ${sh.image_bytes}`);
+  // inspect's textures are the file's images, in order: the shells' at the report's size, a core's at its own.
+  const shellRows = file.nodes.filter((n) => n.image).map((n) => textures[n.image.index]);
+  const coreImages = sculpture ? [...new Map(file.core.primitives.filter((p) => p.image).map((p) => [p.image.index, p.image])).values()] : [];
+  const size = (k) => shellRows.reduce((s, t) => s + Number(t ? t[k] : NaN), 0);
+  if (textures.length !== sh.textures + coreImages.length || shellRows.some((t) => !t || t.resolution !== `${sh.width}x${sh.height}` || t.mimeType !== sh.format))
+    fail(`inspect's textures ${textures.map((t) => `${t.resolution} ${t.mimeType}`).join(', ')}; report ${sh.textures} of ${sh.width}x${sh.height} ${sh.format}` +
+      (coreImages.length ? `, and the core's ${coreImages.length}` : ''));
+  for (const im of coreImages) {
+    const t = textures[im.index];
+    if (!t || (im.width !== undefined && t.resolution !== `${im.width}x${im.height}`) || t.mimeType !== im.mimeType || Number(t.size) !== im.bytes.length)
+      fail(`inspect's texture ${im.index} ${JSON.stringify(t)}, the file's core image ${im.width}x${im.height} ${im.mimeType} of ${im.bytes.length} bytes`);
+  }
+  if (size('size') !== sh.image_bytes) fail(`inspect's shell textures are ${size('size')} bytes, report glb.shells.image_bytes ${sh.image_bytes}`);
   // Both count RGBA8 with mipmaps: glTF-Transform each level, felt 4/3 of the top one.
   if (!(Math.abs(size('gpuSize') - sh.gpu_bytes) <= 0.01 * sh.gpu_bytes))
-    fail(`inspect's textures take ${size('gpuSize')} bytes of GPU memory, report glb.shells.gpu_bytes ${sh.gpu_bytes} (need within 1%)`);
+    fail(`inspect's shell textures take ${size('gpuSize')} bytes of GPU memory, report glb.shells.gpu_bytes ${sh.gpu_bytes} (need within 1%)`);
 
   const { NodeIO } = await import(require.resolve('@gltf-transform/core'));
   const { ALL_EXTENSIONS } = await import(require.resolve('@gltf-transform/extensions'));
   const io = new NodeIO().registerExtensions(ALL_EXTENSIONS);
+  // An attribute's elements in world space (felt's nodes carry translations at most).
+  const world = (n, attr, point) => {
+    const a = attr.getArray(), m = n.getWorldMatrix(), out = new Float64Array(a.length);
+    for (let i = 0; i < a.length; i += 3) for (let k = 0; k < 3; k++)
+      out[i + k] = m[k] * a[i] + m[4 + k] * a[i + 1] + m[8 + k] * a[i + 2] + (point ? m[12 + k] : 0);
+    return out;
+  };
+  const describe = (mat, tex) => ({ texture: tex ? { width: tex.getSize()[0], height: tex.getSize()[1] } : null, image: tex ? tex.getImage() : null,
+    mimeType: tex && tex.getMimeType(), blend: mat.getAlphaMode() === 'BLEND', doubleSided: mat.getDoubleSided(),
+    unlit: !!mat.getExtension('KHR_materials_unlit'), base: mat.getBaseColorFactor() });
   const read = async (from) => {
     let doc;
     try { doc = await io.read(from); } catch (e) { fail(`glTF-Transform cannot read ${path.basename(from)}: ${e.message}`); }
-    const nodes = doc.getRoot().listNodes().filter((n) => n.getMesh()).map((n) => {
+    const all = doc.getRoot().listNodes().filter((n) => n.getMesh()).map((n) => {
       const prims = n.getMesh().listPrimitives(), mat = prims[0] && prims[0].getMaterial(), tex = mat && mat.getBaseColorTexture();
-      return { name: n.getName(), renderOrder: n.getExtras().renderOrder, height: n.getTranslation()[2], primitives: prims.length,
-        vertices: prims.reduce((s, p) => s + p.getAttribute('POSITION').getCount(), 0), indices: prims.reduce((s, p) => s + (p.getIndices() ? p.getIndices().getCount() : 0), 0),
-        texture: tex ? { width: tex.getSize()[0], height: tex.getSize()[1] } : null, image: tex ? tex.getImage() : null, mimeType: tex && tex.getMimeType(),
-        blend: mat.getAlphaMode() === 'BLEND', doubleSided: mat.getDoubleSided(), unlit: !!mat.getExtension('KHR_materials_unlit'),
-        base: mat.getBaseColorFactor() };
+      return { n, prims, name: n.getName(), renderOrder: n.getExtras().renderOrder, height: n.getTranslation()[2], primitives: prims.length,
+        vertices: new Set(prims.map((p) => p.getAttribute('POSITION'))).size === 1 ? prims[0].getAttribute('POSITION').getCount() : NaN,
+        indices: prims.reduce((s, p) => s + (p.getIndices() ? p.getIndices().getCount() : 0), 0), ...describe(mat, tex) };
     }).sort((a, b) => a.renderOrder - b.renderOrder);
-    return { doc, nodes };
+    const c = sculpture ? all.find((x) => x.name === 'core') : null;
+    const nodes = all.filter((x) => x !== c);
+    let got = null;
+    if (c) {
+      const pos = world(c.n, c.prims[0].getAttribute('POSITION'), true), nrm = world(c.n, c.prims[0].getAttribute('NORMAL'), false);
+      for (const x of nodes) {
+        const p = world(x.n, x.prims[0].getAttribute('POSITION'), true);
+        Object.assign(x, { box: boxOf(p), offset: offsetStats(pos, nrm, p) });
+      }
+      got = { primitives: c.primitives, vertices: c.vertices, triangles: c.indices / 3, box: boxOf(pos),
+        objects: c.prims.map((p) => ({ name: p.getMaterial().getName(), vertexColors: !!p.getAttribute('COLOR_0'),
+          ...describe(p.getMaterial(), p.getMaterial().getBaseColorTexture()) })) };
+    }
+    return { doc, nodes, core: got, order: all.map((x) => x.name) };
   };
-  const judge = async (what, nodes, fileNow) => {
+  const judge = async (what, r, fileNow) => {
+    const { nodes } = r;
     const got = { primitives: nodes.reduce((s, n) => s + n.primitives, 0), vertices: nodes.reduce((s, n) => s + n.vertices, 0),
-      indices: nodes.reduce((s, n) => s + n.indices, 0), objects: nodes };
+      indices: nodes.reduce((s, n) => s + n.indices, 0), objects: nodes, core: r.core, order: r.order };
     const err = checkShells(got, report, fileNow);
     if (err) fail(`${what}: ${err}`);
     for (const [i, n] of nodes.entries()) {
@@ -216,24 +260,33 @@ async function checkShellsHere() {
       if (f.image && !(n.image && Buffer.compare(Buffer.from(n.image), Buffer.from(f.image.bytes)) === 0))
         fail(`${what}: '${n.name}' texture is not the file's PNG (${n.image ? n.image.length : 0} bytes, the file's ${f.image.bytes.length})`);
     }
-    const c = checkShellPixels({ objects: nodes.map((n) => ({ ...n, image: n.image && decodePng(n.image) })),
-      base: nodes.find((n) => !n.texture).base }, fileNow);
+    for (const o of r.core ? r.core.objects : []) {
+      const f = fileNow.core.primitives.find((p) => p.material.name === o.name);
+      if (f && f.image && !(o.image && Buffer.compare(Buffer.from(o.image), Buffer.from(f.image.bytes)) === 0))
+        fail(`${what}: core '${o.name}' texture is not the file's image (${o.image ? o.image.length : 0} bytes, the file's ${f.image.bytes.length})`);
+    }
+    const pixels = (o) => ({ ...o, image: o.image && o.mimeType === 'image/png' ? decodePng(o.image) : null });
+    const c = checkShellPixels({ objects: nodes.map(pixels), base: sculpture ? null : nodes.find((n) => !n.texture).base,
+      core: r.core && { objects: r.core.objects.map(pixels) } }, fileNow);
     if (c.err) fail(`${what}: ${c.err}`);
     return c;
   };
   const first = await read(glbPath);
-  const c = await judge('the reader', first.nodes, file);
+  const c = await judge('the reader', first, file);
   // Written back by glTF-Transform (as a pipeline that reads, edits and writes the file would): still shells.
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'felt-gltftransform-')), out = path.join(dir, path.basename(glbPath));
   process.on('exit', () => fs.rmSync(dir, { recursive: true, force: true }));  // fail() exits at once
   fs.writeFileSync(out, await io.writeBinary(first.doc));
   if (file.preview) fs.copyFileSync(file.preview.path, path.join(dir, path.basename(file.preview.path)));
   const again = await read(out);
-  const c2 = await judge('written back', again.nodes, facts(out, 'written back'));
+  const c2 = await judge('written back', again, facts(out, 'written back'));
+  const geometry = sculpture ? `core ${first.core.primitives} primitive(s), ${first.core.vertices} vertices, ${first.core.triangles} triangles, ` +
+    `opaque, textures ${first.core.objects.map((o) => o.texture ? `${o.texture.width}x${o.texture.height}` : 'none').join(',')}; shells: ` +
+    `${sculptureMeasures(first.nodes, first.core.box, sh.heights_m)}; ` : '';
   console.log(`gltftransform_check: ${label}: glTF-Transform ${version}: shells: ${meshes.length} meshes, ${inspected.vertices} vertices, ${inspected.indices} indices; ` +
     `materials ${materials.map((x) => `${x.name} ${x.alphaMode}${x.doubleSided === '✓' ? ' double-sided' : ''}`).join('; ')}; textures ${textures.map((t) => t.resolution).join(',')}, ` +
-    `${size('size')} bytes, ${size('gpuSize')} bytes GPU (report ${sh.gpu_bytes}); reader: order ${first.nodes.map((n) => n.renderOrder).join('<')}, unlit ${first.nodes.every((n) => n.unlit)}, ` +
-    `${c.what}; written back: composited ${c2.composite}`);
+    `${size('size')} bytes, ${size('gpuSize')} bytes GPU (report ${sh.gpu_bytes}); reader: order ${first.order.join(' < ')}, unlit ${first.nodes.every((n) => n.unlit)}, ` +
+    `${geometry}${c.what}` + (sculpture ? '; written back: the same' : `; written back: composited ${c2.composite}`));
   console.log(`gltftransform_check: ok ${label}`);
   process.exit(0);
 }
