@@ -49,20 +49,142 @@ def srgb_byte(linear):
     return int(round(min(max(s, 0.0), 1.0) * 255))
 
 
+def upstream(socket):
+    """Every node feeding socket, through any number of links (the importer puts a Mix, "Multiply", between
+    a texture and COLOR_0)."""
+    seen, todo = [], [l.from_node for l in socket.links]
+    while todo:
+        n = todo.pop()
+        if n in seen:
+            continue
+        seen.append(n)
+        todo += [l.from_node for i in n.inputs for l in i.links]
+    return seen
+
+
 def unlit_texture(mat):
     """What the importer built for a material: (whether it is its KHR_materials_unlit tree, the image
-    feeding the colour, the colour socket's own value). Blender 3.4's importer writes unlit as an Emission
-    mixed with a Transparent BSDF on "Is Camera Ray" (io_scene_gltf2/blender/imp/
-    gltf2_blender_KHR_materials_unlit.py); the base colour texture feeds the Emission."""
+    feeding the colour, the colour socket's own value, whether a colour attribute feeds it). Blender 3.4's
+    importer writes unlit as an Emission mixed with a Transparent BSDF on "Is Camera Ray" (io_scene_gltf2/
+    blender/imp/gltf2_blender_KHR_materials_unlit.py); the base colour texture feeds the Emission, times
+    COLOR_0 (a Color Attribute node, through a Mix) where the primitive has one."""
     nodes = mat.node_tree.nodes if mat and mat.use_nodes else []
     emission = [n for n in nodes if n.bl_idname == "ShaderNodeEmission"]
     camera_ray = any(l.from_socket.name == "Is Camera Ray" for n in nodes if n.bl_idname == "ShaderNodeMixShader" for l in n.inputs["Fac"].links)
     lit = any(n.bl_idname.startswith("ShaderNodeBsdf") and n.bl_idname != "ShaderNodeBsdfTransparent" for n in nodes)
     # The colour: what feeds the Emission (unlit) or the Principled BSDF's Base Color (lit).
     sockets = [n.inputs["Color"] for n in emission] + [n.inputs["Base Color"] for n in nodes if n.bl_idname == "ShaderNodeBsdfPrincipled"]
-    image = next((l.from_node.image for so in sockets for l in so.links if l.from_node.bl_idname == "ShaderNodeTexImage"), None)
+    feeding = [n for so in sockets for n in upstream(so)]
+    image = next((n.image for n in feeding if n.bl_idname == "ShaderNodeTexImage"), None)
+    vertex_colours = any(n.bl_idname in ("ShaderNodeVertexColor", "ShaderNodeAttribute") for n in feeding)
     colour = sockets[0].default_value[:3] if sockets else None
-    return bool(emission) and camera_ray and not lit, image, colour
+    return bool(emission) and camera_ray and not lit, image, colour, vertex_colours
+
+
+def pixels(image):
+    """An image's pixels as shells.mjs --check takes them: RGBA8, top row first, base64."""
+    w, h = image.size
+    px = np.empty(w * h * 4, np.float32)
+    image.pixels.foreach_get(px)
+    # Blender's rows run bottom to top; its pixels of an 8-bit image are the bytes / 255.
+    rgba = np.flipud(np.round(px.reshape(h, w, 4) * 255).astype(np.uint8))
+    return {"width": w, "height": h, "rgba": base64.b64encode(rgba.tobytes()).decode()}
+
+
+def world_vertices(o):
+    """A mesh object's vertex positions and normals in world space (Blender's frame: glTF's +Y is its +Z)."""
+    n = len(o.data.vertices)
+    co, no = np.empty(n * 3, np.float32), np.empty(n * 3, np.float32)
+    o.data.vertices.foreach_get("co", co)
+    o.data.vertices.foreach_get("normal", no)
+    m = np.array(o.matrix_world, np.float64)
+    return co.reshape(n, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3], no.reshape(n, 3).astype(np.float64) @ m[:3, :3].T
+
+
+def check_sculpture(objs):
+    """A sculpture's shells, as check_shells sends them (shells.mjs checkSculpture judges them): the object
+    "core" apart, its primitives the material slots its faces use (the importer makes one object of a
+    mesh's primitives), its vertices only when that is one (it keeps each primitive's vertices apart), each
+    material opaque or not, its image and whether COLOR_0 feeds it; each shell's box and, where it has the
+    core's vertex count, how far each vertex moved from the core's and which way against Blender's own
+    vertex normal there (the importer keeps a primitive's vertices in index order, so vertex i is the
+    file's i in both; the file's NORMAL goes into custom split normals). Blender has no draw order
+    for them: Eevee draws opaque objects before blended ones and sorts those by their origins' depth, and
+    the shells share the model's origin (the note says which origins there are); the order sent is the
+    core, then the shells by their boxes' size, innermost first, which the file's renderOrder must be."""
+    core = next((o for o in objs if o.name == "core"), None)
+    if core is None:
+        fail("no object 'core' (a sculpture's shells lie over its core)")
+    cpos, cnor = world_vertices(core)
+    used = sorted({p.material_index for p in core.data.polygons})
+    c = {"primitives": len(used), "triangles": sum(len(p.vertices) - 2 for p in core.data.polygons),
+         "box": [cpos.min(0).tolist(), cpos.max(0).tolist()], "objects": []}
+    if len(used) == 1:
+        c["vertices"] = len(core.data.vertices)
+    shown = []
+    for i in used:
+        mat = core.material_slots[i].material
+        unlit, image, _, vc = unlit_texture(mat)
+        entry = {"name": mat.name if mat else "", "blend": bool(mat) and mat.blend_method == "BLEND", "unlit": unlit, "vertexColors": vc,
+                 "texture": None}
+        if image:
+            entry["texture"] = {"width": image.size[0], "height": image.size[1]}
+            entry["image"] = pixels(image)
+        c["objects"].append(entry)
+        shown.append("core '%s' %s%s%s%s" % (entry["name"], mat.blend_method if mat else "no material", " unlit" if unlit else " lit",
+                                          " times COLOR_0" if vc else "", " %dx%d %s" % (image.size[0], image.size[1], image.colorspace_settings.name) if image else ""))
+    shells = []
+    for o in objs:
+        if o is core:
+            continue
+        mat = o.active_material
+        unlit, image, _, _ = unlit_texture(mat)
+        pos, _ = world_vertices(o)
+        entry = {"name": o.name, "blend": bool(mat) and mat.blend_method == "BLEND", "doubleSided": bool(mat) and not mat.use_backface_culling,
+                 "unlit": unlit, "texture": None, "box": [pos.min(0).tolist(), pos.max(0).tolist()]}
+        if len(pos) == len(cpos):
+            d = pos - cpos
+            length = np.linalg.norm(d, axis=1)
+            cos = np.einsum("ij,ij->i", d, cnor) / np.maximum(length * np.linalg.norm(cnor, axis=1), 1e-30)
+            entry["offset"] = {"min": float(length.min()), "max": float(length.max()), "cosMin": float(cos.min())}
+        if image:
+            entry["texture"] = {"width": image.size[0], "height": image.size[1]}
+            entry["image"] = pixels(image)
+        shells.append((float(np.linalg.norm(pos.max(0) - pos.min(0))), o, entry))
+    shells.sort(key=lambda e: e[0])
+    for _, o, entry in shells:
+        mat = o.active_material
+        image = unlit_texture(mat)[1]
+        shown.append("%s %s%s%s%s%s" % (o.name, mat.blend_method if mat else "no material", " double-sided" if entry["doubleSided"] else "",
+                                         " unlit" if entry["unlit"] else " lit", " %dx%d %s" % (image.size[0], image.size[1], image.colorspace_settings.name) if image else "",
+                                         " renderOrder %s" % o.get("renderOrder")))
+    got = {"primitives": len(shells), "vertices": sum(len(o.data.vertices) for _, o, _ in shells),
+           "indices": sum(3 * sum(len(p.vertices) - 2 for p in o.data.polygons) for _, o, _ in shells),
+           "objects": [e for _, _, e in shells], "core": c, "order": ["core"] + [o.name for _, o, _ in shells]}
+    origins = sorted({tuple(round(x, 9) for x in o.matrix_world.translation) for o in objs})
+    return got, shown, "; origins %s" % ", ".join("(%s)" % ",".join("%g" % x for x in t) for t in origins)
+
+
+def image_shells(objs):
+    """An image's shells, as check_shells sends them: the objects in their heights' order."""
+    got = {"primitives": len(objs), "vertices": sum(len(o.data.vertices) for o in objs),
+           "indices": sum(3 * sum(len(p.vertices) - 2 for p in o.data.polygons) for o in objs), "objects": []}
+    shown = []
+    for o in sorted(objs, key=lambda o: -o.matrix_world.translation.y):
+        mat = o.active_material
+        unlit, image, colour, _ = unlit_texture(mat)
+        entry = {"name": o.name, "blend": bool(mat) and mat.blend_method == "BLEND", "doubleSided": bool(mat) and not mat.use_backface_culling,
+                 "unlit": unlit, "height": -o.matrix_world.translation.y, "texture": None}
+        if image:
+            entry["texture"] = {"width": image.size[0], "height": image.size[1]}
+            entry["image"] = pixels(image)
+        else:
+            got["base"] = list(colour) if colour is not None else None
+        got["objects"].append(entry)
+        shown.append("%s %s%s%s%s%s" % (o.name, mat.blend_method if mat else "no material", " double-sided" if entry["doubleSided"] else "",
+                                         " unlit" if unlit else " lit", " %dx%d %s" % (image.size[0], image.size[1], image.colorspace_settings.name) if image else "",
+                                         " renderOrder %s" % o.get("renderOrder")))
+    return got, shown
 
 
 def check_shells(glb, report_path, report, objs):
@@ -71,33 +193,17 @@ def check_shells(glb, report_path, report, objs):
     blend, double-sided, unlit, the heights, and each image's pixels the file's PNG decoded there, composited
     in Blender's order over its base into felt's preview. Blender has no draw order: Eevee sorts
     alpha-blended objects by their origins' distance to the view, so the order is the objects' heights
-    along the felt's normal (glTF +Z is Blender's -Y), bottom to top, as seen from the front."""
-    got = {"primitives": len(objs), "vertices": sum(len(o.data.vertices) for o in objs),
-           "indices": sum(3 * sum(len(p.vertices) - 2 for p in o.data.polygons) for o in objs), "objects": []}
-    shown = []
-    for o in sorted(objs, key=lambda o: -o.matrix_world.translation.y):
-        mat = o.active_material
-        unlit, image, colour = unlit_texture(mat)
-        entry = {"name": o.name, "blend": bool(mat) and mat.blend_method == "BLEND", "doubleSided": bool(mat) and not mat.use_backface_culling,
-                 "unlit": unlit, "height": -o.matrix_world.translation.y, "texture": None}
-        if image:
-            w, h = image.size
-            px = np.empty(w * h * 4, np.float32)
-            image.pixels.foreach_get(px)
-            # Blender's rows run bottom to top; its pixels of an 8-bit image are the bytes / 255.
-            rgba = np.flipud(np.round(px.reshape(h, w, 4) * 255).astype(np.uint8))
-            entry["texture"] = {"width": w, "height": h}
-            entry["image"] = {"width": w, "height": h, "rgba": base64.b64encode(rgba.tobytes()).decode()}
-        else:
-            got["base"] = list(colour) if colour is not None else None
-        got["objects"].append(entry)
-        shown.append("%s %s%s%s%s%s" % (o.name, mat.blend_method if mat else "no material", " double-sided" if entry["doubleSided"] else "",
-                                         " unlit" if unlit else " lit", " %dx%d %s" % (image.size[0], image.size[1], image.colorspace_settings.name) if image else "",
-                                         " renderOrder %s" % o.get("renderOrder")))
+    along the felt's normal (glTF +Z is Blender's -Y), bottom to top, as seen from the front. A sculpture's
+    shells and core: check_sculpture."""
+    note = ""
+    if report.get("kind") == "sculpture":
+        got, shown, note = check_sculpture(objs)
+    else:
+        got, shown = image_shells(objs)
     run = subprocess.run(["node", os.path.join(ROOT, "tests/js/lib/shells.mjs"), glb, "--report", report_path, "--check"],
                          input=json.dumps(got), capture_output=True, text=True)
     out = run.stdout.strip() or run.stderr.strip()
-    print("blender_facts: %s: shells, bottom to top: %s%s" % (label, "; ".join(shown), "" if run.returncode else "; " + out))
+    print("blender_facts: %s: shells, bottom to top: %s%s%s" % (label, "; ".join(shown), note, "" if run.returncode else "; " + out))
     if run.returncode != 0:
         fail(out[5:] if out.startswith("FAIL ") else "tests/js/lib/shells.mjs: " + out)
     print("blender_facts: ok " + label)
