@@ -96,17 +96,23 @@ add_test(NAME sculpture_shells_babylon
 add_test(NAME sculpture_shells_godot
   COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
     ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${SCULPT_SHELLS_GLB} --work ${SCULPT_DIR}/shells_torus/godot)
-# glTF-Transform and Blender's own importer, judged by tests/js/lib/shells.mjs as on an image's shells, the
-# core counted apart against glb.core (opaque, the model's own texture), the shells drawn after it bottom to
-# top, each the core moved out by its height in heights_m (every vertex, to 1 um; each box holding the one
-# below); their textures the file's images exactly.
+# model-viewer, glTF-Transform and Blender's own importer, judged by tests/js/lib/shells.mjs as on an image's
+# shells, the core counted apart against glb.core (opaque, the model's own texture), the shells drawn after
+# it bottom to top, each the core moved out by its height in heights_m (every vertex, to 1 um; each box
+# holding the one below); the colour: model-viewer's screenshot from the report's view (at a 2 degree
+# field of view) against felt's preview where its raster lies on the screen, >= 0.95 per channel on 64x64
+# blocks, inside the silhouette too, means within 8/255; glTF-Transform's and Blender's textures the file's
+# images exactly.
+add_test(NAME sculpture_shells_modelviewer
+  COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/js/model_viewer_check.mjs ${SCULPT_SHELLS_GLB} --screenshot ${SCULPT_DIR}/shells_torus/model-viewer.png)
 add_test(NAME sculpture_shells_gltftransform
   COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
     ${PROJECT_SOURCE_DIR}/tests/js/gltftransform_check.mjs ${SCULPT_SHELLS_GLB})
 add_test(NAME sculpture_shells_blender
   COMMAND sh -c "command -v blender >/dev/null || { echo 'SKIP: blender not on PATH (apt-get install blender python3-numpy)'; exit 77; }; exec blender -b --factory-startup --python-exit-code 1 --python \"$0\" -- \"$@\""
     ${PROJECT_SOURCE_DIR}/tests/blender/blender_facts.py ${SCULPT_SHELLS_GLB})
-foreach(t validator three three_linear babylon godot gltftransform blender)
+foreach(t validator three three_linear babylon godot modelviewer gltftransform blender)
   set_tests_properties(sculpture_shells_${t} PROPERTIES FIXTURES_REQUIRED sculpture_shells_torus LABELS "sculpture;shells;clients"
     SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()

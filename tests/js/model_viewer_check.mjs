@@ -12,7 +12,8 @@
 // and, from its three.js scene (reached through the element's 'scene' symbol), objects, vertices,
 // indices, object type, COLOR_0 min/max per channel and the lit fraction of a front screenshot.
 // --geometry shells (the report's settings.geometry): a second line, the shells as model-viewer built and
-// drew them and its front screenshot against felt's preview (checkShellsHere, below).
+// drew them and its front screenshot against felt's preview (checkShellsHere, below); a sculpture's, with
+// its core, seen from the report's view (checkSculptureHere).
 // --known-failure REGEX: the load must fail with an error matching REGEX (see babylon_check.mjs).
 // Exit 0: as expected; 1: a check failed ("model_viewer_check: FAIL <file>: <what>"); 77: cannot run here.
 import fs from 'node:fs';
@@ -21,9 +22,13 @@ import { fileURLToPath } from 'node:url';
 import { SKIP, Skip, serve, launch, guardPage, measureShot } from './lib/browser.mjs';
 import { checkAgainstFile } from './lib/expect.mjs';
 import { decodePng } from './lib/png.mjs';
-import { isShells, shellFacts, checkShells, compareBlocks } from './lib/shells.mjs';
+import { isShells, shellFacts, checkShells, compareBlocks, blockMeans, pearson, plainName, sculptureMeasures } from './lib/shells.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
+// A sculpture is seen from the report's view through model-viewer's perspective camera at this field of
+// view (degrees), to be near felt's orthographic preview (checkSculptureHere).
+const SCULPTURE_FOV = 2;
+const toSrgb = (l) => (l <= 0.0031308 ? 12.92 * l : 1.055 * l ** (1 / 2.4) - 0.055);
 const root = path.resolve(here, '../..');
 const mvDir = path.join(here, 'model-viewer');
 const args = process.argv.slice(2);
@@ -57,27 +62,60 @@ const { glbFacts } = await import('./glb_facts.mjs');
 const file = await glbFacts(glbPath);
 let shells = null;
 try { if (isShells(report)) shells = shellFacts(glbPath, report); } catch (e) { fail(e.message); }
+// The preview's background (settings.background, linear), as sRGB bytes.
+const background = (report.settings.background || '0,0,0').split(',').slice(0, 3).map((x) => Math.round(255 * toSrgb(Number(x))));
 
 // --geometry shells, in the page: per mesh of model-viewer's three.js scene its material (three.js's
 // MeshBasicMaterial is glTF's unlit), texture size, blending, sides and height along the felt's normal
 // (world z: model-viewer recentres the model); the order one frame draws them in (each mesh's
 // onBeforeRender, called as the renderer draws it); and each mesh's rectangle on the screen (its
-// bounding box's x-y corners through model-viewer's camera, in the element's pixels).
-async function inspectShells() {
+// bounding box's x-y corners through model-viewer's camera, in the element's pixels). A sculpture's
+// (sculpture true): which meshes are the core's (under the node "core"), whether each uses vertex
+// colours, each mesh's world box and each shell's vertices' moves from the core's (the same vertex i:
+// offsetStats of lib/shells.mjs, written again here, in the page).
+async function inspectShells(sculpture) {
   const mv = document.querySelector('model-viewer');
   const sym = Object.getOwnPropertySymbols(mv).find((s) => s.description === 'scene');
   const scene = mv[sym];
   const objects = [], drawn = [];
+  const inCore = (o) => { for (let p = o; p; p = p.parent) if (p.name === 'core') return true; return false; };
+  const world = (o, attr, point) => {
+    const e = o.matrixWorld.elements, out = new Float64Array(attr.count * 3);
+    for (let i = 0; i < attr.count; i++) {
+      const x = attr.getX(i), y = attr.getY(i), z = attr.getZ(i);
+      for (let k = 0; k < 3; k++) out[3 * i + k] = e[k] * x + e[4 + k] * y + e[8 + k] * z + (point ? e[12 + k] : 0);
+    }
+    return out;
+  };
   scene.target.traverse((o) => {
     if (!o.isMesh) return;
     const m = o.material;
     o.updateMatrixWorld();
     o.onBeforeRender = () => drawn.push(o.name);
-    objects.push({ o, name: o.name, type: o.type, material: m.type, transparent: m.transparent, depthWrite: m.depthWrite,
-      doubleSided: m.side === 2, renderOrder: o.renderOrder, userRenderOrder: o.userData.renderOrder,
+    objects.push({ o, name: o.name, type: o.type, material: m.type, materialName: m.name, transparent: m.transparent, depthWrite: m.depthWrite,
+      doubleSided: m.side === 2, renderOrder: o.renderOrder, userRenderOrder: o.userData.renderOrder, vertexColors: !!m.vertexColors,
+      core: sculpture && inCore(o),
       map: m.map ? { width: m.map.image.width, height: m.map.image.height, colorSpace: m.map.colorSpace } : null,
       height: o.matrixWorld.elements[14] });
   });
+  if (sculpture) {
+    const core = objects.find((x) => x.core);
+    const cpos = core && world(core.o, core.o.geometry.attributes.position, true), cnor = core && world(core.o, core.o.geometry.attributes.normal, false);
+    for (const x of objects) {
+      const p = world(x.o, x.o.geometry.attributes.position, true), lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+      for (let i = 0; i < p.length; i += 3) for (let k = 0; k < 3; k++) { lo[k] = Math.min(lo[k], p[i + k]); hi[k] = Math.max(hi[k], p[i + k]); }
+      x.box = [lo, hi];
+      if (x.core || !cpos || p.length !== cpos.length) continue;
+      let min = Infinity, max = -Infinity, cosMin = Infinity;
+      for (let i = 0; i < p.length; i += 3) {
+        const d = [0, 1, 2].map((k) => p[i + k] - cpos[i + k]), n = [0, 1, 2].map((k) => cnor[i + k]);
+        const len = Math.hypot(...d), nl = Math.hypot(...n);
+        min = Math.min(min, len); max = Math.max(max, len);
+        cosMin = Math.min(cosMin, len > 0 && nl > 0 ? (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]) / (len * nl) : -1);
+      }
+      x.offset = { min, max, cosMin };
+    }
+  }
   scene.queueRender();
   for (let i = 0; i < 600 && drawn.length < objects.length; i++) await new Promise((r) => requestAnimationFrame(r));
   const cam = scene.getCamera(), box = mv.getBoundingClientRect();
@@ -93,6 +131,49 @@ async function inspectShells() {
     delete x.o;
   }
   return { objects, drawn: drawn.slice(0, objects.length), camera: cam.type, toneMapping: scene.toneMapping };
+}
+
+// A sculpture, in the page: model-viewer's camera turned to felt's view (az about +Y, then el about +X:
+// camera-orbit theta -az, phi 90 - el) with a field of view of fov degrees at the distance that fits
+// the model's bounding sphere or the view box's, whichever is larger (5% more, as its "auto";
+// max-camera-orbit lifted to allow it), the element's
+// background the preview's (bg, a CSS colour). Returns where felt's preview raster (W x H, fitted to the
+// view box as feltRender fits it) lies on the screen: its rectangle at the depth of the box's centre, in
+// the element's pixels, and the camera model-viewer set.
+async function viewSculpture([az, el, fov, bg, viewBox, W, H]) {
+  const mv = document.querySelector('model-viewer');
+  const sym = Object.getOwnPropertySymbols(mv).find((s) => s.description === 'scene');
+  const scene = mv[sym];
+  // The view box's corners must be on the screen too (the preview's raster fits their projection).
+  const half = Math.hypot(...[0, 1, 2].map((a) => viewBox[1][a] - viewBox[0][a])) / 2;
+  const r = 1.05 * Math.max(scene.boundingSphere.radius, half) / Math.sin(fov / 2 * Math.PI / 180);
+  mv.style.backgroundColor = bg;
+  mv.minFieldOfView = `${fov / 2}deg`;
+  mv.fieldOfView = `${fov}deg`;
+  mv.maxCameraOrbit = `auto auto ${2 * r}m`;
+  mv.cameraOrbit = `${-az}deg ${90 - el}deg ${r}m`;
+  await mv.updateComplete;
+  mv.jumpCameraToGoal();
+  for (let i = 0; i < 20; i++) await new Promise((ok) => requestAnimationFrame(ok));
+  let core = null;
+  scene.target.traverse((o) => { if (!core && o.isMesh) for (let p = o; p; p = p.parent) if (p.name === 'core') { core = o; break; } });
+  const cam = scene.getCamera(), el2 = mv.getBoundingClientRect();
+  cam.updateMatrixWorld();
+  core.updateMatrixWorld();
+  const V = cam.matrixWorldInverse, M = core.matrixWorld;  // the file's frame to the world's
+  const Vector3 = core.position.constructor;  // three.js's, as the page imports it
+  let lox = Infinity, hix = -Infinity, loy = Infinity, hiy = -Infinity;
+  for (let c = 0; c < 8; c++) {
+    const p = new Vector3(viewBox[c & 1][0], viewBox[(c >> 1) & 1][1], viewBox[(c >> 2) & 1][2]).applyMatrix4(M).applyMatrix4(V);
+    lox = Math.min(lox, p.x); hix = Math.max(hix, p.x); loy = Math.min(loy, p.y); hiy = Math.max(hiy, p.y);
+  }
+  const k = Math.min(W / (hix - lox), H / (hiy - loy));  // the preview's pixels a metre
+  const mid = new Vector3(...[0, 1, 2].map((a) => (viewBox[0][a] + viewBox[1][a]) / 2)).applyMatrix4(M);
+  const depth = -mid.clone().applyMatrix4(V).z, s = mid.clone().project(cam);
+  const ppm = (el2.height / 2) * cam.projectionMatrix.elements[5] / depth;  // the screen's pixels a metre there
+  const sx = (s.x + 1) / 2 * el2.width, sy = (1 - s.y) / 2 * el2.height, hw = W / (2 * k) * ppm, hh = H / (2 * k) * ppm;
+  const orbit = mv.getCameraOrbit();
+  return { rect: [sx - hw, sy - hh, sx + hw, sy + hh], fov: mv.getFieldOfView(), orbit: [orbit.theta * 180 / Math.PI, orbit.phi * 180 / Math.PI, orbit.radius] };
 }
 
 const { server, origin } = await serve({ '/mv/': mvDir, '/input/felt.glb': glbPath });
@@ -115,10 +196,15 @@ try {
     throw new Error(`page not ready after ${timeoutS} s${problems.length ? ': ' + problems[0] : ''}`);
   }
   m = await page.evaluate(() => window.feltModelViewer);
-  if (shells && !m.error) m.shells = await page.evaluate(inspectShells);
+  // A sculpture: turned to the report's view first, so the draw order measured is the screenshot's.
+  if (shells && shells.core && !m.error) {
+    m.view = await page.evaluate(viewSculpture, [...report.view, SCULPTURE_FOV, `rgb(${background.join(',')})`, report.view_box,
+      shells.preview ? shells.preview.width : report.output_size[0], shells.preview ? shells.preview.height : report.output_size[1]]);
+  }
+  if (shells && !m.error) m.shells = await page.evaluate(inspectShells, !!shells.core);
   const png = await page.locator('model-viewer').screenshot(shotPath ? { path: shotPath } : {});
   if (shells) m.png = png;
-  m.shot = await measureShot(page, png, [0, 0, 0]);
+  m.shot = await measureShot(page, png, m.view ? background : [0, 0, 0]);  // a sculpture's is drawn over the preview's background
   m.problems = problems.filter((p) => !/HTTP 404 for .*favicon/.test(p));
 } catch (e) {
   problem = e.message;
@@ -136,7 +222,7 @@ const facts = m.error
   ? `not loaded: "${m.error}"`
   : `loaded, materials [${m.materials.map((x) => x.error ? `${x.name}: ${x.error}` : `${x.name} ${x.alphaMode}${x.doubleSided ? ' double-sided' : ''}`).join('; ')}], ` +
     `${m.meshes} objects, ${m.vertices} vertices, ${m.indices} indices, ${types.join('/')}, ` +
-    (m.colorMin ? `COLOR_0 min ${f3(m.colorMin)} max ${f3(m.colorMax)}, ${m.objects.every((o) => o.vertexColors) ? 'vertex colours used' : 'vertex colours NOT used'}` : 'no COLOR_0');
+    (m.colorMin ? `COLOR_0 min ${f3(m.colorMin)} max ${f3(m.colorMax)}, ${m.objects.filter((o) => o.colorItemSize).every((o) => o.vertexColors) ? 'vertex colours used' : 'vertex colours NOT used'}` : 'no COLOR_0');
 console.log(`model_viewer_check: ${label}: model-viewer ${version}: ${facts}; ` +
   `${(100 * m.shot.lit).toFixed(1)}% of pixels lit (mean ${m.shot.mean.map((x) => x.toFixed(0)).join(',')})`);
 
@@ -174,6 +260,7 @@ console.log(`model_viewer_check: ok ${label}`);
 // preview) and means within 8/255 (model-viewer blends in the canvas's sRGB values, not in linear light
 // as the preview: the file's textures blended so are 2.7-3.1/255 darker than the preview).
 function checkShellsHere() {
+  if (shells.core) checkSculptureHere();
   const s = m.shells, sh = report.glb.shells, byName = new Map(s.objects.map((o) => [o.name, o]));
   const drawn = s.drawn.map((n) => byName.get(n));
   const textured = s.objects.filter((o) => o.map);
@@ -204,5 +291,63 @@ function checkShellsHere() {
     if (!(Math.abs(stats[k].dm) <= 8)) fail(`front screenshot's mean differs from felt's preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`);
   }
   console.log(`model_viewer_check: ok ${label}: ${m.meshes} meshes (${sh.textures} shells + base) textured, blended, double-sided, unlit, drawn bottom to top`);
+  process.exit(0);
+}
+
+// A sculpture's shells: checkShells (lib/shells.mjs) with the core counted apart, the draw order one frame
+// drew (the core's meshes, opaque, before the shells), each shell's box and its vertices' moves from the
+// core's; and a screenshot from the report's view (viewSculpture: model-viewer's perspective camera at a
+// narrow field of view, SCULPTURE_FOV) against felt's preview where that preview's raster lies on the
+// screen, on block means.
+function checkSculptureHere() {
+  const s = m.shells, sh = report.glb.shells, v = m.view;
+  const at = (o) => m.objects[s.objects.indexOf(o)];  // the page's counts, in the same traversal order
+  const byName = new Map(s.objects.map((o) => [o.name, o]));
+  const core = s.objects.filter((o) => o.core), drawn = s.drawn.map((n) => byName.get(n)).filter((o) => !o.core);
+  const got = { primitives: drawn.length, vertices: drawn.reduce((a, o) => a + at(o).vertices, 0), indices: drawn.reduce((a, o) => a + at(o).indices, 0),
+    objects: drawn.map((o) => ({ name: o.name, texture: o.map, blend: o.transparent && !o.depthWrite, doubleSided: o.doubleSided,
+      unlit: o.material === 'MeshBasicMaterial', box: o.box, offset: o.offset })),
+    core: { primitives: core.length, vertices: new Set(core.map((o) => at(o).vertices)).size === 1 ? at(core[0]).vertices : undefined,
+      triangles: core.reduce((a, o) => a + at(o).indices / 3, 0), box: core.length ? core[0].box : null,
+      objects: core.map((o) => ({ name: o.materialName, blend: o.transparent, texture: o.map, unlit: o.material === 'MeshBasicMaterial', vertexColors: o.vertexColors })) },
+    order: s.drawn };
+  const G = Math.min(64, Math.floor(Math.min(shells.preview ? shells.preview.width : 0, shells.preview ? shells.preview.height : 0) / 2));
+  let stats = null, inside = null;
+  if (shells.preview) {
+    let a, b;
+    try { a = blockMeans(shells.preview, G); b = blockMeans(decodePng(m.png), G, v.rect); } catch (e) { fail(`the preview's raster on the screen [${v.rect.map((x) => x.toFixed(1))}]: ${e.message}`); }
+    stats = [0, 1, 2].map((k) => pearson(a[k], b[k]));
+    // Inside the silhouette: the blocks whose preview, and every neighbour's, is off the background by
+    // more than 32/255 in a channel, so the outline's agreement does not count.
+    const off = (j) => [0, 1, 2].some((k) => Math.abs(a[k][j] - background[k]) > 32), blocks = [];
+    for (let y = 1; y < G - 1; y++) for (let x = 1; x < G - 1; x++)
+      if ([-1, 0, 1].every((dy) => [-1, 0, 1].every((dx) => off((y + dy) * G + x + dx)))) blocks.push(y * G + x);
+    inside = { n: blocks.length, stats: [0, 1, 2].map((k) => pearson(blocks.map((j) => a[k][j]), blocks.map((j) => b[k][j]))) };
+  }
+  const inOrder = shells.nodes.map((n) => got.objects.find((o) => plainName(o.name) === n.name));
+  console.log(`model_viewer_check: ${label}: sculpture shells: core ${core.map((o) => `'${o.materialName}' ${o.material}${o.transparent ? ' transparent' : ' opaque'}` +
+    `${o.vertexColors ? ' vertex colours' : ''} ${o.map ? `${o.map.width}x${o.map.height} ${o.map.colorSpace}` : 'no texture'}`).join(', ')}; ` +
+    `shells ${drawn.map((o) => `${o.map ? `${o.map.width}x${o.map.height} ${o.map.colorSpace}` : 'no texture'}`).join(', ')}; drawn ${s.drawn.join(' < ')} ` +
+    `(renderOrder ${[...new Set(s.objects.map((o) => o.renderOrder))].join('/')}); materials ${[...new Set(s.objects.map((o) => o.material))].join('/')}; ` +
+    `${sculptureMeasures(inOrder.map((o) => o || {}), got.core.box, sh.heights_m)}; camera-orbit ${v.orbit.map((x) => x.toFixed(3)).join(' ')}, field of view ${v.fov.toFixed(2)} deg; ` +
+    (stats ? `view ${report.view.join(',')} screenshot on [${v.rect.map((x) => x.toFixed(1)).join(',')}] against felt's preview on ${G}x${G} blocks: ` +
+      `r ${stats.map((x) => x.r.toFixed(4)).join(',')}, mean difference ${stats.map((x) => x.dm.toFixed(2)).join(',')} of 255; inside the silhouette (${inside.n} blocks) ` +
+      `r ${inside.stats.map((x) => x.r.toFixed(4)).join(',')}, mean difference ${inside.stats.map((x) => x.dm.toFixed(2)).join(',')}` : 'no screenshot comparison'));
+  if (s.drawn.length !== s.objects.length) fail(`one frame drew ${s.drawn.length} of the ${s.objects.length} meshes`);
+  const err = checkShells(got, report, shells);
+  if (err) fail(err);
+  for (const o of s.objects) {
+    if (o.type !== 'Mesh') fail(`'${o.name}' is a ${o.type}, expected Mesh`);
+    if (o.map && o.map.colorSpace !== 'srgb') fail(`'${o.name}' texture colour space '${o.map.colorSpace}', expected srgb`);
+  }
+  if (!stats) fail('no PNG preview beside the .glb to compare the screenshot with');
+  if (!(inside.n >= G * G / 10)) fail(`only ${inside.n} of the ${G}x${G} blocks lie inside the preview's silhouette (need a tenth)`);
+  for (let k = 0; k < 3; k++) {
+    if (!(stats[k].r >= 0.95)) fail(`the view's screenshot correlates ${stats[k].r.toFixed(4)} with felt's preview in channel ${'rgb'[k]} (need >= 0.95)`);
+    if (!(inside.stats[k].r >= 0.95)) fail(`inside the silhouette the view's screenshot correlates ${inside.stats[k].r.toFixed(4)} with felt's preview in channel ${'rgb'[k]} (need >= 0.95)`);
+    if (!(Math.abs(stats[k].dm) <= 8)) fail(`the view's screenshot's mean differs from felt's preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`);
+  }
+  console.log(`model_viewer_check: ok ${label}: ${core.length} core + ${drawn.length} shell meshes, the core opaque with the model's texture, the shells textured, ` +
+    `blended, double-sided, unlit, drawn after it bottom to top, each the core moved out by its height`);
   process.exit(0);
 }
