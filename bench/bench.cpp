@@ -250,6 +250,17 @@ void benchSculpture(int repeat, const std::string& outDir) {
         const Timing t = timeIt(repeat, [&] { st = writeGlb(path, fibers, lit, s.exporter, "bench", &model); });
         row("glb draco", t, std::to_string(st.bytes) + " bytes");
     }
+    {
+        // --geometry shells on the model: the textures drawn in its UV space, then encoded and written.
+        ShellSet shells;
+        const Timing drawn = timeIt(repeat, [&] { shells = renderShells(fibers, lit, *surface, model, s.exporter); });
+        row("shells render (UV space)", drawn, std::to_string(shells.shells.size()) + " x " + std::to_string(shells.shells[0].image.width) +
+                                                   "x" + std::to_string(shells.shells[0].image.height));
+        const std::string path = outDir + "/bench-sculpture-shells.glb";
+        GlbStats st;
+        const Timing t = timeIt(repeat, [&] { st = writeShellsGlb(path, shells, "bench", &model, &lit); });
+        row("glb shells (PNG encode)", t, std::to_string(st.bytes) + " bytes");
+    }
 }
 
 int main(int argc, char** argv) {
@@ -359,10 +370,11 @@ int main(int argc, char** argv) {
         }
         {
             // --geometry shells at its defaults: the textures drawn, then encoded and written.
+            // (Timed first: a call's arguments are evaluated in no set order, and the label reads the result.)
             ShellSet shells;
-            row("shells render", timeIt(repeat, [&] { shells = renderShells(fibers, lit, frame, s.exporter, s.preview.background); }),
-                std::to_string(shells.shells.size()) + " x " + std::to_string(shells.shells[0].image.width) + "x" +
-                    std::to_string(shells.shells[0].image.height));
+            const Timing drawn = timeIt(repeat, [&] { shells = renderShells(fibers, lit, frame, s.exporter, s.preview.background); });
+            row("shells render", drawn, std::to_string(shells.shells.size()) + " x " + std::to_string(shells.shells[0].image.width) + "x" +
+                                            std::to_string(shells.shells[0].image.height));
             GlbStats st;
             const std::string path = outDir + "/bench-shells.glb";
             Timing t = timeIt(repeat, [&] { st = writeShellsGlb(path, shells, "bench"); });
