@@ -63,20 +63,6 @@ std::vector<double> thumbnail(const Image& img, int tw, int th, int channel) {
     return t;
 }
 
-double correlation(const std::vector<double>& a, const std::vector<double>& b) {
-    double ma = 0, mb = 0;
-    for (size_t i = 0; i < a.size(); ++i) { ma += a[i]; mb += b[i]; }
-    ma /= a.size();
-    mb /= b.size();
-    double sab = 0, saa = 0, sbb = 0;
-    for (size_t i = 0; i < a.size(); ++i) {
-        sab += (a[i] - ma) * (b[i] - mb);
-        saa += (a[i] - ma) * (a[i] - ma);
-        sbb += (b[i] - mb) * (b[i] - mb);
-    }
-    return sab / std::sqrt(saa * sbb);
-}
-
 double meanOf(const std::vector<double>& v) {
     double m = 0;
     for (double x : v) m += x;

@@ -308,17 +308,7 @@ TEST(Sculpture, PreviewShowsTheWholeCoreAndItsTextureFromEveryView) {
                     a.push_back(sa);
                     b.push_back(sb);
                 }
-            double ma = 0, mb = 0;
-            for (size_t i = 0; i < a.size(); ++i) { ma += a[i]; mb += b[i]; }
-            ma /= double(a.size());
-            mb /= double(b.size());
-            double sab = 0, saa = 0, sbb = 0;
-            for (size_t i = 0; i < a.size(); ++i) {
-                sab += (a[i] - ma) * (b[i] - mb);
-                saa += (a[i] - ma) * (a[i] - ma);
-                sbb += (b[i] - mb) * (b[i] - mb);
-            }
-            const double r = sab / std::sqrt(saa * sbb);
+            const double r = correlation(a, b);
             std::printf("[ view %g,%g ] channel %d thumbnail correlation %.3f, silhouette covered %.4f\n", view.x, view.y, c, r,
                         double(covered) / coreN);
             EXPECT_GE(r, 0.9) << "view " << view.x << "," << view.y << " channel " << c;
@@ -588,22 +578,6 @@ Settings flatLight() {
     return s;
 }
 
-// Pearson correlation of two series.
-double pearson(const std::vector<double>& a, const std::vector<double>& b) {
-    const double n = double(a.size());
-    double ma = 0, mb = 0;
-    for (size_t i = 0; i < a.size(); ++i) { ma += a[i]; mb += b[i]; }
-    ma /= n;
-    mb /= n;
-    double sab = 0, saa = 0, sbb = 0;
-    for (size_t i = 0; i < a.size(); ++i) {
-        sab += (a[i] - ma) * (b[i] - mb);
-        saa += (a[i] - ma) * (a[i] - ma);
-        sbb += (b[i] - mb) * (b[i] - mb);
-    }
-    return sab / std::sqrt(saa * sbb);
-}
-
 }  // namespace
 
 TEST(SculptureShells, EachTexelShowsTheWoolGrownOverItsPlaceInTheModelsTexture) {
@@ -646,7 +620,7 @@ TEST(SculptureShells, EachTexelShowsTheWoolGrownOverItsPlaceInTheModelsTexture) 
             }
         EXPECT_GT(covered / (256.0 * 256.0), 0.5) << "shell " << i << " holds wool over too little of the texture";
         for (int k = 0; k < 3; ++k) {
-            const double r = pearson(got[k], want[k]), r0 = pearson(got[k], moved[k]);
+            const double r = correlation(got[k], want[k]), r0 = correlation(got[k], moved[k]);
             EXPECT_GE(r, 0.9) << "shell " << i << " channel " << k;  // measured 0.975-0.980, moved -0.68-0.07
             EXPECT_LT(r0, 0.3) << "shell " << i << " channel " << k << ": moved texture agrees too (r " << r0 << ")";
         }

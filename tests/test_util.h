@@ -55,6 +55,9 @@ Framing rasterFraming(int W, int H, float pitch, const FiberSet& f);
 
 std::string readFile(const std::string& path);
 
+// Pearson's correlation of two series of the same length.
+double correlation(const std::vector<double>& a, const std::vector<double>& b);
+
 // Rewrites the width and height in a PNG file's header (and the header chunk's CRC): a file that claims
 // any size, a few hundred bytes long.
 void setPngSize(const std::string& path, uint32_t width, uint32_t height);

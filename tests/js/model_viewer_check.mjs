@@ -73,6 +73,18 @@ const background = (report.settings.background || '0,0,0').split(',').slice(0, 3
 // (sculpture true): which meshes are the core's (under the node "core"), whether each uses vertex
 // colours, each mesh's world box and each shell's vertices' moves from the core's (the same vertex i:
 // offsetStats of lib/shells.mjs, written again here, in the page).
+// What both shell checks ask of model-viewer's scene: one frame drew every mesh, the shared property
+// check (tests/js/lib/shells.mjs) passes, every object is a Mesh and every texture sRGB.
+function checkDrawnShells(s, got, shells) {
+  if (s.drawn.length !== s.objects.length) fail(`one frame drew ${s.drawn.length} of the ${s.objects.length} meshes`);
+  const err = checkShells(got, report, shells);
+  if (err) fail(err);
+  for (const o of s.objects) {
+    if (o.type !== 'Mesh') fail(`'${o.name}' is a ${o.type}, expected Mesh`);
+    if (o.map && o.map.colorSpace !== 'srgb') fail(`'${o.name}' texture colour space '${o.map.colorSpace}', expected srgb`);
+  }
+}
+
 async function inspectShells(sculpture) {
   const mv = document.querySelector('model-viewer');
   const sym = Object.getOwnPropertySymbols(mv).find((s) => s.description === 'scene');
@@ -275,16 +287,10 @@ function checkShellsHere() {
     `${drawn.map((o) => o.userRenderOrder).join(',')}); materials ${[...new Set(s.objects.map((o) => o.material))].join('/')}; ` +
     (stats ? `front screenshot on [${rect.map((x) => x.toFixed(1)).join(',')}] against felt's preview on ${G}x${G} blocks: ` +
       `r ${stats.map((x) => x.r.toFixed(4)).join(',')}, mean difference ${stats.map((x) => x.dm.toFixed(2)).join(',')} of 255` : 'no screenshot comparison'));
-  if (s.drawn.length !== s.objects.length) fail(`one frame drew ${s.drawn.length} of the ${s.objects.length} meshes`);
   const got = { primitives: m.meshes, vertices: m.vertices, indices: m.indices,
     objects: drawn.map((o) => ({ name: o.name, texture: o.map, blend: o.transparent && !o.depthWrite, doubleSided: o.doubleSided,
       unlit: o.material === 'MeshBasicMaterial', height: o.height })) };
-  const err = checkShells(got, report, shells);
-  if (err) fail(err);
-  for (const o of s.objects) {
-    if (o.type !== 'Mesh') fail(`'${o.name}' is a ${o.type}, expected Mesh`);
-    if (o.map && o.map.colorSpace !== 'srgb') fail(`'${o.name}' texture colour space '${o.map.colorSpace}', expected srgb`);
-  }
+  checkDrawnShells(s, got, shells);
   if (!stats) fail('no PNG preview beside the .glb to compare the screenshot with');
   for (let k = 0; k < 3; k++) {
     if (!(stats[k].r >= 0.98)) fail(`front screenshot correlates ${stats[k].r.toFixed(4)} with felt's preview in channel ${'rgb'[k]} (need >= 0.98)`);
@@ -333,13 +339,7 @@ function checkSculptureHere() {
     (stats ? `view ${report.view.join(',')} screenshot on [${v.rect.map((x) => x.toFixed(1)).join(',')}] against felt's preview on ${G}x${G} blocks: ` +
       `r ${stats.map((x) => x.r.toFixed(4)).join(',')}, mean difference ${stats.map((x) => x.dm.toFixed(2)).join(',')} of 255; inside the silhouette (${inside.n} blocks) ` +
       `r ${inside.stats.map((x) => x.r.toFixed(4)).join(',')}, mean difference ${inside.stats.map((x) => x.dm.toFixed(2)).join(',')}` : 'no screenshot comparison'));
-  if (s.drawn.length !== s.objects.length) fail(`one frame drew ${s.drawn.length} of the ${s.objects.length} meshes`);
-  const err = checkShells(got, report, shells);
-  if (err) fail(err);
-  for (const o of s.objects) {
-    if (o.type !== 'Mesh') fail(`'${o.name}' is a ${o.type}, expected Mesh`);
-    if (o.map && o.map.colorSpace !== 'srgb') fail(`'${o.name}' texture colour space '${o.map.colorSpace}', expected srgb`);
-  }
+  checkDrawnShells(s, got, shells);
   if (!stats) fail('no PNG preview beside the .glb to compare the screenshot with');
   if (!(inside.n >= G * G / 10)) fail(`only ${inside.n} of the ${G}x${G} blocks lie inside the preview's silhouette (need a tenth)`);
   for (let k = 0; k < 3; k++) {
