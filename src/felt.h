@@ -199,7 +199,7 @@ struct ExportSettings {
     // paper's size four 768 x 768 textures take 12.6 MB of GPU memory with their mipmaps and 4-6 MB of
     // PNG (four of 1024 x 1024: 22.4 MB and 8-12 MB, past the 8 MB a .glb may take).
     int shells = 4;
-    int shellSize = 768;         // a shell texture's longer side, pixels (0: the output raster)
+    int shellSize = 768;         // a shell texture's longer side, pixels (0: the output raster; a model's: 1024, square)
 };
 
 struct PreviewSettings {
