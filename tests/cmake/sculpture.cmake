@@ -116,3 +116,8 @@ foreach(t validator three three_linear babylon godot modelviewer gltftransform b
   set_tests_properties(sculpture_shells_${t} PROPERTIES FIXTURES_REQUIRED sculpture_shells_torus LABELS "sculpture;shells;clients"
     SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
+# The same shells, texels and bytes at any thread count (the strands are cut into pieces per chunk of
+# fibres, and the chunks joined in order).
+add_test(NAME sculpture_shells_threads_identical
+  COMMAND sh -c "rm -rf '${SCULPT_DIR}/st1' '${SCULPT_DIR}/st2' && mkdir -p '${SCULPT_DIR}/st1' '${SCULPT_DIR}/st2' && \"$0\" '${SCULPT_DIR}/torus.glb' -o '${SCULPT_DIR}/st1' --geometry shells --roots 3000 --no-vdb --no-preview --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/torus.glb' -o '${SCULPT_DIR}/st2' --geometry shells --roots 3000 --no-vdb --no-preview --threads 2 --quiet && cmp '${SCULPT_DIR}/st1/torus.glb' '${SCULPT_DIR}/st2/torus.glb'" $<TARGET_FILE:felt>)
+set_tests_properties(sculpture_shells_threads_identical PROPERTIES FIXTURES_REQUIRED sculpture_models LABELS "sculpture;shells")
