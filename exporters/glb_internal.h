@@ -2,6 +2,7 @@
 // the same way under either.
 #pragma once
 #include "felt.h"
+#include "json.h"
 
 #include <string>
 #include <vector>
@@ -25,5 +26,12 @@ struct CoreOut {
 };
 
 CoreOut encodeCore(const Model& m, const LitFibers& lit);  // gltf.cpp
+// The core's glTF objects, in each array at the place the caller has reached: its accessors (POSITION with
+// bounds, NORMAL, TEXCOORD_0?, COLOR_0, one index list per material used; bufferViews from firstView, in
+// CoreOut::runs' order), a sampler per texture (its wrap modes), and a material per model material
+// (opaque, unlit, double-sided; its texture firstTexture + the model's index).
+void coreAccessors(JsonWriter& j, const Model& core, const CoreOut& co, size_t firstView);
+void coreSamplers(JsonWriter& j, const Model& core);
+void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture);
 
 }  // namespace felt::detail

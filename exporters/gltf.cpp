@@ -619,6 +619,45 @@ CoreOut encodeCore(const Model& m, const LitFibers& lit) {
     return c;
 }
 
+void coreAccessors(JsonWriter& j, const Model& core, const CoreOut& co, size_t firstView) {
+    const size_t nv = core.positions.size();
+    size_t view = firstView;
+    const double lo[3] = {core.boundsMin.x, core.boundsMin.y, core.boundsMin.z};
+    const double hi[3] = {core.boundsMax.x, core.boundsMax.y, core.boundsMax.z};
+    j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC3");
+    j.key("min").vec3(lo).key("max").vec3(hi).endObject();
+    j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC3").endObject();
+    if (co.uvs) j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC2").endObject();
+    j.beginObject().field("bufferView", view++).field("componentType", kUnsignedByte).field("normalized", true);
+    j.field("count", nv).field("type", "VEC4").endObject();
+    for (const std::vector<uint32_t>& idx : co.indices) {
+        if (idx.empty()) continue;
+        j.beginObject().field("bufferView", view++).field("componentType", kUnsignedInt).field("count", idx.size());
+        j.field("type", "SCALAR").endObject();
+    }
+}
+
+void coreSamplers(JsonWriter& j, const Model& core) {
+    for (const Texture& t : core.textures) {
+        auto wrap = [](Texture::Wrap w) { return w == Texture::Clamp ? 33071 : w == Texture::Mirror ? 33648 : 10497; };
+        j.beginObject().field("magFilter", 9729).field("minFilter", 9987).field("wrapS", wrap(t.wrapU)).field("wrapT", wrap(t.wrapV)).endObject();
+    }
+}
+
+void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture) {
+    for (const Material& m : core.materials) {
+        // Opaque, unlit: the baked light is in COLOR_0, which glTF multiplies with the base colour.
+        j.beginObject().field("name", "core " + m.name).key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
+        for (int k = 0; k < 4; ++k) j.number(double(m.baseColor[k]));
+        j.endArray();
+        if (m.texture >= 0) j.key("baseColorTexture").beginObject().field("index", firstTexture + size_t(m.texture)).endObject();
+        j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
+        j.field("doubleSided", true);
+        j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
+        j.endObject();
+    }
+}
+
 }  // namespace detail
 
 namespace {
@@ -728,23 +767,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
             if (!draco) j.field("bufferView", 3 * i + 2);
             j.field("componentType", o.indexType).field("count", o.indices).field("type", "SCALAR").endObject();
         }
-        if (core) {
-            const size_t nv = core->positions.size();
-            size_t view = layerViews;
-            const double lo[3] = {core->boundsMin.x, core->boundsMin.y, core->boundsMin.z};
-            const double hi[3] = {core->boundsMax.x, core->boundsMax.y, core->boundsMax.z};
-            j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC3");
-            j.key("min").vec3(lo).key("max").vec3(hi).endObject();
-            j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC3").endObject();
-            if (co->uvs) j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC2").endObject();
-            j.beginObject().field("bufferView", view++).field("componentType", kUnsignedByte).field("normalized", true);
-            j.field("count", nv).field("type", "VEC4").endObject();
-            for (const std::vector<uint32_t>& idx : co->indices) {
-                if (idx.empty()) continue;
-                j.beginObject().field("bufferView", view++).field("componentType", kUnsignedInt).field("count", idx.size());
-                j.field("type", "SCALAR").endObject();
-            }
-        }
+        if (core) detail::coreAccessors(j, *core, *co, layerViews);
         j.endArray();
 
         j.key("bufferViews").beginArray();
@@ -798,10 +821,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
             j.beginObject().field("bufferView", firstImageView + i).field("mimeType", co->mime[i]).endObject();
         j.endArray();
         j.key("samplers").beginArray();
-        for (const Texture& t : core->textures) {
-            auto wrap = [](Texture::Wrap w) { return w == Texture::Clamp ? 33071 : w == Texture::Mirror ? 33648 : 10497; };
-            j.beginObject().field("magFilter", 9729).field("minFilter", 9987).field("wrapS", wrap(t.wrapU)).field("wrapT", wrap(t.wrapV)).endObject();
-        }
+        detail::coreSamplers(j, *core);
         j.endArray();
         j.key("textures").beginArray();
         for (size_t i = 0; i < core->textures.size(); ++i) j.beginObject().field("sampler", i).field("source", i).endObject();
@@ -820,18 +840,7 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
         j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
         j.endObject();
     }
-    if (core)
-        for (const Material& m : core->materials) {
-            // Opaque, unlit: the baked light is in COLOR_0, which glTF multiplies with the base colour.
-            j.beginObject().field("name", "core " + m.name).key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
-            for (int k = 0; k < 4; ++k) j.number(double(m.baseColor[k]));
-            j.endArray();
-            if (m.texture >= 0) j.key("baseColorTexture").beginObject().field("index", size_t(m.texture)).endObject();
-            j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
-            j.field("doubleSided", true);
-            j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
-            j.endObject();
-        }
+    if (core) detail::coreMaterials(j, *core, 0);
     j.endArray();
 
     const size_t binLength = core ? coreAt + [&] { size_t n = 0; for (const CoreOut::Run& r : co->runs) n += padded(r.n); return n; }() : lay.bin;

@@ -32,7 +32,7 @@ namespace felt {
 
 namespace {
 
-constexpr int kFloat = 5126, kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125, kTriangles = 4;
+constexpr int kFloat = 5126, kUnsignedShort = 5123, kUnsignedInt = 5125, kTriangles = 4;
 constexpr int kLinear = 9729, kLinearMipmapLinear = 9987, kClampToEdge = 33071;
 
 size_t padded(size_t n) { return (n + 3) & ~size_t(3); }
@@ -157,22 +157,9 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
     size_t coreIdx0 = 0, shellIdx = 3, shellPos0 = 0;
     j.key("accessors").beginArray();
     if (surface) {
-        const double clo[3] = {core->boundsMin.x, core->boundsMin.y, core->boundsMin.z};
-        const double chi[3] = {core->boundsMax.x, core->boundsMax.y, core->boundsMax.z};
-        j.beginObject().field("bufferView", size_t(0)).field("componentType", kFloat).field("count", nv).field("type", "VEC3");
-        j.key("min").vec3(clo).key("max").vec3(chi).endObject();
-        j.beginObject().field("bufferView", size_t(1)).field("componentType", kFloat).field("count", nv).field("type", "VEC3").endObject();
-        j.beginObject().field("bufferView", size_t(2)).field("componentType", kFloat).field("count", nv).field("type", "VEC2").endObject();
-        j.beginObject().field("bufferView", size_t(3)).field("componentType", kUnsignedByte).field("normalized", true);
-        j.field("count", nv).field("type", "VEC4").endObject();
+        detail::coreAccessors(j, *core, co, 0);
         coreIdx0 = 4;
-        size_t view = 4;
-        for (const std::vector<uint32_t>& list : co.indices) {
-            if (list.empty()) continue;
-            j.beginObject().field("bufferView", view++).field("componentType", kUnsignedInt).field("count", list.size());
-            j.field("type", "SCALAR").endObject();
-        }
-        view = shellRun;
+        size_t view = shellRun;
         shellIdx = coreIdx0 + (view - 4 - co.images);
         j.beginObject().field("bufferView", view++).field("componentType", kUnsignedInt).field("count", ni).field("type", "SCALAR").endObject();
         shellPos0 = shellIdx + 1;
@@ -231,11 +218,7 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
     j.key("samplers").beginArray().beginObject().field("magFilter", kLinear).field("minFilter", kLinearMipmapLinear);
     if (!surface) j.field("wrapS", kClampToEdge).field("wrapT", kClampToEdge);
     j.endObject();
-    if (surface)
-        for (const Texture& t : core->textures) {
-            auto wrap = [](Texture::Wrap w) { return w == Texture::Clamp ? 33071 : w == Texture::Mirror ? 33648 : 10497; };
-            j.beginObject().field("magFilter", kLinear).field("minFilter", kLinearMipmapLinear).field("wrapS", wrap(t.wrapU)).field("wrapT", wrap(t.wrapV)).endObject();
-        }
+    if (surface) detail::coreSamplers(j, *core);
     j.endArray();
     j.key("images").beginArray();
     for (size_t i = 0; i < ns; ++i) j.beginObject().field("bufferView", firstPng + i).field("mimeType", "image/png").endObject();
@@ -249,17 +232,7 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
 
     j.key("materials").beginArray();
     if (surface) {
-        for (const Material& m : core->materials) {
-            // Opaque, unlit: the baked light is in COLOR_0, which glTF multiplies with the base colour.
-            j.beginObject().field("name", "core " + m.name).key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
-            for (int k = 0; k < 4; ++k) j.number(double(m.baseColor[k]));
-            j.endArray();
-            if (m.texture >= 0) j.key("baseColorTexture").beginObject().field("index", ns + size_t(m.texture)).endObject();
-            j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
-            j.field("doubleSided", true);
-            j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
-            j.endObject();
-        }
+        detail::coreMaterials(j, *core, ns);  // the core's textures follow the shells'
     } else if (base) {
         j.beginObject().field("name", "felt base").key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
         for (int k = 0; k < 4; ++k) j.number(double(set.base[k]));
