@@ -198,6 +198,11 @@ std::unique_ptr<draco::Mesh> decodeDraco(const Glb& g, const Json& ext, std::str
     return std::move(res).value();
 }
 
+// The decoded attribute a primitive's KHR_draco_mesh_compression extension maps `name` to (null: none).
+const draco::PointAttribute* dracoAttribute(const draco::Mesh& mesh, const Json& ext, const char* name) {
+    return mesh.GetAttributeByUniqueId(uint32_t(ext["attributes"][name].u()));
+}
+
 // The primitives layer L is cut into: its fibers in order, a new primitive wherever the next fiber would
 // take the current one past maxVertices fibre vertices (ExportSettings::chunkVertices).
 size_t expectedChunks(const FiberSet& f, size_t L, size_t maxVertices) {
@@ -401,8 +406,8 @@ TEST_F(GltfTest, DracoDecodesBackWithinHalfAStep) {
                         badIdx += mesh->face(draco::FaceIndex(t))[c].value() != (k < ex.idx.size() ? ex.idx[k] : 0u);
                     }
                 EXPECT_EQ(badIdx, 0u);
-                const draco::PointAttribute* dp = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["POSITION"].u()));
-                const draco::PointAttribute* dc = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+                const draco::PointAttribute* dp = dracoAttribute(*mesh, ext, "POSITION");
+                const draco::PointAttribute* dc = dracoAttribute(*mesh, ext, "COLOR_0");
                 ASSERT_TRUE(dp && dc);
                 ASSERT_EQ(dc->data_type(), draco::DT_UINT8);
                 double worst = 0;
@@ -692,7 +697,7 @@ TEST_F(GltfTest, DracoRibbonsCarryTheStrandAlphaInTheirMaterials) {
         std::string err;
         const std::unique_ptr<draco::Mesh> mesh = decodeDraco(g, ext, &err);
         ASSERT_TRUE(mesh) << err;
-        const draco::PointAttribute* dc = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+        const draco::PointAttribute* dc = dracoAttribute(*mesh, ext, "COLOR_0");
         ASSERT_TRUE(dc);
         EXPECT_EQ(dc->num_components(), 3);
         const size_t L = layers[i];
@@ -731,7 +736,7 @@ TEST_F(GltfTest, DracoRibbonsKeepAnOpacityMapsAlphaInTheirColours) {
     std::string err;
     const std::unique_ptr<draco::Mesh> mesh = decodeDraco(g, ext, &err);
     ASSERT_TRUE(mesh) << err;
-    const draco::PointAttribute* dc = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+    const draco::PointAttribute* dc = dracoAttribute(*mesh, ext, "COLOR_0");
     ASSERT_TRUE(dc);
     ASSERT_EQ(dc->num_components(), 4);
     size_t bad = 0, v = 0;
@@ -802,8 +807,8 @@ Decoded decodePrimitive(const Glb& g, const Json& node, const Json& p) {
         const std::unique_ptr<draco::Mesh> mesh = decodeDraco(g, ext, &err);
         EXPECT_TRUE(mesh) << err;
         if (!mesh) return d;
-        const draco::PointAttribute* dp = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["POSITION"].u()));
-        const draco::PointAttribute* dc = mesh->GetAttributeByUniqueId(uint32_t(ext["attributes"]["COLOR_0"].u()));
+        const draco::PointAttribute* dp = dracoAttribute(*mesh, ext, "POSITION");
+        const draco::PointAttribute* dc = dracoAttribute(*mesh, ext, "COLOR_0");
         EXPECT_TRUE(dp && dc);
         if (!dp || !dc) return d;
         for (uint32_t v = 0; v < mesh->num_points(); ++v) {
