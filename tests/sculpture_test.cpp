@@ -706,7 +706,8 @@ TEST(SculptureShells, TheToolRefusesAModelWithoutUvsAndWarnsOfSharedUvs) {
     tri.materials.resize(1);
     writeModel(d.file("tri.glb"), tri);
     ASSERT_EQ(runTool("'" + d.file("tri.glb") + "' -o '" + d.file("m") + "' --geometry shells --quiet", &err), 3);  // an input error
-    EXPECT_NE(err.find("felt: error: --geometry shells: '" + d.file("tri.glb") + "' has no UVs"), std::string::npos) << err;
+    EXPECT_NE(err.find("felt: error: --geometry shells: '" + d.file("tri.glb") + "' has no UVs, and a model's shells are textured in its UV space"),
+              std::string::npos) << err;
     EXPECT_FALSE(fs::exists(d.file("m/tri.glb")));
     // The cube maps every face onto the whole texture: warned, and written.
     writeModel(d.file("cube.glb"), samples::modelByName("cube", 8));

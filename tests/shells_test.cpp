@@ -169,7 +169,7 @@ TEST(Shells, TheGlbDrawsTexturedBlendedDoubleSidedUnlitQuadsBottomToTop) {
     }
 }
 
-TEST(Shells, TheToolWritesThemAndReportsTheTexturesAndRefusesThemForAModelWithoutUvs) {
+TEST(Shells, TheToolWritesThemAndReportsTheTextures) {
     TempDir dir;
     writePng(dir.file("in.png"), photoLike(16, 16));
     std::string err;
@@ -181,15 +181,7 @@ TEST(Shells, TheToolWritesThemAndReportsTheTexturesAndRefusesThemForAModelWithou
 
     ASSERT_EQ(runTool("'" + dir.file("in.png") + "' -o '" + dir.file("bad") + "' --geometry shells --shell-size 8", &err), 2);
     EXPECT_NE(err.find("--shell-size"), std::string::npos) << err;
-    Model model;
-    model.positions = {{0, 0, 0}, {0.1f, 0, 0}, {0, 0.1f, 0}};
-    model.normals = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}};
-    model.triangles = {{0, 1, 2}};
-    model.triangleMaterial = {0};
-    model.materials.resize(1);
-    writeModel(dir.file("tri.glb"), model);
-    ASSERT_EQ(runTool("'" + dir.file("tri.glb") + "' -o '" + dir.file("m") + "' --geometry shells", &err), 3);
-    EXPECT_NE(err.find("has no UVs, and a model's shells are textured in its UV space"), std::string::npos) << err;
+    // A model's shells (and its refusal without UVs): SculptureShells, sculpture_test.cpp.
 }
 
 TEST(Targets, EachPresetChoosesWhatItsClientDrawsAndLaterOptionsWin) {
