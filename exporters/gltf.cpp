@@ -171,12 +171,16 @@ void buildChunk(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
             g.hi = glm::max(g.hi, g.pos[v]);
         }
         g.rgba.resize(nv);
-        for (size_t v = 0; v < nv; ++v) g.rgba[v] = packColor(lit.rgba(v0 + v, L));
         if (wideColors(s)) {
             g.colorStride = colorStrideOf(s);
             g.wide.resize(nv * size_t(g.colorStride));
-            for (size_t v = 0; v < nv; ++v) putWide(g, v, lit.rgba(v0 + v, L));
         }
+        for (uint32_t fi = fb; fi < fe; ++fi)
+            for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
+                const glm::vec4 c = lit.rgba(v, fi, L);
+                g.rgba[v - v0] = packColor(c);
+                if (!g.wide.empty()) putWide(g, v - v0, c);
+            }
         g.idx.resize(2 * segs);
         size_t k = 0;
         for (uint32_t fi = fb; fi < fe; ++fi)
@@ -205,10 +209,11 @@ void buildChunk(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
                 g.ownPos[o + 1] = left;
                 g.lo = glm::min(g.lo, glm::min(right, left));
                 g.hi = glm::max(g.hi, glm::max(right, left));
-                g.rgba[o] = g.rgba[o + 1] = packColor(lit.rgba(v, L));
+                const glm::vec4 c = lit.rgba(v, fi, L);
+                g.rgba[o] = g.rgba[o + 1] = packColor(c);
                 if (!g.wide.empty()) {
-                    putWide(g, o, lit.rgba(v, L));
-                    putWide(g, o + 1, lit.rgba(v, L));
+                    putWide(g, o, c);
+                    putWide(g, o + 1, c);
                 }
             });
             for (uint32_t v = a; v + 1 < b; ++v) {
@@ -334,51 +339,56 @@ void encodeDraco(LayerOut& o, const LayerGeom& g, const Grid& grid, const std::s
     auto index = [&](size_t i) { return i < g.idx.size() ? g.idx[i] : 0u; };
     const size_t faces = nidx / 3;
 
-    draco::Mesh mesh;
-    mesh.set_num_points(uint32_t(n));
-    draco::GeometryAttribute pa;
-    pa.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
-    const int posId = mesh.AddAttribute(pa, true, uint32_t(n));
-    draco::GeometryAttribute ca;
-    const int cn = rgb ? 3 : 4;
-    ca.Init(draco::GeometryAttribute::COLOR, nullptr, int8_t(cn), draco::DT_UINT8, true, cn, 0);
-    const int colId = mesh.AddAttribute(ca, true, uint32_t(n));
-    if (posId < 0 || colId < 0) throw fail("Draco attribute setup failed");
-    mesh.attribute(posId)->buffer()->Write(0, g.pos, n * 12);
-    if (rgb) {
-        std::vector<uint8_t> c3(3 * n);
-        for (size_t v = 0; v < n; ++v) std::memcpy(&c3[3 * v], &g.rgba[v], 3);  // r, g, b: the low bytes
-        mesh.attribute(colId)->buffer()->Write(0, c3.data(), 3 * n);
-    } else {
-        mesh.attribute(colId)->buffer()->Write(0, g.rgba.data(), n * 4);
-    }
-    mesh.SetNumFaces(faces);
-    for (size_t t = 0; t < faces; ++t)
-        mesh.SetFace(draco::FaceIndex(uint32_t(t)), {draco::PointIndex(index(3 * t)), draco::PointIndex(index(3 * t + 1)),
-                                                     draco::PointIndex(index(3 * t + 2))});
-
-    draco::ExpertEncoder enc(mesh);
-    enc.SetEncodingMethod(draco::MESH_SEQUENTIAL_ENCODING);  // keeps point order and degenerate faces
-    enc.options().SetGlobalBool("compress_connectivity", true);
-    enc.SetAttributeExplicitQuantization(posId, grid.bits, 3, &grid.origin.x, grid.range);
-    if (!enc.SetAttributePredictionScheme(posId, draco::PREDICTION_DIFFERENCE).ok() ||
-        !enc.SetAttributePredictionScheme(colId, draco::PREDICTION_DIFFERENCE).ok())
-        throw fail("Draco prediction setup failed");
-    draco::EncoderBuffer eb;
-    if (draco::Status st = enc.EncodeToBuffer(&eb); !st.ok()) throw fail(std::string("Draco encoding failed: ") + st.error_msg());
-
+    // The Draco mesh, its encoder and their working copies live only in this block: gone before the
+    // decode check builds its own, so a chunk's peak is one of them, not both.
     o.vertices = n;
     o.indices = nidx;
     o.indexType = indexTypeFor(n);
-    o.dracoPosId = mesh.attribute(posId)->unique_id();
-    o.dracoColId = mesh.attribute(colId)->unique_id();
-    // Draco's sequential decoder refuses a buffer shorter than 3 bytes per face after the face count
-    // (an "unreasonably high" face count), which well-compressed regular connectivity (ribbons, low
-    // --position-bits) undercuts; trailing zero bytes satisfy it, and decoders ignore them.
-    const size_t len = std::max(eb.size(), 3 * faces + 64);
-    o.own[0].resize(len);
-    std::memcpy(o.own[0].data(), eb.data(), eb.size());
-    std::memset(o.own[0].data() + eb.size(), 0, len - eb.size());
+    const int cn = rgb ? 3 : 4;
+    size_t len = 0;
+    {
+        draco::Mesh mesh;
+        mesh.set_num_points(uint32_t(n));
+        draco::GeometryAttribute pa;
+        pa.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
+        const int posId = mesh.AddAttribute(pa, true, uint32_t(n));
+        draco::GeometryAttribute ca;
+        ca.Init(draco::GeometryAttribute::COLOR, nullptr, int8_t(cn), draco::DT_UINT8, true, cn, 0);
+        const int colId = mesh.AddAttribute(ca, true, uint32_t(n));
+        if (posId < 0 || colId < 0) throw fail("Draco attribute setup failed");
+        mesh.attribute(posId)->buffer()->Write(0, g.pos, n * 12);
+        if (rgb) {
+            std::vector<uint8_t> c3(3 * n);
+            for (size_t v = 0; v < n; ++v) std::memcpy(&c3[3 * v], &g.rgba[v], 3);  // r, g, b: the low bytes
+            mesh.attribute(colId)->buffer()->Write(0, c3.data(), 3 * n);
+        } else {
+            mesh.attribute(colId)->buffer()->Write(0, g.rgba.data(), n * 4);
+        }
+        mesh.SetNumFaces(faces);
+        for (size_t t = 0; t < faces; ++t)
+            mesh.SetFace(draco::FaceIndex(uint32_t(t)), {draco::PointIndex(index(3 * t)), draco::PointIndex(index(3 * t + 1)),
+                                                         draco::PointIndex(index(3 * t + 2))});
+
+        draco::ExpertEncoder enc(mesh);
+        enc.SetEncodingMethod(draco::MESH_SEQUENTIAL_ENCODING);  // keeps point order and degenerate faces
+        enc.options().SetGlobalBool("compress_connectivity", true);
+        enc.SetAttributeExplicitQuantization(posId, grid.bits, 3, &grid.origin.x, grid.range);
+        if (!enc.SetAttributePredictionScheme(posId, draco::PREDICTION_DIFFERENCE).ok() ||
+            !enc.SetAttributePredictionScheme(colId, draco::PREDICTION_DIFFERENCE).ok())
+            throw fail("Draco prediction setup failed");
+        draco::EncoderBuffer eb;
+        if (draco::Status st = enc.EncodeToBuffer(&eb); !st.ok()) throw fail(std::string("Draco encoding failed: ") + st.error_msg());
+
+        o.dracoPosId = mesh.attribute(posId)->unique_id();
+        o.dracoColId = mesh.attribute(colId)->unique_id();
+        // Draco's sequential decoder refuses a buffer shorter than 3 bytes per face after the face count
+        // (an "unreasonably high" face count), which well-compressed regular connectivity (ribbons, low
+        // --position-bits) undercuts; trailing zero bytes satisfy it, and decoders ignore them.
+        len = std::max(eb.size(), 3 * faces + 64);
+        o.own[0].resize(len);
+        std::memcpy(o.own[0].data(), eb.data(), eb.size());
+        std::memset(o.own[0].data() + eb.size(), 0, len - eb.size());
+    }
     o.ownRun(len);
 
     // Decode what we wrote and hold it against the source: the accessors must describe the decoded data.
@@ -431,8 +441,8 @@ std::string layerName(const LayerGeom& g) {
 
 // What writeGlb can refuse before any work.
 void checkSource(const std::string& path, const FiberSet& fibers, const LitFibers& lit) {
-    if (lit.color.size() != fibers.vertexCount())
-        throw Error(Phase::Internal, "cannot write '" + path + "': lighting has " + std::to_string(lit.color.size()) +
+    if (lit.vertexCount() != fibers.vertexCount())
+        throw Error(Phase::Internal, "cannot write '" + path + "': lighting has " + std::to_string(lit.vertexCount()) +
                                          " colours for " + std::to_string(fibers.vertexCount()) + " vertices");
     if (fibers.vertexCount() >= 0xFFFFFFFFull / 2)
         throw Error(Phase::Output, "cannot write '" + path + "': too many vertices for 32-bit glTF indices");

@@ -23,7 +23,9 @@
 
 #include <glm/glm.hpp>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -541,15 +543,47 @@ float sampleTransmittance(const ShadowGrid& grid, glm::vec3 world);            /
 double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, float pitch);
 
 // Eq. 5 baked per vertex: linear RGB; alpha is the strand opacity, one value per layer (the paper's strand
-// "transparency"). 12 bytes per vertex: at the paper's size this array is 104 MB, written once.
+// "transparency"). What varies per vertex is the light, not the colour: a vertex keeps its T (4 bytes; 8
+// with the sheen) and its colour is made on read from its strand's colour by colorOf, the same arithmetic
+// the bake did, so every reader sees the same bits. 12 bytes a vertex of colours would be 1.66 GB at a
+// 1024 x 1024 input, beside as much of positions.
 struct LitFibers {
-    BigArray<glm::vec3> color;          // per vertex
+    BigArray<float> light;              // per vertex: Eq. 1's T, times the fibre shading's factor
+    BigArray<float> highlight;          // per vertex, with the sheen: its strength (exposure x sheen x T x lobe)
+    std::vector<glm::vec3> strand;      // per fiber: its colour (FiberSet::color)
+    std::vector<glm::vec3> logAbsorb;   // per fiber, the wool response only: log2 of what it absorbs, 1 - c
+    LightSettings settings;             // what bakeLighting was given
+    BigArray<glm::vec3> color;          // per vertex, given as is (hand-made sets, tests); empty: made from light
     std::vector<float> layerOpacity;    // alpha of every vertex of a layer
     BigArray<float> alpha;              // per vertex, from an opacity map; empty: its layer's
     // A sculpture's core: per model vertex the light of Eq. 5 (ambient + T x diffuse, T just outside the
     // surface), which multiplies its own colour.
     std::vector<glm::vec3> coreLight;
-    glm::vec4 rgba(size_t v, size_t layer) const { return glm::vec4(color[v], alpha.empty() ? layerOpacity[layer] : alpha[v]); }
+
+    size_t vertexCount() const { return color.empty() ? light.size() : color.size(); }
+    // Vertex v of fiber f.
+    glm::vec3 colorOf(size_t v, size_t f) const {
+        if (!color.empty()) return color[v];
+        const LightSettings& L = settings;
+        const glm::vec3 c = strand[f];
+        const float T = light[v];
+        const bool wool = L.response == Response::Wool, sheen = L.sheen > 0.0f;
+        if (L.exposure == 1.0f && L.fiberShading == 0.0f && !wool && !sheen)
+            return c * L.ambient + T * (c * L.diffuse);  // Eq. 5: phi_P = phi_strand phi_Ambient + phi_strand Trans(P) phi_Diffuse
+        // The sheen's highlight: half white, half the fibre's own colour (a dyed silk's keeps some hue).
+        const glm::vec3 spec = sheen ? highlight[v] * L.diffuse * (0.5f + 0.5f * glm::clamp(c, 0.0f, 1.0f)) : glm::vec3(0.0f);
+        if (wool) {
+            // Eq. 5's light k = X (A + T D) as the wool's response: 1 - (1 - c)^k, per channel.
+            const glm::vec3 k = L.exposure * (L.ambient + T * L.diffuse), a = logAbsorb[f];
+            const glm::vec3 w = 1.0f - glm::vec3(std::exp2(k.r * a.r), std::exp2(k.g * a.g), std::exp2(k.b * a.b));
+            return sheen ? glm::min(w + spec, 1.0f) : w;
+        }
+        glm::vec3 o = L.exposure * (c * L.ambient + T * (c * L.diffuse)) + spec;  // Eq. 5 under the exposed light, and the sheen
+        const float m = std::max({o.r, o.g, o.b});
+        if (m > 1.0f) o /= m;  // past white: scaled down whole, its hue kept
+        return o;
+    }
+    glm::vec4 rgba(size_t v, size_t f, size_t layer) const { return glm::vec4(colorOf(v, f), alpha.empty() ? layerOpacity[layer] : alpha[v]); }
 };
 
 LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light, const Model* core = nullptr);

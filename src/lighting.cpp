@@ -18,7 +18,19 @@ glm::vec3 viewerDirection(float azimuthDeg, float elevationDeg) {
 LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light, const Model* core) {
     LitFibers lit;
     const size_t nv = fibers.vertexCount();
-    lit.color.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
+    lit.settings = light;
+    lit.strand = fibers.color;
+    lit.light.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
+    const bool wool = light.response == Response::Wool, sheen = light.sheen > 0.0f;
+    if (sheen) lit.highlight.resize(nv);
+    if (wool) {
+        // White absorbs nothing: 1e-30 keeps the log finite (-99.7), so no light (k = 0) is black.
+        lit.logAbsorb.resize(fibers.fiberCount());
+        for (size_t f = 0; f < fibers.fiberCount(); ++f) {
+            const glm::vec3 a = glm::max(1.0f - glm::clamp(fibers.color[f], 0.0f, 1.0f), 1e-30f);
+            lit.logAbsorb[f] = {std::log2(a.r), std::log2(a.g), std::log2(a.b)};
+        }
+    }
     lit.layerOpacity = fibers.layerOpacity;
     if (!fibers.opacity.empty()) {
         // An opacity map's per-strand alpha on each of its vertices.
@@ -31,7 +43,8 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     // A grid without extinction (no self-shadowing) has T = 1 everywhere: no lookups needed.
     const bool useGrid = grid.extinction > 0.0f && !grid.transmittance.empty();
     const glm::vec3* P = fibers.positions.data();
-    glm::vec3* C = lit.color.data();
+    float* Tv = lit.light.data();
+    float* Hv = lit.highlight.data();
     // The trilinear lookup is inlined here (not a call per vertex into shadow.cpp): 8.65 M vertices.
     // The fiber array runs layer by layer, each layer sweeping the whole grid, so plain index order would
     // miss the cache on most lookups.
@@ -39,7 +52,7 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     // on a large piece each layer's sweep of the band's columns falls out of the cache (at 1024 x 1024 a
     // band is 4x wider than at the paper's size). The lighting visits fibers by tiles of kTile x kTile
     // columns of their first vertex instead (a counting sort, stable: fiber order within a tile), a
-    // working set that fits the cache for all of a tile's layers. Each vertex's colour is its own, so the
+    // working set that fits the cache for all of a tile's layers. Each vertex's light is its own, so the
     // order changes no value.
     const bool ordered = useGrid && fibers.fiberCount() > 0;
     std::vector<uint32_t> tileOrder;
@@ -65,40 +78,23 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     const uint32_t* order = tileOrder.data();
     const detail::TransmittanceLookup lookup(grid);
     const uint32_t* start = fibers.fiberStart.data();
-    const glm::vec3* strandColor = fibers.color.data();
-    parallelFor(0, fibers.fiberCount(), [&, useGrid, ordered, order, start, strandColor, P, C](size_t b, size_t e) {
-        using simd::f4;
+    parallelFor(0, fibers.fiberCount(), [&, useGrid, ordered, order, start, P, Tv, Hv](size_t b, size_t e) {
         const detail::TransmittanceLookup L = lookup;  // by value, like the pointers: the stores cannot alias them
-        const f4 ambient = simd::load3(light.ambient), diffuse = simd::load3(light.diffuse);
-        const float X = light.exposure, kk = light.fiberShading, sheen = light.sheen, sheenExp = light.sheenExponent;
-        const bool wool = light.response == Response::Wool;
+        const float X = light.exposure, kk = light.fiberShading, sheenK = light.sheen, sheenExp = light.sheenExponent;
         const glm::vec3 toLight = -grid.axisW;  // unit
         const glm::vec3 half = glm::normalize(toLight + glm::normalize(light.toViewer));  // Kajiya-Kay's H
         for (size_t o = b; o < e; ++o) {
             const size_t f = ordered ? order[o] : o;
-            const f4 strand = simd::load3(strandColor[f]);
-            const f4 amb = strand * ambient, dif = strand * diffuse;
-            if (X == 1.0f && kk == 0.0f && !wool && sheen == 0.0f) {
-                for (uint32_t v = start[f]; v < start[f + 1]; ++v) {
-                    const float T = useGrid ? L(P[v]) : 1.0f;
-                    // Eq. 5: phi_P = phi_strand * phi_Ambient + phi_strand * Trans(P) * phi_Diffuse
-                    const f4 c = amb + T * dif;
-                    C[v] = simd::xyz(c);
-                }
-                continue;
-            }
             const uint32_t v0 = start[f], v1 = start[f + 1];
-            glm::vec3 logAbs(0.0f);  // log2 of what the strand's colour absorbs, 1 - c (wool response)
-            if (wool) {
-                // White absorbs nothing: 1e-30 keeps the log finite (-99.7), so no light (k = 0) is black.
-                const glm::vec3 a = glm::max(1.0f - glm::clamp(strandColor[f], 0.0f, 1.0f), 1e-30f);
-                logAbs = {std::log2(a.r), std::log2(a.g), std::log2(a.b)};
+            if (kk == 0.0f && sheenK == 0.0f) {
+                for (uint32_t v = v0; v < v1; ++v) Tv[v] = useGrid ? L(P[v]) : 1.0f;
+                continue;
             }
             for (uint32_t v = v0; v < v1; ++v) {
                 float T = useGrid ? L(P[v]) : 1.0f;
                 const float shadowT = T;
                 // The strand's tangent here (a central difference), for the fibre terms only.
-                const glm::vec3 t = kk > 0.0f || sheen > 0.0f ? P[std::min(v + 1, v1 - 1)] - P[v > v0 ? v - 1 : v0] : glm::vec3(0.0f);
+                const glm::vec3 t = P[std::min(v + 1, v1 - 1)] - P[v > v0 ? v - 1 : v0];
                 const float tt = glm::dot(t, t);
                 if (kk > 0.0f && v1 - v0 > 1) {
                     // Kajiya-Kay diffuse: sin of the angle between the strand's tangent here and the light.
@@ -106,26 +102,18 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
                     const float sin2 = tt > 0.0f ? std::max(0.0f, 1.0f - tl * tl / tt) : 1.0f;
                     T *= (1.0f - kk) + kk * std::sqrt(sin2);
                 }
-                // Kajiya-Kay specular (the sheen): sin(tangent, H)^p, white light under the shadow.
-                glm::vec3 spec(0.0f);
-                if (sheen > 0.0f && tt > 0.0f) {
-                    const float th = glm::dot(t, half);
-                    const float sin2 = std::max(0.0f, 1.0f - th * th / tt);
-                    // Half white, half the fibre's own colour: a dyed silk's highlight keeps some of its hue.
-                    spec = (X * sheen * shadowT * std::pow(sin2, 0.5f * sheenExp)) * light.diffuse *
-                           (0.5f + 0.5f * glm::clamp(strandColor[f], 0.0f, 1.0f));
+                Tv[v] = T;
+                // Kajiya-Kay specular (the sheen): sin(tangent, H)^p, white light under the shadow
+                // (LitFibers::colorOf gives it its colour).
+                if (sheenK > 0.0f) {
+                    float h = 0.0f;
+                    if (tt > 0.0f) {
+                        const float th = glm::dot(t, half);
+                        const float sin2 = std::max(0.0f, 1.0f - th * th / tt);
+                        h = X * sheenK * shadowT * std::pow(sin2, 0.5f * sheenExp);
+                    }
+                    Hv[v] = h;
                 }
-                if (wool) {
-                    // Eq. 5's light k = X (A + T D) as the wool's response: 1 - (1 - c)^k, per channel.
-                    const glm::vec3 k = X * simd::xyz(ambient + T * diffuse);
-                    C[v] = 1.0f - glm::vec3(std::exp2(k.r * logAbs.r), std::exp2(k.g * logAbs.g), std::exp2(k.b * logAbs.b));
-                    if (sheen > 0.0f) C[v] = glm::min(C[v] + spec, 1.0f);
-                    continue;
-                }
-                glm::vec3 c = X * simd::xyz(amb + T * dif) + spec;  // Eq. 5 under the exposed light, and the sheen
-                const float m = std::max({c.r, c.g, c.b});
-                if (m > 1.0f) c /= m;  // past white: scaled down whole, its hue kept
-                C[v] = c;
             }
         }
     }, 1024);

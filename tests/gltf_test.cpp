@@ -154,7 +154,7 @@ Expected expectedLayer(const Source& src, size_t L, bool ribbons) {
     const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1], v0 = f.fiberStart[fb];
     for (uint32_t fi = fb; fi < fe; ++fi) {
         for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
-            const glm::vec4 c = src.lit.rgba(v, L);
+            const glm::vec4 c = src.lit.rgba(v, fi, L);
             const std::array<uint8_t, 4> rgba = {unorm8(c.r), unorm8(c.g), unorm8(c.b), unorm8(c.a)};
             const int copies = ribbons ? 2 : 1;
             for (int k = 0; k < copies; ++k) {
@@ -576,9 +576,10 @@ TEST_F(GltfTest, NoneAndMeshoptWideColoursAreTheLitColours) {
                                                              mx["byteLength"].u()), 0);
                     }
                     size_t bad = 0;
-                    for (uint32_t v = v0; v < v1; ++v)
+                    for (uint32_t v = v0, fi = fb; v < v1; ++v)
                         for (int k = 0; k < copies; ++k) {
-                            const glm::vec4 c4 = glm::clamp(src.lit.rgba(v, L), 0.0f, 1.0f);
+                            while (v >= src.fibers.fiberStart[fi + 1]) ++fi;
+                            const glm::vec4 c4 = glm::clamp(src.lit.rgba(v, fi, L), 0.0f, 1.0f);
                             const uint8_t* d = bytes.data() + (size_t(v - v0) * copies + k) * stride;
                             for (int ch = 0; ch < 4; ++ch) {
                                 if (want == ColorFormat::Float) {
@@ -707,7 +708,7 @@ TEST_F(GltfTest, DracoRibbonsCarryTheStrandAlphaInTheirMaterials) {
                 for (int side = 0; side < 2; ++side, ++v) {
                     uint8_t c[3];
                     dc->GetMappedValue(draco::PointIndex(uint32_t(v)), c);
-                    const glm::vec3 want = glm::clamp(lit.color[k], 0.0f, 1.0f) * 255.0f + 0.5f;
+                    const glm::vec3 want = glm::clamp(lit.colorOf(k, f), 0.0f, 1.0f) * 255.0f + 0.5f;
                     bad += c[0] != uint8_t(want.r) || c[1] != uint8_t(want.g) || c[2] != uint8_t(want.b);
                 }
         EXPECT_EQ(v, mesh->num_points());
@@ -720,7 +721,7 @@ TEST_F(GltfTest, DracoRibbonsKeepAnOpacityMapsAlphaInTheirColours) {
     // RGBA, one material, and every vertex's alpha is its own.
     const Source& src = *small;
     LitFibers lit = src.lit;
-    lit.alpha.resize(lit.color.size());
+    lit.alpha.resize(lit.vertexCount());
     for (size_t v = 0; v < lit.alpha.size(); ++v) lit.alpha[v] = (v / 11) % 2 ? 0.8f : 0.2f;
     ExportSettings e;
     e.compress = Compression::Draco;

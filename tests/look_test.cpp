@@ -276,7 +276,7 @@ TEST(Look, WoolResponseAndExposureNeverPassWhite) {
         s.fibers.variation = 0.0f;  // every strand the input's hue
         const Felt w = feltOf(flatImage(24, 24, glm::vec3(0.9f, 0.6f, 0.3f)), s, 3);
         size_t atTop = 0;
-        for (const glm::vec3& c : w.lit.color) {
+        for (const glm::vec3& c : litColors(w.fibers, w.lit)) {
             ASSERT_LE(std::max({c.r, c.g, c.b}), 1.0f + 1e-6f);
             ASSERT_GE(std::min({c.r, c.g, c.b}), 0.0f);
             if (r == Response::Linear && c.r > 0.999f) {
@@ -299,10 +299,11 @@ TEST(Look, ThePictureStyleGivesTheSameBytesAtAnyThreadCount) {
     setThreadCount(2);
     const Felt b = feltOf(img, s, 21);
     setThreadCount(0);
-    ASSERT_EQ(a.lit.color.size(), b.lit.color.size());
+    ASSERT_EQ(a.lit.vertexCount(), b.lit.vertexCount());
     EXPECT_EQ(0, std::memcmp(a.fibers.positions.data(), b.fibers.positions.data(), a.fibers.positions.size() * sizeof(glm::vec3)));
     EXPECT_EQ(a.fibers.color, b.fibers.color);
-    EXPECT_EQ(0, std::memcmp(a.lit.color.data(), b.lit.color.data(), a.lit.color.size() * sizeof(glm::vec3)));
+    const std::vector<glm::vec3> ca = litColors(a.fibers, a.lit), cb = litColors(b.fibers, b.lit);
+    EXPECT_EQ(0, std::memcmp(ca.data(), cb.data(), ca.size() * sizeof(glm::vec3)));
 }
 
 TEST(Look, EveryStyleRunsOnAnImageAndAModelAndSaysSo) {

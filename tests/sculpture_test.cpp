@@ -329,7 +329,9 @@ TEST(Sculpture, SameFibresAndGridAtAnyThreadCount) {
     EXPECT_EQ(0, std::memcmp(a.fibers.positions.data(), b.fibers.positions.data(), a.fibers.vertexCount() * sizeof(glm::vec3)));
     ASSERT_EQ(a.grid.transmittance.size(), b.grid.transmittance.size());
     EXPECT_EQ(0, std::memcmp(a.grid.transmittance.data(), b.grid.transmittance.data(), a.grid.transmittance.size() * sizeof(float)));
-    EXPECT_EQ(0, std::memcmp(a.lit.color.data(), b.lit.color.data(), a.lit.color.size() * sizeof(glm::vec3)));
+    ASSERT_EQ(a.lit.vertexCount(), a.fibers.vertexCount());
+    const std::vector<glm::vec3> ca = litColors(a.fibers, a.lit), cb = litColors(b.fibers, b.lit);
+    EXPECT_EQ(0, std::memcmp(ca.data(), cb.data(), ca.size() * sizeof(glm::vec3)));
 }
 
 // --- reading models ------------------------------------------------------------------------------

@@ -132,6 +132,13 @@ void setPngSize(const std::string& path, uint32_t width, uint32_t height) {
     std::ofstream(path, std::ios::binary) << png;
 }
 
+std::vector<glm::vec3> litColors(const FiberSet& f, const LitFibers& lit) {
+    std::vector<glm::vec3> c(f.vertexCount());
+    for (size_t fi = 0; fi < f.fiberCount(); ++fi)
+        for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) c[v] = lit.colorOf(v, fi);
+    return c;
+}
+
 double correlation(const std::vector<double>& a, const std::vector<double>& b) {
     double ma = 0, mb = 0;
     for (size_t i = 0; i < a.size(); ++i) { ma += a[i]; mb += b[i]; }

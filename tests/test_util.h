@@ -55,6 +55,9 @@ Framing rasterFraming(int W, int H, float pitch, const FiberSet& f);
 
 std::string readFile(const std::string& path);
 
+// Every vertex's baked colour (LitFibers::colorOf), in vertex order.
+std::vector<glm::vec3> litColors(const FiberSet& f, const LitFibers& lit);
+
 // Pearson's correlation of two series of the same length.
 double correlation(const std::vector<double>& a, const std::vector<double>& b);
 
