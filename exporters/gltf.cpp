@@ -29,7 +29,7 @@
 //                       which Godot 3.2 reads right where it reads normalized integers as 0 or 1; bytes
 //                       for meshopt; Draco always bytes). (--geometry shells: exporters/shells.cpp.)
 //
-// GlbStats, as written: primitives = one per chunk (at the paper's size one per non-empty layer); vertices = the sum of the POSITION
+// GlbStats, as written: primitives = one per chunk (at the paper's size six per layer); vertices = the sum of the POSITION
 // accessors' counts (what a decoder hands the GPU: for Draco the decoded point count; ribbons have two
 // per fiber vertex); indices = the sum of the index accessors' counts (Draco lines include the zero-length
 // padding pairs, at most 4 per primitive); bytes = the file's size.
@@ -53,7 +53,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <mutex>
 #include <type_traits>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 namespace felt {
 
@@ -177,7 +181,7 @@ void buildChunk(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
         }
         for (uint32_t fi = fb; fi < fe; ++fi)
             for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
-                const glm::vec4 c = lit.rgba(v, fi, L);
+                const glm::vec4 c = lit.rgba(f, v, fi, L);
                 g.rgba[v - v0] = packColor(c);
                 if (!g.wide.empty()) putWide(g, v - v0, c);
             }
@@ -209,7 +213,7 @@ void buildChunk(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L,
                 g.ownPos[o + 1] = left;
                 g.lo = glm::min(g.lo, glm::min(right, left));
                 g.hi = glm::max(g.hi, glm::max(right, left));
-                const glm::vec4 c = lit.rgba(v, fi, L);
+                const glm::vec4 c = lit.rgba(f, v, fi, L);
                 g.rgba[o] = g.rgba[o + 1] = packColor(c);
                 if (!g.wide.empty()) {
                     putWide(g, o, c);
@@ -238,6 +242,8 @@ struct Grid {
 // What one chunk (a primitive) contributes to the file: up to three byte runs in the BIN chunk (each padded to 4
 // bytes when written) and the accessor facts.
 
+constexpr uint64_t kNotSpooled = ~uint64_t(0);
+
 struct LayerOut {
     // none: pos, col, idx. meshopt: the compressed pos, col, idx. draco: [0] is the Draco buffer.
     const uint8_t* data[3] = {nullptr, nullptr, nullptr};
@@ -250,12 +256,65 @@ struct LayerOut {
     size_t rawLength[3] = {0, 0, 0}; // meshopt: uncompressed view lengths in the fallback buffer
     int rawStride[3] = {0, 0, 0};
     uint32_t dracoPosId = 0, dracoColId = 0;
+    uint64_t spoolAt[3] = {kNotSpooled, kNotSpooled, kNotSpooled};  // a run moved to the Spool: its offset there
 
     void run(const void* p, size_t n) { data[runs] = static_cast<const uint8_t*>(p); length[runs++] = n; }
     void ownRun(size_t n) { run(own[runs].data(), n); }   // own[runs] filled, then shrunk to n
 };
 
 size_t padded(size_t n) { return (n + 3) & ~size_t(3); }
+
+// Where a chunk's encoded runs wait for the file, once the chunk is done: a scratch file beside the
+// output (the output's own disk), unlinked as soon as it is open, so it is gone however the process
+// ends. The GLB's JSON, which comes first in the file, needs every run's length, so the runs cannot go
+// straight to the file; held in memory they were the whole file (449 MB at a 1024 x 1024 input, 0.45
+// GB of the peak). Chunks append in any order; writeFile copies them back in the file's order.
+class Spool {
+public:
+    explicit Spool(const std::string& path) : path_(path) {
+        const std::string scratch = path + ".spool";
+        fd_ = ::open(scratch.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+        if (fd_ < 0) fail(errno);
+        ::unlink(scratch.c_str());
+    }
+    ~Spool() { if (fd_ >= 0) ::close(fd_); }
+    Spool(const Spool&) = delete;
+    Spool& operator=(const Spool&) = delete;
+
+    uint64_t append(const void* p, size_t n) {
+        const std::lock_guard<std::mutex> lock(m_);
+        const uint64_t at = size_;
+        for (size_t done = 0; done < n;) {
+            const ssize_t w = ::pwrite(fd_, static_cast<const char*>(p) + done, n - done, off_t(at + done));
+            if (w < 0 && errno == EINTR) continue;
+            if (w <= 0) fail(w < 0 ? errno : ENOSPC);
+            done += size_t(w);
+        }
+        size_ += n;
+        return at;
+    }
+    // Bytes [at, at + n) of the spool, to fp.
+    bool copyTo(std::FILE* fp, uint64_t at, size_t n) {
+        std::vector<char> buf(std::min<size_t>(n, size_t(4) << 20));
+        for (size_t done = 0; done < n;) {
+            const ssize_t r = ::pread(fd_, buf.data(), std::min(buf.size(), n - done), off_t(at + done));
+            if (r < 0 && errno == EINTR) continue;
+            if (r <= 0) { errno = r < 0 ? errno : EIO; return false; }
+            if (std::fwrite(buf.data(), 1, size_t(r), fp) != size_t(r)) return false;
+            done += size_t(r);
+        }
+        return true;
+    }
+
+private:
+    [[noreturn]] void fail(int err) const {
+        throw Error(Phase::Output, "cannot write '" + path_ + "': its scratch file: " + std::strerror(err));
+    }
+    std::string path_;
+    int fd_ = -1;
+    std::mutex m_;
+    uint64_t size_ = 0;
+};
 
 int indexTypeFor(size_t vertices) { return vertices <= 65535 ? kUnsignedShort : kUnsignedInt; }
 
@@ -534,7 +593,7 @@ StrandMaterials strandMaterials(const Encoded& enc, const ExportSettings& s) {
 }
 
 Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
-                     const std::vector<LayerBox>& boxes, const Grid& grid) {
+                     const std::vector<LayerBox>& boxes, const Grid& grid, Spool& spool) {
     Encoded enc;
     const std::vector<Chunk> chunks = chunksOf(fibers, boxes, s.chunkVertices, enc.layerFirst);
     for (const LayerBox& b : boxes) enc.alpha.push_back(lit.layerOpacity[b.layer]);
@@ -552,10 +611,20 @@ Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitF
                 case Compression::Meshopt: encodeMeshopt(enc.out[i], g, grid); break;
                 case Compression::Draco: encodeDraco(enc.out[i], g, grid, path, enc.rgb); break;
             }
+            // The chunk's runs to the spool, and its memory freed; a run that is a view of the fibers'
+            // own positions (lines, --compress none) stays one.
+            LayerOut& o = enc.out[i];
+            const uint8_t* posLo = reinterpret_cast<const uint8_t*>(fibers.positions.data());
+            const uint8_t* posHi = posLo + fibers.positions.size() * sizeof(glm::vec3);
+            for (int r = 0; r < o.runs; ++r) {
+                if (o.data[r] >= posLo && o.data[r] < posHi) continue;
+                o.spoolAt[r] = spool.append(o.data[r], o.length[r]);
+                o.data[r] = nullptr;
+            }
+            for (BigArray<uint8_t>& own : o.own) own = BigArray<uint8_t>();
             enc.geom[i].layer = g.layer;
             enc.geom[i].kind = g.kind;
             enc.geom[i].mode = g.mode;
-            if (s.compress == Compression::None) enc.geom[i] = std::move(g);
             progress.add(1);
         }
     }, 1);
@@ -868,8 +937,8 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
 
 // The GLB container: 12-byte header, JSON chunk padded with spaces, BIN chunk of the layers' runs, each
 // padded with zeros to 4 bytes. Returns the file's size.
-size_t writeFile(const std::string& path, const std::string& json, const std::vector<LayerOut>& out, size_t binLength,
-                 const CoreOut* core = nullptr) {
+size_t writeFile(const std::string& path, const std::string& json, const std::vector<LayerOut>& out, Spool& spool,
+                 size_t binLength, const CoreOut* core = nullptr) {
     std::string j = json;
     while (j.size() % 4) j += ' ';
     const uint64_t total = 12 + 8 + j.size() + (binLength ? 8 + binLength : 0);
@@ -887,7 +956,11 @@ size_t writeFile(const std::string& path, const std::string& json, const std::ve
         ok = ok && (n == 0 || std::fwrite(p, 1, n, fp) == n) && std::fwrite(zeros, 1, padded(n) - n, fp) == padded(n) - n;
     };
     for (const LayerOut& o : out)
-        for (int r = 0; r < o.runs && ok; ++r) run(o.data[r], o.length[r]);
+        for (int r = 0; r < o.runs && ok; ++r) {
+            const size_t n = o.length[r];
+            if (o.spoolAt[r] == kNotSpooled) run(o.data[r], n);
+            else ok = ok && spool.copyTo(fp, o.spoolAt[r], n) && std::fwrite(zeros, 1, padded(n) - n, fp) == padded(n) - n;
+        }
     if (core)
         for (const CoreOut::Run& r : core->runs) run(r.p, r.n);
     const int err = errno;
@@ -922,7 +995,8 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     // smaller: its strip codes, last index +- 1, put a strip's triangle in one byte (8.45 MB of indices
     // with 0 on a 128 px felt, 4.92 MB with 1); for lines only that header byte differs.
     if (s.compress == Compression::Meshopt) meshopt_encodeIndexVersion(1);
-    const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid);
+    Spool spool(path);
+    const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid, spool);
     const Layout lay = layOut(enc.out, s.compress == Compression::Meshopt);
     GlbStats st;
     if (core) {
@@ -930,12 +1004,12 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
         const std::string json = glbJson(enc, lay, grid, s, sourceName, core, &co, lay.bin);
         size_t bin = lay.bin;
         for (const CoreOut::Run& r : co.runs) bin += padded(r.n);
-        st.bytes = writeFile(path, json, enc.out, bin, &co);
+        st.bytes = writeFile(path, json, enc.out, spool, bin, &co);
         st.core.vertices = core->positions.size();
         st.core.triangles = core->triangles.size();
         for (const std::vector<uint32_t>& idx : co.indices) st.core.primitives += !idx.empty();
     } else {
-        st.bytes = writeFile(path, glbJson(enc, lay, grid, s, sourceName), enc.out, lay.bin);
+        st.bytes = writeFile(path, glbJson(enc, lay, grid, s, sourceName), enc.out, spool, lay.bin);
     }
     for (const LayerOut& o : enc.out) {
         st.vertices += o.vertices;

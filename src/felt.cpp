@@ -17,10 +17,11 @@ namespace felt {
 namespace {
 
 // Measured (felt_bench --size 256,512,1024, peak RSS at each stage's end): the resident pages of the
-// process before any work (its ~260 shared libraries' mapped code and data), OpenVDB's trees and write
-// buffers per shadow-grid cell, and a glb worker's buffers per vertex of its chunk (Draco's mesh, its
-// quantised copy, symbols, the encoded buffer and the decode check).
-constexpr double kProcessBytes = 150e6, kVdbBytesPerCell = 16.0, kGlbBytesPerChunkVertex = 160.0;
+// process before any work (its ~260 shared libraries' mapped code and data; OpenImageIO's alone hold 122 MB,
+// 29 MB of it heap their static constructors fill), OpenVDB's trees and write buffers per shadow-grid cell
+// (7.4 bytes at all three sizes), and a glb worker's buffers per vertex of its chunk (Draco's mesh, its
+// int32 copies of every component, symbols, the encoded buffer and the decode check: about 160 bytes).
+constexpr double kProcessBytes = 150e6, kVdbBytesPerCell = 10.0, kGlbBytesPerChunkVertex = 200.0;
 
 // What a run will grow, known before it grows: the basis of the memory estimate.
 struct Extent {
@@ -51,7 +52,9 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
                                                  : x.roots * (double(flatLayers) * (flatSegs + 1) + double(f.uprightLayers) * (upSegs + 1));
     const double plan = strands * 8;                                   // PlannedStrand
     const double fibers = vertices * 12 + strands * (4 + 12 + 4);      // positions; start, colour, root
-    const double lit = vertices * 12 + x.coreVertices * 12;
+    // Each vertex's light (and the sheen's strength), per strand the wool's log absorption, the core's light.
+    const double lit = vertices * (s.light.sheen > 0.0f ? 8 : 4) + (s.light.response == Response::Wool ? strands * 12 : 0) +
+                       x.coreVertices * 12;
     // The shadow grid: density, transmittance (and the core's solid fraction) over the lattice of the
     // fibers' largest possible box (the roots' box, grown by a strand's reach and the layers' height),
     // plus the splat's per-fiber order, band and row scan.
@@ -81,18 +84,11 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     e.shadowGrid = cells * (x.coreTriangles > 0 ? 9 : 8) + strands * 12;
     // The .vdb: OpenVDB's float trees of density and T over the grid's cells, and its write buffers.
     const double vdb = !s.exporter.vdb ? 0 : cells * kVdbBytesPerCell;
-    // glTF: the encoded file in memory (--compress none keeps each chunk's geometry: its whole size;
-    // ribbons two vertices per fiber vertex), and each worker's chunk being built and encoded; with
-    // meshopt, --colors u16 / float widen COLOR_0 (twice for ribbons).
+    // glTF: each worker's chunk being built, encoded and checked (the encoded chunks wait in a spool
+    // file, not in memory), and the core's geometry.
     // Shells: one float raster per group at a time, its texture and encoded copy, every texture kept.
     // A chunk never spans layers: at most a layer's vertices (every layer has the same roots).
     const double chunk = double(std::min<size_t>(s.exporter.chunkVertices, size_t(vertices / std::max(layers, 1)) + 1));
-    const ColorFormat colors = resolvedColors(s.exporter.colors, s.exporter.compress);
-    const double wideColors = s.exporter.compress != Compression::Meshopt ? 0.0  // none: in glbFile
-                              : vertices * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) *
-                                    (colors == ColorFormat::U16 ? 4 : colors == ColorFormat::Float ? 12 : 0);
-    const double glbFile = s.exporter.compress == Compression::None ? uncompressedGlbBytes(vertices, strands, layers, s.exporter)
-                                                                    : vertices * (s.exporter.geometry == Geometry::Ribbons ? 12 : 6);
     const double groups = s.exporter.shells > 0 ? std::min(s.exporter.shells, layers) : layers;
     // Shells: a float raster (and its straight-alpha copy) per group at a time, every texture kept (float,
     // then PNG). A sculpture's textures are shellSize square; a group's strands are copied into texel
@@ -105,8 +101,8 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     const double exportBytes = !s.exporter.glb ? 0
                                : s.exporter.geometry == Geometry::Shells
                                    ? shellBytes
-                                   : glbFile + double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex +
-                                         x.coreVertices * 48 + wideColors;
+                                   : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
+                                         x.coreVertices * 48;
     // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order.
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
                                                          (x.coreTriangles > 0 ? strands * 12 : 0);
@@ -121,9 +117,9 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     e.phases.shadow = held + e.shadowGrid;
     e.phases.vdb = held + e.shadowGrid + vdb;
     // The lighting holds T alone of the grid (4 bytes a cell) and sorts the fibers into tiles (8 bytes
-    // each); after it, the fibers' colours and (but for a sculpture's shells) roots are gone.
+    // each); after it, the fibers' roots are gone (but for a sculpture's shells).
     const double lighting = cells * 4 + strands * 8;
-    const double after = held - strands * (x.coreTriangles > 0 && s.exporter.geometry == Geometry::Shells ? 12 : 16);
+    const double after = held - (x.coreTriangles > 0 && s.exporter.geometry == Geometry::Shells ? 0.0 : strands * 4);
     e.phases.lighting = held + lighting + lit;
     e.phases.glb = after + lit + exportBytes;
     e.phases.preview = after + lit + preview;
@@ -426,9 +422,8 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     grid = ShadowGrid{};
     const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)
                                     : static_cast<const ImagePlane&>(*surface).framing(fibers);
-    // The strands' own colours are in the baked ones now; past the framing, their roots only a
-    // sculpture's shells look up.
-    fibers.color = std::vector<glm::vec3>();
+    // Past the framing, the strands' roots only a sculpture's shells look up (their colours stay: a
+    // vertex's lit colour is its strand's under its light, LitFibers::colorOf).
     if (!(sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)) fibers.root = std::vector<uint32_t>();
     if (s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
         Timer t(r, hooks, "glb");  // the shells' textures drawn and encoded, and the file
@@ -443,6 +438,9 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
             return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
         });
     }
+    // The glb's chunks are freed: their heap goes back to the kernel, so that the preview's picture does
+    // not come on top of the blocks it does not fit in.
+    releaseFreedMemory();
     if (s.exporter.nanovdb) {
         Timer t(r, hooks, "nanovdb");
         out.write(stem + ".nvdb", [&](const std::string& path) { writeNanoVdb(path, vdbTemp); });

@@ -194,9 +194,12 @@ struct ExportSettings {
     bool halfFloat = false;      // VDB grids stored as half floats
     bool nanovdb = false;        // also <stem>.nvdb: the .vdb's grids as NanoVDB
     // Not an option: a layer's glTF primitives hold at most this many fibre vertices each (cut between
-    // fibers), so every encoder works on a bounded buffer. 2^20: at the paper's size a layer (720,896
-    // vertices) is one primitive; each chunk's buffers stay under glibc's 32 MiB mmap threshold.
-    size_t chunkVertices = size_t(1) << 20;
+    // fibers), so every encoder works on a bounded buffer and the file's bytes go to the spool chunk by
+    // chunk. 2^17: Draco's encoder and its decode check take about 160 bytes a vertex (int32 copies of
+    // every component), 21 MB a chunk per worker; at the paper's size a layer (720,896 vertices) is six
+    // primitives. Measured at 256, 512 and 1024 inputs (glb sizes, peak RSS) against 2^18 and 2^20: the
+    // smallest files but one and the least memory (README, "Cost at larger sizes").
+    size_t chunkVertices = size_t(1) << 17;
     // Shells: the layers in this many groups, one texture each, bottom to top (0: one per layer). At the
     // paper's size four 768 x 768 textures take 12.6 MB of GPU memory with their mipmaps and 4-6 MB of
     // PNG (four of 1024 x 1024: 22.4 MB and 8-12 MB, past the 8 MB a .glb may take).
@@ -472,7 +475,7 @@ glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spre
 struct FiberSet {
     BigArray<glm::vec3> positions;      // world, metres
     std::vector<uint32_t> fiberStart;   // size fibers + 1
-    std::vector<glm::vec3> color;       // per fiber, linear RGB of its root (the lighting's; freed after it)
+    std::vector<glm::vec3> color;       // per fiber, linear RGB of its root (lit by LitFibers::colorOf)
     std::vector<uint32_t> root;         // per fiber: the surface root it grew from
     std::vector<uint32_t> layerStart;   // size layers + 1
     std::vector<StrandKind> layerKind;  // per layer
@@ -544,13 +547,12 @@ double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, floa
 
 // Eq. 5 baked per vertex: linear RGB; alpha is the strand opacity, one value per layer (the paper's strand
 // "transparency"). What varies per vertex is the light, not the colour: a vertex keeps its T (4 bytes; 8
-// with the sheen) and its colour is made on read from its strand's colour by colorOf, the same arithmetic
-// the bake did, so every reader sees the same bits. 12 bytes a vertex of colours would be 1.66 GB at a
-// 1024 x 1024 input, beside as much of positions.
+// with the sheen) and its colour is made on read from its strand's colour (FiberSet::color) by colorOf,
+// the same arithmetic for every reader, so all see the same bits. 12 bytes a vertex of colours would be
+// 1.66 GB at a 1024 x 1024 input, beside as much of positions.
 struct LitFibers {
     BigArray<float> light;              // per vertex: Eq. 1's T, times the fibre shading's factor
     BigArray<float> highlight;          // per vertex, with the sheen: its strength (exposure x sheen x T x lobe)
-    std::vector<glm::vec3> strand;      // per fiber: its colour (FiberSet::color)
     std::vector<glm::vec3> logAbsorb;   // per fiber, the wool response only: log2 of what it absorbs, 1 - c
     LightSettings settings;             // what bakeLighting was given
     BigArray<glm::vec3> color;          // per vertex, given as is (hand-made sets, tests); empty: made from light
@@ -561,11 +563,11 @@ struct LitFibers {
     std::vector<glm::vec3> coreLight;
 
     size_t vertexCount() const { return color.empty() ? light.size() : color.size(); }
-    // Vertex v of fiber f.
-    glm::vec3 colorOf(size_t v, size_t f) const {
+    // Vertex v of fiber f of the fibers that were lit.
+    glm::vec3 colorOf(const FiberSet& fibers, size_t v, size_t f) const {
         if (!color.empty()) return color[v];
         const LightSettings& L = settings;
-        const glm::vec3 c = strand[f];
+        const glm::vec3 c = fibers.color[f];
         const float T = light[v];
         const bool wool = L.response == Response::Wool, sheen = L.sheen > 0.0f;
         if (L.exposure == 1.0f && L.fiberShading == 0.0f && !wool && !sheen)
@@ -583,7 +585,9 @@ struct LitFibers {
         if (m > 1.0f) o /= m;  // past white: scaled down whole, its hue kept
         return o;
     }
-    glm::vec4 rgba(size_t v, size_t f, size_t layer) const { return glm::vec4(colorOf(v, f), alpha.empty() ? layerOpacity[layer] : alpha[v]); }
+    glm::vec4 rgba(const FiberSet& fibers, size_t v, size_t f, size_t layer) const {
+        return glm::vec4(colorOf(fibers, v, f), alpha.empty() ? layerOpacity[layer] : alpha[v]);
+    }
 };
 
 LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const LightSettings& light, const Model* core = nullptr);

@@ -355,10 +355,10 @@ Picture render(const FiberSet& fibers, const LitFibers& lit, const Framing& fram
                 const size_t L = layerOfFiber[f];
                 glm::vec2 q0 = view.project(fibers.positions[v0]);
                 float d0 = core ? view.depth(fibers.positions[v0]) : 0.0f;
-                glm::vec4 c0 = lit.rgba(v0, f, L);
+                glm::vec4 c0 = lit.rgba(fibers, v0, f, L);
                 for (uint32_t v = v0 + 1; v < v1; ++v) {
                     const glm::vec2 q1 = view.project(fibers.positions[v]);
-                    const glm::vec4 c1 = lit.rgba(v, f, L);
+                    const glm::vec4 c1 = lit.rgba(fibers, v, f, L);
                     if (core) {
                         const float d1 = view.depth(fibers.positions[v]);
                         drawSegment<true>(px, W, rowLo, rowHi, q0, q1, c0, c1, zbuf.data(), d0, d1, tol);
@@ -577,7 +577,7 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
                     if (!(scale > 0.0f)) continue;  // no UV mapping here: nowhere to draw it
                     const float w = pitch * Tf / scale;
                     auto rgba = [&](size_t k) {
-                        glm::vec4 q = lit.rgba(v0 + k, f, L);
+                        glm::vec4 q = lit.rgba(fibers, v0 + k, f, L);
                         q.a = w <= 1.0f ? q.a * w : 1.0f - std::pow(1.0f - q.a, w);
                         return q;
                     };

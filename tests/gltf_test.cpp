@@ -154,7 +154,7 @@ Expected expectedLayer(const Source& src, size_t L, bool ribbons) {
     const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1], v0 = f.fiberStart[fb];
     for (uint32_t fi = fb; fi < fe; ++fi) {
         for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
-            const glm::vec4 c = src.lit.rgba(v, fi, L);
+            const glm::vec4 c = src.lit.rgba(src.fibers, v, fi, L);
             const std::array<uint8_t, 4> rgba = {unorm8(c.r), unorm8(c.g), unorm8(c.b), unorm8(c.a)};
             const int copies = ribbons ? 2 : 1;
             for (int k = 0; k < copies; ++k) {
@@ -579,7 +579,7 @@ TEST_F(GltfTest, NoneAndMeshoptWideColoursAreTheLitColours) {
                     for (uint32_t v = v0, fi = fb; v < v1; ++v)
                         for (int k = 0; k < copies; ++k) {
                             while (v >= src.fibers.fiberStart[fi + 1]) ++fi;
-                            const glm::vec4 c4 = glm::clamp(src.lit.rgba(v, fi, L), 0.0f, 1.0f);
+                            const glm::vec4 c4 = glm::clamp(src.lit.rgba(src.fibers, v, fi, L), 0.0f, 1.0f);
                             const uint8_t* d = bytes.data() + (size_t(v - v0) * copies + k) * stride;
                             for (int ch = 0; ch < 4; ++ch) {
                                 if (want == ColorFormat::Float) {
@@ -708,7 +708,7 @@ TEST_F(GltfTest, DracoRibbonsCarryTheStrandAlphaInTheirMaterials) {
                 for (int side = 0; side < 2; ++side, ++v) {
                     uint8_t c[3];
                     dc->GetMappedValue(draco::PointIndex(uint32_t(v)), c);
-                    const glm::vec3 want = glm::clamp(lit.colorOf(k, f), 0.0f, 1.0f) * 255.0f + 0.5f;
+                    const glm::vec3 want = glm::clamp(lit.colorOf(src.fibers, k, f), 0.0f, 1.0f) * 255.0f + 0.5f;
                     bad += c[0] != uint8_t(want.r) || c[1] != uint8_t(want.g) || c[2] != uint8_t(want.b);
                 }
         EXPECT_EQ(v, mesh->num_points());
@@ -871,7 +871,7 @@ Decoded decodePrimitive(const Glb& g, const Json& node, const Json& p) {
     return d;
 }
 
-// A layer cut into several primitives (a small chunkVertices here, 2^20 by default) is still the whole
+// A layer cut into several primitives (a small chunkVertices here, 2^17 by default) is still the whole
 // layer: its primitives, each within the bound and under the layer's own node and mesh, decode in order
 // to the layer's vertices, colours and segments, in every mode.
 TEST_F(GltfTest, ChunkedLayersDecodeToTheWholeLayer) {

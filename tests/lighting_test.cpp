@@ -20,7 +20,7 @@ LayerMeans layerMeans(const FiberSet& f, const ShadowGrid& g, const LitFibers& l
         for (uint32_t fi = f.layerStart[L]; fi < f.layerStart[L + 1]; ++fi)
             for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v, ++n) {
                 t += sampleTransmittance(g, f.positions[v]);
-                const glm::vec3 c = lit.colorOf(v, fi);
+                const glm::vec3 c = lit.colorOf(f, v, fi);
                 lum += 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b;
             }
         t /= double(n);
@@ -57,8 +57,8 @@ TEST(Lighting, VertexColourIsEq5WithStrandOpacity) {
         for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
             const float T = sampleTransmittance(g, f.positions[v]);
             const glm::vec3 want = f.color[fi] * s.light.ambient + f.color[fi] * T * s.light.diffuse;  // Eq. 5
-            ASSERT_NEAR(glm::length(lit.colorOf(v, fi) - want), 0.0f, 1e-5f);
-            ASSERT_EQ(lit.rgba(v, fi, f.layerOf(fi)).a, f.layerOpacity[f.layerOf(fi)]);
+            ASSERT_NEAR(glm::length(lit.colorOf(f, v, fi) - want), 0.0f, 1e-5f);
+            ASSERT_EQ(lit.rgba(f, v, fi, f.layerOf(fi)).a, f.layerOpacity[f.layerOf(fi)]);
         }
     ASSERT_EQ(lit.layerOpacity.size(), f.layerCount());
     for (float a : lit.layerOpacity) EXPECT_EQ(a, s.fibers.opacity) << "the paper: one strand opacity";
@@ -74,7 +74,7 @@ TEST(Lighting, NoShadowGivesFullDiffuse) {
     EXPECT_FALSE(w.grid.density.empty()) << "the density is still there for the VDB";
     for (size_t fi = 0; fi < f.fiberCount(); ++fi) {
         const glm::vec3 want = f.color[fi] * s.light.ambient + f.color[fi] * s.light.diffuse;  // Eq. 5, T = 1
-        for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) ASSERT_EQ(lit.colorOf(v, fi), want);
+        for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) ASSERT_EQ(lit.colorOf(f, v, fi), want);
     }
 }
 
@@ -115,7 +115,7 @@ TEST(Lighting, SheenPeaksOnStrandsAcrossTheHalfVector) {
             for (uint32_t v = f.fiberStart[fi] + 1; v + 1 < f.fiberStart[fi + 1]; ++v) {
                 const glm::vec3 t = glm::normalize(f.positions[v + 1] - f.positions[v - 1]);
                 const float c = std::fabs(glm::dot(t, H));
-                const double d = double(a.colorOf(v, fi).g - w.lit.colorOf(v, fi).g);
+                const double d = double(a.colorOf(f, v, fi).g - w.lit.colorOf(f, v, fi).g);
                 const int b = std::min(9, int(c * 10.0f));
                 add[b] += d, n[b] += 1;
                 // The model: 0.5 x the diffuse light (0.7) x sin^p x (white + colour) / 2.

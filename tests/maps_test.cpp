@@ -133,7 +133,7 @@ TEST(Maps, OpacityAndSigmaMapsSetEachStrandsValue) {
     const ShadowGrid grid = buildShadowGrid(f, st.shadow);
     const LitFibers lit = bakeLighting(f, grid, st.light);
     for (size_t i = 0; i < f.fiberCount(); i += 7)
-        EXPECT_EQ(lit.rgba(f.fiberStart[i], i, f.layerOf(i)).a, f.opacity[i]);
+        EXPECT_EQ(lit.rgba(f, f.fiberStart[i], i, f.layerOf(i)).a, f.opacity[i]);
 }
 
 TEST(Maps, DirectionMapReplacesTheEdgeDirection) {

@@ -135,7 +135,7 @@ void setPngSize(const std::string& path, uint32_t width, uint32_t height) {
 std::vector<glm::vec3> litColors(const FiberSet& f, const LitFibers& lit) {
     std::vector<glm::vec3> c(f.vertexCount());
     for (size_t fi = 0; fi < f.fiberCount(); ++fi)
-        for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) c[v] = lit.colorOf(v, fi);
+        for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) c[v] = lit.colorOf(f, v, fi);
     return c;
 }
 

@@ -89,7 +89,7 @@ const perIndex = { LINES: 2, TRIANGLES: 3 };
 const modes = [...new Set(meshes.map((m) => m.mode))];
 let vertices = 0, indices = 0;
 for (const [i, m] of meshes.entries()) {
-  // A layer's mesh has one primitive per chunk (one at the paper's size): inspect's row sums them.
+  // A layer's mesh has one primitive per chunk (six at the paper's size): inspect's row sums them.
   const prims = file.perPrimitive.filter((p) => p.mesh === i);
   if (!prims.length) fail(`mesh ${i} '${m.name}': the file has no primitives for it`);
   const f = { name: prims[0].name, modeName: prims[0].modeName, vertices: prims.reduce((s, p) => s + p.vertices, 0),

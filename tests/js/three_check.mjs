@@ -235,7 +235,7 @@ try {
     const ribbons = report.settings && report.settings.geometry === 'ribbons';
     const compress = report.settings && report.settings.compress;
     eq('primitives', v.primitives, report.glb.primitives);
-    // A layer is one mesh of one primitive per chunk (one at the paper's size): its objects all carry its
+    // A layer is one mesh of one primitive per chunk (six at the paper's size): its objects all carry its
     // "layer NN" name (three.js writes layer_NN, and adds _1, _2 ... to the later ones).
     // Layers a mask or a layers map left empty are not written: "grown" counts those that hold strands.
     eq('layers', new Set(v.objects.map((o) => (/^layer[ _](\d+)/.exec(o.name || '') || [])[1])).size,
