@@ -64,6 +64,30 @@ TEST(Lighting, VertexColourIsEq5WithStrandOpacity) {
     for (float a : lit.layerOpacity) EXPECT_EQ(a, s.fibers.opacity) << "the paper: one strand opacity";
 }
 
+TEST(Lighting, TheBakeKeepsFourBytesAVertexAndTheSheensStrengthOnlyWithASheen) {
+    // What varies per vertex is the light: the bake keeps one float a vertex (T), a second only with the
+    // sheen, and no per-vertex colour (colorOf makes it from the strand's); the wool response adds a
+    // strand's log absorption, per strand.
+    Settings s;
+    const Felt w = feltOf(photoLike(20, 20), s, 2);
+    const size_t nv = w.fibers.vertexCount();
+    EXPECT_EQ(w.lit.light.size(), nv);
+    EXPECT_EQ(w.lit.vertexCount(), nv);
+    EXPECT_TRUE(w.lit.color.empty());
+    EXPECT_TRUE(w.lit.highlight.empty());
+    EXPECT_TRUE(w.lit.logAbsorb.empty());
+    LightSettings silk = s.light;
+    silk.sheen = 0.5f;
+    silk.response = Response::Wool;
+    const LitFibers a = bakeLighting(w.fibers, w.grid, silk);
+    EXPECT_EQ(a.light.size(), nv);
+    EXPECT_EQ(a.highlight.size(), nv);
+    EXPECT_EQ(a.logAbsorb.size(), w.fibers.fiberCount());
+    EXPECT_TRUE(a.color.empty());
+    // The light is T where nothing else shapes it: the trilinear lookup itself.
+    for (size_t v = 0; v < nv; v += 101) ASSERT_EQ(w.lit.light[v], sampleTransmittance(w.grid, w.fibers.positions[v])) << v;
+}
+
 TEST(Lighting, NoShadowGivesFullDiffuse) {
     Settings s;
     s.shadow.enabled = false;
