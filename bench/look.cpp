@@ -298,7 +298,7 @@ int main(int argc, char** argv) {
                         const float c = luminance(f.color[fi]);
                         if (!(c > 1e-3f)) continue;
                         for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
-                            const double x = luminance(lit.colorOf(v, fi)) / c;
+                            const double x = luminance(lit.colorOf(f, v, fi)) / c;
                             sh += x, lo = std::min(lo, x), hi = std::max(hi, x), ++n;
                         }
                     }
