@@ -53,3 +53,29 @@ add_test(NAME gltf_gltfpack_meshopt_ribbons
     ${GLTF_DIR}/gltfpack_none/photo64.glb ${GLTF_DIR}/gltfpack_meshopt/photo64.glb --ratio 1.05)
 set_tests_properties(gltf_gltfpack_meshopt_ribbons PROPERTIES
   FIXTURES_REQUIRED "gltf_gltfpack_none;gltf_gltfpack_meshopt" LABELS gltf SKIP_RETURN_CODE 77 TIMEOUT 180)
+
+# Layers of several primitives: a 128x128 input's layers (16,384 strands, 180,224 vertices) pass the 2^17
+# fibre vertices a primitive holds (ExportSettings::chunkVertices), so each layer's mesh is two Draco
+# primitives, as every layer at the paper's size is six. The default file (Draco lines) must still pass
+# glTF-Validator, and the clients that decode Draco must build every primitive with the report's counts:
+# three.js (tests/js/three_check.mjs: one LineSegments per primitive) and glTF-Transform.
+add_test(NAME gltf_chunked_sample_image
+  COMMAND sh -c "mkdir -p '${GLTF_DIR}' && exec \"$0\" photo '${GLTF_DIR}/photo128.png' 128" $<TARGET_FILE:felt-sample>)
+set_tests_properties(gltf_chunked_sample_image PROPERTIES FIXTURES_SETUP gltf_chunked_image LABELS gltf)
+felt_add_run(gltf_felt_chunked ${GLTF_DIR}/photo128.png ${GLTF_DIR}/chunked --no-vdb --quiet)
+set_tests_properties(gltf_felt_chunked PROPERTIES FIXTURES_REQUIRED gltf_chunked_image FIXTURES_SETUP gltf_glb_chunked LABELS gltf)
+# The report says two primitives a layer: 24.
+add_test(NAME gltf_chunked_two_primitives_a_layer
+  COMMAND sh -c "grep -q '\"primitives\": 24,' '${GLTF_DIR}/chunked/photo128.json' || { grep primitives '${GLTF_DIR}/chunked/photo128.json'; exit 1; }")
+set_tests_properties(gltf_chunked_two_primitives_a_layer PROPERTIES FIXTURES_REQUIRED gltf_glb_chunked LABELS gltf)
+add_test(NAME gltf_validator_chunked
+  COMMAND sh -c "${GLTF_NEED_VALIDATOR}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${GLTF_DIR}/chunked/photo128.glb)
+set_tests_properties(gltf_validator_chunked PROPERTIES FIXTURES_REQUIRED gltf_glb_chunked LABELS gltf SKIP_RETURN_CODE 77 TIMEOUT 120)
+set(GLTF_NEED_NODE "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }")
+add_test(NAME gltf_three_chunked
+  COMMAND sh -c "${GLTF_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+    ${GLTF_DIR}/chunked/photo128.glb --screenshot ${GLTF_DIR}/chunked/three.png)
+set_tests_properties(gltf_three_chunked PROPERTIES FIXTURES_REQUIRED gltf_glb_chunked LABELS "gltf;browser" SKIP_RETURN_CODE 77 TIMEOUT 300)
+add_test(NAME gltf_gltftransform_chunked
+  COMMAND sh -c "${GLTF_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/gltftransform_check.mjs ${GLTF_DIR}/chunked/photo128.glb)
+set_tests_properties(gltf_gltftransform_chunked PROPERTIES FIXTURES_REQUIRED gltf_glb_chunked LABELS gltf SKIP_RETURN_CODE 77 TIMEOUT 120)
