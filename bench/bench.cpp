@@ -6,10 +6,12 @@
 //
 // Each stage runs --repeat times; the minimum and median wall times are printed, with file sizes.
 //
-//   felt_bench --size 256,512,1024 [--input PATTERN] [--style NAME] [--threads N] [--out DIR] [-- FELT ARGS]
+//   felt_bench --size 256,512,1024 [--repeat N] [--input PATTERN] [--style NAME] [--threads N] [--out DIR] [-- FELT ARGS]
 //
 // Scaling: several sizes (a comma in --size) run the whole default pipeline (runFelt, as the CLI does)
-// once per size, each in a child process of its own so that its peak RSS (VmHWM) is its own. The table
+// once per size, each in a child process of its own so that its peak RSS (VmHWM) is its own; with
+// --repeat N, N rounds of all the sizes (interleaved, so the VM's drift touches every size alike), each
+// stage's time the minimum of its N and its peak the largest. The table
 // gives each stage's wall and CPU seconds, its ratio to the first size's, the peak RSS when the stage
 // ended, and the up-front memory estimate beside the measured peak. PATTERN names the input, %d for the
 // size (e.g. baboon%d.png); without it a felt-sample photo of each size is made.
@@ -172,16 +174,29 @@ ScaleRun runChild(int size, const std::vector<std::string>& childArgs) {
     return run;
 }
 
-int benchScaling(const std::vector<int>& sizes, const std::vector<std::string>& childArgs) {
+int benchScaling(const std::vector<int>& sizes, int repeat, const std::vector<std::string>& childArgs) {
     std::vector<ScaleRun> runs;
-    for (int size : sizes) {
-        std::fprintf(stderr, "felt_bench: %d ...\n", size);
-        runs.push_back(runChild(size, childArgs));
-    }
+    for (int round = 0; round < repeat; ++round)
+        for (size_t k = 0; k < sizes.size(); ++k) {
+            std::fprintf(stderr, "felt_bench: %d (round %d of %d) ...\n", sizes[k], round + 1, repeat);
+            ScaleRun r = runChild(sizes[k], childArgs);
+            if (round == 0) { runs.push_back(std::move(r)); continue; }
+            for (auto& [name, t] : runs[k].stage) {
+                auto it = r.stage.find(name);
+                if (it == r.stage.end()) continue;
+                t[0] = std::min(t[0], it->second[0]);
+                t[1] = std::min(t[1], it->second[1]);
+                t[2] = std::max(t[2], it->second[2]);
+            }
+        }
     const ScaleRun& base = runs.front();
     std::printf("felt %s scaling: the default pipeline (runFelt), one child process per size, %u hardware threads\n", kVersion,
                 std::thread::hardware_concurrency());
-    std::printf("wall seconds (ratio to %d), CPU seconds, peak RSS at the stage's end\n\n", base.size);
+    if (repeat > 1)
+        std::printf("wall seconds (ratio to %d) and CPU seconds, each the minimum of %d runs; the largest peak RSS at the stage's end\n\n",
+                    base.size, repeat);
+    else
+        std::printf("wall seconds (ratio to %d), CPU seconds, peak RSS at the stage's end\n\n", base.size);
     std::printf("| stage |");
     for (const ScaleRun& r : runs) std::printf(" %dx%d wall | cpu | peak |", int(r.facts.at("input")), int(r.facts.at("input")));
     std::printf("\n|---|");
@@ -265,6 +280,7 @@ void benchSculpture(int repeat, const std::string& outDir) {
 
 int main(int argc, char** argv) {
     int size = 256, repeat = 3, threads = 0, child = 0;
+    bool repeatGiven = false;
     bool sculpture = true, image = true;
     std::string outDir = fs::temp_directory_path() / "felt-bench";
     std::vector<int> sizes;
@@ -289,12 +305,12 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--child")) child = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--input")) scale.input = argv[i + 1];
         else if (!std::strcmp(argv[i], "--style")) scale.style = argv[i + 1];
-        else if (!std::strcmp(argv[i], "--repeat")) repeat = std::max(1, std::atoi(argv[i + 1]));
+        else if (!std::strcmp(argv[i], "--repeat")) repeat = std::max(1, std::atoi(argv[i + 1])), repeatGiven = true;
         else if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--out")) outDir = argv[i + 1];
         else {
             std::fprintf(stderr, "usage: felt_bench [--size N] [--repeat N] [--threads N] [--out DIR] [--image-only | --sculpture-only]\n"
-                                 "       felt_bench --size N,N,... [--input PATTERN] [--style NAME] [--threads N] [--out DIR] [-- FELT OPTIONS]\n");
+                                 "       felt_bench --size N,N,... [--repeat N] [--input PATTERN] [--style NAME] [--threads N] [--out DIR] [-- FELT OPTIONS]\n");
             return 2;
         }
         ++i;
@@ -312,7 +328,7 @@ int main(int argc, char** argv) {
             childArgs.push_back("--");
             childArgs.insert(childArgs.end(), scale.feltArgs.begin(), scale.feltArgs.end());
         }
-        return benchScaling(sizes, childArgs);
+        return benchScaling(sizes, repeatGiven ? repeat : 1, childArgs);
       }
       if (image) {
         Settings s;

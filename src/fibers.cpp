@@ -533,11 +533,23 @@ size_t FiberSet::layerOf(size_t fiber) const {
 }
 
 void positionBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi) {
+    // Blocks in parallel (a serial pass over 1.66 GB of positions at a 1024 input took most of a
+    // second, memory-bound); min and max are exact in any order, so the bounds are the same bits.
+    constexpr size_t kBlock = size_t(1) << 16;
+    const size_t n = f.positions.size(), nb = (n + kBlock - 1) / kBlock;
+    std::vector<glm::vec3> blo(nb, glm::vec3(INFINITY)), bhi(nb, glm::vec3(-INFINITY));
+    parallelFor(0, nb, [&](size_t b, size_t e) {
+        for (size_t k = b; k < e; ++k)
+            for (size_t v = k * kBlock; v < std::min(n, (k + 1) * kBlock); ++v) {
+                blo[k] = glm::min(blo[k], f.positions[v]);
+                bhi[k] = glm::max(bhi[k], f.positions[v]);
+            }
+    }, 1);
     lo = glm::vec3(INFINITY);
     hi = glm::vec3(-INFINITY);
-    for (const glm::vec3& q : f.positions) {
-        lo = glm::min(lo, q);
-        hi = glm::max(hi, q);
+    for (size_t k = 0; k < nb; ++k) {
+        lo = glm::min(lo, blo[k]);
+        hi = glm::max(hi, bhi[k]);
     }
 }
 
