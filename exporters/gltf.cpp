@@ -293,14 +293,14 @@ public:
         size_ += n;
         return at;
     }
-    // Bytes [at, at + n) of the spool, to fp.
+    // Bytes [at, at + n) of the spool, to fp, through one 4 MiB buffer (one thread: the writer).
     bool copyTo(std::FILE* fp, uint64_t at, size_t n) {
-        std::vector<char> buf(std::min<size_t>(n, size_t(4) << 20));
+        if (buf_.empty()) buf_.resize(kCopyBytes);
         for (size_t done = 0; done < n;) {
-            const ssize_t r = ::pread(fd_, buf.data(), std::min(buf.size(), n - done), off_t(at + done));
+            const ssize_t r = ::pread(fd_, buf_.data(), std::min(buf_.size(), n - done), off_t(at + done));
             if (r < 0 && errno == EINTR) continue;
             if (r <= 0) { errno = r < 0 ? errno : EIO; return false; }
-            if (std::fwrite(buf.data(), 1, size_t(r), fp) != size_t(r)) return false;
+            if (std::fwrite(buf_.data(), 1, size_t(r), fp) != size_t(r)) return false;
             done += size_t(r);
         }
         return true;
@@ -310,10 +310,12 @@ private:
     [[noreturn]] void fail(int err) const {
         throw Error(Phase::Output, "cannot write '" + path_ + "': its scratch file: " + std::strerror(err));
     }
+    static constexpr size_t kCopyBytes = size_t(4) << 20;
     std::string path_;
     int fd_ = -1;
     std::mutex m_;
     uint64_t size_ = 0;
+    std::vector<char> buf_;  // copyTo's
 };
 
 int indexTypeFor(size_t vertices) { return vertices <= 65535 ? kUnsignedShort : kUnsignedInt; }
@@ -557,8 +559,8 @@ std::vector<Chunk> chunksOf(const FiberSet& f, const std::vector<LayerBox>& boxe
 }
 
 // Every chunk built and encoded, in parallel. Layer i (of the written ones) owns chunks [layerFirst[i],
-// layerFirst[i + 1]). geom keeps each chunk's name and mode, and with --compress none its whole geometry:
-// that mode writes straight from it.
+// layerFirst[i + 1]). geom keeps each chunk's layer, kind and mode (its name and the JSON's); the chunks'
+// bytes are in the Spool, or for plain lines' positions in the FiberSet.
 struct Encoded {
     std::vector<LayerOut> out;       // per chunk
     std::vector<LayerGeom> geom;     // per chunk
@@ -602,6 +604,8 @@ Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitF
     enc.out.resize(nc);
     enc.geom.resize(nc);
     Progress progress("glb", nc, "chunks");
+    const uint8_t* posLo = reinterpret_cast<const uint8_t*>(fibers.positions.data());
+    const uint8_t* posHi = posLo + fibers.positions.size() * sizeof(glm::vec3);
     parallelFor(0, nc, [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) {
             LayerGeom g;
@@ -614,8 +618,6 @@ Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitF
             // The chunk's runs to the spool, and its memory freed; a run that is a view of the fibers'
             // own positions (lines, --compress none) stays one.
             LayerOut& o = enc.out[i];
-            const uint8_t* posLo = reinterpret_cast<const uint8_t*>(fibers.positions.data());
-            const uint8_t* posHi = posLo + fibers.positions.size() * sizeof(glm::vec3);
             for (int r = 0; r < o.runs; ++r) {
                 if (o.data[r] >= posLo && o.data[r] < posHi) continue;
                 o.spoolAt[r] = spool.append(o.data[r], o.length[r]);
@@ -952,14 +954,13 @@ size_t writeFile(const std::string& path, const std::string& json, const std::ve
     bool ok = std::fwrite(header, 4, 3, fp) == 3 && std::fwrite(jsonChunk, 4, 2, fp) == 2 &&
               std::fwrite(j.data(), 1, j.size(), fp) == j.size() && (!binLength || std::fwrite(binChunk, 4, 2, fp) == 2);
     static const uint8_t zeros[4] = {0, 0, 0, 0};
-    auto run = [&](const void* p, size_t n) {
-        ok = ok && (n == 0 || std::fwrite(p, 1, n, fp) == n) && std::fwrite(zeros, 1, padded(n) - n, fp) == padded(n) - n;
-    };
+    auto pad = [&](size_t n) { return std::fwrite(zeros, 1, padded(n) - n, fp) == padded(n) - n; };
+    auto run = [&](const void* p, size_t n) { ok = ok && (n == 0 || std::fwrite(p, 1, n, fp) == n) && pad(n); };
     for (const LayerOut& o : out)
         for (int r = 0; r < o.runs && ok; ++r) {
             const size_t n = o.length[r];
             if (o.spoolAt[r] == kNotSpooled) run(o.data[r], n);
-            else ok = ok && spool.copyTo(fp, o.spoolAt[r], n) && std::fwrite(zeros, 1, padded(n) - n, fp) == padded(n) - n;
+            else ok = ok && spool.copyTo(fp, o.spoolAt[r], n) && pad(n);
         }
     if (core)
         for (const CoreOut::Run& r : core->runs) run(r.p, r.n);
