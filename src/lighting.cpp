@@ -22,14 +22,7 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     lit.light.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
     const bool wool = light.response == Response::Wool, sheen = light.sheen > 0.0f;
     if (sheen) lit.highlight.resize(nv);
-    if (wool) {
-        // White absorbs nothing: 1e-30 keeps the log finite (-99.7), so no light (k = 0) is black.
-        lit.logAbsorb.resize(fibers.fiberCount());
-        for (size_t f = 0; f < fibers.fiberCount(); ++f) {
-            const glm::vec3 a = glm::max(1.0f - glm::clamp(fibers.color[f], 0.0f, 1.0f), 1e-30f);
-            lit.logAbsorb[f] = {std::log2(a.r), std::log2(a.g), std::log2(a.b)};
-        }
-    }
+    if (wool) lit.logAbsorb.resize(fibers.fiberCount());  // per fiber, by the parallel loop below
     lit.layerOpacity = fibers.layerOpacity;
     if (!fibers.opacity.empty()) {
         // An opacity map's per-strand alpha on each of its vertices.
@@ -44,6 +37,7 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     const glm::vec3* P = fibers.positions.data();
     float* Tv = lit.light.data();
     float* Hv = lit.highlight.data();
+    glm::vec3* logAbs = lit.logAbsorb.data();
     // The trilinear lookup is inlined here (not a call per vertex into shadow.cpp): 8.65 M vertices.
     // The fiber array runs layer by layer, each layer sweeping the whole grid, so plain index order would
     // miss the cache on most lookups.
@@ -77,7 +71,7 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     const uint32_t* order = tileOrder.data();
     const detail::TransmittanceLookup lookup(grid);
     const uint32_t* start = fibers.fiberStart.data();
-    parallelFor(0, fibers.fiberCount(), [&, useGrid, ordered, order, start, P, Tv, Hv](size_t b, size_t e) {
+    parallelFor(0, fibers.fiberCount(), [&, useGrid, ordered, order, start, P, Tv, Hv, logAbs](size_t b, size_t e) {
         const detail::TransmittanceLookup L = lookup;  // by value, like the pointers: the stores cannot alias them
         const float X = light.exposure, kk = light.fiberShading, sheenK = light.sheen, sheenExp = light.sheenExponent;
         const glm::vec3 toLight = -grid.axisW;  // unit
@@ -85,6 +79,12 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
         for (size_t o = b; o < e; ++o) {
             const size_t f = ordered ? order[o] : o;
             const uint32_t v0 = start[f], v1 = start[f + 1];
+            if (logAbs) {
+                // The wool response's log2 of what the strand absorbs, 1 - c. White absorbs nothing: 1e-30
+                // keeps the log finite (-99.7), so no light (k = 0) is black.
+                const glm::vec3 a = glm::max(1.0f - glm::clamp(fibers.color[f], 0.0f, 1.0f), 1e-30f);
+                logAbs[f] = {std::log2(a.r), std::log2(a.g), std::log2(a.b)};
+            }
             if (kk == 0.0f && sheenK == 0.0f) {
                 for (uint32_t v = v0; v < v1; ++v) Tv[v] = useGrid ? L(P[v]) : 1.0f;
                 continue;
