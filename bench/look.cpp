@@ -36,16 +36,15 @@ namespace {
 float luminance(glm::vec3 c) { return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b; }
 float lstar(float Y) { return Y > 0.008856f ? 116.0f * std::cbrt(Y) - 16.0f : 903.3f * Y; }
 
-glm::vec3 lab(glm::vec3 c) {
-    // Linear sRGB (D65) to CIE Lab.
-    const float X = 0.4124f * c.r + 0.3576f * c.g + 0.1805f * c.b, Y = 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b,
-                Z = 0.0193f * c.r + 0.1192f * c.g + 0.9505f * c.b;
-    auto f = [](float t) { return t > 0.008856f ? std::cbrt(t) : 7.787f * t + 16.0f / 116.0f; };
-    const float fx = f(X / 0.9505f), fy = f(Y), fz = f(Z / 1.089f);
-    return {116.0f * fy - 16.0f, 500.0f * (fx - fy), 200.0f * (fy - fz)};
-}
+glm::vec3 lab(glm::vec3 c) { return linearToLab(c); }
 
-struct Metrics { double dL, ratio[3], cover, specks, fine, cosTop, heather, patchDE, spill = NAN, spillStd = NAN; size_t patches; };
+struct Metrics {
+    double dL, ratio[3], cover, specks, fine, cosTop, heather, patchDE, spill = NAN, spillStd = NAN;
+    size_t patches;
+    std::vector<glm::vec3> patchLab;  // each flat patch's mean colour in the preview (Lab), in patch order
+    std::vector<glm::vec3> patchIn;   // its input's (Lab)
+    std::vector<double> patchHeather; // its heather
+};
 
 Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, const FiberSet& f, const Picture& p, int cell) {
     Metrics m{};
@@ -197,11 +196,14 @@ Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, con
             double v = 0;
             for (const glm::vec3& q : blocksLab) v += glm::length(q - bmean);
             varOut += v / double(blocksLab.size());
+            m.patchHeather.push_back(v / double(blocksLab.size()));
+            m.patchIn.push_back(mean);
             varIn += glm::length(hi - lo) / 2.0 + 0.1;
             glm::vec3 dmean(0.0f);
             for (int y = y0; y < y0 + P; ++y)
                 for (int x = x0; x < x0 + P; ++x) dmean += down[size_t(y) * w + x];
-            dE += glm::length(lab(dmean / float(P * P)) - mean);
+            m.patchLab.push_back(lab(dmean / float(P * P)));
+            dE += glm::length(m.patchLab.back() - mean);
             ++np;
         }
     m.patches = np;
@@ -277,6 +279,7 @@ int main(int argc, char** argv) {
         }
         if (std::string err = validate(s); !err.empty()) throw Error(Phase::Usage, err);
         s.seed = seed;
+        s.fibers.paletteResponse = paletteResponse(s.light);  // as runFelt does
         s.preview.background = glm::vec4(0.0f);  // transparent: its alpha is the strands' coverage; measured over black
         std::printf("felt_look: style %s, seed %llu\n", style.empty() ? "(library defaults: paper)" : style.c_str(), (unsigned long long)seed);
         std::printf("%-22s %7s %6s %6s %6s %6s %7s %6s %6s %8s %6s %5s %11s\n", "input", "dL*", "R", "G", "B", "cover", "specks", "fine", "|cos|", "heather", "dE", "n", "spill px");
@@ -290,6 +293,16 @@ int main(int argc, char** argv) {
             const ShadowGrid g = buildShadowGrid(f, s.shadow);
             const LitFibers lit = bakeLighting(f, g, s.light);
             const Picture p = renderPreview(f, lit, plane.framing(f), s.preview);
+            // With a palette, the same run without one: goal 6 compares the heather with it, and its
+            // flat patches' means (the same patches: they depend on the input alone).
+            Metrics m0{};
+            if (s.fibers.palette > 0) {
+                Settings s0 = s;
+                s0.fibers.palette = 0;
+                const FiberSet f0 = growFibers(plane, planStrands(plane, s0.fibers, s0.seed), s0.fibers, s0.seed);
+                const LitFibers lit0 = bakeLighting(f0, buildShadowGrid(f0, s0.shadow), s0.light);
+                m0 = measure(img, s0, plane, f0, renderPreview(f0, lit0, plane.framing(f0), s0.preview), 0);
+            }
             if (std::getenv("FELT_LOOK_LAYERS")) {  // each layer's mean shading: lit over strand luminance
                 for (size_t L = 0; L < f.layerCount(); ++L) {
                     double sh = 0, lo = INFINITY, hi = 0;
@@ -310,6 +323,17 @@ int main(int argc, char** argv) {
             if (std::isfinite(m.spill)) std::snprintf(spill, sizeof spill, "%.1f +- %.1f", m.spill, m.spillStd);
             std::printf("%-22s %+7.2f %6.3f %6.3f %6.3f %6.3f %6.3f%% %6.3f %6.3f %8.3f %6.2f %5zu %11s\n", name.c_str(), m.dL, m.ratio[0], m.ratio[1],
                         m.ratio[2], m.cover, 100.0 * m.specks, m.fine, m.cosTop, m.heather, m.patchDE, m.patches, spill);
+            if (s.fibers.palette > 0 && m.patches) {
+                double d = 0;
+                for (size_t i = 0; i < m.patchLab.size(); ++i) {
+                    d += glm::length(m.patchLab[i] - m0.patchLab[i]);
+                    if (std::getenv("FELT_LOOK_PATCHES"))  // each flat patch: input Lab, heather without / with, dE between
+                        std::printf("  patch %3zu  Lab %5.1f %6.1f %6.1f  heather %.2f -> %.2f  dE %.2f\n", i, m.patchIn[i].x, m.patchIn[i].y,
+                                    m.patchIn[i].z, m0.patchHeather[i], m.patchHeather[i], glm::length(m.patchLab[i] - m0.patchLab[i]));
+                }
+                std::printf("%-22s without the palette: heather %.3f (%.2fx with it), patch means dE %.2f from it\n", "", m0.heather,
+                            m.heather / std::max(m0.heather, 1e-9), d / double(m.patchLab.size()));
+            }
             std::fflush(stdout);
         }
     } catch (const Error& e) {

@@ -297,6 +297,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     // The settings a model or an image resolves: a model keeps its own size and is seen from a
     // three-quarter view unless told otherwise.
     Settings s = given;
+    s.fibers.paletteResponse = paletteResponse(s.light);
     if (sculpture && s.preview.autoView) {
         s.preview.azimuth = kModelAzimuth;
         s.preview.elevation = kModelElevation;

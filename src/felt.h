@@ -94,6 +94,10 @@ struct FiberSettings {
     // shares agree, as a felter lays a tuft of one wool; the shares hold over many tufts. 0: each root
     // draws its own, stratified over its layers (each wool's count its share).
     float paletteTuft = 3.0f;
+    // Not an option: the exponent k of the light's response 1 - (1 - c)^k where the felt is seen
+    // (paletteResponse(LightSettings), set by runFelt). The palette's wools are paired and mixed in that
+    // response's domain, so a lighter and a darker wool show their mean colour, not a darker one.
+    float paletteResponse = 1.0f;
 
     // Upright strands (the paper's future work and its Fig. 11: "longer strands which grow up out of the
     // image. The resulting texture bears a resemblance to moss or fur"): uprightLayers extra layers on
@@ -158,6 +162,13 @@ struct LightSettings {
     float sheenExponent = 40.0f;
     glm::vec3 toViewer{0.0f, 0.0f, 1.0f};  // unit; not an option (the preview's view)
 };
+// FiberSettings::paletteResponse for this light: the wool response's exponent X (A + T D) (Eq. 5's light)
+// at the felt's typical self-shadow, T about 0.8 where it is seen; 1 for the linear response, which mixes
+// as it is.
+inline float paletteResponse(const LightSettings& l) {
+    const glm::vec3 k = l.exposure * (l.ambient + 0.8f * l.diffuse);
+    return l.response == Response::Wool ? (k.r + k.g + k.b) / 3.0f : 1.0f;
+}
 // The unit direction toward the viewer of the preview's --view AZ,EL (preview.cpp's camera: the felt turned
 // by the azimuth about +Y, then the elevation about +X, seen down -Z).
 glm::vec3 viewerDirection(float azimuthDeg, float elevationDeg);
@@ -466,8 +477,9 @@ struct StrandPlan {
 // Partial coverage c grows each of a root's strands with probability c, drawn from (seed, layer, root).
 StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed);
 // A root of colour c's shares of the palette P (FiberSettings::palette), as |P| cumulative weights;
-// returns what the mix's mean lacks of c (outside the palette's hull).
-glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spread, float* cdf);
+// returns what the mix's mean lacks of c (outside the palette's hull). Colours farther than reach from c
+// take no share (unless none is nearer): the mix is of the wools near c, the residual the rest.
+glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spread, float* cdf, float reach = INFINITY);
 
 // All strands. Fiber i owns vertices [fiberStart[i], fiberStart[i+1]). Layers are stored bottom to top,
 // so array order is the painter's order seen from the front; layer L owns fibers

@@ -45,60 +45,166 @@ constexpr uint64_t kPaletteStream = uint64_t(0x9a1e) << 32;    // + layer: a str
 constexpr uint64_t kPaletteOrder = 0x9a1f;                     // a root's order of its layers' draws
 constexpr uint64_t kPaletteMeans = 0x9a20;                     // k-means' start
 constexpr uint64_t kPaletteTufts = 0x9a21;                     // the tufts' jittered centres
+constexpr uint64_t kPaletteNest = 0x9a30;                      // + 0..15: a tuft block's nested strata
 
 bool byLightness(glm::vec3 a, glm::vec3 b) {
     const float la = glm::dot(a, glm::vec3(0.2126f, 0.7152f, 0.0722f)), lb = glm::dot(b, glm::vec3(0.2126f, 0.7152f, 0.0722f));
     return la != lb ? la < lb : (a.r != b.r ? a.r < b.r : (a.g != b.g ? a.g < b.g : a.b < b.b));
 }
 
-// The wool palette: k-means (Lloyd, k-means++ start) of the root colours in linear RGB, on at most 16384
-// roots spread evenly over the surface, n / 2 clusters, each giving two wools either side of its mean
-// (below); deterministic, and sorted dark to light.
-std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, uint64_t seed) {
+// How a wool of colour c is shown, on average, per channel: 1 - E[(1 - c)^(k V)], the light's response
+// (k: FiberSettings::paletteResponse, the light on the felt's top about 1) after the natural variation
+// (V lognormal with mean 1, FiberSettings::variation; 1 without). Monotone in c; tabulated, with its
+// inverse, so the palette pairs and mixes wools where the felt shows them: there a lighter and a darker
+// wool show their mean, which they would not in linear RGB (both maps are concave for light wool).
+struct Shown {
+    static constexpr int kN = 1024;
+    std::array<float, kN> S{};  // S[i]: shown value of c = i / (kN - 1)
+    bool identity = true;
+    Shown(float k, float variation) {
+        identity = k == 1.0f && variation == 0.0f;
+        constexpr int kZ = 97;  // z over [-6, 6], Simpson's rule on the normal density
+        double wz[kZ], vz[kZ], wsum = 0.0;
+        for (int q = 0; q < kZ; ++q) {
+            const double z = -6.0 + 12.0 * q / (kZ - 1);
+            wz[q] = std::exp(-0.5 * z * z) * (q == 0 || q == kZ - 1 ? 1.0 : q % 2 ? 4.0 : 2.0);
+            vz[q] = double(k) * std::exp(double(variation) * z - 0.5 * double(variation) * variation);
+            wsum += wz[q];
+        }
+        for (int i = 0; i < kN; ++i) {
+            const double a = 1.0 - double(i) / (kN - 1);
+            double e = 0.0;
+            for (int q = 0; q < kZ; ++q) e += wz[q] * (a > 0.0 ? std::pow(a, vz[q]) : 0.0);
+            S[i] = float(1.0 - e / wsum);
+        }
+        S[0] = 0.0f, S[kN - 1] = 1.0f;
+    }
+    float to(float c) const {
+        const float x = std::clamp(c, 0.0f, 1.0f) * (kN - 1);
+        const int i = std::min(int(x), kN - 2);
+        return S[i] + (x - float(i)) * (S[i + 1] - S[i]);
+    }
+    float from(float u) const {
+        u = std::clamp(u, 0.0f, 1.0f);
+        const int i = std::clamp(int(std::upper_bound(S.begin(), S.end(), u) - S.begin()) - 1, 0, kN - 2);
+        const float d = S[i + 1] - S[i];
+        return (float(i) + (d > 0.0f ? std::clamp((u - S[i]) / d, 0.0f, 1.0f) : 0.0f)) / (kN - 1);
+    }
+    glm::vec3 to(glm::vec3 c) const { return identity ? glm::clamp(c, 0.0f, 1.0f) : glm::vec3(to(c.r), to(c.g), to(c.b)); }
+    glm::vec3 from(glm::vec3 u) const { return identity ? glm::clamp(u, 0.0f, 1.0f) : glm::vec3(from(u.r), from(u.g), from(u.b)); }
+};
+
+// A heathering pair for a cluster of mean u (shown colour): u -/+ t d, symmetric, so an even mix of the
+// two is u, and both inside the gamut [0, 1]^3. A felter heathers a colour with a lighter and a darker
+// wool of its hue, or, where the colour has no room for that (a saturated red at R = 1 cannot be lighter
+// in R and keep its mean), with two neighbouring hues (crimson and scarlet). Of the directions d, the
+// cluster's own principal axis when it is spread (sd at least kHeather of |u|: the pair spans it); else
+// lightness (d = u) when the gamut leaves it room for kPairDE; else the direction of the 13 axes of the
+// cube's faces, edges and corners that reaches the widest pair. t: kPairDE (CIE76) between each wool and
+// u, or as far as the gamut allows.
+std::array<glm::vec3, 2> heatherPair(glm::vec3 u, glm::vec3 axis, float sd) {
+    constexpr float kHeather = 0.5f, kPairDE = 12.0f;
+    auto room = [&](glm::vec3 d) {  // largest t with u +- t d in the gamut
+        float t = INFINITY;
+        for (int i = 0; i < 3; ++i)
+            if (std::fabs(d[i]) > 1e-6f) t = std::min(t, std::min(u[i], 1.0f - u[i]) / std::fabs(d[i]));
+        return std::isfinite(t) ? std::max(t, 0.0f) : 0.0f;
+    };
+    const glm::vec3 L0 = linearToLab(u);
+    auto spread = [&](glm::vec3 d, float t) {  // the pair's mean CIE76 difference from u
+        return 0.5f * (glm::length(linearToLab(u + t * d) - L0) + glm::length(linearToLab(glm::max(u - t * d, 0.0f)) - L0));
+    };
+    auto reach = [&](glm::vec3 d) {  // t for kPairDE, at most the room (bisection: the spread grows with t)
+        float hi = room(d);
+        if (!(hi > 0.0f) || spread(d, hi) <= kPairDE) return hi;
+        float lo = 0.0f;
+        for (int it = 0; it < 24; ++it) {
+            const float mid = 0.5f * (lo + hi);
+            (spread(d, mid) < kPairDE ? lo : hi) = mid;
+        }
+        return lo;
+    };
+    glm::vec3 d(0.0f);
+    float t = 0.0f;
+    if (sd >= kHeather * glm::length(u)) {
+        d = axis;
+        t = std::min(sd, reach(axis));
+    } else {
+        d = u;
+        t = reach(u);
+        if (spread(u, t) < 0.8f * kPairDE) {
+            float best = spread(d, t);
+            for (int x = -1; x <= 1; ++x)
+                for (int y = -1; y <= 1; ++y)
+                    for (int z = 0; z <= 1; ++z) {
+                        if (z == 0 && (y < 0 || (y == 0 && x <= 0))) continue;  // one of each +-d
+                        const glm::vec3 e = glm::normalize(glm::vec3(x, y, z));
+                        const float te = reach(e), se = spread(e, te);
+                        if (se > best + 1e-3f) best = se, d = e, t = te;
+                    }
+        }
+    }
+    return {glm::clamp(u - t * d, 0.0f, 1.0f), glm::clamp(u + t * d, 0.0f, 1.0f)};
+}
+
+// The wool palette: k-means (Lloyd, k-means++ start) of the root colours as shown (toShown), on at most
+// 16384 roots spread evenly over the surface, n / 2 clusters, each giving a heathering pair (above);
+// deterministic, and sorted dark to light. Returned as wool colours (linear RGB).
+std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, const Shown& shown, uint64_t seed) {
     n = std::max(1, n / 2);
     const size_t roots = surface.rootCount();
     std::vector<glm::vec3> x;
     const size_t stride = std::max<size_t>(1, roots / 16384);
     for (size_t r = 0; r < roots; r += stride)
-        if (surface.root(r).coverage > 0.0f) x.push_back(glm::clamp(surface.root(r).color, 0.0f, 1.0f));
+        if (surface.root(r).coverage > 0.0f) x.push_back(shown.to(surface.root(r).color));
     if (x.empty()) return {};
     auto d2 = [](glm::vec3 a, glm::vec3 b) { return glm::dot(a - b, a - b); };
-    std::vector<glm::vec3> c{x[size_t(Rng(seed, kPaletteMeans, 0).uniform() * float(x.size())) % x.size()]};
-    std::vector<float> nearest(x.size());
-    for (int k = 1; k < n; ++k) {
-        double total = 0.0;
-        for (size_t i = 0; i < x.size(); ++i) {
-            float m = INFINITY;
-            for (const glm::vec3& ck : c) m = std::min(m, d2(x[i], ck));
-            total += nearest[i] = m;
+    // Lloyd from kRestarts k-means++ starts (streams of their own), keeping the clustering of least
+    // squared error: one start can seed a small far-off cluster (a few white pixels) and leave a large
+    // colour without one of its own.
+    constexpr int kRestarts = 8;
+    std::vector<glm::vec3> c;
+    std::vector<size_t> count, label(x.size());
+    double bestErr = INFINITY;
+    for (int start = 0; start < kRestarts; ++start) {
+        const uint64_t key = uint64_t(start) << 32;
+        std::vector<glm::vec3> ck{x[size_t(Rng(seed, kPaletteMeans, key).uniform() * float(x.size())) % x.size()]};
+        std::vector<float> nearest(x.size());
+        for (int k = 1; k < n; ++k) {
+            double total = 0.0;
+            for (size_t i = 0; i < x.size(); ++i) {
+                float m = INFINITY;
+                for (const glm::vec3& q : ck) m = std::min(m, d2(x[i], q));
+                total += nearest[i] = m;
+            }
+            if (total <= 0.0) break;  // fewer distinct colours than asked
+            double u = double(Rng(seed, kPaletteMeans, key | uint64_t(k)).uniform()) * total;
+            size_t i = 0;
+            for (; i + 1 < x.size() && (u -= nearest[i]) > 0.0; ++i) {}
+            ck.push_back(x[i]);
         }
-        if (total <= 0.0) break;  // fewer distinct colours than asked
-        double u = double(Rng(seed, kPaletteMeans, uint64_t(k)).uniform()) * total;
-        size_t i = 0;
-        for (; i + 1 < x.size() && (u -= nearest[i]) > 0.0; ++i) {}
-        c.push_back(x[i]);
-    }
-    std::vector<glm::dvec3> sum(c.size());
-    std::vector<size_t> count(c.size());
-    std::vector<size_t> label(x.size());
-    for (int it = 0; it < 30; ++it) {
-        std::fill(sum.begin(), sum.end(), glm::dvec3(0.0));
-        std::fill(count.begin(), count.end(), 0);
-        for (size_t i = 0; i < x.size(); ++i) {
-            size_t best = 0;
-            for (size_t k = 1; k < c.size(); ++k)
-                if (d2(x[i], c[k]) < d2(x[i], c[best])) best = k;
-            sum[best] += glm::dvec3(x[i]);
-            ++count[best];
-            label[i] = best;
+        std::vector<glm::dvec3> sum(ck.size());
+        std::vector<size_t> cnt(ck.size()), lab(x.size());
+        double err = 0.0;
+        for (int it = 0; it <= 30; ++it) {
+            std::fill(sum.begin(), sum.end(), glm::dvec3(0.0));
+            std::fill(cnt.begin(), cnt.end(), 0);
+            err = 0.0;
+            for (size_t i = 0; i < x.size(); ++i) {
+                size_t best = 0;
+                for (size_t k = 1; k < ck.size(); ++k)
+                    if (d2(x[i], ck[k]) < d2(x[i], ck[best])) best = k;
+                sum[best] += glm::dvec3(x[i]);
+                ++cnt[best];
+                lab[i] = best;
+                err += d2(x[i], ck[best]);
+            }
+            if (it == 30) break;  // the last pass only labels and scores
+            for (size_t k = 0; k < ck.size(); ++k)
+                if (cnt[k]) ck[k] = glm::vec3(sum[k] / double(cnt[k]));
         }
-        for (size_t k = 0; k < c.size(); ++k)
-            if (count[k]) c[k] = glm::vec3(sum[k] / double(count[k]));
+        if (err < bestErr) bestErr = err, c = ck, count = cnt, label = lab;
     }
-    // A felter heathers a colour from two wools either side of it: each cluster gives the pair
-    // mean +- delta, delta along the cluster's principal axis by its standard deviation, and at least
-    // kHeather of the mean itself (a lighter and a darker wool of its hue) where the cluster is flat.
-    constexpr float kHeather = 0.5f;
     std::vector<glm::dmat3> cov(c.size(), glm::dmat3(0.0));
     for (size_t i = 0; i < x.size(); ++i) {
         const glm::dvec3 d = glm::dvec3(x[i]) - glm::dvec3(c[label[i]]);
@@ -114,10 +220,41 @@ std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, uint64_t see
             v = glm::normalize(w);
         }
         const float sd = float(std::sqrt(std::max(0.0, glm::dot(v, C * v))));
-        const float lum = glm::length(c[k]);
-        glm::vec3 delta = sd >= kHeather * lum ? glm::vec3(v) * sd : c[k] * kHeather;
-        out.push_back(glm::clamp(c[k] - delta, 0.0f, 1.0f));
-        out.push_back(glm::clamp(c[k] + delta, 0.0f, 1.0f));
+        // Centred on the cluster's most common colour, not its mean, which its other colours pull
+        // away: a flat area of one colour then mixes its pair evenly. The densest of the cluster's bins
+        // (a 32^3 lattice), then mean shift (a flat kernel of kModeRadius) from its centre.
+        constexpr float kModeRadius = 0.05f;
+        glm::vec3 mode = c[k];
+        {
+            std::vector<std::pair<uint32_t, uint32_t>> bins;  // (bin, count), sorted by bin
+            std::vector<uint32_t> keys;
+            for (size_t i = 0; i < x.size(); ++i)
+                if (label[i] == k) {
+                    const glm::uvec3 b = glm::uvec3(glm::clamp(x[i] * 32.0f, 0.0f, 31.0f));
+                    keys.push_back(b.x | b.y << 5 | b.z << 10);
+                }
+            std::sort(keys.begin(), keys.end());
+            uint32_t best = 0, bestKey = 0;
+            for (size_t i = 0; i < keys.size();) {
+                size_t j = i;
+                while (j < keys.size() && keys[j] == keys[i]) ++j;
+                if (j - i > best) best = uint32_t(j - i), bestKey = keys[i];
+                i = j;
+            }
+            if (best) mode = (glm::vec3(float(bestKey & 31), float(bestKey >> 5 & 31), float(bestKey >> 10)) + 0.5f) / 32.0f;
+        }
+        for (int it = 0; it < 16; ++it) {
+            glm::dvec3 sum(0.0);
+            size_t n = 0;
+            for (size_t i = 0; i < x.size(); ++i)
+                if (label[i] == k && d2(x[i], mode) <= kModeRadius * kModeRadius) sum += glm::dvec3(x[i]), ++n;
+            if (!n) break;
+            const glm::vec3 next = glm::vec3(sum / double(n));
+            const bool still = d2(next, mode) < 1e-10f;
+            mode = next;
+            if (still) break;
+        }
+        for (const glm::vec3& u : heatherPair(mode, glm::vec3(v), sd)) out.push_back(shown.from(u));
     }
     std::sort(out.begin(), out.end(), byLightness);
     return out;
@@ -132,30 +269,45 @@ std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, uint64_t see
 // gradient is mean(w) - c and Hessian the mix's covariance. A colour outside the palette's hull gets the
 // nearest mix the iterations reach. Writes n cumulative weights, the last 1; returns c minus the mix's
 // mean (0 inside the hull), which the root's strands add to their palette colour so the mean is kept.
-glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spread, float* cdf) {
+glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spread, float* cdf, float reach) {
     const size_t n = P.size();
     std::vector<double> logq(n), w(n);
-    for (size_t i = 0; i < n; ++i) logq[i] = -double(glm::dot(c - P[i], c - P[i])) / (2.0 * double(spread) * spread);
-    glm::dvec3 l(0.0);
-    for (int it = 0; it < 20; ++it) {
-        double top = -INFINITY;
-        for (size_t i = 0; i < n; ++i) top = std::max(top, w[i] = logq[i] + glm::dot(l, glm::dvec3(P[i])));
-        double total = 0.0;
-        for (size_t i = 0; i < n; ++i) total += w[i] = std::exp(w[i] - top);
-        glm::dvec3 m(0.0);
-        for (size_t i = 0; i < n; ++i) m += (w[i] /= total) * glm::dvec3(P[i]);
-        const glm::dvec3 g = m - glm::dvec3(c);
-        if (glm::length(g) < 1e-5 || it == 19) break;
-        glm::dmat3 C(1e-6);
-        for (size_t i = 0; i < n; ++i) {
-            const glm::dvec3 d = glm::dvec3(P[i]) - m;
-            C += w[i] * glm::outerProduct(d, d);
-        }
-        glm::dvec3 step = glm::inverse(C) * g;
-        const double len = glm::length(step);
-        if (len > 50.0) step *= 50.0 / len;  // damped: far outside the hull the step would run away
-        l -= step;
+    float nearest = INFINITY;
+    for (size_t i = 0; i < n; ++i) nearest = std::min(nearest, glm::length(c - P[i]));
+    for (size_t i = 0; i < n; ++i) {
+        const float d = glm::length(c - P[i]);
+        logq[i] = d > std::max(reach, nearest) ? -INFINITY : -double(d) * d / (2.0 * double(spread) * spread);
     }
+    // eps > 0: the mean is a soft constraint, penalised by |mean - c|^2 / (2 eps) (the dual gains
+    // - eps |l|^2 / 2, strictly concave, so l stays bounded). Returns how far the mean is from c.
+    auto solve = [&](double eps) {
+        glm::dvec3 l(0.0);
+        for (int it = 0; it < 20; ++it) {
+            double top = -INFINITY;
+            for (size_t i = 0; i < n; ++i) top = std::max(top, w[i] = logq[i] + glm::dot(l, glm::dvec3(P[i])));
+            double total = 0.0;
+            for (size_t i = 0; i < n; ++i) total += w[i] = std::exp(w[i] - top);
+            glm::dvec3 m(0.0);
+            for (size_t i = 0; i < n; ++i) m += (w[i] /= total) * glm::dvec3(P[i]);
+            const glm::dvec3 g = m - glm::dvec3(c) + eps * l;
+            if (glm::length(g) < 1e-5 || it == 19) return glm::length(m - glm::dvec3(c));
+            glm::dmat3 C(1e-6 + eps);
+            for (size_t i = 0; i < n; ++i) {
+                const glm::dvec3 d = glm::dvec3(P[i]) - m;
+                C += w[i] * glm::outerProduct(d, d);
+            }
+            glm::dvec3 step = glm::inverse(C) * g;
+            const double len = glm::length(step);
+            if (len > 50.0) step *= 50.0 / len;  // damped: far outside the hull the step would run away
+            l -= step;
+        }
+        return 0.0;
+    };
+    // Outside the hull the exact constraint drives l to infinity toward c, and the mix onto the one
+    // palette colour farthest that way; the soft one keeps the mix of the colours nearest c (the pair
+    // of wools around it, when c lies just off their line), and the residual makes up the rest. A
+    // colour a hair outside (black beside a wool of 1e-4) keeps the exact mix, which all but reached it.
+    if (solve(0.0) > 1e-3) solve(1e-2);
     double acc = 0.0;
     glm::dvec3 m(0.0);
     for (size_t i = 0; i < n; ++i) {
@@ -247,7 +399,7 @@ StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t 
     }, 1);
     plan.layerStart.resize(size_t(layers) + 1);
     for (int L = 0; L <= layers; ++L) plan.layerStart[L] = uint32_t(count[size_t(L) * chunksPerLayer]);
-    if (s.palette > 0) plan.palette = kMeansPalette(surface, s.palette, seed);
+    if (s.palette > 0) plan.palette = kMeansPalette(surface, s.palette, Shown(s.paletteResponse, s.variation), seed);
     return plan;
 }
 
@@ -282,9 +434,18 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
     std::vector<float> shares(nPal ? surface.rootCount() * nPal : 0);
     std::vector<glm::vec3> residual(nPal ? surface.rootCount() : 0);
     std::vector<uint8_t> colourOf(nPal ? strands : 0);
+    // Mixed as shown (Shown): the wools' mean is then the root's colour where the felt is seen. The
+    // residual (outside the hull of the wools near it) is added there too. A wool farther than
+    // kPaletteReach spreads takes no share: a purple mixed exactly from a blue, a white and an orange
+    // would lay tufts of orange in it, which no felter would.
+    constexpr float kPaletteReach = 2.5f;
+    const Shown shownBy(s.paletteResponse, s.variation);
+    std::vector<glm::vec3> shown(nPal);
+    for (size_t k = 0; k < nPal; ++k) shown[k] = shownBy.to(f.palette[k]);
     if (nPal)
         parallelFor(0, surface.rootCount(), [&](size_t b, size_t e) {
-            for (size_t r = b; r < e; ++r) residual[r] = paletteShares(f.palette, glm::clamp(surface.root(r).color, 0.0f, 1.0f), s.paletteSpread, &shares[r * nPal]);
+            for (size_t r = b; r < e; ++r)
+                residual[r] = paletteShares(shown, shownBy.to(surface.root(r).color), s.paletteSpread, &shares[r * nPal], kPaletteReach * s.paletteSpread);
         }, 1024);
     // Tufts (paletteTuft > 0): a root's tuft is the nearest of one jittered centre per cell of a lattice
     // with paletteTuft root spacings (a Worley partition, so tufts are irregular; in the plane of a flat
@@ -321,10 +482,18 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                             const float d2 = glm::dot(d, d);
                             if (d2 < best) best = d2, tuft = c;
                         }
+                // Nested strata (as Owen's scrambling nests them): in each 2 x 2 (x 2) sub-block of the
+                // tufts' 4 x 4 (x 4) block, every tuft takes a different coarse stratum, in a random order
+                // per sub-block; tufts of one coarse stratum take different fine strata, in a random order
+                // per block and stratum. The block holds every one of its 16 (64) strata, and every sub-block
+                // its 4 (8) coarse ones: the wools' shares hold at 2 tufts' scale, with no lattice pattern.
                 const glm::ivec3 block(tuft.x >> 2, tuft.y >> 2, tuft.z >> 2), in = tuft & 3;
-                const uint32_t strata = flat ? 16 : 64, i = uint32_t(in.x + 4 * in.y + 16 * in.z);
-                const uint32_t stratum = permutationElement(i, strata, uint32_t(Rng(seed, kPaletteOrder, cellKey(block) | uint64_t(1) << 63).next()));
-                tuftQuantile[r] = (float(stratum) + Rng(seed, kPaletteStream, cellKey(tuft) | uint64_t(1) << 63).uniform()) / float(strata);
+                const uint32_t m = flat ? 4 : 8;
+                const uint32_t fine = uint32_t((in.x & 1) + 2 * (in.y & 1) + 4 * (in.z & 1)), sub = uint32_t((in.x >> 1) + 2 * (in.y >> 1) + 4 * (in.z >> 1));
+                const uint64_t key = cellKey(block) | uint64_t(1) << 63;
+                const uint32_t coarse = permutationElement(fine, m, uint32_t(Rng(seed, kPaletteNest + sub, key).next()));
+                const uint32_t within = permutationElement(sub, m, uint32_t(Rng(seed, kPaletteNest + 8 + coarse, key).next()));
+                tuftQuantile[r] = (float(coarse * m + within) + Rng(seed, kPaletteStream, cellKey(tuft) | uint64_t(1) << 63).uniform()) / float(m * m);
             }
         }, 1024);
     }
@@ -506,7 +675,7 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                 const float* cdf = &shares[p * nPal];
                 const size_t k = std::min(nPal - 1, size_t(std::upper_bound(cdf, cdf + nPal, u) - cdf));
                 colourOf[fi] = uint8_t(k);
-                f.color[fi] = glm::clamp(f.palette[k] + residual[p], 0.0f, 1.0f);
+                f.color[fi] = shownBy.from(shown[k] + residual[p]);
             }
             if (s.variation > 0.0f) {
                 // V lognormal, mean 1: exp(v N - v^2 / 2); c -> 1 - (1 - c)^V. Its own stream: the shape

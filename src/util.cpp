@@ -184,6 +184,14 @@ float linearToSrgb(float v) {
     return v <= 0.0031308f ? v * 12.92f : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
 }
 
+glm::vec3 linearToLab(glm::vec3 c) {
+    const float X = 0.4124f * c.r + 0.3576f * c.g + 0.1805f * c.b, Y = 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b,
+                Z = 0.0193f * c.r + 0.1192f * c.g + 0.9505f * c.b;
+    auto f = [](float t) { return t > 0.008856f ? std::cbrt(t) : 7.787f * t + 16.0f / 116.0f; };
+    const float fx = f(X / 0.9505f), fy = f(Y), fz = f(Z / 1.089f);
+    return {116.0f * fy - 16.0f, 500.0f * (fx - fy), 200.0f * (fy - fz)};
+}
+
 // ---------------------------------------------------------------------------------------------
 
 namespace {

@@ -73,6 +73,8 @@ uint32_t permutationElement(uint32_t i, uint32_t n, uint32_t seed);
 
 float srgbToLinear(float v);
 float linearToSrgb(float v);
+// CIE L*a*b* (D65 white) of a linear sRGB colour: where colour differences are judged (CIE76: distance).
+glm::vec3 linearToLab(glm::vec3 c);
 
 // s with every occurrence of from replaced by to.
 std::string replaceAll(std::string s, const std::string& from, const std::string& to);

@@ -190,6 +190,95 @@ TEST(Look, PaletteSharesMixToTheColour) {
     EXPECT_GT(glm::length(res), 0.05f);
 }
 
+TEST(Look, PaletteSharesOffALineOfTwoWoolsKeepBoth) {
+    // A colour just off the line between two wools (0.03 from their midpoint) is outside the palette's
+    // hull: the mix keeps both (the soft constraint), where the exact one put 0.94 on one wool and left a
+    // residual of 0.24; the residual is the rest.
+    const std::vector<glm::vec3> P = {{0.05f, 0.05f, 0.05f}, {0.57f, 0.55f, 0.21f}, {0.80f, 0.16f, 0.05f}, {0.1f, 0.2f, 0.9f}};
+    const glm::vec3 mid = 0.5f * (P[1] + P[2]), off = mid + glm::vec3(0.012f, -0.004f, 0.027f);
+    float cdf[4];
+    const glm::vec3 res = paletteShares(P, off, 0.15f, cdf);
+    const float w1 = cdf[1] - cdf[0], w2 = cdf[2] - cdf[1];
+    EXPECT_GT(w1, 0.25f);
+    EXPECT_GT(w2, 0.25f);
+    glm::vec3 mean(0.0f);
+    float prev = 0.0f;
+    for (int i = 0; i < 4; ++i) mean += (cdf[i] - prev) * P[i], prev = cdf[i];
+    EXPECT_LT(glm::length(mean + res - off), 1e-4f) << "the residual makes up the mean";
+    EXPECT_LT(glm::length(res), 0.05f);
+}
+
+TEST(Look, PaletteSharesTakeNoWoolBeyondTheirReach) {
+    // A purple between a blue pair, far from an orange and a white: mixed exactly, the orange takes a
+    // share (tufts of orange in purple); within reach 0.4 only the blues share it, and the residual
+    // keeps the colour.
+    const std::vector<glm::vec3> P = {{0.05f, 0.05f, 0.5f}, {0.15f, 0.15f, 0.8f}, {0.95f, 0.5f, 0.1f}, {0.95f, 0.95f, 0.95f}};
+    const glm::vec3 purple(0.4f, 0.05f, 0.6f);
+    float exact[4], near[4];
+    paletteShares(P, purple, 0.15f, exact);
+    const glm::vec3 res = paletteShares(P, purple, 0.15f, near, 0.4f);
+    EXPECT_GT(exact[2] - exact[1], 0.05f) << "the exact mix uses the orange";
+    EXPECT_FLOAT_EQ(near[2] - near[1], 0.0f);
+    EXPECT_FLOAT_EQ(near[3] - near[2], 0.0f);
+    glm::vec3 mean = near[0] * P[0] + (near[1] - near[0]) * P[1];
+    EXPECT_LT(glm::length(mean + res - purple), 1e-4f);
+}
+
+TEST(Look, PaletteHeathersSaturatedColoursAndKeepsTheirLook) {
+    // Four flat quadrants as the OpenCV logo's (a red and a blue at the gamut's edge, R = 1 and B = 1, a
+    // green, a grey) and a few white pixels, in the picture style with --palette 8 (4 pairs). Every
+    // quadrant is heathered, mixed of at least two wools in large shares (a red at R = 1 cannot be mixed
+    // from a lighter and a darker red: its pair must differ in hue), and its lit colour's mean stays
+    // within dE 2 of the run without the palette. Every wool is inside the gamut.
+    const int n = 48;
+    const glm::vec3 q[4] = {{1.0f, 0.023f, 0.058f}, {0.258f, 0.70f, 0.136f}, {0.006f, 0.266f, 1.0f}, {0.18f, 0.18f, 0.18f}};
+    Image img;
+    img.width = img.height = n;
+    img.pixels.resize(size_t(n) * n);
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) img.at(x, y) = glm::vec4(q[(y >= n / 2) * 2 + (x >= n / 2)], 1.0f);
+    for (int i = 0; i < 6; ++i) img.at(3 + i, 3) = glm::vec4(1.0f);
+    Settings s = pictureStyle();
+    const Felt plain = feltOf(img, s, 4);
+    s.fibers.palette = 8;
+    const Felt heathered = feltOf(img, s, 4);
+    ASSERT_EQ(heathered.fibers.palette.size(), 8u);
+    for (const glm::vec3& w : heathered.fibers.palette) {
+        EXPECT_GE(std::min({w.r, w.g, w.b}), 0.0f);
+        EXPECT_LE(std::max({w.r, w.g, w.b}), 1.0f);
+    }
+    const std::vector<glm::vec3> c0 = litColors(plain.fibers, plain.lit), c1 = litColors(heathered.fibers, heathered.lit);
+    auto woolOf = [&](size_t fi) {  // the nearest wool to the strand's colour (before its variation)
+        size_t best = 0;
+        for (size_t k = 1; k < 8; ++k)
+            if (glm::length(heathered.fibers.color[fi] - heathered.fibers.palette[k]) < glm::length(heathered.fibers.color[fi] - heathered.fibers.palette[best])) best = k;
+        return best;
+    };
+    for (int quad = 0; quad < 4; ++quad) {
+        auto inside = [&](uint32_t root) {  // inside the quadrant, away from its borders (strands reach ~2 px)
+            const int x = int(root % n), y = int(root / n), qx = quad % 2, qy = quad / 2;
+            return x >= qx * n / 2 + 4 && x < (qx + 1) * n / 2 - 4 && y >= qy * n / 2 + 4 && y < (qy + 1) * n / 2 - 4;
+        };
+        glm::dvec3 m0(0.0), m1(0.0);
+        size_t v0 = 0, v1 = 0;
+        std::vector<size_t> count(8, 0);
+        size_t strands = 0;
+        for (const Felt* f : {&plain, &heathered})
+            for (size_t fi = 0; fi < f->fibers.fiberCount(); ++fi) {
+                if (!inside(f->fibers.root[fi])) continue;
+                for (uint32_t v = f->fibers.fiberStart[fi]; v < f->fibers.fiberStart[fi + 1]; ++v)
+                    (f == &plain ? m0 : m1) += glm::dvec3(f == &plain ? c0[v] : c1[v]), ++(f == &plain ? v0 : v1);
+                if (f == &heathered) ++count[woolOf(fi)], ++strands;
+            }
+        std::sort(count.begin(), count.end(), std::greater<>());
+        const double dE = glm::length(linearToLab(glm::vec3(m1 / double(v1))) - linearToLab(glm::vec3(m0 / double(v0))));
+        std::printf("[ palette ] quadrant %d: its two commonest wools %.2f and %.2f of its strands, dE %.2f\n", quad,
+                    double(count[0]) / double(strands), double(count[1]) / double(strands), dE);
+        EXPECT_GT(double(count[1]) / double(strands), 0.2) << "quadrant " << quad << " is of one wool";
+        EXPECT_LT(dE, 2.0) << "quadrant " << quad;
+    }
+}
+
 TEST(Look, PaletteHeathersAFlatPatchAndKeepsItsMean) {
     // A flat patch: every strand one of a few wools, each root's layers mixed so their mean is the
     // patch's colour, and the strands' colours differ (palette off: all alike).

@@ -94,7 +94,9 @@ FiberSet grow(const Image& img, const FiberSettings& s, uint64_t seed) {
 
 Felt feltOf(const Image& img, const Settings& s, uint64_t seed) {
     Felt f{ImagePlane(img, {}, s.fibers), {}, {}, {}};
-    f.fibers = growFibers(f.plane, planStrands(f.plane, s.fibers, seed), s.fibers, seed);
+    FiberSettings fs = s.fibers;
+    fs.paletteResponse = paletteResponse(s.light);  // as runFelt sets it
+    f.fibers = growFibers(f.plane, planStrands(f.plane, fs, seed), fs, seed);
     f.grid = buildShadowGrid(f.fibers, s.shadow);
     f.lit = bakeLighting(f.fibers, f.grid, s.light);
     return f;
