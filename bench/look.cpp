@@ -129,9 +129,10 @@ Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, con
             ++blocks;
         }
     m.fine = blocks ? fine / double(blocks) : 0.0;
-    // 4. Edge following: the input's Sobel gradient (display luminance, as Eq. 4 has it).
+    // 4. Edge following: the input's Sobel gradient (display luminance times coverage, as Eq. 4 has it
+    // in felt: a cut-out's visible edge is its alpha's).
     std::vector<float> L(size_t(w) * h);
-    for (size_t i = 0; i < L.size(); ++i) L[i] = linearToSrgb(luminance(glm::vec3(in.pixels[i])));
+    for (size_t i = 0; i < L.size(); ++i) L[i] = linearToSrgb(luminance(glm::vec3(in.pixels[i]))) * plane.root(i).coverage;
     auto at = [&](int x, int y) { return L[size_t(std::clamp(y, 0, h - 1)) * w + std::clamp(x, 0, w - 1)]; };
     std::vector<glm::vec2> g(L.size());
     std::vector<float> mag(L.size());
