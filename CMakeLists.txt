@@ -78,6 +78,8 @@ if(FELT_BENCH)
   target_link_libraries(felt_bench PRIVATE felt_core)
   add_executable(felt_look bench/look.cpp)   # how the felt looks, measured over photos and the samples
   target_link_libraries(felt_look PRIVATE felt_core)
+  add_executable(felt_touch bench/touch.cpp) # what first-touching memory costs on this machine, apart from felt
+  target_link_libraries(felt_touch PRIVATE felt_core)
 endif()
 
 if(FELT_TESTS)
