@@ -209,7 +209,7 @@ struct ExportSettings {
     // chunk. 2^17: Draco's encoder and its decode check take about 160 bytes a vertex (int32 copies of
     // every component), 21 MB a chunk per worker; at the paper's size a layer (720,896 vertices) is six
     // primitives. Measured at 256, 512 and 1024 inputs (glb sizes, peak RSS) against 2^18 and 2^20: the
-    // smallest files but one and the least memory (README, "Cost at larger sizes").
+    // smallest files but one and the least memory (README, "Scaling: 256 to 1024").
     size_t chunkVertices = size_t(1) << 17;
     // Shells: the layers in this many groups, one texture each, bottom to top (0: one per layer). At the
     // paper's size four 768 x 768 textures take 12.6 MB of GPU memory with their mipmaps and 4-6 MB of

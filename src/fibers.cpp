@@ -63,6 +63,7 @@ struct Shown {
     bool identity = true;
     Shown(float k, float variation) {
         identity = k == 1.0f && variation == 0.0f;
+        if (identity) return;  // no table: to and from clamp
         constexpr int kZ = 97;  // z over [-6, 6], Simpson's rule on the normal density
         double wz[kZ], vz[kZ], wsum = 0.0;
         for (int q = 0; q < kZ; ++q) {
@@ -94,7 +95,7 @@ struct Shown {
     glm::vec3 from(glm::vec3 u) const { return identity ? glm::clamp(u, 0.0f, 1.0f) : glm::vec3(from(u.r), from(u.g), from(u.b)); }
 };
 
-// A heathering pair for a cluster of mean u (shown colour): u -/+ t d, symmetric, so an even mix of the
+// A heathering pair around a cluster's centre u (a shown colour): u -/+ t d, symmetric, so an even mix of the
 // two is u, and both inside the gamut [0, 1]^3. A felter heathers a colour with a lighter and a darker
 // wool of its hue, or, where the colour has no room for that (a saturated red at R = 1 cannot be lighter
 // in R and keep its mean), with two neighbouring hues (crimson and scarlet). Of the directions d, the
@@ -147,7 +148,7 @@ std::array<glm::vec3, 2> heatherPair(glm::vec3 u, glm::vec3 axis, float sd) {
     return {glm::clamp(u - t * d, 0.0f, 1.0f), glm::clamp(u + t * d, 0.0f, 1.0f)};
 }
 
-// The wool palette: k-means (Lloyd, k-means++ start) of the root colours as shown (toShown), on at most
+// The wool palette: k-means (Lloyd, k-means++ starts) of the root colours as shown (Shown), on at most
 // 16384 roots spread evenly over the surface, n / 2 clusters, each giving a heathering pair (above);
 // deterministic, and sorted dark to light. Returned as wool colours (linear RGB).
 std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, const Shown& shown, uint64_t seed) {
@@ -226,8 +227,7 @@ std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, const Shown&
         constexpr float kModeRadius = 0.05f;
         glm::vec3 mode = c[k];
         {
-            std::vector<std::pair<uint32_t, uint32_t>> bins;  // (bin, count), sorted by bin
-            std::vector<uint32_t> keys;
+            std::vector<uint32_t> keys;  // each colour's bin
             for (size_t i = 0; i < x.size(); ++i)
                 if (label[i] == k) {
                     const glm::uvec3 b = glm::uvec3(glm::clamp(x[i] * 32.0f, 0.0f, 31.0f));
@@ -267,17 +267,17 @@ std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, const Shown&
 // (least relative entropy) to the prior q_i = exp(-|c - p_i|^2 / (2 spread^2)) is w_i ~ q_i exp(l . p_i)
 // (an exponential family), l found by Newton's method on log sum q_i exp(l . p_i) - l . c, whose
 // gradient is mean(w) - c and Hessian the mix's covariance. A colour outside the palette's hull gets the
-// nearest mix the iterations reach. Writes n cumulative weights, the last 1; returns c minus the mix's
-// mean (0 inside the hull), which the root's strands add to their palette colour so the mean is kept.
+// mix of a soft mean constraint (below); colours farther than reach take no share. Writes n cumulative
+// weights, the last 1; returns c minus the mix's mean (0 inside the hull), which the root's strands add to
+// their palette colour so the mean is kept.
 glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spread, float* cdf, float reach) {
     const size_t n = P.size();
     std::vector<double> logq(n), w(n);
+    std::vector<float> dist(n);
     float nearest = INFINITY;
-    for (size_t i = 0; i < n; ++i) nearest = std::min(nearest, glm::length(c - P[i]));
-    for (size_t i = 0; i < n; ++i) {
-        const float d = glm::length(c - P[i]);
-        logq[i] = d > std::max(reach, nearest) ? -INFINITY : -double(d) * d / (2.0 * double(spread) * spread);
-    }
+    for (size_t i = 0; i < n; ++i) nearest = std::min(nearest, dist[i] = glm::length(c - P[i]));
+    for (size_t i = 0; i < n; ++i)
+        logq[i] = dist[i] > std::max(reach, nearest) ? -INFINITY : -double(dist[i]) * dist[i] / (2.0 * double(spread) * spread);
     // eps > 0: the mean is a soft constraint, penalised by |mean - c|^2 / (2 eps) (the dual gains
     // - eps |l|^2 / 2, strictly concave, so l stays bounded). Returns how far the mean is from c.
     auto solve = [&](double eps) {
@@ -439,7 +439,7 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
     // kPaletteReach spreads takes no share: a purple mixed exactly from a blue, a white and an orange
     // would lay tufts of orange in it, which no felter would.
     constexpr float kPaletteReach = 2.5f;
-    const Shown shownBy(s.paletteResponse, s.variation);
+    const Shown shownBy = nPal ? Shown(s.paletteResponse, s.variation) : Shown(1.0f, 0.0f);  // no table without a palette
     std::vector<glm::vec3> shown(nPal);
     for (size_t k = 0; k < nPal; ++k) shown[k] = shownBy.to(f.palette[k]);
     if (nPal)

@@ -53,8 +53,8 @@ int threadCount();  // the workers a parallelFor may use now
 // (glibc's mallopt). Process-wide, like setThreadCount: the CLI's call at start-up.
 void keepFreedMemory();
 // Hands the heap's free memory back to the kernel now (glibc's malloc_trim): after a stage whose many
-// small blocks (OpenVDB's trees) are gone, so the next stage's big arrays (mapped apart) do not stack on
-// a heap nobody will reuse.
+// blocks (OpenVDB's trees, the glb's chunks) are gone, so their pages are not held resident while the
+// next stage's big arrays, which may not fit in the holes they left, grow the heap past them.
 void releaseFreedMemory();
 
 // Counter-based random stream: the same (seed, a, b) always gives the same numbers, on any thread.
