@@ -410,7 +410,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     // baked colours do not come on top of them.
     grid.density = BigArray<float>();
     grid.solid = BigArray<uint8_t>();
-    grid.fiberOrder = std::vector<uint32_t>();
+    grid.fiberOrder = BigArray<uint32_t>();
     releaseFreedMemory();
     LitFibers lit;
     {
@@ -425,7 +425,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
                                     : static_cast<const ImagePlane&>(*surface).framing(fibers);
     // Past the framing, the strands' roots only a sculpture's shells look up (their colours stay: a
     // vertex's lit colour is its strand's under its light, LitFibers::colorOf).
-    if (!(sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)) fibers.root = std::vector<uint32_t>();
+    if (!(sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)) fibers.root = BigArray<uint32_t>();
     if (s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
         Timer t(r, hooks, "glb");  // the shells' textures drawn and encoded, and the file
         const ShellSet shells = sculpture ? renderShells(fibers, lit, static_cast<const MeshSurface&>(*surface), model, s.exporter)

@@ -466,7 +466,7 @@ struct PlannedStrand {
     uint16_t segments = 0;
 };
 struct StrandPlan {
-    std::vector<PlannedStrand> strands;
+    BigArray<PlannedStrand> strands;
     std::vector<uint32_t> layerStart;     // size layers + 1
     std::vector<StrandKind> layerKind;    // per layer
     std::vector<float> layerHeight;       // per layer: metres above the surface where its strands start
@@ -486,14 +486,14 @@ glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spre
 // [layerStart[L], layerStart[L+1]).
 struct FiberSet {
     BigArray<glm::vec3> positions;      // world, metres
-    std::vector<uint32_t> fiberStart;   // size fibers + 1
-    std::vector<glm::vec3> color;       // per fiber, linear RGB of its root (lit by LitFibers::colorOf)
-    std::vector<uint32_t> root;         // per fiber: the surface root it grew from
+    BigArray<uint32_t> fiberStart;      // size fibers + 1
+    BigArray<glm::vec3> color;          // per fiber, linear RGB of its root (lit by LitFibers::colorOf)
+    BigArray<uint32_t> root;            // per fiber: the surface root it grew from
     std::vector<uint32_t> layerStart;   // size layers + 1
     std::vector<StrandKind> layerKind;  // per layer
     std::vector<glm::vec3> normal;      // the surface normal at each fiber's root; one entry if all share it
     std::vector<float> layerOpacity;    // per layer: its strands' alpha (the paper's "transparency")
-    std::vector<float> opacity;         // per fiber, from an opacity map; empty: its layer's
+    BigArray<float> opacity;            // per fiber, from an opacity map; empty: its layer's
     std::vector<glm::vec3> palette;     // the plan's wool colours (empty: every strand its root's colour)
     std::vector<size_t> paletteCount;   // strands of each palette colour
     float pitch = 0.0f;                 // metres per output pixel (the settings' length unit)
@@ -535,7 +535,7 @@ struct ShadowGrid {
     std::vector<Column> columns;
     // Fibers in bands of the lattice's rows (fiber order within a band): the order in which a per-fiber
     // pass over the grid stays in cache. The splat deposits in it (the lighting sorts its own tiles).
-    std::vector<uint32_t> fiberOrder;
+    BigArray<uint32_t> fiberOrder;
     BigArray<float> density;            // fiber length per cell volume, 1/m^2
     // A sculpture's core: per cell the fraction inside the model (0..255), opaque to the light; empty
     // without a core. Kept apart from the density, which is the fibres' alone (the VDB shows it).
@@ -565,7 +565,7 @@ double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, floa
 struct LitFibers {
     BigArray<float> light;              // per vertex: Eq. 1's T, times the fibre shading's factor
     BigArray<float> highlight;          // per vertex, with the sheen: its strength (exposure x sheen x T x lobe)
-    std::vector<glm::vec3> logAbsorb;   // per fiber, the wool response only: log2 of what it absorbs, 1 - c
+    BigArray<glm::vec3> logAbsorb;      // per fiber, the wool response only: log2 of what it absorbs, 1 - c
     LightSettings settings;             // what bakeLighting was given
     BigArray<glm::vec3> color;          // per vertex, given as is (hand-made sets, tests); empty: made from light
     std::vector<float> layerOpacity;    // alpha of every vertex of a layer

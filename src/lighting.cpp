@@ -48,12 +48,12 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     // working set that fits the cache for all of a tile's layers. Each vertex's light is its own, so the
     // order changes no value.
     const bool ordered = useGrid && fibers.fiberCount() > 0;
-    std::vector<uint32_t> tileOrder;
+    BigArray<uint32_t> tileOrder;
     if (ordered) {
         constexpr int kTile = 32;
         const int tx = std::max(1, (grid.dims.x + kTile - 1) / kTile), ty = std::max(1, (grid.dims.y + kTile - 1) / kTile);
         const size_t nf = fibers.fiberCount();
-        std::vector<uint32_t> tileOf(nf);
+        BigArray<uint32_t> tileOf(nf);
         parallelFor(0, nf, [&](size_t b, size_t e) {
             for (size_t f = b; f < e; ++f) {
                 const glm::vec3 d = fibers.positions[fibers.fiberStart[f]] - grid.origin;

@@ -57,7 +57,7 @@ constexpr double kMaxCellsPerAxis = double(1 << 24), kMaxCells = 68719476736.0; 
 // at its first vertex, and how far its vertices reach from it in y. Max reductions: independent of the
 // schedule.
 struct RowScan {
-    std::vector<float> fiberY;              // per fiber: world y of its first vertex
+    BigArray<float> fiberY;                 // per fiber: world y of its first vertex
     float reachDown = 0.0f, reachUp = 0.0f; // max over fibers of yFirst - ymin, ymax - yFirst (metres)
     bool outside = false;                   // a vertex lies outside the bounds the lattice was built from
 };
@@ -323,7 +323,7 @@ void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan, bo
         yhi = std::max(yhi, scan.fiberY[f]);
     }
     const int nb = nf ? std::min(int((yhi - ylo) / bandH) + 1, 1 << 20) : 0;
-    std::vector<uint32_t> bandOf(nf);
+    BigArray<uint32_t> bandOf(nf);
     parallelFor(0, nf, [&](size_t b, size_t e) {
         for (size_t f = b; f < e; ++f) bandOf[f] = uint32_t(std::min(int((scan.fiberY[f] - ylo) / bandH), nb - 1));
     }, 8192);
