@@ -79,9 +79,10 @@ struct FiberSettings {
     // of a full-contrast step (|G| = 4), by at most edgeGainMax, so faint edges are followed too.
     bool edgeContrast = false;
     float edgeGainMax = 8.0f;
-    // Natural variation of wool: each strand's colour c becomes 1 - (1 - c)^V, V = exp(variation N(0, 1))
-    // / its mean (lognormal, mean 1): V c for dark wool, never past white. Neighbouring fibres differ as a
-    // fleece's do; the mean stays for dark wool, light wool darkens a little (0.9 -> 0.84 at 0.5). 0: the paper's.
+    // Natural variation of wool: each strand's colour c becomes 1 - (1 - c')^V, V = exp(variation N(0, 1))
+    // / its mean (lognormal, mean 1): V c' for dark wool, never past white. c' is the wool dyed for c,
+    // whose fleece's mean is c (fibers.cpp, dyed): the map is concave in V, so light wool needs a lighter
+    // dye (without it 0.9 showed 0.84 at 0.5). Neighbouring fibres differ as a fleece's do. 0: the paper's.
     float variation = 0.0f;
     // Heathered colour (the paper's future work: felters layer a few wool colours and the eye mixes
     // them): palette > 0 picks that many wool colours from the picture (k-means), and each root's

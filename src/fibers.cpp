@@ -95,6 +95,12 @@ struct Shown {
     glm::vec3 from(glm::vec3 u) const { return identity ? glm::clamp(u, 0.0f, 1.0f) : glm::vec3(from(u.r), from(u.g), from(u.b)); }
 };
 
+// The wool dyed for colour c under the natural variation: the colour whose fleece (c -> 1 - (1 - c)^V,
+// V lognormal with mean 1) has mean c, dye = Shown(1, variation): dye.to is that mean, and it is concave
+// for light wool (0.9 -> 0.84 at variation 0.5), so a light colour needs a lighter wool. Without
+// variation the root's colour as it is (unclamped).
+glm::vec3 dyed(const Shown& dye, glm::vec3 c) { return dye.identity ? c : dye.from(c); }
+
 // A heathering pair around a cluster's centre u (a shown colour): u -/+ t d, symmetric, so an even mix of the
 // two is u, and both inside the gamut [0, 1]^3. A felter heathers a colour with a lighter and a darker
 // wool of its hue, or, where the colour has no room for that (a saturated red at R = 1 cannot be lighter
@@ -151,13 +157,13 @@ std::array<glm::vec3, 2> heatherPair(glm::vec3 u, glm::vec3 axis, float sd) {
 // The wool palette: k-means (Lloyd, k-means++ starts) of the root colours as shown (Shown), on at most
 // 16384 roots spread evenly over the surface, n / 2 clusters, each giving a heathering pair (above);
 // deterministic, and sorted dark to light. Returned as wool colours (linear RGB).
-std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, const Shown& shown, uint64_t seed) {
+std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, const Shown& shown, const Shown& dye, uint64_t seed) {
     n = std::max(1, n / 2);
     const size_t roots = surface.rootCount();
     std::vector<glm::vec3> x;
     const size_t stride = std::max<size_t>(1, roots / 16384);
     for (size_t r = 0; r < roots; r += stride)
-        if (surface.root(r).coverage > 0.0f) x.push_back(shown.to(surface.root(r).color));
+        if (surface.root(r).coverage > 0.0f) x.push_back(shown.to(dyed(dye, surface.root(r).color)));
     if (x.empty()) return {};
     auto d2 = [](glm::vec3 a, glm::vec3 b) { return glm::dot(a - b, a - b); };
     // Lloyd from kRestarts k-means++ starts (streams of their own), keeping the clustering of least
@@ -245,11 +251,11 @@ std::vector<glm::vec3> kMeansPalette(const Surface& surface, int n, const Shown&
         }
         for (int it = 0; it < 16; ++it) {
             glm::dvec3 sum(0.0);
-            size_t n = 0;
+            size_t near = 0;
             for (size_t i = 0; i < x.size(); ++i)
-                if (label[i] == k && d2(x[i], mode) <= kModeRadius * kModeRadius) sum += glm::dvec3(x[i]), ++n;
-            if (!n) break;
-            const glm::vec3 next = glm::vec3(sum / double(n));
+                if (label[i] == k && d2(x[i], mode) <= kModeRadius * kModeRadius) sum += glm::dvec3(x[i]), ++near;
+            if (!near) break;
+            const glm::vec3 next = glm::vec3(sum / double(near));
             const bool still = d2(next, mode) < 1e-10f;
             mode = next;
             if (still) break;
@@ -274,10 +280,16 @@ glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spre
     const size_t n = P.size();
     std::vector<double> logq(n), w(n);
     std::vector<float> dist(n);
-    float nearest = INFINITY;
-    for (size_t i = 0; i < n; ++i) nearest = std::min(nearest, dist[i] = glm::length(c - P[i]));
+    // The two nearest wools always take part (a pair wider than the reach still heathers its centre).
+    float nearest = INFINITY, second = INFINITY;
+    for (size_t i = 0; i < n; ++i) {
+        const float d = dist[i] = glm::length(c - P[i]);
+        if (d < nearest) second = nearest, nearest = d;
+        else second = std::min(second, d);
+    }
+    const float keep = std::max(reach, n > 1 ? second : nearest);
     for (size_t i = 0; i < n; ++i)
-        logq[i] = dist[i] > std::max(reach, nearest) ? -INFINITY : -double(dist[i]) * dist[i] / (2.0 * double(spread) * spread);
+        logq[i] = dist[i] > keep ? -INFINITY : -double(dist[i]) * dist[i] / (2.0 * double(spread) * spread);
     // eps > 0: the mean is a soft constraint, penalised by |mean - c|^2 / (2 eps) (the dual gains
     // - eps |l|^2 / 2, strictly concave, so l stays bounded). Returns how far the mean is from c.
     auto solve = [&](double eps) {
@@ -399,7 +411,8 @@ StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t 
     }, 1);
     plan.layerStart.resize(size_t(layers) + 1);
     for (int L = 0; L <= layers; ++L) plan.layerStart[L] = uint32_t(count[size_t(L) * chunksPerLayer]);
-    if (s.palette > 0) plan.palette = kMeansPalette(surface, s.palette, Shown(s.paletteResponse, s.variation), seed);
+    if (s.palette > 0)
+        plan.palette = kMeansPalette(surface, s.palette, Shown(s.paletteResponse, s.variation), Shown(1.0f, s.variation), seed);
     return plan;
 }
 
@@ -440,12 +453,13 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
     // would lay tufts of orange in it, which no felter would.
     constexpr float kPaletteReach = 2.5f;
     const Shown shownBy = nPal ? Shown(s.paletteResponse, s.variation) : Shown(1.0f, 0.0f);  // no table without a palette
+    const Shown dye(1.0f, s.variation);
     std::vector<glm::vec3> shown(nPal);
     for (size_t k = 0; k < nPal; ++k) shown[k] = shownBy.to(f.palette[k]);
     if (nPal)
         parallelFor(0, surface.rootCount(), [&](size_t b, size_t e) {
             for (size_t r = b; r < e; ++r)
-                residual[r] = paletteShares(shown, shownBy.to(surface.root(r).color), s.paletteSpread, &shares[r * nPal], kPaletteReach * s.paletteSpread);
+                residual[r] = paletteShares(shown, shownBy.to(dyed(dye, surface.root(r).color)), s.paletteSpread, &shares[r * nPal], kPaletteReach * s.paletteSpread);
         }, 1024);
     // Tufts (paletteTuft > 0): a root's tuft is the nearest of one jittered centre per cell of a lattice
     // with paletteTuft root spacings (a Worley partition, so tufts are irregular; in the plane of a flat
@@ -659,7 +673,7 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                 }
             }
             if (!flat) surface.conform(p, out, size_t(segs) + 1);  // onto a curved surface
-            f.color[fi] = root.color;  // the strand keeps its root's colour along its length
+            f.color[fi] = dyed(dye, root.color);  // the strand keeps its root's colour along its length
             if (nPal) {
                 // The root's layers draw its shares stratified: layer L takes the (perm(L) + u) / layers
                 // quantile, so over a root's layers each colour's count is its share, rounded. With tufts,

@@ -34,11 +34,11 @@ static void pictureStyle(Settings& s) {
     f.isotropic = true;
     f.edgeContrast = true;
     f.edgeGainMax = 64.0f;
-    f.variation = 0.5f;
+    f.variation = 0.55f;
     LightSettings& l = s.light;
     l.fiberShading = 0.7f;
     l.response = Response::Wool;
-    l.exposure = 1.45f;
+    l.exposure = 1.38f;
 }
 
 // The styles. Each starts from the paper's settings (Settings{}) and changes what makes it.

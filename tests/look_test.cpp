@@ -146,10 +146,10 @@ TEST(Look, EdgeContrastFollowsFaintEdges) {
 }
 
 TEST(Look, VariationKeepsTheMeanColourAndVaries) {
-    // c -> 1 - (1 - c)^V with V lognormal of mean 1: the mean is kept for dark wool (V c, to first
-    // order), light wool darkens a little on average (the map is concave in V: 0.9 -> 0.84 at
-    // variation 0.5, which the picture style's exposure takes back), strands differ, none passes white.
-    for (const float grey : {0.05f, 0.4f, 0.9f}) {
+    // c -> 1 - (1 - c')^V with V lognormal of mean 1, c' the wool dyed for c: the mean is c for dark
+    // and light wool alike (without the dye the map, concave in V, darkened light wool: 0.9 -> 0.84 at
+    // variation 0.5), strands differ, none passes white.
+    for (const float grey : {0.05f, 0.4f, 0.7f, 0.9f}) {
         Image img = flatImage(64, 64, glm::vec3(grey));
         FiberSettings s;
         s.variation = 0.5f;
@@ -157,8 +157,7 @@ TEST(Look, VariationKeepsTheMeanColourAndVaries) {
         double sum = 0, sq = 0, mx = 0;
         for (const glm::vec3& c : f.color) sum += c.g, sq += double(c.g) * c.g, mx = std::max(mx, double(c.g));
         const double mean = sum / double(f.color.size()), sd = std::sqrt(sq / double(f.color.size()) - mean * mean);
-        if (grey < 0.5f) EXPECT_NEAR(mean, grey, 0.06 * grey) << "grey " << grey;
-        else EXPECT_NEAR(mean, grey - 0.06, 0.02) << "grey " << grey;
+        EXPECT_NEAR(mean, grey, 0.01) << "grey " << grey;
         EXPECT_GT(sd, 0.1 * grey * (1.0 - grey)) << "grey " << grey;
         EXPECT_LE(mx, 1.0);
     }
