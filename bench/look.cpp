@@ -7,8 +7,8 @@
 //           the background shows through (the felt covers under half the pixel) and the input is not
 //           itself that dark beside its neighbours: black holes
 //   fine    fine texture: the luminance's standard deviation over its mean in 4 x 4 blocks, averaged
-//   |cos|   directed strands rooted on the top 10% of the input's gradient: mean |cos| of their chord to
-//           the edge's direction (the gradient turned 90 degrees)
+//   |cos|   directed strands rooted on the top 10% of the input's gradient where wool grows (coverage > 0):
+//           mean |cos| of their chord to the edge's direction (the gradient turned 90 degrees)
 //   spill   on the synthetic checkerboard: the 10-90% width of the step across a cell border, output px
 //   heather colour variation at 4-16 output pixels inside flat patches (ratio to the input's), and the
 //           patches' mean colour difference (CIE76 dE) from the input
@@ -39,7 +39,7 @@ float lstar(float Y) { return Y > 0.008856f ? 116.0f * std::cbrt(Y) - 16.0f : 90
 glm::vec3 lab(glm::vec3 c) { return linearToLab(c); }
 
 struct Metrics {
-    double dL, ratio[3], cover, specks, fine, cosTop, heather, patchDE, spill = NAN, spillStd = NAN;
+    double dL, ratio[3], cover, specks, fine, cosTop, cosAllPixels = NAN, heather, patchDE, spill = NAN, spillStd = NAN;
     size_t patches;
     std::vector<glm::vec3> patchLab;  // each flat patch's mean colour in the preview (Lab), in patch order
     std::vector<glm::vec3> patchIn;   // its input's (Lab)
@@ -143,23 +143,36 @@ Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, con
             g[size_t(y) * w + x] = {gx, gy};
             mag[size_t(y) * w + x] = std::hypot(gx, gy);
         }
-    std::vector<float> sorted = mag;
-    std::sort(sorted.begin(), sorted.end());
-    const float top = sorted[size_t(0.9 * double(sorted.size() - 1))];
-    double cs = 0;
-    size_t cn = 0, L0 = 0;
-    for (size_t i = 0; i < f.fiberCount(); ++i) {
-        while (i >= f.layerStart[L0 + 1]) ++L0;
-        if (f.layerKind[L0] != StrandKind::Directed) continue;
-        const size_t r = f.root[i];
-        if (!(mag[r] >= top) || !(mag[r] > 0.0f)) continue;
-        const glm::vec2 e = glm::normalize(glm::vec2(-g[r].y, g[r].x));
-        const glm::vec2 chord = glm::vec2(f.positions[f.fiberStart[i + 1] - 1] - f.positions[f.fiberStart[i]]);
-        if (!(glm::length(chord) > 0.0f)) continue;
-        cs += std::fabs(glm::dot(glm::normalize(chord), e));
-        ++cn;
-    }
-    m.cosTop = cn ? cs / double(cn) : 0.0;
+    // The top 10% of the pixels where wool grows (coverage > 0), as felt's edge gain takes its percentile:
+    // a cut-out's transparent pixels have no strands and no gradient, and counted in would pull the
+    // threshold down into its flat colours (the OpenCV logo's to |G| 0.033). Over all pixels as well, for
+    // an input with transparency (cosAllPixels).
+    auto cosAbove = [&](bool coveredOnly) {
+        std::vector<float> sorted;
+        for (size_t i = 0; i < mag.size(); ++i)
+            if (!coveredOnly || plane.root(i).coverage > 0.0f) sorted.push_back(mag[i]);
+        if (sorted.empty()) return 0.0;
+        std::sort(sorted.begin(), sorted.end());
+        const float top = sorted[size_t(0.9 * double(sorted.size() - 1))];
+        double cs = 0;
+        size_t cn = 0, L0 = 0;
+        for (size_t i = 0; i < f.fiberCount(); ++i) {
+            while (i >= f.layerStart[L0 + 1]) ++L0;
+            if (f.layerKind[L0] != StrandKind::Directed) continue;
+            const size_t r = f.root[i];
+            if (!(mag[r] >= top) || !(mag[r] > 0.0f)) continue;
+            const glm::vec2 e = glm::normalize(glm::vec2(-g[r].y, g[r].x));
+            const glm::vec2 chord = glm::vec2(f.positions[f.fiberStart[i + 1] - 1] - f.positions[f.fiberStart[i]]);
+            if (!(glm::length(chord) > 0.0f)) continue;
+            cs += std::fabs(glm::dot(glm::normalize(chord), e));
+            ++cn;
+        }
+        return cn ? cs / double(cn) : 0.0;
+    };
+    m.cosTop = cosAbove(true);
+    bool transparent = false;
+    for (size_t i = 0; i < mag.size() && !transparent; ++i) transparent = plane.root(i).coverage < 1.0f;
+    if (transparent) m.cosAllPixels = cosAbove(false);
     // 6. Heather: in flat patches of the input (16 x 16 input pixels whose Lab spread is under 3), the
     // preview's colour variation between 4 x 4 output-pixel blocks (mean |dLab| to the patch mean), over
     // the input's own (which is at most its spread), and the patch means' difference from the input's.
@@ -324,6 +337,8 @@ int main(int argc, char** argv) {
             if (std::isfinite(m.spill)) std::snprintf(spill, sizeof spill, "%.1f +- %.1f", m.spill, m.spillStd);
             std::printf("%-22s %+7.2f %6.3f %6.3f %6.3f %6.3f %6.3f%% %6.3f %6.3f %8.3f %6.2f %5zu %11s\n", name.c_str(), m.dL, m.ratio[0], m.ratio[1],
                         m.ratio[2], m.cover, 100.0 * m.specks, m.fine, m.cosTop, m.heather, m.patchDE, m.patches, spill);
+            if (std::isfinite(m.cosAllPixels))
+                std::printf("%-22s |cos| with the top 10%% taken over all pixels, transparent ones too: %.3f\n", "", m.cosAllPixels);
             if (s.fibers.palette > 0 && m.patches) {
                 double d = 0;
                 for (size_t i = 0; i < m.patchLab.size(); ++i) {
