@@ -454,6 +454,12 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
     constexpr float kPaletteReach = 2.5f;
     const Shown shownBy = nPal ? Shown(s.paletteResponse, s.variation) : Shown(1.0f, 0.0f);  // no table without a palette
     const Shown dye(1.0f, s.variation);
+    // Each root's dyed wool, once (a table inversion per channel; a root has a strand in every layer).
+    std::vector<glm::vec3> woolOf(!dye.identity && !nPal ? surface.rootCount() : 0);
+    if (!woolOf.empty())
+        parallelFor(0, woolOf.size(), [&](size_t b, size_t e) {
+            for (size_t r = b; r < e; ++r) woolOf[r] = dyed(dye, surface.root(r).color);
+        }, 4096);
     std::vector<glm::vec3> shown(nPal);
     for (size_t k = 0; k < nPal; ++k) shown[k] = shownBy.to(f.palette[k]);
     if (nPal)
@@ -673,7 +679,7 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                 }
             }
             if (!flat) surface.conform(p, out, size_t(segs) + 1);  // onto a curved surface
-            f.color[fi] = dyed(dye, root.color);  // the strand keeps its root's colour along its length
+            f.color[fi] = woolOf.empty() ? root.color : woolOf[p];  // the strand keeps its root's colour along its length
             if (nPal) {
                 // The root's layers draw its shares stratified: layer L takes the (perm(L) + u) / layers
                 // quantile, so over a root's layers each colour's count is its share, rounded. With tufts,
