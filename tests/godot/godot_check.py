@@ -167,9 +167,19 @@ def main():
 
     stamp = lambda: glob.glob(os.path.join(proj, ".import", "felt.glb-*.md5"))
     import_log = os.path.join(work, "import.log")
-    how, secs = run([godot, "--path", proj, "--editor", "--quit"], import_log, env, timeout, finished=stamp)
-    if not stamp():
-        fail("the editor did not import felt.glb (%s after %.1f s); log %s" % (how, secs, import_log))
+    # Godot 3.2's editor now and then aborts its file-system scan at start ("Scan thread aborted") and
+    # quits without importing anything (seen twice in clean-clone CI runs, 2.0-2.7 s; the same file then
+    # imported in every rerun). Only that symptom is retried, at most twice; the import must still happen.
+    for attempt in range(3):
+        how, secs = run([godot, "--path", proj, "--editor", "--quit"], import_log, env, timeout, finished=stamp)
+        if stamp():
+            break
+        with open(import_log, errors="replace") as f:
+            aborted = "Scan thread aborted" in f.read()
+        if not aborted or attempt == 2:
+            fail("the editor did not import felt.glb (%s after %.1f s%s); log %s" %
+                 (how, secs, ", scan aborted %d times" % (attempt + 1) if aborted else "", import_log))
+        print("godot_check: %s: the editor's scan aborted without an import (%.1f s); trying again" % (label, secs))
     with open(import_log, errors="replace") as f:
         log_lines = f.read().splitlines()
     import_errors = [l.strip() for n, l in enumerate(log_lines) if l.startswith("ERROR:") and n + 1 < len(log_lines)
