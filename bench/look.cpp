@@ -301,21 +301,28 @@ int main(int argc, char** argv) {
         for (const std::string& path : inputs) images.push_back({fs::path(path).filename().string(), readImage(path)});
         if (synthetic)
             for (const char* n : {"photo", "checker", "flat"}) images.push_back({std::string("(") + n + ")", samples::byName(n, 256, 256)});
+        struct Felt { FiberSet f; LitFibers lit; Picture p; };
+        auto feltOf = [](const ImagePlane& plane, const Settings& st) {  // the pipeline, in process, to the preview
+            Felt r;
+            r.f = growFibers(plane, planStrands(plane, st.fibers, st.seed), st.fibers, st.seed);
+            r.lit = bakeLighting(r.f, buildShadowGrid(r.f, st.shadow), st.light);
+            r.p = renderPreview(r.f, r.lit, plane.framing(r.f), st.preview);
+            return r;
+        };
         for (auto& [name, img] : images) {
             const ImagePlane plane(img, {}, s.fibers);
-            const FiberSet f = growFibers(plane, planStrands(plane, s.fibers, s.seed), s.fibers, s.seed);
-            const ShadowGrid g = buildShadowGrid(f, s.shadow);
-            const LitFibers lit = bakeLighting(f, g, s.light);
-            const Picture p = renderPreview(f, lit, plane.framing(f), s.preview);
+            const Felt run = feltOf(plane, s);
+            const FiberSet& f = run.f;
+            const LitFibers& lit = run.lit;
+            const Picture& p = run.p;
             // With a palette, the same run without one: goal 6 compares the heather with it, and its
             // flat patches' means (the same patches: they depend on the input alone).
             Metrics m0{};
             if (s.fibers.palette > 0) {
                 Settings s0 = s;
                 s0.fibers.palette = 0;
-                const FiberSet f0 = growFibers(plane, planStrands(plane, s0.fibers, s0.seed), s0.fibers, s0.seed);
-                const LitFibers lit0 = bakeLighting(f0, buildShadowGrid(f0, s0.shadow), s0.light);
-                m0 = measure(img, s0, plane, f0, renderPreview(f0, lit0, plane.framing(f0), s0.preview), 0);
+                const Felt run0 = feltOf(plane, s0);
+                m0 = measure(img, s0, plane, run0.f, run0.p, 0);
             }
             if (std::getenv("FELT_LOOK_LAYERS")) {  // each layer's mean shading: lit over strand luminance
                 for (size_t L = 0; L < f.layerCount(); ++L) {
