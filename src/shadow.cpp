@@ -191,6 +191,16 @@ struct Splatter {
         if (K >= col[c].lo && K <= col[c].hi) D[col[c].base + K] += w;
     }
 
+    // The cache lines point(q) will write (a hint: prefetching never faults).
+    void prefetch(glm::vec3 q) const {
+        const size_t c0 = size_t(int(q.x)) + size_t(nx) * size_t(int(q.y));
+        const int K = int(q.z);
+        __builtin_prefetch(D + col[c0].base + K, 1);
+        __builtin_prefetch(D + col[c0 + 1].base + K, 1);
+        __builtin_prefetch(D + col[c0 + nx].base + K, 1);
+        __builtin_prefetch(D + col[c0 + nx + 1].base + K, 1);
+    }
+
     // Trilinear deposit of weight w at lattice point q, unclamped: q must lie within the bounds the
     // windows came from (the hot path: millions of samples at the paper's size).
     void point(glm::vec3 q, float w) const {
@@ -356,11 +366,21 @@ void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan, bo
     auto splatBand = [&](int band) {
         Run queue[kQueue];
         int n = 0;
+        glm::vec3 at[kQueue];
         auto drain = [&] {
+            // The clamped centroids first, so that each deposit's cells can be fetched a few runs ahead:
+            // the deposits were the stage's superlinear part (at a 1024 x 1024 input 25x the perf samples
+            // of a 256 x 256 one, for 16x the deposits; the walk 16x). Same deposits, same order, same
+            // bits; the stage 8% faster at 1024 (median of 6 interleaved runs 1.83 s against 2.00).
             for (int r = 0; r < n; ++r) {
                 const Run& q = queue[r];
-                const float len = q.moment[3];
-                sp.point(simd::xyz(simd::min(simd::max(q.moment / len, q.lo), q.hi)), len * sp.invVoxel2);  // clamped centroid
+                at[r] = simd::xyz(simd::min(simd::max(q.moment / q.moment[3], q.lo), q.hi));
+            }
+            constexpr int kAhead = 8;
+            for (int r = 0; r < std::min(n, kAhead); ++r) sp.prefetch(at[r]);
+            for (int r = 0; r < n; ++r) {
+                if (r + kAhead < n) sp.prefetch(at[r + kAhead]);
+                sp.point(at[r], queue[r].moment[3] * sp.invVoxel2);
             }
             n = 0;
         };
