@@ -11,7 +11,8 @@
 // Scaling: several sizes (a comma in --size) run the whole default pipeline (runFelt, as the CLI does)
 // once per size, each in a child process of its own so that its peak RSS (VmHWM) is its own; with
 // --repeat N, N rounds of all the sizes (interleaved, so the VM's drift touches every size alike), each
-// stage's time the minimum of its N and its peak the largest. The table
+// stage's time the minimum of its N and its peak the largest; a second table gives each round's own
+// ratios (a size against the first size in the same round) and their median. The first table
 // gives each stage's wall and CPU seconds, its ratio to the first size's, the peak RSS when the stage
 // ended, and the up-front memory estimate beside the measured peak. PATTERN names the input, %d for the
 // size (e.g. baboon%d.png); without it a felt-sample photo of each size is made.
@@ -176,10 +177,12 @@ ScaleRun runChild(int size, const std::vector<std::string>& childArgs) {
 
 int benchScaling(const std::vector<int>& sizes, int repeat, const std::vector<std::string>& childArgs) {
     std::vector<ScaleRun> runs;
+    std::vector<std::vector<ScaleRun>> rounds(static_cast<size_t>(repeat));  // every run, for the per-round ratios
     for (int round = 0; round < repeat; ++round)
         for (size_t k = 0; k < sizes.size(); ++k) {
             std::fprintf(stderr, "felt_bench: %d (round %d of %d) ...\n", sizes[k], round + 1, repeat);
             ScaleRun r = runChild(sizes[k], childArgs);
+            rounds[size_t(round)].push_back(r);
             if (round == 0) { runs.push_back(std::move(r)); continue; }
             for (auto& [name, t] : runs[k].stage) {
                 auto it = r.stage.find(name);
@@ -212,6 +215,36 @@ int benchScaling(const std::vector<int>& sizes, int repeat, const std::vector<st
             else std::printf(" %.2f s (%.1fx) | %.2f s | %.2f GB |", it->second[0], ratio, it->second[1], it->second[2] / 1e9);
         }
         std::printf("\n");
+    }
+    if (repeat > 1 && runs.size() > 1) {
+        // The same ratios taken within each round (a size's run against the first size's run of the same
+        // round, minutes apart rather than across the whole bench) and their median: this VM's speed drifts
+        // between runs, and the minimum of a 0.1 s stage's few runs is luckier than that of a 2 s stage's.
+        std::printf("\nwall-time ratio to %d within each round, and the median over the %d rounds\n\n| stage |", base.size, repeat);
+        for (size_t k = 1; k < runs.size(); ++k) std::printf(" %d: per round | median |", runs[k].size);
+        std::printf("\n|---|");
+        for (size_t k = 1; k < runs.size(); ++k) std::printf("---|---|");
+        std::printf("\n");
+        for (const std::string& st : base.order) {
+            std::printf("| %s |", st.c_str());
+            for (size_t k = 1; k < runs.size(); ++k) {
+                std::vector<double> q;
+                for (const std::vector<ScaleRun>& rr : rounds) {
+                    auto a = rr[k].stage.find(st), b = rr[0].stage.find(st);
+                    if (a != rr[k].stage.end() && b != rr[0].stage.end()) q.push_back(a->second[0] / std::max(b->second[0], 1e-9));
+                }
+                std::string each;
+                for (double x : q) {
+                    char b[32];
+                    std::snprintf(b, sizeof b, "%s%.1f", each.empty() ? "" : ", ", x);
+                    each += b;
+                }
+                std::sort(q.begin(), q.end());
+                const double med = q.empty() ? NAN : q.size() % 2 ? q[q.size() / 2] : 0.5 * (q[q.size() / 2 - 1] + q[q.size() / 2]);
+                std::printf(" %s | %.1fx |", each.c_str(), med);
+            }
+            std::printf("\n");
+        }
     }
     std::printf("\n| size | strands | vertices | glb bytes | peak RSS | estimate | estimate / peak |\n|---|---|---|---|---|---|---|\n");
     for (const ScaleRun& r : runs) {
