@@ -14,7 +14,10 @@
 //           patches' mean colour difference (CIE76 dE) from the input
 //
 //   felt_look [--style NAME] [--seed N] [--OPTION VALUE]... IMAGE... [--synthetic]
-// (any of felt's options that take a value, applied after the style)
+// (any of felt's options that take a value, applied after the style). In the environment:
+// FELT_LOOK_BANDS=1 also prints the fine texture by the input's luminance (its 4 x 4 blocks' own, at
+// the output's resolution); FELT_LOOK_LAYERS=1 each layer's shading; FELT_LOOK_PATCHES=1 (with
+// --palette) each flat patch.
 #include "felt.h"
 #include "samples.h"
 #include "settings.h"
@@ -44,7 +47,11 @@ struct Metrics {
     std::vector<glm::vec3> patchLab;  // each flat patch's mean colour in the preview (Lab), in patch order
     std::vector<glm::vec3> patchIn;   // its input's (Lab)
     std::vector<double> patchHeather; // its heather
+    double fineBand[5] = {}, bandShare[5] = {};  // fine texture by the input's luminance (kBandEdges), and each band's share
 };
+
+// Input luminance bands for fine texture by lightness (FELT_LOOK_BANDS): [edge i, edge i + 1).
+constexpr double kBandEdges[6] = {0.0, 0.1, 0.3, 0.5, 0.8, 1.01};
 
 Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, const FiberSet& f, const Picture& p, int cell) {
     Metrics m{};
@@ -116,8 +123,8 @@ Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, con
             specks += lum[i] < 0.5 * boxMean(x - 4, y - 4, x + 5, y + 5) && p.pixels[i].a < 0.5f;
         }
     m.specks = counted ? double(specks) / double(counted) : 0.0;
-    double fine = 0;
-    size_t blocks = 0;
+    double fine = 0, bandFine[5] = {};
+    size_t blocks = 0, bandBlocks[5] = {};
     for (int y = 0; y + 4 <= H; y += 4)
         for (int x = 0; x + 4 <= W; x += 4) {
             const double mean = boxMean(x, y, x + 4, y + 4);
@@ -125,10 +132,18 @@ Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, con
             double var = 0;
             for (int dy = 0; dy < 4; ++dy)
                 for (int dx = 0; dx < 4; ++dx) var += std::pow(lum[size_t(y + dy) * W + x + dx] - mean, 2);
-            fine += std::sqrt(var / 16.0) / mean;
+            const double blockFine = std::sqrt(var / 16.0) / mean;
+            fine += blockFine;
             ++blocks;
+            const double yIn = boxMeanOf(integralIn, x, y, x + 4, y + 4);
+            for (int b = 0; b < 5; ++b)
+                if (yIn >= kBandEdges[b] && yIn < kBandEdges[b + 1]) bandFine[b] += blockFine, ++bandBlocks[b];
         }
     m.fine = blocks ? fine / double(blocks) : 0.0;
+    for (int b = 0; b < 5; ++b) {
+        m.fineBand[b] = bandBlocks[b] ? bandFine[b] / double(bandBlocks[b]) : NAN;
+        m.bandShare[b] = blocks ? double(bandBlocks[b]) / double(blocks) : 0.0;
+    }
     // 4. Edge following: the input's Sobel gradient (display luminance times coverage, as Eq. 4 has it
     // in felt: a cut-out's visible edge is its alpha's).
     std::vector<float> L(size_t(w) * h);
@@ -344,6 +359,12 @@ int main(int argc, char** argv) {
             if (std::isfinite(m.spill)) std::snprintf(spill, sizeof spill, "%.1f +- %.1f", m.spill, m.spillStd);
             std::printf("%-22s %+7.2f %6.3f %6.3f %6.3f %6.3f %6.3f%% %6.3f %6.3f %8.3f %6.2f %5zu %11s\n", name.c_str(), m.dL, m.ratio[0], m.ratio[1],
                         m.ratio[2], m.cover, 100.0 * m.specks, m.fine, m.cosTop, m.heather, m.patchDE, m.patches, spill);
+            if (std::getenv("FELT_LOOK_BANDS")) {  // fine texture by the input's luminance Y: band share, fine
+                std::printf("%-22s fine by input Y:", "");
+                for (int b = 0; b < 5; ++b)
+                    if (m.bandShare[b] > 0.0) std::printf("  %.1f-%.1f %2.0f%% %.3f", kBandEdges[b], std::min(kBandEdges[b + 1], 1.0), 100.0 * m.bandShare[b], m.fineBand[b]);
+                std::printf("\n");
+            }
             if (std::isfinite(m.cosAllPixels))
                 std::printf("%-22s |cos| with the top 10%% taken over all pixels, transparent ones too: %.3f\n", "", m.cosAllPixels);
             if (s.fibers.palette > 0 && m.patches) {
