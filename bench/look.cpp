@@ -372,8 +372,8 @@ int main(int argc, char** argv) {
                 for (size_t i = 0; i < m.patchLab.size(); ++i) {
                     d += glm::length(m.patchLab[i] - m0.patchLab[i]);
                     if (std::getenv("FELT_LOOK_PATCHES"))  // each flat patch: input Lab, heather without / with, dE between
-                        std::printf("  patch %3zu  Lab %5.1f %6.1f %6.1f  heather %.2f -> %.2f  dE %.2f\n", i, m.patchIn[i].x, m.patchIn[i].y,
-                                    m.patchIn[i].z, m0.patchHeather[i], m.patchHeather[i], glm::length(m.patchLab[i] - m0.patchLab[i]));
+                        std::printf("  patch %3zu  Lab %5.1f %6.1f %6.1f  d %+.2f %+.2f %+.2f heather %.2f -> %.2f  dE %.2f\n", i, m.patchIn[i].x, m.patchIn[i].y, m.patchIn[i].z,
+                                    m.patchLab[i].x - m0.patchLab[i].x, m.patchLab[i].y - m0.patchLab[i].y, m.patchLab[i].z - m0.patchLab[i].z, m0.patchHeather[i], m.patchHeather[i], glm::length(m.patchLab[i] - m0.patchLab[i]));
                 }
                 std::printf("%-22s without the palette: heather %.3f (%.2fx with it), patch means dE %.2f from it\n", "", m0.heather,
                             m.heather / std::max(m0.heather, 1e-9), d / double(m.patchLab.size()));
