@@ -44,6 +44,13 @@ namespace {
 
 struct Timing { double min = 0, median = 0; };
 
+// The middle of v (the upper one of an even count); NAN when empty.
+double medianOf(std::vector<double> v) {
+    if (v.empty()) return NAN;
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+}
+
 Timing timeIt(int repeat, const std::function<void()>& fn) {
     std::vector<double> t;
     for (int i = 0; i < repeat; ++i) {
@@ -51,8 +58,7 @@ Timing timeIt(int repeat, const std::function<void()>& fn) {
         fn();
         t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
-    std::sort(t.begin(), t.end());
-    return {t.front(), t[t.size() / 2]};
+    return {*std::min_element(t.begin(), t.end()), medianOf(t)};
 }
 
 void row(const char* stage, Timing t, const std::string& extra = "") {
@@ -176,22 +182,23 @@ ScaleRun runChild(int size, const std::vector<std::string>& childArgs) {
 }
 
 int benchScaling(const std::vector<int>& sizes, int repeat, const std::vector<std::string>& childArgs) {
-    std::vector<ScaleRun> runs;
-    std::vector<std::vector<ScaleRun>> rounds(static_cast<size_t>(repeat));  // every run, for the per-round ratios
+    std::vector<std::vector<ScaleRun>> rounds(static_cast<size_t>(repeat));  // every run: round, then size
     for (int round = 0; round < repeat; ++round)
         for (size_t k = 0; k < sizes.size(); ++k) {
             std::fprintf(stderr, "felt_bench: %d (round %d of %d) ...\n", sizes[k], round + 1, repeat);
-            ScaleRun r = runChild(sizes[k], childArgs);
-            rounds[size_t(round)].push_back(r);
-            if (round == 0) { runs.push_back(std::move(r)); continue; }
+            rounds[size_t(round)].push_back(runChild(sizes[k], childArgs));
+        }
+    // Per size: each stage's least wall and CPU time over the rounds, and its largest peak.
+    std::vector<ScaleRun> runs = rounds.front();
+    for (size_t round = 1; round < rounds.size(); ++round)
+        for (size_t k = 0; k < runs.size(); ++k)
             for (auto& [name, t] : runs[k].stage) {
-                auto it = r.stage.find(name);
-                if (it == r.stage.end()) continue;
+                auto it = rounds[round][k].stage.find(name);
+                if (it == rounds[round][k].stage.end()) continue;
                 t[0] = std::min(t[0], it->second[0]);
                 t[1] = std::min(t[1], it->second[1]);
                 t[2] = std::max(t[2], it->second[2]);
             }
-        }
     const ScaleRun& base = runs.front();
     std::printf("felt %s scaling: the default pipeline (runFelt), one child process per size, %u hardware threads\n", kVersion,
                 std::thread::hardware_concurrency());
@@ -239,9 +246,7 @@ int benchScaling(const std::vector<int>& sizes, int repeat, const std::vector<st
                     std::snprintf(b, sizeof b, "%s%.1f", each.empty() ? "" : ", ", x);
                     each += b;
                 }
-                std::sort(q.begin(), q.end());
-                const double med = q.empty() ? NAN : q.size() % 2 ? q[q.size() / 2] : 0.5 * (q[q.size() / 2 - 1] + q[q.size() / 2]);
-                std::printf(" %s | %.1fx |", each.c_str(), med);
+                std::printf(" %s | %.1fx |", each.c_str(), medianOf(q));
             }
             std::printf("\n");
         }
