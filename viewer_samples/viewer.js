@@ -190,6 +190,17 @@ async function loadBuffer(buffer, name, basePath) {
       (inCore(o) ? coreObjects : objects).push(o);
     });
     const stats = objects.map((o, i) => describe(o, i));
+    // A felt layer past 2^17 vertices is several primitives (felt cuts it between fibres): its objects
+    // share the layer's name ("layer 03 directed"; three.js writes layer_03_directed, adding _1, _2 ... to
+    // the later ones), and the layer is one toggle. Shells and other objects are one each.
+    const layerOf = (d, i) => { const m = /^layer[ _](\d+)/.exec(d.name || ''); return m ? 'layer ' + m[1] : 'object ' + i; };
+    const groups = [];
+    stats.forEach((d, i) => {
+      const key = layerOf(d, i);
+      let g = groups.find((x) => x.key === key);
+      if (!g) groups.push(g = { key, name: d.name.replace(/_\d+$/, '').replace(/_/g, ' ') || key, members: [] });
+      g.members.push(i);
+    });
     const coreStats = coreObjects.map((o, i) => describe(o, i));
     const sum = (k) => stats.reduce((s, d) => s + d[k], 0);
     const coreSum = (k) => coreStats.reduce((s, d) => s + d[k], 0);
@@ -202,7 +213,7 @@ async function loadBuffer(buffer, name, basePath) {
       file: name, bytes: buffer.byteLength,
       generator: (json.asset && json.asset.generator) || '',
       extensionsUsed: json.extensionsUsed || [], extensionsRequired: json.extensionsRequired || [],
-      primitives: objects.length, layers: objects.length,
+      primitives: objects.length, layers: groups.length,
       vertices: sum('vertices'), indices: sum('indices'),
       segments: sum('segments'), padding: sum('padding'),
       triangles: sum('triangles'), degenerateTriangles: sum('degenerateTriangles'),
@@ -222,13 +233,16 @@ async function loadBuffer(buffer, name, basePath) {
     if (v.segments) row('segments', v.segments.toLocaleString('en'), true);
     if (v.triangles) row('triangles', v.triangles.toLocaleString('en'), true);
     row('load', ms.toFixed(0) + ' ms', true);
-    // One toggle per layer: the node names say which layer is which (undirected or directed).
-    stats.forEach((d, i) => {
+    // One toggle per layer, whatever its primitives: the node names say which layer is which (undirected,
+    // directed, upright).
+    groups.forEach((g) => {
       const label = document.createElement('label');
       const box = document.createElement('input'); box.type = 'checkbox'; box.checked = true;
-      box.addEventListener('change', () => { objects[i].visible = box.checked; render(); });
-      const count = d.type === 'Mesh' ? d.triangles + ' tris' : d.segments + ' segs';
-      label.append(box, ' ' + (d.name || 'layer ' + i) + ' (' + count + ')');
+      box.addEventListener('change', () => { for (const i of g.members) objects[i].visible = box.checked; render(); });
+      const mesh = stats[g.members[0]].type === 'Mesh';
+      const n = g.members.reduce((s, i) => s + (mesh ? stats[i].triangles : stats[i].segments), 0);
+      const parts = g.members.length > 1 ? ', ' + g.members.length + ' primitives' : '';
+      label.append(box, ' ' + g.name + ' (' + n.toLocaleString('en') + (mesh ? ' tris' : ' segs') + parts + ')');
       layersEl.append(label);
     });
   } catch (err) {

@@ -86,9 +86,20 @@ if (!meshes.length) fail(`inspect printed no MESHES table:\n${text}`);
 if (isShells(report)) await checkShellsHere();
 
 const perIndex = { LINES: 2, TRIANGLES: 3 };
-const modes = [...new Set(meshes.map((m) => m.mode))];
+// A sculpture's lines or ribbons: its core (the mesh felt names "core", opaque triangles with the model's
+// texture) is counted apart, against the report's glb.core; the felt's meshes against glb.
+const core = report.kind === 'sculpture' && report.glb.core ? report.glb.core : null;
+const isCore = (m) => core !== null && m.name === 'core';
+const modes = [...new Set(meshes.filter((m) => !isCore(m)).map((m) => m.mode))];
 let vertices = 0, indices = 0;
 for (const [i, m] of meshes.entries()) {
+  if (isCore(m)) {
+    const prims = file.perPrimitive.filter((p) => p.mesh === i);
+    const v = Number(m.vertices), tris = Number(m.glPrimitives);
+    if (prims.length !== core.primitives || v !== core.vertices || tris !== core.triangles)
+      fail(`core mesh: inspect ${m.meshPrimitives} primitives, ${v} vertices, ${tris} triangles; the report's core ${core.primitives}, ${core.vertices}, ${core.triangles} (the file ${prims.length} primitives)`);
+    continue;
+  }
   // A layer's mesh has one primitive per chunk (six at the paper's size): inspect's row sums them.
   const prims = file.perPrimitive.filter((p) => p.mesh === i);
   if (!prims.length) fail(`mesh ${i} '${m.name}': the file has no primitives for it`);
@@ -107,12 +118,19 @@ for (const [i, m] of meshes.entries()) {
   if (!want || !new RegExp(`COLOR_0:${want}\\b`).test(m.attributes)) fail(`mesh ${i}: attributes '${m.attributes}', expected COLOR_0:${want} (the file's)`);
   vertices += v; indices += n;
 }
-if (scenes.length !== 1 || Number(scenes[0].renderVertexCount) !== report.glb.indices || Number(scenes[0].uploadVertexCount) !== report.glb.vertices)
-  fail(`scene table ${JSON.stringify(scenes)}: expected renderVertexCount ${report.glb.indices}, uploadVertexCount ${report.glb.vertices}`);
-// One BLEND material (Draco ribbons: one per strand opacity, whose alpha is the material's).
-const wantMaterials = new Set(file.perPrimitive.map((p) => p.material)).size;
-if (materials.length !== wantMaterials || !materials.every((x) => x.alphaMode === 'BLEND'))
+const wantRender = report.glb.indices + (core ? 3 * core.triangles : 0), wantUpload = report.glb.vertices + (core ? core.vertices : 0);
+if (scenes.length !== 1 || Number(scenes[0].renderVertexCount) !== wantRender || Number(scenes[0].uploadVertexCount) !== wantUpload)
+  fail(`scene table ${JSON.stringify(scenes)}: expected renderVertexCount ${wantRender}, uploadVertexCount ${wantUpload}` + (core ? ' (the core included)' : ''));
+// One BLEND material (Draco ribbons: one per strand opacity, whose alpha is the material's); a core's
+// materials are opaque.
+const coreMesh = meshes.findIndex(isCore);
+const feltPrims = file.perPrimitive.filter((p) => p.mesh !== coreMesh);
+const wantMaterials = new Set(feltPrims.map((p) => p.material)).size;
+const blended = materials.filter((x) => !/^core /.test(x.name || ''));
+if (blended.length !== wantMaterials || !blended.every((x) => x.alphaMode === 'BLEND'))
   fail(`materials ${JSON.stringify(materials)}: expected ${wantMaterials} BLEND material(s), as the file's primitives use`);
+if (core && !materials.filter((x) => /^core /.test(x.name || '')).every((x) => x.alphaMode === 'OPAQUE'))
+  fail(`materials ${JSON.stringify(materials)}: the core's are not all OPAQUE`);
 
 // COLOR_0 through glTF-Transform's reader, decoders registered as its documentation shows.
 const { NodeIO } = await import(require.resolve('@gltf-transform/core'));
@@ -132,6 +150,7 @@ try {
 const lo = [Infinity, Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity, -Infinity];
 const alpha = [Infinity, -Infinity];  // the material's alpha times COLOR_0's (1 for RGB)
 for (const mesh of doc.getRoot().listMeshes()) for (const prim of mesh.listPrimitives()) {
+  if (core && mesh.getName() === 'core') continue;
   const c = prim.getAttribute('COLOR_0');
   if (!c) fail(`mesh '${mesh.getName()}' has no COLOR_0 after reading`);
   const factor = prim.getMaterial() ? prim.getMaterial().getAlpha() : 1;
@@ -146,8 +165,11 @@ for (const mesh of doc.getRoot().listMeshes()) for (const prim of mesh.listPrimi
 const f3 = (v) => v.map((x) => x.toFixed(3)).join(',');
 console.log(`gltftransform_check: ${label}: glTF-Transform ${version}: ${meshes.length} meshes, ${modes.join('/')}, ` +
   `${vertices} vertices, ${indices} indices, attributes ${meshes[0].attributes}, COLOR_0 min ${f3(lo)} max ${f3(hi)}`);
-const primitives = meshes.reduce((s, m) => s + Number(m.meshPrimitives), 0);
-const err = checkAgainstFile({ meshes: meshes.length, primitives, vertices, indices, colorMin: lo, colorMax: hi, alpha }, report, file);
+const feltMeshes = meshes.filter((m) => !isCore(m));
+const primitives = feltMeshes.reduce((s, m) => s + Number(m.meshPrimitives), 0);
+// The file's facts without the core, as the report's glb counts are.
+const feltFile = core ? { ...file, perPrimitive: feltPrims, vertices: file.vertices - core.vertices, indices: file.indices - 3 * core.triangles } : file;
+const err = checkAgainstFile({ meshes: feltMeshes.length, primitives, vertices, indices, colorMin: lo, colorMax: hi, alpha }, report, feltFile);
 if (err) fail(err);
 console.log(`gltftransform_check: ok ${label}`);
 

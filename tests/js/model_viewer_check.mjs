@@ -214,7 +214,7 @@ try {
       shells.preview ? shells.preview.width : report.output_size[0], shells.preview ? shells.preview.height : report.output_size[1]]);
   }
   if (shells && !m.error) m.shells = await page.evaluate(inspectShells, !!shells.core);
-  const png = await page.locator('model-viewer').screenshot(shotPath ? { path: shotPath } : {});
+  const png = await page.locator('model-viewer').screenshot({ timeout: timeoutS * 1000, ...(shotPath ? { path: shotPath } : {}) });
   if (shells) m.png = png;
   m.shot = await measureShot(page, png, m.view ? background : [0, 0, 0]);  // a sculpture's is drawn over the preview's background
   m.problems = problems.filter((p) => !/HTTP 404 for .*favicon/.test(p));

@@ -5,6 +5,8 @@
 //   node tests/js/three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS] [--linear]
 //
 // --linear: the viewer blends in linear light (?linear=1), as felt's preview composites.
+// --compare-preview MIN_R: lines and ribbons too are drawn from the preview's view and compared with felt's
+// preview on block means (per-channel correlation >= MIN_R); shells always are (>= 0.95).
 // JSON defaults to <stem>.json next to GLB. Exit 0: every check passed; 1: a check failed (one line
 // "three_check: FAIL <file>: <what>" on stderr); 77: cannot run here (no Chromium / node_modules).
 import http from 'node:http';
@@ -17,18 +19,19 @@ const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..')
 const chromiumPath = process.env.FELT_CHROMIUM || '/usr/bin/chromium';
 
 function usage() {
-  console.error('usage: three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS]');
+  console.error('usage: three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS] [--linear] [--compare-preview MIN_R]');
   process.exit(2);
 }
 
 const args = process.argv.slice(2);
-let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, linearBlend = false;
+let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, linearBlend = false, comparePreview = null;
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
   if (a === '--report') reportPath = args[++i];
   else if (a === '--screenshot') shotPath = args[++i];
   else if (a === '--timeout') timeoutS = Number(args[++i]);
   else if (a === '--linear') linearBlend = true;
+  else if (a === '--compare-preview') comparePreview = Number(args[++i]);
   else if (a.startsWith('--') || glbPath) usage();
   else glbPath = a;
 }
@@ -57,32 +60,11 @@ const report = JSON.parse(fs.readFileSync(reportPath, 'utf8'));
 const previewFile = (report.files || []).find((f) => f.kind === 'preview' && /\.png$/.test(f.path));
 const previewPath = previewFile ? path.join(path.dirname(glbPath), path.basename(previewFile.path)) : null;
 
-// --geometry shells: one textured quad per shell over a base, drawn bottom to top. Checks the counts
-// and materials against the report, that a front render correlates with felt's preview (>= 0.95 per
-// channel on a block-averaged grid; with --linear, means within 8/255 too), and that from 35 degrees the top shell is
-// displaced against the bottom one by their height difference x sin 35 (parallax). "" or what failed.
-async function checkShells(page, v, eq) {
-  const sh = report.glb.shells;
-  eq('meshes', v.primitives, report.glb.primitives);
-  eq('vertices', v.vertices, report.glb.vertices);
-  eq('indices', v.indices, report.glb.indices);
-  const shells = v.objects.filter((o) => /^shell[ _]/.test(o.name));
-  eq('shell meshes', shells.length, sh.textures);
-  let last = -Infinity;
-  for (const o of v.objects) {
-    if (o.type !== 'Mesh') return `object '${o.name}' is ${o.type}, expected Mesh`;
-    if (!o.doubleSided) return `object '${o.name}' is not double-sided`;
-    if (!(o.renderOrder > last)) return `object '${o.name}' is drawn out of order (renderOrder ${o.renderOrder} after ${last})`;
-    last = o.renderOrder;
-  }
-  for (const o of shells) {
-    if (!o.map) return `shell '${o.name}' has no texture`;
-    if (o.map[0] !== sh.width || o.map[1] !== sh.height) return `shell '${o.name}' texture ${o.map.join('x')}, report ${sh.width}x${sh.height}`;
-    if (o.mapColorSpace !== 'srgb') return `shell '${o.name}' texture colour space '${o.mapColorSpace}', expected srgb`;
-    if (!o.transparent || o.depthWrite) return `shell '${o.name}' is not alpha-blended without depth writes`;
-    if (o.material !== 'MeshBasicMaterial') return `shell '${o.name}' material ${o.material}, expected unlit (MeshBasicMaterial)`;
-  }
-  if (!previewPath || !fs.existsSync(previewPath)) return 'no PNG preview beside the .glb to compare with';
+// Draws the felt from the preview's view (a sculpture's from its view box), fitted as felt fits its preview,
+// and compares the render with the preview on G x G block means per channel: { stats: [{ r, dm }] x 3,
+// compared: a line saying so, sculpture } or { error }.
+async function compareWithPreview(page) {
+  if (!previewPath || !fs.existsSync(previewPath)) return { error: 'no PNG preview beside the .glb to compare with' };
   await page.evaluate(() => { document.getElementById('panel').style.display = 'none'; });
   const [pw, ph] = report.output_size;
   const f = 640 / Math.max(pw, ph);
@@ -114,6 +96,44 @@ async function checkShells(page, v, eq) {
   const sculpture = report.kind === 'sculpture';
   const [az, el] = sculpture ? report.view : [0, 0];
   const box = sculpture ? report.view_box : null;
+  await page.evaluate(([w, h, a, e, b]) => window.feltRender({ az: a, el: e, width: w, height: h, box: b }), [W, H, az, el, box]);
+  const shot = await page.locator('canvas').screenshot({ timeout: timeoutS * 1000, ...(shotPath ? { path: shotPath } : {}) });
+  const a = await blocks('data:image/png;base64,' + fs.readFileSync(previewPath).toString('base64'));
+  const b = await blocks('data:image/png;base64,' + shot.toString('base64'));
+  const stats = [0, 1, 2].map((k) => pearson(a[k], b[k]));
+  const compared = `${sculpture ? `view ${az},${el}` : 'front'} render against felt's preview on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, ` +
+    `mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255`;
+  return { stats, compared, sculpture, W, H };
+}
+
+// --geometry shells: one textured quad per shell over a base, drawn bottom to top. Checks the counts
+// and materials against the report, that a front render correlates with felt's preview (>= 0.95 per
+// channel on a block-averaged grid; with --linear, means within 8/255 too), and that from 35 degrees the top shell is
+// displaced against the bottom one by their height difference x sin 35 (parallax). "" or what failed.
+async function checkShells(page, v, eq) {
+  const sh = report.glb.shells;
+  eq('meshes', v.primitives, report.glb.primitives);
+  eq('vertices', v.vertices, report.glb.vertices);
+  eq('indices', v.indices, report.glb.indices);
+  const shells = v.objects.filter((o) => /^shell[ _]/.test(o.name));
+  eq('shell meshes', shells.length, sh.textures);
+  let last = -Infinity;
+  for (const o of v.objects) {
+    if (o.type !== 'Mesh') return `object '${o.name}' is ${o.type}, expected Mesh`;
+    if (!o.doubleSided) return `object '${o.name}' is not double-sided`;
+    if (!(o.renderOrder > last)) return `object '${o.name}' is drawn out of order (renderOrder ${o.renderOrder} after ${last})`;
+    last = o.renderOrder;
+  }
+  for (const o of shells) {
+    if (!o.map) return `shell '${o.name}' has no texture`;
+    if (o.map[0] !== sh.width || o.map[1] !== sh.height) return `shell '${o.name}' texture ${o.map.join('x')}, report ${sh.width}x${sh.height}`;
+    if (o.mapColorSpace !== 'srgb') return `shell '${o.name}' texture colour space '${o.mapColorSpace}', expected srgb`;
+    if (!o.transparent || o.depthWrite) return `shell '${o.name}' is not alpha-blended without depth writes`;
+    if (o.material !== 'MeshBasicMaterial') return `shell '${o.name}' material ${o.material}, expected unlit (MeshBasicMaterial)`;
+  }
+  const cmp = await compareWithPreview(page);
+  if (cmp.error) return cmp.error;
+  const { stats, compared, sculpture, W, H } = cmp;
   if (sculpture) {
     const core = report.glb.core;
     eq('core primitives', v.core.primitives, core.primitives);
@@ -121,13 +141,6 @@ async function checkShells(page, v, eq) {
     eq('core triangles', v.core.triangles, core.triangles);
     for (const o of v.core.objects) if (o.transparent) return `core object '${o.name}' is blended, expected opaque`;
   }
-  await page.evaluate(([w, h, a, e, b]) => window.feltRender({ az: a, el: e, width: w, height: h, box: b }), [W, H, az, el, box]);
-  const shot = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
-  const a = await blocks('data:image/png;base64,' + fs.readFileSync(previewPath).toString('base64'));
-  const b = await blocks('data:image/png;base64,' + shot.toString('base64'));
-  const stats = [0, 1, 2].map((k) => pearson(a[k], b[k]));
-  const compared = `${sculpture ? `view ${az},${el}` : 'front'} render against felt's preview on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, ` +
-    `mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255`;
   const correlated = () => {
     for (let k = 0; k < 3; k++) {
       if (!(stats[k].r >= 0.95)) return `${sculpture ? 'the view' : 'front'} render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= 0.95)`;
@@ -148,7 +161,7 @@ async function checkShells(page, v, eq) {
   const idx = (o) => v.objects.indexOf(o);
   const centroid = async (only, az) => {
     const r = await page.evaluate(([w, h, o, a]) => window.feltRender({ az: a, el: 0, width: w, height: h, only: o }), [W, H, only, az]);
-    const png = await page.locator('canvas').screenshot();
+    const png = await page.locator('canvas').screenshot({ timeout: timeoutS * 1000 });
     const c = await page.evaluate(async ([data, bg]) => {
       const bmp = await createImageBitmap(await (await fetch(data)).blob());
       const cv = new OffscreenCanvas(bmp.width, bmp.height);
@@ -240,6 +253,8 @@ try {
     // Layers a mask or a layers map left empty are not written: "grown" counts those that hold strands.
     eq('layers', new Set(v.objects.map((o) => (/^layer[ _](\d+)/.exec(o.name || '') || [])[1])).size,
       report.layers.grown ?? report.layers.total);
+    // The viewer's panel: one toggle per layer, however many primitives a layer is.
+    eq("viewer's layer toggles", v.layers, report.layers.grown ?? report.layers.total);
     eq('glb vertices', v.vertices, report.glb.vertices);
     eq('glb indices', v.indices, report.glb.indices);
     eq('file bytes', v.bytes, report.glb.bytes);
@@ -295,7 +310,7 @@ try {
     // background, and their centroid sits near the centre (the camera is framed on the bounding box).
     // The panel floats over the canvas: hide it, or its text would count as lit pixels.
     await page.evaluate(() => { document.getElementById('panel').style.display = 'none'; });
-    const png = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
+    const png = await page.locator('canvas').screenshot({ timeout: timeoutS * 1000, ...(shotPath ? { path: shotPath } : {}) });
     const s = await page.evaluate(async ([b64, bg]) => {
       const blob = await (await fetch('data:image/png;base64,' + b64)).blob();
       const bmp = await createImageBitmap(blob);
@@ -315,10 +330,19 @@ try {
     if (Math.abs(s.cx - 0.5) > 0.1 || Math.abs(s.cy - 0.5) > 0.1)
       throw new Error(`felt not centred: non-background centroid at (${s.cx.toFixed(2)}, ${s.cy.toFixed(2)}) of the canvas`);
 
-    console.log(`three_check: ok ${label}: ${v.primitives} ${wantType} layers, ${v.vertices} vertices, ` +
+    let compared = '';
+    if (comparePreview !== null) {
+      const cmp = await compareWithPreview(page);
+      if (cmp.error) throw new Error(cmp.error);
+      for (let k = 0; k < 3; k++)
+        if (!(cmp.stats[k].r >= comparePreview))
+          throw new Error(`${cmp.sculpture ? 'the view' : 'front'} render correlates ${cmp.stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= ${comparePreview})`);
+      compared = `, ${cmp.compared}`;
+    }
+    console.log(`three_check: ok ${label}: ${v.primitives} ${wantType} primitives in ${v.layers} layers, ${v.vertices} vertices, ` +
       (ribbons ? `${v.triangles} triangles` : `${v.segments} segments (+${v.padding} padding)`) +
       (core ? `, core ${v.core.triangles} triangles` : '') +
-      `, ${v.bytes} bytes, extensions [${v.extensionsUsed.join(', ')}], ${(100 * frac).toFixed(1)}% of pixels lit, loaded in ${v.loadMs.toFixed(0)} ms`);
+      `, ${v.bytes} bytes, extensions [${v.extensionsUsed.join(', ')}], ${(100 * frac).toFixed(1)}% of pixels lit, loaded in ${v.loadMs.toFixed(0)} ms${compared}`);
   }
 } catch (e) {
   exitMsg = e.message;
