@@ -13,21 +13,13 @@ add_test(NAME gltf_sample_image
   COMMAND sh -c "mkdir -p '${GLTF_DIR}' && exec \"$0\" photo '${GLTF_DIR}/photo24.png' 24" $<TARGET_FILE:felt-sample>)
 set_tests_properties(gltf_sample_image PROPERTIES FIXTURES_SETUP gltf_image LABELS gltf)
 
-# 24x24 input: 12 layers x 576 strands x 11 vertices = 76032 vertices.
-foreach(mode draco meshopt none draco_ribbons meshopt_ribbons none_ribbons)
-  string(REPLACE "_ribbons" "" compress ${mode})
-  set(flags --compress ${compress})
-  if(mode MATCHES "_ribbons$")
-    list(APPEND flags --geometry ribbons)
-  endif()
-  set(out ${GLTF_DIR}/${mode})
-  felt_add_run(gltf_felt_${mode} ${GLTF_DIR}/photo24.png ${out} ${flags} --no-vdb --quiet)
-  set_tests_properties(gltf_felt_${mode} PROPERTIES
-    FIXTURES_REQUIRED gltf_image FIXTURES_SETUP gltf_glb_${mode} LABELS gltf)
+# 24x24 input: 12 layers x 576 strands x 11 vertices = 76032 vertices. The files are clients.cmake's (one
+# felt run per mode feeds glTF-Validator and every client: clients_felt_<mode>).
+foreach(mode ${CLIENTS_MODES})
   add_test(NAME gltf_validator_${mode}
-    COMMAND sh -c "${GLTF_NEED_VALIDATOR}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${out}/photo24.glb)
+    COMMAND sh -c "${GLTF_NEED_VALIDATOR}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${CLIENTS_DIR}/${mode}/photo24.glb)
   set_tests_properties(gltf_validator_${mode} PROPERTIES
-    FIXTURES_REQUIRED gltf_glb_${mode} LABELS gltf SKIP_RETURN_CODE 77 TIMEOUT 120)
+    FIXTURES_REQUIRED clients_glb_${mode} LABELS gltf SKIP_RETURN_CODE 77 TIMEOUT 120)
 endforeach()
 
 # Same seed, --threads 1 and 2: byte-identical .glb (draco, the mode with parallel encoding).
