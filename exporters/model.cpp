@@ -15,15 +15,127 @@
 #include <glm/gtc/type_ptr.hpp>
 
 #include <algorithm>
+#include <cerrno>
+#include <climits>
 #include <cmath>
 #include <cstring>
+#include <fcntl.h>
 #include <filesystem>
-#include <fstream>
 #include <set>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 
 namespace felt {
+
+// ------------------------------------------------------------------------------------------------
+// The files a model names: read only beside it (README, "Errors"), and only regular files.
+
+namespace detail {
+
+namespace {
+// A regular file opened for reading, its size in st. O_NONBLOCK: opening a FIFO for reading would
+// otherwise wait for a writer, forever; fstat then refuses it, a device, a socket or a folder.
+int openRegular(const std::string& path, const std::string& label, struct stat& st) {
+    auto bad = [&](const std::string& why) { return Error(Phase::Input, "cannot open '" + label + "': " + why); };
+    const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+    if (fd < 0) throw bad(errno == ENOENT || errno == ENOTDIR ? "no such file" : std::strerror(errno));
+    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+        const bool dir = S_ISDIR(st.st_mode);
+        ::close(fd);
+        throw bad(dir ? "is a folder" : "is not a regular file (a device, FIFO or socket)");
+    }
+    return fd;
+}
+}  // namespace
+
+void checkRegularFile(const std::string& path, const std::string& label) {
+    struct stat st {};
+    ::close(openRegular(path, label, st));
+}
+
+std::string readRegularFile(const std::string& path, const std::string& label) {
+    struct stat st {};
+    const int fd = openRegular(path, label, st);
+    std::string out(size_t(st.st_size), '\0');
+    size_t got = 0;
+    while (got < out.size()) {
+        const ssize_t n = ::read(fd, out.data() + got, out.size() - got);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) break;
+        got += size_t(n);
+    }
+    ::close(fd);
+    out.resize(got);
+    return out;
+}
+
+std::string percentDecoded(const std::string& uri) {
+    auto hex = [](char c) { return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : c >= 'A' && c <= 'F' ? c - 'A' + 10 : -1; };
+    std::string o;
+    for (size_t i = 0; i < uri.size(); ++i) {
+        if (uri[i] == '+') { o += ' '; continue; }  // as tinygltf decodes it, so both name one file
+        if (uri[i] == '%' && i + 2 < uri.size() && hex(uri[i + 1]) >= 0 && hex(uri[i + 2]) >= 0) {
+            o += char(hex(uri[i + 1]) * 16 + hex(uri[i + 2]));
+            i += 2;
+            continue;
+        }
+        o += uri[i];
+    }
+    return o;
+}
+
+namespace {
+// Is canonical path f dir itself or under it?
+bool inside(const fs::path& f, const fs::path& dir) {
+    auto a = f.begin();
+    for (auto b = dir.begin(); b != dir.end(); ++b, ++a) {
+        if (b->empty()) continue;  // a trailing separator
+        if (a == f.end() || *a != *b) return false;
+    }
+    return true;
+}
+}  // namespace
+
+ModelFolders::ModelFolders(const std::string& modelPath, const std::string& allowDir) : model(modelPath) {
+    std::error_code ec;
+    const fs::path dir = fs::path(modelPath).parent_path();
+    const fs::path own = fs::weakly_canonical(dir.empty() ? fs::path(".") : dir, ec);
+    if (!ec) allowed.push_back(own.string());
+    if (!allowDir.empty()) {
+        const fs::path extra = fs::canonical(allowDir, ec);
+        if (!ec) allowed.push_back(extra.string());
+    }
+}
+
+std::string ModelFolders::refusal(const std::string& file, const std::string& ref, const std::string& what) const {
+    const std::string named = "its " + what + " '" + ref + "'";
+    std::error_code ec;
+    const fs::path real = fs::canonical(file, ec);  // links and ".." resolved, nothing opened
+    if (ec) return named + " is missing";
+    bool ok = false;
+    for (const std::string& d : allowed) ok = ok || inside(real, d);
+    if (!ok)
+        return named + " is outside the model's folder (felt reads only files beside a model; --allow-dir DIR allows another folder)";
+    struct stat st {};
+    if (::stat(real.c_str(), &st) != 0) return named + " is missing";
+    if (!S_ISREG(st.st_mode)) return named + (S_ISDIR(st.st_mode) ? " is a folder" : " is not a regular file (a device, FIFO or socket)");
+    return "";
+}
+
+std::string ModelFolders::read(const std::string& file, const std::string& ref, const std::string& what) const {
+    if (std::string why = refusal(file, ref, what); !why.empty()) throw Error(Phase::Input, "cannot read '" + model + "': " + why);
+    std::error_code ec;
+    const fs::path real = fs::canonical(file, ec);
+    try {
+        return readRegularFile(real.string(), ref);  // the canonical path checked above; opened without blocking
+    } catch (const Error&) {
+        throw Error(Phase::Input, "cannot read '" + model + "': its " + what + " '" + ref + "' cannot be read as a regular file");
+    }
+}
+
+}  // namespace detail
 
 namespace {
 
@@ -32,11 +144,26 @@ std::string lower(std::string s) {
     return s;
 }
 
-std::string readBytes(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) throw Error(Phase::Input, "cannot open '" + path + "': " + (fs::exists(path) ? "not readable" : "no such file"));
-    return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+// A glTF document's non-negative integer property (an index, offset, length, count): a negative number,
+// a fraction, a string or a number past 2^64 is the file's error, named, not an exception of the JSON
+// library (which felt would report as internal).
+size_t uintOf(const nlohmann::json& o, const char* key, size_t def, const std::string& path, bool required = false) {
+    auto bad = [&](const std::string& what) { return Error(Phase::Input, "cannot read '" + path + "': '" + key + "' " + what); };
+    if (!o.is_object() || !o.contains(key)) {
+        if (required) throw bad("is missing");
+        return def;
+    }
+    const nlohmann::json& v = o[key];
+    if (v.is_number_unsigned()) return v.get<size_t>();
+    if (v.is_number_integer() && v.get<int64_t>() >= 0) return size_t(v.get<int64_t>());
+    throw bad("is not a non-negative integer");
 }
+
+// a * b and a + b, or false when they pass size_t (a count of 2^62 + 64 times a stride of 4 is 256).
+bool mulFits(size_t a, size_t b, size_t& r) { return !__builtin_mul_overflow(a, b, &r); }
+bool addFits(size_t a, size_t b, size_t& r) { return !__builtin_add_overflow(a, b, &r); }
+// [off, off + len) within size bytes, without forming off + len (which wraps for an off near 2^64).
+bool within(size_t off, size_t len, size_t size) { return len <= size && off <= size - len; }
 
 // ------------------------------------------------------------------------------------------------
 // EXT_meshopt_compression: tinygltf does not decode it, and a GLB's uri-less fallback buffer is not one it
@@ -120,39 +247,48 @@ std::string joinContainer(const Glb& g) {
 struct Decompressor {
     Glb& g;
     const std::string& path;
+    const detail::ModelFolders& folders;
     fs::path dir;
     std::vector<std::string> data;  // per buffer, loaded on demand
+    std::vector<bool> loaded;
     std::string decoded;            // the new buffer
     size_t newBuffer = 0;
     std::set<std::string> skipped;  // compressed primitives of other modes than triangles, dropped
 
-    Decompressor(Glb& glb, const std::string& p) : g(glb), path(p), dir(fs::path(p).parent_path()) {
-        data.resize(g.doc.contains("buffers") ? g.doc["buffers"].size() : 0);
+    Decompressor(Glb& glb, const std::string& p, const detail::ModelFolders& f) : g(glb), path(p), folders(f), dir(fs::path(p).parent_path()) {
+        data.resize(g.doc.contains("buffers") && g.doc["buffers"].is_array() ? g.doc["buffers"].size() : 0);
+        loaded.assign(data.size(), false);
         newBuffer = data.size();
     }
     Error bad(const std::string& what) const { return Error(Phase::Input, "cannot read '" + path + "': " + what); }
+    size_t uint(const json& o, const char* key, size_t def, bool required = false) const { return uintOf(o, key, def, path, required); }
 
-    // The bytes of buffer b: the GLB's BIN for a uri-less buffer 0, else its file or data: URI.
+    // The bytes of buffer b: the GLB's BIN for a uri-less buffer 0, else its file (beside the model) or
+    // data: URI.
     const std::string& bufferBytes(size_t b) {
         if (b == newBuffer) return decoded;
         if (b >= data.size()) throw bad("buffer " + std::to_string(b) + " does not exist");
-        if (!data[b].empty()) return data[b];
+        if (loaded[b]) return data[b];
         const json& B = g.doc["buffers"][b];
-        if (!B.contains("uri")) {
+        if (!B.is_object() || !B.contains("uri")) {
             if (g.binary && b == 0) return g.bin;
             throw bad("buffer " + std::to_string(b) + " has no data");
         }
+        if (!B["uri"].is_string()) throw bad("buffer " + std::to_string(b) + "'s uri is not a string");
         const std::string uri = B["uri"].get<std::string>();
         if (uri.rfind("data:", 0) == 0) throw bad("compressed data in a data: URI buffer is not supported");
-        data[b] = readBytes((dir / uri).string());
+        data[b] = folders.read((dir / detail::percentDecoded(uri)).string(), uri, "buffer");
+        loaded[b] = true;
         return data[b];
     }
     // The bytes of bufferView v.
     std::string_view viewBytes(size_t v) {
-        const json& bv = g.doc["bufferViews"].at(v);
-        const std::string& src = bufferBytes(bv.value("buffer", size_t(0)));
-        const size_t off = bv.value("byteOffset", size_t(0)), len = bv.value("byteLength", size_t(0));
-        if (off + len > src.size()) throw bad("bufferView " + std::to_string(v) + " reaches past its buffer");
+        const json& views = g.doc.contains("bufferViews") ? g.doc["bufferViews"] : json();
+        if (!views.is_array() || v >= views.size()) throw bad("bufferView " + std::to_string(v) + " does not exist");
+        const json& bv = views[v];
+        const std::string& src = bufferBytes(uint(bv, "buffer", 0, true));
+        const size_t off = uint(bv, "byteOffset", 0), len = uint(bv, "byteLength", 0, true);
+        if (!within(off, len, src.size())) throw bad("bufferView " + std::to_string(v) + " reaches past its buffer");
         return std::string_view(src).substr(off, len);
     }
     // Appends bytes to the new buffer as a new bufferView; returns its index.
@@ -164,25 +300,60 @@ struct Decompressor {
         return g.doc["bufferViews"].size() - 1;
     }
 
+    // libmeshoptimizer asserts its preconditions (an abort, or a write past the block when the
+    // assertions are compiled out), so every one is checked here first (meshoptimizer 0.18:
+    // vertexcodec.cpp, indexcodec.cpp, vertexfilter.cpp; the EXT_meshopt_compression spec), and the
+    // decoded size count x stride against what len compressed bytes can hold, before it is allocated.
+    void checkMeshopt(const std::string& mode, const std::string& filter, size_t stride, size_t count, size_t len) const {
+        auto no = [&](const std::string& what) { return bad("meshopt: " + what); };
+        if (mode != "ATTRIBUTES" && mode != "TRIANGLES" && mode != "INDICES") throw no("unknown mode '" + mode + "'");
+        if (filter != "NONE" && filter != "OCTAHEDRAL" && filter != "QUATERNION" && filter != "EXPONENTIAL") throw no("unknown filter '" + filter + "'");
+        const std::string at = " (mode " + mode + ", byteStride " + std::to_string(stride) + ")";
+        if (mode == "ATTRIBUTES" && (stride == 0 || stride > 256 || stride % 4 != 0)) throw no("byteStride must be a multiple of 4 up to 256" + at);
+        if (mode != "ATTRIBUTES" && stride != 2 && stride != 4) throw no("byteStride must be 2 or 4" + at);
+        if (mode == "TRIANGLES" && count % 3 != 0) throw no("a TRIANGLES count must be a multiple of 3" + at);
+        if (filter != "NONE" && mode != "ATTRIBUTES") throw no("filter " + filter + " is for ATTRIBUTES only" + at);
+        if (filter == "OCTAHEDRAL" && stride != 4 && stride != 8) throw no("filter OCTAHEDRAL needs byteStride 4 or 8" + at);
+        if (filter == "QUATERNION" && stride != 8) throw no("filter QUATERNION needs byteStride 8" + at);
+        if (count == 0) throw no("count is 0");
+        size_t bytes = 0;
+        if (!mulFits(count, stride, bytes)) throw no("count x byteStride passes 2^64" + at);
+        // The most len bytes can decode to. ATTRIBUTES: each 16 bytes of a byte column cost at least 2
+        // header bits (64x); TRIANGLES: header, a code byte per triangle and 16 bytes of table; INDICES:
+        // header, a byte per index and a 4-byte tail (the decoders' own first checks, made before the
+        // output is allocated instead of after).
+        size_t most = 0;
+        if (mode == "ATTRIBUTES") most = mulFits(len, 64, most) ? most : SIZE_MAX;
+        else if (mode == "TRIANGLES") most = len < 17 ? 0 : (len - 17) * 3;
+        else most = len < 5 ? 0 : len - 5;
+        if (mode != "ATTRIBUTES") most = mulFits(most, stride, most) ? most : SIZE_MAX;
+        if (bytes > most)
+            throw no("count " + std::to_string(count) + " x byteStride " + std::to_string(stride) + " is more than " +
+                     std::to_string(len) + " compressed bytes can hold");
+    }
+
     bool meshopt() {
         json& d = g.doc;
         bool any = false;
-        if (!d.contains("bufferViews")) return false;
+        if (!d.contains("bufferViews") || !d["bufferViews"].is_array()) return false;
         for (json& bv : d["bufferViews"]) {
-            if (!(bv.contains("extensions") && bv["extensions"].contains("EXT_meshopt_compression"))) continue;
+            if (!(bv.is_object() && bv.contains("extensions") && bv["extensions"].is_object() &&
+                  bv["extensions"].contains("EXT_meshopt_compression")))
+                continue;
             any = true;
             const json e = bv["extensions"]["EXT_meshopt_compression"];
-            const std::string& src = bufferBytes(e.value("buffer", size_t(0)));
-            const size_t off = e.value("byteOffset", size_t(0)), len = e.value("byteLength", size_t(0));
-            const size_t stride = e.value("byteStride", size_t(0)), count = e.value("count", size_t(0));
+            const size_t off = uint(e, "byteOffset", 0), len = uint(e, "byteLength", 0, true);
+            const size_t stride = uint(e, "byteStride", 0, true), count = uint(e, "count", 0, true);
             const std::string mode = e.value("mode", std::string("ATTRIBUTES")), filter = e.value("filter", std::string("NONE"));
-            if (off + len > src.size() || stride == 0 || count == 0) throw bad("meshopt: a bufferView's compressed range is out of bounds");
-            std::string out(count * stride, '\0');
+            checkMeshopt(mode, filter, stride, count, len);
+            const std::string& src = bufferBytes(uint(e, "buffer", 0, true));
+            if (!within(off, len, src.size())) throw bad("meshopt: a bufferView's compressed range reaches past its buffer");
+            std::string out(count * stride, '\0');  // checkMeshopt: no wrap, and bounded by len
             const auto* in = reinterpret_cast<const unsigned char*>(src.data() + off);
             int rc = -1;
             if (mode == "ATTRIBUTES") rc = meshopt_decodeVertexBuffer(out.data(), count, stride, in, len);
             else if (mode == "TRIANGLES") rc = meshopt_decodeIndexBuffer(out.data(), count, stride, in, len);
-            else if (mode == "INDICES") rc = meshopt_decodeIndexSequence(out.data(), count, stride, in, len);
+            else rc = meshopt_decodeIndexSequence(out.data(), count, stride, in, len);
             if (rc != 0) throw bad("meshopt: a bufferView does not decode (mode " + mode + ")");
             if (filter == "OCTAHEDRAL") meshopt_decodeFilterOct(out.data(), count, stride);
             else if (filter == "QUATERNION") meshopt_decodeFilterQuat(out.data(), count, stride);
@@ -208,7 +379,7 @@ struct Decompressor {
             json kept = json::array();
             for (json& prim : mesh["primitives"]) {
                 const bool compressed = prim.contains("extensions") && prim["extensions"].contains("KHR_draco_mesh_compression");
-                const int mode = prim.value("mode", 4);
+                const size_t mode = uint(prim, "mode", 4);
                 if (compressed && mode != 4 && mode != 5 && mode != 6) {
                     skipped.insert(mode == 0 ? "points" : "lines");
                     any = true;
@@ -221,7 +392,7 @@ struct Decompressor {
                 if (!(prim.contains("extensions") && prim["extensions"].contains("KHR_draco_mesh_compression"))) continue;
                 any = true;
                 const json e = prim["extensions"]["KHR_draco_mesh_compression"];
-                const std::string_view bytes = viewBytes(e.value("bufferView", size_t(0)));
+                const std::string_view bytes = viewBytes(uint(e, "bufferView", 0, true));
                 draco::DecoderBuffer db;
                 db.Init(bytes.data(), bytes.size());
                 draco::Decoder dec;
@@ -232,10 +403,16 @@ struct Decompressor {
                 // Each attribute into its accessor's own component type and count.
                 for (auto it = e["attributes"].begin(); it != e["attributes"].end(); ++it) {
                     if (!prim["attributes"].contains(it.key())) continue;
-                    const draco::PointAttribute* a = m->GetAttributeByUniqueId(it.value().get<uint32_t>());
+                    const size_t id = it.value().is_number_unsigned() ? it.value().get<size_t>() : SIZE_MAX;
+                    const draco::PointAttribute* a = id <= UINT32_MAX ? m->GetAttributeByUniqueId(uint32_t(id)) : nullptr;
                     if (!a) throw bad("Draco: attribute " + it.key() + " is missing");
-                    json& acc = d["accessors"].at(prim["attributes"][it.key()].get<size_t>());
-                    const int ct = acc.value("componentType", 5126), comps = componentsOf(acc.value("type", std::string("VEC3")));
+                    const size_t ai = uintOf(prim["attributes"], it.key().c_str(), 0, path, true);
+                    if (!d.contains("accessors") || !d["accessors"].is_array() || ai >= d["accessors"].size())
+                        throw bad("Draco: attribute " + it.key() + "'s accessor does not exist");
+                    json& acc = d["accessors"][ai];
+                    const size_t ct = uint(acc, "componentType", 5126);
+                    const int comps = componentsOf(acc.is_object() && acc.contains("type") && acc["type"].is_string() ? acc["type"].get<std::string>() : "");
+                    if (comps == 0) throw bad("Draco: attribute " + it.key() + "'s accessor has no known type");
                     const int csize = ct == 5126 || ct == 5125 ? 4 : ct == 5123 || ct == 5122 ? 2 : 1;
                     std::string out(n * size_t(comps * csize), '\0');
                     for (size_t v = 0; v < n; ++v) {
@@ -335,10 +512,14 @@ Accessed access(const tinygltf::Model& m, int index, const std::string& path) {
     const tinygltf::BufferView& bv = m.bufferViews[size_t(a.bufferView)];
     if (bv.buffer < 0 || size_t(bv.buffer) >= m.buffers.size()) throw bad("has no buffer");
     const tinygltf::Buffer& b = m.buffers[size_t(bv.buffer)];
-    r.stride = bv.byteStride ? bv.byteStride : size_t(csize * r.components);
-    const size_t start = bv.byteOffset + a.byteOffset, need = r.count ? (r.count - 1) * r.stride + size_t(csize * r.components) : 0;
-    if (start + need > b.data.size() || a.byteOffset + need > bv.byteLength) throw bad("reaches past its buffer");
-    r.data = b.data.data() + start;
+    const size_t element = size_t(csize * r.components);
+    r.stride = bv.byteStride ? bv.byteStride : element;
+    // The last element's end, and every bound, without a sum that could wrap (offsets near 2^64).
+    size_t need = 0;
+    if (r.count && !(mulFits(r.count - 1, r.stride, need) && addFits(need, element, need))) throw bad("count x byteStride passes 2^64");
+    if (!within(bv.byteOffset, bv.byteLength, b.data.size())) throw bad("its bufferView reaches past its buffer");
+    if (!within(a.byteOffset, need, bv.byteLength)) throw bad("reaches past its bufferView");
+    r.data = b.data.data() + bv.byteOffset + a.byteOffset;
     return r;
 }
 
@@ -431,26 +612,103 @@ bool keepEncoded(tinygltf::Image* image, const int, std::string*, std::string*, 
     return true;
 }
 
-Model readGltf(const std::string& path) {
-    const std::string bytes = readBytes(path);
+// tinygltf's file access, replaced: every file it would read (a buffer's or an image's URI, already
+// percent-decoded and joined to the model's folder) goes through ModelFolders, and nothing is looked
+// for in the working directory (tinygltf's fallback when a file is not beside the model).
+struct GuardedFiles {
+    const detail::ModelFolders* folders = nullptr;
+    std::string base;     // the model's folder as tinygltf joins it
+    std::string refused;  // the first refusal, thrown once tinygltf returns
+};
+bool guardedExists(const std::string& file, void* user) {
+    // The model's own folder comes first in tinygltf's search; a file missing there is missing (no
+    // fallback to the working directory).
+    const auto* g = static_cast<const GuardedFiles*>(user);
+    return g->base.empty() || file.rfind(g->base, 0) == 0;
+}
+std::string guardedExpand(const std::string& file, void*) { return file; }
+bool guardedRead(std::vector<unsigned char>* out, std::string* err, const std::string& file, void* user) {
+    auto* g = static_cast<GuardedFiles*>(user);
+    std::string ref = file;
+    if (!g->base.empty() && ref.rfind(g->base + "/", 0) == 0) ref = ref.substr(g->base.size() + 1);
+    std::error_code ec;
+    if (!fs::exists(fs::symlink_status(file, ec))) {
+        if (err) *err += "no such file";
+        return false;
+    }
+    try {
+        const std::string bytes = g->folders->read(file, ref, "file");
+        out->assign(bytes.begin(), bytes.end());
+        return true;
+    } catch (const Error& e) {
+        if (g->refused.empty()) g->refused = e.what();
+        if (err) *err += e.what();
+        return false;
+    }
+}
+bool guardedWrite(std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
+    if (err) *err += "felt writes no file while reading a model";
+    return false;
+}
+
+// Every buffer and image URI of the document that is not a data: URI, checked before tinygltf reads
+// any: outside the model's folder (after percent-decoding), or not a regular file, is refused naming the
+// URI as the file writes it. A missing file is left to the readers (an unused image may be missing).
+void checkUris(const nlohmann::json& doc, const std::string& path, const detail::ModelFolders& folders) {
+    const fs::path dir = fs::path(path).parent_path();
+    for (const char* key : {"buffers", "images"}) {
+        if (!doc.contains(key) || !doc[key].is_array()) continue;
+        for (const nlohmann::json& o : doc[key]) {
+            if (!o.is_object() || !o.contains("uri") || !o["uri"].is_string()) continue;
+            const std::string uri = o["uri"].get<std::string>();
+            if (uri.rfind("data:", 0) == 0) continue;
+            const fs::path file = dir / detail::percentDecoded(uri);
+            std::error_code ec;
+            if (!fs::exists(fs::symlink_status(file, ec))) continue;
+            if (std::string why = folders.refusal(file.string(), uri, std::string(key) == "buffers" ? "buffer" : "image"); !why.empty())
+                throw Error(Phase::Input, "cannot read '" + path + "': " + why);
+        }
+    }
+}
+
+// A material factor glTF bounds to [0, 1] (baseColorFactor): clamped, NaN to the default 1, so that
+// 1e39 (a float's infinity) never reaches the output's JSON as "inf". Returns whether it was changed.
+bool unitFactor(double given, float& to) {
+    const double v = std::isnan(given) ? 1.0 : std::clamp(given, 0.0, 1.0);
+    to = float(v);
+    return v != given;
+}
+
+Model readGltf(const std::string& path, const detail::ModelFolders& folders) {
+    const std::string bytes = detail::readRegularFile(path, path);
     Glb g = splitContainer(bytes, path);
-    Decompressor decompress(g, path);
-    const bool decoded = decompress.run();
+    Decompressor decompress(g, path, folders);
+    bool decoded = false;
+    std::string doc;
+    try {
+        decoded = decompress.run();
+        checkUris(g.doc, path, folders);
+        if (decoded) doc = joinContainer(g);
+    } catch (const nlohmann::json::exception& e) {
+        // A property of the wrong kind (a string for an index, an object for an array) in the parts felt
+        // decodes itself: the file's error.
+        throw Error(Phase::Input, "cannot read '" + path + "': not valid glTF (" + std::string(e.what()) + ")");
+    }
+    const std::string& given = decoded ? doc : bytes;
+    if (given.size() > UINT32_MAX) throw Error(Phase::Input, "cannot read '" + path + "': its decoded glTF is past 4 GiB");
     tinygltf::TinyGLTF loader;
     loader.SetImageLoader(keepEncoded, nullptr);
     loader.SetStoreOriginalJSONForExtrasAndExtensions(false);
+    GuardedFiles guard;
+    guard.folders = &folders;
+    guard.base = fs::path(path).parent_path().string();
+    loader.SetFsCallbacks(tinygltf::FsCallbacks{guardedExists, guardedExpand, guardedRead, guardedWrite, &guard});
     tinygltf::Model m;
     std::string err, warn;
-    const std::string base = fs::path(path).parent_path().string();
-    bool ok;
-    if (decoded) {
-        const std::string doc = joinContainer(g);
-        ok = g.binary ? loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(doc.data()), unsigned(doc.size()), base)
-                      : loader.LoadASCIIFromString(&m, &err, &warn, doc.data(), unsigned(doc.size()), base);
-    } else {
-        ok = g.binary ? loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()), unsigned(bytes.size()), base)
-                      : loader.LoadASCIIFromString(&m, &err, &warn, bytes.data(), unsigned(bytes.size()), base);
-    }
+    const std::string& base = guard.base;
+    const bool ok = g.binary ? loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(given.data()), unsigned(given.size()), base)
+                             : loader.LoadASCIIFromString(&m, &err, &warn, given.data(), unsigned(given.size()), base);
+    if (!guard.refused.empty()) throw Error(Phase::Input, guard.refused);
     auto firstLine = [](std::string e) {
         if (auto nl = e.find('\n'); nl != std::string::npos) e.resize(nl);
         return e;
@@ -489,7 +747,11 @@ Model readGltf(const std::string& path) {
         Material mm;
         mm.name = mat.name;
         const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
-        if (f.size() == 4) mm.baseColor = glm::vec4(float(f[0]), float(f[1]), float(f[2]), float(f[3]));
+        if (f.size() == 4) {
+            bool changed = false;
+            for (int k = 0; k < 4; ++k) changed |= unitFactor(f[size_t(k)], mm.baseColor[k]);
+            if (changed) out.warnings.push_back("material '" + mat.name + "': its baseColorFactor is past [0, 1] (glTF's range), clamped");
+        }
         mm.texture = texture(mat.pbrMetallicRoughness.baseColorTexture.index);
         if (mat.pbrMetallicRoughness.baseColorTexture.texCoord != 0 && mm.texture >= 0)
             out.warnings.push_back("material '" + mat.name + "' maps its texture with TEXCOORD_" +
@@ -606,13 +868,74 @@ bool isModelFile(const std::string& path) {
     return e == ".glb" || e == ".gltf" || e == ".obj" || e == ".fbx" || e == ".dae" || e == ".ply" || e == ".stl";
 }
 
-Model readModel(const std::string& path) {
+namespace {
+
+// What no reader may hand on, whatever the file holds (after finishModel, which has dropped the
+// triangles with a non-finite corner):
+// - a non-finite vertex: dropped, and the vertices after it renumbered. Dropped rather than the model
+//   refused, as its triangles are: one bad vertex of a scan should not cost the whole model, and once
+//   no triangle uses it the vertex is just bytes, but bytes the core's POSITION accessor would carry as
+//   NaN (and its min/max as null) into the output;
+// - a colour outside [0, 1] (glTF's range for baseColorFactor and COLOR_0): clamped, NaN to 1, so that
+//   1e39 (a float's infinity) never reaches the output as "inf";
+// - a model whose extent passes a float (1e38 and -1e38 in one model): refused, nothing can be grown on it.
+void sanitize(Model& m, const std::string& path) {
+    auto finite3 = [](const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); };
+    size_t bad = 0;
+    for (const glm::vec3& p : m.positions) bad += finite3(p) ? 0 : 1;
+    if (bad) {
+        std::vector<uint32_t> to(m.positions.size(), UINT32_MAX);
+        size_t kept = 0;
+        for (size_t v = 0; v < m.positions.size(); ++v) {
+            if (!finite3(m.positions[v])) continue;
+            to[v] = uint32_t(kept);
+            m.positions[kept] = m.positions[v];
+            if (v < m.normals.size()) m.normals[kept] = m.normals[v];
+            if (v < m.uvs.size()) m.uvs[kept] = m.uvs[v];
+            if (v < m.colors.size()) m.colors[kept] = m.colors[v];
+            ++kept;
+        }
+        m.positions.resize(kept);
+        if (m.normals.size() > kept) m.normals.resize(kept);
+        if (m.uvs.size() > kept) m.uvs.resize(kept);
+        if (m.colors.size() > kept) m.colors.resize(kept);
+        for (glm::uvec3& t : m.triangles) t = glm::uvec3(to[t.x], to[t.y], to[t.z]);  // finishModel kept finite corners only
+        m.warnings.push_back("dropped " + std::to_string(bad) + " vertices with NaN or infinite positions");
+    }
+    auto unit = [](float x) { return std::isnan(x) ? 1.0f : std::clamp(x, 0.0f, 1.0f); };
+    size_t colours = 0;
+    for (glm::vec4& c : m.colors)
+        for (int k = 0; k < 4; ++k)
+            if (unit(c[k]) != c[k]) { c[k] = unit(c[k]); ++colours; }
+    if (colours) m.warnings.push_back("clamped " + std::to_string(colours) + " vertex colour values to [0, 1]");
+    for (Material& mat : m.materials) {
+        bool changed = false;
+        for (int k = 0; k < 4; ++k)
+            if (unit(mat.baseColor[k]) != mat.baseColor[k]) { mat.baseColor[k] = unit(mat.baseColor[k]); changed = true; }
+        if (changed) m.warnings.push_back("material '" + mat.name + "': its base colour is past [0, 1], clamped");
+    }
+    const glm::vec3 ext = m.boundsMax - m.boundsMin;
+    if (!finite3(ext) || !std::isfinite(m.area))
+        throw Error(Phase::Input, "'" + path + "' spans more than a 32-bit float holds (its positions reach +-3.4e38)");
+}
+
+}  // namespace
+
+Model readModel(const std::string& path, const std::string& allowDir) {
     std::error_code ec;
     if (!fs::exists(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': no such file");
     if (fs::is_directory(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': is a directory");
+    const detail::ModelFolders folders(path, allowDir);
     const std::string e = lower(fs::path(path).extension().string());
-    Model m = e == ".glb" || e == ".gltf" ? readGltf(path) : detail::readAssimp(path);
+    Model m;
+    if (e == ".glb" || e == ".gltf") {
+        m = readGltf(path, folders);
+    } else {
+        detail::checkRegularFile(path, path);  // not a FIFO or a device: Assimp would block on one
+        m = detail::readAssimp(path, folders);
+    }
     detail::finishModel(m, path);
+    sanitize(m, path);
     return m;
 }
 

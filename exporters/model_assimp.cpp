@@ -2,23 +2,55 @@
 // goes through tinygltf instead (model.cpp), the design card's library.
 #include "model_internal.h"
 
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
 #include <filesystem>
-#include <fstream>
 
 namespace fs = std::filesystem;
 
 namespace felt::detail {
 
-Model readAssimp(const std::string& path) {
+namespace {
+
+// Assimp's file access, guarded: what the model names (an OBJ's mtllib) is read only from the allowed
+// folders and only as a regular file (a FIFO would block Assimp's fopen). The first refusal is kept, to
+// be the run's one error line: Assimp itself only warns about a material file it cannot open.
+class GuardedIO : public Assimp::DefaultIOSystem {
+public:
+    GuardedIO(const ModelFolders& f, std::string& refused) : folders_(f), refused_(refused) {}
+    bool Exists(const char* file) const override { return allowed(file) && DefaultIOSystem::Exists(file); }
+    Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
+        if (!allowed(file)) return nullptr;
+        return DefaultIOSystem::Open(file, mode);
+    }
+
+private:
+    bool allowed(const char* file) const {
+        std::error_code ec;
+        if (!fs::exists(fs::symlink_status(file, ec))) return true;  // Assimp's own "not found"
+        const std::string why = folders_.refusal(file, file, "file");
+        if (why.empty()) return true;
+        if (refused_.empty()) refused_ = "cannot read '" + folders_.model + "': " + why;
+        return false;
+    }
+    const ModelFolders& folders_;
+    std::string& refused_;
+};
+
+}  // namespace
+
+Model readAssimp(const std::string& path, const ModelFolders& folders) {
     Assimp::Importer imp;
+    std::string refused;
+    imp.SetIOHandler(new GuardedIO(folders, refused));  // the importer owns it
     // Triangles only, every node's transform baked in, UVs with v down the image as glTF has them.
     const unsigned flags = aiProcess_Triangulate | aiProcess_PreTransformVertices | aiProcess_SortByPType | aiProcess_FlipUVs;
     const aiScene* sc = imp.ReadFile(path, flags);
+    if (!refused.empty()) throw Error(Phase::Input, refused);
     if (!sc || (sc->mFlags & AI_SCENE_FLAGS_INCOMPLETE) || !sc->mRootNode) {
         std::string e = imp.GetErrorString();
         if (auto nl = e.find('\n'); nl != std::string::npos) e.resize(nl);
@@ -62,9 +94,8 @@ Model readAssimp(const std::string& path) {
                 std::string file = p;
                 for (char& ch : file) if (ch == '\\') ch = '/';
                 const fs::path f = fs::path(file).is_absolute() ? fs::path(file) : dir / file;
-                std::ifstream in(f, std::ios::binary);
-                if (!in) throw Error(Phase::Input, "cannot read '" + path + "': its texture '" + f.string() + "' is missing");
-                tex.bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+                // Only beside the model, and only a regular file: "map_Kd /dev/zero" read for 100 s to 8 GB.
+                tex.bytes = folders.read(f.string(), p, "texture");
                 const std::string ext = f.extension().string();
                 tex.mimeType = ext == ".jpg" || ext == ".jpeg" || ext == ".JPG" ? "image/jpeg" : "image/png";
                 tex.image = decodeImage(f.string(), tex.bytes);

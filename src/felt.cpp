@@ -334,7 +334,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     {
         Timer t(r, hooks, "read");
         if (sculpture) {
-            model = readModel(s.input);
+            model = readModel(s.input, s.allowDir);
             for (const std::string& w : model.warnings) warn("'" + s.input + "': " + w);
             if (s.fibers.size > 0.0f) scaleModel(model, s.fibers.size);
             r.input = {0, 0, 0, fs::path(s.input).extension().string().substr(1)};

@@ -247,6 +247,7 @@ struct Settings {
     std::string style = "paper";  // the preset last applied (applyStyle, settings.cpp)
     std::string input;
     std::string mask;            // grey image: where strands grow (multiplies the input's alpha)
+    std::string allowDir;        // a model may also read the files it names from this folder (--allow-dir)
     std::vector<MapSpec> maps;   // --map, in the order given (a later map of a name replaces an earlier one)
     std::string outDir = ".";
     std::string outStem;         // the outputs' stem when -o names the glb (NAME.glb); else the input's
@@ -409,7 +410,9 @@ struct Model {
     double area = 0.0;                  // of all triangles
 };
 bool isModelFile(const std::string& path);             // by extension: glb, gltf, obj, fbx, dae, ply, stl
-Model readModel(const std::string& path);              // throws Error(Input); exporters/model.cpp
+// Throws Error(Input); exporters/model.cpp. A model reads the files it names (buffers, images, MTL
+// textures) only from its own folder and allowDir (--allow-dir), and only regular files.
+Model readModel(const std::string& path, const std::string& allowDir = "");
 // Scales (uniformly, about the origin) so the bounding box's longest side is size metres.
 void scaleModel(Model& m, float size);
 // Bilinear lookup of a texture at (u, v), v down the image as glTF has it, with its wrap modes.

@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
 
 namespace felt {
@@ -178,6 +179,7 @@ const std::vector<Option>& optionTable() {
         {"seed", "N", "random seed; the same seed gives identical output at any thread count", Kind::UInt64, FIELD(s.seed)},
         {"threads", "N", "worker threads (0: all cores)", Kind::Int, FIELD(s.threads)},
         {"mask", "FILE", "grey image (any size, read as data): strands grow where it is white, fade where grey", Kind::Path, FIELD(s.mask)},
+        {"allow-dir", "DIR", "a model may also read the files it names (buffers, images, textures) from DIR; by default only from its own folder", Kind::Path, FIELD(s.allowDir)},
         {"map", "NAME=FILE", "NAME=FILE[:LO:HI], repeatable: a parameter map, a grey image (any size, read as data) whose 0..1 becomes LO..HI of NAME at each root: segments, sigma, opacity, density, layers, height, direction (a flow map: R,G the direction, alpha or B its weight)", Kind::Maps, FIELD(s.maps)},
         {"undirected", "N", "undirected layers, Eq. 3 (the felt's fuzzy base)", Kind::Int, FIELD(s.fibers.undirectedLayers)},
         {"directed", "N", "directed layers on top, Eq. 4 (strands follow image edges)", Kind::Int, FIELD(s.fibers.directedLayers)},
@@ -515,6 +517,8 @@ std::string validate(const Settings& s) {
     if (!std::isfinite(s.preview.azimuth) || !std::isfinite(s.preview.elevation) || std::fabs(s.preview.elevation) > 90)
         return "--view elevation must be -90..90 degrees";
     if (!(s.maxMemoryGiB > 0)) return "--max-memory must be > 0";
+    if (std::error_code ec; !s.allowDir.empty() && !std::filesystem::is_directory(s.allowDir, ec))
+        return "--allow-dir: '" + s.allowDir + "' is not a folder";
     return "";
 }
 
