@@ -784,7 +784,16 @@ Model readGltf(const std::string& path, const detail::ModelFolders& folders) {
             if (attr("NORMAL") >= 0) q.nrm = readVec<3>(access(m, attr("NORMAL"), path));
             if (attr("TEXCOORD_0") >= 0) q.uv = readVec<2>(access(m, attr("TEXCOORD_0"), path));
             if (attr("COLOR_0") >= 0) q.col = readVec<4>(access(m, attr("COLOR_0"), path), 1.0f);
-            if (p.indices >= 0) { q.idx = readIndices(access(m, p.indices, path)); q.hasIdx = true; }
+            if (p.indices >= 0) {
+                const Accessed ia = access(m, p.indices, path);
+                // glTF's index types; a signed byte or short would be read as 4 bytes, past the buffer's end.
+                if ((ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+                     ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT) || ia.components != 1)
+                    throw Error(Phase::Input, "cannot read '" + path + "': accessor " + std::to_string(p.indices) +
+                                                  ": indices must be unsigned bytes, shorts or ints (SCALAR)");
+                q.idx = readIndices(ia);
+                q.hasIdx = true;
+            }
             if (!q.hasIdx) {
                 q.idx.resize(q.pos.size());
                 for (size_t i = 0; i < q.idx.size(); ++i) q.idx[i] = uint32_t(i);

@@ -196,6 +196,15 @@ TEST(ModelSecurity, OffsetsNear2To64AreRefused) {
         expectToolRefuses(d.file("acc.glb"), "reaches past its bufferView", d);
     }
     {
+        Gltf g;  // indices as signed bytes: each was read as 4 bytes, the last 3 past the buffer
+        g.bin.append("\0\1\2", 3);
+        g.doc["buffers"][0]["byteLength"] = g.bin.size();
+        g.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", 36}, {"byteLength", 3}});
+        g.doc["accessors"].push_back({{"bufferView", 1}, {"componentType", 5120}, {"count", 3}, {"type", "SCALAR"}});
+        g.primitive()["indices"] = 1;
+        expectRefused(g.writeGlb(d.file("i8.glb")), "indices must be unsigned");
+    }
+    {
         Gltf g;  // a count that wraps (count - 1) x stride
         g.accessor()["count"] = kNear64;
         g.view()["byteStride"] = 12;
