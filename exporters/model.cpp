@@ -431,7 +431,7 @@ bool keepEncoded(tinygltf::Image* image, const int, std::string*, std::string*, 
     return true;
 }
 
-Model readGltf(const std::string& path) {
+Model readGltf(const std::string& path, double limitBytes) {
     const std::string bytes = readBytes(path);
     Glb g = splitContainer(bytes, path);
     Decompressor decompress(g, path);
@@ -475,7 +475,7 @@ Model readGltf(const std::string& path) {
         }
         tex.bytes.assign(im.image.begin(), im.image.end());
         tex.mimeType = im.mimeType.empty() ? (mimeExtension("", im.uri) == ".jpg" ? "image/jpeg" : "image/png") : im.mimeType;
-        tex.image = decodeImage(tex.name + mimeExtension(im.mimeType, im.uri), tex.bytes);
+        tex.image = decodeImage(tex.name + mimeExtension(im.mimeType, im.uri), tex.bytes, limitBytes);
         if (t.sampler >= 0 && size_t(t.sampler) < m.samplers.size()) {
             auto wrap = [](int w) { return w == TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE ? Texture::Clamp : w == TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT ? Texture::Mirror : Texture::Repeat; };
             tex.wrapU = wrap(m.samplers[size_t(t.sampler)].wrapS);
@@ -606,12 +606,12 @@ bool isModelFile(const std::string& path) {
     return e == ".glb" || e == ".gltf" || e == ".obj" || e == ".fbx" || e == ".dae" || e == ".ply" || e == ".stl";
 }
 
-Model readModel(const std::string& path) {
+Model readModel(const std::string& path, double limitBytes) {
     std::error_code ec;
     if (!fs::exists(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': no such file");
     if (fs::is_directory(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': is a directory");
     const std::string e = lower(fs::path(path).extension().string());
-    Model m = e == ".glb" || e == ".gltf" ? readGltf(path) : detail::readAssimp(path);
+    Model m = e == ".glb" || e == ".gltf" ? readGltf(path, limitBytes) : detail::readAssimp(path, limitBytes);
     detail::finishModel(m, path);
     return m;
 }

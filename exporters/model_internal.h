@@ -4,7 +4,7 @@
 
 namespace felt::detail {
 
-Model readAssimp(const std::string& path);          // model_assimp.cpp: OBJ (+MTL), FBX, Collada, PLY, STL
+Model readAssimp(const std::string& path, double limitBytes);        // model_assimp.cpp: OBJ (+MTL), FBX, Collada, PLY, STL
 // After any reader: drops non-finite and degenerate triangles (a warning each), computes the normals a
 // reader left zero (smooth: area-weighted over vertices at one position), bounds and area. Throws
 // Error(Input) when no triangle is left.

@@ -309,14 +309,24 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
 
     // Everything that can be checked cheaply is checked before the heavy work, the input first.
     if (sculpture && !s.mask.empty()) throw Error(Phase::Usage, "--mask is for images; a model's texture alpha says where felt grows");
+    // A mask's, a map's and a texture's decode against --max-memory (each alone: the run's estimate,
+    // checkMemory, counts them once they are read), and their headers against their files' sizes.
+    const double decodeLimit = s.maxMemoryGiB * 1073741824.0;
+    auto checkDecode = [&](const std::string& file) {
+        const ImageInfo info = probeImage(file);
+        std::error_code ec;
+        const auto bytes = fs::file_size(file, ec);
+        checkDecodedSize(info, ec ? kNoLimit : double(bytes), decodeLimit, file);
+        return info;
+    };
     for (const MapSpec& m : s.maps) {
-        const ImageInfo info = probeImage(m.file);
+        const ImageInfo info = checkDecode(m.file);
         if (m.name == MapName::Direction && info.channels < 3)
             throw Error(Phase::Input, "--map direction: '" + m.file + "' is grey; a flow map needs R, G (its direction) and B or alpha (its weight)");
     }
     if (!sculpture) {
         r.input = probeImage(s.input);
-        if (!s.mask.empty()) probeImage(s.mask);
+        if (!s.mask.empty()) checkDecode(s.mask);
         checkMemory(r.input, s);
         checkGeometry(r.input, s);
     }
@@ -334,14 +344,14 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     {
         Timer t(r, hooks, "read");
         if (sculpture) {
-            model = readModel(s.input);
+            model = readModel(s.input, decodeLimit);
             for (const std::string& w : model.warnings) warn("'" + s.input + "': " + w);
             if (s.fibers.size > 0.0f) scaleModel(model, s.fibers.size);
             r.input = {0, 0, 0, fs::path(s.input).extension().string().substr(1)};
             r.model = {model.triangles.size(), model.positions.size(), model.textures.size(), model.area};
         } else {
             img = readImage(s.input);
-            if (!s.mask.empty()) mask = readMask(s.mask, img.width, img.height);
+            if (!s.mask.empty()) mask = readMask(s.mask, img.width, img.height, decodeLimit);
         }
         if (sculpture && !s.maps.empty() && model.uvs.size() != model.positions.size())
             throw Error(Phase::Input, "--map: '" + s.input + "' has no UVs, and a model's maps are looked up in UV space");
@@ -358,7 +368,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
             }
         }
         for (const MapSpec& m : s.maps) {
-            maps.push_back(readParamMap(resolvedMap(m, s.fibers)));
+            maps.push_back(readParamMap(resolvedMap(m, s.fibers), decodeLimit));
             r.maps.push_back(maps.back().spec);
         }
     }

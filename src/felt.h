@@ -279,11 +279,24 @@ using Picture = Image;  // what the preview renders
 
 struct ImageInfo { int width = 0, height = 0, channels = 0; std::string format; };
 ImageInfo probeImage(const std::string& path);             // header only; throws Error(Input)
-Image readImage(const std::string& path);                  // colours to linear; throws Error(Input)
+// Sizes declared in a header are checked before anything is allocated for them: every reader below
+// calls checkDecodedSize between the header and the pixels, with limitBytes (--max-memory, in bytes,
+// for a mask, a map or a texture; unlimited for the input, whose whole run checkMemory estimates).
+// decodedBytes: what decoding takes at its peak (the file's channels as floats beside linear RGBA).
+// Throws Error(Input) naming the file when that passes limitBytes, or when the header declares more
+// pixels than fileBytes can hold in any encoding a real file uses (kMaxPixelsPerByte) and decoding
+// would take more than kDecodeFloor: a cut or forged header, which would otherwise take minutes and
+// gigabytes to fail. Below the floor such a file costs little and its reader says what is wrong.
+inline constexpr double kMaxPixelsPerByte = 65536.0;       // PNG's deflate packs at most 8256 1-bit pixels a byte
+inline constexpr double kDecodeFloor = 256.0 * 1048576.0;
+inline constexpr double kNoLimit = 1e300;
+double decodedBytes(const ImageInfo& info);
+void checkDecodedSize(const ImageInfo& info, double fileBytes, double limitBytes, const std::string& name);
+Image readImage(const std::string& path, double limitBytes = kNoLimit);  // colours to linear; throws Error(Input)
 // The same from an encoded file in memory; name's extension (.png, .jpg, ...) picks the format.
-Image decodeImage(const std::string& name, const std::string& bytes);
+Image decodeImage(const std::string& name, const std::string& bytes, double limitBytes = kNoLimit);
 // A grey image read as data (no transfer curve): grey x alpha, resampled bilinearly to w x h.
-std::vector<float> readMask(const std::string& path, int w, int h);
+std::vector<float> readMask(const std::string& path, int w, int h, double limitBytes = kNoLimit);
 
 // A parameter map as loaded: its pixels as stored (no transfer curve undone, alpha not divided out),
 // grey files as R = G = B; alpha 1 where the file has none.
@@ -297,7 +310,7 @@ struct ParamMap {
     // LO..HI from the grey (Rec. 709 luma times alpha) at uv.
     float value(glm::vec2 uv) const;
 };
-ParamMap readParamMap(const MapSpec& spec);   // throws Error(Input) naming the file
+ParamMap readParamMap(const MapSpec& spec, double limitBytes = kNoLimit);   // throws Error(Input) naming the file
 // The spec with its range: LO:HI as given, else the name's default (README, "Parameter maps").
 MapSpec resolvedMap(const MapSpec& m, const FiberSettings& s);
 
@@ -409,7 +422,8 @@ struct Model {
     double area = 0.0;                  // of all triangles
 };
 bool isModelFile(const std::string& path);             // by extension: glb, gltf, obj, fbx, dae, ply, stl
-Model readModel(const std::string& path);              // throws Error(Input); exporters/model.cpp
+// limitBytes: each texture's decode (checkDecodedSize), --max-memory in bytes.
+Model readModel(const std::string& path, double limitBytes = kNoLimit);  // throws Error(Input); exporters/model.cpp
 // Scales (uniformly, about the origin) so the bounding box's longest side is size metres.
 void scaleModel(Model& m, float size);
 // Bilinear lookup of a texture at (u, v), v down the image as glTF has it, with its wrap modes.

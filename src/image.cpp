@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 
@@ -126,9 +127,12 @@ void sanitise(Raw& r, const std::string& path) {
          " infinite values: NaN read as 0, infinities as the largest or smallest finite value of their channel");
 }
 
-Raw readRaw(const std::string& path, OIIO::Filesystem::IOProxy* proxy = nullptr) {
+Raw readRaw(const std::string& path, double limitBytes, OIIO::Filesystem::IOProxy* proxy = nullptr) {
     auto in = openImage(path, proxy);
     const OIIO::ImageSpec& spec = in->spec();
+    std::error_code ec;
+    const double fileBytes = proxy ? double(proxy->size()) : double(std::filesystem::file_size(path, ec));
+    checkDecodedSize({spec.width, spec.height, spec.nchannels, in->format_name()}, ec ? kNoLimit : fileBytes, limitBytes, path);
     Raw r;
     r.w = spec.width;
     r.h = spec.height;
@@ -160,6 +164,27 @@ Raw readRaw(const std::string& path, OIIO::Filesystem::IOProxy* proxy = nullptr)
 }
 
 }  // namespace
+
+double decodedBytes(const ImageInfo& info) {
+    // readRaw's floats, nchannels a pixel, beside toLinear's RGBA (or a map's; a mask's is smaller).
+    return double(info.width) * double(info.height) * (4.0 * std::max(info.channels, 1) + 16.0);
+}
+
+void checkDecodedSize(const ImageInfo& info, double fileBytes, double limitBytes, const std::string& name) {
+    const double need = decodedBytes(info), pixels = double(info.width) * double(info.height), gib = 1073741824.0;
+    char buf[384];
+    if (need > limitBytes) {
+        std::snprintf(buf, sizeof buf, "'%s' declares %dx%d pixels, %d channels: decoding it would take %.2f GiB, past the %.2f GiB "
+                      "limit (--max-memory)", name.c_str(), info.width, info.height, info.channels, need / gib, limitBytes / gib);
+        throw Error(Phase::Input, buf);
+    }
+    if (need > kDecodeFloor && pixels > kMaxPixelsPerByte * fileBytes) {
+        std::snprintf(buf, sizeof buf, "'%s' declares %dx%d pixels in a file of %.0f bytes, more than any image encoding packs in "
+                      "it (a cut or forged header); refused before decoding %.2f GiB", name.c_str(), info.width, info.height,
+                      fileBytes, need / gib);
+        throw Error(Phase::Input, buf);
+    }
+}
 
 ImageInfo probeImage(const std::string& path) {
     auto in = openImage(path);
@@ -193,15 +218,15 @@ static Image toLinear(const Raw& r) {
     return img;
 }
 
-Image readImage(const std::string& path) { return toLinear(readRaw(path)); }
+Image readImage(const std::string& path, double limitBytes) { return toLinear(readRaw(path, limitBytes)); }
 
-Image decodeImage(const std::string& name, const std::string& bytes) {
+Image decodeImage(const std::string& name, const std::string& bytes, double limitBytes) {
     OIIO::Filesystem::IOMemReader mem(bytes.data(), bytes.size());
-    return toLinear(readRaw(name, &mem));
+    return toLinear(readRaw(name, limitBytes, &mem));
 }
 
-std::vector<float> readMask(const std::string& path, int w, int h) {
-    const Raw r = readRaw(path);
+std::vector<float> readMask(const std::string& path, int w, int h, double limitBytes) {
+    const Raw r = readRaw(path, limitBytes);
     // One value per mask pixel: grey (Rec. 709 luma of RGB) times alpha, as stored: a mask is data, so no
     // transfer curve is undone. Premultiplied grey already holds its alpha.
     std::vector<float> m(size_t(r.w) * r.h);
@@ -231,8 +256,8 @@ std::vector<float> readMask(const std::string& path, int w, int h) {
     return out;
 }
 
-ParamMap readParamMap(const MapSpec& spec) {
-    const Raw r = readRaw(spec.file);
+ParamMap readParamMap(const MapSpec& spec, double limitBytes) {
+    const Raw r = readRaw(spec.file, limitBytes);
     // Data, like a mask: values as stored, no transfer curve undone; grey as R = G = B.
     ParamMap m;
     m.spec = spec;

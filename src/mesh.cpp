@@ -123,18 +123,33 @@ void scaleModel(Model& m, float size) {
     m.area *= double(k) * double(k);
 }
 
+namespace {
+// The texel at or below x of a bilinear lookup, int(floor(x)), and x's fraction past it: defined for any
+// float (float -> int is undefined for NaN and past int's range: a NaN or a huge UV of a model). Every
+// real lookup takes the first line. Far out, floor(x) is an integer-valued float that fmod reduces
+// exactly to one period of the wrap (two texture widths: a mirror's period too), or a clamp's edge, so
+// the texel is the one the wrap gives it; NaN and the infinities look up texel 0.
+struct Tap { int i; float t; };
+Tap texelTap(float x, int n, Texture::Wrap w) {
+    const float f = std::floor(x);
+    if (std::fabs(f) < 1e9f) return {int(f), x - f};
+    if (!std::isfinite(f)) return {0, 0.0f};
+    return {int(w == Texture::Clamp ? std::clamp(f, -1.0f, float(n)) : std::fmod(f, 2.0f * float(n))), 0.0f};
+}
+}  // namespace
+
 glm::vec4 sampleTexture(const Texture& t, glm::vec2 uv) {
     const Image& im = t.image;
     if (im.width <= 0 || im.height <= 0) return glm::vec4(1.0f);
-    const float x = uv.x * float(im.width) - 0.5f, y = uv.y * float(im.height) - 0.5f;
-    const float fx = std::floor(x), fy = std::floor(y), tx = x - fx, ty = y - fy;
+    const Tap tu = texelTap(uv.x * float(im.width) - 0.5f, im.width, t.wrapU), tv = texelTap(uv.y * float(im.height) - 0.5f, im.height, t.wrapV);
+    const float tx = tu.t, ty = tv.t;
     auto wrap = [](int i, int n, Texture::Wrap w) {
         if (w == Texture::Clamp) return std::clamp(i, 0, n - 1);
         if (w == Texture::Mirror) { const int p = 2 * n, k = ((i % p) + p) % p; return k < n ? k : p - 1 - k; }
         return ((i % n) + n) % n;
     };
     auto at = [&](int xx, int yy) { return im.at(wrap(xx, im.width, t.wrapU), wrap(yy, im.height, t.wrapV)); };
-    const int x0 = int(fx), y0 = int(fy);
+    const int x0 = tu.i, y0 = tv.i;
     const glm::vec4 top = at(x0, y0) * (1.0f - tx) + at(x0 + 1, y0) * tx;
     const glm::vec4 bottom = at(x0, y0 + 1) * (1.0f - tx) + at(x0 + 1, y0 + 1) * tx;
     return top * (1.0f - ty) + bottom * ty;
@@ -228,10 +243,9 @@ Mip buildMip(const Texture& t, bool gradients) {
 
 // Bilinear lookup at (u, v) (v down the image, as glTF has it) of one level's array.
 template <class T> T bilinear(const Level& L, const std::vector<T>& a, glm::vec2 uv, const Mip& m) {
-    const float x = uv.x * float(L.w) - 0.5f, y = uv.y * float(L.h) - 0.5f;
-    const float fx = std::floor(x), fy = std::floor(y);
-    const float tx = x - fx, ty = y - fy;
-    const int x0 = int(fx), y0 = int(fy);
+    const Tap tu = texelTap(uv.x * float(L.w) - 0.5f, L.w, m.wrapU), tv = texelTap(uv.y * float(L.h) - 0.5f, L.h, m.wrapV);
+    const float tx = tu.t, ty = tv.t;
+    const int x0 = tu.i, y0 = tv.i;
     auto at = [&](int xx, int yy) { return a[size_t(wrapIndex(yy, L.h, m.wrapV)) * L.w + size_t(wrapIndex(xx, L.w, m.wrapU))]; };
     const T top = at(x0, y0) * (1.0f - tx) + at(x0 + 1, y0) * tx;
     const T bottom = at(x0, y0 + 1) * (1.0f - tx) + at(x0 + 1, y0 + 1) * tx;

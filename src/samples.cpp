@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include <glm/gtc/constants.hpp>
 
@@ -205,6 +206,114 @@ Model modelByName(const std::string& name, int detail) {
     if (name == "torus") return torus(n / 2, n, 0.08f, 0.03f, patches(512, 256, 12, 4));
     if (name == "cube") return cube(0.15f, checkerboard(256, 256, 32, glm::vec3(0.6f, 0.05f, 0.04f), glm::vec3(0.9f, 0.75f, 0.3f)));
     throw Error(Phase::Usage, "unknown sample model '" + name + "' (expected sphere, torus or cube)");
+}
+
+std::string modelFile(const Model& m, const std::string& format, const std::string& mtl) {
+    std::string o;
+    char b[160];
+    auto text = [&](const char* fmt, auto... v) {
+        std::snprintf(b, sizeof b, fmt, v...);
+        o += b;
+    };
+    auto raw = [&](const void* p, size_t n, bool big) {
+        const char* c = static_cast<const char*>(p);
+        for (size_t k = 0; k < n; ++k) o += c[big ? n - 1 - k : k];  // this host is little-endian
+    };
+    const bool uv = m.uvs.size() == m.positions.size(), nrm = m.normals.size() == m.positions.size();
+    if (format == "ply" || format == "ply-le" || format == "ply-be") {
+        const bool ascii = format == "ply", big = format == "ply-be";
+        o = "ply\nformat " + std::string(ascii ? "ascii" : big ? "binary_big_endian" : "binary_little_endian") + " 1.0\n";
+        o += "comment felt-sample\nelement vertex " + std::to_string(m.positions.size()) + "\n";
+        o += "property float x\nproperty float y\nproperty float z\n";
+        if (nrm) o += "property float nx\nproperty float ny\nproperty float nz\n";
+        if (uv) o += "property float s\nproperty float t\n";
+        o += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+        o += "element face " + std::to_string(m.triangles.size()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+        for (size_t v = 0; v < m.positions.size(); ++v) {
+            std::vector<float> f = {m.positions[v].x, m.positions[v].y, m.positions[v].z};
+            if (nrm) f.insert(f.end(), {m.normals[v].x, m.normals[v].y, m.normals[v].z});
+            if (uv) f.insert(f.end(), {m.uvs[v].x, 1.0f - m.uvs[v].y});
+            const uint8_t rgb[3] = {uint8_t(40 + v * 37 % 200), uint8_t(90 + v * 11 % 150), uint8_t(200 - v * 7 % 180)};
+            for (size_t k = 0; k < f.size(); ++k) {
+                if (ascii) text(k ? " %.9g" : "%.9g", double(f[k]));
+                else raw(&f[k], 4, big);
+            }
+            if (ascii) text(" %d %d %d\n", rgb[0], rgb[1], rgb[2]);
+            else raw(rgb, 1, big), raw(rgb + 1, 1, big), raw(rgb + 2, 1, big);
+        }
+        for (const glm::uvec3& t : m.triangles) {
+            if (ascii) { text("3 %u %u %u\n", t.x, t.y, t.z); continue; }
+            o += char(3);
+            for (int k = 0; k < 3; ++k) { const int32_t i = int32_t(t[k]); raw(&i, 4, big); }
+        }
+    } else if (format == "obj") {
+        if (!mtl.empty()) o += "mtllib " + mtl + "\n";
+        for (const glm::vec3& p : m.positions) text("v %.9g %.9g %.9g\n", double(p.x), double(p.y), double(p.z));
+        if (uv) for (const glm::vec2& t : m.uvs) text("vt %.9g %.9g\n", double(t.x), double(1.0f - t.y));
+        if (nrm) for (const glm::vec3& n : m.normals) text("vn %.9g %.9g %.9g\n", double(n.x), double(n.y), double(n.z));
+        if (!mtl.empty()) o += "usemtl " + (m.materials.empty() || m.materials[0].name.empty() ? std::string("wool") : m.materials[0].name) + "\n";
+        for (const glm::uvec3& t : m.triangles) {
+            o += "f";
+            for (int k = 0; k < 3; ++k) {
+                const unsigned i = t[k] + 1;
+                if (uv && nrm) text(" %u/%u/%u", i, i, i);
+                else if (uv) text(" %u/%u", i, i);
+                else if (nrm) text(" %u//%u", i, i);
+                else text(" %u", i);
+            }
+            o += "\n";
+        }
+    } else if (format == "stl" || format == "stl-binary") {
+        const bool ascii = format == "stl";
+        if (ascii) o = "solid felt\n";
+        else {
+            o.assign(80, '\0');
+            o.replace(0, 16, "binary felt mesh");
+            const uint32_t n = uint32_t(m.triangles.size());
+            raw(&n, 4, false);
+        }
+        for (const glm::uvec3& t : m.triangles) {
+            const glm::vec3 a = m.positions[t.x], bb = m.positions[t.y], c = m.positions[t.z];
+            glm::vec3 n = glm::cross(bb - a, c - a);
+            n = glm::length(n) > 0.0f ? glm::normalize(n) : glm::vec3(0, 0, 1);
+            if (ascii) {
+                text("facet normal %.9g %.9g %.9g\n outer loop\n", double(n.x), double(n.y), double(n.z));
+                for (const glm::vec3& p : {a, bb, c}) text("  vertex %.9g %.9g %.9g\n", double(p.x), double(p.y), double(p.z));
+                o += " endloop\nendfacet\n";
+            } else {
+                for (const glm::vec3& p : {n, a, bb, c}) raw(&p, 12, false);
+                o += std::string(2, '\0');
+            }
+        }
+        if (ascii) o += "endsolid felt\n";
+    } else if (format == "dae") {
+        o = "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<COLLADA xmlns=\"http://www.collada.org/2005/11/COLLADASchema\" version=\"1.4.1\">\n"
+            "<asset><unit name=\"meter\" meter=\"1\"/><up_axis>Y_UP</up_axis></asset>\n<library_geometries><geometry id=\"m\"><mesh>\n";
+        auto source = [&](const char* id, const float* f, size_t n, int stride, const char* names) {
+            text("<source id=\"%s\"><float_array id=\"%s-a\" count=\"%zu\">", id, id, n * size_t(stride));
+            for (size_t k = 0; k < n * size_t(stride); ++k) text(k ? " %.9g" : "%.9g", double(f[k]));
+            text("</float_array><technique_common><accessor source=\"#%s-a\" count=\"%zu\" stride=\"%d\">", id, n, stride);
+            for (const char* c = names; *c; ++c) text("<param name=\"%c\" type=\"float\"/>", *c);
+            o += "</accessor></technique_common></source>\n";
+        };
+        source("p", &m.positions[0].x, m.positions.size(), 3, "XYZ");
+        if (nrm) source("n", &m.normals[0].x, m.normals.size(), 3, "XYZ");
+        std::vector<float> st;
+        for (const glm::vec2& t : m.uvs) st.insert(st.end(), {t.x, 1.0f - t.y});
+        if (uv) source("t", st.data(), m.uvs.size(), 2, "ST");
+        o += "<vertices id=\"v\"><input semantic=\"POSITION\" source=\"#p\"/></vertices>\n";
+        text("<triangles count=\"%zu\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/>", m.triangles.size());
+        if (nrm) o += "<input semantic=\"NORMAL\" source=\"#n\" offset=\"0\"/>";
+        if (uv) o += "<input semantic=\"TEXCOORD\" source=\"#t\" offset=\"0\" set=\"0\"/>";
+        o += "<p>";
+        for (size_t t = 0; t < m.triangles.size(); ++t) text(t ? " %u %u %u" : "%u %u %u", m.triangles[t].x, m.triangles[t].y, m.triangles[t].z);
+        o += "</p></triangles>\n</mesh></geometry></library_geometries>\n"
+             "<library_visual_scenes><visual_scene id=\"s\"><node id=\"n\"><instance_geometry url=\"#m\"/></node></visual_scene></library_visual_scenes>\n"
+             "<scene><instance_visual_scene url=\"#s\"/></scene>\n</COLLADA>\n";
+    } else {
+        throw Error(Phase::Usage, "unknown model format '" + format + "'");
+    }
+    return o;
 }
 
 Image halves(int w, int h) {

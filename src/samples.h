@@ -39,5 +39,10 @@ Model cube(float side, const Image& texture);
 // "sphere" (stripes), "torus" (patches of colour), "cube" (a checkerboard); detail: segments.
 Model modelByName(const std::string& name, int detail);
 bool isModelName(const std::string& name);
+// A model's positions, UVs (v up, as these formats have it), normals and triangles as the bytes of one
+// file: "ply" (ASCII), "ply-le", "ply-be" (binary little- and big-endian), "obj" (with "mtllib NAME.mtl"
+// when mtl is not empty, that file's name), "stl" (ASCII), "stl-binary", "dae" (Collada 1.4). The
+// readers' tests and the fuzz seeds (tests/fuzz) are made with it; no texture.
+std::string modelFile(const Model& m, const std::string& format, const std::string& mtl = "");
 
 }  // namespace felt::samples

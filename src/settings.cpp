@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 namespace felt {
@@ -393,6 +394,19 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
         const size_t c2 = m.file.rfind(':');
         const size_t c1 = c2 == std::string::npos || c2 == 0 ? std::string::npos : m.file.rfind(':', c2 - 1);
         double lo, hi;
+        // A range whose numbers parse but are not finite (nan, inf) is a bad range, not part of a file name.
+        if (c1 != std::string::npos) {
+            const std::string los = m.file.substr(c1 + 1, c2 - c1 - 1), his = m.file.substr(c2 + 1);
+            auto number = [](const std::string& t) {
+                char* end = nullptr;
+                std::strtod(t.c_str(), &end);
+                return !t.empty() && end == t.c_str() + t.size();
+            };
+            if (number(los) && number(his))
+                for (const std::string& t : {los, his})
+                    if (double d; !parseDouble(t, d))
+                        return "--map " + name + ": '" + t + "' is not a finite number (expected NAME=FILE[:LO:HI])";
+        }
         if (c1 != std::string::npos && parseDouble(m.file.substr(c1 + 1, c2 - c1 - 1), lo) && parseDouble(m.file.substr(c2 + 1), hi)) {
             if (std::string e = pastFloat(bad, {lo, hi}); !e.empty()) return e;
             if (lo > hi) return "--map " + name + ": LO " + fmtFloat(lo) + " is above HI " + fmtFloat(hi) + " (expected LO <= HI)";
@@ -512,6 +526,9 @@ std::string validate(const Settings& s) {
     for (int k = 0; k < 4; ++k)
         if (!(s.preview.background[k] >= 0)) return "--background components must be >= 0";
     if (s.preview.background.a > 1) return "--background alpha must be <= 1";
+    // The EXR preview is half floats: a colour past the largest would be written as infinity.
+    for (int k = 0; k < 3; ++k)
+        if (s.preview.background[k] > 65504.0f) return "--background components must be <= 65504 (the largest half float, the EXR preview's)";
     if (!std::isfinite(s.preview.azimuth) || !std::isfinite(s.preview.elevation) || std::fabs(s.preview.elevation) > 90)
         return "--view elevation must be -90..90 degrees";
     if (!(s.maxMemoryGiB > 0)) return "--max-memory must be > 0";

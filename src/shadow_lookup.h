@@ -37,8 +37,10 @@ struct LatticeMap {
 // Points near the lattice's edges or outside a column's window: clamped taps (rare; kept out of line so
 // the fast path below stays small enough to inline into the per-vertex loop).
 [[gnu::noinline]] inline float lookupTransmittanceClamped(const ShadowGrid& g, glm::vec3 c) {
-    // Clamped first so that float -> int stays defined for far-away points (the clamps below are exact).
-    c = glm::clamp(c, glm::vec3(-1e7f), glm::vec3(1e7f));
+    // Clamped first so that float -> int stays defined for far-away points (the clamps below are exact);
+    // fmax/fmin, not glm::clamp, so that NaN (a NaN vertex of a model) becomes -1e7, a lit border cell,
+    // instead of reaching int(), which is undefined for it.
+    for (int k = 0; k < 3; ++k) c[k] = std::fmin(std::fmax(c[k], -1e7f), 1e7f);
     const float fi = std::floor(c.x), fj = std::floor(c.y), fk = std::floor(c.z);
     const float ax = c.x - fi, ay = c.y - fj, az = c.z - fk;
     const int nx = g.dims.x, ny = g.dims.y;
