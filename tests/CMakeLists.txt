@@ -50,17 +50,27 @@ foreach(f ${FELT_TOOL_TESTS})
   include(${f})
 endforeach()
 
-# Fuzzing (tests/fuzz): felt_fuzz, a seeded mutation loop over the image reader and the option parser.
-# Under FELT_SANITIZE the label 'fuzz' runs each target for FELT_FUZZ_SECONDS (ASan and UBSan find
-# what a plain build would not), in parallel on two cores: about that long in all.
+# Fuzzing (tests/fuzz): felt_fuzz, a seeded mutation loop over the image reader, the option parser and
+# the model readers. Under FELT_SANITIZE the label 'fuzz' runs each target for its seconds (ASan and UBSan
+# find what a plain build would not), two at a time on two cores: the model target on one core while
+# the image and option targets follow each other on the other, about FELT_FUZZ_MODEL_SECONDS in all.
+# Each first replays its regression inputs (tests/fuzz/regressions/<target>/*.b64).
 #   cmake -S . -B build-sanitize -DFELT_SANITIZE=ON && cmake --build build-sanitize --target felt_fuzz
-#   ctest --test-dir build-sanitize -L fuzz
-add_executable(felt_fuzz fuzz/fuzz.cpp fuzz/main.cpp)
-target_link_libraries(felt_fuzz PRIVATE felt_core)
-set(FELT_FUZZ_SECONDS 30 CACHE STRING "Seconds each fuzz target runs in the 'fuzz' test label")
+#   ctest --test-dir build-sanitize -L fuzz -j2
+add_executable(felt_fuzz fuzz/fuzz.cpp fuzz/main.cpp fuzz/seeds.cpp)
+target_link_libraries(felt_fuzz PRIVATE felt_core draco::draco meshoptimizer::meshoptimizer)
+set(FELT_FUZZ_SECONDS 25 CACHE STRING "Seconds the image and option fuzz targets each run in the 'fuzz' test label")
+set(FELT_FUZZ_MODEL_SECONDS 50 CACHE STRING "Seconds the model fuzz target runs in the 'fuzz' test label")
 if(FELT_SANITIZE)
-  foreach(target image options)
-    add_test(NAME fuzz_${target} COMMAND felt_fuzz ${target} --seconds ${FELT_FUZZ_SECONDS} --seed 1)
-    set_tests_properties(fuzz_${target} PROPERTIES LABELS fuzz TIMEOUT 600)
+  foreach(target image options model)
+    set(seconds ${FELT_FUZZ_SECONDS})
+    if(target STREQUAL model)
+      set(seconds ${FELT_FUZZ_MODEL_SECONDS})
+    endif()
+    add_test(NAME fuzz_${target} COMMAND felt_fuzz ${target} --seconds ${seconds} --seed 1
+      --regressions ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions)
+    # LeakSanitizer: one third-party leak suppressed, with its reason (fuzz/lsan.supp).
+    set_tests_properties(fuzz_${target} PROPERTIES LABELS fuzz TIMEOUT 600 COST ${seconds}
+      ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/fuzz/lsan.supp:print_suppressions=0")
   endforeach()
 endif()

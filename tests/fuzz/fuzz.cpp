@@ -165,4 +165,69 @@ int options(const uint8_t* data, size_t size) {
     return 0;
 }
 
+const std::vector<std::string>& modelKinds() {
+    static const std::vector<std::string> k = {"glb", "gltf", "obj", "ply"};
+    return k;
+}
+
+int model(const uint8_t* data, size_t size) {
+    if (size < 1) return 0;
+    const std::string kind = modelKinds()[data[0] % modelKinds().size()];
+    const std::string dir = gDir + "/model";
+    std::error_code ec;
+    fs::remove_all(dir, ec);  // no file of an earlier input stays beside this one
+    fs::create_directories(dir);
+    std::vector<std::string> parts;
+    const std::string all(reinterpret_cast<const char*>(data + 1), size - 1), brk = kFileBreak;
+    for (size_t at = 0;;) {
+        const size_t next = all.find(brk, at);
+        parts.push_back(all.substr(at, next == std::string::npos ? std::string::npos : next - at));
+        if (next == std::string::npos || parts.size() == 3) break;
+        at = next + brk.size();
+    }
+    const std::string path = dir + "/m." + kind;
+    writeFileBytes(path, parts[0].data(), parts[0].size());
+    if (parts.size() > 1) {
+        const std::string side = dir + (kind == "obj" ? "/m.mtl" : "/m.bin");
+        writeFileBytes(side, parts[1].data(), parts[1].size());
+    }
+    if (parts.size() > 2) writeFileBytes(dir + "/t.png", parts[2].data(), parts[2].size());
+    try {
+        Settings s;
+        s.input = path;
+        s.maxMemoryGiB = kMaxMemoryGiB;
+        s.fibers.undirectedLayers = 1;
+        s.fibers.directedLayers = 1;
+        s.fibers.segments = 2;
+        s.fibers.roots = 40;
+        const Model m = readModel(path, kMaxMemoryGiB * 1073741824.0);
+        ++gReach.models;
+        const size_t nv = m.positions.size();
+        if (m.triangles.empty()) broken("readModel gave a model without triangles");
+        if (m.normals.size() != nv || (!m.uvs.empty() && m.uvs.size() != nv) || (!m.colors.empty() && m.colors.size() != nv))
+            broken("readModel's vertex attributes differ in count");
+        if (m.triangleMaterial.size() != m.triangles.size() || m.materials.empty()) broken("readModel's materials do not match its triangles");
+        for (size_t t = 0; t < m.triangles.size(); ++t) {
+            for (int k = 0; k < 3; ++k)
+                if (m.triangles[t][k] >= nv) broken("a triangle's index is past the vertices");
+            if (m.triangleMaterial[t] >= m.materials.size()) broken("a triangle's material does not exist");
+        }
+        for (const Material& mat : m.materials)
+            if (mat.texture >= int(m.textures.size())) broken("a material's texture does not exist");
+        for (const Texture& t : m.textures)
+            if (t.image.pixels.size() != size_t(t.image.width) * size_t(t.image.height)) broken("a texture's size differs from its pixels");
+        checkMemory(m, s);
+        const MeshSurface surface(m, s.fibers, s.seed);
+        const StrandPlan plan = planStrands(surface, s.fibers, s.seed);
+        const FiberSet fibers = growFibers(surface, plan, s.fibers, s.seed);
+        const ShadowGrid grid = buildShadowGrid(fibers, s.shadow, &m);
+        const LitFibers lit = bakeLighting(fibers, grid, s.light, &m);
+        if (lit.light.size() != fibers.positions.size()) broken("the lighting's vertices differ from the fibers'");
+        ++gReach.felted;
+    } catch (const Error&) {
+        // A refusal, one line: what felt does with a bad model.
+    }
+    return 0;
+}
+
 }  // namespace felt::fuzz

@@ -27,8 +27,22 @@ const std::vector<std::string>& imageExtensions();
 // while writing or inside a stage.
 int options(const uint8_t* data, size_t size);
 
+// data[0] picks the kind of model (modelKinds: glb, gltf with its .bin, obj with its .mtl, ply), the
+// rest is its files, the main one first, joined by kFileBreak: a glTF's m.bin or an OBJ's m.mtl, then a
+// texture t.png. The model is read as felt reads it (readModel, its textures' decode held to a small
+// --max-memory), its structure checked (indices within the vertices, one normal per vertex, ...), then,
+// when its memory estimate passes, felted small: its surface, strands, shadow grid with its core and
+// lighting.
+int model(const uint8_t* data, size_t size);
+const std::vector<std::string>& modelKinds();
+inline constexpr const char* kFileBreak = "\n#felt-fuzz-next-file#\n";
+// The seeds of the model target, made in code: felt's own glb (writeModel) with a texture, the same as
+// .gltf + .bin, a meshopt-compressed and a Draco-compressed glb, OBJ + MTL + PNG, PLY in all three
+// encodings. seeds.cpp.
+std::vector<std::string> modelSeeds();
+
 // How far the inputs got: a fuzz that never reaches a stage says nothing about it.
-struct Reach { size_t decoded = 0, grown = 0, parsed = 0, validated = 0, ran = 0; };
+struct Reach { size_t decoded = 0, grown = 0, parsed = 0, validated = 0, ran = 0, models = 0, felted = 0; };
 const Reach& reach();
 
 }  // namespace felt::fuzz

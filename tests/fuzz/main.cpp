@@ -1,11 +1,13 @@
 // felt_fuzz: a bounded, seeded mutation fuzz of the targets in fuzz.h (felt's own loop, no libFuzzer:
 // GCC's -fsanitize=address,undefined does the finding, FELT_SANITIZE=ON).
 //
-//   felt_fuzz image|options [--seconds S] [--seed N] [--run K] [--work DIR]
+//   felt_fuzz image|options|model [--seconds S] [--seed N] [--run K] [--work DIR] [--regressions DIR]
 //
 // Run k's input is a pure function of (seed, k): the seed inputs first, unchanged, then each a stack of
 // mutations of one of them. So a failure at run k is reproduced with --seed N --run K. The loop stops
-// after S seconds (default 30).
+// after S seconds (default 30). The regression inputs, DIR/<target>/*.b64 (tests/fuzz/regressions: each
+// an input that once broke felt, base64, after '#' comment lines that say what it broke), come first
+// among the seeds, so every run replays them before anything else.
 #include "fuzz.h"
 
 #include "felt.h"
@@ -14,6 +16,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -97,6 +100,41 @@ std::vector<Input> optionSeeds() {
     return seeds;
 }
 
+// Regression inputs: base64 after '#' comment lines (white space ignored), in the order of their names.
+std::vector<Input> regressionInputs(const std::string& dir) {
+    std::vector<Input> in;
+    std::error_code ec;
+    if (dir.empty() || !fs::is_directory(dir, ec)) return in;
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(dir))
+        if (e.path().extension() == ".b64") files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    for (const fs::path& f : files) {
+        std::FILE* fp = std::fopen(f.c_str(), "rb");
+        std::string text;
+        char buf[4096];
+        for (size_t n; fp && (n = std::fread(buf, 1, sizeof buf, fp)) > 0;) text.append(buf, n);
+        if (fp) std::fclose(fp);
+        Input d;
+        uint32_t acc = 0;
+        int bits = 0;
+        bool comment = false, lineStart = true;
+        for (char c : text) {
+            if (lineStart && c == '#') comment = true;
+            lineStart = c == '\n';
+            if (comment) { comment = c != '\n'; continue; }
+            const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+            const char* at = c ? std::strchr(k, c) : nullptr;
+            if (!at) continue;  // white space, '=' padding
+            acc = acc << 6 | uint32_t(at - k);
+            bits += 6;
+            if (bits >= 8) { bits -= 8; d.push_back(char(acc >> bits & 0xff)); }
+        }
+        in.push_back(d);
+    }
+    return in;
+}
+
 // ---- Mutations ---------------------------------------------------------------------------------------
 
 struct Mutator {
@@ -178,8 +216,9 @@ uint64_t gSeed = 1, gRun = 0;
 int gStderr = 2;  // a copy of the real stderr: felt may be capturing fd 2 when a run dies
 
 void onDeath() {
-    dprintf(gStderr, "felt_fuzz: %s died on run %llu; reproduce: felt_fuzz %s --seed %llu --run %llu (input kept in %s/current)\n",
-            gTarget, (unsigned long long)gRun, gTarget, (unsigned long long)gSeed, (unsigned long long)gRun, gWork);
+    dprintf(gStderr, "felt_fuzz: %s died on run %llu; reproduce: felt_fuzz %s --seed %llu --run %llu (input kept in %s/current; "
+            "keep it as a regression input: base64 %s/current > tests/fuzz/regressions/%s/NAME.b64, a '#' line first saying what broke)\n",
+            gTarget, (unsigned long long)gRun, gTarget, (unsigned long long)gSeed, (unsigned long long)gRun, gWork, gWork, gTarget);
 }
 
 // A broken property aborts; a crash outside the sanitizers' view is a SIGSEGV or SIGBUS: say which run,
@@ -193,12 +232,12 @@ extern "C" void onFatalSignal(int sig) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    if (argc < 2 || (std::strcmp(argv[1], "image") != 0 && std::strcmp(argv[1], "options") != 0)) {
-        std::fprintf(stderr, "usage: felt_fuzz image|options [--seconds S] [--seed N] [--run K] [--work DIR]\n");
+    if (argc < 2 || (std::strcmp(argv[1], "image") != 0 && std::strcmp(argv[1], "options") != 0 && std::strcmp(argv[1], "model") != 0)) {
+        std::fprintf(stderr, "usage: felt_fuzz image|options|model [--seconds S] [--seed N] [--run K] [--work DIR] [--regressions DIR]\n");
         return 2;
     }
     std::snprintf(gTarget, sizeof gTarget, "%s", argv[1]);
-    std::string work;
+    std::string work, regressions;
     double seconds = 30;
     long long only = -1;
     for (int i = 2; i + 1 < argc; i += 2) {
@@ -206,6 +245,7 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--seed")) gSeed = std::strtoull(argv[i + 1], nullptr, 10);
         else if (!std::strcmp(argv[i], "--run")) only = std::atoll(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--work")) work = argv[i + 1];
+        else if (!std::strcmp(argv[i], "--regressions")) regressions = argv[i + 1];
         else { std::fprintf(stderr, "felt_fuzz: unknown option %s\n", argv[i]); return 2; }
     }
     const bool ownWork = work.empty();
@@ -224,14 +264,16 @@ int main(int argc, char** argv) {
     for (int sig : {SIGABRT, SIGSEGV, SIGBUS, SIGFPE}) std::signal(sig, onFatalSignal);
     setWarningSink([](const std::string&) {});  // warnings are expected here; only failures are news
     fuzz::setWorkDir(work);
-    const bool options = std::strcmp(gTarget, "options") == 0;
-    const std::vector<Input> seeds = options ? optionSeeds() : imageSeeds(work);
+    const bool options = std::strcmp(gTarget, "options") == 0, model = std::strcmp(gTarget, "model") == 0;
+    std::vector<Input> seeds = regressionInputs(regressions.empty() ? std::string() : regressions + "/" + gTarget);
+    const size_t replayed = seeds.size();
+    for (Input& in : options ? optionSeeds() : model ? fuzz::modelSeeds() : imageSeeds(work)) seeds.push_back(std::move(in));
     auto run = [&](uint64_t k) {
         gRun = k;
         const Input in = inputFor(gSeed, k, seeds, options);
         writeFileBytes(work + "/current", in.data(), in.size());
         const auto* data = reinterpret_cast<const uint8_t*>(in.data());
-        options ? fuzz::options(data, in.size()) : fuzz::image(data, in.size());
+        options ? fuzz::options(data, in.size()) : model ? fuzz::model(data, in.size()) : fuzz::image(data, in.size());
     };
     if (only >= 0) {
         run(uint64_t(only));
@@ -240,12 +282,23 @@ int main(int argc, char** argv) {
     }
     const auto t0 = std::chrono::steady_clock::now();
     uint64_t k = 0;
-    for (; k < seeds.size() || std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < seconds; ++k) run(k);
+    size_t modelsBefore = 0;  // models read from the regression inputs
+    for (; k < seeds.size() || std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < seconds; ++k) {
+        if (k == replayed) modelsBefore = fuzz::reach().models;
+        run(k);
+        // Every model seed reads as a model: mutations of one that does not start nowhere.
+        if (model && k + 1 == seeds.size() && fuzz::reach().models - modelsBefore < seeds.size() - replayed) {
+            std::fprintf(stderr, "felt_fuzz: model: only %zu of the %zu seeds read as models\n", fuzz::reach().models - modelsBefore,
+                         seeds.size() - replayed);
+            return 1;
+        }
+    }
     const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const fuzz::Reach& r = fuzz::reach();
-    std::printf("felt_fuzz: %s: %llu runs in %.1f s (seed %llu, %zu seed inputs), no failure; ", gTarget,
-                (unsigned long long)k, took, (unsigned long long)gSeed, seeds.size());
+    std::printf("felt_fuzz: %s: %llu runs in %.1f s (seed %llu, %zu seed inputs, %zu of them regression inputs), no failure; ", gTarget,
+                (unsigned long long)k, took, (unsigned long long)gSeed, seeds.size(), replayed);
     if (options) std::printf("%zu parsed, %zu validated, %zu ran whole\n", r.parsed, r.validated, r.ran);
+    else if (model) std::printf("%zu read as models, %zu felted\n", r.models, r.felted);
     else std::printf("%zu decoded, %zu grew fibers\n", r.decoded, r.grown);
     if (ownWork) fs::remove_all(work);
     return 0;
