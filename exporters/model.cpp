@@ -679,7 +679,7 @@ bool unitFactor(double given, float& to) {
     return v != given;
 }
 
-Model readGltf(const std::string& path, const detail::ModelFolders& folders) {
+Model readGltf(const std::string& path, const detail::ModelFolders& folders, double limitBytes) {
     const std::string bytes = detail::readRegularFile(path, path);
     Glb g = splitContainer(bytes, path);
     Decompressor decompress(g, path, folders);
@@ -733,7 +733,7 @@ Model readGltf(const std::string& path, const detail::ModelFolders& folders) {
         }
         tex.bytes.assign(im.image.begin(), im.image.end());
         tex.mimeType = im.mimeType.empty() ? (mimeExtension("", im.uri) == ".jpg" ? "image/jpeg" : "image/png") : im.mimeType;
-        tex.image = decodeImage(tex.name + mimeExtension(im.mimeType, im.uri), tex.bytes);
+        tex.image = decodeImage(tex.name + mimeExtension(im.mimeType, im.uri), tex.bytes, limitBytes);
         if (t.sampler >= 0 && size_t(t.sampler) < m.samplers.size()) {
             auto wrap = [](int w) { return w == TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE ? Texture::Clamp : w == TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT ? Texture::Mirror : Texture::Repeat; };
             tex.wrapU = wrap(m.samplers[size_t(t.sampler)].wrapS);
@@ -930,7 +930,7 @@ void sanitize(Model& m, const std::string& path) {
 
 }  // namespace
 
-Model readModel(const std::string& path, const std::string& allowDir) {
+Model readModel(const std::string& path, const std::string& allowDir, double limitBytes) {
     std::error_code ec;
     if (!fs::exists(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': no such file");
     if (fs::is_directory(path, ec)) throw Error(Phase::Input, "cannot open '" + path + "': is a directory");
@@ -938,10 +938,10 @@ Model readModel(const std::string& path, const std::string& allowDir) {
     const std::string e = lower(fs::path(path).extension().string());
     Model m;
     if (e == ".glb" || e == ".gltf") {
-        m = readGltf(path, folders);
+        m = readGltf(path, folders, limitBytes);
     } else {
         detail::checkRegularFile(path, path);  // not a FIFO or a device: Assimp would block on one
-        m = detail::readAssimp(path, folders);
+        m = detail::readAssimp(path, folders, limitBytes);
     }
     detail::finishModel(m, path);
     sanitize(m, path);

@@ -28,7 +28,7 @@ void checkRegularFile(const std::string& path, const std::string& label);  // th
 // A URI's %XX escapes (and '+', as tinygltf reads them) decoded: "..%2f" is "../".
 std::string percentDecoded(const std::string& uri);
 
-Model readAssimp(const std::string& path, const ModelFolders& folders);  // model_assimp.cpp: OBJ (+MTL), FBX, Collada, PLY, STL
+Model readAssimp(const std::string& path, const ModelFolders& folders, double limitBytes);  // model_assimp.cpp: OBJ (+MTL), FBX, Collada, PLY, STL
 // After any reader: drops non-finite and degenerate triangles (a warning each), computes the normals a
 // reader left zero (smooth: area-weighted over vertices at one position), bounds and area. Throws
 // Error(Input) when no triangle is left.
