@@ -26,10 +26,11 @@ import math
 import os
 import struct
 import sys
+import time
 
 import bpy
 import numpy as np
-from mathutils import Vector
+from mathutils import Matrix, Vector
 
 # Debian 12 pairs Blender 3.4's glTF importer with numpy 1.24, which removed the np.bool alias the
 # importer still uses (set_poly_smoothing): put the alias back before importing.
@@ -42,9 +43,12 @@ def fail(msg):
     sys.exit(1)
 
 
-def parse_args():
-    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    opts = {"samples": 16, "size": 480, "volume-scale": 1.0}
+USAGE = ("usage: blender -b --python-exit-code 1 --python blender_felt.py -- IN.glb IN.vdb|- OUT.png [--samples N] "
+         "[--size PX] [--volume-scale X] [--felt-view]")
+
+
+def parse_args(argv):
+    opts = {"samples": 16, "size": 480, "volume-scale": 1.0, "felt-view": False}
     pos = []
     i = 0
     while i < len(argv):
@@ -53,10 +57,15 @@ def parse_args():
             opts[a[2:]] = (float if a == "--volume-scale" else int)(argv[i + 1])
             i += 2
             continue
-        pos.append(a)
+        if a == "--felt-view":
+            opts["felt-view"] = True
+        elif a.startswith("--"):
+            fail("unknown option %s; %s" % (a, USAGE))
+        else:
+            pos.append(a)
         i += 1
     if len(pos) != 3:
-        fail("usage: blender -b --python-exit-code 1 --python blender_felt.py -- IN.glb IN.vdb|- OUT.png [--samples N] [--size PX] [--volume-scale X]")
+        fail(USAGE)
     return pos[0], (None if pos[1] == "-" else pos[1]), pos[2], opts
 
 
@@ -125,29 +134,67 @@ def fiber_material(name="felt strands"):
     return mat
 
 
-def tube_modifier(obj, radius, mat):
-    ng = bpy.data.node_groups.new("felt strands to tubes", "GeometryNodeTree")
+def strand_curves(mesh_obj, radius, mat):
+    """A Curves object (Blender's hair curves) drawing mesh_obj's edge chains as strands of `radius`: a
+    Geometry Nodes modifier reads the mesh (Object Info, in world space), turns each chain into a curve
+    (Mesh to Curve keeps the point attributes, felt_color among them) and sets the radius and material.
+    Cycles renders hair curves as curve primitives: 8.7 M strand vertices (a 256 px photo) stay 8.7 M
+    curve points, where tubes (Curve to Mesh, 3-sided) made 47 M triangles, too many to render here. The
+    mesh itself is hidden from renders: its loose edges do not render anyway."""
+    ng = bpy.data.node_groups.new("felt edges to strands", "GeometryNodeTree")
     ng.inputs.new("NodeSocketGeometry", "Geometry")
     ng.outputs.new("NodeSocketGeometry", "Geometry")
     n = ng.nodes
-    gin, gout = n.new("NodeGroupInput"), n.new("NodeGroupOutput")
+    gout = n.new("NodeGroupOutput")
+    n.new("NodeGroupInput")
+    info = n.new("GeometryNodeObjectInfo")
+    info.transform_space = "RELATIVE"
+    info.inputs["Object"].default_value = mesh_obj
     m2c = n.new("GeometryNodeMeshToCurve")
-    circle = n.new("GeometryNodeCurvePrimitiveCircle")
-    circle.inputs["Resolution"].default_value = 3
-    circle.inputs["Radius"].default_value = radius
-    c2m = n.new("GeometryNodeCurveToMesh")
+    rad = n.new("GeometryNodeSetCurveRadius")
+    rad.inputs["Radius"].default_value = radius
     setmat = n.new("GeometryNodeSetMaterial")
     setmat.inputs["Material"].default_value = mat
-    ng.links.new(gin.outputs[0], m2c.inputs["Mesh"])
-    ng.links.new(m2c.outputs["Curve"], c2m.inputs["Curve"])
-    ng.links.new(circle.outputs["Curve"], c2m.inputs["Profile Curve"])
-    ng.links.new(c2m.outputs["Mesh"], setmat.inputs["Geometry"])
+    ng.links.new(info.outputs["Geometry"], m2c.inputs["Mesh"])
+    ng.links.new(m2c.outputs["Curve"], rad.inputs["Curve"])
+    ng.links.new(rad.outputs["Curve"], setmat.inputs["Geometry"])
     ng.links.new(setmat.outputs["Geometry"], gout.inputs[0])
-    mod = obj.modifiers.new("felt tubes", "NODES")
-    mod.node_group = ng
+    curves = bpy.data.hair_curves.new(mesh_obj.name + " strands")
+    curves.materials.append(mat)
+    obj = bpy.data.objects.new(mesh_obj.name + " strands", curves)
+    for c in mesh_obj.users_collection:
+        c.objects.link(obj)
+    obj.modifiers.new("felt strands", "NODES").node_group = ng
+    mesh_obj.hide_render = True
+    return obj
+
+
+def layer_colours(doc, binary, mesh_index, name):
+    """COLOR_0 as RGBA, one row per vertex the importer makes of glTF mesh mesh_index, in its order: the
+    importer appends each primitive's used vertices (np.unique of its indices, ascending) after the
+    previous primitives', so a layer cut into several primitives (felt's chunks of at most
+    ExportSettings::chunkVertices vertices) is one object whose vertices run primitive by primitive.
+    Also each primitive's count of used vertices, its draw modes."""
+    colours, counts, modes = [], [], set()
+    for p, prim in enumerate(doc["meshes"][mesh_index]["primitives"]):
+        if "COLOR_0" not in prim["attributes"]:
+            fail("layer '%s' primitive %d has no COLOR_0" % (name, p))
+        col = read_accessor(doc, binary, prim["attributes"]["COLOR_0"])
+        if col.shape[1] == 3:
+            col = np.hstack([col, np.ones((len(col), 1), np.float32)])
+        idx = read_accessor(doc, binary, prim["indices"]).ravel() if "indices" in prim else np.arange(len(col))
+        used = np.unique(idx)
+        colours.append(col[used].astype(np.float32))
+        counts.append(len(used))
+        modes.add(prim.get("mode", 4))
+    return np.vstack(colours), counts, modes
 
 
 def import_fibers(glb_path):
+    """Imports the .glb. Returns the objects that draw the strands (a Curves object per LINES layer, the
+    imported mesh per ribbon layer), the layers' imported meshes with their per-primitive vertex counts,
+    the other objects as imported (a sculpture's core: the importer's own textured, unlit material), and
+    the file's JSON."""
     doc, binary = read_glb(glb_path)
     for ext in doc.get("extensionsRequired", []):
         if ext in ("KHR_draco_mesh_compression", "EXT_meshopt_compression"):
@@ -157,31 +204,31 @@ def import_fibers(glb_path):
     imported = [o for o in bpy.data.objects if o not in before]
     by_name = {o.name: o for o in imported if o.type == "MESH"}
     mat = fiber_material()
-    fibers = []
+    strands, layers, others = [], [], []
     for node in doc.get("nodes", []):
         if "mesh" not in node:
             continue
         obj = by_name.get(node.get("name", ""))
         if obj is None:
             fail("imported scene has no object named '%s'" % node.get("name", ""))
-        prim = doc["meshes"][node["mesh"]]["primitives"][0]
-        if "COLOR_0" not in prim["attributes"]:
-            fail("layer '%s' has no COLOR_0" % obj.name)
-        col = read_accessor(doc, binary, prim["attributes"]["COLOR_0"])
-        if col.shape[1] == 3:
-            col = np.hstack([col, np.ones((len(col), 1), np.float32)])
-        idx = read_accessor(doc, binary, prim["indices"]).ravel() if "indices" in prim else np.arange(len(col))
-        # The importer keeps the used vertices in ascending index order (np.unique), so Blender vertex k is
-        # glTF vertex unique[k].
-        used = np.unique(idx)
+        if "layer" not in node.get("extras", {}):
+            others.append(obj)   # not a felt layer (a sculpture's core): left as the importer made it
+            continue
+        col, counts, modes = layer_colours(doc, binary, node["mesh"], obj.name)
         mesh = obj.data
-        if len(mesh.vertices) != len(used):
-            fail("layer '%s': %d vertices imported, %d expected" % (obj.name, len(mesh.vertices), len(used)))
+        # The importer's vertex count is the sum of the primitives' used vertices; checked per primitive
+        # in the message, so a mismatch says where it is.
+        if len(mesh.vertices) != len(col):
+            fail("layer '%s': %d vertices imported, %d expected (%d primitives: %s used vertices)" % (
+                obj.name, len(mesh.vertices), len(col), len(counts), " + ".join(map(str, counts))))
         attr = mesh.color_attributes.new("felt_color", "FLOAT_COLOR", "POINT")
-        attr.data.foreach_set("color", col[used].astype(np.float32).ravel())
+        attr.data.foreach_set("color", col.ravel())
         mesh.materials.clear()
         mesh.materials.append(mat)
-        if prim.get("mode", 4) == 1:
+        if len(mesh.polygons):
+            mesh.polygons.foreach_set("material_index", np.zeros(len(mesh.polygons), np.int32))
+        layers.append((obj, counts))
+        if modes == {1}:
             # Half a segment length: segments are one output pixel long (felt --segment-length 1).
             co = np.empty(len(mesh.vertices) * 3, np.float32)
             mesh.vertices.foreach_get("co", co)
@@ -191,11 +238,14 @@ def import_fibers(glb_path):
             ev = ev.reshape(-1, 2)
             lengths = np.linalg.norm(co[ev[:, 0]] - co[ev[:, 1]], axis=1)
             radius = 0.5 * float(np.median(lengths[lengths > 0])) if np.any(lengths > 0) else 1e-4
-            tube_modifier(obj, radius, mat)
-        fibers.append(obj)
-    if not fibers:
-        fail(glb_path + " holds no meshes")
-    return fibers, doc
+            strands.append(strand_curves(obj, radius, mat))
+        elif 1 in modes:
+            fail("layer '%s' mixes LINES with other draw modes" % obj.name)
+        else:
+            strands.append(obj)
+    if not strands:
+        fail(glb_path + " holds no felt layers")
+    return strands, layers, others, doc
 
 
 def world_bounds(objs):
@@ -353,6 +403,39 @@ def box_iou(a, b):
     return inter / (area(a) + area(b) - inter)
 
 
+def felt_view_camera(report, size):
+    """felt's preview's own view: orthographic, from the report's view (azimuth about +Y, then elevation
+    about +X, seen down -Z, in the glTF frame; (0, 0) for an image: the front) and fitted to its
+    view_box as felt's preview fits it (the viewer's feltRender does the same), at the preview's aspect,
+    the longer side `size` pixels. So the render can be laid over felt's preview pixel for pixel."""
+    scene = bpy.context.scene
+    ow, oh = report["output_size"]
+    w, h = (size, max(1, round(size * oh / ow))) if ow >= oh else (max(1, round(size * ow / oh)), size)
+    scene.render.resolution_x, scene.render.resolution_y = w, h
+    az, el = (math.radians(v) for v in report.get("view", [0, 0]))
+    lo, hi = (Vector(v) for v in report["view_box"])
+    # The camera's rotation in the glTF frame (three.js Euler(-el, -az, 0, 'YXZ'): Ry(-az) Rx(-el)).
+    q = Matrix.Rotation(-az, 3, "Y") @ Matrix.Rotation(-el, 3, "X")
+    corners = [Vector((hi.x if c & 1 else lo.x, hi.y if c & 2 else lo.y, hi.z if c & 4 else lo.z)) for c in range(8)]
+    local = [q.transposed() @ c for c in corners]
+    lox, hix = min(p.x for p in local), max(p.x for p in local)
+    loy, hiy = min(p.y for p in local), max(p.y for p in local)
+    k = min(w / max(hix - lox, 1e-12), h / max(hiy - loy, 1e-12))   # pixels per metre
+    extent = (hi - lo).length
+    # Centred on the box's projection, 2 extents back along the view.
+    eye = q @ Vector(((lox + hix) / 2, (loy + hiy) / 2, max(p.z for p in local) + 2 * extent))
+    to_blender = Matrix.Rotation(math.radians(90.0), 3, "X")   # glTF (x, y, z) -> Blender (x, -z, y)
+    cam = bpy.data.objects.new("felt view", bpy.data.cameras.new("felt view"))
+    cam.data.type = "ORTHO"
+    cam.data.ortho_scale = max(w, h) / k
+    cam.data.clip_start = extent / 1000
+    cam.data.clip_end = extent * 10
+    cam.matrix_world = Matrix.Translation(to_blender @ eye) @ (to_blender @ q).to_4x4()
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    return cam
+
+
 def check_picture(out_png):
     img = bpy.data.images.load(out_png)
     w, h = img.size
@@ -364,13 +447,22 @@ def check_picture(out_png):
     return lit / float(w * h)
 
 
-def main():
-    glb, vdb, out_png, opts = parse_args()
+def main(argv=None):
+    """Runs the script; returns what it made (tests/blender/realsize_check.py inspects it)."""
+    if argv is None:
+        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    glb, vdb, out_png, opts = parse_args(argv)
     out_png = os.path.abspath(out_png)
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    fibers, _doc = import_fibers(os.path.abspath(glb))
+    t0 = time.monotonic()
+    fibers, layers, others, doc = import_fibers(os.path.abspath(glb))
     lo, hi = world_bounds(fibers)
-    print("blender_felt: %d layers, fiber bounds %s .. %s" % (len(fibers), tuple(round(v, 4) for v in lo), tuple(round(v, 4) for v in hi)))
+    t_import = time.monotonic() - t0
+    vertices = sum(len(o.data.vertices) for o, _ in layers)
+    print("blender_felt: %d layers (%d primitives, %d vertices)%s imported in %.1f s; fiber bounds %s .. %s" % (
+        len(layers), sum(len(c) for _, c in layers), vertices, " and %d other objects" % len(others) if others else "",
+        t_import, tuple(round(v, 4) for v in lo), tuple(round(v, 4) for v in hi)))
+    vol = None
     if vdb:
         vol = import_volume(os.path.abspath(vdb), os.path.abspath(glb), opts["volume-scale"])
         vlo, vhi = world_bounds([vol])
@@ -387,15 +479,29 @@ def main():
         if iou < 0.6:
             fail("volume does not line up with the fibers: front silhouettes overlap by IoU %.2f (fibers %s, volume %s)"
                  % (iou, tuple(round(v, 3) for v in f_box), tuple(round(v, 3) for v in v_box)))
-    setup_render(out_png, opts["size"], opts["samples"], lo, hi)
+    if opts["felt-view"]:
+        report_path = os.path.splitext(os.path.abspath(glb))[0] + ".json"
+        try:
+            with open(report_path) as f:
+                report = json.load(f)
+        except (OSError, ValueError) as e:
+            fail("--felt-view needs felt's report %s: %s" % (report_path, e))
+        felt_view_camera(report, opts["size"])
+    t0 = time.monotonic()
     bpy.ops.render.render(write_still=True)
+    t_render = time.monotonic() - t0
     if not os.path.exists(out_png):
         fail("render wrote no " + out_png)
     frac = check_picture(out_png)
     if frac < 0.05:
         fail("%s is nearly blank: %.2f%% of pixels differ from the background" % (out_png, 100 * frac))
-    print("blender_felt: ok %s (%s %s, %.1f%% of pixels lit)" % (out_png, bpy.app.version_string,
-          "with volume" if vdb else "no volume", 100 * frac))
+    scene = bpy.context.scene
+    print("blender_felt: ok %s (%s, %s, %dx%d, %d samples, %s view, rendered in %.1f s, %.1f%% of pixels lit)" % (
+        out_png, bpy.app.version_string, "with volume" if vdb else "no volume", scene.render.resolution_x,
+        scene.render.resolution_y, opts["samples"], "felt's" if opts["felt-view"] else "three-quarter", t_render, 100 * frac))
+    return {"fibers": fibers, "layers": layers, "others": others, "doc": doc, "volume": vol, "png": out_png,
+            "import_s": t_import, "render_s": t_render}
 
 
-main()
+if __name__ == "__main__":
+    main()
