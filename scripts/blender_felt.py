@@ -2,16 +2,21 @@
 #
 #   blender -b --python-exit-code 1 --python scripts/blender_felt.py -- IN.glb IN.vdb|- OUT.png [--samples N] [--size PX]
 #           [--volume-scale X]   (X times felt's own extinction, default 1: a faint haze; 5-10 shows it plainly)
+#           [--felt-view]        (felt's preview's view, from IN's report <stem>.json, instead of a three-quarter one)
+#           [--engine cycles|eevee]
 #
-# Tried with Debian 12's Blender 3.4.1 (apt-get install blender). Its glTF importer lacks the Draco library
-# and does not read EXT_meshopt_compression, so IN.glb must be `felt --compress none` output (lines or
-# ribbons). What the script does, and why:
-#   - imports the .glb; the importer turns glTF +Y up into Blender +Z up.
+# Tried with Debian 12's Blender 3.4.1 (apt-get install blender python3-numpy). Its glTF importer lacks the
+# Draco library and does not read EXT_meshopt_compression, so IN.glb must be `felt --compress none` output
+# (lines or ribbons). What the script does, and why:
+#   - puts back numpy's np.bool alias, which the importer uses and Debian's numpy 1.24 removed (below).
+#   - imports the .glb; the importer turns glTF +Y up into Blender +Z up, and makes one object per felt
+#     layer, its primitives (a real-size layer is cut into chunks of at most 2^17 vertices) joined.
 #   - LINES arrive as loose edges, which neither Cycles nor Eevee renders, and without their colours (the
 #     importer stores COLOR_0 per face corner; an edge has none). The script reads COLOR_0 back from the
-#     .glb itself, stores it per vertex, and a Geometry Nodes modifier turns each edge chain into a thin
-#     tube (Mesh to Curve -> Curve to Mesh with a 3-sided circle profile, radius half a segment length:
-#     a strand one output pixel wide). Ribbons are triangles and render as imported.
+#     .glb itself, primitive by primitive, stores it per vertex, and a Curves object (hair curves) per
+#     layer draws its edge chains as strands one segment (one output pixel) wide, through a Geometry Nodes
+#     modifier (Mesh to Curve, Set Curve Radius). Ribbons are triangles and render as imported. Other
+#     objects (a sculpture's core) keep the importer's own material (its texture times COLOR_0, unlit).
 #   - the strands are unlit (KHR_materials_unlit, lighting baked into COLOR_0): emission of the vertex
 #     colour, mixed with transparency by the strand opacity (COLOR_0 alpha).
 #   - imports the .vdb as a volume object. The VDB importer does not convert axes, and felt's VDB is in
@@ -19,8 +24,8 @@
 #     'density' grid times its density_scale and extinction_f metadata (read with vdb_print) is the
 #     extinction felt's own shadow pass used.
 #   - checks the volume lines up: rendered alone from the front, its silhouette's box and the fibers'
-#     overlap (IoU >= 0.6); then renders the still with Cycles on the CPU and checks it is not blank
-#     (exit 1 with one line otherwise).
+#     overlap (IoU >= 0.6); then renders the still (Cycles on the CPU by default) and checks it is not
+#     blank (exit 1 with one line otherwise). It prints the import and render times.
 import json
 import math
 import os
@@ -44,17 +49,23 @@ def fail(msg):
 
 
 USAGE = ("usage: blender -b --python-exit-code 1 --python blender_felt.py -- IN.glb IN.vdb|- OUT.png [--samples N] "
-         "[--size PX] [--volume-scale X] [--felt-view]")
+         "[--size PX] [--volume-scale X] [--felt-view] [--engine cycles|eevee]")
 
 
 def parse_args(argv):
-    opts = {"samples": 16, "size": 480, "volume-scale": 1.0, "felt-view": False}
+    opts = {"samples": 16, "size": 480, "volume-scale": 1.0, "felt-view": False, "engine": "cycles"}
     pos = []
     i = 0
     while i < len(argv):
         a = argv[i]
         if a in ("--samples", "--size", "--volume-scale") and i + 1 < len(argv):
             opts[a[2:]] = (float if a == "--volume-scale" else int)(argv[i + 1])
+            i += 2
+            continue
+        if a == "--engine" and i + 1 < len(argv):
+            if argv[i + 1] not in ("cycles", "eevee"):
+                fail("--engine: expected cycles or eevee, got '%s'" % argv[i + 1])
+            opts["engine"] = argv[i + 1]
             i += 2
             continue
         if a == "--felt-view":
@@ -313,9 +324,12 @@ def import_volume(vdb_path, glb_path, volume_scale):
     return vol
 
 
-def setup_render(out_png, size, samples, fibers_lo, fibers_hi):
+def setup_render(out_png, size, samples, fibers_lo, fibers_hi, engine="cycles"):
     scene = bpy.context.scene
-    scene.render.engine = "CYCLES"
+    # Cycles on the CPU by default. Eevee also runs headless here (Blender -b makes an offscreen OpenGL
+    # context; with no GPU, Mesa's software one), drawing hair curves as strips and the strands blended.
+    scene.render.engine = "BLENDER_EEVEE" if engine == "eevee" else "CYCLES"
+    scene.eevee.taa_render_samples = samples
     scene.cycles.device = "CPU"
     scene.cycles.samples = samples
     scene.cycles.use_denoising = False
@@ -433,6 +447,10 @@ def felt_view_camera(report, size):
     cam.matrix_world = Matrix.Translation(to_blender @ eye) @ (to_blender @ q).to_4x4()
     scene.collection.objects.link(cam)
     scene.camera = cam
+    # felt's preview background (linear), behind the strands as in the preview.
+    bg = [float(v) for v in str(report.get("settings", {}).get("background", "0,0,0,1")).split(",")][:3]
+    if len(bg) == 3 and scene.world:
+        scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (*bg, 1.0)
     return cam
 
 
@@ -467,7 +485,7 @@ def main(argv=None):
         vol = import_volume(os.path.abspath(vdb), os.path.abspath(glb), opts["volume-scale"])
         vlo, vhi = world_bounds([vol])
         print("blender_felt: volume bounds %s .. %s" % (tuple(round(v, 4) for v in vlo), tuple(round(v, 4) for v in vhi)))
-    setup_render(out_png, opts["size"], opts["samples"], lo, hi)
+    setup_render(out_png, opts["size"], opts["samples"], lo, hi, opts["engine"])
     if vdb:
         # Lined up: seen from the front, the volume alone and the fibers alone cover the same region.
         # (The grid is light-aligned, so its bounding box says little; the rendered silhouettes do.)
@@ -496,8 +514,8 @@ def main(argv=None):
     if frac < 0.05:
         fail("%s is nearly blank: %.2f%% of pixels differ from the background" % (out_png, 100 * frac))
     scene = bpy.context.scene
-    print("blender_felt: ok %s (%s, %s, %dx%d, %d samples, %s view, rendered in %.1f s, %.1f%% of pixels lit)" % (
-        out_png, bpy.app.version_string, "with volume" if vdb else "no volume", scene.render.resolution_x,
+    print("blender_felt: ok %s (%s %s, %s, %dx%d, %d samples, %s view, rendered in %.1f s, %.1f%% of pixels lit)" % (
+        out_png, bpy.app.version_string, scene.render.engine, "with volume" if vdb else "no volume", scene.render.resolution_x,
         scene.render.resolution_y, opts["samples"], "felt's" if opts["felt-view"] else "three-quarter", t_render, 100 * frac))
     return {"fibers": fibers, "layers": layers, "others": others, "doc": doc, "volume": vol, "png": out_png,
             "import_s": t_import, "render_s": t_render}
