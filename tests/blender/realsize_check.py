@@ -162,7 +162,7 @@ def main():
     r = [float(np.corrcoef(a[:, :, k].ravel(), b[:, :, k].ravel())[0, 1]) for k in range(3)]
     dm = [255 * float(b[:, :, k].mean() - a[:, :, k].mean()) for k in range(3)]
     print("realsize_check: %s: %d layers, %d primitives, %d vertices (report %d)%s; %d sampled vertices: positions "
-          "within %.2g m, colours within %.2g of COLOR_0; felt's view against the preview on %dx%d blocks: r %s, "
+          "within %.2g m, colours within %.2g of COLOR_0; render from felt's view against the preview on %dx%d blocks: r %s, "
           "mean difference %s of 255; import %.1f s, render %.1f s (%dx%d, %s samples)" % (
               label, len(layers), prims, got, report["glb"]["vertices"],
               ", core %d vertices" % core["vertices"] if core else "", checked, worst_p, worst_c, g, g,
