@@ -150,8 +150,8 @@ def strand_curves(mesh_obj, radius, mat):
     Geometry Nodes modifier reads the mesh (Object Info, in world space), turns each chain into a curve
     (Mesh to Curve keeps the point attributes, felt_color among them) and sets the radius and material.
     Cycles renders hair curves as curve primitives: 8.7 M strand vertices (a 256 px photo) stay 8.7 M
-    curve points, where tubes (Curve to Mesh, 3-sided) made 47 M triangles, too many to render here. The
-    mesh itself is hidden from renders: its loose edges do not render anyway."""
+    curve points, where tubes (Curve to Mesh, 3-sided, as this script made before) would be 6 triangles a
+    segment, 47 M. The mesh itself is hidden from renders: its loose edges do not render anyway."""
     ng = bpy.data.node_groups.new("felt edges to strands", "GeometryNodeTree")
     ng.inputs.new("NodeSocketGeometry", "Geometry")
     ng.outputs.new("NodeSocketGeometry", "Geometry")
