@@ -2,7 +2,7 @@
 # own report, the file and felt's preview:
 #
 #   blender -b --factory-startup --python-exit-code 1 --python tests/blender/realsize_check.py -- GLB OUT.png
-#           [--samples N] [--size PX] [--blocks G]
+#           [--samples N] [--size PX] [--blocks G] [--engine cycles|eevee]
 #
 # Runs the script's main() (GLB, no .vdb, --felt-view: felt's preview's view), then checks, with the scene
 # it left:
@@ -74,24 +74,25 @@ def blocks(path, g):
 def main():
     global label
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    opts = {"samples": "8", "size": "512", "blocks": "64"}
+    opts = {"samples": "8", "size": "512", "blocks": "64", "engine": "cycles"}
     pos = []
     i = 0
     while i < len(argv):
-        if argv[i] in ("--samples", "--size", "--blocks") and i + 1 < len(argv):
+        if argv[i] in ("--samples", "--size", "--blocks", "--engine") and i + 1 < len(argv):
             opts[argv[i][2:]] = argv[i + 1]
             i += 2
             continue
         pos.append(argv[i])
         i += 1
     if len(pos) != 2:
-        fail("usage: blender -b --python realsize_check.py -- GLB OUT.png [--samples N] [--size PX] [--blocks G]")
+        fail("usage: blender -b --python realsize_check.py -- GLB OUT.png [--samples N] [--size PX] [--blocks G] [--engine E]")
     glb, out_png = (os.path.abspath(p) for p in pos)
     label = os.path.basename(glb)
     stem = os.path.splitext(glb)[0]
     report = json.load(open(stem + ".json"))
 
-    made = blender_felt.main([glb, "-", out_png, "--felt-view", "--samples", opts["samples"], "--size", opts["size"]])
+    made = blender_felt.main([glb, "-", out_png, "--felt-view", "--samples", opts["samples"], "--size", opts["size"],
+                             "--engine", opts["engine"]])
     doc, accessor = glb_arrays(glb)
 
     # Vertices.
@@ -163,11 +164,11 @@ def main():
     dm = [255 * float(b[:, :, k].mean() - a[:, :, k].mean()) for k in range(3)]
     print("realsize_check: %s: %d layers, %d primitives, %d vertices (report %d)%s; %d sampled vertices: positions "
           "within %.2g m, colours within %.2g of COLOR_0; render from felt's view against the preview on %dx%d blocks: r %s, "
-          "mean difference %s of 255; import %.1f s, render %.1f s (%dx%d, %s samples)" % (
+          "mean difference %s of 255; import %.1f s, render %.1f s (%s, %dx%d, %s samples)" % (
               label, len(layers), prims, got, report["glb"]["vertices"],
               ", core %d vertices" % core["vertices"] if core else "", checked, worst_p, worst_c, g, g,
               ",".join("%.4f" % x for x in r), ",".join("%+.1f" % x for x in dm), made["import_s"], made["render_s"],
-              bsize[0], bsize[1], opts["samples"]))
+              opts["engine"], bsize[0], bsize[1], opts["samples"]))
     for k in range(3):
         if not r[k] >= 0.9:
             fail("the render correlates %.4f with felt's preview in channel %s (need >= 0.9)" % (r[k], "rgb"[k]))
