@@ -14,6 +14,14 @@ namespace fs = std::filesystem;
 
 namespace felt::detail {
 
+// A texture file's format by its first bytes: glTF embeds PNG and JPEG only, so a core's texture of any
+// other format (a Collada model's TGA) is re-encoded as PNG (encodeCore), never passed on as "image/png".
+static std::string sniffMime(const std::string& b) {
+    if (b.size() >= 8 && b.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0) return "image/png";
+    if (b.size() >= 3 && uint8_t(b[0]) == 0xFF && uint8_t(b[1]) == 0xD8 && uint8_t(b[2]) == 0xFF) return "image/jpeg";
+    return "";
+}
+
 Model readAssimp(const std::string& path) {
     Assimp::Importer imp;
     // Triangles only, every node's transform baked in, UVs with v down the image as glTF has them.
@@ -47,7 +55,7 @@ Model readAssimp(const std::string& path) {
                 if (emb->mHeight == 0) {  // a compressed file (PNG, JPEG) in memory
                     tex.bytes.assign(reinterpret_cast<const char*>(emb->pcData), emb->mWidth);
                     const std::string hint = emb->achFormatHint;
-                    tex.mimeType = hint == "jpg" || hint == "jpeg" ? "image/jpeg" : "image/png";
+                    tex.mimeType = sniffMime(tex.bytes);
                     tex.image = decodeImage("embedded." + (hint.empty() ? std::string("png") : hint), tex.bytes);
                 } else {  // raw BGRA texels, sRGB
                     tex.image.width = int(emb->mWidth);
@@ -65,8 +73,7 @@ Model readAssimp(const std::string& path) {
                 std::ifstream in(f, std::ios::binary);
                 if (!in) throw Error(Phase::Input, "cannot read '" + path + "': its texture '" + f.string() + "' is missing");
                 tex.bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-                const std::string ext = f.extension().string();
-                tex.mimeType = ext == ".jpg" || ext == ".jpeg" || ext == ".JPG" ? "image/jpeg" : "image/png";
+                tex.mimeType = sniffMime(tex.bytes);
                 tex.image = decodeImage(f.string(), tex.bytes);
             }
             out.textures.push_back(std::move(tex));

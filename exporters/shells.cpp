@@ -18,6 +18,10 @@
 // baked light in COLOR_0, its own textures), then one node per shell: the model's triangles, its NORMAL
 // and TEXCOORD_0 shared, and per shell a POSITION of every vertex moved by the shell's height along its
 // offset normal; the textures lie in the model's UV space, so their sampler repeats as glTF's default.
+// Where the shells have an atlas of their own (ShellSet::atlas: the model's UVs overlap), the shells'
+// vertices are the atlas's (a model vertex split per chart): their own indices, NORMAL (the model's, per
+// atlas vertex), TEXCOORD_0 (the atlas, so every client reads it) and POSITION, a clamped sampler; the
+// core keeps the model's UVs for its own texture.
 //
 // --compress does not apply: the geometry is a few dozen bytes (a sculpture's: the model's, once per
 // shell); the textures are PNG already.
@@ -51,8 +55,11 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
     const size_t ns = set.shells.size();
     if (!ns) throw Error(Phase::Internal, "cannot write '" + path + "': no shells");
     const bool surface = !set.offsetNormals.empty();
+    const bool atlas = surface && !set.atlas.empty();
     if (surface && (!core || !lit || set.offsetNormals.size() != core->positions.size() || core->uvs.size() != core->positions.size()))
         throw Error(Phase::Internal, "cannot write '" + path + "': a sculpture's shells need its model, with UVs, and its light");
+    if (atlas && (set.atlas.triangles.size() != core->triangles.size() || set.atlas.uv.size() != set.atlas.vertex.size()))
+        throw Error(Phase::Internal, "cannot write '" + path + "': the shells' atlas is not of this model");
     // The textures, encoded in parallel (each PNG is independent).
     std::vector<std::string> png(ns);
     parallelFor(0, ns, [&](size_t b, size_t e) {
@@ -70,6 +77,7 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
     const uint16_t idx[6] = {0, 1, 2, 0, 2, 3};
     detail::CoreOut co;
     std::vector<uint32_t> tris;                      // a sculpture's shells: every triangle
+    std::vector<glm::vec3> atlasNormals;             // the shells' own NORMAL, with an atlas
     std::vector<std::vector<glm::vec3>> moved(surface ? ns : 0);
     size_t nv = 4, ni = 6;
     double plo[3] = {lo.x, lo.y, 0.0}, phi[3] = {hi.x, hi.y, 0.0};
@@ -85,17 +93,25 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
             runs[r].stride = r < vertexRuns ? strides[r] : 0;
             runs[r].target = r < vertexRuns ? 34962 : image ? 0 : 34963;
         }
-        nv = core->positions.size();
+        nv = atlas ? set.atlas.vertex.size() : core->positions.size();
+        auto modelVertex = [&](size_t v) { return atlas ? size_t(set.atlas.vertex[v]) : v; };
         tris.reserve(core->triangles.size() * 3);
-        for (const glm::uvec3& t : core->triangles) tris.insert(tris.end(), {t.x, t.y, t.z});
+        for (const glm::uvec3& t : atlas ? set.atlas.triangles : core->triangles) tris.insert(tris.end(), {t.x, t.y, t.z});
         ni = tris.size();
         shellRun = runs.size();
         runs.push_back({tris.data(), tris.size() * 4, 0, 34963});
+        if (atlas) {
+            atlasNormals.resize(nv);
+            for (size_t v = 0; v < nv; ++v) atlasNormals[v] = core->normals[modelVertex(v)];
+            runs.push_back({atlasNormals.data(), nv * 12, 12, 34962});
+            runs.push_back({set.atlas.uv.data(), nv * 8, 8, 34962});
+        }
         for (size_t i = 0; i < ns; ++i) {
             moved[i].resize(nv);
             std::array<double, 6> b = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
             for (size_t v = 0; v < nv; ++v) {
-                moved[i][v] = core->positions[v] + set.offsetNormals[v] * set.shells[i].height;
+                const size_t mv = modelVertex(v);
+                moved[i][v] = core->positions[mv] + set.offsetNormals[mv] * set.shells[i].height;
                 for (int k = 0; k < 3; ++k) {
                     b[size_t(k)] = std::min(b[size_t(k)], double(moved[i][v][k]));
                     b[size_t(k) + 3] = std::max(b[size_t(k) + 3], double(moved[i][v][k]));
@@ -153,8 +169,8 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
 
     // Accessors. An image's: 0 POSITION, 1 NORMAL, 2 TEXCOORD_0, 3 indices, one per run. A sculpture's:
     // the core's (POSITION, NORMAL, TEXCOORD_0, COLOR_0, one index list per material used), the shells'
-    // indices, then each shell's POSITION.
-    size_t coreIdx0 = 0, shellIdx = 3, shellPos0 = 0;
+    // indices (with an atlas: then their NORMAL and TEXCOORD_0), then each shell's POSITION.
+    size_t coreIdx0 = 0, shellIdx = 3, shellPos0 = 0, shellNormal = 1, shellUv = 2;
     j.key("accessors").beginArray();
     if (surface) {
         detail::coreAccessors(j, *core, co, 0);
@@ -163,6 +179,13 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
         shellIdx = coreIdx0 + (view - 4 - co.images);
         j.beginObject().field("bufferView", view++).field("componentType", kUnsignedInt).field("count", ni).field("type", "SCALAR").endObject();
         shellPos0 = shellIdx + 1;
+        if (atlas) {
+            shellNormal = shellIdx + 1;
+            shellUv = shellIdx + 2;
+            shellPos0 = shellIdx + 3;
+            j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC3").endObject();
+            j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC2").endObject();
+        }
         for (size_t i = 0; i < ns; ++i) {
             const double* b = shellBox[i].data();
             j.beginObject().field("bufferView", view++).field("componentType", kFloat).field("count", nv).field("type", "VEC3");
@@ -198,7 +221,7 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
     }
     for (size_t i = 0; i < ns; ++i) {
         j.beginObject().field("name", shellName(set.shells[i], i)).key("primitives").beginArray().beginObject();
-        j.key("attributes").beginObject().field("POSITION", surface ? shellPos0 + i : 0).field("NORMAL", 1).field("TEXCOORD_0", 2).endObject();
+        j.key("attributes").beginObject().field("POSITION", surface ? shellPos0 + i : 0).field("NORMAL", shellNormal).field("TEXCOORD_0", shellUv).endObject();
         j.field("indices", shellIdx).field("material", baseMaterials + i).field("mode", kTriangles).endObject().endArray().endObject();
     }
     j.endArray();
@@ -212,11 +235,11 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
     }
     j.endArray();
 
-    // Samplers: 0 the shells' (an image's clamped at its edges, a sculpture's repeating over its UVs),
+    // Samplers: 0 the shells' (an image's and an atlas's clamped at its edges, a sculpture's repeating over its UVs),
     // then the core textures' own. Images and textures: the shells', then the core's.
     const size_t coreImages = surface ? co.images : 0;
     j.key("samplers").beginArray().beginObject().field("magFilter", kLinear).field("minFilter", kLinearMipmapLinear);
-    if (!surface) j.field("wrapS", kClampToEdge).field("wrapT", kClampToEdge);
+    if (!surface || atlas) j.field("wrapS", kClampToEdge).field("wrapT", kClampToEdge);
     j.endObject();
     if (surface) detail::coreSamplers(j, *core);
     j.endArray();
@@ -284,7 +307,7 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
         st.primitives = ns;
         st.vertices = nv * ns;
         st.indices = ni * ns;
-        st.core.vertices = nv;
+        st.core.vertices = core->positions.size();
         st.core.triangles = core->triangles.size();
         for (const std::vector<uint32_t>& list : co.indices) st.core.primitives += !list.empty();
     } else {

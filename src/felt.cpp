@@ -350,11 +350,11 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
             if (model.uvs.size() != model.positions.size())
                 throw Error(Phase::Input, "--geometry shells: '" + s.input + "' has no UVs, and a model's shells are textured in its UV space; "
                                           "use --geometry lines or ribbons");
-            if (const double shared = uvOverlap(model); shared > 0.02) {
+            if (const double shared = uvOverlap(model); shared > 0.02 && s.exporter.shellUVs == ShellUVs::Model) {
                 char b[64];
                 std::snprintf(b, sizeof b, "%.0f%%", 100.0 * shared);
                 warn("'" + s.input + "': " + b + " of its UV area is mapped from more than one part of the surface (mirrored, tiled or "
-                     "overlapping UVs), so there its shells show each other's felt");
+                     "overlapping UVs), so there its shells show each other's felt (--shell-uvs auto or atlas: an atlas of their own)");
             }
         }
         for (const MapSpec& m : s.maps) {

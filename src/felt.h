@@ -186,6 +186,7 @@ inline ColorFormat resolvedColors(ColorFormat f, Compression c) {
 }
 // Shells: the felt as a stack of textured layers (Lengyel et al. 2001), drawn by felt's own rasteriser.
 enum class Geometry : int { Lines, Ribbons, Shells };
+enum class ShellUVs : int { Auto, Model, Atlas };
 
 // --target: a client's preset of geometry, compression and COLOR_0 encoding, from what each was measured
 // to draw (README, "Viewing the output"): three.js Draco lines; Babylon.js and Godot 3 shells (Babylon
@@ -217,6 +218,10 @@ struct ExportSettings {
     // PNG (four of 1024 x 1024: 22.4 MB and 8-12 MB, past the 8 MB a .glb may take).
     int shells = 4;
     int shellSize = 768;         // a shell texture's longer side, pixels (0: the output raster; a model's: 1024, square)
+    // A sculpture's shells: textured in the model's own UVs, or in an atlas felt makes (buildAtlas) that
+    // maps no two parts of the surface to one texel. Auto: the atlas where the model's UVs overlap
+    // (uvOverlap above kAtlasOverlap), the model's own layout elsewhere.
+    ShellUVs shellUVs = ShellUVs::Auto;
 };
 
 struct PreviewSettings {
@@ -434,8 +439,9 @@ public:
     uint32_t rootTriangle(size_t id) const;     // the triangle root id lies on
     // Where the vertices v[0, n) of a strand of root id (as growFibers left them) stand on the surface:
     // each one's foot, found by conform's walk, as its triangle, its UV there (TEXCOORD_0, not wrapped)
-    // and its height above it along the surface normal. The shells' coordinates (renderShells).
-    struct SurfacePoint { glm::vec2 uv{0.0f}; float height = 0.0f; uint32_t tri = 0; };
+    // and its height above it along the surface normal (and its barycentric place in the triangle). The
+    // shells' coordinates (renderShells).
+    struct SurfacePoint { glm::vec2 uv{0.0f}; float height = 0.0f; uint32_t tri = 0; glm::vec3 bary{0.0f}; };
     void locate(size_t id, const glm::vec3* v, size_t n, SurfacePoint* out) const;
     glm::vec2 uvStep(uint32_t tri, glm::vec3 d) const;  // the UV change of a step d on triangle tri
     float uvScale(uint32_t tri) const;          // metres per UV unit on tri (the square root of its area ratio)
@@ -616,6 +622,25 @@ Picture renderPreview(const FiberSet& fibers, const LitFibers& lit, const Framin
 // into its own straight-alpha picture over nothing, to go on a quad at the group's height. "Over" is
 // associative, so the shells composited bottom to top over the base (the preview's background) are the
 // preview itself, up to the textures' resolution and 8-bit quantisation.
+// A UV atlas of a model's surface (atlas.cpp): charts of adjacent triangles, each flattened on its seed's
+// plane, packed apart into [0, 1]^2 with gutter texels of a size x size texture around each. A shared
+// vertex is split per chart.
+struct UvAtlas {
+    std::vector<uint32_t> vertex;       // per atlas vertex: the model vertex it copies
+    std::vector<glm::vec2> uv;          // per atlas vertex, in [0, 1]^2 (v down the texture, as glTF's)
+    std::vector<glm::uvec3> triangles;  // per model triangle, in its order: its atlas vertices
+    std::vector<uint32_t> chart;        // per model triangle
+    size_t charts = 0;
+    int size = 0, gutter = 0;           // texels
+    float texelsPerMetre = 0.0f;        // the same on every chart (up to each triangle's slant to its chart)
+    bool empty() const { return vertex.empty(); }
+};
+// Throws Error(Input) when the charts cannot fit the texture even without a gutter.
+UvAtlas buildAtlas(const Model& m, int size, int gutter);
+// Auto (ExportSettings::shellUVs) takes the atlas above this share of shared UV area: a 256 x 256 sampling
+// of UVs that do not overlap reads 0 (every sample model's, to 1e-3), so this is any real overlap.
+inline constexpr double kAtlasOverlap = 0.005;
+
 struct Shell {
     Picture image;               // linear RGBA, straight alpha, texture size
     uint32_t firstLayer = 0, endLayer = 0;  // layers [firstLayer, endLayer)
@@ -630,6 +655,9 @@ struct ShellSet {
     // by the shell's height along offsetNormals, its texture in the model's UV space (repeating); the
     // core, not a quad, is the base. Empty: an image's quads.
     std::vector<glm::vec3> offsetNormals;  // per model vertex
+    // The shells' own UVs (ExportSettings::shellUVs): the textures lie in this atlas, not in the model's
+    // UV space, and the shells' vertices are the atlas's. Empty: the model's UVs.
+    UvAtlas atlas;
 };
 // An image's felt (a flat piece seen along its stack normal). s.shells groups, textures s.shellSize.
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,

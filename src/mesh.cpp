@@ -710,6 +710,7 @@ void MeshSurface::locate(size_t id, const glm::vec3* v, size_t n, SurfacePoint* 
         out[k].uv = uvs ? m.uvs[t.x] * bary.x + m.uvs[t.y] * bary.y + m.uvs[t.z] * bary.z : glm::vec2(0.0f);
         out[k].height = std::max(0.0f, glm::dot(v[k] - at, N));
         out[k].tri = tri;
+        out[k].bary = bary;
     }
 }
 

@@ -529,12 +529,59 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framin
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSurface& surface, const Model& model,
                       const ExportSettings& s) {
     ShellSet set;
-    if (model.uvs.size() != model.positions.size()) throw Error(Phase::Internal, "shells: the model has no UVs");
     const int T = s.shellSize > 0 ? s.shellSize : 1024;
     const float Tf = float(T);
+    const bool atlas = s.shellUVs == ShellUVs::Atlas || (s.shellUVs == ShellUVs::Auto && uvOverlap(model) > kAtlasOverlap);
+    if (!atlas && model.uvs.size() != model.positions.size()) throw Error(Phase::Internal, "shells: the model has no UVs");
     set.base = glm::vec4(0.0f);  // the core is the base
     set.offsetNormals.resize(model.positions.size());
     for (size_t v = 0; v < model.positions.size(); ++v) set.offsetNormals[v] = surface.offsetNormal(uint32_t(v));
+    // The atlas's maps per triangle: UV per metre along the surface (gU, gV: a step d moves the UV by
+    // (gU . d, gV . d), its part along the normal dropped) and metres per UV unit, as the model's
+    // (MeshSurface::uvStep, uvScale).
+    std::vector<std::array<glm::vec3, 2>> atlasGrad;
+    std::vector<float> atlasScale;
+    float overshoot = 0.0f;  // texels a strand may run past a chart's border (into its gutter)
+    if (atlas) {
+        // The gutter holds the step a strand is drawn past a chart's border (a segment, emit below): a
+        // few texels, more where a segment is longer, then the atlas again at that gutter.
+        float seg = 0.0f;
+        for (size_t f = 0; f < fibers.fiberCount(); ++f)
+            for (uint32_t v = fibers.fiberStart[f] + 1; v < fibers.fiberStart[f + 1]; ++v)
+                seg = std::max(seg, glm::length(fibers.positions[v] - fibers.positions[v - 1]));
+        int gutter = 4;
+        set.atlas = buildAtlas(model, T, gutter);
+        const int need = int(std::ceil(seg * set.atlas.texelsPerMetre)) + 3;
+        if (need > set.atlas.gutter && set.atlas.gutter == gutter) set.atlas = buildAtlas(model, T, gutter = std::min(need, 16));
+        overshoot = float(std::max(set.atlas.gutter - 2, 1));
+        const UvAtlas& A = set.atlas;
+        atlasGrad.resize(model.triangles.size());
+        atlasScale.resize(model.triangles.size());
+        for (size_t t = 0; t < model.triangles.size(); ++t) {
+            const glm::uvec3 M = model.triangles[t], Q = A.triangles[t];
+            const glm::vec3 e1 = model.positions[M.y] - model.positions[M.x], e2 = model.positions[M.z] - model.positions[M.x];
+            const glm::vec2 t1 = A.uv[Q.y] - A.uv[Q.x], t2 = A.uv[Q.z] - A.uv[Q.x];
+            // d = a e1 + b e2 in the plane: (a, b) from the Gram matrix of e1, e2.
+            const float g11 = glm::dot(e1, e1), g12 = glm::dot(e1, e2), g22 = glm::dot(e2, e2), det = g11 * g22 - g12 * g12;
+            const float uvArea = std::fabs(t1.x * t2.y - t1.y * t2.x);
+            if (!(det > 0.0f) || !(uvArea > 0.0f)) { atlasGrad[t] = {glm::vec3(0.0f), glm::vec3(0.0f)}; atlasScale[t] = 0.0f; continue; }
+            const glm::vec3 ga = (g22 * e1 - g12 * e2) / det, gb = (g11 * e2 - g12 * e1) / det;
+            atlasGrad[t] = {t1.x * ga + t2.x * gb, t1.y * ga + t2.y * gb};
+            atlasScale[t] = std::sqrt(std::sqrt(det) / uvArea);  // |e1 x e2| = sqrt(det)
+        }
+    }
+    // Where a foot lies in the texture, what a step moves it by, metres per UV unit: the atlas's, or the
+    // model's own UVs.
+    auto footUV = [&](const MeshSurface::SurfacePoint& p) {
+        if (!atlas) return p.uv;
+        const glm::uvec3 Q = set.atlas.triangles[p.tri];
+        return set.atlas.uv[Q.x] * p.bary.x + set.atlas.uv[Q.y] * p.bary.y + set.atlas.uv[Q.z] * p.bary.z;
+    };
+    auto uvStep = [&](uint32_t tri, glm::vec3 d) {
+        if (!atlas) return surface.uvStep(tri, d);
+        return glm::vec2(glm::dot(atlasGrad[tri][0], d), glm::dot(atlasGrad[tri][1], d));
+    };
+    auto uvScale = [&](uint32_t tri) { return atlas ? atlasScale[tri] : surface.uvScale(tri); };
     PreviewSettings ps;
     ps.autoView = false;
     ps.background = glm::vec4(0.0f);
@@ -573,7 +620,7 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
                     for (size_t k = 0; k < n; ++k) P.heightSum += double(sp[k].height);
                     P.heightCount += n;
                     // The strand is an output pixel wide: a texel of side texel metres holds w of it across.
-                    const float scale = surface.uvScale(sp[0].tri);
+                    const float scale = uvScale(sp[0].tri);
                     if (!(scale > 0.0f)) continue;  // no UV mapping here: nowhere to draw it
                     const float w = pitch * Tf / scale;
                     auto rgba = [&](size_t k) {
@@ -587,7 +634,7 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
                     auto emit = [&]() {
                         if (line.size() < 2) { line.clear(); col.clear(); return; }
                         // Into the texture's tile of the piece's first vertex, then copies for the tiles its
-                        // box reaches into (repeat wrap).
+                        // box reaches into (repeat wrap; an atlas lies inside the texture, its gutters too).
                         const glm::vec2 tile = glm::floor(glm::vec2(line[0]) / Tf);
                         glm::vec2 lo(INFINITY), hi(-INFINITY);
                         for (glm::vec3& q : line) {
@@ -599,6 +646,7 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
                         for (int dy = -1; dy <= 1; ++dy)
                             for (int dx = -1; dx <= 1; ++dx) {
                                 const glm::vec2 o(float(dx) * Tf, float(dy) * Tf);
+                                if (atlas && (dx || dy)) continue;
                                 if (hi.x + o.x < -2.0f || lo.x + o.x > Tf + 2.0f || hi.y + o.y < -2.0f || lo.y + o.y > Tf + 2.0f) continue;
                                 P.start.push_back(uint32_t(P.pos.size()));
                                 for (size_t k = 0; k < line.size(); ++k) {
@@ -609,17 +657,23 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
                         line.clear();
                         col.clear();
                     };
-                    line.push_back(glm::vec3(texel(sp[0].uv), 0.0f));
+                    // A step past a chart's border, drawn into its gutter: at most overshoot texels.
+                    auto past = [&](glm::vec2 step) {
+                        const float l = glm::length(step);
+                        return l > overshoot ? step * (overshoot / l) : step;
+                    };
+                    line.push_back(glm::vec3(texel(footUV(sp[0])), 0.0f));
                     col.push_back(rgba(0));
                     for (size_t k = 1; k < n; ++k) {
                         const glm::vec3 d = fibers.positions[v0 + k] - fibers.positions[v0 + k - 1];
-                        const glm::vec2 here = texel(sp[k].uv);
-                        const glm::vec2 carried = glm::vec2(line.back()) + texel(surface.uvStep(sp[k - 1].tri, d));
+                        const glm::vec2 here = texel(footUV(sp[k]));
+                        const glm::vec2 carried = glm::vec2(line.back()) + texel(uvStep(sp[k - 1].tri, d));
                         if (sp[k].tri != sp[k - 1].tri && glm::length(here - carried) > 1.0f) {
-                            line.push_back(glm::vec3(carried, 0.0f));
+                            line.push_back(glm::vec3(atlas ? glm::vec2(line.back()) + past(carried - glm::vec2(line.back())) : carried, 0.0f));
                             col.push_back(rgba(k));
                             emit();
-                            line.push_back(glm::vec3(here - texel(surface.uvStep(sp[k].tri, d)), 0.0f));
+                            const glm::vec2 back = texel(uvStep(sp[k].tri, d));
+                            line.push_back(glm::vec3(here - (atlas ? past(back) : back), 0.0f));
                             col.push_back(rgba(k - 1));
                         }
                         line.push_back(glm::vec3(here, 0.0f));

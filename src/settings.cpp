@@ -226,6 +226,7 @@ const std::vector<Option>& optionTable() {
         {"colors", "KIND", "COLOR_0 encoding (auto: float for none, which Godot 3 reads right, u8 for meshopt; draco: always u8)", Kind::Choice, FIELD(s.exporter.colors), {"auto", "u8", "u16", "float"}},
         {"shells", "N", "--geometry shells: the layers in N groups, one texture each (0: one per layer)", Kind::Int, FIELD(s.exporter.shells)},
         {"shell-size", "PX", "--geometry shells: a texture's longer side in pixels (0: the output raster; a model's textures are square, in its UV space, 1024 at 0)", Kind::Int, FIELD(s.exporter.shellSize)},
+        {"shell-uvs", "KIND", "--geometry shells on a model: its shells' UVs (model: the model's own; atlas: an atlas felt makes, no two parts on one texel; auto: the atlas where the model's UVs overlap)", Kind::Choice, FIELD(s.exporter.shellUVs), {"auto", "model", "atlas"}},
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},

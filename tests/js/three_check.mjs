@@ -3,8 +3,14 @@
 // through SwiftShader) on GLB and compares what three.js's GLTFLoader built with felt's own report.
 //
 //   node tests/js/three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS] [--linear]
+//        [--min-r R] [--crop X0,Y0,X1,Y1 [--crop-min-r R]] [--max-r R]
 //
 // --linear: the viewer blends in linear light (?linear=1), as felt's preview composites.
+// Shells: --min-r, the least per-channel correlation with felt's preview (default 0.95); --crop, also
+// the correlation on that part of the picture (fractions of its width and height, 16 x 16 blocks), at
+// least --crop-min-r (default --min-r); --max-r: the opposite assertion, that the render does NOT match
+// (some channel of the whole, or of the crop, below R): the check of a path known wrong, so that the
+// correlation is shown to tell a wrong texture from a right one.
 // JSON defaults to <stem>.json next to GLB. Exit 0: every check passed; 1: a check failed (one line
 // "three_check: FAIL <file>: <what>" on stderr); 77: cannot run here (no Chromium / node_modules).
 import http from 'node:http';
@@ -17,18 +23,26 @@ const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..')
 const chromiumPath = process.env.FELT_CHROMIUM || '/usr/bin/chromium';
 
 function usage() {
-  console.error('usage: three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS]');
+  console.error('usage: three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS] [--linear] [--min-r R] [--crop X0,Y0,X1,Y1 [--crop-min-r R]] [--max-r R]');
   process.exit(2);
 }
 
 const args = process.argv.slice(2);
 let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, linearBlend = false;
+let minR = 0.95, crop = null, cropMinR = null, maxR = null;
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
   if (a === '--report') reportPath = args[++i];
   else if (a === '--screenshot') shotPath = args[++i];
   else if (a === '--timeout') timeoutS = Number(args[++i]);
   else if (a === '--linear') linearBlend = true;
+  else if (a === '--min-r') minR = Number(args[++i]);
+  else if (a === '--crop-min-r') cropMinR = Number(args[++i]);
+  else if (a === '--max-r') maxR = Number(args[++i]);
+  else if (a === '--crop') {
+    crop = String(args[++i]).split(',').map(Number);
+    if (crop.length !== 4 || crop.some((x) => !(x >= 0 && x <= 1)) || !(crop[0] < crop[2] && crop[1] < crop[3])) usage();
+  }
   else if (a.startsWith('--') || glbPath) usage();
   else glbPath = a;
 }
@@ -88,8 +102,9 @@ async function checkShells(page, v, eq) {
   const f = 640 / Math.max(pw, ph);
   const W = Math.round(pw * f), H = Math.round(ph * f);
   const G = Math.min(64, Math.floor(Math.min(pw, ph) / 2));
-  // Block means of an image on a G x G grid, per channel, 0..255 sRGB.
-  const blocks = async (b64) => page.evaluate(async ([data, g]) => {
+  // Block means of an image (or of its part r: fractions x0, y0, x1, y1) on a G x G grid, per channel,
+  // 0..255 sRGB.
+  const blocks = async (b64, g = G, r = [0, 0, 1, 1]) => page.evaluate(async ([data, g, r]) => {
     const bmp = await createImageBitmap(await (await fetch(data)).blob());
     const c = new OffscreenCanvas(bmp.width, bmp.height);
     const x2 = c.getContext('2d');
@@ -97,13 +112,14 @@ async function checkShells(page, v, eq) {
     const d = x2.getImageData(0, 0, bmp.width, bmp.height).data;
     const out = [new Float64Array(g * g), new Float64Array(g * g), new Float64Array(g * g)];
     const n = new Float64Array(g * g);
-    for (let y = 0; y < bmp.height; y++) for (let x = 0; x < bmp.width; x++) {
-      const b = Math.floor(y * g / bmp.height) * g + Math.floor(x * g / bmp.width), i = 4 * (y * bmp.width + x);
+    const X0 = Math.round(r[0] * bmp.width), Y0 = Math.round(r[1] * bmp.height), X1 = Math.round(r[2] * bmp.width), Y1 = Math.round(r[3] * bmp.height);
+    for (let y = Y0; y < Y1; y++) for (let x = X0; x < X1; x++) {
+      const b = Math.floor((y - Y0) * g / (Y1 - Y0)) * g + Math.floor((x - X0) * g / (X1 - X0)), i = 4 * (y * bmp.width + x);
       for (let k = 0; k < 3; k++) out[k][b] += d[i + k];
       n[b]++;
     }
     return out.map((a) => Array.from(a, (s, j) => s / n[j]));
-  }, [b64, G]);
+  }, [b64, g, r]);
   const pearson = (a, b) => {
     const n = a.length, ma = a.reduce((s, x) => s + x, 0) / n, mb = b.reduce((s, x) => s + x, 0) / n;
     let sab = 0, saa = 0, sbb = 0;
@@ -123,14 +139,28 @@ async function checkShells(page, v, eq) {
   }
   await page.evaluate(([w, h, a, e, b]) => window.feltRender({ az: a, el: e, width: w, height: h, box: b }), [W, H, az, el, box]);
   const shot = await page.locator('canvas').screenshot(shotPath ? { path: shotPath } : {});
-  const a = await blocks('data:image/png;base64,' + fs.readFileSync(previewPath).toString('base64'));
-  const b = await blocks('data:image/png;base64,' + shot.toString('base64'));
+  const previewB64 = 'data:image/png;base64,' + fs.readFileSync(previewPath).toString('base64'), shotB64 = 'data:image/png;base64,' + shot.toString('base64');
+  const a = await blocks(previewB64);
+  const b = await blocks(shotB64);
   const stats = [0, 1, 2].map((k) => pearson(a[k], b[k]));
+  let cropStats = null;
+  if (crop) {
+    const ca = await blocks(previewB64, 16, crop), cb = await blocks(shotB64, 16, crop);
+    cropStats = [0, 1, 2].map((k) => pearson(ca[k], cb[k]));
+  }
   const compared = `${sculpture ? `view ${az},${el}` : 'front'} render against felt's preview on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, ` +
-    `mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255`;
+    `mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255` +
+    (cropStats ? `; on the crop ${crop.join(',')} (16x16 blocks): r ${cropStats.map((s) => s.r.toFixed(4)).join(',')}` : '');
+  const cropNeed = cropMinR ?? minR;
   const correlated = () => {
+    if (maxR !== null) {
+      // The opposite assertion: some channel, of the whole or of the crop, below maxR.
+      const low = Math.min(...stats.map((s) => s.r), ...(cropStats || []).map((s) => s.r));
+      return low < maxR ? '' : `the render matches the preview (every channel's r >= ${maxR}, least ${low.toFixed(4)}), expected it not to (--max-r)`;
+    }
     for (let k = 0; k < 3; k++) {
-      if (!(stats[k].r >= 0.95)) return `${sculpture ? 'the view' : 'front'} render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= 0.95)`;
+      if (!(stats[k].r >= minR)) return `${sculpture ? 'the view' : 'front'} render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= ${minR})`;
+      if (cropStats && !(cropStats[k].r >= cropNeed)) return `on the crop ${crop.join(',')} the render correlates ${cropStats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= ${cropNeed})`;
       // Three.js's default blends in sRGB values (darker over black); --linear blends as felt does.
       if (linearBlend && !(Math.abs(stats[k].dm) <= 8)) return `the render's mean differs from the preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`;
     }

@@ -1,0 +1,268 @@
+// A UV atlas of a model's surface that maps no two parts to one place: the shells' own TEXCOORD_0 where
+// the model's UVs overlap (mirrored, shared or tiled parts), so a shell texel holds the felt of one spot
+// of the surface (Lengyel et al. 2001 texture their shells over a parametrisation of their own, too).
+//
+// Charts are grown over triangles that share an edge (by welded positions, so a chart crosses the
+// model's UV seams), breadth first from the lowest unassigned triangle, taking a neighbour whose face
+// normal is within 60 degrees of the seed's and whose projection on the seed's tangent plane overlaps
+// none of the chart's triangles. Every triangle so projects with its own orientation and at least half
+// its area, and no two triangles of a chart share a point. Each chart is turned to its smallest box (16
+// angles), and the boxes are packed in shelves, tallest first, at the largest common scale at which they
+// fit the texture with `gutter` texels around each: the same texels per metre everywhere, as the felt's
+// roots are spread uniformly by area (its detail is the same everywhere; weighting the charts by the
+// model's own texel density, which gives the duck's eye 3x the texels, measured no better there).
+#include "felt.h"
+
+#include <cstring>
+#include <unordered_map>
+
+namespace felt {
+
+namespace {
+
+float cross2(glm::vec2 a, glm::vec2 b) { return a.x * b.y - a.y * b.x; }
+
+// Whether two triangles' interiors overlap (separating axes: the six edges' normals), with eps of slack:
+// triangles that only touch along an edge or at a corner do not.
+bool interiorsOverlap(const glm::vec2* a, const glm::vec2* b, float eps) {
+    for (int pass = 0; pass < 2; ++pass) {
+        const glm::vec2* t = pass ? b : a;
+        const glm::vec2* o = pass ? a : b;
+        const float sgn = cross2(t[1] - t[0], t[2] - t[0]) >= 0.0f ? 1.0f : -1.0f;
+        for (int k = 0; k < 3; ++k) {
+            const glm::vec2 e0 = t[k], d = t[(k + 1) % 3] - t[k];
+            const float slack = eps * glm::length(d);
+            bool outside = true;
+            for (int q = 0; q < 3 && outside; ++q) outside = sgn * cross2(d, o[q] - e0) <= slack;
+            if (outside) return false;
+        }
+    }
+    return true;
+}
+
+uint64_t pairKey(uint32_t a, uint32_t b) { return (uint64_t(std::min(a, b)) << 32) | uint64_t(std::max(a, b)); }
+
+}  // namespace
+
+UvAtlas buildAtlas(const Model& m, int size, int gutter) {
+    UvAtlas A;
+    A.size = size;
+    const size_t nt = m.triangles.size();
+    if (!nt) return A;
+    // Welded positions (exact bits): a chart crosses the vertices a UV seam or a hard edge doubled.
+    std::vector<uint32_t> weld(m.positions.size());
+    {
+        std::unordered_map<std::string, uint32_t> ids;
+        ids.reserve(m.positions.size());
+        for (size_t v = 0; v < m.positions.size(); ++v) {
+            std::string k(reinterpret_cast<const char*>(&m.positions[v]), sizeof(glm::vec3));
+            weld[v] = ids.emplace(std::move(k), uint32_t(ids.size())).first->second;
+        }
+    }
+    // Neighbours across each edge shared by exactly two triangles.
+    std::vector<std::array<int32_t, 3>> nb(nt, {-1, -1, -1});
+    {
+        std::unordered_map<uint64_t, std::array<int64_t, 2>> edges;
+        edges.reserve(nt * 2);
+        for (size_t t = 0; t < nt; ++t)
+            for (int k = 0; k < 3; ++k) {
+                const uint32_t a = weld[m.triangles[t][k]], b = weld[m.triangles[t][(k + 1) % 3]];
+                if (a == b) continue;
+                auto [it, fresh] = edges.try_emplace(pairKey(a, b), std::array<int64_t, 2>{int64_t(t * 3 + k), -1});
+                if (!fresh) it->second[1] = it->second[1] == -1 ? int64_t(t * 3 + k) : -2;  // -2: more than two
+            }
+        for (const auto& [key, e] : edges)
+            if (e[1] >= 0) {
+                nb[size_t(e[0] / 3)][size_t(e[0] % 3)] = int32_t(e[1] / 3);
+                nb[size_t(e[1] / 3)][size_t(e[1] % 3)] = int32_t(e[0] / 3);
+            }
+    }
+    std::vector<glm::vec3> faceN(nt);
+    std::vector<bool> degenerate(nt);
+    double edgeSum = 0.0;
+    for (size_t t = 0; t < nt; ++t) {
+        const glm::uvec3 T = m.triangles[t];
+        const glm::vec3 p0 = m.positions[T.x], p1 = m.positions[T.y], p2 = m.positions[T.z];
+        const glm::vec3 n = glm::cross(p1 - p0, p2 - p0);
+        const float l = glm::length(n);
+        edgeSum += double(glm::length(p1 - p0) + glm::length(p2 - p1) + glm::length(p0 - p2));
+        degenerate[t] = !(l > 1e-12f * std::max(1.0f, glm::dot(p1 - p0, p1 - p0) + glm::dot(p2 - p0, p2 - p0)));
+        faceN[t] = degenerate[t] ? glm::vec3(0.0f) : n / l;
+    }
+    const float edge = std::max(float(edgeSum / double(3 * nt)), 1e-12f);  // the mean edge: the hash cell
+    const float eps = 1e-4f * edge;
+
+    // Charts: per triangle its chart and its corners' 2D coordinates (metres, in the chart's plane).
+    A.chart.assign(nt, UINT32_MAX);
+    std::vector<std::array<glm::vec2, 3>> q(nt);
+    std::vector<std::vector<uint32_t>> charts;
+    std::unordered_map<uint64_t, std::vector<uint32_t>> cells;
+    std::vector<uint32_t> big;  // a chart's triangles too large for the hash
+    std::vector<uint32_t> queue;
+    auto cellKey = [](int64_t x, int64_t y) { return (uint64_t(uint32_t(int32_t(x))) << 32) | uint64_t(uint32_t(int32_t(y))); };
+    for (size_t seed = 0; seed < nt; ++seed) {
+        if (A.chart[seed] != UINT32_MAX) continue;
+        const uint32_t c = uint32_t(charts.size());
+        charts.emplace_back();
+        A.chart[seed] = c;
+        charts[c].push_back(uint32_t(seed));
+        const glm::uvec3 S = m.triangles[seed];
+        if (degenerate[seed]) {
+            // No area and no normal: a small triangle of its own, so every triangle has a place.
+            q[seed] = {glm::vec2(0.0f), glm::vec2(0.25f * edge, 0.0f), glm::vec2(0.0f, 0.25f * edge)};
+            continue;
+        }
+        const glm::vec3 n = faceN[seed];
+        const glm::vec3 ax = glm::normalize(glm::cross(std::fabs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0), n));
+        const glm::vec3 ay = glm::cross(n, ax);
+        const glm::vec3 o = m.positions[S.x];
+        auto project = [&](uint32_t t) {
+            std::array<glm::vec2, 3> r;
+            for (int k = 0; k < 3; ++k) {
+                const glm::vec3 d = m.positions[m.triangles[t][k]] - o;
+                r[size_t(k)] = glm::vec2(glm::dot(d, ax), glm::dot(d, ay));
+            }
+            return r;
+        };
+        cells.clear();
+        big.clear();
+        auto range = [&](const std::array<glm::vec2, 3>& r, int64_t& x0, int64_t& y0, int64_t& x1, int64_t& y1) {
+            const glm::vec2 lo = glm::min(r[0], glm::min(r[1], r[2])), hi = glm::max(r[0], glm::max(r[1], r[2]));
+            x0 = int64_t(std::floor(lo.x / edge)), y0 = int64_t(std::floor(lo.y / edge));
+            x1 = int64_t(std::floor(hi.x / edge)), y1 = int64_t(std::floor(hi.y / edge));
+            return (x1 - x0 + 1) * (y1 - y0 + 1) <= 256;
+        };
+        auto insert = [&](uint32_t t) {
+            int64_t x0, y0, x1, y1;
+            if (!range(q[t], x0, y0, x1, y1)) { big.push_back(t); return; }
+            for (int64_t y = y0; y <= y1; ++y)
+                for (int64_t x = x0; x <= x1; ++x) cells[cellKey(x, y)].push_back(t);
+        };
+        auto fits = [&](const std::array<glm::vec2, 3>& r) {
+            for (uint32_t t : big)
+                if (interiorsOverlap(r.data(), q[t].data(), eps)) return false;
+            int64_t x0, y0, x1, y1;
+            if (!range(r, x0, y0, x1, y1)) {  // against every triangle of the chart
+                for (uint32_t t : charts[c])
+                    if (interiorsOverlap(r.data(), q[t].data(), eps)) return false;
+                return true;
+            }
+            for (int64_t y = y0; y <= y1; ++y)
+                for (int64_t x = x0; x <= x1; ++x) {
+                    const auto it = cells.find(cellKey(x, y));
+                    if (it == cells.end()) continue;
+                    for (uint32_t t : it->second)
+                        if (interiorsOverlap(r.data(), q[t].data(), eps)) return false;
+                }
+            return true;
+        };
+        q[seed] = project(uint32_t(seed));
+        insert(uint32_t(seed));
+        queue.assign(1, uint32_t(seed));
+        for (size_t head = 0; head < queue.size(); ++head) {
+            const uint32_t t = queue[head];
+            for (int k = 0; k < 3; ++k) {
+                const int32_t u = nb[t][size_t(k)];
+                if (u < 0 || A.chart[size_t(u)] != UINT32_MAX || degenerate[size_t(u)]) continue;
+                if (!(glm::dot(faceN[size_t(u)], n) >= 0.5f)) continue;  // within 60 degrees
+                const std::array<glm::vec2, 3> r = project(uint32_t(u));
+                // Its own orientation (a normal within 60 degrees keeps it), and apart from the chart.
+                if (!(cross2(r[1] - r[0], r[2] - r[0]) > 0.0f) || !fits(r)) continue;
+                q[size_t(u)] = r;
+                A.chart[size_t(u)] = c;
+                charts[c].push_back(uint32_t(u));
+                insert(uint32_t(u));
+                queue.push_back(uint32_t(u));
+            }
+        }
+    }
+    A.charts = charts.size();
+    const size_t nc = charts.size();
+
+
+    // Each chart turned to its smallest box, its corner at the origin; W, H its box in metres.
+    std::vector<glm::vec2> box(nc);
+    for (size_t c = 0; c < nc; ++c) {
+        float best = INFINITY;
+        glm::vec2 bestLo(0.0f), bestHi(0.0f);
+        int bestK = 0;
+        for (int k = 0; k < 16; ++k) {
+            const float a = float(k) * 3.14159265f / 32.0f, cs = std::cos(a), sn = std::sin(a);
+            glm::vec2 lo(INFINITY), hi(-INFINITY);
+            for (uint32_t t : charts[c])
+                for (const glm::vec2& p : q[t]) {
+                    const glm::vec2 r(cs * p.x - sn * p.y, sn * p.x + cs * p.y);
+                    lo = glm::min(lo, r);
+                    hi = glm::max(hi, r);
+                }
+            const float area = (hi.x - lo.x) * (hi.y - lo.y);
+            if (area < best) { best = area; bestLo = lo; bestHi = hi; bestK = k; }
+        }
+        const float a = float(bestK) * 3.14159265f / 32.0f, cs = std::cos(a), sn = std::sin(a);
+        glm::vec2 ext = bestHi - bestLo;
+        const bool turn = ext.y > ext.x;  // lying down: the shelves are rows
+        for (uint32_t t : charts[c])
+            for (glm::vec2& p : q[t]) {
+                glm::vec2 r = glm::vec2(cs * p.x - sn * p.y, sn * p.x + cs * p.y) - bestLo;
+                p = turn ? glm::vec2(r.y, ext.x - r.x) : r;
+            }
+        box[c] = turn ? glm::vec2(ext.y, ext.x) : ext;
+    }
+    // Shelves, tallest first (ties by chart), at the largest scale s (texels per metre) that fits.
+    std::vector<uint32_t> order(nc);
+    for (size_t c = 0; c < nc; ++c) order[c] = uint32_t(c);
+    std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return box[a].y > box[b].y; });
+    std::vector<glm::ivec2> at(nc), best(nc);
+    const int T = size;
+    auto pack = [&](double s, int g) {
+        int64_t x = 0, y = 0, row = 0;
+        for (uint32_t c : order) {
+            const int64_t w = int64_t(std::ceil(double(box[c].x) * s)) + 2 * g + 1, h = int64_t(std::ceil(double(box[c].y) * s)) + 2 * g + 1;
+            if (w > T) return false;
+            if (x + w > T) { y += row; x = 0; row = 0; }
+            if (y + h > T) return false;
+            at[c] = glm::ivec2(int(x), int(y));
+            x += w;
+            row = std::max(row, h);
+        }
+        return true;
+    };
+    double boxArea = 0.0;
+    for (const glm::vec2& b : box) boxArea += double(b.x) * double(b.y);
+    int g = gutter;
+    while (!pack(1e-12, g)) {
+        if (g == 0) throw Error(Phase::Input, "the shells' atlas: " + std::to_string(nc) + " charts do not fit a " + std::to_string(T) +
+                                                  " texel texture (a larger --shell-size, or --shell-uvs model)");
+        g /= 2;  // many small charts: a narrower gutter before none fits
+    }
+    A.gutter = g;
+    double lo = 1e-12, hi = double(T) / std::sqrt(std::max(boxArea, 1e-300));
+    best = at;
+    for (int it = 0; it < 48; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        if (pack(mid, g)) { lo = mid; best = at; }
+        else hi = mid;
+    }
+    A.texelsPerMetre = float(lo);
+
+    // Atlas vertices: one per (model vertex, chart), in triangle order.
+    std::unordered_map<uint64_t, uint32_t> ids;
+    ids.reserve(nt * 3 / 2);
+    A.triangles.resize(nt);
+    const float s = float(lo), inv = 1.0f / float(T);
+    for (size_t t = 0; t < nt; ++t) {
+        const uint32_t c = A.chart[t];
+        for (int k = 0; k < 3; ++k) {
+            const uint32_t v = m.triangles[t][k];
+            auto [it, fresh] = ids.try_emplace((uint64_t(c) << 32) | v, uint32_t(A.vertex.size()));
+            if (fresh) {
+                A.vertex.push_back(v);
+                A.uv.push_back((glm::vec2(best[c] + glm::ivec2(g)) + q[t][size_t(k)] * s) * inv);
+            }
+            A.triangles[t][k] = it->second;
+        }
+    }
+    return A;
+}
+
+}  // namespace felt
