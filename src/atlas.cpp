@@ -86,7 +86,8 @@ UvAtlas buildAtlas(const Model& m, int size, int gutter) {
         const glm::vec3 n = glm::cross(p1 - p0, p2 - p0);
         const float l = glm::length(n);
         edgeSum += double(glm::length(p1 - p0) + glm::length(p2 - p1) + glm::length(p0 - p2));
-        degenerate[t] = !(l > 1e-12f * std::max(1.0f, glm::dot(p1 - p0, p1 - p0) + glm::dot(p2 - p0, p2 - p0)));
+        // A sliver (a sphere's pole, two corners 1e-9 apart) would flatten to no area in float UVs.
+        degenerate[t] = !(l > 1e-6f * (glm::dot(p1 - p0, p1 - p0) + glm::dot(p2 - p0, p2 - p0)));
         faceN[t] = degenerate[t] ? glm::vec3(0.0f) : n / l;
     }
     const float edge = std::max(float(edgeSum / double(3 * nt)), 1e-12f);  // the mean edge: the hash cell
@@ -108,7 +109,7 @@ UvAtlas buildAtlas(const Model& m, int size, int gutter) {
         charts[c].push_back(uint32_t(seed));
         const glm::uvec3 S = m.triangles[seed];
         if (degenerate[seed]) {
-            // No area and no normal: a small triangle of its own, so every triangle has a place.
+            // No area (or a sliver's) and no normal: a small triangle of its own, so every triangle has a place.
             q[seed] = {glm::vec2(0.0f), glm::vec2(0.25f * edge, 0.0f), glm::vec2(0.0f, 0.25f * edge)};
             continue;
         }

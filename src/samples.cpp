@@ -197,14 +197,33 @@ Model cube(float side, const Image& texture) {
     return finish(std::move(m), texture, "cube");
 }
 
-bool isModelName(const std::string& name) { return name == "sphere" || name == "torus" || name == "cube"; }
+Model mirrored(int rings, int segments, float radius) {
+    // The sphere's u folded about its +X/-X meridians: u' = |2u - 1|, so the halves x > 0 and x < 0 map
+    // to the same UVs, mirrored (as a game asset's symmetric halves share one half of its texture).
+    const Image texture = checkerboard(256, 256, 32, glm::vec3(0.95f), glm::vec3(0.55f));
+    Model m = sphere(rings, segments, radius, texture);
+    for (glm::vec2& uv : m.uvs) uv.x = std::fabs(2.0f * uv.x - 1.0f);
+    // The halves' felt differs though their UVs agree: a warm COLOR_0 on x > 0, a cool one on x < 0 (their
+    // mean on the meridians between).
+    const glm::vec4 warm(0.9f, 0.35f, 0.08f, 1.0f), cool(0.08f, 0.35f, 0.9f, 1.0f);
+    m.colors.resize(m.positions.size());
+    for (size_t v = 0; v < m.positions.size(); ++v) {
+        const float x = m.positions[v].x / radius;
+        m.colors[v] = x > 1e-4f ? warm : x < -1e-4f ? cool : 0.5f * (warm + cool);
+    }
+    m.textures[0].name = m.materials[0].name = "mirrored";
+    return m;
+}
+
+bool isModelName(const std::string& name) { return name == "sphere" || name == "torus" || name == "cube" || name == "mirrored"; }
 
 Model modelByName(const std::string& name, int detail) {
     const int n = std::max(detail, 4);
     if (name == "sphere") return sphere(n / 2, n, 0.1f, stripes(512, 256, 12));
     if (name == "torus") return torus(n / 2, n, 0.08f, 0.03f, patches(512, 256, 12, 4));
+    if (name == "mirrored") return mirrored(n / 2, n, 0.1f);
     if (name == "cube") return cube(0.15f, checkerboard(256, 256, 32, glm::vec3(0.6f, 0.05f, 0.04f), glm::vec3(0.9f, 0.75f, 0.3f)));
-    throw Error(Phase::Usage, "unknown sample model '" + name + "' (expected sphere, torus or cube)");
+    throw Error(Phase::Usage, "unknown sample model '" + name + "' (expected sphere, torus, cube or mirrored)");
 }
 
 Image halves(int w, int h) {

@@ -36,7 +36,10 @@ Model sphere(int rings, int segments, float radius, const Image& texture);
 Model torus(int rings, int segments, float major, float minor, const Image& texture);
 // A cube of six faces with hard normals (vertices split per face), the texture on every face.
 Model cube(float side, const Image& texture);
-// "sphere" (stripes), "torus" (patches of colour), "cube" (a checkerboard); detail: segments.
+// A UV sphere whose halves x > 0 and x < 0 share their UVs, mirrored (a grey checkerboard), their felt
+// told apart by COLOR_0 (warm on x > 0, cool on x < 0): the shells' atlas test (buildAtlas).
+Model mirrored(int rings, int segments, float radius);
+// "sphere" (stripes), "torus" (patches of colour), "cube" (a checkerboard), "mirrored"; detail: segments.
 Model modelByName(const std::string& name, int detail);
 bool isModelName(const std::string& name);
 

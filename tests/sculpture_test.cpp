@@ -637,6 +637,7 @@ TEST(SculptureShells, TheGlbMovesTheSurfaceAlongItsWeldedNormalsOverTheCoreAndSt
     ExportSettings e;
     e.shells = 3;
     e.shellSize = 64;
+    e.shellUVs = ShellUVs::Model;  // the model's own UVs (the cube's overlap: auto takes an atlas, next tests)
     const ShellSet set = renderShells(sc.fibers, sc.lit, *sc.surface, sc.model, e);
     const std::string path = d.file("c.glb");
     const GlbStats st = writeShellsGlb(path, set, "cube.glb", &sc.model, &sc.lit);
@@ -711,10 +712,13 @@ TEST(SculptureShells, TheToolRefusesAModelWithoutUvsAndWarnsOfSharedUvs) {
     EXPECT_NE(err.find("felt: error: --geometry shells: '" + d.file("tri.glb") + "' has no UVs, and a model's shells are textured in its UV space"),
               std::string::npos) << err;
     EXPECT_FALSE(fs::exists(d.file("m/tri.glb")));
-    // The cube maps every face onto the whole texture: warned, and written.
+    // The cube maps every face onto the whole texture: with its own UVs (--shell-uvs model) warned, and
+    // written; by default its shells take an atlas of their own, unwarned.
     writeModel(d.file("cube.glb"), samples::modelByName("cube", 8));
-    ASSERT_EQ(runTool("'" + d.file("cube.glb") + "' -o '" + d.file("c") + "' --geometry shells --roots 500 --no-vdb --preview-size 64 --quiet", &err), 0) << err;
+    ASSERT_EQ(runTool("'" + d.file("cube.glb") + "' -o '" + d.file("cm") + "' --geometry shells --shell-uvs model --roots 500 --no-vdb --preview-size 64 --quiet", &err), 0) << err;
     EXPECT_NE(err.find("100% of its UV area is mapped from more than one part of the surface"), std::string::npos) << err;
+    ASSERT_EQ(runTool("'" + d.file("cube.glb") + "' -o '" + d.file("c") + "' --geometry shells --roots 500 --no-vdb --preview-size 64 --quiet", &err), 0) << err;
+    EXPECT_EQ(err.find("UV area"), std::string::npos) << err;
     const std::string report = readFile(d.file("c/cube.json"));
     EXPECT_NE(report.find("\"core\": {\"primitives\": 1, \"vertices\": 24, \"triangles\": 12}"), std::string::npos) << report;
     EXPECT_NE(report.find("\"shells\": {\"textures\": 4, \"width\": 768, \"height\": 768"), std::string::npos) << report;
@@ -724,4 +728,148 @@ TEST(SculptureShells, TheToolRefusesAModelWithoutUvsAndWarnsOfSharedUvs) {
     EXPECT_EQ(err.find("UV area"), std::string::npos) << err;
     EXPECT_NEAR(uvOverlap(samples::modelByName("torus", 16)), 0.0, 0.02);
     EXPECT_NEAR(uvOverlap(samples::modelByName("cube", 8)), 1.0, 1e-9);
+}
+
+// Shells on a model whose UVs overlap (felt-sample mirrored: the halves x > 0 and x < 0 share their UVs,
+// their COLOR_0 warm and cool): the atlas of their own (ExportSettings::shellUVs, auto).
+namespace {
+
+// Per channel: the correlation of each shell texel (with wool, inside a triangle of the texture's layout)
+// with the model's colour at the surface point that texel stands for, texture x COLOR_0 (flatLight: a
+// strand shows its root's colour). layout(t) gives triangle t's three corners in the texture's UVs;
+// keep(t) which triangles count.
+template <class Layout, class Keep>
+std::array<double, 3> colourCorrelation(const Model& m, const Shell& sh, Layout layout, Keep keep) {
+    std::vector<double> got[3], want[3];
+    const int T = sh.image.width;
+    for (size_t t = 0; t < m.triangles.size(); ++t) {
+        if (!keep(t)) continue;
+        const std::array<glm::vec2, 3> q = layout(t);
+        glm::vec2 a = q[0] * float(T), b = q[1] * float(T), c = q[2] * float(T);
+        const float area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+        if (!(std::fabs(area) > 1e-6f)) continue;
+        const glm::vec2 lo = glm::min(a, glm::min(b, c)), hi = glm::max(a, glm::max(b, c));
+        for (int y = std::max(0, int(lo.y)); y <= std::min(T - 1, int(hi.y)); ++y)
+            for (int x = std::max(0, int(lo.x)); x <= std::min(T - 1, int(hi.x)); ++x) {
+                const glm::vec2 p(float(x) + 0.5f, float(y) + 0.5f);
+                const float w1 = ((p.x - a.x) * (c.y - a.y) - (p.y - a.y) * (c.x - a.x)) / area;
+                const float w2 = ((b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)) / area;
+                const glm::vec3 w(1.0f - w1 - w2, w1, w2);
+                if (w.x < 0.05f || w.y < 0.05f || w.z < 0.05f) continue;  // off the borders, where strands spill
+                const glm::vec4 g = sh.image.at(x, y);
+                if (g.a < 0.05f) continue;
+                const glm::uvec3 V = m.triangles[t];
+                const glm::vec2 uv = m.uvs[V.x] * w.x + m.uvs[V.y] * w.y + m.uvs[V.z] * w.z;
+                const glm::vec4 vc = m.colors[V.x] * w.x + m.colors[V.y] * w.y + m.colors[V.z] * w.z;
+                const glm::vec4 e = coreColor(m, m.triangleMaterial[t], uv, vc);
+                for (int k = 0; k < 3; ++k) {
+                    got[k].push_back(g[k]);
+                    want[k].push_back(e[k]);
+                }
+            }
+    }
+    return {correlation(got[0], want[0]), correlation(got[1], want[1]), correlation(got[2], want[2])};
+}
+
+}  // namespace
+
+TEST(SculptureShells, OnMirroredUvsEachAtlasTexelShowsTheWoolOfItsOwnPlaceWhereTheModelsUvsMixBothHalves) {
+    TempDir d;
+    const Settings s = flatLight();
+    const Sculpture sc = sculpt(loadedSample("mirrored", 48, d), s);
+    const Model& m = sc.model;
+    ASSERT_GT(uvOverlap(m), kAtlasOverlap);
+    ExportSettings e;
+    e.shellSize = 512;
+    const ShellSet set = renderShells(sc.fibers, sc.lit, *sc.surface, m, e);
+    ASSERT_FALSE(set.atlas.empty());  // auto: the UVs overlap
+    EXPECT_EQ(set.atlas.size, 512);
+    e.shellUVs = ShellUVs::Model;
+    const ShellSet own = renderShells(sc.fibers, sc.lit, *sc.surface, m, e);
+    ASSERT_TRUE(own.atlas.empty());
+    auto atlasLayout = [&](size_t t) {
+        const glm::uvec3 Q = set.atlas.triangles[t];
+        return std::array<glm::vec2, 3>{set.atlas.uv[Q.x], set.atlas.uv[Q.y], set.atlas.uv[Q.z]};
+    };
+    auto modelLayout = [&](size_t t) {
+        const glm::uvec3 V = m.triangles[t];
+        return std::array<glm::vec2, 3>{m.uvs[V.x], m.uvs[V.y], m.uvs[V.z]};
+    };
+    // The warm half only: in the model's UVs its texels are the cool half's too.
+    auto warm = [&](size_t t) {
+        const glm::uvec3 V = m.triangles[t];
+        return m.positions[V.x].x + m.positions[V.y].x + m.positions[V.z].x > 0.0f;
+    };
+    auto all = [](size_t) { return true; };
+    for (size_t i = 0; i < set.shells.size(); ++i) {
+        const std::array<double, 3> a = colourCorrelation(m, set.shells[i], atlasLayout, all);
+        const std::array<double, 3> w = colourCorrelation(m, own.shells[i], modelLayout, warm);
+        for (int k = 0; k < 3; ++k) {
+            // Measured: the atlas 0.99 in red and blue, 0.94-0.95 in green (which the halves share); the
+            // model's UVs on the warm half 0.30-0.32 in red, 0.08-0.13 in blue, which tell the halves apart.
+            EXPECT_GE(a[size_t(k)], 0.9) << "shell " << i << " channel " << k;
+            if (k != 1) {
+                EXPECT_LT(w[size_t(k)], 0.6) << "shell " << i << " channel " << k << ": the model's UVs agree too";
+            }
+        }
+    }
+}
+
+TEST(SculptureShells, TheAtlassGlbGivesTheShellsTheirOwnVerticesUvsAndIndicesOverTheModelsCore) {
+    TempDir d;
+    Settings s = flatLight();
+    s.fibers.roots = 3000;
+    const Sculpture sc = sculpt(loadedSample("cube", 8, d), s);
+    ExportSettings e;
+    e.shells = 3;
+    e.shellSize = 64;
+    const ShellSet set = renderShells(sc.fibers, sc.lit, *sc.surface, sc.model, e);
+    ASSERT_FALSE(set.atlas.empty());
+    const UvAtlas& A = set.atlas;
+    const std::string path = d.file("c.glb");
+    const GlbStats st = writeShellsGlb(path, set, "cube.glb", &sc.model, &sc.lit);
+    const size_t nv = sc.model.positions.size(), na = A.vertex.size(), nt = sc.model.triangles.size();
+    EXPECT_EQ(st.primitives, 3u);
+    EXPECT_EQ(st.vertices, 3 * na);
+    EXPECT_EQ(st.indices, 3 * 3 * nt);
+    EXPECT_EQ(st.core.vertices, nv);
+    tinygltf::Model g;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    ASSERT_TRUE(loader.LoadBinaryFromFile(&g, &err, &warn, path)) << err;
+    auto data = [&](int accessor) {
+        const tinygltf::Accessor& a = g.accessors[size_t(accessor)];
+        const tinygltf::BufferView& v = g.bufferViews[size_t(a.bufferView)];
+        return &g.buffers[0].data[v.byteOffset + a.byteOffset];
+    };
+    const tinygltf::Primitive& core = g.meshes[size_t(g.nodes[0].mesh)].primitives[0];
+    EXPECT_EQ(g.accessors[size_t(core.attributes.at("TEXCOORD_0"))].count, nv);  // the core keeps the model's UVs
+    const float* cp = reinterpret_cast<const float*>(data(core.attributes.at("POSITION")));
+    for (int n = 1; n <= 3; ++n) {
+        const tinygltf::Primitive& p = g.meshes[size_t(g.nodes[size_t(n)].mesh)].primitives[0];
+        EXPECT_NE(p.attributes.at("TEXCOORD_0"), core.attributes.at("TEXCOORD_0"));
+        EXPECT_EQ(g.accessors[size_t(p.attributes.at("TEXCOORD_0"))].count, na);
+        EXPECT_EQ(g.accessors[size_t(p.attributes.at("NORMAL"))].count, na);
+        EXPECT_EQ(g.accessors[size_t(p.attributes.at("POSITION"))].count, na);
+        const float* uv = reinterpret_cast<const float*>(data(p.attributes.at("TEXCOORD_0")));
+        const float* nm = reinterpret_cast<const float*>(data(p.attributes.at("NORMAL")));
+        const float* sp = reinterpret_cast<const float*>(data(p.attributes.at("POSITION")));
+        const uint32_t* ix = reinterpret_cast<const uint32_t*>(data(p.indices));
+        EXPECT_EQ(g.accessors[size_t(p.indices)].count, 3 * nt);
+        const float h = set.shells[size_t(n - 1)].height;
+        double worst = 0.0;
+        for (size_t v = 0; v < na; ++v) {
+            const uint32_t mv = A.vertex[v];
+            EXPECT_EQ(glm::vec2(uv[2 * v], uv[2 * v + 1]), A.uv[v]);
+            EXPECT_EQ(glm::vec3(nm[3 * v], nm[3 * v + 1], nm[3 * v + 2]), sc.model.normals[mv]);
+            const glm::vec3 want = glm::vec3(cp[3 * mv], cp[3 * mv + 1], cp[3 * mv + 2]) + set.offsetNormals[mv] * h;
+            worst = std::max(worst, double(glm::length(glm::vec3(sp[3 * v], sp[3 * v + 1], sp[3 * v + 2]) - want)));
+        }
+        EXPECT_LT(worst, 1e-7);
+        for (size_t t = 0; t < nt; ++t)
+            for (int k = 0; k < 3; ++k) EXPECT_EQ(ix[3 * t + size_t(k)], A.triangles[t][k]);
+        const tinygltf::Texture& tex = g.textures[size_t(g.materials[size_t(p.material)].pbrMetallicRoughness.baseColorTexture.index)];
+        EXPECT_EQ(g.samplers[size_t(tex.sampler)].wrapS, 33071);  // clamped: the atlas lies inside the texture
+        EXPECT_EQ(g.samplers[size_t(tex.sampler)].wrapT, 33071);
+    }
 }

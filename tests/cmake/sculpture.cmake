@@ -121,3 +121,43 @@ endforeach()
 add_test(NAME sculpture_shells_threads_identical
   COMMAND sh -c "rm -rf '${SCULPT_DIR}/st1' '${SCULPT_DIR}/st2' && mkdir -p '${SCULPT_DIR}/st1' '${SCULPT_DIR}/st2' && \"$0\" '${SCULPT_DIR}/torus.glb' -o '${SCULPT_DIR}/st1' --geometry shells --roots 3000 --no-vdb --no-preview --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/torus.glb' -o '${SCULPT_DIR}/st2' --geometry shells --roots 3000 --no-vdb --no-preview --threads 2 --quiet && cmp '${SCULPT_DIR}/st1/torus.glb' '${SCULPT_DIR}/st2/torus.glb'" $<TARGET_FILE:felt>)
 set_tests_properties(sculpture_shells_threads_identical PROPERTIES FIXTURES_REQUIRED sculpture_models LABELS "sculpture;shells")
+
+# Shells on a model whose UVs overlap: felt-sample mirrored, a sphere whose halves x > 0 and x < 0 share
+# their UVs (mirrored), told apart by COLOR_0 (warm and cool), seen from 0,15 (both halves). --shell-uvs
+# auto gives the shells an atlas of their own (buildAtlas): three.js from the preview's view against felt's
+# preview, >= 0.97 per channel on 64x64 blocks and on the middle (0.3..0.7, both halves) on 16x16; with the
+# model's own UVs (--shell-uvs model) each texel holds both halves' felt, and the same check must find it
+# (some channel below 0.97: the correlation tells a wrong texture from a right one). glTF-Validator,
+# Babylon.js and model-viewer on the atlas's file; the same bytes at --threads 1 and 2.
+add_test(NAME sculpture_mirrored_model
+  COMMAND sh -c "mkdir -p '${SCULPT_DIR}' && exec \"$0\" mirrored '${SCULPT_DIR}/mirrored.glb' 48" $<TARGET_FILE:felt-sample>)
+set_tests_properties(sculpture_mirrored_model PROPERTIES FIXTURES_SETUP sculpture_mirrored LABELS "sculpture;shells")
+foreach(uvs auto model)
+  felt_add_run(sculpture_felt_shells_mirrored_${uvs} ${SCULPT_DIR}/mirrored.glb ${SCULPT_DIR}/shells_mirrored_${uvs} --geometry shells
+    --shell-uvs ${uvs} --roots 6000 --preview-size 768 --background ${SCULPT_SHELLS_BG} --view 0,15 --no-vdb --quiet)
+  set_tests_properties(sculpture_felt_shells_mirrored_${uvs} PROPERTIES FIXTURES_REQUIRED sculpture_mirrored
+    FIXTURES_SETUP sculpture_shells_mirrored_${uvs} LABELS "sculpture;shells")
+endforeach()
+set(SCULPT_MIRRORED_GLB ${SCULPT_DIR}/shells_mirrored_auto/mirrored.glb)
+set(SCULPT_NEED_NODE "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }")
+add_test(NAME sculpture_shells_mirrored_validator
+  COMMAND sh -c "${GLTF_NEED_VALIDATOR}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${SCULPT_MIRRORED_GLB})
+add_test(NAME sculpture_shells_mirrored_three
+  COMMAND sh -c "${SCULPT_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs ${SCULPT_MIRRORED_GLB}
+    --min-r 0.97 --crop 0.3,0.3,0.7,0.7 --screenshot ${SCULPT_DIR}/shells_mirrored_auto/three.png)
+add_test(NAME sculpture_shells_mirrored_babylon
+  COMMAND sh -c "${SCULPT_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/babylon_check.mjs ${SCULPT_MIRRORED_GLB})
+add_test(NAME sculpture_shells_mirrored_modelviewer
+  COMMAND sh -c "${SCULPT_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/model_viewer_check.mjs ${SCULPT_MIRRORED_GLB})
+foreach(t validator three babylon modelviewer)
+  set_tests_properties(sculpture_shells_mirrored_${t} PROPERTIES FIXTURES_REQUIRED sculpture_shells_mirrored_auto
+    LABELS "sculpture;shells;clients" SKIP_RETURN_CODE 77 TIMEOUT 300)
+endforeach()
+add_test(NAME sculpture_shells_mirrored_model_uvs_three
+  COMMAND sh -c "${SCULPT_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+    ${SCULPT_DIR}/shells_mirrored_model/mirrored.glb --max-r 0.97 --crop 0.3,0.3,0.7,0.7 --screenshot ${SCULPT_DIR}/shells_mirrored_model/three.png)
+set_tests_properties(sculpture_shells_mirrored_model_uvs_three PROPERTIES FIXTURES_REQUIRED sculpture_shells_mirrored_model
+  LABELS "sculpture;shells;clients" SKIP_RETURN_CODE 77 TIMEOUT 300)
+add_test(NAME sculpture_shells_mirrored_threads_identical
+  COMMAND sh -c "rm -rf '${SCULPT_DIR}/sm1' '${SCULPT_DIR}/sm2' && mkdir -p '${SCULPT_DIR}/sm1' '${SCULPT_DIR}/sm2' && \"$0\" '${SCULPT_DIR}/mirrored.glb' -o '${SCULPT_DIR}/sm1' --geometry shells --roots 3000 --no-vdb --no-preview --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/mirrored.glb' -o '${SCULPT_DIR}/sm2' --geometry shells --roots 3000 --no-vdb --no-preview --threads 2 --quiet && cmp '${SCULPT_DIR}/sm1/mirrored.glb' '${SCULPT_DIR}/sm2/mirrored.glb'" $<TARGET_FILE:felt>)
+set_tests_properties(sculpture_shells_mirrored_threads_identical PROPERTIES FIXTURES_REQUIRED sculpture_mirrored LABELS "sculpture;shells")
