@@ -86,7 +86,7 @@ UvAtlas buildAtlas(const Model& m, int size, int gutter) {
         const glm::vec3 n = glm::cross(p1 - p0, p2 - p0);
         const float l = glm::length(n);
         edgeSum += double(glm::length(p1 - p0) + glm::length(p2 - p1) + glm::length(p0 - p2));
-        // A sliver (a sphere's pole, two corners 1e-9 apart) would flatten to no area in float UVs.
+        // A sliver would flatten to no area in float UVs.
         degenerate[t] = !(l > 1e-6f * (glm::dot(p1 - p0, p1 - p0) + glm::dot(p2 - p0, p2 - p0)));
         faceN[t] = degenerate[t] ? glm::vec3(0.0f) : n / l;
     }
@@ -101,6 +101,21 @@ UvAtlas buildAtlas(const Model& m, int size, int gutter) {
     std::vector<uint32_t> big;  // a chart's triangles too large for the hash
     std::vector<uint32_t> queue;
     auto cellKey = [](int64_t x, int64_t y) { return (uint64_t(uint32_t(int32_t(x))) << 32) | uint64_t(uint32_t(int32_t(y))); };
+    // Triangles of no area (or a sliver's: a sphere's pole, two corners 1e-9 apart) and no normal: one
+    // chart of small triangles side by side, so every triangle has a place of its own.
+    {
+        std::vector<uint32_t> flat;
+        for (size_t t = 0; t < nt; ++t)
+            if (degenerate[t]) flat.push_back(uint32_t(t));
+        const size_t side = size_t(std::ceil(std::sqrt(double(flat.size()))));
+        const float cell = 0.25f * edge;
+        for (size_t i = 0; i < flat.size(); ++i) {
+            const glm::vec2 o(float(i % side) * cell * 1.5f, float(i / side) * cell * 1.5f);
+            q[flat[i]] = {o, o + glm::vec2(cell, 0.0f), o + glm::vec2(0.0f, cell)};
+            A.chart[flat[i]] = 0;
+        }
+        if (!flat.empty()) charts.push_back(std::move(flat));
+    }
     for (size_t seed = 0; seed < nt; ++seed) {
         if (A.chart[seed] != UINT32_MAX) continue;
         const uint32_t c = uint32_t(charts.size());
@@ -108,11 +123,6 @@ UvAtlas buildAtlas(const Model& m, int size, int gutter) {
         A.chart[seed] = c;
         charts[c].push_back(uint32_t(seed));
         const glm::uvec3 S = m.triangles[seed];
-        if (degenerate[seed]) {
-            // No area (or a sliver's) and no normal: a small triangle of its own, so every triangle has a place.
-            q[seed] = {glm::vec2(0.0f), glm::vec2(0.25f * edge, 0.0f), glm::vec2(0.0f, 0.25f * edge)};
-            continue;
-        }
         const glm::vec3 n = faceN[seed];
         const glm::vec3 ax = glm::normalize(glm::cross(std::fabs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0), n));
         const glm::vec3 ay = glm::cross(n, ax);
@@ -255,6 +265,13 @@ UvAtlas buildAtlas(const Model& m, int size, int gutter) {
         const uint32_t c = A.chart[t];
         for (int k = 0; k < 3; ++k) {
             const uint32_t v = m.triangles[t][k];
+            // The flat triangles' chart: each triangle its own corners (they lie side by side, not joined).
+            if (degenerate[t]) {
+                A.triangles[t][k] = uint32_t(A.vertex.size());
+                A.vertex.push_back(v);
+                A.uv.push_back((glm::vec2(best[c] + glm::ivec2(g)) + q[t][size_t(k)] * s) * inv);
+                continue;
+            }
             auto [it, fresh] = ids.try_emplace((uint64_t(c) << 32) | v, uint32_t(A.vertex.size()));
             if (fresh) {
                 A.vertex.push_back(v);
