@@ -128,7 +128,7 @@ set_tests_properties(sculpture_shells_threads_identical PROPERTIES FIXTURES_REQU
 # preview, >= 0.97 per channel on 64x64 blocks and on the middle (0.3..0.7, both halves) on 16x16; with the
 # model's own UVs (--shell-uvs model) each texel holds both halves' felt, and the same check must find it
 # (some channel below 0.97: the correlation tells a wrong texture from a right one). glTF-Validator,
-# Babylon.js and model-viewer on the atlas's file; the same bytes at --threads 1 and 2.
+# Babylon.js, model-viewer and Godot 3 on the atlas's file; the same bytes at --threads 1 and 2.
 add_test(NAME sculpture_mirrored_model
   COMMAND sh -c "mkdir -p '${SCULPT_DIR}' && exec \"$0\" mirrored '${SCULPT_DIR}/mirrored.glb' 48" $<TARGET_FILE:felt-sample>)
 set_tests_properties(sculpture_mirrored_model PROPERTIES FIXTURES_SETUP sculpture_mirrored LABELS "sculpture;shells")
@@ -149,7 +149,10 @@ add_test(NAME sculpture_shells_mirrored_babylon
   COMMAND sh -c "${SCULPT_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/babylon_check.mjs ${SCULPT_MIRRORED_GLB})
 add_test(NAME sculpture_shells_mirrored_modelviewer
   COMMAND sh -c "${SCULPT_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/model_viewer_check.mjs ${SCULPT_MIRRORED_GLB})
-foreach(t validator three babylon modelviewer)
+add_test(NAME sculpture_shells_mirrored_godot
+  COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${SCULPT_MIRRORED_GLB} --work ${SCULPT_DIR}/shells_mirrored_auto/godot)
+foreach(t validator three babylon modelviewer godot)
   set_tests_properties(sculpture_shells_mirrored_${t} PROPERTIES FIXTURES_REQUIRED sculpture_shells_mirrored_auto
     LABELS "sculpture;shells;clients" SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
