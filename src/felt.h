@@ -665,7 +665,8 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framin
 // A sculpture's: each group's strands drawn at their feet's UV (MeshSurface::locate) into a square
 // texture of s.shellSize (1024 when 0), a strand one output pixel wide (its alpha scaled to the texel's
 // share of it), cut where it crosses a UV seam (each side drawn in its own chart) and repeated where it
-// crosses the texture's edge. The model needs UVs.
+// crosses the texture's edge. The model needs UVs. Where they overlap (s.shellUVs), the texture is an atlas
+// of its own (ShellSet::atlas): each foot mapped into it through its triangle, cut at chart borders.
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSurface& surface, const Model& model,
                       const ExportSettings& s);
 // The share of a model's UV area that more than one part of its surface maps to (mirrored, tiled or
