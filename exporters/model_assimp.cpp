@@ -183,6 +183,14 @@ void checkPly(const std::string& path) {
     }
 }
 
+// A texture file's format by its first bytes: glTF embeds PNG and JPEG only, so a core's texture of any
+// other format (a Collada model's TGA) is re-encoded as PNG (encodeCore), never passed on as "image/png".
+std::string sniffMime(const std::string& b) {
+    if (b.size() >= 8 && b.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0) return "image/png";
+    if (b.size() >= 3 && uint8_t(b[0]) == 0xFF && uint8_t(b[1]) == 0xD8 && uint8_t(b[2]) == 0xFF) return "image/jpeg";
+    return "";
+}
+
 }  // namespace
 
 Model readAssimp(const std::string& path, const ModelFolders& folders, double limitBytes) {
@@ -225,7 +233,7 @@ Model readAssimp(const std::string& path, const ModelFolders& folders, double li
                 if (emb->mHeight == 0) {  // a compressed file (PNG, JPEG) in memory
                     tex.bytes.assign(reinterpret_cast<const char*>(emb->pcData), emb->mWidth);
                     const std::string hint = emb->achFormatHint;
-                    tex.mimeType = hint == "jpg" || hint == "jpeg" ? "image/jpeg" : "image/png";
+                    tex.mimeType = sniffMime(tex.bytes);
                     tex.image = decodeImage("embedded." + (hint.empty() ? std::string("png") : hint), tex.bytes, limitBytes);
                 } else {  // raw BGRA texels, sRGB
                     checkDecodedSize({int(std::min(emb->mWidth, 2147483647u)), int(std::min(emb->mHeight, 2147483647u)), 4, "raw"}, 4.0 * emb->mWidth * emb->mHeight, limitBytes, path);
@@ -243,8 +251,7 @@ Model readAssimp(const std::string& path, const ModelFolders& folders, double li
                 const fs::path f = fs::path(file).is_absolute() ? fs::path(file) : dir / file;
                 // Only beside the model, and only a regular file: "map_Kd /dev/zero" read for 100 s to 8 GB.
                 tex.bytes = folders.read(f.string(), p, "texture");
-                const std::string ext = f.extension().string();
-                tex.mimeType = ext == ".jpg" || ext == ".jpeg" || ext == ".JPG" ? "image/jpeg" : "image/png";
+                tex.mimeType = sniffMime(tex.bytes);
                 tex.image = decodeImage(f.string(), tex.bytes, limitBytes);
             }
             out.textures.push_back(std::move(tex));

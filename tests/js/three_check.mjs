@@ -3,10 +3,16 @@
 // through SwiftShader) on GLB and compares what three.js's GLTFLoader built with felt's own report.
 //
 //   node tests/js/three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS] [--linear]
+//        [--min-r R] [--crop X0,Y0,X1,Y1 [--crop-min-r R]] [--max-r R] [--compare-preview MIN_R]
 //
 // --linear: the viewer blends in linear light (?linear=1), as felt's preview composites.
 // --compare-preview MIN_R: lines and ribbons too are drawn from the preview's view and compared with felt's
-// preview on block means (per-channel correlation >= MIN_R); shells always are (>= 0.95).
+// preview on block means (per-channel correlation >= MIN_R; --crop too); shells always are (--min-r).
+// Shells: --min-r, the least per-channel correlation with felt's preview (default 0.95); --crop, also
+// the correlation on that part of the picture (fractions of its width and height, 16 x 16 blocks), at
+// least --crop-min-r (default --min-r); --max-r: the opposite assertion, that the render does NOT match
+// (some channel of the whole, or of the crop, below R): the check of a path known wrong, so that the
+// correlation is shown to tell a wrong texture from a right one.
 // JSON defaults to <stem>.json next to GLB. Exit 0: every check passed; 1: a check failed (one line
 // "three_check: FAIL <file>: <what>" on stderr); 77: cannot run here (no Chromium / node_modules).
 import http from 'node:http';
@@ -19,19 +25,27 @@ const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..')
 const chromiumPath = process.env.FELT_CHROMIUM || '/usr/bin/chromium';
 
 function usage() {
-  console.error('usage: three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS] [--linear] [--compare-preview MIN_R]');
+  console.error('usage: three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS] [--linear] [--min-r R] [--crop X0,Y0,X1,Y1 [--crop-min-r R]] [--max-r R] [--compare-preview MIN_R]');
   process.exit(2);
 }
 
 const args = process.argv.slice(2);
-let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, linearBlend = false, comparePreview = null;
+let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, linearBlend = false;
+let minR = 0.95, crop = null, cropMinR = null, maxR = null, comparePreview = null;
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
   if (a === '--report') reportPath = args[++i];
   else if (a === '--screenshot') shotPath = args[++i];
   else if (a === '--timeout') timeoutS = Number(args[++i]);
   else if (a === '--linear') linearBlend = true;
+  else if (a === '--min-r') minR = Number(args[++i]);
   else if (a === '--compare-preview') comparePreview = Number(args[++i]);
+  else if (a === '--crop-min-r') cropMinR = Number(args[++i]);
+  else if (a === '--max-r') maxR = Number(args[++i]);
+  else if (a === '--crop') {
+    crop = String(args[++i]).split(',').map(Number);
+    if (crop.length !== 4 || crop.some((x) => !(x >= 0 && x <= 1)) || !(crop[0] < crop[2] && crop[1] < crop[3])) usage();
+  }
   else if (a.startsWith('--') || glbPath) usage();
   else glbPath = a;
 }
@@ -61,8 +75,8 @@ const previewFile = (report.files || []).find((f) => f.kind === 'preview' && /\.
 const previewPath = previewFile ? path.join(path.dirname(glbPath), path.basename(previewFile.path)) : null;
 
 // Draws the felt from the preview's view (a sculpture's from its view box), fitted as felt fits its preview,
-// and compares the render with the preview on G x G block means per channel: { stats: [{ r, dm }] x 3,
-// compared: a line saying so, sculpture } or { error }.
+// and compares the render with the preview on G x G block means per channel (and on --crop's part of it,
+// 16 x 16 blocks): { stats, cropStats, compared (a line saying so), sculpture, W, H } or { error }.
 async function compareWithPreview(page) {
   if (!previewPath || !fs.existsSync(previewPath)) return { error: 'no PNG preview beside the .glb to compare with' };
   await page.evaluate(() => { document.getElementById('panel').style.display = 'none'; });
@@ -70,8 +84,9 @@ async function compareWithPreview(page) {
   const f = 640 / Math.max(pw, ph);
   const W = Math.round(pw * f), H = Math.round(ph * f);
   const G = Math.min(64, Math.floor(Math.min(pw, ph) / 2));
-  // Block means of an image on a G x G grid, per channel, 0..255 sRGB.
-  const blocks = async (b64) => page.evaluate(async ([data, g]) => {
+  // Block means of an image (or of its part r: fractions x0, y0, x1, y1) on a G x G grid, per channel,
+  // 0..255 sRGB.
+  const blocks = async (b64, g = G, r = [0, 0, 1, 1]) => page.evaluate(async ([data, g, r]) => {
     const bmp = await createImageBitmap(await (await fetch(data)).blob());
     const c = new OffscreenCanvas(bmp.width, bmp.height);
     const x2 = c.getContext('2d');
@@ -79,13 +94,14 @@ async function compareWithPreview(page) {
     const d = x2.getImageData(0, 0, bmp.width, bmp.height).data;
     const out = [new Float64Array(g * g), new Float64Array(g * g), new Float64Array(g * g)];
     const n = new Float64Array(g * g);
-    for (let y = 0; y < bmp.height; y++) for (let x = 0; x < bmp.width; x++) {
-      const b = Math.floor(y * g / bmp.height) * g + Math.floor(x * g / bmp.width), i = 4 * (y * bmp.width + x);
+    const X0 = Math.round(r[0] * bmp.width), Y0 = Math.round(r[1] * bmp.height), X1 = Math.round(r[2] * bmp.width), Y1 = Math.round(r[3] * bmp.height);
+    for (let y = Y0; y < Y1; y++) for (let x = X0; x < X1; x++) {
+      const b = Math.floor((y - Y0) * g / (Y1 - Y0)) * g + Math.floor((x - X0) * g / (X1 - X0)), i = 4 * (y * bmp.width + x);
       for (let k = 0; k < 3; k++) out[k][b] += d[i + k];
       n[b]++;
     }
     return out.map((a) => Array.from(a, (s, j) => s / n[j]));
-  }, [b64, G]);
+  }, [b64, g, r]);
   const pearson = (a, b) => {
     const n = a.length, ma = a.reduce((s, x) => s + x, 0) / n, mb = b.reduce((s, x) => s + x, 0) / n;
     let sab = 0, saa = 0, sbb = 0;
@@ -98,12 +114,19 @@ async function compareWithPreview(page) {
   const box = sculpture ? report.view_box : null;
   await page.evaluate(([w, h, a, e, b]) => window.feltRender({ az: a, el: e, width: w, height: h, box: b }), [W, H, az, el, box]);
   const shot = await page.locator('canvas').screenshot({ timeout: timeoutS * 1000, ...(shotPath ? { path: shotPath } : {}) });
-  const a = await blocks('data:image/png;base64,' + fs.readFileSync(previewPath).toString('base64'));
-  const b = await blocks('data:image/png;base64,' + shot.toString('base64'));
+  const previewB64 = 'data:image/png;base64,' + fs.readFileSync(previewPath).toString('base64'), shotB64 = 'data:image/png;base64,' + shot.toString('base64');
+  const a = await blocks(previewB64);
+  const b = await blocks(shotB64);
   const stats = [0, 1, 2].map((k) => pearson(a[k], b[k]));
+  let cropStats = null;
+  if (crop) {
+    const ca = await blocks(previewB64, 16, crop), cb = await blocks(shotB64, 16, crop);
+    cropStats = [0, 1, 2].map((k) => pearson(ca[k], cb[k]));
+  }
   const compared = `${sculpture ? `view ${az},${el}` : 'front'} render against felt's preview on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, ` +
-    `mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255`;
-  return { stats, compared, sculpture, W, H };
+    `mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255` +
+    (cropStats ? `; on the crop ${crop.join(',')} (16x16 blocks): r ${cropStats.map((s) => s.r.toFixed(4)).join(',')}` : '');
+  return { stats, cropStats, compared, sculpture, W, H };
 }
 
 // --geometry shells: one textured quad per shell over a base, drawn bottom to top. Checks the counts
@@ -133,7 +156,7 @@ async function checkShells(page, v, eq) {
   }
   const cmp = await compareWithPreview(page);
   if (cmp.error) return cmp.error;
-  const { stats, compared, sculpture, W, H } = cmp;
+  const { stats, cropStats, compared, sculpture, W, H } = cmp;
   if (sculpture) {
     const core = report.glb.core;
     eq('core primitives', v.core.primitives, core.primitives);
@@ -141,9 +164,16 @@ async function checkShells(page, v, eq) {
     eq('core triangles', v.core.triangles, core.triangles);
     for (const o of v.core.objects) if (o.transparent) return `core object '${o.name}' is blended, expected opaque`;
   }
+  const cropNeed = cropMinR ?? minR;
   const correlated = () => {
+    if (maxR !== null) {
+      // The opposite assertion: some channel, of the whole or of the crop, below maxR.
+      const low = Math.min(...stats.map((s) => s.r), ...(cropStats || []).map((s) => s.r));
+      return low < maxR ? '' : `the render matches the preview (every channel's r >= ${maxR}, least ${low.toFixed(4)}), expected it not to (--max-r)`;
+    }
     for (let k = 0; k < 3; k++) {
-      if (!(stats[k].r >= 0.95)) return `${sculpture ? 'the view' : 'front'} render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= 0.95)`;
+      if (!(stats[k].r >= minR)) return `${sculpture ? 'the view' : 'front'} render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= ${minR})`;
+      if (cropStats && !(cropStats[k].r >= cropNeed)) return `on the crop ${crop.join(',')} the render correlates ${cropStats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= ${cropNeed})`;
       // Three.js's default blends in sRGB values (darker over black); --linear blends as felt does.
       if (linearBlend && !(Math.abs(stats[k].dm) <= 8)) return `the render's mean differs from the preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`;
     }
@@ -334,9 +364,12 @@ try {
     if (comparePreview !== null) {
       const cmp = await compareWithPreview(page);
       if (cmp.error) throw new Error(cmp.error);
-      for (let k = 0; k < 3; k++)
+      for (let k = 0; k < 3; k++) {
         if (!(cmp.stats[k].r >= comparePreview))
           throw new Error(`${cmp.sculpture ? 'the view' : 'front'} render correlates ${cmp.stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= ${comparePreview})`);
+        if (cmp.cropStats && !(cmp.cropStats[k].r >= (cropMinR ?? comparePreview)))
+          throw new Error(`on the crop ${crop.join(',')} the render correlates ${cmp.cropStats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= ${cropMinR ?? comparePreview})`);
+      }
       compared = `, ${cmp.compared}`;
     }
     console.log(`three_check: ok ${label}: ${v.primitives} ${wantType} primitives in ${v.layers} layers, ${v.vertices} vertices, ` +
