@@ -53,6 +53,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <mutex>
 #include <type_traits>
 
@@ -265,17 +266,16 @@ struct LayerOut {
 size_t padded(size_t n) { return (n + 3) & ~size_t(3); }
 
 // Where a chunk's encoded runs wait for the file, once the chunk is done: a scratch file beside the
-// output (the output's own disk), unlinked as soon as it is open, so it is gone however the process
-// ends. The GLB's JSON, which comes first in the file, needs every run's length, so the runs cannot go
+// output (the output's own disk) without a name (openScratchFile: O_TMPFILE, or a random name unlinked
+// as soon as it is open), so it is gone however the process ends, and no link planted at a name it
+// could have had is followed. The GLB's JSON, which comes first in the file, needs every run's length, so the runs cannot go
 // straight to the file; held in memory they were the whole file (449 MB at a 1024 x 1024 input, 0.45
 // GB of the peak). Chunks append in any order; writeFile copies them back in the file's order.
 class Spool {
 public:
     explicit Spool(const std::string& path) : path_(path) {
-        const std::string scratch = path + ".spool";
-        fd_ = ::open(scratch.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+        fd_ = openScratchFile(std::filesystem::path(path).parent_path().string());
         if (fd_ < 0) fail(errno);
-        ::unlink(scratch.c_str());
     }
     ~Spool() { if (fd_ >= 0) ::close(fd_); }
     Spool(const Spool&) = delete;
@@ -939,15 +939,21 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
 
 // The GLB container: 12-byte header, JSON chunk padded with spaces, BIN chunk of the layers' runs, each
 // padded with zeros to 4 bytes. Returns the file's size.
-size_t writeFile(const std::string& path, const std::string& json, const std::vector<LayerOut>& out, Spool& spool,
+size_t writeFile(const OutputPath& target, const std::string& json, const std::vector<LayerOut>& out, Spool& spool,
                  size_t binLength, const CoreOut* core = nullptr) {
+    const std::string& path = target.path;
     std::string j = json;
     while (j.size() % 4) j += ' ';
     const uint64_t total = 12 + 8 + j.size() + (binLength ? 8 + binLength : 0);
     if (total > 0xFFFFFFFFull)
         throw Error(Phase::Output, "cannot write '" + path + "': " + std::to_string(total) + " bytes is past the 4 GiB a GLB can hold");
-    FILE* fp = std::fopen(path.c_str(), "wb");
-    if (!fp) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(errno));
+    const int fd = openOutput(target);  // the temporary's own descriptor: its name is not reopened
+    FILE* fp = fdopen(fd, "wb");
+    if (!fp) {
+        const int err = errno;
+        ::close(fd);
+        throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(err));
+    }
     const uint32_t header[3] = {0x46546C67u, 2u, uint32_t(total)};     // "glTF", version 2
     const uint32_t jsonChunk[2] = {uint32_t(j.size()), 0x4E4F534Au};  // "JSON"
     const uint32_t binChunk[2] = {uint32_t(binLength), 0x004E4942u};  // "BIN\0"
@@ -985,8 +991,9 @@ double uncompressedGlbBytes(double vertices, double fibers, int layers, const Ex
     return 12 + 16 + bin + chunks * (1024 + 12) + 4096;
 }
 
-GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
+GlbStats writeGlb(const OutputPath& target, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
                   const std::string& sourceName, const Model* core) {
+    const std::string& path = target.path;
     checkSource(path, fibers, lit);
     const std::vector<LayerBox> boxes = layersToWrite(fibers, s);
     const Grid grid = quantisationGrid(boxes, s.positionBits);
@@ -1005,12 +1012,12 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
         const std::string json = glbJson(enc, lay, grid, s, sourceName, core, &co, lay.bin);
         size_t bin = lay.bin;
         for (const CoreOut::Run& r : co.runs) bin += padded(r.n);
-        st.bytes = writeFile(path, json, enc.out, spool, bin, &co);
+        st.bytes = writeFile(target, json, enc.out, spool, bin, &co);
         st.core.vertices = core->positions.size();
         st.core.triangles = core->triangles.size();
         for (const std::vector<uint32_t>& idx : co.indices) st.core.primitives += !idx.empty();
     } else {
-        st.bytes = writeFile(path, glbJson(enc, lay, grid, s, sourceName), enc.out, spool, lay.bin);
+        st.bytes = writeFile(target, glbJson(enc, lay, grid, s, sourceName), enc.out, spool, lay.bin);
     }
     for (const LayerOut& o : enc.out) {
         st.vertices += o.vertices;

@@ -57,7 +57,8 @@ std::string encodePng(const Picture& pic) {
     return std::string(bytes.begin(), bytes.end());
 }
 
-void writeImage(const std::string& path, const Picture& pic) {
+void writeImage(const OutputPath& target, const Picture& pic) {
+    const std::string& path = target.path;
     std::string ext = std::filesystem::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
     const bool linear = ext == ".exr" || ext == ".hdr";
@@ -65,7 +66,9 @@ void writeImage(const std::string& path, const Picture& pic) {
         throw Error(Phase::Internal, "cannot write '" + path + "': empty or malformed picture");
     // Encoded into memory, then written by writeFileBytes, which checks every write and the close:
     // OpenImageIO's PNG writer ignores a failed write (a full disk, a file-size limit) and reports
-    // success on a truncated file.
+    // success on a truncated file. It also writes through the temporary's descriptor, never its name.
+    // Every format OIIO 2.4 has takes the memory proxy; one that did not would open the descriptor's
+    // /proc/self/fd link (OIIO's fopen "wb" empties that same file) and leave a write error unseen.
     std::vector<unsigned char> encoded;
     OIIO::Filesystem::IOVecOutput memory(encoded);
     auto out = OIIO::ImageOutput::create(path);
@@ -87,14 +90,15 @@ void writeImage(const std::string& path, const Picture& pic) {
             for (int k = 0; k < 3; ++k) px[i * 4 + k] = c[k] * c.a;  // EXR: associated alpha
             px[i * 4 + 3] = c.a;
         }
-        ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data());
+        ok = out->open(inMemory ? path : descriptorPath(target), spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data());
     } else {
         const std::vector<uint8_t> px = srgb8(pic);
-        ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
+        ok = out->open(inMemory ? path : descriptorPath(target), spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
     }
     // Deterministic bytes: OIIO's PNG writer adds no timestamp, and the EXR's is set empty above.
-    if (!ok || !out->close()) throw Error(Phase::Output, "cannot write '" + path + "': " + out->geterror());
-    if (inMemory) writeFileBytes(path, encoded.data(), encoded.size());
+    if (!ok || !out->close())
+        throw Error(Phase::Output, "cannot write '" + path + "': " + replaceAll(out->geterror(), descriptorPath(target), path));
+    if (inMemory) writeFileBytes(target, encoded.data(), encoded.size());
 }
 
 }  // namespace felt

@@ -46,8 +46,9 @@ std::string shellName(const Shell& s, size_t i) {
 
 }  // namespace
 
-GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std::string& sourceName, const Model* core,
+GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::string& sourceName, const Model* core,
                         const LitFibers* lit) {
+    const std::string& path = out.path;
     const size_t ns = set.shells.size();
     if (!ns) throw Error(Phase::Internal, "cannot write '" + path + "': no shells");
     const bool surface = !set.offsetNormals.empty();
@@ -275,7 +276,7 @@ GlbStats writeShellsGlb(const std::string& path, const ShellSet& set, const std:
         file.append(static_cast<const char*>(r.p), r.n);
         file.append(padded(r.n) - r.n, '\0');
     }
-    writeFileBytes(path, file.data(), file.size());
+    writeFileBytes(out, file.data(), file.size());
 
     GlbStats st;
     st.bytes = file.size();

@@ -86,7 +86,8 @@ public:
 
 }  // namespace
 
-void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s) {
+void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s) {
+    const std::string& path = out.path;
     static std::once_flag once;
     try {
         std::call_once(once, [] { openvdb::initialize(); });
@@ -163,7 +164,7 @@ void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& f
         file.setCompression(compression);
         std::string bytes = file.encode({density, trans});  // density first
         makeUuidDeterministic(bytes);
-        writeFileBytes(path, bytes.data(), bytes.size());
+        writeFileBytes(out, bytes.data(), bytes.size());  // through the descriptor; the name is not reopened
     } catch (const Error&) {
         throw;
     } catch (const std::exception& e) {  // OpenVDB's exceptions too

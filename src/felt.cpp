@@ -397,10 +397,10 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     // trees are gone before the baked colours are made, and the grid is freed once the lighting has
     // looked it up, before the glb's and the preview's working memory is taken. Each stage's peak is
     // then the fibers, the colours and its own memory (memoryPhases).
-    std::string vdbTemp;
+    OutputPath vdbTemp("");
     if (s.exporter.vdb) {
         Timer t(r, hooks, "vdb");
-        out.write(stem + ".vdb", [&](const std::string& path) {
+        out.write(stem + ".vdb", [&](const OutputPath& path) {
             vdbTemp = path;
             writeVdb(path, grid, fibers, s);
         });
@@ -430,12 +430,12 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         Timer t(r, hooks, "glb");  // the shells' textures drawn and encoded, and the file
         const ShellSet shells = sculpture ? renderShells(fibers, lit, static_cast<const MeshSurface&>(*surface), model, s.exporter)
                                           : renderShells(fibers, lit, frame, s.exporter, s.preview.background);
-        r.glb = out.write(stem + ".glb", [&](const std::string& path) {
+        r.glb = out.write(stem + ".glb", [&](const OutputPath& path) {
             return writeShellsGlb(path, shells, fs::path(s.input).filename().string(), core, &lit);
         });
     } else if (s.exporter.glb) {
         Timer t(r, hooks, "glb");
-        r.glb = out.write(stem + ".glb", [&](const std::string& path) {
+        r.glb = out.write(stem + ".glb", [&](const OutputPath& path) {
             return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
         });
     }
@@ -444,12 +444,12 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     releaseFreedMemory();
     if (s.exporter.nanovdb) {
         Timer t(r, hooks, "nanovdb");
-        out.write(stem + ".nvdb", [&](const std::string& path) { writeNanoVdb(path, vdbTemp); });
+        out.write(stem + ".nvdb", [&](const OutputPath& path) { writeNanoVdb(path, vdbTemp); });
     }
     if (s.preview.enabled) {
         Timer t(r, hooks, "preview");
         const Picture pic = renderPreview(fibers, lit, frame, s.preview, core);
-        out.write(stem + "." + s.preview.format, [&](const std::string& path) { writeImage(path, pic); });
+        out.write(stem + "." + s.preview.format, [&](const OutputPath& path) { writeImage(path, pic); });
     }
 
     r.strands = fibers.fiberCount();
@@ -470,10 +470,9 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
 
     // The report lists every file with its size, itself included: it is written last, then all
     // temporaries are renamed into place together.
-    std::error_code ec;
     for (const OutputSet::File& f : out.files()) {
         std::string ext = fs::path(f.final).extension().string().substr(1);
-        r.files.push_back({ext == "exr" || ext == "png" ? "preview" : ext, f.final, size_t(fs::file_size(f.temp, ec))});
+        r.files.push_back({ext == "exr" || ext == "png" ? "preview" : ext, f.final, size_t(f.bytes())});
     }
 
     r.seconds.push_back({"total", std::chrono::duration<double>(Clock::now() - t0).count()});
@@ -484,7 +483,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         r.files.back().bytes = json.size();
         json = reportJson(given, r);
     }
-    out.write(stem + ".json", [&](const std::string& path) { writeFileBytes(path, json.data(), json.size()); });
+    out.write(stem + ".json", [&](const OutputPath& path) { writeFileBytes(path, json.data(), json.size()); });
     out.commit();
     return r;
 }

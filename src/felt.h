@@ -664,16 +664,17 @@ struct GlbStats {
 double uncompressedGlbBytes(double vertices, double fibers, int layers, const ExportSettings& s);
 inline constexpr double kGlbLimit = 4294967295.0;  // a GLB's length fields are 32 bits: 4 GiB - 1
 // core: a sculpture's model, written as an opaque "core" mesh under the fibres.
-GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
+// Each writer writes out through openOutput (its descriptor, or its path made without following a link).
+GlbStats writeGlb(const OutputPath& out, const FiberSet& fibers, const LitFibers& lit,
                   const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr);
 // The shells as a .glb: one quad per shell (a sculpture: one offset surface), textured (sRGB PNG),
 // alpha-blended, unlit with a lit fallback, bottom to top in node order, over an opaque base quad (a
 // sculpture: its core, lit as writeGlb's). exporters/shells.cpp.
-GlbStats writeShellsGlb(const std::string& path, const ShellSet& shells, const std::string& sourceName,
+GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& shells, const std::string& sourceName,
                         const Model* core = nullptr, const LitFibers* lit = nullptr);
-void writeVdb(const std::string& path, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
-void writeNanoVdb(const std::string& path, const std::string& vdbPath);  // the .vdb at vdbPath, converted
-void writeImage(const std::string& path, const Picture& pic);    // png: sRGB 8-bit; exr: linear half
+void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
+void writeNanoVdb(const OutputPath& out, const OutputPath& vdb);  // the .vdb written to vdb, read back, converted
+void writeImage(const OutputPath& out, const Picture& pic);       // png: sRGB 8-bit; exr: linear half
 std::string encodePng(const Picture& pic);                       // the same PNG, in memory
 // A model as a .glb (tinygltf): felt-sample's test models.
 void writeModel(const std::string& path, const Model& m);

@@ -6,9 +6,12 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
+#include <fcntl.h>
 #include <malloc.h>
 #include <signal.h>
 #include <sys/mman.h>
+#include <sys/random.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -211,7 +214,7 @@ struct SignalSlot {
 };
 SignalSlot gSlots[kSignalSlots];
 std::atomic<int> gNextSlot{0};
-std::atomic<int> gCommitting{0}, gPendingSignal{0};
+std::atomic<int> gDeferSignals{0}, gPendingSignal{0};
 std::atomic<int> gStderr{2};  // where the handler writes: stderr, or its saved copy while captured
 
 int registerTemporary(const std::string& path, bool folder = false) {
@@ -252,7 +255,7 @@ const char* signalLine(int sig) {
 }
 
 extern "C" void onOutputSignal(int sig) {
-    if (gCommitting.load()) {  // the renames finish first; commit() then exits
+    if (gDeferSignals.load()) {  // the renames (or the temporary being made) finish first, then it exits
         gPendingSignal.store(sig);
         return;
     }
@@ -260,14 +263,31 @@ extern "C" void onOutputSignal(int sig) {
 }
 
 // commit()'s renames run whole: a signal meanwhile is acted on after them (the run then ends as
-// interrupted, with the new set complete, or the old one restored).
-struct CommitWindow {
-    CommitWindow() { gCommitting.store(1); }
-    ~CommitWindow() {
-        gCommitting.store(0);
+// interrupted, with the new set complete, or the old one restored). add() makes and registers a
+// temporary inside one too, so a signal never finds a temporary made but not yet in its slot. (A flag the
+// handler reads, not a signal mask: the handler may run on any of TBB's threads.)
+struct SignalsDeferred {
+    SignalsDeferred() { gDeferSignals.store(1); }
+    ~SignalsDeferred() {
+        gDeferSignals.store(0);
         if (const int sig = gPendingSignal.exchange(0)) removeTemporariesAndExit(sig);
     }
 };
+
+// 64 random bits as 16 hex digits, from the kernel (getrandom), not from the pid or the clock: a name
+// another user could compute beforehand would let them plant a link there.
+std::string randomHex() {
+    uint64_t r = 0;
+    if (getrandom(&r, sizeof r, GRND_NONBLOCK) != ssize_t(sizeof r)) {  // very early at boot, or no getrandom
+        std::random_device rd;
+        r = uint64_t(rd()) << 32 ^ rd();
+    }
+    char b[20];
+    std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(r));
+    return b;
+}
+
+bool sameFile(const struct stat& a, const struct stat& b) { return a.st_dev == b.st_dev && a.st_ino == b.st_ino; }
 
 }  // namespace
 
@@ -288,6 +308,8 @@ OutputSet::OutputSet(std::string dir) : dir_(std::move(dir)) {}
 OutputSet::~OutputSet() {
     for (auto& f : files_) releaseTemporary(f.slot);
     for (auto& m : made_) releaseTemporary(m.slot);
+    for (auto& f : files_)
+        if (f.fd >= 0) ::close(f.fd);
     if (committed_) return;
     std::error_code ec;
     for (auto& f : files_) fs::remove(f.temp, ec);
@@ -308,31 +330,58 @@ void OutputSet::makeFolder() {
 
 namespace {
 
-// A hidden name beside final, keeping its real extension last (OIIO and OpenVDB pick the format from
-// it): dir/.<stem>.<tag>-<pid><ext>.
+// A hidden name beside final, keeping its real extension last (OIIO picks the format from it), drawn
+// afresh at each call: dir/.<stem>.<tag>-<16 random hex digits><ext>. The stem is cut to 100 bytes, so
+// the name fits NAME_MAX (255 bytes) whenever the final name does.
 std::string hiddenBeside(const std::string& final, const char* tag) {
     const fs::path p(final);
     // (Built by append: GCC 12 warns falsely, -Wrestrict, about "literal" + std::string temporaries.)
-    const std::string hidden = std::string(".").append(p.stem().string()).append(".").append(tag).append("-").append(
-        std::to_string(getpid()));
+    const std::string hidden = std::string(".").append(p.stem().string().substr(0, 100)).append(".").append(tag).append("-").append(
+        randomHex());
     return (p.parent_path() / (hidden + p.extension().string())).string();
 }
+
+// Names drawn before giving up on EEXIST: 64 random bits do not collide by chance, so a second draw
+// taken means someone fills the folder with names as fast as they see them.
+constexpr int kNameTries = 64;
 
 }  // namespace
 
 std::string OutputSet::add(const std::string& name) {
     if (files_.empty()) makeFolder();
     std::string fin = (fs::path(dir_) / name).string();
-    std::string tmp = hiddenBeside(fin, "tmp");
-    files_.push_back({tmp, fin, registerTemporary(tmp)});
-    return tmp;
+    // O_EXCL: a new file or nothing (a link at the name is not followed, a file there is not emptied);
+    // O_NOFOLLOW says the same for the last component. Read and write: the .nvdb reads the .vdb back.
+    // 0666 less the umask, as fopen's files had.
+    const SignalsDeferred deferred;
+    for (int tries = 1;; ++tries) {
+        std::string tmp = hiddenBeside(fin, "tmp");
+        const int fd = ::open(tmp.c_str(), O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+        if (fd >= 0) {
+            files_.push_back({tmp, fin, registerTemporary(tmp), fd});
+            return tmp;
+        }
+        if (errno != EEXIST || tries == kNameTries) throw Error(Phase::Output, "cannot write '" + fin + "': " + std::strerror(errno));
+    }
+}
+
+uint64_t OutputSet::File::bytes() const {
+    struct stat st {};
+    return fd >= 0 && fstat(fd, &st) == 0 ? uint64_t(st.st_size) : 0;
 }
 
 void OutputSet::commit() {
     // All or nothing, and a failure loses nothing: every final name that holds a file is first moved
     // aside; if a rename fails, the new files are removed and the old ones moved back, so a failed run
     // leaves the previous output set as it was. (A directory in the way is not moved: its rename fails.)
-    const CommitWindow window;
+    const SignalsDeferred window;
+    // Each temporary's name must still hold the file add() made: one removed or replaced meanwhile (by a
+    // link, say, from someone who can write in the folder) is not committed in its place.
+    for (const File& f : files_) {
+        struct stat made {}, named {};
+        if (fstat(f.fd, &made) != 0 || lstat(f.temp.c_str(), &named) != 0 || !sameFile(made, named))
+            throw Error(Phase::Output, "cannot write '" + f.final + "': its temporary file '" + f.temp + "' was removed or replaced while felt ran");
+    }
     std::vector<std::string> aside(files_.size());
     auto fail = [&](size_t movedIn, const std::string& name, const std::error_code& cause) {
         std::error_code ignored;
@@ -343,13 +392,23 @@ void OutputSet::commit() {
     };
     std::error_code ec;
     for (size_t i = 0; i < files_.size(); ++i) {
+        // symlink_status: a link at the final name is moved aside itself (rename never follows one),
+        // and the new file takes the name; nothing is written through it.
         const fs::file_status st = fs::symlink_status(files_[i].final, ec);
         if (!fs::exists(st) || fs::is_directory(st)) continue;
-        aside[i] = hiddenBeside(files_[i].final, "old");
-        fs::rename(files_[i].final, aside[i], ec);
-        if (ec) {
-            aside[i].clear();
-            fail(0, files_[i].final, ec);
+        // Aside under a random name that nothing holds (RENAME_NOREPLACE): moving back later restores
+        // this file, not one put at a guessable name meanwhile.
+        for (int tries = 1;; ++tries) {
+            aside[i] = hiddenBeside(files_[i].final, "old");
+            int r = renameat2(AT_FDCWD, files_[i].final.c_str(), AT_FDCWD, aside[i].c_str(), RENAME_NOREPLACE);
+            if (r != 0 && (errno == EINVAL || errno == ENOSYS))  // a file system without RENAME_NOREPLACE
+                r = std::rename(files_[i].final.c_str(), aside[i].c_str());
+            if (r == 0) break;
+            if (errno != EEXIST || tries == kNameTries) {
+                ec.assign(errno, std::generic_category());
+                aside[i].clear();
+                fail(0, files_[i].final, ec);
+            }
         }
     }
     for (size_t i = 0; i < files_.size(); ++i) {
@@ -371,7 +430,13 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
 
 CaptureStderr::CaptureStderr() {
     std::fflush(stderr);
-    file_ = std::tmpfile();
+    // A nameless file in the temporary folder (openScratchFile), not one of a name another user could
+    // plant a link at.
+    std::error_code ec;
+    const fs::path folder = fs::temp_directory_path(ec);
+    const int fd = openScratchFile(ec ? std::string("/tmp") : folder.string());
+    file_ = fd >= 0 ? fdopen(fd, "w+") : nullptr;
+    if (fd >= 0 && !file_) close(fd);
     saved_ = file_ ? dup(2) : -1;
     if (saved_ < 0 || dup2(fileno(file_), 2) < 0) {  // no capture: the lines go where they went
         if (saved_ >= 0) close(saved_);
@@ -419,17 +484,63 @@ void warn(const std::string& what) {
     if (said.insert(what).second) std::fprintf(stderr, "felt: warning: %s\n", printable(what).c_str());
 }
 
-void writeFileBytes(const std::string& path, const void* data, size_t n) {
-    FILE* fp = std::fopen(path.c_str(), "wb");
-    if (!fp) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(errno));
-    errno = 0;
-    bool ok = n == 0 || std::fwrite(data, 1, n, fp) == n;
-    int err = errno;
-    if (std::fclose(fp) != 0) {
-        ok = false;
-        if (!err) err = errno;
+int openOutput(const OutputPath& out) {
+    int fd;
+    if (out.fd >= 0) {
+        fd = fcntl(out.fd, F_DUPFD_CLOEXEC, 0);
+        if (fd >= 0 && (ftruncate(fd, 0) != 0 || lseek(fd, 0, SEEK_SET) != 0)) {
+            const int err = errno;
+            ::close(fd);
+            errno = err;
+            fd = -1;
+        }
+    } else {
+        fd = ::open(out.path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0666);
     }
-    if (!ok) throw Error(Phase::Output, "cannot write '" + path + "': " + std::strerror(err ? err : EIO));
+    if (fd < 0) throw Error(Phase::Output, "cannot write '" + out.path + "': " + std::strerror(errno));
+    return fd;
+}
+
+std::string descriptorPath(const OutputPath& out) {
+    if (out.fd < 0) return out.path;
+    const std::string link = "/proc/self/fd/" + std::to_string(out.fd);
+    struct stat made {}, reached {};
+    if (fstat(out.fd, &made) == 0 && stat(link.c_str(), &reached) == 0 && sameFile(made, reached)) return link;
+    return out.path;
+}
+
+int openScratchFile(const std::string& folder) {
+    const std::string dir = folder.empty() ? "." : folder;
+#ifdef O_TMPFILE
+    const int nameless = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+    if (nameless >= 0) return nameless;
+    // EOPNOTSUPP: this file system has no O_TMPFILE; EISDIR: this kernel has none.
+    if (errno != EOPNOTSUPP && errno != EISDIR && errno != EINVAL) return -1;
+#endif
+    for (int tries = 1;; ++tries) {
+        const std::string name = (fs::path(dir) / std::string(".felt-scratch-").append(randomHex())).string();
+        const int fd = ::open(name.c_str(), O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+        if (fd >= 0) {
+            ::unlink(name.c_str());
+            return fd;
+        }
+        if (errno != EEXIST || tries == kNameTries) return -1;
+    }
+}
+
+void writeFileBytes(const OutputPath& out, const void* data, size_t n) {
+    const int fd = openOutput(out);
+    const char* p = static_cast<const char*>(data);
+    int err = 0;
+    for (size_t done = 0; done < n && !err;) {
+        const ssize_t w = ::write(fd, p + done, n - done);
+        if (w < 0 && errno == EINTR) continue;
+        if (w < 0) err = errno;
+        else if (w == 0) err = EIO;
+        else done += size_t(w);
+    }
+    if (::close(fd) != 0 && !err) err = errno;
+    if (err) throw Error(Phase::Output, "cannot write '" + out.path + "': " + std::strerror(err));
 }
 
 namespace {

@@ -79,10 +79,38 @@ glm::vec3 linearToLab(glm::vec3 c);
 // s with every occurrence of from replaced by to.
 std::string replaceAll(std::string s, const std::string& from, const std::string& to);
 
+// Where a writer puts an output: path names it in errors (its extension picks the format), and fd, when
+// it is an OutputSet's temporary, is the descriptor the file was made with. A writer opens it with
+// openOutput and never reopens the name, so a file or link put at the name after it was made is not
+// written through. A bare path (a test's, a tool's: fd -1) is created without following a link.
+struct OutputPath {
+    std::string path;
+    int fd = -1;
+    OutputPath(std::string p, int descriptor = -1) : path(std::move(p)), fd(descriptor) {}
+    OutputPath(const char* p) : path(p) {}
+};
+// A new descriptor at the start of out's file, emptied (O_CLOEXEC; read and write): fd's file, or path
+// created (O_CREAT | O_TRUNC | O_NOFOLLOW, 0666 less the umask). The caller closes it. Throws Error(Output).
+int openOutput(const OutputPath& out);
+// For a library that takes only a file name: "/proc/self/fd/N" of out's descriptor, which reaches that
+// inode whatever is at its name now (opening it with O_TRUNC empties the same file), when /proc shows
+// that it does; else out.path.
+std::string descriptorPath(const OutputPath& out);
+// A scratch file in folder that has no name (O_TMPFILE; where the file system cannot, a random name made
+// O_EXCL | O_NOFOLLOW and unlinked at once): gone however the process ends. Read and write, O_CLOEXEC;
+// -1 and errno on failure.
+int openScratchFile(const std::string& folder);
+
 // Outputs go to a temporary file beside the target; commit() renames all of them at once on success,
 // the destructor removes whatever was not committed: a failed run leaves no half file, and a failed
 // commit leaves the files that were there before. The folder is made (mkdir -p) at the first add(), and
 // removed again unless committed.
+//
+// A temporary is dir/.<stem>.tmp-<16 random hex digits><ext>, made by add() with O_CREAT | O_EXCL |
+// O_NOFOLLOW (a new name is drawn while one is taken): nothing anyone put in the folder beforehand, a
+// link or a file, is followed or emptied, and another run's names cannot be guessed. Writers are handed
+// its descriptor (OutputPath); commit() checks that each name still holds the file made, and moves files
+// of an earlier run aside under random names too.
 //
 // A signal (SIGINT, SIGTERM, SIGHUP, SIGXFSZ) removes the temporaries too, once the CLI has called
 // removeOutputsOnSignal(); a signal during commit() waits for its renames to finish.
@@ -92,18 +120,24 @@ public:
     ~OutputSet();
     OutputSet(const OutputSet&) = delete;
     OutputSet& operator=(const OutputSet&) = delete;
-    std::string add(const std::string& name);   // returns the temporary path to write
-    // add(name), then writer(temporary path); an error it throws names the final file, not the temporary.
+    std::string add(const std::string& name);   // makes the temporary; returns its name
+    // add(name), then writer(the temporary as an OutputPath); an error it throws names the final file,
+    // not the temporary.
     template <class Writer> auto write(const std::string& name, Writer&& writer) {
         const std::string temp = add(name);
         try {
-            return writer(temp);
+            return writer(OutputPath(temp, files_.back().fd));
         } catch (const Error& e) {
             throw Error(e.phase, replaceAll(e.what(), temp, files_.back().final));
         }
     }
     void commit();                              // renames temp -> final; throws Error(Output) with the cause
-    struct File { std::string temp, final; int slot = -1; };  // slot: the signal handler's entry
+    struct File {
+        std::string temp, final;
+        int slot = -1;  // the signal handler's entry
+        int fd = -1;    // the temporary's, open until the set is done
+        uint64_t bytes() const;  // the temporary's size now (of the file made, whatever its name holds)
+    };
     const std::vector<File>& files() const { return files_; }
 private:
     void makeFolder();
@@ -161,9 +195,9 @@ void warn(const std::string& what);
 // Where warnings go instead (the fuzz driver counts them); an empty function restores stderr.
 void setWarningSink(std::function<void(const std::string&)> sink);
 
-// Writes bytes to path, checking every write and the close; throws Error(Output) naming path and the
-// system's reason.
-void writeFileBytes(const std::string& path, const void* data, size_t n);
+// Writes bytes to out (openOutput), checking every write and the close; throws Error(Output) naming
+// out.path and the system's reason.
+void writeFileBytes(const OutputPath& out, const void* data, size_t n);
 
 // JSON string literal: quotes, backslashes and control characters escaped; a byte that is not part of
 // valid UTF-8 (a file name can hold any byte but '/' and NUL) becomes \ufffd, so the JSON is valid UTF-8.

@@ -9,7 +9,10 @@
 #include <fstream>
 #include <set>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 using namespace felt;
@@ -24,6 +27,17 @@ std::set<std::string> namesIn(const std::string& dir) {
 }
 
 void writeText(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+
+bool isLink(const std::string& path) { return fs::is_symlink(fs::symlink_status(path)); }
+
+bool randomTemporaryName(const std::string& name, const std::string& stem, const std::string& ext) {
+    const std::string head = "." + stem + ".tmp-";
+    if (name.size() != head.size() + 16 + ext.size() || name.compare(0, head.size(), head) != 0 ||
+        name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+        return false;
+    return std::all_of(name.begin() + long(head.size()), name.end() - long(ext.size()),
+                       [](char c) { return std::isdigit(static_cast<unsigned char>(c)) || (c >= 'a' && c <= 'f'); });
+}
 
 }  // namespace
 
@@ -77,6 +91,131 @@ TEST(OutputSet, UncommittedFilesAreRemoved) {
         writeText(out.add("a.glb"), "new a");
     }
     EXPECT_TRUE(namesIn(d.path).empty());
+}
+
+TEST(OutputSet, TemporariesHaveRandomNamesAndAreMadeAtAdd) {
+    // dir/.<stem>.tmp-<16 hex digits><ext>, a regular file as soon as add() returns (before any writer),
+    // and a new name each time: not the pid, which a second set in this process would share.
+    TempDir d;
+    std::set<std::string> seen;
+    for (int i = 0; i < 8; ++i) {
+        OutputSet out(d.path);
+        const std::string temp = out.add("a.glb");
+        const std::string name = fs::path(temp).filename().string();
+        EXPECT_TRUE(randomTemporaryName(name, "a", ".glb")) << name;
+        EXPECT_EQ(name.find(std::to_string(getpid())), std::string::npos) << name;
+        EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(temp))) << temp;
+        EXPECT_TRUE(seen.insert(name).second) << "a name came twice: " << name;
+    }
+    EXPECT_TRUE(namesIn(d.path).empty());
+}
+
+TEST(OutputSet, WritersWriteTheFileMadeNotWhatItsNameHoldsLater) {
+    // Someone who can write in the folder replaces the temporary's name with a link to a file outside it
+    // between add() and the writer: the writer's bytes still go to the file made (its descriptor), the
+    // victim is untouched, and commit() refuses the replaced name rather than commit the link.
+    TempDir d, elsewhere;
+    const std::string victim = elsewhere.file("victim");
+    writeText(victim, "precious");
+    fs::create_directory(d.file("out"));
+    {
+        OutputSet out(d.file("out"));
+        std::string temp;
+        out.write("a.json", [&](const OutputPath& p) {
+            temp = p.path;
+            const std::string aside = d.file("kept");
+            fs::rename(p.path, aside);  // the file made lives on under another name
+            fs::create_symlink(victim, p.path);
+            writeFileBytes(p, "new", 3);
+            EXPECT_EQ(readFile(aside), "new") << "the writer did not write the file add() made";
+        });
+        EXPECT_EQ(readFile(victim), "precious");
+        try {
+            out.commit();
+            FAIL() << "a replaced temporary was committed";
+        } catch (const Error& e) {
+            EXPECT_EQ(e.phase, Phase::Output);
+            EXPECT_NE(std::string(e.what()).find("replaced"), std::string::npos) << e.what();
+        }
+        EXPECT_TRUE(isLink(temp));
+    }
+    EXPECT_EQ(readFile(victim), "precious");
+    EXPECT_TRUE(namesIn(d.file("out")).empty()) << "something was committed, or the planted link kept";
+}
+
+TEST(OutputSet, ALinkAtTheFinalNameIsReplacedNotWrittenThrough) {
+    TempDir d, elsewhere;
+    const std::string victim = elsewhere.file("victim");
+    writeText(victim, "precious");
+    fs::create_symlink(victim, d.file("a.glb"));
+    {
+        OutputSet out(d.path);
+        out.write("a.glb", [&](const OutputPath& p) { writeFileBytes(p, "new a", 5); });
+        out.commit();
+    }
+    EXPECT_EQ(readFile(victim), "precious");
+    EXPECT_FALSE(isLink(d.file("a.glb")));
+    EXPECT_EQ(readFile(d.file("a.glb")), "new a");
+    EXPECT_EQ(namesIn(d.path), (std::set<std::string>{"a.glb"}));
+}
+
+TEST(OutputSet, DescriptorPathReachesTheFileMade) {
+    // What a library that takes only a name is handed: its /proc/self/fd link, which an ordinary
+    // fopen("wb") or std::ofstream empties and writes in place, whatever the name holds by then.
+    TempDir d, elsewhere;
+    const std::string victim = elsewhere.file("victim");
+    writeText(victim, "precious");
+    OutputSet out(d.path);
+    out.write("a.png", [&](const OutputPath& p) {
+        const std::string link = descriptorPath(p);
+        ASSERT_EQ(link.rfind("/proc/self/fd/", 0), 0u) << link << " (is /proc mounted?)";
+        const std::string aside = d.file("kept");
+        fs::rename(p.path, aside);
+        fs::create_symlink(victim, p.path);
+        writeText(link, "library bytes");
+        EXPECT_EQ(readFile(aside), "library bytes");
+    });
+    EXPECT_EQ(readFile(victim), "precious");
+}
+
+TEST(OutputSet, ABarePathIsNotFollowed) {
+    // A writer handed a plain path (a test's, a tool's) creates it without following a link there.
+    TempDir d, elsewhere;
+    const std::string victim = elsewhere.file("victim");
+    writeText(victim, "precious");
+    fs::create_symlink(victim, d.file("x.json"));
+    EXPECT_THROW(writeFileBytes(d.file("x.json"), "new", 3), Error);
+    EXPECT_EQ(readFile(victim), "precious");
+    writeFileBytes(d.file("y.json"), "new", 3);
+    EXPECT_EQ(readFile(d.file("y.json")), "new");
+}
+
+TEST(ScratchFile, HasNoNameInItsFolder) {
+    TempDir d;
+    const int fd = openScratchFile(d.path);
+    ASSERT_GE(fd, 0) << std::strerror(errno);
+    EXPECT_TRUE(namesIn(d.path).empty()) << "the scratch file has a name";
+    ASSERT_EQ(pwrite(fd, "spool", 5, 0), 5);
+    char b[8] = {};
+    ASSERT_EQ(pread(fd, b, 5, 0), 5);
+    EXPECT_EQ(std::string(b), "spool");
+    close(fd);
+    EXPECT_TRUE(namesIn(d.path).empty());
+}
+
+TEST(CaptureStderr, ItsFileHasNoNameInTheTemporaryFolder) {
+    TempDir d;
+    const char* was = std::getenv("TMPDIR");
+    const std::string saved = was ? was : "";
+    setenv("TMPDIR", d.path.c_str(), 1);
+    {
+        CaptureStderr capture;
+        std::fprintf(stderr, "libpng error: test\n");
+        EXPECT_EQ(capture.text(), "libpng error: test\n");
+        EXPECT_TRUE(namesIn(d.path).empty()) << "the capture file has a name";
+    }
+    if (was) setenv("TMPDIR", saved.c_str(), 1);
+    else unsetenv("TMPDIR");
 }
 
 // Valid UTF-8 (RFC 3629), checked independently of util.cpp's reader: decode each sequence and check its
