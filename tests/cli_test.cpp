@@ -7,12 +7,17 @@
 
 #include <filesystem>
 #include <chrono>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <thread>
 
+#include <set>
+
 #include <signal.h>
+#include <sys/inotify.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 using namespace felt;
@@ -425,6 +430,136 @@ TEST(Tool, ASignalRemovesTheTemporariesAndExitsWith128PlusIt) {
     expectOneErrorLine(err);
     EXPECT_NE(err.find("SIGXFSZ"), std::string::npos) << err;
     EXPECT_EQ(filesIn(d.file("out")), 0u) << "SIGXFSZ left a file behind";
+}
+
+namespace {
+
+// The names made in (IN_CREATE) or renamed into (IN_MOVED_TO) a folder while it lives (inotify).
+class NamesMade {
+public:
+    explicit NamesMade(const std::string& dir) : fd_(inotify_init1(IN_NONBLOCK | IN_CLOEXEC)) {
+        if (fd_ >= 0) inotify_add_watch(fd_, dir.c_str(), IN_CREATE | IN_MOVED_TO);
+    }
+    ~NamesMade() { if (fd_ >= 0) close(fd_); }
+    bool ok() const { return fd_ >= 0; }
+    std::vector<std::string> take() {
+        std::vector<std::string> names;
+        alignas(inotify_event) char buf[65536];
+        for (ssize_t n; (n = read(fd_, buf, sizeof buf)) > 0;)
+            for (char* p = buf; p < buf + n;) {
+                const auto* e = reinterpret_cast<const inotify_event*>(p);
+                if (e->len) names.emplace_back(e->name);
+                p += sizeof(inotify_event) + e->len;
+            }
+        return names;
+    }
+private:
+    int fd_;
+};
+
+// .in.<tag>-<16 lower-case hex digits><ext>: a temporary's (tmp) or a moved-aside file's (old) name.
+bool randomHidden(const std::string& name, const std::string& tag, const std::string& ext) {
+    const std::string head = ".in." + tag + "-";
+    if (name.size() != head.size() + 16 + ext.size() || name.rfind(head, 0) != 0 ||
+        name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+        return false;
+    for (size_t i = head.size(); i < head.size() + 16; ++i)
+        if (!std::isxdigit(static_cast<unsigned char>(name[i])) || std::isupper(static_cast<unsigned char>(name[i]))) return false;
+    return true;
+}
+
+// Every name felt up to issue 26 used beside an output of stem "in", for the pids around this process's
+// (felt runs a few pids above it, under popen's shell): .in.tmp-<pid><ext>, the glb's
+// .in.tmp-<pid>.glb.spool and the moved-aside .in.old-<pid><ext>.
+std::vector<std::string> oldPredictableNames() {
+    std::vector<std::string> names;
+    const long self = long(getpid());
+    for (long pid = std::max(1L, self - 64); pid < self + 1536; ++pid)
+        for (const char* ext : {".glb", ".vdb", ".png", ".exr", ".json", ".nvdb"}) {
+            names.push_back(".in.tmp-" + std::to_string(pid) + ext);
+            names.push_back(".in.old-" + std::to_string(pid) + ext);
+        }
+    for (long pid = std::max(1L, self - 64); pid < self + 1536; ++pid) names.push_back(".in.tmp-" + std::to_string(pid) + ".glb.spool");
+    return names;
+}
+
+}  // namespace
+
+TEST(Tool, LinksPlantedAtEveryNameFeltCouldUseAreNotFollowed) {
+    // Issue 26 item 5: someone who can write in the output folder plants links, before the run, at every
+    // name felt's temporaries had (pid-based), each kind of output and the glb's spool, pointing at
+    // files outside the folder (existing ones, and ones that do not exist, which a writer following
+    // the link would create), and at the outputs' final names. A run with every output (--nanovdb), and
+    // one with the EXR preview: no victim changes or appears, every output is a regular file (a link at
+    // a final name replaced, not written through), and the temporaries' names are random ones (each
+    // run's its own) that no planted link holds.
+    TempDir d, elsewhere;
+    writePng(d.file("in.png"), samples::photoLike(16, 16));
+    const std::string out = d.file("out");
+    fs::create_directory(out);
+    std::map<std::string, std::string> victims;  // path -> bytes; an empty string: must not exist
+    auto victim = [&](const std::string& key, bool exists) {
+        const std::string path = elsewhere.file(key);
+        if (exists && !victims.count(path)) std::ofstream(path, std::ios::binary) << "victim " << key;
+        victims[path] = exists ? "victim " + key : "";
+        return path;
+    };
+    const std::vector<std::string> planted = oldPredictableNames();
+    for (const std::string& n : planted) {
+        const std::string kind = n.substr(n.find('.', 4));  // the extension(s) after the pid
+        const bool exists = (n[n.find('-') + 1] - '0') % 2 == 0;  // by the pid's first digit: both kinds for each name
+        fs::create_symlink(victim((n.find(".old-") != std::string::npos ? "old" : "tmp") + kind + (exists ? "" : ".absent"), exists),
+                           out + "/" + n);
+    }
+    for (const char* ext : {".glb", ".vdb", ".png", ".exr", ".json", ".nvdb"})
+        fs::create_symlink(victim(std::string("final") + ext, std::string(ext) != ".vdb"), out + "/in" + ext);
+
+    std::set<std::string> earlier;  // the first run's temporaries
+    for (const char* flags : {"--nanovdb", "--nanovdb --preview-format exr"}) {
+        NamesMade made(out);
+        ASSERT_TRUE(made.ok()) << "inotify: " << std::strerror(errno);
+        std::string err;
+        ASSERT_EQ(runTool(d.file("in.png") + " -o " + out + " -q --seed 3 " + flags, &err), 0) << flags << ": " << err;
+        for (const auto& [path, bytes] : victims) {
+            if (bytes.empty()) EXPECT_FALSE(fs::exists(fs::symlink_status(path))) << flags << ": " << path << " was made through a link";
+            else EXPECT_EQ(readFile(path), bytes) << flags << ": " << path << " was written through a link";
+        }
+        const std::string preview = std::string(flags).find("exr") != std::string::npos ? ".exr" : ".png";
+        for (const std::string ext : {".glb", ".vdb", ".json", ".nvdb", preview.c_str()}) {
+            EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(out + "/in" + ext))) << flags << ": in" << ext << " is not a regular file";
+            EXPECT_GT(fs::file_size(out + "/in" + ext), 0u) << flags << ": in" << ext;
+        }
+        size_t temporaries = 0;
+        for (const std::string& n : made.take()) {
+            if (n.rfind("in.", 0) == 0) continue;  // a final name, renamed into place
+            const std::string ext = n.substr(n.rfind('.'));
+            const bool temp = randomHidden(n, "tmp", ext), aside = randomHidden(n, "old", ext);
+            EXPECT_TRUE(temp || aside) << flags << ": felt made '" << n << "'";
+            if (!temp) continue;
+            ++temporaries;
+            EXPECT_TRUE(earlier.insert(n).second) << "two runs used the temporary name " << n;
+        }
+        EXPECT_EQ(temporaries, 5u) << flags << ": the glb, vdb, nvdb, preview and report each one temporary (the spool none)";
+    }
+    // Every planted link is still there, untouched (felt removes only what it made).
+    for (const std::string& n : planted) EXPECT_TRUE(fs::is_symlink(fs::symlink_status(out + "/" + n))) << n;
+    EXPECT_EQ(filesIn(out), planted.size() + 6) << "a temporary or moved-aside file was left";
+}
+
+TEST(Tool, FilesAtTheOldTemporaryNamesAreNotEmptied) {
+    // The same names holding regular files (another program's, another run's): none is emptied,
+    // rewritten or removed.
+    TempDir d;
+    writePng(d.file("in.png"), samples::photoLike(16, 16));
+    const std::string out = d.file("out");
+    fs::create_directory(out);
+    const std::vector<std::string> planted = oldPredictableNames();
+    for (const std::string& n : planted) std::ofstream(out + "/" + n, std::ios::binary) << "kept " << n;
+    std::string err;
+    ASSERT_EQ(runTool(d.file("in.png") + " -o " + out + " -q --nanovdb", &err), 0) << err;
+    ASSERT_EQ(runTool(d.file("in.png") + " -o " + out + " -q --nanovdb --seed 2", &err), 0) << err;  // over the first run's files
+    for (const std::string& n : planted) EXPECT_EQ(readFile(out + "/" + n), "kept " + n) << n;
+    EXPECT_EQ(filesIn(out), planted.size() + 5);
 }
 
 TEST(Tool, AMissingOutputFolderIsMadeAndAFailedRunRemovesItAgain) {
