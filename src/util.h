@@ -89,8 +89,9 @@ struct OutputPath {
     OutputPath(std::string p, int descriptor = -1) : path(std::move(p)), fd(descriptor) {}
     OutputPath(const char* p) : path(p) {}
 };
-// A new descriptor at the start of out's file, emptied (O_CLOEXEC; read and write): fd's file, or path
-// created (O_CREAT | O_TRUNC | O_NOFOLLOW, 0666 less the umask). The caller closes it. Throws Error(Output).
+// A new descriptor at the start of out's file, emptied, O_CLOEXEC: a duplicate of fd (read and write), or
+// path opened write-only with O_CREAT | O_TRUNC | O_NOFOLLOW (0666 less the umask). The caller closes it.
+// Throws Error(Output).
 int openOutput(const OutputPath& out);
 // For a library that takes only a file name: "/proc/self/fd/N" of out's descriptor, which reaches that
 // inode whatever is at its name now (opening it with O_TRUNC empties the same file), when /proc shows
@@ -175,7 +176,8 @@ private:
 // The line Progress shows: "glb 12/144 chunks 8% 41 s left" (without the time left until some is done).
 std::string progressLine(const char* what, size_t done, size_t total, const char* unit, double seconds);
 
-// While it lives, what is written to stderr (file descriptor 2) goes to a temporary file instead: a
+// While it lives, what is written to stderr (file descriptor 2) goes to a nameless scratch file in the
+// temporary folder (openScratchFile in $TMPDIR, else /tmp) instead: a
 // library that prints its own lines (libpng's "libpng error: ...") has them captured, so that felt's one
 // line can carry them. The signal handler's line still reaches the real stderr.
 class CaptureStderr {
