@@ -15,7 +15,8 @@
 // ratios (a size against the first size in the same round) and their median. The first table
 // gives each stage's wall and CPU seconds, its ratio to the first size's, the peak RSS when the stage
 // ended, and the up-front memory estimate beside the measured peak. PATTERN names the input, %d for the
-// size (e.g. baboon%d.png); without it a felt-sample photo of each size is made.
+// size (e.g. baboon%d.png, or a model: sphere%d.glb, the size then only its name); without it a felt-sample
+// photo of each size is made.
 #include "felt.h"
 #include "samples.h"
 #include "settings.h"
@@ -120,9 +121,11 @@ Settings scaleSettings(int size, const ScaleArgs& a) {
 // The child: one run, its stages printed one a line for the parent ("stage NAME WALL CPU PEAK").
 int scaleChild(int size, const ScaleArgs& a) {
     const Settings s = scaleSettings(size, a);
-    const ImageInfo info = probeImage(s.input);
+    // A model's estimate is made by the run, from the model it reads (the report's); an image's from its header.
+    const bool model = isModelFile(s.input);
+    const ImageInfo info = model ? ImageInfo{size, size, 0, ""} : probeImage(s.input);
     std::printf("input %d %d\n", info.width, info.height);
-    std::printf("estimate %.0f\n", estimateMemory(info.width, info.height, s).total);
+    if (!model) std::printf("estimate %.0f\n", estimateMemory(info.width, info.height, s).total);
     double cpu0 = 0.0;
     RunHooks hooks;
     hooks.started = [&](const char*) { cpu0 = cpuSeconds(); };
@@ -133,6 +136,7 @@ int scaleChild(int size, const ScaleArgs& a) {
     const RunReport r = runFelt(s, hooks);
     std::printf("stage total %.4f %.4f %.0f\n", r.seconds.back().seconds, cpuSeconds() - cpuStart, peakRss());
     std::printf("strands %zu\nvertices %zu\nglb %zu\n", r.strands, r.vertices, r.glb.bytes);
+    if (model) std::printf("estimate %.0f\n", r.memoryEstimate);
     return 0;
 }
 

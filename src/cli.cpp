@@ -2,6 +2,7 @@
 // (settings.cpp) and the default Settings, so they cannot disagree with the code.
 #include "cli.h"
 
+#include <cstdio>
 #include <filesystem>
 
 namespace fs = std::filesystem;
@@ -133,6 +134,12 @@ std::string helpText() {
             h += ": " + c;
         }
         if (o.kind != Kind::Flag) h += " [" + (optionValue(d, o).empty() ? std::string("none") : optionValue(d, o)) + "]";
+        if (o.ref && o.ref(d) == &d.maxMemoryGiB) {
+            // The default limit is this machine's: say what it is here.
+            char b[64];
+            std::snprintf(b, sizeof b, " (here %.1f GiB)", memoryLimitGiB(d));
+            h += b;
+        }
         out += left + h + "\n";
     }
     out += "\nstyles (--style NAME sets every fibre, shadow and light option first, wherever it stands; other options change them):\n";

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <unistd.h>
 
@@ -33,6 +34,11 @@ struct Extent {
     glm::vec3 normal{0, 0, 1};      // a flat piece's normal (its layers stack along it); 0: all ways
     float pitch = 0.0f;             // metres per output pixel
     double area = 0.0;              // a model's surface area, m^2
+    // A model's: the read's peak (the reader's own copies beside the Model it makes) and the surface's
+    // (MeshSurface while it is built: its triangles, the model, and its build's temporaries), each over
+    // the process's own pages. runFelt hands freed memory back after each, so later stages start from
+    // what is live (inputBytes).
+    double readPeak = 0.0, surfacePeak = 0.0;
 };
 
 MemoryEstimate estimate(const Extent& x, const Settings& s) {
@@ -51,7 +57,8 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     const double vertices = f.uprightLayers == 0 ? strands * (flatSegs + 1)
                                                  : x.roots * (double(flatLayers) * (flatSegs + 1) + double(f.uprightLayers) * (upSegs + 1));
     const double plan = strands * 8;                                   // PlannedStrand
-    const double fibers = vertices * 12 + strands * (4 + 12 + 4);      // positions; start, colour, root
+    // Positions; per strand its start, colour and root, and on a curved surface (a model) its root's normal.
+    const double fibers = vertices * 12 + strands * (4 + 12 + 4 + (x.coreTriangles > 0 ? 12 : 0));
     // Each vertex's light (and the sheen's strength), per strand the wool's log absorption, the core's light.
     const double lit = vertices * (s.light.sheen > 0.0f ? 8 : 4) + (s.light.response == Response::Wool ? strands * 12 : 0) +
                        x.coreVertices * 12;
@@ -102,10 +109,11 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
                                : s.exporter.geometry == Geometry::Shells
                                    ? shellBytes
                                    : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
-                                         x.coreVertices * 48;
-    // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order.
+                                         x.coreVertices * 4 + x.coreTriangles * 24;  // the core's packed colours and its indices per material (grown)
+    // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order (a
+    // depth key and an index, 16 bytes with padding).
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
-                                                         (x.coreTriangles > 0 ? strands * 12 : 0);
+                                                         (x.coreTriangles > 0 ? strands * 16 : 0);
     e.vertices = vertices;
     if (s.exporter.glb && s.exporter.compress == Compression::None)
         e.glbBytes = uncompressedGlbBytes(vertices, strands, layers, s.exporter) + x.coreVertices * 48 + x.coreTriangles * 12;
@@ -123,7 +131,10 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     e.phases.lighting = held + lighting + lit;
     e.phases.glb = after + lit + exportBytes;
     e.phases.preview = after + lit + preview;
-    e.total = std::max({e.phases.fibers, e.phases.shadow, e.phases.vdb, e.phases.lighting, e.phases.glb, e.phases.preview});
+    e.phases.read = x.readPeak > 0.0 ? kProcessBytes + x.readPeak : 0.0;
+    e.phases.surface = x.surfacePeak > 0.0 ? kProcessBytes + x.surfacePeak : 0.0;
+    e.total = std::max({e.phases.read, e.phases.surface, e.phases.fibers, e.phases.shadow, e.phases.vdb, e.phases.lighting, e.phases.glb,
+                        e.phases.preview});
     return e;
 }
 
@@ -145,16 +156,59 @@ Extent imageExtent(int width, int height, const Settings& s) {
     return x;
 }
 
+// The model reader's peak, from the Model it made and the file it read: the Model, and beside it the
+// larger of the reader's own copy and finishModel's weld (a sort order, ids and a double normal sum a
+// vertex). Measured (felt_bench on felt-sample spheres of 1 k to 2 M triangles): tinygltf holds the file
+// and its buffers (a Draco or meshopt file's decoded ones too), about twice the geometry beside the file;
+// Assimp the file, its scene (positions, normals, 3D UVs and RGBA colours a vertex, a face 48 bytes with
+// its index block) and the textures' files.
+double modelReadBytes(const Model& m, const std::string& path) {
+    std::error_code ec;
+    const double file = double(fs::file_size(path, ec));
+    auto bytes = [](const auto& v) { return double(v.capacity()) * double(sizeof(v[0])); };
+    double model = bytes(m.positions) + bytes(m.normals) + bytes(m.uvs) + bytes(m.colors) + bytes(m.triangles) + bytes(m.triangleMaterial),
+           encoded = 0.0;
+    for (const Texture& t : m.textures) {
+        model += double(t.image.width) * t.image.height * 16 + double(t.bytes.capacity());
+        encoded += double(t.bytes.size());
+    }
+    const double V = double(m.positions.size()), T = double(m.triangles.size());
+    const std::string ext = fs::path(path).extension().string();
+    const bool gltf = ext == ".glb" || ext == ".gltf" || ext == ".GLB" || ext == ".GLTF";
+    const double geometry = V * (12 + 12 + (m.uvs.empty() ? 0 : 8) + (m.colors.empty() ? 0 : 16)) + T * 12;
+    const double reader = gltf ? 2 * (ec ? 0.0 : file) + 2 * geometry + encoded
+                               : (ec ? 0.0 : file) + V * (12 + 12 + (m.uvs.empty() ? 0 : 12) + (m.colors.empty() ? 0 : 16)) + T * 48 + encoded;
+    return model + std::max(reader, V * 32);
+}
+
 Extent modelExtent(const Model& m, const Settings& s) {
     Extent x;
-    x.roots = modelRoots(m.area, s.fibers);
-    double texels = 0.0;
-    for (const Texture& t : m.textures) texels += double(t.image.width) * t.image.height;
-    // The model (vertex attributes, triangles), its textures' mip chains with gradients (4/3 of the
-    // texels at 24 bytes), and per triangle and root what MeshSurface keeps.
-    x.inputBytes = double(m.positions.size()) * (12 + 12 + 8 + 16 + 4 + 12) + double(m.triangles.size()) * (12 + 4 + 140 + 48) +
-                   texels * (16 + 16 + 24 * 4.0 / 3.0) + x.roots * 80;
-    x.pitch = kRootPitch / float(s.fibers.scale);
+    x.roots = modelRoots(s.fibers);
+    x.readPeak = modelReadBytes(m, s.input);
+    // The Model as held (its arrays' capacity, as the readers grew them), its textures' pixels and files.
+    auto bytes = [](const auto& v) { return double(v.capacity()) * double(sizeof(v[0])); };
+    double model = bytes(m.positions) + bytes(m.normals) + bytes(m.uvs) + bytes(m.colors) + bytes(m.triangles) + bytes(m.triangleMaterial);
+    double mips = 0.0;
+    for (const Texture& t : m.textures) {
+        const double texels = double(t.image.width) * t.image.height;
+        model += texels * 16 + double(t.bytes.capacity());
+        // MeshSurface's mip chain: linear RGBA and Eq. 4's gradient, 4/3 of the texels.
+        mips += texels * 4.0 / 3.0 * (16 + 8);
+    }
+    const double V = double(m.positions.size()), T = double(m.triangles.size());
+    // MeshSurface (mesh.cpp) keeps per triangle its Tri and HotTri (140 + 108 bytes), per vertex its
+    // welded id and shell normal, the mips, and per root its RootData (88); while it is built, also the
+    // welded edges (3 x 16 per triangle), the normal sums (12 a vertex), the roots' per-triangle
+    // offsets, the weld's sort order, and the relaxation's copy of the roots, its cell grid (at most 64 M
+    // cells) and neighbour lists.
+    const double kept = T * (140 + 108) + V * (4 + 12) + mips + x.roots * 88;
+    const glm::dvec3 ext = glm::dvec3(m.boundsMax - m.boundsMin) / (2.5 * std::sqrt(m.area / std::max(x.roots, 1.0)));
+    const double cells = std::min((ext.x + 3) * (ext.y + 3) * (ext.z + 3), 64.0 * 1024 * 1024);
+    const double build = T * (48 + 4) + V * (12 + 4) + x.roots * (88 + 4 + 4 + 4 * 40) + cells * 4;
+    x.surfacePeak = model + kept + build;
+    // What the run holds of the model from then on: the Model and MeshSurface.
+    x.inputBytes = model + kept;
+    x.pitch = modelPitch(m.area, s.fibers);
     x.lo = m.boundsMin;
     x.hi = m.boundsMax;
     x.normal = glm::vec3(0.0f);
@@ -169,7 +223,7 @@ Extent modelExtent(const Model& m, const Settings& s) {
 // Refuses, naming what and the option to change, when the estimate passes --max-memory or the 2^32 vertices
 // 32-bit indices can name.
 void refuseAbove(const MemoryEstimate& e, const std::string& what, const Settings& s) {
-    const double limit = s.maxMemoryGiB * 1073741824.0, gib = 1073741824.0;
+    const double limitGiB = memoryLimitGiB(s), limit = limitGiB * 1073741824.0, gib = 1073741824.0;
     char buf[320];
     if (!(e.total <= limit)) {
         // Name the part to change when the shadow grid (with its .vdb, as many cells) is most of it.
@@ -182,8 +236,8 @@ void refuseAbove(const MemoryEstimate& e, const std::string& what, const Setting
             std::snprintf(grid, sizeof grid, ", %.1f GiB of it the shadow grid and its .vdb at --voxel %g (a larger --voxel makes them smaller)",
                           gridBytes / gib, double(s.shadow.voxelSize));
         if (std::isfinite(e.total))
-            std::snprintf(buf, sizeof buf, "%s would need about %.1f GiB%s; the limit is %.1f GiB (--max-memory)", what.c_str(),
-                          e.total / gib, grid, s.maxMemoryGiB);
+            std::snprintf(buf, sizeof buf, "%s would need about %.1f GiB%s; the limit is %.1f GiB (--max-memory%s)", what.c_str(),
+                          e.total / gib, grid, limitGiB, s.maxMemoryGiB > 0 ? "" : ": by default 75% of this machine's memory");
         else
             std::snprintf(buf, sizeof buf, "%s cannot be felted%s", what.c_str(), grid);
         throw Error(Phase::Input, "'" + s.input + "': " + buf);
@@ -203,6 +257,39 @@ void refuseAbove(const MemoryEstimate& e, const std::string& what, const Setting
 
 }  // namespace
 
+double memoryLimitGiB(const Settings& s) {
+    if (s.maxMemoryGiB > 0) return s.maxMemoryGiB;
+    // The machine's physical memory, or the limit of the cgroup this process runs in when it is less: v2's
+    // memory.max ("max" when there is none), v1's memory.limit_in_bytes, its own or any parent's (as far up
+    // as the mount shows: in a container, its root is the container's).
+    double bytes = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));
+    auto lowest = [&](const fs::path& mount, const std::string& group, const char* file) {
+        for (fs::path dir = mount / fs::path(group).relative_path();; dir = dir.parent_path()) {
+            if (std::FILE* m = std::fopen((dir / file).c_str(), "r")) {
+                double v = 0.0;
+                if (std::fscanf(m, "%lf", &v) == 1 && v > 0.0) bytes = std::min(bytes, v);
+                std::fclose(m);
+            }
+            if (dir == mount || !dir.has_relative_path() || dir == dir.parent_path()) break;
+        }
+    };
+    if (std::FILE* f = std::fopen("/proc/self/cgroup", "r")) {
+        char line[512];
+        while (std::fgets(line, sizeof line, f)) {
+            std::string l = line;
+            l.erase(l.find_last_not_of("\n") + 1);
+            if (l.rfind("0::", 0) == 0) {
+                lowest("/sys/fs/cgroup", l.substr(3), "memory.max");
+                lowest("/sys/fs/cgroup/unified", l.substr(3), "memory.max");
+            } else if (const size_t k = l.find(":memory:"); k != std::string::npos) {
+                lowest("/sys/fs/cgroup/memory", l.substr(k + 8), "memory.limit_in_bytes");
+            }
+        }
+        std::fclose(f);
+    }
+    return bytes > 0.0 ? kMemoryShare * bytes / 1073741824.0 : 16.0;
+}
+
 MemoryEstimate estimateMemory(int width, int height, const Settings& s) { return estimate(imageExtent(width, height, s), s); }
 MemoryEstimate estimateMemory(const Model& m, const Settings& s) { return estimate(modelExtent(m, s), s); }
 
@@ -213,8 +300,38 @@ void checkMemory(const ImageInfo& info, const Settings& s) {
 void checkMemory(const Model& m, const Settings& s) {
     char what[160];
     std::snprintf(what, sizeof what, "a model of %zu triangles and %.3g m^2, at %.0f roots per layer,", m.triangles.size(), m.area,
-                  modelRoots(m.area, s.fibers));
+                  modelRoots(s.fibers));
     refuseAbove(estimateMemory(m, s), what, s);
+}
+
+void checkGeometry(const Model& m, const Settings& s) {
+    // The felt's lengths are in output pixels (modelPitch): a model's size in its own units only moves
+    // that unit, until 32-bit floats can no longer hold a fibre beside the model.
+    const glm::vec3 ext = m.boundsMax - m.boundsMin;
+    const double extent = std::max({double(ext.x), double(ext.y), double(ext.z)});
+    const double pitch = std::isfinite(m.area) && m.area > 0.0 ? double(modelPitch(m.area, s.fibers)) : 0.0;
+    char buf[400];
+    if (!(std::isfinite(m.area) && m.area > 0.0 && std::isfinite(extent)))
+        throw Error(Phase::Input, "'" + s.input + "' has no surface area a float can hold (its triangles' area is " +
+                                      (std::isfinite(m.area) ? "0" : "infinite") + " in its own units)");
+    if (!(pitch >= 1e-7 && pitch <= 1e7) || !(extent <= 1e6 * pitch)) {
+        std::snprintf(buf, sizeof buf,
+                      "'%s': a model of %.3g units^2 whose box spans %.3g units would take a felt of %.3g units a fibre "
+                      "pixel, %s; use --size to give it a size in metres",
+                      s.input.c_str(), m.area, extent, pitch,
+                      !(pitch >= 1e-7 && pitch <= 1e7) ? "outside the 1e-7..1e7 that 32-bit floats hold its lengths in"
+                                                        : "its box more than a million of them across (a vertex there would move by more than a sixteenth of one)");
+        throw Error(Phase::Input, buf);
+    }
+    // OpenVDB's AffineMap refuses cells under 1.44e-5 (checkGeometry of an image).
+    const double cell = double(s.shadow.voxelSize) * pitch;
+    if (s.exporter.vdb && !(cell >= 1.5e-5)) {
+        std::snprintf(buf, sizeof buf,
+                      "'%s': a model of %.3g m^2 gives shadow-grid cells of %.3g m at --voxel %g; the .vdb needs 1.5e-05 m or "
+                      "more (OpenVDB's transforms): use --size to give it a larger size, a larger --voxel, or --no-vdb",
+                      s.input.c_str(), m.area, cell, double(s.shadow.voxelSize));
+        throw Error(Phase::Input, buf);
+    }
 }
 
 void checkGeometry(const ImageInfo& info, const Settings& s) {
@@ -292,6 +409,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     if (std::string err = validate(given); !err.empty()) throw Error(Phase::Usage, err);
     const auto t0 = Clock::now();
     RunReport r;
+    r.memoryLimit = memoryLimitGiB(given) * 1073741824.0;
     const bool sculpture = isModelFile(given.input);
     r.sculpture = sculpture;
     // The settings a model or an image resolves: a model keeps its own size and is seen from a
@@ -319,6 +437,13 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         if (!s.mask.empty()) probeImage(s.mask);
         checkMemory(r.input, s);
         checkGeometry(r.input, s);
+        r.memoryEstimate = estimateMemory(r.input.width, r.input.height, s).total;
+        if (hooks.note) {
+            char n[160];
+            std::snprintf(n, sizeof n, "memory estimate %.2f GiB (limit %.2f GiB)", estimateMemory(r.input.width, r.input.height, s).total / 1073741824.0,
+                          memoryLimitGiB(s));
+            hooks.note(n);
+        }
     }
     const std::string stem = s.outStem.empty() ? stemOf(s.input) : s.outStem;
     checkOutputs(s, stem);
@@ -339,6 +464,30 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
             if (s.fibers.size > 0.0f) scaleModel(model, s.fibers.size);
             r.input = {0, 0, 0, fs::path(s.input).extension().string().substr(1)};
             r.model = {model.triangles.size(), model.positions.size(), model.textures.size(), model.area};
+            // Checked as soon as the model is read, before anything is made of it (MeshSurface, the
+            // maps, the UV overlap): its size, then the memory the whole run will take.
+            checkGeometry(model, s);
+            const double roots = modelRoots(s.fibers);
+            r.rootPitch = std::sqrt(model.area / roots);
+            char d[200];
+            if (s.fibers.roots > 0)
+                std::snprintf(d, sizeof d, "--roots %d: %.0f roots per layer over the model's %.4g m^2", s.fibers.roots, roots, model.area);
+            else
+                std::snprintf(d, sizeof d, "auto: %.0f roots per layer (a 256x256 image's) over the model's %.4g m^2, whatever its units",
+                              roots, model.area);
+            r.density = d;
+            const MemoryEstimate e = estimateMemory(model, s);
+            r.memoryEstimate = e.total;
+            if (hooks.note) {
+                char n[400];
+                std::snprintf(n, sizeof n, "density %s: a root every %.4g m; memory estimate %.2f GiB (limit %.2f GiB)", d,
+                              r.rootPitch, e.total / 1073741824.0, memoryLimitGiB(s));
+                hooks.note(n);
+            }
+            checkMemory(model, s);
+            // The reader's copies are gone: their heap goes back to the kernel, so that what the run holds
+            // from here on is what is live (the estimate's phases count it so).
+            releaseFreedMemory();
         } else {
             img = readImage(s.input);
             if (!s.mask.empty()) mask = readMask(s.mask, img.width, img.height);
@@ -363,9 +512,9 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         }
     }
     if (sculpture) {
-        checkMemory(model, s);
         Timer t(r, hooks, "roots");
         auto mesh = std::make_unique<MeshSurface>(model, s.fibers, s.seed);
+        releaseFreedMemory();  // the surface's build temporaries, likewise
         if (!mesh->directedEdges() && s.fibers.directedLayers > 0)
             warn("'" + s.input + "' has no " + (model.uvs.empty() ? "UVs" : "texture") + ": its directed layers grow undirected (Eq. 3)");
         surface = std::move(mesh);
@@ -524,6 +673,11 @@ std::string reportJson(const Settings& s, const RunReport& r) {
     o += "  \"seed\": " + std::to_string(s.seed) + ",\n";
     o += "  \"kind\": " + std::string(r.sculpture ? "\"sculpture\"" : "\"image\"") + ",\n";
     o += "  \"roots\": " + std::to_string(r.roots) + ",\n";
+    if (r.sculpture) {
+        // What chose the roots per layer, and their spacing.
+        std::snprintf(buf, sizeof buf, "%.6g", r.rootPitch);
+        o += "  \"root_pitch_m\": " + std::string(buf) + ",\n  \"density\": " + jsonQuote(r.density) + ",\n";
+    }
     o += "  \"strands\": " + std::to_string(r.strands) + ",\n";
     o += "  \"vertices\": " + std::to_string(r.vertices) + ",\n";
     o += "  \"segments\": " + std::to_string(r.segments) + ",\n";
@@ -571,6 +725,9 @@ std::string reportJson(const Settings& s, const RunReport& r) {
         for (size_t i = 0; i < r.warnings.size(); ++i) o += (i ? ", " : "") + jsonQuote(r.warnings[i]);
         o += "],\n";
     }
+    // The up-front estimate of the run's peak memory and the limit it was held to (--max-memory).
+    std::snprintf(buf, sizeof buf, "  \"memory\": {\"estimate_bytes\": %.0f, \"limit_bytes\": %.0f},\n", r.memoryEstimate, r.memoryLimit);
+    o += buf;
     o += "  \"shadow_grid\": [" + std::to_string(r.gridDims.x) + ", " + std::to_string(r.gridDims.y) + ", " +
          std::to_string(r.gridDims.z) + "],\n";
     if (s.exporter.glb) {

@@ -61,8 +61,9 @@ struct FiberSettings {
     // Physical size of the piece's longer side, in metres. 0: a felt piece about 0.3 m across for an
     // image; a model's own size (its bounding box's longest side) for a model.
     float size = 0.0f;
-    // Roots per layer on a model. 0: the image path's density at the paper's size, one root per layer
-    // per (0.3 m / 256)^2.
+    // Roots per layer on a model. 0: a paper-size image's, 256 x 256 (kModelRoots), spread over the
+    // model's area whatever its size and units; the lengths above (in output pixels) follow that density's
+    // spacing (modelPitch), so the felt looks the same on the model at 1 cm, 1 m or 100 m.
     int roots = 0;
 
     // Beyond the paper (all off in its style; see --style, settings.cpp). The bottom denseLayers layers
@@ -116,7 +117,9 @@ struct FiberSettings {
 };
 
 inline constexpr float kImageSize = 0.3f;            // an image's longer side when --size is 0
-inline constexpr float kRootPitch = kImageSize / 256; // the paper's root spacing: 256 roots across 0.3 m
+// A model's roots per layer when --roots is 0: the paper's 256 x 256 input's, so a sculpture grows about
+// the paper's 786,432 strands (12 layers) on a model of any size, in any units.
+inline constexpr double kModelRoots = 256.0 * 256.0;
 
 struct ShadowSettings {
     bool enabled = true;       // --no-shadow: T = 1 everywhere (paper, Fig. 14 comparison)
@@ -255,7 +258,7 @@ struct Settings {
     int threads = 0;             // 0: all cores
     bool verbose = false;
     bool quiet = false;
-    double maxMemoryGiB = 16.0;  // refuse runs estimated above this up front
+    double maxMemoryGiB = 0.0;   // refuse runs estimated above this up front; 0: memoryLimitGiB()'s share of the machine
     FiberSettings fibers;
     ShadowSettings shadow;
     LightSettings light;
@@ -451,8 +454,15 @@ public:
 private:
     std::unique_ptr<Impl> impl_;
 };
-// Roots per layer for a model of this area (FiberSettings::roots, or the default density).
-double modelRoots(double area, const FiberSettings& s);
+// Roots per layer on a model (FiberSettings::roots, or kModelRoots: the model's area sets their spacing,
+// not its units).
+double modelRoots(const FiberSettings& s);
+// Metres (the model's units) per output pixel on a model of this area: the default density's root
+// spacing, sqrt(area / kModelRoots), over --scale, as an image's pitch is its pixel's over --scale. The
+// unit of every length in FiberSettings and ShadowSettings, so the felt looks the same on the model at any
+// size; --roots changes how many roots grow, not how long their strands are (as it did when the pitch was
+// fixed in metres).
+float modelPitch(double area, const FiberSettings& s);
 
 // ---------------------------------------------------------------------------------------------
 // Strands.
@@ -689,7 +699,7 @@ struct MemoryEstimate {
     double glbBytes = 0.0;               // --compress none: the .glb's size at most (uncompressedGlbBytes)
     // What is resident at each stage's peak (total is the largest): what the stage holds of the earlier
     // stages' data, and its own working memory.
-    struct { double fibers = 0, shadow = 0, vdb = 0, lighting = 0, glb = 0, preview = 0; } phases;
+    struct { double read = 0, surface = 0, fibers = 0, shadow = 0, vdb = 0, lighting = 0, glb = 0, preview = 0; } phases;
 };
 MemoryEstimate estimateMemory(int width, int height, const Settings& s);   // an image of this size
 MemoryEstimate estimateMemory(const Model& m, const Settings& s);          // a sculpture of this model
@@ -697,6 +707,14 @@ MemoryEstimate estimateMemory(const Model& m, const Settings& s);          // a 
 // an uncompressed .glb would pass the 4 GiB a GLB can hold.
 void checkMemory(const ImageInfo& info, const Settings& s);
 void checkMemory(const Model& m, const Settings& s);
+// The limit checkMemory holds to, GiB: --max-memory, or when it is 0 kMemoryShare of this machine's
+// physical memory (or of its cgroup's memory.max, when that is less).
+inline constexpr double kMemoryShare = 0.75;
+double memoryLimitGiB(const Settings& s);
+// Throws Error(Input) when a model's size in its own units leaves no felt that 32-bit floats can hold (its
+// pitch, modelPitch, outside 1e-7..1e7, or its box more than 1e6 pitches across: a vertex there would
+// move by more than a sixteenth of a fibre's width), or the .vdb's cells below what OpenVDB takes.
+void checkGeometry(const Model& m, const Settings& s);
 // Throws Error(Usage) when the settings on this image's size would fail only at the end: a .vdb whose
 // shadow-grid cells are below what OpenVDB's transforms take.
 void checkGeometry(const ImageInfo& info, const Settings& s);
@@ -708,6 +726,9 @@ struct RunReport {
     ImageInfo input;
     bool sculpture = false;
     struct { size_t triangles = 0, vertices = 0, textures = 0; double area = 0.0; } model;  // a sculpture's
+    double rootPitch = 0.0;                    // a sculpture's: metres between a layer's roots
+    std::string density;                       // a sculpture's: what chose its roots per layer, and why
+    double memoryEstimate = 0.0, memoryLimit = 0.0;  // bytes: the up-front estimate of the peak, and the limit held to
     size_t roots = 0, strands = 0, vertices = 0, segments = 0, candidates = 0;
     int undirectedLayers = 0, directedLayers = 0, uprightLayers = 0;
     int grownLayers = 0;  // layers that hold strands (a mask, alpha or a layers map can leave some empty)
@@ -730,6 +751,7 @@ struct RunHooks {
     std::function<void(const char* stage)> started;
     std::function<void(const StageTime&)> finished;
     std::function<void(const std::string&)> warning;   // one line, never stops the run
+    std::function<void(const std::string&)> note;      // one line of what the run chose (--verbose prints it)
 };
 
 RunReport runFelt(const Settings& s, const RunHooks& hooks = {});    // throws Error

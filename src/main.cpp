@@ -37,6 +37,11 @@ int main(int argc, char** argv) {
             if (live) std::fprintf(stderr, "\r\033[K");
             std::fprintf(stderr, "felt: warning: %s\n", w.c_str());
         };
+        hooks.note = [&](const std::string& n) {
+            if (!s.verbose) return;
+            if (live) std::fprintf(stderr, "\r\033[K");
+            std::fprintf(stderr, "felt: %s\n", n.c_str());
+        };
         RunReport r = runFelt(s, hooks);
         if (!s.quiet) {
             double total = r.seconds.empty() ? 0.0 : r.seconds.back().seconds;

@@ -147,9 +147,9 @@ glm::vec4 coreColor(const Model& m, uint32_t material, glm::vec2 uv, glm::vec4 v
     return c;
 }
 
-double modelRoots(double area, const FiberSettings& s) {
-    return s.roots > 0 ? double(s.roots) : area / (double(kRootPitch) * double(kRootPitch));
-}
+double modelRoots(const FiberSettings& s) { return s.roots > 0 ? double(s.roots) : kModelRoots; }
+
+float modelPitch(double area, const FiberSettings& s) { return float(std::sqrt(area / kModelRoots) / double(s.scale)); }
 
 // ------------------------------------------------------------------------------------------------
 
@@ -456,7 +456,8 @@ bool MeshSurface::directedEdges() const { return impl_->directed; }
 
 MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) : impl_(std::make_unique<Impl>(m)) {
     Impl& I = *impl_;
-    pitch = kRootPitch / float(s.scale);
+    // The lengths' unit follows the model's size (modelPitch), so the felt scales with the model.
+    pitch = modelPitch(m.area, s);
     footprint = s.scale;
     const size_t nt = m.triangles.size();
     const bool uvs = m.uvs.size() == m.positions.size();
@@ -546,7 +547,7 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
 
     // Roots per triangle by systematic sampling of the cumulative area: each triangle gets the floor or
     // the ceiling of its expected share, whatever its size.
-    const double total = modelRoots(m.area, s);
+    const double total = modelRoots(s);
     I.spacing = float(std::sqrt(m.area / std::max(total, 1.0)));
     const double density = total / m.area;
     std::vector<uint32_t> first(nt + 1, 0);

@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
 
 #include <glm/gtc/constants.hpp>
 
@@ -256,6 +259,48 @@ Image byName(const std::string& name, int w, int h) {
     if (name == "photo") return photoLike(w, h);
     if (name == "cutout") return cutout(w, h);
     throw Error(Phase::Usage, "unknown sample '" + name + "' (expected photo, checker, flat, cutout, halves, disc or swirl)");
+}
+
+void writeModelAs(const std::string& path, const Model& m) {
+    namespace fs = std::filesystem;
+    const std::string ext = fs::path(path).extension().string();
+    if (ext == ".glb") return writeModel(path, m);
+    std::string out;
+    char line[160];
+    if (ext == ".obj") {
+        const std::string stem = fs::path(path).stem().string(), dir = fs::path(path).parent_path().string();
+        const std::string side = (dir.empty() ? std::string() : dir + "/") + stem;
+        std::string mtl = "newmtl wool\nKd 1 1 1\n";
+        if (!m.textures.empty()) {
+            writeImage(side + ".png", m.textures.front().image);
+            mtl += "map_Kd " + stem + ".png\n";
+        }
+        writeFileBytes(side + ".mtl", mtl.data(), mtl.size());
+        out = "mtllib " + stem + ".mtl\nusemtl wool\n";
+        for (const glm::vec3& p : m.positions) { std::snprintf(line, sizeof line, "v %.7g %.7g %.7g\n", p.x, p.y, p.z); out += line; }
+        for (const glm::vec2& t : m.uvs) { std::snprintf(line, sizeof line, "vt %.7g %.7g\n", t.x, 1.0f - t.y); out += line; }
+        const bool uv = m.uvs.size() == m.positions.size();
+        for (const glm::uvec3& t : m.triangles) {
+            if (uv) std::snprintf(line, sizeof line, "f %u/%u %u/%u %u/%u\n", t.x + 1, t.x + 1, t.y + 1, t.y + 1, t.z + 1, t.z + 1);
+            else std::snprintf(line, sizeof line, "f %u %u %u\n", t.x + 1, t.y + 1, t.z + 1);
+            out += line;
+        }
+    } else if (ext == ".ply") {
+        std::snprintf(line, sizeof line, "ply\nformat binary_little_endian 1.0\nelement vertex %zu\n", m.positions.size());
+        out = line;
+        out += "property float x\nproperty float y\nproperty float z\n";
+        std::snprintf(line, sizeof line, "element face %zu\n", m.triangles.size());
+        out += line;
+        out += "property list uchar int vertex_indices\nend_header\n";
+        out.append(reinterpret_cast<const char*>(m.positions.data()), m.positions.size() * sizeof(glm::vec3));
+        for (const glm::uvec3& t : m.triangles) {
+            out += char(3);
+            out.append(reinterpret_cast<const char*>(&t), sizeof t);
+        }
+    } else {
+        throw Error(Phase::Usage, "'" + path + "': a sample model is written as .glb, .obj or .ply");
+    }
+    writeFileBytes(path, out.data(), out.size());
 }
 
 }  // namespace felt::samples

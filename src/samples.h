@@ -39,5 +39,9 @@ Model cube(float side, const Image& texture);
 // "sphere" (stripes), "torus" (patches of colour), "cube" (a checkerboard); detail: segments.
 Model modelByName(const std::string& name, int detail);
 bool isModelName(const std::string& name);
+// The model in another of felt's input formats, by path's extension (the readers' and the memory
+// estimate's tests): .obj with a .mtl and its texture as a PNG beside it (<stem>.mtl, <stem>.png; v up the
+// image, as OBJ has it), or .ply (binary, positions and triangles only); .glb: writeModel.
+void writeModelAs(const std::string& path, const Model& m);
 
 }  // namespace felt::samples

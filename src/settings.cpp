@@ -192,7 +192,7 @@ const std::vector<Option>& optionTable() {
         {"segment-length", "X", "segment length, in output pixels", Kind::Float, FIELD(s.fibers.segmentLength)},
         {"layer-spacing", "X", "distance between layers, in output pixels", Kind::Float, FIELD(s.fibers.layerSpacing)},
         {"size", "M", "the longer side, metres (0: 0.3 for an image; a model keeps its own size)", Kind::Float, FIELD(s.fibers.size)},
-        {"roots", "N", "roots per layer on a model (0: one per (0.3 m / 256)^2, the paper's density)", Kind::Int, FIELD(s.fibers.roots)},
+        {"roots", "N", "roots per layer on a model (0: 65536, a 256x256 image's, over the model's area whatever its units; lengths follow the model's size)", Kind::Int, FIELD(s.fibers.roots)},
         {"dense-layers", "N", "the bottom N layers take --dense-opacity: a denser base of wool", Kind::Int, FIELD(s.fibers.denseLayers)},
         {"dense-opacity", "X", "opacity of the dense base's strands, 0..1", Kind::Float, FIELD(s.fibers.denseOpacity)},
         {"crimp", "RAD", "wool crimp: how far each strand's direction waves, radians (0: straight, as the paper's)", Kind::Float, FIELD(s.fibers.crimp)},
@@ -239,7 +239,7 @@ const std::vector<Option>& optionTable() {
         {"background", "R,G,B[,A]", "preview background, linear (alpha 0: transparent)", Kind::Color, FIELD(s.preview.background)},
         {"view", "AZ,EL", "preview view angles in degrees (auto: 0,0 for an image, 35,25 for a model)", Kind::Angles, nullptr},
         {"preview-size", "W[xH]", "preview size in pixels (0: the output raster of an image, 1024 for a model)", Kind::Size, FIELD(s.preview.size)},
-        {"max-memory", "GIB", "refuse runs estimated to need more memory than this", Kind::Double, FIELD(s.maxMemoryGiB)},
+        {"max-memory", "GIB", "refuse runs estimated to need more memory than this (0: 75% of this machine's memory, or of its cgroup's memory.max if less)", Kind::Double, FIELD(s.maxMemoryGiB)},
         {"verbose", "", "print the effective options as a reproducing command line", Kind::Flag, FIELD(s.verbose), {}, true},
         {"quiet", "", "no progress lines", Kind::Flag, FIELD(s.quiet), {}, true},
     };
@@ -465,7 +465,7 @@ std::string validate(const Settings& s) {
     if (!finite(f.size) || (f.size != 0.0f && (f.size < 1e-3f || f.size > 1e6f)))
         return "--size must be 0 (automatic) or 0.001..1e6 metres (smaller pieces are below what the glb's "
                "quantisation and OpenVDB's cells can hold)";
-    if (f.roots < 0) return "--roots must be >= 0 (0: the paper's density)";
+    if (f.roots < 0) return "--roots must be >= 0 (0: 65536, a paper-size image's)";
     if (f.uprightLayers < 0 || f.uprightLayers > 1000) return "--upright must be 0..1000";
     if (f.uprightSegments < 1 || f.uprightSegments > 1000) return "--upright-segments must be 1..1000";
     if (!finite(f.uprightOpacity) || f.uprightOpacity <= 0 || f.uprightOpacity > 1) return "--upright-opacity must be in (0, 1]";
@@ -516,7 +516,7 @@ std::string validate(const Settings& s) {
     if (s.preview.background.a > 1) return "--background alpha must be <= 1";
     if (!std::isfinite(s.preview.azimuth) || !std::isfinite(s.preview.elevation) || std::fabs(s.preview.elevation) > 90)
         return "--view elevation must be -90..90 degrees";
-    if (!(s.maxMemoryGiB > 0)) return "--max-memory must be > 0";
+    if (!(s.maxMemoryGiB >= 0) || !std::isfinite(s.maxMemoryGiB)) return "--max-memory must be >= 0 (0: 75% of this machine's memory)";
     if (std::error_code ec; !s.allowDir.empty() && !std::filesystem::is_directory(s.allowDir, ec))
         return "--allow-dir: '" + s.allowDir + "' is not a folder";
     return "";
