@@ -8,7 +8,7 @@
 //
 //   felt_bench --size 256,512,1024 [--repeat N] [--input PATTERN] [--style NAME] [--threads N] [--out DIR] [-- FELT ARGS]
 //
-// Scaling: several sizes (a comma in --size) run the whole default pipeline (runFelt, as the CLI does)
+// Scaling: several sizes (a comma in --size), or any --input, run the whole default pipeline (runFelt, as the CLI does)
 // once per size, each in a child process of its own so that its peak RSS (VmHWM) is its own; with
 // --repeat N, N rounds of all the sizes (interleaved, so the VM's drift touches every size alike), each
 // stage's time the minimum of its N and its peak the largest; a second table gives each round's own
@@ -363,7 +363,7 @@ int main(int argc, char** argv) {
     scale.outDir = outDir;
     try {
       if (child > 0) return scaleChild(child, scale);
-      if (sizes.size() > 1) {
+      if (sizes.size() > 1 || !scale.input.empty()) {  // several sizes, or a given input: the scaling runs
         childArgs = {"--out", outDir, "--threads", std::to_string(threads), "--style", scale.style};
         if (!scale.input.empty()) childArgs.insert(childArgs.end(), {"--input", scale.input});
         if (!scale.feltArgs.empty()) {

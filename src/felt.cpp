@@ -206,8 +206,11 @@ Extent modelExtent(const Model& m, const Settings& s) {
     const double cells = std::min((ext.x + 3) * (ext.y + 3) * (ext.z + 3), 64.0 * 1024 * 1024);
     const double build = T * (48 + 4) + V * (12 + 4) + x.roots * (88 + 4 + 4 + 4 * 40) + cells * 4;
     x.surfacePeak = model + kept + build;
-    // What the run holds of the model from then on: the Model and MeshSurface.
-    x.inputBytes = model + kept;
+    // What the run holds of the model from then on: the Model and MeshSurface, and 16 MB the readers'
+    // libraries leave behind in the heap (measured: at 1 k triangles a model run's stages peak that much
+    // above the same strands' image-side terms; ctest -R bench_model_memory).
+    x.inputBytes = model + kept + 16e6;
+    x.surfacePeak += 16e6;
     x.pitch = modelPitch(m.area, s.fibers);
     x.lo = m.boundsMin;
     x.hi = m.boundsMax;

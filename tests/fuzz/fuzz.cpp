@@ -150,7 +150,7 @@ int options(const uint8_t* data, size_t size) {
     s.outStem.clear();
     s.quiet = true;
     s.verbose = false;
-    s.maxMemoryGiB = std::min(s.maxMemoryGiB, kMaxMemoryGiB);
+    s.maxMemoryGiB = s.maxMemoryGiB > 0 ? std::min(s.maxMemoryGiB, kMaxMemoryGiB) : kMaxMemoryGiB;  // 0: the machine's share, capped too
     std::error_code ec;
     fs::remove_all(s.outDir, ec);
     try {
