@@ -47,5 +47,9 @@ bool isModelName(const std::string& name);
 // when mtl is not empty, that file's name), "stl" (ASCII), "stl-binary", "dae" (Collada 1.4). The
 // readers' tests and the fuzz seeds (tests/fuzz) are made with it; no texture.
 std::string modelFile(const Model& m, const std::string& format, const std::string& mtl = "");
+// The model in another of felt's input formats, by path's extension (the readers' and the memory
+// estimate's tests): .obj with a .mtl and its texture as a PNG beside it (<stem>.mtl, <stem>.png; v up the
+// image, as OBJ has it), or .ply (binary, positions and triangles only); .glb: writeModel.
+void writeModelAs(const std::string& path, const Model& m);
 
 }  // namespace felt::samples
