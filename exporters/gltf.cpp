@@ -82,6 +82,7 @@ struct LayerGeom {
     int colorStride = 4;
     std::vector<uint32_t> idx;
     glm::vec3 lo{FLT_MAX}, hi{-FLT_MAX};  // bounds of pos[0, n)
+    size_t segments = 0;            // lines' segments, ribbons' quads
 };
 
 uint32_t packColor(glm::vec4 c) {
@@ -137,12 +138,16 @@ void ribbonFiber(const FiberSet& f, uint32_t fi, float h, Sink&& sink) {
 
 // Bounds of what layer L will write (the shared quantisation grid needs them before any layer encodes;
 // buildLayer takes them as the layer's own).
-void layerBounds(const FiberSet& f, size_t L, const ExportSettings& s, glm::vec3& lo, glm::vec3& hi) {
+// sel: only its written vertices (GlbSelection; null: all).
+bool written(const GlbSelection* sel, uint32_t v) { return !sel || (sel->flags[v] & GlbSelection::kWritten); }
+
+void layerBounds(const FiberSet& f, size_t L, const ExportSettings& s, glm::vec3& lo, glm::vec3& hi, const GlbSelection* sel) {
     const uint32_t fb = f.layerStart[L], fe = f.layerStart[L + 1];
     lo = glm::vec3(FLT_MAX);
     hi = glm::vec3(-FLT_MAX);
     if (s.geometry == Geometry::Lines) {
         for (uint32_t v = f.fiberStart[fb]; v < f.fiberStart[fe]; ++v) {
+            if (!written(sel, v)) continue;
             lo = glm::min(lo, f.positions[v]);
             hi = glm::max(hi, f.positions[v]);
         }
@@ -150,23 +155,84 @@ void layerBounds(const FiberSet& f, size_t L, const ExportSettings& s, glm::vec3
     }
     const float h = 0.5f * s.ribbonWidth * f.pitch;
     for (uint32_t fi = fb; fi < fe; ++fi)
-        ribbonFiber(f, fi, h, [&](uint32_t, glm::vec3 r, glm::vec3 l) {
+        ribbonFiber(f, fi, h, [&](uint32_t v, glm::vec3 r, glm::vec3 l) {
+            if (!written(sel, v)) return;
             lo = glm::min(lo, glm::min(r, l));
             hi = glm::max(hi, glm::max(r, l));
         });
 }
 
+// buildChunk's lines and ribbons of a selection: its written vertices (positions, colours) in order, a
+// kJoined vertex joined to the next one written (the same fiber's next).
+void buildSelectedChunk(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L, uint32_t fb, uint32_t fe,
+                        const ExportSettings& s, const GlbSelection& sel) {
+    const bool lines = s.geometry == Geometry::Lines;
+    const int per = lines ? 1 : 2;
+    size_t nw = 0;
+    for (uint32_t fi = fb; fi < fe; ++fi) nw += sel.fiberVertices[fi];
+    g.mode = lines ? kModeLines : kModeTriangles;
+    g.ownPos.resize(per * nw);
+    g.pos = g.ownPos.data();
+    g.n = per * nw;
+    g.rgba.resize(per * nw);
+    if (wideColors(s)) {
+        g.colorStride = colorStrideOf(s);
+        g.wide.resize(per * nw * size_t(g.colorStride));
+    }
+    size_t k = 0;
+    auto put = [&](uint32_t v, uint32_t fi, glm::vec3 p) {
+        g.ownPos[k] = p;
+        g.lo = glm::min(g.lo, p);
+        g.hi = glm::max(g.hi, p);
+        const glm::vec4 c = lit.rgba(f, v, fi, L);
+        g.rgba[k] = packColor(c);
+        if (!g.wide.empty()) putWide(g, k, c);
+        ++k;
+    };
+    const float h = 0.5f * s.ribbonWidth * f.pitch;
+    for (uint32_t fi = fb; fi < fe; ++fi) {
+        const size_t first = k / size_t(per);
+        if (lines) {
+            for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v)
+                if (written(&sel, v)) put(v, fi, f.positions[v]);
+        } else {
+            ribbonFiber(f, fi, h, [&](uint32_t v, glm::vec3 right, glm::vec3 left) {
+                if (!written(&sel, v)) return;
+                put(v, fi, right);
+                put(v, fi, left);
+            });
+        }
+        uint32_t o = uint32_t(first);
+        for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
+            if (!written(&sel, v)) continue;
+            if (sel.flags[v] & GlbSelection::kJoined) {
+                if (lines) {
+                    g.idx.push_back(o);
+                    g.idx.push_back(o + 1);
+                } else {
+                    const uint32_t q = 2 * o;
+                    for (uint32_t t : {q, q + 2, q + 1, q + 1, q + 2, q + 3}) g.idx.push_back(t);
+                }
+            }
+            ++o;
+        }
+    }
+}
+
 // Builds fibers [fb, fe) of layer L, one chunk. Lines: a fiber of n vertices gives n-1 segments (v, v+1).
 // Ribbons: each vertex becomes a pair offset by +-halfWidth across the strand in its surface's plane, so
 // the strip faces the surface normal N; two counter-clockwise (seen from N) triangles per segment.
-void buildChunk(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L, uint32_t fb, uint32_t fe, const ExportSettings& s) {
+void buildChunk(LayerGeom& g, const FiberSet& f, const LitFibers& lit, size_t L, uint32_t fb, uint32_t fe, const ExportSettings& s,
+                const GlbSelection* sel) {
     g.layer = int(L);
     g.kind = f.layerKind[L];
     const uint32_t v0 = f.fiberStart[fb], v1 = f.fiberStart[fe];
     const size_t nv = v1 - v0, segs = nv - (fe - fb);
     g.lo = glm::vec3(FLT_MAX);
     g.hi = glm::vec3(-FLT_MAX);
-    if (s.geometry == Geometry::Lines) {
+    if (sel) {
+        buildSelectedChunk(g, f, lit, L, fb, fe, s, *sel);
+    } else if (s.geometry == Geometry::Lines) {
         g.mode = kModeLines;
         g.pos = f.positions.data() + v0;
         g.n = nv;
@@ -512,12 +578,18 @@ void checkSource(const std::string& path, const FiberSet& fibers, const LitFiber
 // The layers that have strands, bottom to top, each with the bounds of what it will write.
 struct LayerBox { size_t layer = 0; glm::vec3 lo{0.0f}, hi{0.0f}; };
 
-std::vector<LayerBox> layersToWrite(const FiberSet& fibers, const ExportSettings& s) {
+std::vector<LayerBox> layersToWrite(const FiberSet& fibers, const ExportSettings& s, const GlbSelection* sel) {
     std::vector<LayerBox> boxes;
-    for (size_t L = 0; L < fibers.layerCount(); ++L)
-        if (fibers.layerStart[L + 1] > fibers.layerStart[L]) boxes.push_back({L});
+    for (size_t L = 0; L < fibers.layerCount(); ++L) {
+        bool any = fibers.layerStart[L + 1] > fibers.layerStart[L];
+        if (any && sel) {  // a layer the selection leaves no segment of is not written
+            any = false;
+            for (uint32_t fi = fibers.layerStart[L]; fi < fibers.layerStart[L + 1] && !any; ++fi) any = sel->fiberVertices[fi] > 1;
+        }
+        if (any) boxes.push_back({L});
+    }
     parallelFor(0, boxes.size(), [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) layerBounds(fibers, boxes[i].layer, s, boxes[i].lo, boxes[i].hi);
+        for (size_t i = b; i < e; ++i) layerBounds(fibers, boxes[i].layer, s, boxes[i].lo, boxes[i].hi, sel);
     }, 1);
     return boxes;
 }
@@ -541,15 +613,19 @@ Grid quantisationGrid(const std::vector<LayerBox>& boxes, int bits) {
 // is a chunk of its own), greedily in fiber order: the cut depends on the layer alone.
 struct Chunk { size_t layer = 0; uint32_t fb = 0, fe = 0; };
 
-std::vector<Chunk> chunksOf(const FiberSet& f, const std::vector<LayerBox>& boxes, size_t maxVertices, std::vector<size_t>& layerFirst) {
+// sel: its written vertices count (fibers it leaves none of go in any chunk and write nothing).
+std::vector<Chunk> chunksOf(const FiberSet& f, const std::vector<LayerBox>& boxes, size_t maxVertices, std::vector<size_t>& layerFirst,
+                            const GlbSelection* sel) {
     std::vector<Chunk> chunks;
     layerFirst.assign(1, 0);
     maxVertices = std::max<size_t>(maxVertices, 1);
+    auto count = [&](uint32_t fi) -> size_t { return sel ? sel->fiberVertices[fi] : f.fiberStart[fi + 1] - f.fiberStart[fi]; };
     for (const LayerBox& box : boxes) {
         const uint32_t fb = f.layerStart[box.layer], fe = f.layerStart[box.layer + 1];
         for (uint32_t a = fb; a < fe;) {
             uint32_t b = a + 1;
-            while (b < fe && size_t(f.fiberStart[b + 1] - f.fiberStart[a]) <= maxVertices) ++b;
+            size_t n = count(a);
+            while (b < fe && (n == 0 || n + count(b) <= maxVertices)) n += count(b++);
             chunks.push_back({box.layer, a, b});
             a = b;
         }
@@ -595,9 +671,9 @@ StrandMaterials strandMaterials(const Encoded& enc, const ExportSettings& s) {
 }
 
 Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
-                     const std::vector<LayerBox>& boxes, const Grid& grid, Spool& spool) {
+                     const std::vector<LayerBox>& boxes, const Grid& grid, Spool& spool, const GlbSelection* sel) {
     Encoded enc;
-    const std::vector<Chunk> chunks = chunksOf(fibers, boxes, s.chunkVertices, enc.layerFirst);
+    const std::vector<Chunk> chunks = chunksOf(fibers, boxes, s.chunkVertices, enc.layerFirst, sel);
     for (const LayerBox& b : boxes) enc.alpha.push_back(lit.layerOpacity[b.layer]);
     enc.rgb = alphaInMaterial(s, lit);
     const size_t nc = chunks.size();
@@ -609,7 +685,8 @@ Encoded encodeLayers(const std::string& path, const FiberSet& fibers, const LitF
     parallelFor(0, nc, [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) {
             LayerGeom g;
-            buildChunk(g, fibers, lit, chunks[i].layer, chunks[i].fb, chunks[i].fe, s);
+            buildChunk(g, fibers, lit, chunks[i].layer, chunks[i].fb, chunks[i].fe, s, sel);
+            enc.geom[i].segments = g.idx.size() / (g.mode == kModeLines ? 2 : 6);
             switch (s.compress) {
                 case Compression::None: encodeNone(enc.out[i], g); break;
                 case Compression::Meshopt: encodeMeshopt(enc.out[i], g, grid); break;
@@ -986,9 +1063,12 @@ double uncompressedGlbBytes(double vertices, double fibers, int layers, const Ex
 }
 
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
-                  const std::string& sourceName, const Model* core) {
+                  const std::string& sourceName, const Model* core, const GlbSelection* sel) {
     checkSource(path, fibers, lit);
-    const std::vector<LayerBox> boxes = layersToWrite(fibers, s);
+    if (sel && sel->all()) sel = nullptr;
+    if (sel && (sel->flags.size() != fibers.vertexCount() || sel->fiberVertices.size() != fibers.fiberCount()))
+        throw Error(Phase::Internal, "cannot write '" + path + "': the selection is not of these fibers");
+    const std::vector<LayerBox> boxes = layersToWrite(fibers, s, sel);
     const Grid grid = quantisationGrid(boxes, s.positionBits);
     // meshoptimizer's index codec version, a process-wide setting of the library, set here for every
     // write: 1, which EXT_meshopt_compression requires (header 0xe1 for ribbons' TRIANGLES, 0xd1 for
@@ -997,7 +1077,7 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
     // with 0 on a 128 px felt, 4.92 MB with 1); for lines only that header byte differs.
     if (s.compress == Compression::Meshopt) meshopt_encodeIndexVersion(1);
     Spool spool(path);
-    const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid, spool);
+    const Encoded enc = encodeLayers(path, fibers, lit, s, boxes, grid, spool, sel);
     const Layout lay = layOut(enc.out, s.compress == Compression::Meshopt);
     GlbStats st;
     if (core) {
@@ -1017,6 +1097,8 @@ GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibe
         st.indices += o.indices;
         st.primitives += 1;
     }
+    for (const LayerGeom& g : enc.geom) st.segments += g.segments;
+    st.layers = enc.layers();
     return st;
 }
 

@@ -435,8 +435,12 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         });
     } else if (s.exporter.glb) {
         Timer t(r, hooks, "glb");
+        // The .glb's strands alone leave out what the front cannot see and where a strand is straight
+        // (visibility.cpp); the preview below draws every one.
+        const GlbSelection sel = simplifyStrands(fibers, lit, s.exporter.keepHidden ? BigArray<uint8_t>() : cullHidden(fibers, lit),
+                                                 s.exporter.simplify);
         r.glb = out.write(stem + ".glb", [&](const std::string& path) {
-            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
+            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core, &sel);
         });
     }
     // The glb's chunks are freed: their heap goes back to the kernel, so that the preview's picture does
@@ -577,6 +581,8 @@ std::string reportJson(const Settings& s, const RunReport& r) {
         o += "  \"glb\": {\"primitives\": " + std::to_string(r.glb.primitives) + ", \"vertices\": " +
              std::to_string(r.glb.vertices) + ", \"indices\": " + std::to_string(r.glb.indices) + ", \"bytes\": " +
              std::to_string(r.glb.bytes);
+        if (s.exporter.geometry != Geometry::Shells)  // what the strands' primitives hold (visibility.cpp may leave some out)
+            o += ", \"segments\": " + std::to_string(r.glb.segments) + ", \"layers\": " + std::to_string(r.glb.layers);
         if (s.exporter.geometry == Geometry::Shells) {
             // What the shells hold: textures (sRGB PNG, straight alpha), their size, the GPU memory they
             // take with mipmaps, and each one's layers and height.

@@ -217,6 +217,11 @@ struct ExportSettings {
     // PNG (four of 1024 x 1024: 22.4 MB and 8-12 MB, past the 8 MB a .glb may take).
     int shells = 4;
     int shellSize = 768;         // a shell texture's longer side, pixels (0: the output raster; a model's: 1024, square)
+    // What the .glb's strands leave out (visibility.cpp; the preview, .vdb and shadow keep every strand):
+    // keepHidden off, a flat piece's segments no front view can see (under the picture style's opaque
+    // base); simplify > 0, a strand's vertices where it is straight to within that many output pixels.
+    bool keepHidden = false;
+    float simplify = 0.0f;
 };
 
 struct PreviewSettings {
@@ -644,9 +649,28 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
 // overlapping UVs: its shells show each other's felt there), sampled on a 256 x 256 grid over [0, 1)^2.
 double uvOverlap(const Model& m);
 
+// What writeGlb writes of the fibres (visibility.cpp). cullHidden: per fibre vertex v, 1 if the segment
+// (v, v + 1) of its fiber can be seen from the front of a flat piece (under the layers drawn after it,
+// the preview's painter's order, T >= 1/255 somewhere within its footprint and a parallax margin), else
+// 0; empty (all seen) for a sculpture. simplifyStrands: of the seen segments' runs, the vertices a line
+// within `tolerance` output pixels (and 1/255 of colour) of each run needs; empty: everything.
+struct GlbSelection {
+    static constexpr uint8_t kWritten = 1, kJoined = 2;  // kJoined: a segment to the fiber's next written vertex
+    BigArray<uint8_t> flags;            // per fibre vertex
+    BigArray<uint32_t> fiberVertices;   // per fiber: its written vertices
+    bool all() const { return flags.empty(); }
+};
+// margin: the parallax held, output pixels. The dense layers lie one output pixel apart
+// (FiberSettings::layerSpacing), so a cover k layers up moves by k tan(angle) pixels against what it
+// hides in a view at that angle from the front: 1 holds 45 degrees for the next layer's cover.
+inline constexpr float kParallaxMargin = 1.0f;
+BigArray<uint8_t> cullHidden(const FiberSet& fibers, const LitFibers& lit, float margin = kParallaxMargin);
+GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const BigArray<uint8_t>& seen, float tolerance);
+
 // Exporters (exporters/): each writes `path` directly; the caller hands them a temporary path.
 struct GlbStats {
     size_t bytes = 0, vertices = 0, indices = 0, primitives = 0;  // the fibres'
+    size_t segments = 0, layers = 0;    // lines' segments / ribbons' quads as written, and layers written
     struct { size_t vertices = 0, triangles = 0, primitives = 0; } core;  // a sculpture's core mesh
     // --geometry shells: the textures as written.
     struct {
@@ -661,8 +685,10 @@ struct GlbStats {
 double uncompressedGlbBytes(double vertices, double fibers, int layers, const ExportSettings& s);
 inline constexpr double kGlbLimit = 4294967295.0;  // a GLB's length fields are 32 bits: 4 GiB - 1
 // core: a sculpture's model, written as an opaque "core" mesh under the fibres.
+// sel: the vertices and segments written (null or all(): every one).
 GlbStats writeGlb(const std::string& path, const FiberSet& fibers, const LitFibers& lit,
-                  const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr);
+                  const ExportSettings& s, const std::string& sourceName, const Model* core = nullptr,
+                  const GlbSelection* sel = nullptr);
 // The shells as a .glb: one quad per shell (a sculpture: one offset surface), textured (sRGB PNG),
 // alpha-blended, unlit with a lit fallback, bottom to top in node order, over an opaque base quad (a
 // sculpture: its core, lit as writeGlb's). exporters/shells.cpp.

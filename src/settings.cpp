@@ -228,6 +228,8 @@ const std::vector<Option>& optionTable() {
         {"shell-size", "PX", "--geometry shells: a texture's longer side in pixels (0: the output raster; a model's textures are square, in its UV space, 1024 at 0)", Kind::Int, FIELD(s.exporter.shellSize)},
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
+        {"keep-hidden", "", "write every strand to the .glb, also those no front view of a flat piece can see (under the picture style's opaque base)", Kind::Flag, FIELD(s.exporter.keepHidden), {}, true},
+        {"simplify", "X", ".glb lines and ribbons: drop a strand's vertices where it is straight to within X output pixels (0: keep every vertex)", Kind::Float, FIELD(s.exporter.simplify)},
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},
         {"no-glb", "", "do not write <stem>.glb", Kind::Flag, FIELD(s.exporter.glb), {}, false},
         {"no-vdb", "", "do not write <stem>.vdb", Kind::Flag, FIELD(s.exporter.vdb), {}, false},
@@ -505,6 +507,7 @@ std::string validate(const Settings& s) {
     if (!finite(s.shadow.fiberWidth) || s.shadow.fiberWidth < 0) return "--density-scale must be >= 0";
     if (s.exporter.positionBits < 8 || s.exporter.positionBits > 16) return "--position-bits must be 8..16";
     if (!finite(s.exporter.ribbonWidth) || s.exporter.ribbonWidth <= 0) return "--ribbon-width must be > 0";
+    if (!finite(s.exporter.simplify) || s.exporter.simplify < 0 || s.exporter.simplify > 4) return "--simplify must be in [0, 4] output pixels";
     if (s.exporter.shells < 0 || s.exporter.shells > 2000) return "--shells must be 0..2000 (0: one per layer)";
     if (s.exporter.shellSize != 0 && (s.exporter.shellSize < 16 || s.exporter.shellSize > 16384))
         return "--shell-size must be 0 (the output raster) or 16..16384 pixels";

@@ -238,8 +238,13 @@ try {
     // A layer is one mesh of one primitive per chunk (six at the paper's size): its objects all carry its
     // "layer NN" name (three.js writes layer_NN, and adds _1, _2 ... to the later ones).
     // Layers a mask or a layers map left empty are not written: "grown" counts those that hold strands.
+    // The .glb may leave out what cannot be seen (--keep-hidden keeps it; src/visibility.cpp): its own
+    // counts are the report's glb.layers and glb.segments, every strand's without a selection.
     eq('layers', new Set(v.objects.map((o) => (/^layer[ _](\d+)/.exec(o.name || '') || [])[1])).size,
-      report.layers.grown ?? report.layers.total);
+      report.glb.layers ?? report.layers.grown ?? report.layers.total);
+    const segments = report.glb.segments ?? report.segments;
+    if (report.glb.segments === report.segments && report.glb.vertices !== (ribbons ? 2 : 1) * report.vertices)
+      throw new Error(`the glb holds every segment (${report.segments}) but ${report.glb.vertices} vertices, not the felt's ${report.vertices}`);
     eq('glb vertices', v.vertices, report.glb.vertices);
     eq('glb indices', v.indices, report.glb.indices);
     eq('file bytes', v.bytes, report.glb.bytes);
@@ -280,10 +285,9 @@ try {
     } else if (v.core.primitives) throw new Error(`${v.core.primitives} core objects but the report has no core`);
     if (ribbons) {
       // A ribbon strip has two triangles per fiber segment.
-      eq('ribbon triangles', v.triangles, 2 * report.segments);
+      eq('ribbon triangles', v.triangles, 2 * segments);
     } else {
-      eq('vertices', v.vertices, report.vertices);
-      eq('segments', v.segments, report.segments);
+      eq('segments', v.segments, segments);
     }
     const ext = { draco: 'KHR_draco_mesh_compression', meshopt: 'EXT_meshopt_compression' };
     for (const [mode, name] of Object.entries(ext)) {

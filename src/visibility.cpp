@@ -1,0 +1,183 @@
+// What a .glb writes of the fibres: the segments that can be seen, and of those the vertices a strand
+// needs (GlbSelection, felt.h). The preview, the .vdb and the shadow use every strand; only writeGlb
+// consults this.
+//
+// cullHidden: a flat piece seen from its front is drawn in the painter's order (layers bottom to top:
+// felt's preview, and three.js, which draws felt's blended layers in file order without depth writes).
+// The preview's model of a strand (preview.cpp, drawSegment) is a line one output pixel wide whose
+// coverage of a pixel is a tent, 1 - distance; a pixel's colour is "over" composited, so what a segment
+// adds to a pixel is at most its alpha x coverage x colour (<= 1) x T, with T the product of (1 - alpha x
+// coverage) of everything drawn after it there. A segment whose every pixel within 1 + margin output
+// pixels has T < 1/255 cannot change any 8-bit pixel of the front view, nor of a view whose parallax
+// between it and its cover is under the margin: it is not written. The layers are swept top to
+// bottom; T is accumulated from the segments kept (a dropped one never covers anything), as an optical
+// depth -ln T in integer steps, added atomically: integer sums are the same in any order, so the mask
+// never depends on the threads. Each step rounds down: T is never under the true product.
+//
+// simplifyStrands: where a strand is nearly straight its interior vertices are dropped (greedily, from
+// each kept vertex as far along as every skipped vertex lies within the tolerance of the chord, in 3D,
+// and its colour within kColorTolerance of the chord's interpolation): the lines drawn move by less
+// than a fraction of an output pixel.
+#include "felt.h"
+
+#include <atomic>
+#include <cmath>
+
+namespace felt {
+
+namespace {
+
+constexpr double kDepthStep = 1.0 / 4096.0;     // optical depth per integer step
+const double kHiddenDepth = std::log(255.0);    // T < 1/255
+constexpr float kMaxCover = 0.9999f;            // a tent's peak: T never exactly 0 (finite depth)
+constexpr float kColorTolerance = 1.0f / 255.0f; // linear RGB, per channel
+
+// The raster over the fibres' box, in output pixels, one optical-depth counter per pixel.
+struct Raster {
+    int W = 0, H = 0;
+    float x0 = 0.0f, y0 = 0.0f, inv = 1.0f;   // pixel coords: (p.x - x0) * inv, (y0 - p.y) * inv
+    std::vector<uint32_t> depth;
+    glm::vec2 at(glm::vec3 p) const { return {(p.x - x0) * inv, (y0 - p.y) * inv}; }
+};
+
+// Calls f(x, y, d2) for each pixel centre within distance r of segment a-b (d2: that distance squared)
+// until f returns true.
+template <class F>
+void footprint(const Raster& R, glm::vec2 a, glm::vec2 b, float r, F&& f) {
+    const int xa = std::max(0, int(std::min(a.x, b.x) - r + 0.5f)), xb = std::min(R.W - 1, int(std::max(a.x, b.x) + r - 0.5f));
+    const int ya = std::max(0, int(std::min(a.y, b.y) - r + 0.5f)), yb = std::min(R.H - 1, int(std::max(a.y, b.y) + r - 0.5f));
+    const glm::vec2 d = b - a;
+    const float len2 = glm::dot(d, d), inv = len2 > 1e-12f ? 1.0f / len2 : 0.0f, r2 = r * r;
+    for (int y = ya; y <= yb; ++y)
+        for (int x = xa; x <= xb; ++x) {
+            const glm::vec2 q = glm::vec2(float(x) + 0.5f, float(y) + 0.5f) - a;
+            const float t = std::clamp(glm::dot(q, d) * inv, 0.0f, 1.0f);
+            const glm::vec2 e = q - t * d;
+            const float d2 = glm::dot(e, e);
+            if (d2 <= r2 && f(x, y, d2)) return;
+        }
+}
+
+float alphaOf(const FiberSet& fibers, const LitFibers& lit, size_t v, size_t f, size_t L) {
+    (void)f;  // LitFibers::rgba's alpha
+    if (!lit.alpha.empty()) return lit.alpha[v];
+    return L < lit.layerOpacity.size() ? lit.layerOpacity[L] : fibers.layerOpacity[L];
+}
+
+}  // namespace
+
+BigArray<uint8_t> cullHidden(const FiberSet& fibers, const LitFibers& lit, float margin) {
+    BigArray<uint8_t> seen;
+    const size_t nf = fibers.fiberCount(), nv = fibers.vertexCount();
+    // A flat piece only: one stack normal, +Z (an image). A sculpture is seen from every side.
+    if (nf == 0 || fibers.normal.size() != 1 || !(fibers.normal[0].z > 0.999f) || !(fibers.pitch > 0.0f)) return seen;
+    Raster R;
+    R.inv = 1.0f / fibers.pitch;
+    const float pad = margin + 2.0f;
+    R.x0 = fibers.boundsMin.x - pad * fibers.pitch;
+    R.y0 = fibers.boundsMax.y + pad * fibers.pitch;
+    R.W = int(std::ceil((fibers.boundsMax.x - fibers.boundsMin.x) * R.inv + 2 * pad));
+    R.H = int(std::ceil((fibers.boundsMax.y - fibers.boundsMin.y) * R.inv + 2 * pad));
+    if (R.W <= 0 || R.H <= 0 || double(R.W) * R.H > 1e9) return seen;
+    R.depth.assign(size_t(R.W) * size_t(R.H), 0u);
+    const uint32_t hidden = uint32_t(std::ceil(kHiddenDepth / kDepthStep));
+    seen.assign(nv, 0);
+    for (size_t L = fibers.layerCount(); L-- > 0;) {
+        const uint32_t fb = fibers.layerStart[L], fe = fibers.layerStart[L + 1];
+        // Test: a segment is seen where it could add 1/255 or more to a pixel: its tent moved by up to
+        // the margin covers a pixel at distance d by at most w = min(1, 1 + margin - d), under T there.
+        parallelFor(fb, fe, [&](size_t b, size_t e) {
+            for (size_t f = b; f < e; ++f)
+                for (uint32_t v = fibers.fiberStart[f]; v + 1 < fibers.fiberStart[f + 1]; ++v) {
+                    bool any = false;
+                    footprint(R, R.at(fibers.positions[v]), R.at(fibers.positions[v + 1]), 1.0f + margin, [&](int x, int y, float d2) {
+                        const uint32_t depth = R.depth[size_t(y) * size_t(R.W) + size_t(x)];
+                        if (depth >= hidden) return false;
+                        const float w = std::min(1.0f, 1.0f + margin - std::sqrt(d2));
+                        any = w >= 1.0f || double(depth) * kDepthStep < kHiddenDepth + std::log(double(w));
+                        return any;
+                    });
+                    seen[v] = any;
+                }
+        }, 256);
+        // Cover: the kept segments' tents (the preview's coverage) times their alpha, into the depth.
+        parallelFor(fb, fe, [&](size_t b, size_t e) {
+            for (size_t f = b; f < e; ++f)
+                for (uint32_t v = fibers.fiberStart[f]; v + 1 < fibers.fiberStart[f + 1]; ++v) {
+                    if (!seen[v]) continue;
+                    const float a = alphaOf(fibers, lit, v, f, L);
+                    footprint(R, R.at(fibers.positions[v]), R.at(fibers.positions[v + 1]), 1.0f, [&](int x, int y, float d2) {
+                        const float c = std::min((1.0f - std::sqrt(d2)) * a, kMaxCover);
+                        const uint32_t k = uint32_t(-std::log1p(-double(c)) / kDepthStep);  // rounded down
+                        if (k) std::atomic_ref<uint32_t>(R.depth[size_t(y) * size_t(R.W) + size_t(x)]).fetch_add(k, std::memory_order_relaxed);
+                        return false;
+                    });
+                }
+        }, 256);
+    }
+    return seen;
+}
+
+GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const BigArray<uint8_t>& seen, float tolerance) {
+    GlbSelection sel;
+    const size_t nf = fibers.fiberCount(), nv = fibers.vertexCount();
+    if (seen.empty() && !(tolerance > 0.0f)) return sel;  // everything, as it was
+    sel.flags.assign(nv, 0);
+    sel.fiberVertices.assign(nf, 0);
+    const float tol = tolerance * fibers.pitch;
+    const bool colours = lit.vertexCount() == nv;
+    parallelFor(0, nf, [&](size_t b, size_t e) {
+        std::vector<glm::vec3> cols;
+        for (size_t f = b; f < e; ++f) {
+            const uint32_t a = fibers.fiberStart[f], z = fibers.fiberStart[f + 1];
+            if (colours && tol > 0.0f) {
+                cols.resize(z - a);
+                for (uint32_t v = a; v < z; ++v) cols[v - a] = lit.colorOf(fibers, v, f);
+            }
+            auto colour = [&](uint32_t v) { return cols.empty() ? glm::vec3(0.0f) : cols[v - a]; };
+            uint32_t count = 0;
+            for (uint32_t v = a; v + 1 < z;) {
+                if (!seen.empty() && !seen[v]) { ++v; continue; }
+                // A run of seen segments [v, w): its vertices v..w.
+                uint32_t w = v + 1;
+                while (w + 1 < z && (seen.empty() || seen[w])) ++w;
+                uint32_t anchor = v;
+                sel.flags[anchor] = GlbSelection::kWritten;
+                ++count;
+                while (anchor < w) {
+                    uint32_t next = anchor + 1;
+                    if (tol > 0.0f) {
+                        // The farthest j whose skipped vertices all lie within tol of the chord anchor-j.
+                        for (uint32_t j = anchor + 2; j <= w; ++j) {
+                            const glm::vec3 p = fibers.positions[anchor], q = fibers.positions[j], d = q - p;
+                            const float len2 = glm::dot(d, d);
+                            const glm::vec3 cp = colour(anchor), cq = colour(j);
+                            bool ok = true;
+                            for (uint32_t k = anchor + 1; k < j && ok; ++k) {
+                                const glm::vec3 r = fibers.positions[k] - p;
+                                const float t = len2 > 0.0f ? std::clamp(glm::dot(r, d) / len2, 0.0f, 1.0f) : 0.0f;
+                                const glm::vec3 off = r - t * d;
+                                ok = glm::dot(off, off) <= tol * tol;
+                                if (ok && !cols.empty()) {
+                                    const glm::vec3 c = colour(k) - (cp + t * (cq - cp));
+                                    ok = std::max({std::fabs(c.r), std::fabs(c.g), std::fabs(c.b)}) <= kColorTolerance;
+                                }
+                            }
+                            if (!ok) break;
+                            next = j;
+                        }
+                    }
+                    sel.flags[anchor] |= GlbSelection::kJoined;
+                    sel.flags[next] = GlbSelection::kWritten;
+                    ++count;
+                    anchor = next;
+                }
+                v = w;
+            }
+            sel.fiberVertices[f] = count;
+        }
+    }, 1024);
+    return sel;
+}
+
+}  // namespace felt
