@@ -653,7 +653,7 @@ double uvOverlap(const Model& m);
 // (v, v + 1) of its fiber can be seen from the front of a flat piece (under the layers drawn after it,
 // the preview's painter's order, T >= 1/255 somewhere within its footprint and a parallax margin), else
 // 0; empty (all seen) for a sculpture. simplifyStrands: of the seen segments' runs, the vertices a line
-// within `tolerance` output pixels (and 1/255 of colour) of each run needs; empty: everything.
+// within `tolerance` output pixels (and tolerance x 4/255 of colour) of each run needs; empty: everything.
 struct GlbSelection {
     static constexpr uint8_t kWritten = 1, kJoined = 2;  // kJoined: a segment to the fiber's next written vertex
     BigArray<uint8_t> flags;            // per fibre vertex

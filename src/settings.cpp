@@ -39,6 +39,9 @@ static void pictureStyle(Settings& s) {
     l.fiberShading = 0.7f;
     l.response = Response::Wool;
     l.exposure = 1.38f;
+    // Its .glb: a strand's vertices where it is straight to within 0.4 output pixels (and 1.6/255 of
+    // colour) dropped (visibility.cpp; docs/glb-size.md: the look measured against every vertex's).
+    s.exporter.simplify = 0.4f;
 }
 
 // The styles. Each starts from the paper's settings (Settings{}) and changes what makes it.
@@ -136,6 +139,7 @@ std::string applyStyle(Settings& s, const std::string& name) {
             s.shadow.voxelSize = preset.shadow.voxelSize;
             s.shadow.fiberWidth = preset.shadow.fiberWidth;
             s.light = preset.light;
+            s.exporter.simplify = preset.exporter.simplify;
             s.style = name;
             return "";
         }
@@ -174,7 +178,7 @@ void applyTarget(ExportSettings& e) {
 
 const std::vector<Option>& optionTable() {
     static const std::vector<Option> t = {
-        {"style", "NAME", "a preset of every fibre, shadow and light setting; options after it change them", Kind::Style, FIELD(s.style)},
+        {"style", "NAME", "a preset of every fibre, shadow and light setting (and --simplify); options after it change them", Kind::Style, FIELD(s.style)},
         {"seed", "N", "random seed; the same seed gives identical output at any thread count", Kind::UInt64, FIELD(s.seed)},
         {"threads", "N", "worker threads (0: all cores)", Kind::Int, FIELD(s.threads)},
         {"mask", "FILE", "grey image (any size, read as data): strands grow where it is white, fade where grey", Kind::Path, FIELD(s.mask)},
@@ -229,7 +233,7 @@ const std::vector<Option>& optionTable() {
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
         {"keep-hidden", "", "write every strand to the .glb, also those no front view of a flat piece can see (under the picture style's opaque base)", Kind::Flag, FIELD(s.exporter.keepHidden), {}, true},
-        {"simplify", "X", ".glb lines and ribbons: drop a strand's vertices where it is straight to within X output pixels (0: keep every vertex)", Kind::Float, FIELD(s.exporter.simplify)},
+        {"simplify", "X", ".glb lines and ribbons: drop a strand's vertices where it is straight to within X output pixels and X x 4/255 of colour (0: keep every vertex)", Kind::Float, FIELD(s.exporter.simplify)},
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},
         {"no-glb", "", "do not write <stem>.glb", Kind::Flag, FIELD(s.exporter.glb), {}, false},
         {"no-vdb", "", "do not write <stem>.vdb", Kind::Flag, FIELD(s.exporter.vdb), {}, false},

@@ -16,7 +16,7 @@
 //
 // simplifyStrands: where a strand is nearly straight its interior vertices are dropped (greedily, from
 // each kept vertex as far along as every skipped vertex lies within the tolerance of the chord, in 3D,
-// and its colour within kColorTolerance of the chord's interpolation): the lines drawn move by less
+// and its colour within tolerance x kColorPerPixel of the chord's interpolation): the lines drawn move by less
 // than a fraction of an output pixel.
 #include "felt.h"
 
@@ -30,7 +30,8 @@ namespace {
 constexpr double kDepthStep = 1.0 / 4096.0;     // optical depth per integer step
 const double kHiddenDepth = std::log(255.0);    // T < 1/255
 constexpr float kMaxCover = 0.9999f;            // a tent's peak: T never exactly 0 (finite depth)
-constexpr float kColorTolerance = 1.0f / 255.0f; // linear RGB, per channel
+// Colour tolerance per output pixel of position tolerance, linear RGB per channel (--simplify 0.4: 1.6/255).
+constexpr float kColorPerPixel = 4.0f / 255.0f;
 
 // The raster over the fibres' box, in output pixels, one optical-depth counter per pixel.
 struct Raster {
@@ -121,10 +122,17 @@ BigArray<uint8_t> cullHidden(const FiberSet& fibers, const LitFibers& lit, float
 GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const BigArray<uint8_t>& seen, float tolerance) {
     GlbSelection sel;
     const size_t nf = fibers.fiberCount(), nv = fibers.vertexCount();
-    if (seen.empty() && !(tolerance > 0.0f)) return sel;  // everything, as it was
+    // Nothing to leave out: everything, as writeGlb writes it without a selection (the same bytes).
+    auto allSeen = [&] {
+        for (size_t f = 0; f < nf && !seen.empty(); ++f)
+            for (uint32_t v = fibers.fiberStart[f]; v + 1 < fibers.fiberStart[f + 1]; ++v)
+                if (!seen[v]) return false;
+        return true;
+    };
+    if (!(tolerance > 0.0f) && allSeen()) return sel;
     sel.flags.assign(nv, 0);
     sel.fiberVertices.assign(nf, 0);
-    const float tol = tolerance * fibers.pitch;
+    const float tol = tolerance * fibers.pitch, ctol = tolerance * kColorPerPixel;
     const bool colours = lit.vertexCount() == nv;
     parallelFor(0, nf, [&](size_t b, size_t e) {
         std::vector<glm::vec3> cols;
@@ -160,7 +168,7 @@ GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const
                                 ok = glm::dot(off, off) <= tol * tol;
                                 if (ok && !cols.empty()) {
                                     const glm::vec3 c = colour(k) - (cp + t * (cq - cp));
-                                    ok = std::max({std::fabs(c.r), std::fabs(c.g), std::fabs(c.b)}) <= kColorTolerance;
+                                    ok = std::max({std::fabs(c.r), std::fabs(c.g), std::fabs(c.b)}) <= ctol;
                                 }
                             }
                             if (!ok) break;

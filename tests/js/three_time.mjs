@@ -9,8 +9,9 @@
 // Timing: from the page's navigation to the viewer's first frame on screen (the loader's fetch, parse and
 // Draco decode, the upload and the first draw, read back as a screenshot of the 640 x 640 canvas): one
 // line "three_time: GLB: N bytes, first frame MS ms (ready MS ms, loader MS ms)".
-// --screenshot: then a front render (feltRender az 0, el 0, orthographic) WIDTH px wide (default 640),
-// fitted to the report's view_box (<stem>.json beside GLB: the preview's box, the same for two outputs of
+// --screenshot: then a front render (feltRender az 0, el 0, orthographic) WIDTH px wide (default: the
+// output raster's, one screen pixel per output pixel, as felt's preview draws; lines stay one screen pixel
+// wide in three.js, so a closer view thins them and shows more of the layers below), fitted to the report's view_box (<stem>.json beside GLB: the preview's box, the same for two outputs of
 // one felt whatever strands they hold), saved as PNG.
 // --compare: the per-channel Pearson correlation of two such renders (same size), over every pixel and
 // over 8 x 8 px blocks' means; exit 1 if a channel's per-pixel correlation is under --min (default none).
@@ -69,7 +70,7 @@ if (args[0] === '--compare') {
   process.exit(0);
 }
 
-let glbPath = null, shotPath = null, width = 640, timeoutS = 600;
+let glbPath = null, shotPath = null, width = 0, timeoutS = 600;
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
   if (a === '--screenshot') shotPath = path.resolve(args[++i]);
@@ -140,8 +141,8 @@ try {
     `(seen ready ${tReady.toFixed(0)} ms; on the page's clock: file fetched ${(v.fetched || 0).toFixed(0)} ms, ready ${v.readyAt.toFixed(0)} ms, loader ${v.loadMs.toFixed(0)} ms)`);
   if (shotPath) {
     await page.evaluate(() => { document.getElementById('panel').style.display = 'none'; });
-    const [pw, ph] = report ? report.output_size : [width, width];
-    const W = width, H = Math.round(width * ph / pw);
+    const [pw, ph] = report ? report.output_size : [width || 640, width || 640];
+    const W = width || pw, H = Math.round(W * ph / pw);
     const box = report && report.view_box ? report.view_box : null;
     await page.evaluate(([w, h, b]) => window.feltRender({ az: 0, el: 0, width: w, height: h, box: b }), [W, H, box]);
     const clip = await page.evaluate(() => { const r = document.querySelector('canvas').getBoundingClientRect(); return { x: r.x, y: r.y, width: r.width, height: r.height }; });
