@@ -39,9 +39,9 @@ static void pictureStyle(Settings& s) {
     l.fiberShading = 0.7f;
     l.response = Response::Wool;
     l.exposure = 1.38f;
-    // Its .glb: a strand's vertices where it is straight to within 0.4 output pixels (and 1.6/255 of
-    // colour) dropped (visibility.cpp; docs/glb-size.md: the look measured against every vertex's).
-    s.exporter.simplify = 0.4f;
+    // Its .glb: a strand's vertices where it is straight to within 0.25 output pixels (and 1/255 of
+    // colour) dropped (visibility.cpp; docs/glb-size.md: 0.4 lost the look's per-pixel r >= 0.98).
+    s.exporter.simplify = 0.25f;
 }
 
 // The styles. Each starts from the paper's settings (Settings{}) and changes what makes it.

@@ -30,7 +30,7 @@ namespace {
 constexpr double kDepthStep = 1.0 / 4096.0;     // optical depth per integer step
 const double kHiddenDepth = std::log(255.0);    // T < 1/255
 constexpr float kMaxCover = 0.9999f;            // a tent's peak: T never exactly 0 (finite depth)
-// Colour tolerance per output pixel of position tolerance, linear RGB per channel (--simplify 0.4: 1.6/255).
+// Colour tolerance per output pixel of position tolerance, linear RGB per channel (--simplify 0.25: 1/255).
 constexpr float kColorPerPixel = 4.0f / 255.0f;
 
 // The raster over the fibres' box, in output pixels, one optical-depth counter per pixel.
