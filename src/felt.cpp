@@ -102,7 +102,10 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
                                : s.exporter.geometry == Geometry::Shells
                                    ? shellBytes
                                    : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
-                                         x.coreVertices * 48;
+                                         x.coreVertices * 48 +
+                                         // the selection (visibility.cpp): per vertex seen and written, per
+                                         // fiber its count; an image's cull raster, 4 bytes an output pixel
+                                         vertices * 2 + strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * 4.4);
     // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order.
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
                                                          (x.coreTriangles > 0 ? strands * 12 : 0);
