@@ -109,7 +109,10 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
                                : s.exporter.geometry == Geometry::Shells
                                    ? shellBytes
                                    : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
-                                         x.coreVertices * 4 + x.coreTriangles * 24;  // the core's packed colours and its indices per material (grown)
+                                         x.coreVertices * 4 + x.coreTriangles * 24 +  // the core's packed colours and its indices per material (grown)
+                                         // the selection (visibility.cpp): per vertex seen and written, per
+                                         // fiber its count; an image's cull raster, 4 bytes an output pixel
+                                         vertices * 2 + strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * 4.4);
     // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order (a
     // depth key and an index, 16 bytes with padding).
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
@@ -597,8 +600,12 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         });
     } else if (s.exporter.glb) {
         Timer t(r, hooks, "glb");
+        // The .glb's strands alone leave out what the front cannot see and where a strand is straight
+        // (visibility.cpp); the preview below draws every one.
+        const GlbSelection sel = simplifyStrands(fibers, lit, s.exporter.keepHidden ? BigArray<uint8_t>() : cullHidden(fibers, lit),
+                                                 s.exporter.simplify);
         r.glb = out.write(stem + ".glb", [&](const OutputPath& path) {
-            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core);
+            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core, &sel);
         });
     }
     // The glb's chunks are freed: their heap goes back to the kernel, so that the preview's picture does
@@ -746,6 +753,8 @@ std::string reportJson(const Settings& s, const RunReport& r) {
         o += "  \"glb\": {\"primitives\": " + std::to_string(r.glb.primitives) + ", \"vertices\": " +
              std::to_string(r.glb.vertices) + ", \"indices\": " + std::to_string(r.glb.indices) + ", \"bytes\": " +
              std::to_string(r.glb.bytes);
+        if (s.exporter.geometry != Geometry::Shells)  // what the strands' primitives hold (visibility.cpp may leave some out)
+            o += ", \"segments\": " + std::to_string(r.glb.segments) + ", \"layers\": " + std::to_string(r.glb.layers);
         if (s.exporter.geometry == Geometry::Shells) {
             // What the shells hold: textures (sRGB PNG, straight alpha), their size, the GPU memory they
             // take with mipmaps, and each one's layers and height.

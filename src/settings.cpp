@@ -41,6 +41,9 @@ static void pictureStyle(Settings& s) {
     l.fiberShading = 0.7f;
     l.response = Response::Wool;
     l.exposure = 1.38f;
+    // Its .glb: a strand's vertices where it is straight to within 0.25 output pixels (and 1/255 of
+    // colour) dropped (visibility.cpp; docs/glb-size.md: 0.4 lost the look's per-pixel r >= 0.98).
+    s.exporter.simplify = 0.25f;
 }
 
 // The styles. Each starts from the paper's settings (Settings{}) and changes what makes it.
@@ -138,6 +141,7 @@ std::string applyStyle(Settings& s, const std::string& name) {
             s.shadow.voxelSize = preset.shadow.voxelSize;
             s.shadow.fiberWidth = preset.shadow.fiberWidth;
             s.light = preset.light;
+            s.exporter.simplify = preset.exporter.simplify;
             s.style = name;
             return "";
         }
@@ -176,7 +180,7 @@ void applyTarget(ExportSettings& e) {
 
 const std::vector<Option>& optionTable() {
     static const std::vector<Option> t = {
-        {"style", "NAME", "a preset of every fibre, shadow and light setting; options after it change them", Kind::Style, FIELD(s.style)},
+        {"style", "NAME", "a preset of every fibre, shadow and light setting (and --simplify); options after it change them", Kind::Style, FIELD(s.style)},
         {"seed", "N", "random seed; the same seed gives identical output at any thread count", Kind::UInt64, FIELD(s.seed)},
         {"threads", "N", "worker threads (0: all cores)", Kind::Int, FIELD(s.threads)},
         {"mask", "FILE", "grey image (any size, read as data): strands grow where it is white, fade where grey", Kind::Path, FIELD(s.mask)},
@@ -232,6 +236,8 @@ const std::vector<Option>& optionTable() {
         {"shell-uvs", "KIND", "--geometry shells on a model: its shells' UVs (model: the model's own; atlas: an atlas felt makes, no two parts on one texel; auto: the atlas where the model's UVs overlap)", Kind::Choice, FIELD(s.exporter.shellUVs), {"auto", "model", "atlas"}},
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
+        {"keep-hidden", "", "write every strand to the .glb, also those no front view of a flat piece can see (under the picture style's opaque base)", Kind::Flag, FIELD(s.exporter.keepHidden), {}, true},
+        {"simplify", "X", ".glb lines and ribbons: drop a strand's vertices where it is straight to within X output pixels and X x 4/255 of colour (0: keep every vertex)", Kind::Float, FIELD(s.exporter.simplify)},
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},
         {"no-glb", "", "do not write <stem>.glb", Kind::Flag, FIELD(s.exporter.glb), {}, false},
         {"no-vdb", "", "do not write <stem>.vdb", Kind::Flag, FIELD(s.exporter.vdb), {}, false},
@@ -522,6 +528,7 @@ std::string validate(const Settings& s) {
     if (!finite(s.shadow.fiberWidth) || s.shadow.fiberWidth < 0) return "--density-scale must be >= 0";
     if (s.exporter.positionBits < 8 || s.exporter.positionBits > 16) return "--position-bits must be 8..16";
     if (!finite(s.exporter.ribbonWidth) || s.exporter.ribbonWidth <= 0) return "--ribbon-width must be > 0";
+    if (!finite(s.exporter.simplify) || s.exporter.simplify < 0 || s.exporter.simplify > 4) return "--simplify must be in [0, 4] output pixels";
     if (s.exporter.shells < 0 || s.exporter.shells > 2000) return "--shells must be 0..2000 (0: one per layer)";
     if (s.exporter.shellSize != 0 && (s.exporter.shellSize < 16 || s.exporter.shellSize > 16384))
         return "--shell-size must be 0 (the output raster) or 16..16384 pixels";
