@@ -133,13 +133,14 @@ std::string helpText() {
             for (auto& ch : o.choices) c += (c.empty() ? "" : ", ") + ch;
             h += ": " + c;
         }
-        if (o.kind != Kind::Flag) h += " [" + (optionValue(d, o).empty() ? std::string("none") : optionValue(d, o)) + "]";
         if (o.ref && o.ref(d) == &d.maxMemoryGiB) {
-            // The default limit is this machine's: say what it is here.
+            // The default limit is this machine's: say what it is here (before the default, which ends
+            // every line that takes a value).
             char b[64];
             std::snprintf(b, sizeof b, " (here %.1f GiB)", memoryLimitGiB(d));
             h += b;
         }
+        if (o.kind != Kind::Flag) h += " [" + (optionValue(d, o).empty() ? std::string("none") : optionValue(d, o)) + "]";
         out += left + h + "\n";
     }
     out += "\nstyles (--style NAME sets every fibre, shadow and light option first, wherever it stands; other options change them):\n";

@@ -435,7 +435,7 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     if (sculpture && !s.mask.empty()) throw Error(Phase::Usage, "--mask is for images; a model's texture alpha says where felt grows");
     // A mask's, a map's and a texture's decode against --max-memory (each alone: the run's estimate,
     // checkMemory, counts them once they are read), and their headers against their files' sizes.
-    const double decodeLimit = s.maxMemoryGiB * 1073741824.0;
+    const double decodeLimit = memoryLimitGiB(s) * 1073741824.0;
     auto checkDecode = [&](const std::string& file) {
         const ImageInfo info = probeImage(file);
         std::error_code ec;

@@ -269,7 +269,14 @@ TEST(Sculpture, PreviewShowsTheWholeCoreAndItsTextureFromEveryView) {
     // thumbnail correlates at >= 0.9 per channel with a plain textured render of the core alone.
     Settings s;
     s.fibers.roots = 20000;
-    const Sculpture sc = sculpt(samples::sphere(32, 64, 0.1f, samples::stripes(256, 128, 6)), s, 6);
+    // The strands at the length this check was set at: 10 segments of 0.3 m / 1024 (the pitch a model had
+    // before its pitch followed its own area, modelPitch). What it checks is the core's texture showing
+    // under the felt, not the default strand length, which is 1.18x that on this sphere.
+    Model ball = samples::sphere(32, 64, 0.1f, samples::stripes(256, 128, 6));
+    const float k = (kImageSize / 256.0f / float(s.fibers.scale)) / modelPitch(ball.area, s.fibers);
+    s.fibers.segmentLength *= k;
+    s.fibers.layerSpacing *= k;
+    const Sculpture sc = sculpt(std::move(ball), s, 6);
     FiberSet none;
     none.pitch = sc.fibers.pitch;
     none.fiberStart = {0};
