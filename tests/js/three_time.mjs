@@ -16,11 +16,11 @@
 // --compare: the per-channel Pearson correlation of two such renders (same size), over every pixel and
 // over 8 x 8 px blocks' means; exit 1 if a channel's per-pixel correlation is under --min (default none).
 // Exit 77: cannot run here.
-import http from 'node:http';
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { decodePng } from './lib/png.mjs';
+import { serve } from './lib/browser.mjs';
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
 const chromiumPath = process.env.FELT_CHROMIUM || '/usr/bin/chromium';
@@ -89,22 +89,9 @@ const label = path.basename(glbPath);
 const reportPath = glbPath.replace(/\.glb$/i, '') + '.json';
 const report = fs.existsSync(reportPath) ? JSON.parse(fs.readFileSync(reportPath, 'utf8')) : null;
 
-const types = { '.html': 'text/html', '.js': 'text/javascript', '.mjs': 'text/javascript', '.wasm': 'application/wasm', '.glb': 'model/gltf-binary' };
 const inputUrl = '/input/' + encodeURIComponent(label);
-const server = http.createServer((req, res) => {
-  const url = decodeURIComponent(new URL(req.url, 'http://x').pathname);
-  let file = url === decodeURIComponent(inputUrl) ? glbPath : path.join(root, path.normalize(url));
-  if (file !== glbPath && !file.startsWith(root + path.sep)) { res.writeHead(403); res.end(); return; }
-  fs.stat(file, (err, st) => {
-    if (!err && st.isDirectory()) file = path.join(file, 'index.html');
-    fs.readFile(file, (err2, data) => {
-      if (err2) { res.writeHead(404); res.end('not found'); return; }
-      res.writeHead(200, { 'Content-Type': types[path.extname(file)] || 'application/octet-stream', 'Cache-Control': 'no-store' });
-      res.end(data);
-    });
-  });
-});
-await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
+// The repository (the viewer, node_modules) and the file, on 127.0.0.1 (lib/browser.mjs).
+const { server, origin } = await serve({ [decodeURIComponent(inputUrl)]: glbPath, '/': root });  // the file first: mounts match in order
 const browser = await chromium.launch({
   executablePath: chromiumPath, headless: true,
   args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
@@ -122,7 +109,7 @@ try {
       set: (x) => { v = x; if (x && x.ready && window.feltReadyAt === undefined) window.feltReadyAt = performance.now(); } });
   });
   const t0 = performance.now();
-  await page.goto(`http://127.0.0.1:${server.address().port}/viewer_samples/?src=${inputUrl}`);
+  await page.goto(`${origin}/viewer_samples/?src=${inputUrl}`);
   await page.waitForFunction(() => window.feltViewer && window.feltViewer.ready, null, { timeout: timeoutS * 1000, polling: 50 });
   const tReady = performance.now() - t0;
   const v = await page.evaluate(() => ({ error: window.feltViewer.error, loadMs: window.feltViewer.loadMs, bytes: window.feltViewer.bytes,
