@@ -30,7 +30,7 @@ namespace fs = std::filesystem;
 namespace felt {
 
 // ------------------------------------------------------------------------------------------------
-// The files a model names: read only beside it (README, "Errors"), and only regular files.
+// The files a model names: read only beside it (docs/usage.md), and only regular files.
 
 namespace detail {
 

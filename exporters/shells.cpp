@@ -9,7 +9,7 @@
 //              renderOrder, Babylon's alphaIndex), and the layers [first, end) each holds.
 //   geometry   one quad (POSITION, NORMAL +Z, TEXCOORD_0, 6 indices) shared by every mesh; each node's
 //              translation lifts it to its height. No COLOR_0: the texture carries the colour, so no
-//              client's reading of vertex colours matters (Godot 3.2's is wrong, README).
+//              client's reading of vertex colours matters (Godot 3.2's is wrong, docs/clients.md).
 //   materials  BLEND, double-sided, KHR_materials_unlit (not required: a client without it draws the
 //              pbrMetallicRoughness fallback, metallic 0, roughness 1: lit, but the same texture);
 //              linear filtering with mipmaps, clamped at the edges.

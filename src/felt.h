@@ -192,7 +192,7 @@ enum class Geometry : int { Lines, Ribbons, Shells };
 enum class ShellUVs : int { Auto, Model, Atlas };
 
 // --target: a client's preset of geometry, compression and COLOR_0 encoding, from what each was measured
-// to draw (README, "Viewing the output"): three.js Draco lines; Babylon.js and Godot 3 shells (Babylon
+// to draw (docs/clients.md): three.js Draco lines; Babylon.js and Godot 3 shells (Babylon
 // draws Draco lines not at all, Godot no compressed file and no vertex colours); Blender plain ribbons.
 // The family names of issue 12 are aliases: web = three, engine = shells (Babylon's and Godot's), archive
 // = plain lines with float colours (positions and colours as 32-bit floats, nothing quantised to integers).
@@ -214,7 +214,7 @@ struct ExportSettings {
     // chunk. 2^17: Draco's encoder and its decode check take about 160 bytes a vertex (int32 copies of
     // every component), 21 MB a chunk per worker; at the paper's size a layer (720,896 vertices) is six
     // primitives. Measured at 256, 512 and 1024 inputs (glb sizes, peak RSS) against 2^18 and 2^20: the
-    // smallest files but one and the least memory (README, "Scaling: 256 to 1024").
+    // smallest files but one and the least memory (docs/scaling.md, "Scaling: 256 to 1024").
     size_t chunkVertices = size_t(1) << 17;
     // Shells: the layers in this many groups, one texture each, bottom to top (0: one per layer). At the
     // paper's size four 768 x 768 textures take 12.6 MB of GPU memory with their mipmaps and 4-6 MB of
@@ -325,7 +325,7 @@ struct ParamMap {
     float value(glm::vec2 uv) const;
 };
 ParamMap readParamMap(const MapSpec& spec, double limitBytes = kNoLimit);   // throws Error(Input) naming the file
-// The spec with its range: LO:HI as given, else the name's default (README, "Parameter maps").
+// The spec with its range: LO:HI as given, else the name's default (docs/usage.md, "Parameter maps").
 MapSpec resolvedMap(const MapSpec& m, const FiberSettings& s);
 
 // ---------------------------------------------------------------------------------------------

@@ -8,7 +8,7 @@
 # With no option the import must succeed and match felt's report (<stem>.json) and the file's contents
 # (tests/js/glb_facts.mjs, run with node); colours are compared as Blender stores them, sRGB bytes
 # (within one step).
-# --known-failure REGEX: documents a failure measured in Debian 12's Blender 3.4.1 (README, "Viewing the
+# --known-failure REGEX: documents a failure measured in Debian 12's Blender 3.4.1 (docs/clients.md,
 # output"): the import must fail with an error matching REGEX.
 # --no-line-colours: documents that LINES import as loose edges with no colours: the import must succeed
 # with the right counts and a colour attribute that holds no values (it lives on face corners, and edges
@@ -286,12 +286,12 @@ def main():
     if known:
         import re
         if not error:
-            fail("expected the known failure /%s/ but Blender imported the file: its behaviour changed, update README's client table and this test" % known)
+            fail("expected the known failure /%s/ but Blender imported the file: its behaviour changed, update docs/clients.md's client table and this test" % known)
         if not re.search(known, error):
             fail('expected the known failure /%s/, Blender said "%s"' % (known, error))
         if objs:
             fail("the import failed but left %d mesh objects" % len(objs))
-        print('blender_facts: KNOWN FAILURE (documented in README): %s does not import in Blender %s: "%s"' % (label, version, error))
+        print('blender_facts: KNOWN FAILURE (documented in docs/clients.md): %s does not import in Blender %s: "%s"' % (label, version, error))
         return
     if error:
         fail("import error: " + error)
@@ -313,8 +313,8 @@ def main():
         if not lines:
             fail("--no-line-colours is for LINES files")
         if values:
-            fail("expected the known failure 'lines import without colours' but Blender now holds colour values: update README's client table and this test")
-        print("blender_facts: KNOWN FAILURE (documented in README): %s imports in Blender %s as %d loose edges with no colours: the "
+            fail("expected the known failure 'lines import without colours' but Blender now holds colour values: update docs/clients.md's client table and this test")
+        print("blender_facts: KNOWN FAILURE (documented in docs/clients.md): %s imports in Blender %s as %d loose edges with no colours: the "
               "importer keeps COLOR_0 per face corner (%s) and edges have none" % (label, version, edges, ", ".join(a[0] for a in attrs) or "none"))
         return
     if not values:

@@ -2,7 +2,7 @@
 # Babylon.js and Google model-viewer in headless Debian Chromium, glTF-Transform, Godot 3's editor
 # import, Blender's own importer, and three.js where viewer.cmake leaves a mode out. Each check reports
 # counts and COLOR_0 values and compares them with felt's report and with the file itself
-# (tests/js/glb_facts.mjs, the compressors' reference decoders); the README's client table ("Viewing the
+# (tests/js/glb_facts.mjs, the compressors' reference decoders); docs/clients.md's client table ("Viewing the
 # output") is these tests' results. Test names: clients_<client>_<mode>.
 #   ctest --test-dir build-<you> -L clients      (or -L babylon, modelviewer, gltftransform, godot, blender, three)
 # Where a client fails on a mode, its test passes only while the client fails exactly as measured and
@@ -38,7 +38,7 @@ macro(clients_props client mode timeout)
 endmacro()
 
 # What each client is expected to do with each mode: nothing set, the file must load and match; else the
-# check's options that assert the failure measured (each documented in README's client table).
+# check's options that assert the failure measured (each documented in docs/clients.md's client table).
 
 # Babylon.js (tests/js/babylon_check.mjs): Draco lines are refused. Every other mode must draw each layer
 # with its strand alpha: Draco ribbons carry it in their materials (Babylon ignores a Draco COLOR_0's alpha).
@@ -106,7 +106,7 @@ foreach(mode meshopt_ribbons none_ribbons)
 endforeach()
 
 # --colors u8 on --compress none (the encoding before --colors auto chose float for it): Godot reads each
-# channel as 0 or 1. Kept so the README's colour table stays measured.
+# channel as 0 or 1. Kept so docs/clients.md's colour table stays measured.
 felt_add_run(clients_felt_none_u8 ${CLIENTS_DIR}/photo24.png ${CLIENTS_DIR}/none_u8 --compress none --colors u8 --no-vdb --quiet)
 set_tests_properties(clients_felt_none_u8 PROPERTIES FIXTURES_REQUIRED clients_image FIXTURES_SETUP clients_glb_none_u8 LABELS clients)
 add_test(NAME clients_godot_none_u8

@@ -2,7 +2,7 @@
 # an equal look: on a 96 px `felt-sample photo` (picture style, Draco lines), three.js's front render of
 # the default .glb must correlate >= 0.98 per channel, per pixel, with that of the .glb with every strand
 # and every vertex (--keep-hidden --simplify 0), and hold fewer segments (tests/js/three_time.mjs;
-# README, "Viewing the output", docs/glb-size.md).
+# docs/clients.md, docs/glb-size.md).
 #   ctest --test-dir build -L glb_light
 set(GLB_LIGHT_DIR ${CMAKE_CURRENT_BINARY_DIR}/glb_light)
 set(GLB_LIGHT_NEED_NODE "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }")

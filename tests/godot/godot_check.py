@@ -13,7 +13,7 @@ imported scene and prints its mesh nodes and surfaces (tests/godot/inspect.gd).
 Prints one line of facts: mesh nodes, surfaces, primitive type, vertex and index counts, COLOR_0 min/max
 per channel, the material's flags, and the first import error in Godot's log. With no --known-failure
 every fact must match felt's report (<stem>.json) and the file's contents (tests/js/glb_facts.mjs).
---known-failure documents a failure measured in Godot 3.2.3 (README, "Viewing the output"); the check
+--known-failure documents a failure measured in Godot 3.2.3 (docs/clients.md); the check
 fails if Godot stops failing that way, so a change is noticed:
   empty-scene  the import "succeeds" with one mesh node per layer and no surfaces, and the only sign is an
                ERROR from Godot's glTF importer in its log (Draco and meshopt files)
@@ -246,12 +246,12 @@ def main():
     want_prim = {"lines": "lines", "triangles": "triangles"}[facts["modes"][0]]
     if known == "empty-scene":
         if surfaces:
-            fail("expected the known failure 'empty scene' but Godot built %d surfaces: its behaviour changed, update README's client table and this test" % len(surfaces))
+            fail("expected the known failure 'empty scene' but Godot built %d surfaces: its behaviour changed, update docs/clients.md's client table and this test" % len(surfaces))
         if len(nodes) != report["glb"]["primitives"]:
             fail("%d mesh nodes, expected one per layer (%d)" % (len(nodes), report["glb"]["primitives"]))
         if not import_errors:
             fail("no glTF import error in Godot's log")
-        print("godot_check: KNOWN FAILURE (documented in README): %s imports in Godot %s as %d mesh nodes with no surfaces; "
+        print("godot_check: KNOWN FAILURE (documented in docs/clients.md): %s imports in Godot %s as %d mesh nodes with no surfaces; "
               "the only sign is its log: %s" % (label, version, len(nodes), import_errors[0]))
         return
     if import_errors:
@@ -275,7 +275,7 @@ def main():
         right = all(abs(lo[k] - fmin[k]) <= TOL and abs(hi[k] - fmax[k]) <= TOL for k in range(4))
     if known == "colours":
         if right:
-            fail("expected the known failure 'colours read as 0 or 1' but Godot reads COLOR_0 right now: update README's client table and this test")
+            fail("expected the known failure 'colours read as 0 or 1' but Godot reads COLOR_0 right now: update docs/clients.md's client table and this test")
         # Godot 3.2.3 reads normalized unsigned bytes without dividing by 255 and clamps to [0, 1]: each
         # channel is exactly min(byte, 1), i.e. 0 where the byte is 0, else 1.
         if any(between):
@@ -285,16 +285,16 @@ def main():
         if lo != want_lo or hi != want_hi:
             fail("colours %s..%s, the 0-or-1 reading of the file's %s..%s predicts %s..%s" % (lo, hi, f3(fmin), f3(fmax), want_lo, want_hi))
         if any(m[1] or m[2] for m in mats):
-            fail("expected the known failure 'material ignores vertex colours and unlit' but a material now uses them (%s): update README and this test" % mats)
-        print("godot_check: KNOWN FAILURE (documented in README): %s in Godot %s: counts right, but COLOR_0 reads as 0 or 1 per channel "
+            fail("expected the known failure 'material ignores vertex colours and unlit' but a material now uses them (%s): update docs/clients.md and this test" % mats)
+        print("godot_check: KNOWN FAILURE (documented in docs/clients.md): %s in Godot %s: counts right, but COLOR_0 reads as 0 or 1 per channel "
               "(file %s..%s, Godot %s..%s) and the material ignores vertex colours and KHR_materials_unlit" % (label, version, f3(fmin), f3(fmax), f3(lo), f3(hi)))
         return
     if not right:
         fail("COLOR_0: Godot %s..%s, file %s..%s" % (f3(lo), f3(hi), f3(fmin), f3(fmax)))
     if known == "material":
         if any(m[1] or m[2] for m in mats):
-            fail("expected the known failure 'material ignores vertex colours and unlit' but a material now uses them (%s): update README and this test" % mats)
-        print("godot_check: KNOWN FAILURE (documented in README): %s in Godot %s: counts and COLOR_0 right (file %s..%s, Godot %s..%s), "
+            fail("expected the known failure 'material ignores vertex colours and unlit' but a material now uses them (%s): update docs/clients.md and this test" % mats)
+        print("godot_check: KNOWN FAILURE (documented in docs/clients.md): %s in Godot %s: counts and COLOR_0 right (file %s..%s, Godot %s..%s), "
               "but the material ignores vertex colours and KHR_materials_unlit" % (label, version, f3(fmin), f3(fmax), f3(lo), f3(hi)))
         return
     if not all(m[1] and m[3] for m in mats):

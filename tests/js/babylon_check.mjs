@@ -13,7 +13,7 @@
 // checked is the one Babylon draws with: the material's alpha times the vertex alpha when the mesh has
 // hasVertexAlpha on (Babylon's shader reads COLOR_0's alpha only then; its Draco loader never sets it, so
 // felt puts Draco ribbons' alpha in the material), per mesh equal to its layer's opacity in the report.
-// --known-failure REGEX: documents a failure measured in this Babylon version (README, "Viewing the
+// --known-failure REGEX: documents a failure measured in this Babylon version (docs/clients.md,
 // output"): the load must fail with an error matching REGEX. If it loads, the check fails, so a changed
 // Babylon is noticed.
 // Exit 0: as expected; 1: a check failed ("babylon_check: FAIL <file>: <what>"); 77: cannot run here.
@@ -112,10 +112,10 @@ const shot = `${(100 * b.shot.lit).toFixed(1)}% of pixels lit (mean ${b.shot.mea
 console.log(`babylon_check: ${label}: Babylon.js ${b.version}: ${facts}; ${shot}`);
 
 if (knownFailure) {
-  if (!b.error) fail(`expected the known failure /${knownFailure.source}/ but Babylon loaded the file: Babylon's behaviour changed, update README's client table and this test`);
+  if (!b.error) fail(`expected the known failure /${knownFailure.source}/ but Babylon loaded the file: Babylon's behaviour changed, update docs/clients.md's client table and this test`);
   if (!knownFailure.test(b.error)) fail(`expected the known failure /${knownFailure.source}/, Babylon said "${b.error}"`);
   if (b.meshes !== 0) fail(`failed to load but left ${b.meshes} meshes with vertices`);
-  console.log(`babylon_check: KNOWN FAILURE (documented in README): ${label} does not load in Babylon.js ${b.version}: "${b.error}"`);
+  console.log(`babylon_check: KNOWN FAILURE (documented in docs/clients.md): ${label} does not load in Babylon.js ${b.version}: "${b.error}"`);
   process.exit(0);
 }
 if (b.error) fail(`Babylon error: ${b.error}`);

@@ -239,9 +239,9 @@ console.log(`model_viewer_check: ${label}: model-viewer ${version}: ${facts}; ` 
   `${(100 * m.shot.lit).toFixed(1)}% of pixels lit (mean ${m.shot.mean.map((x) => x.toFixed(0)).join(',')})`);
 
 if (knownFailure) {
-  if (!m.error) fail(`expected the known failure /${knownFailure.source}/ but model-viewer loaded the file: its behaviour changed, update README's client table and this test`);
+  if (!m.error) fail(`expected the known failure /${knownFailure.source}/ but model-viewer loaded the file: its behaviour changed, update docs/clients.md's client table and this test`);
   if (!knownFailure.test(m.error)) fail(`expected the known failure /${knownFailure.source}/, model-viewer said "${m.error}"`);
-  console.log(`model_viewer_check: KNOWN FAILURE (documented in README): ${label} does not load in model-viewer: "${m.error}"`);
+  console.log(`model_viewer_check: KNOWN FAILURE (documented in docs/clients.md): ${label} does not load in model-viewer: "${m.error}"`);
   process.exit(0);
 }
 if (m.error) fail(`model-viewer error: ${m.error}`);
