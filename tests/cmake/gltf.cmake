@@ -54,7 +54,9 @@ set_tests_properties(gltf_gltfpack_meshopt_ribbons PROPERTIES
 add_test(NAME gltf_chunked_sample_image
   COMMAND sh -c "mkdir -p '${GLTF_DIR}' && exec \"$0\" photo '${GLTF_DIR}/photo128.png' 128" $<TARGET_FILE:felt-sample>)
 set_tests_properties(gltf_chunked_sample_image PROPERTIES FIXTURES_SETUP gltf_chunked_image LABELS gltf)
-felt_add_run(gltf_felt_chunked ${GLTF_DIR}/photo128.png ${GLTF_DIR}/chunked --no-vdb --quiet)
+# Every strand kept (--keep-hidden --simplify 0): the default .glb leaves out the hidden lower strands,
+# so its lower layers hold fewer than 2^17 vertices; here every layer holds all 180,224.
+felt_add_run(gltf_felt_chunked ${GLTF_DIR}/photo128.png ${GLTF_DIR}/chunked --keep-hidden --simplify 0 --no-vdb --quiet)
 set_tests_properties(gltf_felt_chunked PROPERTIES FIXTURES_REQUIRED gltf_chunked_image FIXTURES_SETUP gltf_glb_chunked LABELS gltf)
 # The report says two primitives a layer: 24.
 add_test(NAME gltf_chunked_two_primitives_a_layer
