@@ -250,15 +250,31 @@ if (!m.loaded) fail('the element does not report loaded');
 if (!m.sceneFound) fail("model-viewer's scene symbol not found: cannot count what it built");
 if (shells) checkShellsHere();
 const ribbons = report.settings.geometry === 'ribbons';
-const err = checkAgainstFile({ meshes: m.meshes, vertices: m.vertices, indices: m.indices, colorMin: m.colorMin, colorMax: m.colorMax,
-  alpha: m.alpha }, report, file);
+// A sculpture's lines or ribbons: its core (opaque triangles) counted apart, against the report's glb.core;
+// the felt's objects against glb, and the file's facts without the core's (as the report's glb counts are).
+const core = report.kind === 'sculpture' && report.glb.core ? report.glb.core : null;
+const coreObjects = m.objects.filter((o) => o.core), felt = m.objects.filter((o) => !o.core);
+if (core) {
+  const v = coreObjects.reduce((a, o) => a + o.vertices, 0), t = coreObjects.reduce((a, o) => a + o.indices, 0) / 3;
+  if (coreObjects.length !== core.primitives || t !== core.triangles || !(v >= core.vertices))
+    fail(`core: model-viewer ${coreObjects.length} meshes, ${v} vertices, ${t} triangles; the report's core ${core.primitives}, ${core.vertices}, ${core.triangles}`);
+  if (coreObjects.some((o) => o.transparent)) fail('a core mesh is blended, expected opaque');
+} else if (coreObjects.length) fail(`${coreObjects.length} core meshes but the report has no core`);
+const sum = (k) => felt.reduce((a, o) => a + o[k], 0);
+const coreFile = core ? file.perPrimitive.filter((p) => p.name === 'core') : [];
+const feltFile = core ? { ...file, vertices: file.vertices - coreFile.reduce((a, p) => a + p.vertices, 0),
+  indices: file.indices - coreFile.reduce((a, p) => a + p.indices, 0) } : file;
+const err = checkAgainstFile({ meshes: felt.length, vertices: sum('vertices'), indices: sum('indices'), colorMin: m.colorMin, colorMax: m.colorMax,
+  alpha: m.alpha }, report, feltFile);
 if (err) fail(err);
 const wantType = ribbons ? 'Mesh' : 'LineSegments';
-if (types.length !== 1 || types[0] !== wantType) fail(`objects are ${types.join('/')}, expected ${wantType}`);
-if (!m.objects.every((o) => o.vertexColors && o.transparent)) fail('a material does not use vertex colours or is not transparent');
+const feltTypes = [...new Set(felt.map((o) => o.type))];
+if (feltTypes.length !== 1 || feltTypes[0] !== wantType) fail(`objects are ${feltTypes.join('/')}, expected ${wantType}`);
+if (!felt.every((o) => o.vertexColors && o.transparent)) fail('a material does not use vertex colours or is not transparent');
 // felt writes one material (Draco ribbons: one per strand opacity, all 'felt strands'); for lines model-viewer also lists the 'Default' it makes for the line
 // material three.js builds, with the same settings.
-if (!m.materials.some((x) => x.name === 'felt strands') || !m.materials.every((x) => x.alphaMode === 'BLEND' && x.doubleSided))
+const feltMaterials = m.materials.filter((x) => !(core && /^core /.test(x.name || '')));  // a core's are opaque
+if (!feltMaterials.some((x) => x.name === 'felt strands') || !feltMaterials.every((x) => x.alphaMode === 'BLEND' && x.doubleSided))
   fail(`materials ${JSON.stringify(m.materials)}: expected 'felt strands', every one BLEND and double-sided`);
 if (m.shot.lit < 0.05) fail(`screenshot nearly blank: ${(100 * m.shot.lit).toFixed(2)}% of pixels lit (need >= 5%)`);
 if (Math.abs(m.shot.cx - 0.5) > 0.1 || Math.abs(m.shot.cy - 0.5) > 0.1)
