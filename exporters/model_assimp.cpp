@@ -63,7 +63,7 @@ void checkPly(const std::string& path) {
     const std::string d((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
     auto refuse = [&](const std::string& why) { throw Error(Phase::Input, "cannot read '" + path + "': " + why); };
 
-    struct Prop { int size = 0, countSize = 0; bool list = false, signedCount = false; };
+    struct Prop { int size = 0, countSize = 0; bool list = false, signedCount = false, corners = false; };
     struct Element { std::string name; uint64_t count = 0; std::vector<Prop> props; };
     std::vector<Element> elements;
     enum { None, Ascii, Little, Big } format = None;
@@ -109,6 +109,11 @@ void checkPly(const std::string& path) {
                 p.countSize = typeSize(countType);
                 p.size = typeSize(itemType);
                 p.signedCount = countType == "char" || countType == "short" || countType == "int" || countType.rfind("int", 0) == 0;
+                // A face's corners: fewer than 3 is no face (Assimp's PLY reader passed empty ones on, and its
+                // triangulation died in an assertion on them: tests/fuzz/regressions/model).
+                std::string name;
+                ls >> name;
+                p.corners = elements.back().name == "face" && (name == "vertex_indices" || name == "vertex_index");
                 if (p.countSize == 0 || countType.find("float") != std::string::npos || countType == "double")
                     refuse("its PLY list count type '" + countType + "' is not an integer type");
             } else {
@@ -161,6 +166,7 @@ void checkPly(const std::string& path) {
                                                                              " has a list count '" + printable(std::string(t.substr(0, 20))) + "'");
                         n = n * 10 + uint64_t(c - '0');
                     }
+                    if (p.corners && n < 3) refuse("its PLY face " + std::to_string(i) + " has " + std::to_string(n) + " corners (a face has 3 or more)");
                     for (uint64_t k = 0; k < n; ++k) token();
                 } else if (!p.list) {
                     if (d.size() - at < size_t(p.size)) cut(e, i);
@@ -175,6 +181,7 @@ void checkPly(const std::string& path) {
                     at += size_t(p.countSize);
                     if (p.signedCount && (n >> (8 * p.countSize - 1)) != 0)
                         refuse("its PLY element '" + e.name + "' " + std::to_string(i) + " has a negative list count");
+                    if (p.corners && n < 3) refuse("its PLY face " + std::to_string(i) + " has " + std::to_string(n) + " corners (a face has 3 or more)");
                     if (n > (d.size() - at) / uint64_t(p.size)) cut(e, i);
                     at += size_t(n * uint64_t(p.size));
                 }
