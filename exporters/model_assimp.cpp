@@ -33,10 +33,57 @@ public:
     bool Exists(const char* file) const override { return allowed(file) && DefaultIOSystem::Exists(file); }
     Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
         if (!allowed(file)) return nullptr;
+        if (sideFile(file)) {
+            const std::string why = mtlRefusal(file);
+            if (!why.empty()) {
+                if (refused_.empty()) refused_ = "cannot read '" + folders_.model + "': " + why;
+                return nullptr;
+            }
+        }
         return DefaultIOSystem::Open(file, mode);
     }
 
 private:
+    // A file the model names, read by Assimp's OBJ importer as its material library: any file ending .mtl,
+    // and any other file when the model is an OBJ (or of a name Assimp will sniff by content).
+    bool sideFile(const char* file) const {
+        std::error_code ec;
+        if (fs::equivalent(file, folders_.model, ec)) return false;
+        auto ext = [](const fs::path& p) {
+            std::string e = p.extension().string();
+            for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+            return e;
+        };
+        const std::string model = ext(folders_.model);
+        return ext(file) == ".mtl" || model == ".obj" || !Assimp::Importer().IsExtensionSupported(model);
+    }
+
+    // Assimp 5.2's MTL reader dereferences its current material, null until a material is made, on
+    // every texture statement (map_*, bump, refl, disp, norm: ObjFileMtlImporter::getTexture): a map_Kd
+    // line before the first newmtl crashed felt (issue 26, felt_fuzz model). Its reader takes a statement
+    // at every line end ('\n', '\r', '\f' or NUL) after spaces and tabs, and makes a material on any
+    // statement beginning "ne" or "Ne". So before the first such statement only blank lines and '#'
+    // comments are let through: a well-formed MTL begins with newmtl.
+    static std::string mtlRefusal(const char* file) {
+        std::ifstream f(file, std::ios::binary);
+        std::string d((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+        auto lineEnd = [](char c) { return c == '\n' || c == '\r' || c == '\f' || c == '\0'; };
+        size_t at = 0, line = 1;
+        while (at < d.size()) {
+            while (at < d.size() && (d[at] == ' ' || d[at] == '\t')) ++at;
+            const size_t start = at;
+            while (at < d.size() && !lineEnd(d[at])) ++at;
+            if (at > start && d[start] != '#') {
+                if ((d[start] == 'n' || d[start] == 'N') && at - start > 1 && d[start + 1] == 'e') return "";
+                return "its material file '" + fs::path(file).filename().string() + "' has a statement before its first newmtl (line " +
+                       std::to_string(line) + ")";
+            }
+            if (at < d.size() && d[at] == '\n') ++line;
+            ++at;
+        }
+        return "";
+    }
+
     bool allowed(const char* file) const {
         std::error_code ec;
         if (!fs::exists(fs::symlink_status(file, ec))) return true;  // Assimp's own "not found"
@@ -58,7 +105,16 @@ private:
 void checkPly(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
     char magic[4] = {};
-    if (!f.read(magic, 4) || std::memcmp(magic, "ply", 3) != 0 || (magic[3] != '\n' && magic[3] != '\r')) return;
+    if (!f.read(magic, 4)) return;
+    // Assimp's PLY reader takes any first line that begins "ply" in either case ("plyt ..." too: felt_fuzz
+    // model found one that reached the triangulation's assertion). By that test for a .ply file, by an
+    // exact "ply" line for a file of another name that Assimp may still read as PLY.
+    std::string ext = fs::path(path).extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    auto lower = [](char c) { return char(std::tolower(static_cast<unsigned char>(c))); };
+    const bool plyMagic = lower(magic[0]) == 'p' && lower(magic[1]) == 'l' && lower(magic[2]) == 'y';
+    const bool exact = std::memcmp(magic, "ply", 3) == 0 && (magic[3] == '\n' || magic[3] == '\r');
+    if (!(exact || (plyMagic && ext == ".ply"))) return;
     f.seekg(0);
     const std::string d((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
     auto refuse = [&](const std::string& why) { throw Error(Phase::Input, "cannot read '" + path + "': " + why); };

@@ -173,6 +173,38 @@ TEST(Hostile, CutObjStlDaeEndCleanly) {
     }
 }
 
+// Assimp 5.2's MTL reader dereferenced its null current material on a texture statement before the
+// first newmtl (felt_fuzz model, tests/fuzz/regressions/model/obj-assimp-segv.b64): such a material file
+// is refused before Assimp reads it (GuardedIO's MTL check, model_assimp.cpp), and a well-formed one
+// with comments, blank lines, CRLF and indented lines before its newmtl still reads.
+TEST(Hostile, MtlStatementsBeforeTheFirstNewmtlAreRefusedNotCrashed) {
+    TempDir d;
+    fs::create_directory(d.file("out"));
+    const std::string obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+                            "usemtl cube\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n";
+    writeBytes(d.file("m.obj"), obj);
+    const std::string nul("\0", 1);
+    for (const std::string& mtl : {std::string("map_Kd t.png\n\nnewmtl cube\n"), std::string("map_dg\n\n"),
+                                   std::string("# a comment") + nul + "map_Kd t.png\nnewmtl cube\n",
+                                   std::string("  bump -bm 2 t.png\r\nnewmtl cube\n"), std::string("norm t.png\n"),
+                                   std::string("Kd 1 0 0\nmap_Kd t.png\nnewmtl cube\n")}) {
+        writeBytes(d.file("m.mtl"), mtl);
+        std::string err;
+        const int rc = runTool(d.file("m.obj") + " -o " + d.file("out") + " --max-memory 4", &err);
+        EXPECT_EQ(rc, 3) << mtl << ": " << err;
+        expectOneErrorLine(err);
+        EXPECT_NE(err.find("before its first newmtl"), std::string::npos) << err;
+        EXPECT_EQ(filesIn(d.file("out")), 0u);
+    }
+    writeBytes(d.file("m.mtl"), "# made by hand\r\n\r\n   # indented\n\tnewmtl cube\nKd 0.2 0.4 0.8\n");
+    const Model m = readModel(d.file("m.obj"));
+    EXPECT_EQ(m.triangles.size(), 2u);
+    ASSERT_FALSE(m.materials.empty());
+    const glm::vec4 c = m.materials[m.triangleMaterial[0]].baseColor;  // the newmtl's Kd reached the model
+    EXPECT_GT(c.b, c.g);
+    EXPECT_GT(c.g, c.r);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Sizes declared in image headers, checked before decoding (checkDecodedSize, image.cpp).
 

@@ -210,15 +210,17 @@ Input inputFor(uint64_t seed, uint64_t k, const std::vector<Input>& seeds, bool 
 
 // What a crash leaves: which run, and how to reproduce it.
 // Plain arrays: a sanitizer's death callback can run after static destructors.
-char gTarget[16], gWork[4096];
+char gTarget[16], gWork[4096], gRegressions[4096];
 uint64_t gSeed = 1, gRun = 0;
 
 int gStderr = 2;  // a copy of the real stderr: felt may be capturing fd 2 when a run dies
 
 void onDeath() {
-    dprintf(gStderr, "felt_fuzz: %s died on run %llu; reproduce: felt_fuzz %s --seed %llu --run %llu (input kept in %s/current; "
+    // The run's input depends on the seed inputs, the regression inputs among them: the same --regressions.
+    dprintf(gStderr, "felt_fuzz: %s died on run %llu; reproduce: felt_fuzz %s --seed %llu --run %llu%s%s (input kept in %s/current; "
             "keep it as a regression input: base64 %s/current > tests/fuzz/regressions/%s/NAME.b64, a '#' line first saying what broke)\n",
-            gTarget, (unsigned long long)gRun, gTarget, (unsigned long long)gSeed, (unsigned long long)gRun, gWork, gWork, gTarget);
+            gTarget, (unsigned long long)gRun, gTarget, (unsigned long long)gSeed, (unsigned long long)gRun,
+            gRegressions[0] ? " --regressions " : "", gRegressions, gWork, gWork, gTarget);
 }
 
 // A broken property aborts; a crash outside the sanitizers' view is a SIGSEGV or SIGBUS: say which run,
@@ -255,6 +257,7 @@ int main(int argc, char** argv) {
         work = tmpl;
     }
     std::snprintf(gWork, sizeof gWork, "%s", work.c_str());
+    std::snprintf(gRegressions, sizeof gRegressions, "%s", regressions.c_str());
     gStderr = dup(2);
 #if defined(__SANITIZE_ADDRESS__)
     // A report must reach the real stderr even while felt captures what libraries print (CaptureStderr).
