@@ -51,26 +51,31 @@ foreach(f ${FELT_TOOL_TESTS})
 endforeach()
 
 # Fuzzing (tests/fuzz): felt_fuzz, a seeded mutation loop over the image reader, the option parser and
-# the model readers. Under FELT_SANITIZE the label 'fuzz' runs each target for its seconds (ASan and UBSan
+# the model readers. Under FELT_SANITIZE the label 'fuzz' runs each target for its runs (ASan and UBSan
 # find what a plain build would not), two at a time on two cores: the model target on one core while
-# the image and option targets follow each other on the other, about FELT_FUZZ_MODEL_SECONDS in all.
+# the image and option targets follow each other on the other, about 45 s in all.
 # Each first replays its regression inputs (tests/fuzz/regressions/<target>/*.b64).
 #   cmake -S . -B build-sanitize -DFELT_SANITIZE=ON && cmake --build build-sanitize --target felt_fuzz
 #   ctest --test-dir build-sanitize -L fuzz -j2
 add_executable(felt_fuzz fuzz/fuzz.cpp fuzz/main.cpp fuzz/seeds.cpp)
 target_link_libraries(felt_fuzz PRIVATE felt_core draco::draco meshoptimizer::meshoptimizer)
-set(FELT_FUZZ_SECONDS 20 CACHE STRING "Seconds the image and option fuzz targets each run in the 'fuzz' test label")
-set(FELT_FUZZ_MODEL_SECONDS 45 CACHE STRING "Seconds the model fuzz target runs in the 'fuzz' test label")
+# A fixed number of runs, not seconds: run k's input is a function of (seed, k), so the same runs are
+# tried on any machine and what passes here passes in CI (a time budget let a faster CI machine reach
+# runs no one here had tried). The counts are about 20 s (image, options) and 45 s (model) here.
+set(FELT_FUZZ_IMAGE_RUNS 400 CACHE STRING "Runs of the image fuzz target in the 'fuzz' test label")
+set(FELT_FUZZ_OPTIONS_RUNS 5000 CACHE STRING "Runs of the option fuzz target in the 'fuzz' test label")
+set(FELT_FUZZ_MODEL_RUNS 2800 CACHE STRING "Runs of the model fuzz target in the 'fuzz' test label")
 if(FELT_SANITIZE)
   foreach(target image options model)
-    set(seconds ${FELT_FUZZ_SECONDS})
+    string(TOUPPER ${target} upper)
+    set(cost 20)
     if(target STREQUAL model)
-      set(seconds ${FELT_FUZZ_MODEL_SECONDS})
+      set(cost 45)
     endif()
-    add_test(NAME fuzz_${target} COMMAND felt_fuzz ${target} --seconds ${seconds} --seed 1
+    add_test(NAME fuzz_${target} COMMAND felt_fuzz ${target} --runs ${FELT_FUZZ_${upper}_RUNS} --seed 1
       --regressions ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions)
     # LeakSanitizer: one third-party leak suppressed, with its reason (fuzz/lsan.supp).
-    set_tests_properties(fuzz_${target} PROPERTIES LABELS fuzz TIMEOUT 600 COST ${seconds}
+    set_tests_properties(fuzz_${target} PROPERTIES LABELS fuzz TIMEOUT 600 COST ${cost}
       ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/fuzz/lsan.supp:print_suppressions=0")
   endforeach()
 endif()

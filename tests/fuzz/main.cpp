@@ -1,7 +1,7 @@
 // felt_fuzz: a bounded, seeded mutation fuzz of the targets in fuzz.h (felt's own loop, no libFuzzer:
 // GCC's -fsanitize=address,undefined does the finding, FELT_SANITIZE=ON).
 //
-//   felt_fuzz image|options|model [--seconds S] [--seed N] [--run K] [--work DIR] [--regressions DIR]
+//   felt_fuzz image|options|model [--seconds S | --runs N] [--seed N] [--run K] [--work DIR] [--regressions DIR]
 //
 // Run k's input is a pure function of (seed, k): the seed inputs first, unchanged, then each a stack of
 // mutations of one of them. So a failure at run k is reproduced with --seed N --run K. The loop stops
@@ -235,17 +235,18 @@ extern "C" void onFatalSignal(int sig) {
 
 int main(int argc, char** argv) {
     if (argc < 2 || (std::strcmp(argv[1], "image") != 0 && std::strcmp(argv[1], "options") != 0 && std::strcmp(argv[1], "model") != 0)) {
-        std::fprintf(stderr, "usage: felt_fuzz image|options|model [--seconds S] [--seed N] [--run K] [--work DIR] [--regressions DIR]\n");
+        std::fprintf(stderr, "usage: felt_fuzz image|options|model [--seconds S | --runs N] [--seed N] [--run K] [--work DIR] [--regressions DIR]\n");
         return 2;
     }
     std::snprintf(gTarget, sizeof gTarget, "%s", argv[1]);
     std::string work, regressions;
     double seconds = 30;
-    long long only = -1;
+    long long only = -1, runs = -1;
     for (int i = 2; i + 1 < argc; i += 2) {
         if (!std::strcmp(argv[i], "--seconds")) seconds = std::atof(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--seed")) gSeed = std::strtoull(argv[i + 1], nullptr, 10);
         else if (!std::strcmp(argv[i], "--run")) only = std::atoll(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--runs")) runs = std::atoll(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--work")) work = argv[i + 1];
         else if (!std::strcmp(argv[i], "--regressions")) regressions = argv[i + 1];
         else { std::fprintf(stderr, "felt_fuzz: unknown option %s\n", argv[i]); return 2; }
@@ -286,7 +287,14 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     uint64_t k = 0;
     size_t modelsBefore = 0;  // models read from the regression inputs
-    for (; k < seeds.size() || std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < seconds; ++k) {
+    // --runs N: runs 0..N-1 exactly, whatever the machine's speed (the CTest entries: what passes here
+    // passes in CI); else as many as fit in --seconds.
+    auto more = [&] {
+        if (k < seeds.size()) return true;
+        if (runs >= 0) return k < uint64_t(runs);
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < seconds;
+    };
+    for (; more(); ++k) {
         if (k == replayed) modelsBefore = fuzz::reach().models;
         run(k);
         // Every model seed reads as a model: mutations of one that does not start nowhere.
