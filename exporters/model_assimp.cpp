@@ -184,6 +184,15 @@ void checkPly(const std::string& path) {
         }
     }
     if (format == None) refuse("its PLY header has no format line");
+    if (format == Ascii) {
+        // Text only: Assimp's ASCII reader ends a line at a NUL, and the items after it were read out of
+        // step (a face of no corners reached the triangulation's assertion: felt_fuzz model --seed 2).
+        for (size_t i = at; i < d.size(); ++i) {
+            const auto c = static_cast<unsigned char>(d[i]);
+            if ((c < 0x20 && !std::isspace(c)) || c >= 0x7f)
+                refuse("its ASCII PLY data has a byte " + std::to_string(c) + " that is not text, at offset " + std::to_string(i));
+        }
+    }
 
     auto cut = [&](const Element& e, uint64_t item) {
         refuse("it ends inside PLY element '" + e.name + "' " + std::to_string(item) + " of the " + std::to_string(e.count) +

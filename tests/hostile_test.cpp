@@ -118,6 +118,11 @@ TEST(Hostile, PlyHeadersThatLieAreOneLine) {
         {"ply\nformat ascii 1.0\nelement vertex 3" + props, "no end_header"},
         {"ply\nformat ascii 1.0\nelement vertex 2" + props + "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 1 1\n9999999999 0 1\n", "'face' 0 of"},
         {"ply\nformat ascii 1.0\nelement vertex 2" + props + "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 1 1\n-3 0 1\n", "list count"},
+        // A NUL inside ASCII data put Assimp's reader out of step (felt_fuzz model --seed 2).
+        {"ply\nformat ascii 1.0\nelement vertex 3" + props + "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0." +
+             std::string(1, '\0') + "5 0\n1 1 0\n3 0 1 2\n", "not text"},
+        // Assimp takes any first line beginning "ply" in either case: so does the check, for a .ply file.
+        {"PLYx\nformat ascii 1.0\nelement vertex 3" + props + "end_header\n0 0 0\n", "unknown line"},
     };
     for (const Case& c : cases) {
         writeBytes(d.file("bad.ply"), c.text);
