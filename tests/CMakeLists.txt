@@ -50,6 +50,24 @@ foreach(f ${FELT_TOOL_TESTS})
   include(${f})
 endforeach()
 
+# One headless Chromium for every browser client check of the run (tests/js/lib/browser_server.mjs):
+# started by the fixture 'browser_start', ended by 'browser_stop', each check in its own browser
+# context. A check run alone (ctest -R) gets the fixture too; without the server, a check launches its own.
+set(FELT_BROWSER_WS ${CMAKE_CURRENT_BINARY_DIR}/browser.ws)
+add_test(NAME browser_start COMMAND sh -c "command -v node >/dev/null || exit 0; exec node \"$0\" start \"$1\""
+  ${CMAKE_CURRENT_SOURCE_DIR}/js/lib/browser_server.mjs ${FELT_BROWSER_WS})
+add_test(NAME browser_stop COMMAND sh -c "command -v node >/dev/null || exit 0; exec node \"$0\" stop \"$1\""
+  ${CMAKE_CURRENT_SOURCE_DIR}/js/lib/browser_server.mjs ${FELT_BROWSER_WS})
+set_tests_properties(browser_start PROPERTIES FIXTURES_SETUP browser TIMEOUT 60)
+set_tests_properties(browser_stop PROPERTIES FIXTURES_CLEANUP browser TIMEOUT 60)
+get_property(felt_all_tests DIRECTORY PROPERTY TESTS)
+foreach(t ${felt_all_tests})
+  if(t MATCHES "(^|_)(three|babylon|modelviewer)(_|$)")
+    set_property(TEST ${t} APPEND PROPERTY FIXTURES_REQUIRED browser)
+    set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT FELT_BROWSER_WS_FILE=${FELT_BROWSER_WS})
+  endif()
+endforeach()
+
 # Fuzzing (tests/fuzz): felt_fuzz, a seeded mutation loop over the image reader, the option parser and
 # the model readers. Under FELT_SANITIZE the label 'fuzz' runs each target for its runs (ASan and UBSan
 # find what a plain build would not), two at a time on two cores: the model target on one core while

@@ -19,6 +19,7 @@ import http from 'node:http';
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
+import { launch, playwright } from './lib/browser.mjs';
 
 const SKIP = 77;
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
@@ -63,10 +64,7 @@ if (!fs.existsSync(chromiumPath)) { console.error(`three_check: SKIP: ${chromium
 if (!fs.existsSync(path.join(root, 'node_modules/three/build/three.module.js'))) {
   console.error(`three_check: SKIP: ${root}/node_modules/three missing (run scripts/setup --test)`); process.exit(SKIP);
 }
-let chromium;
-try { ({ chromium } = await import('playwright-core')); } catch (e) {
-  console.error(`three_check: SKIP: playwright-core not importable (${e.message}); run scripts/setup --test`); process.exit(SKIP);
-}
+try { playwright(root); } catch (e) { console.error(`three_check: SKIP: ${e.message}`); process.exit(SKIP); }
 if (!fs.existsSync(glbPath)) fail(`no such file ${glbPath}`);
 if (!fs.existsSync(reportPath)) fail(`no report ${reportPath}`);
 const report = JSON.parse(fs.readFileSync(reportPath, 'utf8'));
@@ -246,12 +244,7 @@ const server = http.createServer((req, res) => {
 await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
 const port = server.address().port;
 
-const browser = await chromium.launch({
-  executablePath: chromiumPath,
-  headless: true,
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-         '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
-});
+const browser = await launch(root);  // the run's shared Chromium or one of its own (lib/browser.mjs)
 let exitMsg = null;
 try {
   const page = await browser.newPage({ viewport: { width: 640, height: 640 } });

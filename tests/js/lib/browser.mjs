@@ -42,22 +42,35 @@ export async function serve(mounts) {
   return { server, origin: `http://127.0.0.1:${server.address().port}` };
 }
 
-// playwright-core from the folder whose node_modules is given (each npm folder pins its own).
-export async function launch(nodeModulesOwner) {
-  if (!fs.existsSync(chromiumPath)) throw new Skip(`${chromiumPath} not found (scripts/setup --test installs chromium)`);
-  let chromium;
+// Debian's Chromium with WebGL through SwiftShader (no GPU here or in CI).
+export const chromiumArgs = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync', '--use-angle=swiftshader',
+  '--enable-unsafe-swiftshader'];
+
+// playwright-core's chromium from the folder whose node_modules is given (each npm folder pins its own).
+export function playwright(nodeModulesOwner) {
   try {
     const require = createRequire(path.join(nodeModulesOwner, 'package.json'));
-    ({ chromium } = require('playwright-core'));
+    return require('playwright-core').chromium;
   } catch (e) {
     throw new Skip(`playwright-core not importable from ${nodeModulesOwner} (${e.message}); run scripts/setup --test`);
   }
-  return chromium.launch({
-    executablePath: chromiumPath,
-    headless: true,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
-  });
+}
+
+// The browser a check runs in: the CTest run's shared one (browser_server.mjs, FELT_BROWSER_WS_FILE) when
+// it is up, else one of its own. close() on a shared one ends only this check's connection and contexts.
+export async function launch(nodeModulesOwner) {
+  if (!fs.existsSync(chromiumPath)) throw new Skip(`${chromiumPath} not found (scripts/setup --test installs chromium)`);
+  const chromium = playwright(nodeModulesOwner);
+  const wsFile = process.env.FELT_BROWSER_WS_FILE;
+  if (wsFile && fs.existsSync(wsFile)) {
+    try {
+      return await chromium.connect(fs.readFileSync(wsFile, 'utf8').trim(), { timeout: 15000 });
+    } catch (e) {
+      console.log(`shared browser unreachable (${e.message.split('\n')[0]}): launching one`);
+    }
+  }
+  return chromium.launch({ executablePath: chromiumPath, headless: true, args: chromiumArgs });
 }
 
 // Every request must go to our server: anything else (a CDN decoder, a font) is aborted and reported.
