@@ -229,7 +229,7 @@ int benchScaling(const std::vector<int>& sizes, int repeat, const std::vector<st
     }
     if (repeat > 1 && runs.size() > 1) {
         // The same ratios taken within each round (a size's run against the first size's run of the same
-        // round, minutes apart rather than across the whole bench) and their median: this VM's speed drifts
+        // round, minutes apart rather than across the whole bench) and their median: a machine's speed drifts
         // between runs, and the minimum of a 0.1 s stage's few runs is luckier than that of a 2 s stage's.
         std::printf("\nwall-time ratio to %d within each round, and the median over the %d rounds\n\n| stage |", base.size, repeat);
         for (size_t k = 1; k < runs.size(); ++k) std::printf(" %d: per round | median |", runs[k].size);

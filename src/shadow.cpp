@@ -314,8 +314,8 @@ void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan, bo
     const size_t cells = windowCells(g);
     g.density.resize(cells);
     // Zeroed by one thread, which is also the first touch of the fresh pages (with 4 KB pages, faults
-    // from two threads at once were several times slower on this VM; with huge pages a parallel fill
-    // measured the same).
+    // from two threads at once can be several times slower, felt_touch shows it; with huge pages a
+    // parallel fill measures the same).
     float* D = g.density.data();
     std::fill(D, D + cells, 0.0f);
 

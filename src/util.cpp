@@ -66,12 +66,12 @@ int threadCount() { return int(tbb::global_control::active_value(tbb::global_con
 
 // The glb export's layers (and Draco inside them) allocate, zero-fill and free tens of MB each in plain
 // vectors; glibc hands blocks that large back to the kernel on free, so every layer would fault its pages
-// in afresh (on this kind of VM a fault costs more than the coding). Keeping freed memory in the heap for
+// in afresh (a fault can cost more than the coding: felt_touch measures it). Keeping freed memory in the heap for
 // the next layer cut Draco's CPU time by about a quarter. Past glibc's 32 MB ceiling on the threshold a
 // block was still mapped apart and unmapped on free: a per-fibre array is under it at 512 x 512 and
 // over it at 1024 x 1024, so the larger run faulted in afresh what the smaller one reused. With nothing
 // mapped apart a 1024 run's page faults fell by 23% (488,894 to 378,361), for 2% more peak; its wall and
-// system time moved within this VM's noise (3-13% faster per stage in one pair of runs, not in the next).
+// system time moved within run-to-run noise (felt_bench --repeat shows it).
 void keepFreedMemory() {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's ceiling on 64-bit
     mallopt(M_MMAP_MAX, 0);               // and none mapped apart: every block from the heap, kept for reuse

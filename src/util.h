@@ -28,7 +28,8 @@ struct Error : std::runtime_error {
 // Storage for the big per-vertex arrays (hundreds of MB at the paper's size). Two things matter there:
 // resize() must not zero-fill serially (elements are default-initialised, so the parallel stage that
 // writes every element is also the one that first touches the pages), and large blocks ask for
-// transparent huge pages (on this kind of VM a 4 KiB page fault costs more than the work per vertex).
+// transparent huge pages (a 4 KiB page fault can cost more than the work per vertex: felt_touch,
+// bench/touch.cpp, measures it on a machine).
 // Only for arrays whose every element the producing stage writes.
 void* bigAlloc(size_t bytes);
 void bigFree(void* p);
