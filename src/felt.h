@@ -357,6 +357,12 @@ public:
     // Where root id looks up a parameter map: (u, v) in [0, 1]^2, v down (an image's pixel centre, a
     // model's UV like its colour texture's, wrapped).
     virtual glm::vec2 mapUV(size_t id) const = 0;
+    // Root id's stable key, kept apart from id (its index in this surface's arrays): a strand's random
+    // streams are keyed by (seed, layer, key), so a strand does not depend on what else is in the run (a
+    // tile of the piece, a mask). An image's key is its pixel's index y * W + x in the whole input (W its
+    // width); a model's, the surface sample's id (its place in MeshSurface's stratified order). Both equal
+    // id while a surface is the whole input, as every run's is: the streams are those keyed by id before.
+    virtual uint64_t rootKey(size_t id) const { return id; }
     // The parameter maps of this run (--map), at most one per name; map(n): that name's, or null.
     std::vector<ParamMap> maps;
     const ParamMap* map(MapName n) const {
@@ -397,6 +403,10 @@ public:
         return {(float(id % size_t(width)) + 0.5f) / float(width), (float(id / size_t(width)) + 0.5f) / float(height)};
     }
     glm::ivec2 pixelOf(size_t root) const { return {int(root % size_t(width)), int(root / size_t(width))}; }
+    uint64_t rootKey(size_t id) const override {  // the pixel's index in the whole input (this plane is all of it)
+        const glm::ivec2 p = pixelOf(id);
+        return uint64_t(p.y) * uint64_t(width) + uint64_t(p.x);
+    }
     // The output raster over the pixels whose roots grew strands.
     Framing framing(const FiberSet& fibers) const;
     double coverageSum() const;  // sum of the roots' coverage (the expected strands per layer)
@@ -497,8 +507,9 @@ enum class StrandKind : uint8_t { Undirected, Directed, Upright };
 const char* kindName(StrandKind k);
 
 // Which strands grow: one entry per strand, in the FiberSet's order (layers bottom to top, roots in
-// order within a layer). The random stream of a strand is keyed by (seed, layer, root), never by thread
-// or position in this list, so a strand is the same whatever else grows.
+// order within a layer). The random stream of a strand is keyed by (seed, layer, its root's key:
+// Surface::rootKey), never by thread, root index or position in this list, so a strand is the same
+// whatever else grows.
 struct PlannedStrand {
     uint32_t root = 0;
     uint16_t layer = 0;

@@ -36,7 +36,7 @@ MapSpec resolvedMap(const MapSpec& m, const FiberSettings& s) {
 
 namespace {
 
-// Random streams besides a strand's own (seed, layer, root): the per-root permutation of its footprint's
+// Random streams besides a strand's own (seed, layer, root key): the per-root permutation of its footprint's
 // cells, and the per-strand draw against partial coverage. Keys above any layer index.
 constexpr uint64_t kFootprintStream = 0xfe17;
 constexpr uint64_t kCoverageStream = uint64_t(0xc0fe) << 32;
@@ -367,7 +367,7 @@ StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t 
     auto grows = [&](int L, size_t r) {
         if (layersMap && L >= int(layersAt[r])) return false;
         const float c = coverage[r];
-        return c >= 1.0f || (c > 0.0f && Rng(seed, kCoverageStream + uint64_t(L), r).uniform() < c);
+        return c >= 1.0f || (c > 0.0f && Rng(seed, kCoverageStream + uint64_t(L), surface.rootKey(r)).uniform() < c);
     };
     auto segmentsOf = [&](int L, size_t r) {
         return segmentsMap ? segAt[r] : uint16_t(L < flatLayers ? s.segments : s.uprightSegments);
@@ -564,15 +564,16 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             const PlannedStrand& ps = plan.strands[fi];
             const int L = ps.layer;
             const size_t p = ps.root;
+            const uint64_t key = surface.rootKey(p);  // the random streams' key; p indexes the arrays
             const Root root = surface.root(p);
-            Rng rng(seed, uint64_t(L), p);
+            Rng rng(seed, uint64_t(L), key);
 
             // Start: a random offset within the root's footprint fills the upscaled plane (Section 3).
             // Offsets are stratified over the footprint's side x side output cells: each layer takes
             // another cell of a per-root permutation, jittered inside it, so the layers of one root spread
             // over its footprint instead of clumping.
             const uint32_t cell = permutationElement(uint32_t(L) % strata, strata,
-                                                     uint32_t(Rng(seed, kFootprintStream, p).next()));
+                                                     uint32_t(Rng(seed, kFootprintStream, key).next()));
             const float sx = (float(cell % side) + rng.uniform()) / float(side);
             const float sy = (float(cell / side) + rng.uniform()) / float(side);
             glm::vec3 pos = surface.start(p, {sx, sy}) + root.N * plan.layerHeight[L];
@@ -687,8 +688,8 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                 // the shares agree, each wool's share kept over the tufts.
                 float u;
                 if (tuftQuantile.empty()) {
-                    const uint32_t order = permutationElement(uint32_t(L), uint32_t(layers), uint32_t(Rng(seed, kPaletteOrder, p).next()));
-                    u = (float(order) + Rng(seed, kPaletteStream + uint64_t(L), p).uniform()) / float(layers);
+                    const uint32_t order = permutationElement(uint32_t(L), uint32_t(layers), uint32_t(Rng(seed, kPaletteOrder, key).next()));
+                    u = (float(order) + Rng(seed, kPaletteStream + uint64_t(L), key).uniform()) / float(layers);
                 } else {
                     u = tuftQuantile[p];
                 }
@@ -700,7 +701,7 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
             if (s.variation > 0.0f) {
                 // V lognormal, mean 1: exp(v N - v^2 / 2); c -> 1 - (1 - c)^V. Its own stream: the shape
                 // does not depend on it.
-                const float z = Rng(seed, kVariationStream + uint64_t(L), p).normal2().x;
+                const float z = Rng(seed, kVariationStream + uint64_t(L), key).normal2().x;
                 const float V = std::exp(s.variation * z - 0.5f * s.variation * s.variation);
                 const glm::vec3 c = glm::clamp(f.color[fi], 0.0f, 1.0f);
                 f.color[fi] = 1.0f - glm::vec3(std::pow(1.0f - c.r, V), std::pow(1.0f - c.g, V), std::pow(1.0f - c.b, V));
