@@ -10,7 +10,7 @@
 //   ShadowGrid grid   = buildShadowGrid(fibers, s.shadow, core)   shadow.cpp   Eq. 1 (corrected), Bertails 2005
 //   LitFibers  lit    = bakeLighting(fibers, grid, s.light, core) lighting.cpp Eq. 5
 //   writeGlb / writeVdb / renderPreview + writeImage              exporters/, preview.cpp
-//   reportJson                                                    felt.cpp     <stem>.json
+//   reportJson                                                    exporters/report.cpp  <stem>.json
 //
 // Data flows one way: each stage takes the previous stage's plain struct by const& and returns a new one.
 //
