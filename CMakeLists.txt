@@ -59,7 +59,7 @@ endif()
 # models, exporters/model.cpp, and the tests read the GLB back with it).
 add_library(felt_core STATIC
   src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/mesh.cpp
-  src/fibers.cpp src/shadow.cpp src/lighting.cpp src/visibility.cpp src/preview.cpp src/atlas.cpp src/samples.cpp
+  src/fibers.cpp src/shadow.cpp src/lighting.cpp src/visibility.cpp src/preview.cpp src/atlas.cpp src/samples.cpp src/outputs.cpp
   exporters/gltf.cpp exporters/shells.cpp exporters/vdb.cpp exporters/nanovdb.cpp exporters/image.cpp exporters/model.cpp
   exporters/model_assimp.cpp exporters/report.cpp)
 target_include_directories(felt_core PUBLIC src exporters)

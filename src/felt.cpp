@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <unistd.h>
 
 namespace fs = std::filesystem;
@@ -19,10 +20,8 @@ namespace {
 
 // Measured (felt_bench --size 256,512,1024, peak RSS at each stage's end): the resident pages of the
 // process before any work (its ~260 shared libraries' mapped code and data; OpenImageIO's alone hold 122 MB,
-// 29 MB of it heap their static constructors fill), OpenVDB's trees and write buffers per shadow-grid cell
-// (7.4 bytes at all three sizes), and a glb worker's buffers per vertex of its chunk (Draco's mesh, its
-// int32 copies of every component, symbols, the encoded buffer and the decode check: about 160 bytes).
-constexpr double kProcessBytes = 150e6, kVdbBytesPerCell = 10.0, kGlbBytesPerChunkVertex = 200.0;
+// 29 MB of it heap their static constructors fill). The outputs' own terms are their rows' (outputs.cpp).
+constexpr double kProcessBytes = 150e6;
 
 // What a run will grow, known before it grows: the basis of the memory estimate.
 struct Extent {
@@ -89,34 +88,6 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
         cells = std::min(cells, x.area / (voxel * voxel) * shellCells);
     }
     e.shadowGrid = cells * (x.coreTriangles > 0 ? 9 : 8) + strands * 12;
-    // The .vdb: OpenVDB's float trees of density and T over the grid's cells, and its write buffers.
-    const double vdb = !s.exporter.vdb ? 0 : cells * kVdbBytesPerCell;
-    // glTF: each worker's chunk being built, encoded and checked (the encoded chunks wait in a spool
-    // file, not in memory), and the core's geometry.
-    // Shells: one float raster per group at a time, its texture and encoded copy, every texture kept.
-    // A chunk never spans layers: at most a layer's vertices (every layer has the same roots).
-    const double chunk = double(std::min<size_t>(s.exporter.chunkVertices, size_t(vertices / std::max(layers, 1)) + 1));
-    const double groups = s.exporter.shells > 0 ? std::min(s.exporter.shells, layers) : layers;
-    // Shells: a float raster (and its straight-alpha copy) per group at a time, every texture kept (float,
-    // then PNG). A sculpture's textures are shellSize square; a group's strands are copied into texel
-    // space twice (its chunks' pieces, then one list: 28 + 44 bytes a vertex, with seam and tile cuts),
-    // and every shell's moved positions are written.
-    const double shellSide = s.exporter.shellSize > 0 ? s.exporter.shellSize : 1024;
-    const double shellBytes = x.coreTriangles > 0 ? shellSide * shellSide * (16 * 2 + groups * 24) + vertices / groups * 1.1 * 72 +
-                                                        x.coreVertices * 12 * groups
-                                                  : x.previewPixels * (16 * 2 + groups * 24);
-    const double exportBytes = !s.exporter.glb ? 0
-                               : s.exporter.geometry == Geometry::Shells
-                                   ? shellBytes
-                                   : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
-                                         x.coreVertices * 4 + x.coreTriangles * 24 +  // the core's packed colours and its indices per material (grown)
-                                         // the selection (visibility.cpp): per vertex seen and written, per
-                                         // fiber its count; an image's cull raster, 4 bytes an output pixel
-                                         vertices * 2 + strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * 4.4);
-    // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order (a
-    // depth key and an index, 16 bytes with padding).
-    const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
-                                                         (x.coreTriangles > 0 ? strands * 16 : 0);
     e.vertices = vertices;
     if (s.exporter.glb && s.exporter.compress == Compression::None)
         e.glbBytes = uncompressedGlbBytes(vertices, strands, layers, s.exporter) + x.coreVertices * 48 + x.coreTriangles * 12;
@@ -126,18 +97,29 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     const double held = kProcessBytes + x.inputBytes + fibers;
     e.phases.fibers = held + plan;
     e.phases.shadow = held + e.shadowGrid;
-    e.phases.vdb = held + e.shadowGrid + vdb;
     // The lighting holds T alone of the grid (4 bytes a cell) and sorts the fibers into tiles (8 bytes
     // each); after it, the fibers' roots are gone (but for a sculpture's shells).
     const double lighting = cells * 4 + strands * 8;
     const double after = held - (x.coreTriangles > 0 && s.exporter.geometry == Geometry::Shells ? 0.0 : strands * 4);
     e.phases.lighting = held + lighting + lit;
-    e.phases.glb = after + lit + exportBytes;
-    e.phases.preview = after + lit + preview;
     e.phases.read = x.readPeak > 0.0 ? kProcessBytes + x.readPeak : 0.0;
     e.phases.surface = x.surfacePeak > 0.0 ? kProcessBytes + x.surfacePeak : 0.0;
-    e.total = std::max({e.phases.read, e.phases.surface, e.phases.fibers, e.phases.shadow, e.phases.vdb, e.phases.lighting, e.phases.glb,
-                        e.phases.preview});
+    e.total = std::max({e.phases.read, e.phases.surface, e.phases.fibers, e.phases.shadow, e.phases.lighting});
+    // Each output (outputKinds): what the run holds after its stage (the grid is held until the lighting,
+    // the colours from then on), and its writer's own memory when it is wanted.
+    const RunSize size{vertices, strands, cells, layers, x.coreVertices, x.coreTriangles, x.previewPixels, x.area};
+    for (const OutputKind& o : outputKinds()) {
+        if (!o.memory) continue;
+        const double resident = o.after == Stage::Shadow ? held + e.shadowGrid : after + lit;
+        const double peak = resident + (o.wanted(s) ? o.memory(size, s) : 0.0);
+        e.outputs.push_back({o.kind, peak});
+        e.total = std::max(e.total, peak);
+    }
+    for (auto& [kind, peak] : e.outputs) {  // the stages' names the tests and the bench read
+        if (kind == "vdb") e.phases.vdb = peak;
+        if (kind == "glb") e.phases.glb = peak;
+        if (kind == "preview") e.phases.preview = peak;
+    }
     return e;
 }
 
@@ -367,7 +349,7 @@ struct Timer {
     const RunHooks& hooks;
     const char* name;
     Clock::time_point t0 = Clock::now();
-    Timer(RunReport& rep, const RunHooks& h, const char* n) : r(rep), hooks(h), name(n) {
+    Timer(RunState& run, const char* n) : r(run.report), hooks(run.hooks), name(n) {
         if (hooks.started) hooks.started(name);
     }
     ~Timer() {
@@ -378,9 +360,14 @@ struct Timer {
 
 std::string stemOf(const std::string& path) { return fs::path(path).stem().string(); }
 
+void warn(RunState& run, const std::string& w) {
+    run.report.warnings.push_back(w);
+    if (run.hooks.warning) run.hooks.warning(w);
+}
+
 // The output folder, or its nearest existing parent when it is still to be made (OutputSet makes it),
-// is a writable folder; no name this run writes is a directory, the input or the mask (writing into the
-// input's own folder is fine otherwise).
+// is a writable folder; no name this run writes (outputKinds) is a directory, the input or the mask
+// (writing into the input's own folder is fine otherwise).
 void checkOutputs(const Settings& s, const std::string& stem) {
     std::error_code ec;
     fs::path existing = s.outDir;
@@ -392,11 +379,8 @@ void checkOutputs(const Settings& s, const std::string& stem) {
                                                                         existing.string() + "' is not a folder");
     if (access(existing.c_str(), W_OK) != 0) throw Error(Phase::Output, "output folder '" + existing.string() + "' is not writable");
     std::vector<std::string> names;
-    if (s.exporter.glb) names.push_back(stem + ".glb");
-    if (s.exporter.vdb) names.push_back(stem + ".vdb");
-    if (s.exporter.nanovdb) names.push_back(stem + ".nvdb");
-    if (s.preview.enabled) names.push_back(stem + "." + s.preview.format);
-    names.push_back(stem + ".json");
+    for (const OutputKind& o : outputKinds())
+        if (o.wanted(s)) names.push_back(stem + "." + extensionOf(o, s));
     for (const std::string& name : names) {
         const fs::path target = fs::path(s.outDir) / name;
         if (fs::is_directory(target, ec)) throw Error(Phase::Output, "cannot write '" + target.string() + "': is a directory");
@@ -409,218 +393,243 @@ void checkOutputs(const Settings& s, const std::string& stem) {
     }
 }
 
-}  // namespace
-
-RunReport runFelt(const Settings& given, const RunHooks& hooks) {
-    if (std::string err = validate(given); !err.empty()) throw Error(Phase::Usage, err);
-    const auto t0 = Clock::now();
-    RunReport r;
-    r.memoryLimit = memoryLimitGiB(given) * 1073741824.0;
-    const bool sculpture = isModelFile(given.input);
-    r.sculpture = sculpture;
-    // The settings a model or an image resolves: a model keeps its own size and is seen from a
-    // three-quarter view unless told otherwise.
-    Settings s = given;
+// The settings a model or an image resolves: a model keeps its own size and is seen from a three-quarter
+// view unless told otherwise.
+void resolveSettings(RunState& run) {
+    if (std::string err = validate(run.given); !err.empty()) throw Error(Phase::Usage, err);
+    run.report.memoryLimit = memoryLimitGiB(run.given) * 1073741824.0;
+    run.sculpture = run.report.sculpture = isModelFile(run.given.input);
+    Settings& s = run.s;
     s.fibers.paletteResponse = paletteResponse(s.light);
-    if (sculpture && s.preview.autoView) {
+    if (run.sculpture && s.preview.autoView) {
         s.preview.azimuth = kModelAzimuth;
         s.preview.elevation = kModelElevation;
     }
-    auto warn = [&](const std::string& w) {
-        r.warnings.push_back(w);
-        if (hooks.warning) hooks.warning(w);
-    };
+}
 
-    // Everything that can be checked cheaply is checked before the heavy work, the input first.
-    if (sculpture && !s.mask.empty()) throw Error(Phase::Usage, "--mask is for images; a model's texture alpha says where felt grows");
-    // A mask's, a map's and a texture's decode against --max-memory (each alone: the run's estimate,
-    // checkMemory, counts them once they are read), and their headers against their files' sizes.
-    const double decodeLimit = memoryLimitGiB(s) * 1073741824.0;
-    auto checkDecode = [&](const std::string& file) {
-        const ImageInfo info = probeImage(file);
-        std::error_code ec;
-        const auto bytes = fs::file_size(file, ec);
-        checkDecodedSize(info, ec ? kNoLimit : double(bytes), decodeLimit, file);
-        return info;
-    };
+// A mask's, a map's and a texture's decode against --max-memory (each alone: the run's estimate,
+// checkMemory, counts them once they are read), and their headers against their files' sizes.
+ImageInfo checkDecode(const RunState& run, const std::string& file) {
+    const ImageInfo info = probeImage(file);
+    std::error_code ec;
+    const auto bytes = fs::file_size(file, ec);
+    checkDecodedSize(info, ec ? kNoLimit : double(bytes), run.decodeLimit, file);
+    return info;
+}
+
+// An image's header, before any pixel is read: its run's memory and geometry.
+void checkImageInput(RunState& run) {
+    const Settings& s = run.s;
+    RunReport& r = run.report;
+    r.input = probeImage(s.input);
+    if (!s.mask.empty()) checkDecode(run, s.mask);
+    checkMemory(r.input, s);
+    checkGeometry(r.input, s);
+    r.memoryEstimate = estimateMemory(r.input.width, r.input.height, s).total;
+    if (run.hooks.note) {
+        char n[160];
+        std::snprintf(n, sizeof n, "memory estimate %.2f GiB (limit %.2f GiB)", estimateMemory(r.input.width, r.input.height, s).total / 1073741824.0,
+                      memoryLimitGiB(s));
+        run.hooks.note(n);
+    }
+}
+
+// Everything that can be checked cheaply is checked before the heavy work, the input first.
+void checkInputs(RunState& run) {
+    const Settings& s = run.s;
+    if (run.sculpture && !s.mask.empty()) throw Error(Phase::Usage, "--mask is for images; a model's texture alpha says where felt grows");
+    run.decodeLimit = memoryLimitGiB(s) * 1073741824.0;
     for (const MapSpec& m : s.maps) {
-        const ImageInfo info = checkDecode(m.file);
+        const ImageInfo info = checkDecode(run, m.file);
         if (m.name == MapName::Direction && info.channels < 3)
             throw Error(Phase::Input, "--map direction: '" + m.file + "' is grey; a flow map needs R, G (its direction) and B or alpha (its weight)");
     }
-    if (!sculpture) {
-        r.input = probeImage(s.input);
-        if (!s.mask.empty()) checkDecode(s.mask);
-        checkMemory(r.input, s);
-        checkGeometry(r.input, s);
-        r.memoryEstimate = estimateMemory(r.input.width, r.input.height, s).total;
-        if (hooks.note) {
-            char n[160];
-            std::snprintf(n, sizeof n, "memory estimate %.2f GiB (limit %.2f GiB)", estimateMemory(r.input.width, r.input.height, s).total / 1073741824.0,
-                          memoryLimitGiB(s));
-            hooks.note(n);
+    if (!run.sculpture) checkImageInput(run);
+    run.stem = s.outStem.empty() ? stemOf(s.input) : s.outStem;
+    checkOutputs(s, run.stem);
+}
+
+// What chose a model's roots per layer, and their spacing; the note --verbose prints.
+void describeDensity(RunState& run) {
+    const Settings& s = run.s;
+    const Model& model = run.model;
+    RunReport& r = run.report;
+    const double roots = modelRoots(s.fibers);
+    r.rootPitch = std::sqrt(model.area / roots);
+    char d[200];
+    if (s.fibers.roots > 0)
+        std::snprintf(d, sizeof d, "--roots %d: %.0f roots per layer over the model's %.4g m^2", s.fibers.roots, roots, model.area);
+    else
+        std::snprintf(d, sizeof d, "auto: %.0f roots per layer (a 256x256 image's) over the model's %.4g m^2, whatever its units",
+                      roots, model.area);
+    r.density = d;
+    const MemoryEstimate e = estimateMemory(model, s);
+    r.memoryEstimate = e.total;
+    if (run.hooks.note) {
+        char n[400];
+        std::snprintf(n, sizeof n, "density %s: a root every %.4g m; memory estimate %.2f GiB (limit %.2f GiB)", d,
+                      r.rootPitch, e.total / 1073741824.0, memoryLimitGiB(s));
+        run.hooks.note(n);
+    }
+}
+
+void readModelInput(RunState& run) {
+    const Settings& s = run.s;
+    Model& model = run.model;
+    model = readModel(s.input, s.allowDir, run.decodeLimit);
+    for (const std::string& w : model.warnings) warn(run, "'" + s.input + "': " + w);
+    if (s.fibers.size > 0.0f) scaleModel(model, s.fibers.size);
+    run.report.input = {0, 0, 0, fs::path(s.input).extension().string().substr(1)};
+    run.report.model = {model.triangles.size(), model.positions.size(), model.textures.size(), model.area};
+    // Checked as soon as the model is read, before anything is made of it (MeshSurface, the maps, the UV
+    // overlap): its size, then the memory the whole run will take.
+    checkGeometry(model, s);
+    describeDensity(run);
+    checkMemory(model, s);
+    // The reader's copies are gone: their heap goes back to the kernel, so that what the run holds from
+    // here on is what is live (the estimate's phases count it so).
+    releaseFreedMemory();
+    if (!s.maps.empty() && model.uvs.size() != model.positions.size())
+        throw Error(Phase::Input, "--map: '" + s.input + "' has no UVs, and a model's maps are looked up in UV space");
+    if (s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
+        // A sculpture's shells are textured in its UV space (Lengyel et al. 2001).
+        if (model.uvs.size() != model.positions.size())
+            throw Error(Phase::Input, "--geometry shells: '" + s.input + "' has no UVs, and a model's shells are textured in its UV space; "
+                                      "use --geometry lines or ribbons");
+        if (const double shared = uvOverlap(model); shared > 0.02 && s.exporter.shellUVs == ShellUVs::Model) {
+            char b[64];
+            std::snprintf(b, sizeof b, "%.0f%%", 100.0 * shared);
+            warn(run, "'" + s.input + "': " + b + " of its UV area is mapped from more than one part of the surface (mirrored, tiled or "
+                 "overlapping UVs), so there its shells show each other's felt (--shell-uvs auto or atlas: an atlas of their own)");
         }
     }
-    const std::string stem = s.outStem.empty() ? stemOf(s.input) : s.outStem;
-    checkOutputs(s, stem);
+}
 
-    OutputSet out(s.outDir);
-
-    // The surface: an image's plane, or a model's surface (which is also the felt's solid core).
-    Image img;
-    std::vector<float> mask;
-    std::vector<ParamMap> maps;
-    Model model;
-    std::unique_ptr<Surface> surface;
-    {
-        Timer t(r, hooks, "read");
-        if (sculpture) {
-            model = readModel(s.input, s.allowDir, decodeLimit);
-            for (const std::string& w : model.warnings) warn("'" + s.input + "': " + w);
-            if (s.fibers.size > 0.0f) scaleModel(model, s.fibers.size);
-            r.input = {0, 0, 0, fs::path(s.input).extension().string().substr(1)};
-            r.model = {model.triangles.size(), model.positions.size(), model.textures.size(), model.area};
-            // Checked as soon as the model is read, before anything is made of it (MeshSurface, the
-            // maps, the UV overlap): its size, then the memory the whole run will take.
-            checkGeometry(model, s);
-            const double roots = modelRoots(s.fibers);
-            r.rootPitch = std::sqrt(model.area / roots);
-            char d[200];
-            if (s.fibers.roots > 0)
-                std::snprintf(d, sizeof d, "--roots %d: %.0f roots per layer over the model's %.4g m^2", s.fibers.roots, roots, model.area);
-            else
-                std::snprintf(d, sizeof d, "auto: %.0f roots per layer (a 256x256 image's) over the model's %.4g m^2, whatever its units",
-                              roots, model.area);
-            r.density = d;
-            const MemoryEstimate e = estimateMemory(model, s);
-            r.memoryEstimate = e.total;
-            if (hooks.note) {
-                char n[400];
-                std::snprintf(n, sizeof n, "density %s: a root every %.4g m; memory estimate %.2f GiB (limit %.2f GiB)", d,
-                              r.rootPitch, e.total / 1073741824.0, memoryLimitGiB(s));
-                hooks.note(n);
-            }
-            checkMemory(model, s);
-            // The reader's copies are gone: their heap goes back to the kernel, so that what the run holds
-            // from here on is what is live (the estimate's phases count it so).
-            releaseFreedMemory();
-        } else {
-            img = readImage(s.input);
-            if (!s.mask.empty()) mask = readMask(s.mask, img.width, img.height, decodeLimit);
-        }
-        if (sculpture && !s.maps.empty() && model.uvs.size() != model.positions.size())
-            throw Error(Phase::Input, "--map: '" + s.input + "' has no UVs, and a model's maps are looked up in UV space");
-        if (sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
-            // A sculpture's shells are textured in its UV space (Lengyel et al. 2001).
-            if (model.uvs.size() != model.positions.size())
-                throw Error(Phase::Input, "--geometry shells: '" + s.input + "' has no UVs, and a model's shells are textured in its UV space; "
-                                          "use --geometry lines or ribbons");
-            if (const double shared = uvOverlap(model); shared > 0.02 && s.exporter.shellUVs == ShellUVs::Model) {
-                char b[64];
-                std::snprintf(b, sizeof b, "%.0f%%", 100.0 * shared);
-                warn("'" + s.input + "': " + b + " of its UV area is mapped from more than one part of the surface (mirrored, tiled or "
-                     "overlapping UVs), so there its shells show each other's felt (--shell-uvs auto or atlas: an atlas of their own)");
-            }
-        }
-        for (const MapSpec& m : s.maps) {
-            maps.push_back(readParamMap(resolvedMap(m, s.fibers), decodeLimit));
-            r.maps.push_back(maps.back().spec);
-        }
-    }
-    if (sculpture) {
-        Timer t(r, hooks, "roots");
-        auto mesh = std::make_unique<MeshSurface>(model, s.fibers, s.seed);
+// The surface: an image's plane, or a model's surface (which is also the felt's solid core).
+void buildSurface(RunState& run, std::vector<ParamMap> maps) {
+    const Settings& s = run.s;
+    Surface* surface = nullptr;
+    if (run.sculpture) {
+        Timer t(run, "roots");
+        run.mesh = std::make_unique<MeshSurface>(run.model, s.fibers, s.seed);
         releaseFreedMemory();  // the surface's build temporaries, likewise
-        if (!mesh->directedEdges() && s.fibers.directedLayers > 0)
-            warn("'" + s.input + "' has no " + (model.uvs.empty() ? "UVs" : "texture") + ": its directed layers grow undirected (Eq. 3)");
-        surface = std::move(mesh);
+        if (!run.mesh->directedEdges() && s.fibers.directedLayers > 0)
+            warn(run, "'" + s.input + "' has no " + (run.model.uvs.empty() ? "UVs" : "texture") + ": its directed layers grow undirected (Eq. 3)");
+        surface = run.mesh.get();
     } else {
-        auto plane = std::make_unique<ImagePlane>(img, mask, s.fibers);
-        if (!(plane->coverageSum() > 0.0))
+        run.plane = std::make_unique<ImagePlane>(run.image, run.mask, s.fibers);
+        if (!(run.plane->coverageSum() > 0.0))
             throw Error(Phase::Input, "nothing to grow: " +
                                           (s.mask.empty() ? "every pixel of '" + s.input + "' is transparent (alpha 0)"
                                                           : "'" + s.mask + "' masks out every visible pixel of '" + s.input + "'"));
-        surface = std::move(plane);
+        surface = run.plane.get();
     }
     surface->maps = std::move(maps);
-    const Model* core = sculpture ? &model : nullptr;
-    FiberSet fibers;
+}
+
+}  // namespace
+
+RunState::RunState(const Settings& g, const RunHooks& h) : given(g), s(g), hooks(h), out(g.outDir), t0(Clock::now()) {}
+
+const Surface& RunState::surface() const {
+    if (plane) return *plane;
+    return *mesh;
+}
+
+const OutputPath* RunState::writtenAs(const std::string& kind) const {
+    for (const auto& [k, path] : written)
+        if (k == kind) return &path;
+    return nullptr;
+}
+
+void prepare(RunState& run) {
+    resolveSettings(run);
+    checkInputs(run);
+    const Settings& s = run.s;
+    std::vector<ParamMap> maps;
     {
-        Timer t(r, hooks, "fibers");
-        const StrandPlan plan = planStrands(*surface, s.fibers, s.seed);
-        if (plan.strands.empty())
-            throw Error(Phase::Input, "nothing to grow: no strand of '" + s.input + "' grew (its alpha" +
-                                          (sculpture ? std::string(" is") : std::string(" or mask is")) + " nearly 0 everywhere" +
-                                          (s.maps.empty() ? "" : ", or its density or layers map 0") + ")");
-        r.candidates = plan.candidates;
-        r.roots = surface->rootCount();
-        fibers = growFibers(*surface, plan, s.fibers, s.seed);
+        Timer t(run, "read");
+        if (run.sculpture) {
+            readModelInput(run);
+        } else {
+            run.image = readImage(s.input);
+            if (!s.mask.empty()) run.mask = readMask(s.mask, run.image.width, run.image.height, run.decodeLimit);
+        }
+        for (const MapSpec& m : s.maps) {
+            maps.push_back(readParamMap(resolvedMap(m, s.fibers), run.decodeLimit));
+            run.report.maps.push_back(maps.back().spec);
+        }
     }
-    ShadowGrid grid;
-    { Timer t(r, hooks, "shadow"); grid = buildShadowGrid(fibers, s.shadow, core); }
-    // The .vdb needs the grid and the fibers, not the light: written before the lighting, its OpenVDB
-    // trees are gone before the baked colours are made, and the grid is freed once the lighting has
-    // looked it up, before the glb's and the preview's working memory is taken. Each stage's peak is
-    // then the fibers, the colours and its own memory (memoryPhases).
-    OutputPath vdbTemp("");
-    if (s.exporter.vdb) {
-        Timer t(r, hooks, "vdb");
-        out.write(stem + ".vdb", [&](const OutputPath& path) {
-            vdbTemp = path;
-            writeVdb(path, grid, fibers, s);
-        });
-    }
+    buildSurface(run, std::move(maps));
+}
+
+void grow(RunState& run) {
+    const Settings& s = run.s;
+    Timer t(run, "fibers");
+    const StrandPlan plan = planStrands(run.surface(), s.fibers, s.seed);
+    if (plan.strands.empty())
+        throw Error(Phase::Input, "nothing to grow: no strand of '" + s.input + "' grew (its alpha" +
+                                      (run.sculpture ? std::string(" is") : std::string(" or mask is")) + " nearly 0 everywhere" +
+                                      (s.maps.empty() ? "" : ", or its density or layers map 0") + ")");
+    run.report.candidates = plan.candidates;
+    run.report.roots = run.surface().rootCount();
+    run.fibers = growFibers(run.surface(), plan, s.fibers, s.seed);
+}
+
+// The .vdb (emit(Shadow)) needs the grid and the fibers, not the light: written before the lighting, its
+// OpenVDB trees are gone before the baked colours are made, and the grid is freed once the lighting has
+// looked it up, before the glb's and the preview's working memory is taken. Each stage's peak is then
+// the fibers, the colours and its own memory (the estimate's phases).
+void shade(RunState& run) {
+    Timer t(run, "shadow");
+    run.grid = buildShadowGrid(run.fibers, run.s.shadow, run.core());
+}
+
+void light(RunState& run) {
+    const Settings& s = run.s;
     // The lighting looks up T alone: the density (the .vdb's), the core's solid fractions and the
     // splat's fibre order go now, and the heap OpenVDB's trees were built in is handed back, so the
     // baked colours do not come on top of them.
-    grid.density = BigArray<float>();
-    grid.solid = BigArray<uint8_t>();
-    grid.fiberOrder = BigArray<uint32_t>();
+    run.grid.density = BigArray<float>();
+    run.grid.solid = BigArray<uint8_t>();
+    run.grid.fiberOrder = BigArray<uint32_t>();
     releaseFreedMemory();
-    LitFibers lit;
     {
-        Timer t(r, hooks, "lighting");
+        Timer t(run, "lighting");
         LightSettings light = s.light;
         light.toViewer = viewerDirection(s.preview.azimuth, s.preview.elevation);  // the sheen's viewer
-        lit = bakeLighting(fibers, grid, light, core);
+        run.lit = bakeLighting(run.fibers, run.grid, light, run.core());
     }
-    r.gridDims = grid.dims;
-    grid = ShadowGrid{};
-    const Framing frame = sculpture ? static_cast<const MeshSurface&>(*surface).framing(fibers, s.preview)
-                                    : static_cast<const ImagePlane&>(*surface).framing(fibers);
+    run.report.gridDims = run.grid.dims;
+    run.grid = ShadowGrid{};
+    run.frame = run.plane ? run.plane->framing(run.fibers) : run.mesh->framing(run.fibers, s.preview);
     // Past the framing, the strands' roots only a sculpture's shells look up (their colours stay: a
     // vertex's lit colour is its strand's under its light, LitFibers::colorOf).
-    if (!(sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)) fibers.root = BigArray<uint32_t>();
-    if (s.exporter.glb && s.exporter.geometry == Geometry::Shells) {
-        Timer t(r, hooks, "glb");  // the shells' textures drawn and encoded, and the file
-        const ShellSet shells = sculpture ? renderShells(fibers, lit, static_cast<const MeshSurface&>(*surface), model, s.exporter)
-                                          : renderShells(fibers, lit, frame, s.exporter, s.preview.background);
-        r.glb = out.write(stem + ".glb", [&](const OutputPath& path) {
-            return writeShellsGlb(path, shells, fs::path(s.input).filename().string(), core, &lit);
-        });
-    } else if (s.exporter.glb) {
-        Timer t(r, hooks, "glb");
-        // The .glb's strands alone leave out what the front cannot see and where a strand is straight
-        // (visibility.cpp); the preview below draws every one.
-        const GlbSelection sel = simplifyStrands(fibers, lit, s.exporter.keepHidden ? BigArray<uint8_t>() : cullHidden(fibers, lit),
-                                                 s.exporter.simplify);
-        r.glb = out.write(stem + ".glb", [&](const OutputPath& path) {
-            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core, &sel);
-        });
-    }
-    // The glb's chunks are freed: their heap goes back to the kernel, so that the preview's picture does
-    // not come on top of the blocks it does not fit in.
-    releaseFreedMemory();
-    if (s.exporter.nanovdb) {
-        Timer t(r, hooks, "nanovdb");
-        out.write(stem + ".nvdb", [&](const OutputPath& path) { writeNanoVdb(path, vdbTemp); });
-    }
-    if (s.preview.enabled) {
-        Timer t(r, hooks, "preview");
-        const Picture pic = renderPreview(fibers, lit, frame, s.preview, core);
-        out.write(stem + "." + s.preview.format, [&](const OutputPath& path) { writeImage(path, pic); });
-    }
+    if (!(run.sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)) run.fibers.root = BigArray<uint32_t>();
+    releaseFreedMemory();  // the grid, and the lighting's tiles
+}
 
+void emit(RunState& run, Stage after) {
+    for (const OutputKind& o : outputKinds()) {
+        if (o.after != after || !o.wanted(run.s)) continue;
+        {
+            std::optional<Timer> t;
+            if (o.stage) t.emplace(run, o.stage);
+            run.out.write(run.stem + "." + extensionOf(o, run.s), [&](const OutputPath& path) {
+                run.written.push_back({o.kind, path});
+                o.write(path, run);
+            });
+        }
+        // The writer's buffers are freed: their heap goes back to the kernel, so that the next stage's
+        // memory does not come on top of the blocks it does not fit in.
+        releaseFreedMemory();
+    }
+}
+
+void tally(RunState& run) {
+    const Settings& s = run.s;
+    const FiberSet& fibers = run.fibers;
+    RunReport& r = run.report;
     r.strands = fibers.fiberCount();
     r.vertices = fibers.vertexCount();
     r.segments = fibers.segmentCount();
@@ -631,30 +640,33 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     r.layerOpacity = fibers.layerOpacity;
     r.palette = fibers.palette;
     r.paletteCount = fibers.paletteCount;
-    r.outputSize = {frame.width, frame.height};
-    r.outputOrigin = frame.origin;
+    r.outputSize = {run.frame.width, run.frame.height};
+    r.outputOrigin = run.frame.origin;
     r.view = {s.preview.azimuth, s.preview.elevation};
-    r.viewLo = frame.lo;
-    r.viewHi = frame.hi;
+    r.viewLo = run.frame.lo;
+    r.viewHi = run.frame.hi;
+    // The report lists every file with its size, itself included: it is written last (emit(Report)), then
+    // all temporaries are renamed into place together.
+    const auto& files = run.out.files();
+    for (size_t i = 0; i < files.size(); ++i) r.files.push_back({run.written[i].first, files[i].final, size_t(files[i].bytes())});
+    r.seconds.push_back({"total", std::chrono::duration<double>(Clock::now() - run.t0).count()});
+    for (const OutputKind& o : outputKinds())
+        if (o.after == Stage::Report && o.wanted(s))
+            r.files.push_back({o.kind, (fs::path(s.outDir) / (run.stem + "." + extensionOf(o, s))).string(), 0});
+}
 
-    // The report lists every file with its size, itself included: it is written last, then all
-    // temporaries are renamed into place together.
-    for (const OutputSet::File& f : out.files()) {
-        std::string ext = fs::path(f.final).extension().string().substr(1);
-        r.files.push_back({ext == "exr" || ext == "png" ? "preview" : ext, f.final, size_t(f.bytes())});
-    }
-
-    r.seconds.push_back({"total", std::chrono::duration<double>(Clock::now() - t0).count()});
-    r.files.push_back({"report", (fs::path(s.outDir) / (stem + ".json")).string(), 0});
-    std::string json = reportJson(given, r);
-    // The report's own size is known only once written: iterate until the number is self-consistent.
-    for (int i = 0; i < 3; ++i) {
-        r.files.back().bytes = json.size();
-        json = reportJson(given, r);
-    }
-    out.write(stem + ".json", [&](const OutputPath& path) { writeFileBytes(path, json.data(), json.size()); });
-    out.commit();
-    return r;
+RunReport runFelt(const Settings& given, const RunHooks& hooks) {
+    RunState run(given, hooks);
+    prepare(run);
+    grow(run);
+    shade(run);
+    emit(run, Stage::Shadow);
+    light(run);
+    emit(run, Stage::Lighting);
+    tally(run);
+    emit(run, Stage::Report);
+    run.out.commit();
+    return std::move(run.report);
 }
 
 }  // namespace felt

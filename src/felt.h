@@ -12,6 +12,10 @@
 //   writeGlb / writeVdb / renderPreview + writeImage              exporters/, preview.cpp
 //   reportJson                                                    exporters/report.cpp  <stem>.json
 //
+// runFelt runs these as named phases over one RunState (the end of this file): prepare (read and check the
+// input, build its Surface) -> grow -> shade -> emit(Shadow) -> light -> emit(Lighting) -> tally ->
+// emit(Report) -> commit. emit writes the outputs of one table (outputKinds, outputs.cpp), a row each.
+//
 // Data flows one way: each stage takes the previous stage's plain struct by const& and returns a new one.
 //
 // World frame, shared by every exporter: metres, right-handed, +Y up (as glTF expects). An image lies in
@@ -25,6 +29,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -779,8 +784,12 @@ struct MemoryEstimate {
     double vertices = 0.0;               // at most, if every root grows every strand
     double glbBytes = 0.0;               // --compress none: the .glb's size at most (uncompressedGlbBytes)
     // What is resident at each stage's peak (total is the largest): what the stage holds of the earlier
-    // stages' data, and its own working memory.
+    // stages' data, and its own working memory. vdb, glb and preview are their outputs' entries of
+    // `outputs`, by name.
     struct { double read = 0, surface = 0, fibers = 0, shadow = 0, vdb = 0, lighting = 0, glb = 0, preview = 0; } phases;
+    // Per output with a memory term (OutputKind::memory), in the table's order: what is resident while it
+    // is written (what the run holds after its stage, and its writer's own memory when it is wanted).
+    std::vector<std::pair<std::string, double>> outputs;
 };
 MemoryEstimate estimateMemory(int width, int height, const Settings& s);   // an image of this size
 MemoryEstimate estimateMemory(const Model& m, const Settings& s);          // a sculpture of this model
@@ -835,7 +844,89 @@ struct RunHooks {
     std::function<void(const std::string&)> note;      // one line of what the run chose (--verbose prints it)
 };
 
-RunReport runFelt(const Settings& s, const RunHooks& hooks = {});    // throws Error
+// runFelt(s) = prepare, grow, shade, emit(Shadow), light, emit(Lighting), tally, emit(Report), commit:
+// each phase below reads what the ones before it left in the RunState. Image or model is prepare's
+// question (it builds one Surface); later phases hand a sculpture's core on (RunState::core), and light
+// picks its framing and keeps its roots for its shells. Throws Error.
+RunReport runFelt(const Settings& s, const RunHooks& hooks = {});
+
+// After which phase an output can be written: its data is complete there (and may be freed after it).
+// Shadow: the fibers and the whole shadow grid (its density is freed next). Lighting: the fibers (their
+// roots only for a sculpture's shells), the baked light, the framing. Report: the report's counts and
+// the list of every file written before (tally).
+enum class Stage : uint8_t { Shadow, Lighting, Report };
+
+// The run as it passes the phases: the input, its surface, and what each phase made.
+struct RunState {
+    RunState(const Settings& given, const RunHooks& hooks);
+    const Settings& given;       // as the caller gave them (the report echoes these)
+    Settings s;                  // resolved for the input (a model's view, the palette's response)
+    const RunHooks& hooks;
+    RunReport report;
+    bool sculpture = false;      // the input is a model
+    std::string stem;            // the outputs' names: <outDir>/<stem>.<extension>
+    double decodeLimit = 0.0;    // bytes a mask, a map or a texture may take decoded (--max-memory)
+    Image image;                 // an image's pixels, and its mask (empty: none)
+    std::vector<float> mask;
+    Model model;                 // a model's (and the sculpture's core)
+    std::unique_ptr<ImagePlane> plane;  // the surface: an image's plane, or a model's mesh
+    std::unique_ptr<MeshSurface> mesh;
+    FiberSet fibers;
+    ShadowGrid grid;
+    LitFibers lit;
+    Framing frame;               // the preview's, and the shells' of an image
+    OutputSet out;
+    std::vector<std::pair<std::string, OutputPath>> written;  // per output kind written: its temporary
+    std::chrono::steady_clock::time_point t0;
+    const Surface& surface() const;
+    const Model* core() const { return sculpture ? &model : nullptr; }
+    const OutputPath* writtenAs(const std::string& kind) const;
+};
+
+// The phases, in runFelt's order.
+void prepare(RunState& run);  // validate; read the input and check it (memory, geometry, outputs); build its surface
+void grow(RunState& run);     // the strand plan and the fibers (Section 3, Eq. 2-4)
+void shade(RunState& run);    // the shadow grid (Eq. 1)
+void light(RunState& run);    // the grid's density freed, the lighting baked (Eq. 5), the grid freed, the framing
+void tally(RunState& run);    // the report's counts, and every file written so far
+void emit(RunState& run, Stage after);  // each wanted output of that stage, in outputKinds()' order, timed
+
+// What a run will grow, counted before it grows (estimateMemory): what an output's memory term reads.
+struct RunSize {
+    double vertices = 0.0, strands = 0.0;  // at most, if every root grows every strand
+    double cells = 0.0;                    // the shadow grid's
+    int layers = 0;
+    double coreVertices = 0.0, coreTriangles = 0.0;  // a sculpture's core (0: an image)
+    double previewPixels = 0.0;
+    double area = 0.0;                     // a model's surface area (0: an image)
+};
+
+// The outputs, one row each (outputs.cpp): the overwrite check, the writes, the report's file kinds and
+// the memory estimate all read this table. To add an output (say a .usda):
+//   1. its writer in exporters/, `void writeUsda(const OutputPath&, ...)`, declared above with the others;
+//   2. one row in outputs.cpp's outputKinds(): its kind, extension, when it is wanted (an ExportSettings
+//      flag, and its option in settings.cpp's table), the Stage after which its data is complete, a write
+//      function (in outputs.cpp) that picks what the writer needs from the RunState and calls it (and may
+//      fill run.report), and its writer's working memory (or null); its place in the table orders the
+//      writes within a stage (and the overwrite check).
+// Nothing else changes: it is checked against overwriting, written to a temporary, listed in the report
+// under its kind, renamed with the rest, counted in the memory estimate, its time reported under `stage`.
+struct OutputKind {
+    const char* kind;            // the report's file kind
+    const char* extensions;      // the extensions it takes, space-separated; the first unless `extension` picks
+    std::string (*extension)(const Settings&);  // null: the first of `extensions`
+    bool (*wanted)(const Settings&);
+    Stage after;
+    const char* stage;           // its time's name in the report and the hooks; null: not timed
+    // Writes the file at path (an OutputSet temporary), reading the RunState; may fill run.report.
+    void (*write)(const OutputPath& path, RunState& run);
+    // Bytes its writer takes at its peak beyond what the run holds after `after` (the estimate adds
+    // that); null: none counted. Counted only when it is wanted.
+    double (*memory)(const RunSize& x, const Settings& s);
+};
+const std::vector<OutputKind>& outputKinds();
+std::string extensionOf(const OutputKind& o, const Settings& s);
+
 std::string reportJson(const Settings& s, const RunReport& r);
 
 }  // namespace felt

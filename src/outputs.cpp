@@ -1,0 +1,125 @@
+// The outputs, one row each: what runFelt checks, writes, reports and counts in its memory estimate
+// (felt.h, OutputKind, says how to add one). A row's write function is the glue between the RunState and its
+// exporter (exporters/): it picks what the exporter needs and may fill the report.
+#include "felt.h"
+
+#include <filesystem>
+
+namespace fs = std::filesystem;
+
+namespace felt {
+
+namespace {
+
+// Measured (felt_bench --size 256,512,1024, peak RSS at each stage's end): OpenVDB's trees and write
+// buffers per shadow-grid cell (7.4 bytes at all three sizes), and a glb worker's buffers per vertex of
+// its chunk (Draco's mesh, its int32 copies of every component, symbols, the encoded buffer and the
+// decode check: about 160 bytes).
+constexpr double kVdbBytesPerCell = 10.0, kGlbBytesPerChunkVertex = 200.0;
+
+std::string sourceName(const RunState& run) { return fs::path(run.s.input).filename().string(); }
+
+// .glb: the strands as lines or ribbons (gltf.cpp), or the shells (shells.cpp).
+void writeGlbOutput(const OutputPath& path, RunState& run) {
+    const Settings& s = run.s;
+    if (s.exporter.geometry == Geometry::Shells) {
+        // The shells' textures drawn and encoded, and the file.
+        const ShellSet shells = run.mesh ? renderShells(run.fibers, run.lit, *run.mesh, run.model, s.exporter)
+                                         : renderShells(run.fibers, run.lit, run.frame, s.exporter, s.preview.background);
+        run.report.glb = writeShellsGlb(path, shells, sourceName(run), run.core(), &run.lit);
+        return;
+    }
+    // The .glb's strands alone leave out what the front cannot see and where a strand is straight
+    // (visibility.cpp); the preview draws every one.
+    const GlbSelection sel = simplifyStrands(run.fibers, run.lit, s.exporter.keepHidden ? BigArray<uint8_t>() : cullHidden(run.fibers, run.lit),
+                                             s.exporter.simplify);
+    run.report.glb = writeGlb(path, run.fibers, run.lit, s.exporter, sourceName(run), run.core(), &sel);
+}
+
+// glTF: each worker's chunk being built, encoded and checked (the encoded chunks wait in a spool file,
+// not in memory), and the core's geometry.
+double glbMemory(const RunSize& x, const Settings& s) {
+    const double vertices = x.vertices, strands = x.strands;
+    const int layers = x.layers;
+    // A chunk never spans layers: at most a layer's vertices (every layer has the same roots).
+    const double chunk = double(std::min<size_t>(s.exporter.chunkVertices, size_t(vertices / std::max(layers, 1)) + 1));
+    const double groups = s.exporter.shells > 0 ? std::min(s.exporter.shells, layers) : layers;
+    // Shells: a float raster (and its straight-alpha copy) per group at a time, every texture kept (float,
+    // then PNG). A sculpture's textures are shellSize square; a group's strands are copied into texel
+    // space twice (its chunks' pieces, then one list: 28 + 44 bytes a vertex, with seam and tile cuts),
+    // and every shell's moved positions are written.
+    const double shellSide = s.exporter.shellSize > 0 ? s.exporter.shellSize : 1024;
+    const double shellBytes = x.coreTriangles > 0 ? shellSide * shellSide * (16 * 2 + groups * 24) + vertices / groups * 1.1 * 72 +
+                                                        x.coreVertices * 12 * groups
+                                                  : x.previewPixels * (16 * 2 + groups * 24);
+    return s.exporter.geometry == Geometry::Shells
+               ? shellBytes
+               : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
+                     x.coreVertices * 4 + x.coreTriangles * 24 +  // the core's packed colours and its indices per material (grown)
+                     // the selection (visibility.cpp): per vertex seen and written, per fiber its count;
+                     // an image's cull raster, 4 bytes an output pixel
+                     vertices * 2 + strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * 4.4);
+}
+
+// .vdb: the shadow grid's density and T (vdb.cpp).
+void writeVdbOutput(const OutputPath& path, RunState& run) { writeVdb(path, run.grid, run.fibers, run.s); }
+
+// OpenVDB's float trees of density and T over the grid's cells, and its write buffers.
+double vdbMemory(const RunSize& x, const Settings&) { return x.cells * kVdbBytesPerCell; }
+
+// .nvdb: the .vdb written, read back and converted (nanovdb.cpp).
+void writeNanoVdbOutput(const OutputPath& path, RunState& run) {
+    const OutputPath* vdb = run.writtenAs("vdb");
+    writeNanoVdb(path, vdb ? *vdb : OutputPath(""));
+}
+
+// The preview: the felt drawn from the view (preview.cpp), as PNG or EXR (image.cpp).
+void writePreviewOutput(const OutputPath& path, RunState& run) {
+    const Picture pic = renderPreview(run.fibers, run.lit, run.frame, run.s.preview, run.core());
+    writeImage(path, pic);
+}
+
+// The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order (a depth
+// key and an index, 16 bytes with padding).
+double previewMemory(const RunSize& x, const Settings&) {
+    return x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) + (x.coreTriangles > 0 ? x.strands * 16 : 0);
+}
+
+// The report (report.cpp), last: it lists every file with its size, itself included, and its own size is
+// known only once written, so it is made until the number is self-consistent.
+void writeReportOutput(const OutputPath& path, RunState& run) {
+    RunReport& r = run.report;
+    OutputFile* self = nullptr;
+    for (OutputFile& f : r.files)
+        if (f.kind == "report") self = &f;
+    std::string json = reportJson(run.given, r);
+    for (int i = 0; self && i < 3; ++i) {
+        self->bytes = json.size();
+        json = reportJson(run.given, r);
+    }
+    writeFileBytes(path, json.data(), json.size());
+}
+
+}  // namespace
+
+// The table: in the order the overwrite check names them and, within a stage, they are written.
+const std::vector<OutputKind>& outputKinds() {
+    static const std::vector<OutputKind> kOutputs = {
+        // kind      extensions  extension  wanted                                               after           stage      write                memory
+        {"glb",      "glb",      nullptr,   [](const Settings& s) { return s.exporter.glb; },     Stage::Lighting, "glb",     writeGlbOutput,      glbMemory},
+        {"vdb",      "vdb",      nullptr,   [](const Settings& s) { return s.exporter.vdb; },     Stage::Shadow,   "vdb",     writeVdbOutput,      vdbMemory},
+        {"nvdb",     "nvdb",     nullptr,   [](const Settings& s) { return s.exporter.nanovdb; }, Stage::Lighting, "nanovdb", writeNanoVdbOutput,  nullptr},
+        {"preview",  "png exr",  [](const Settings& s) { return s.preview.format; },
+                                            [](const Settings& s) { return s.preview.enabled; },  Stage::Lighting, "preview", writePreviewOutput,  previewMemory},
+        {"report",   "json",     nullptr,   [](const Settings&) { return true; },                 Stage::Report,   nullptr,   writeReportOutput,   nullptr},
+    };
+    return kOutputs;
+}
+
+std::string extensionOf(const OutputKind& o, const Settings& s) {
+    if (o.extension) return o.extension(s);
+    const std::string all = o.extensions;
+    return all.substr(0, all.find(' '));
+}
+
+}  // namespace felt
