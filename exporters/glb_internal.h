@@ -25,13 +25,17 @@ struct CoreOut {
     size_t images = 0;
 };
 
-CoreOut encodeCore(const Model& m, const LitFibers& lit);  // gltf.cpp
+// baked false (--material lit): COLOR_0 is the model's own colour, no light in it.
+CoreOut encodeCore(const Model& m, const LitFibers& lit, bool baked = true);  // gltf.cpp
 // The core's glTF objects, in each array at the place the caller has reached: its accessors (POSITION with
 // bounds, NORMAL, TEXCOORD_0?, COLOR_0, one index list per material used; bufferViews from firstView, in
 // CoreOut::runs' order), a sampler per texture (its wrap modes), and a material per model material
 // (opaque, unlit, double-sided; its texture firstTexture + the model's index).
 void coreAccessors(JsonWriter& j, const Model& core, const CoreOut& co, size_t firstView);
 void coreSamplers(JsonWriter& j, const Model& core);
-void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture);
+// sheen (--material lit): lit materials with KHR_materials_sheen of these factors instead of unlit ones.
+void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture, const SheenFactors* sheen = nullptr);
+// KHR_materials_sheen's object of a material's "extensions", with these factors.
+void sheenExtension(JsonWriter& j, const SheenFactors& sheen);
 
 }  // namespace felt::detail

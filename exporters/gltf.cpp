@@ -741,14 +741,14 @@ Layout layOut(const std::vector<LayerOut>& out, bool meshopt) {
 
 namespace detail {
 
-CoreOut encodeCore(const Model& m, const LitFibers& lit) {
+CoreOut encodeCore(const Model& m, const LitFibers& lit, bool baked) {
     CoreOut c;
     const size_t nv = m.positions.size();
     c.uvs = m.uvs.size() == nv;
     c.rgba.resize(nv);
     for (size_t v = 0; v < nv; ++v) {
         const glm::vec4 vc = m.colors.size() == nv ? m.colors[v] : glm::vec4(1.0f);
-        const glm::vec3 l = v < lit.coreLight.size() ? lit.coreLight[v] : glm::vec3(1.0f);
+        const glm::vec3 l = baked && v < lit.coreLight.size() ? lit.coreLight[v] : glm::vec3(1.0f);
         c.rgba[v] = packColor(glm::vec4(glm::vec3(vc) * l, 1.0f));
     }
     c.indices.resize(m.materials.size());
@@ -802,16 +802,32 @@ void coreSamplers(JsonWriter& j, const Model& core) {
     }
 }
 
-void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture) {
+void sheenExtension(JsonWriter& j, const SheenFactors& sheen) {
+    // The floats as their shortest decimal (0.15, not 0.15000000596...): what the style says.
+    auto shortest = [](float v) {
+        char b[32];
+        std::snprintf(b, sizeof b, "%.7g", double(v));
+        return std::strtod(b, nullptr);
+    };
+    const double c[3] = {shortest(sheen.color.r), shortest(sheen.color.g), shortest(sheen.color.b)};
+    j.key("KHR_materials_sheen").beginObject().key("sheenColorFactor").vec3(c);
+    j.field("sheenRoughnessFactor", shortest(sheen.roughness)).endObject();
+}
+
+void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture, const SheenFactors* sheen) {
     for (const Material& m : core.materials) {
-        // Opaque, unlit: the baked light is in COLOR_0, which glTF multiplies with the base colour.
+        // Opaque, unlit: the baked light is in COLOR_0, which glTF multiplies with the base colour. Lit:
+        // the model's own colour, and the felt's sheen.
         j.beginObject().field("name", "core " + m.name).key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
         for (int k = 0; k < 4; ++k) j.number(double(m.baseColor[k]));
         j.endArray();
         if (m.texture >= 0) j.key("baseColorTexture").beginObject().field("index", firstTexture + size_t(m.texture)).endObject();
         j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
         j.field("doubleSided", true);
-        j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
+        j.key("extensions").beginObject();
+        if (sheen) sheenExtension(j, *sheen);
+        else j.key("KHR_materials_unlit").beginObject().endObject();
+        j.endObject();
         j.endObject();
     }
 }

@@ -12,7 +12,11 @@
 //              client's reading of vertex colours matters (Godot 3.2's is wrong, docs/clients.md).
 //   materials  BLEND, double-sided, KHR_materials_unlit (not required: a client without it draws the
 //              pbrMetallicRoughness fallback, metallic 0, roughness 1: lit, but the same texture);
-//              linear filtering with mipmaps, clamped at the edges.
+//              linear filtering with mipmaps, clamped at the edges. Hashed shells (ShellSet::alpha,
+//              --shell-alpha hashed: every texel's alpha 0 or 1): MASK, alphaCutoff 0.5, no mipmaps,
+//              so any draw order gives the same picture. Lit (--material lit: the wool's own colours
+//              baked): no unlit, KHR_materials_sheen (ShellSet::sheen), on the shells and a sculpture's
+//              core (its COLOR_0 then the model's colour alone); an image's base quad stays unlit.
 //
 // A sculpture (ShellSet::offsetNormals): node "core" first, the model as writeGlb writes it (opaque, its
 // baked light in COLOR_0, its own textures), then one node per shell: the model's triangles, its NORMAL
@@ -84,8 +88,9 @@ GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::s
     double plo[3] = {lo.x, lo.y, 0.0}, phi[3] = {hi.x, hi.y, 0.0};
     std::vector<std::array<double, 6>> shellBox;     // per shell: min, max of its POSITION
     size_t shellRun = 0;                             // a sculpture: where the shells' runs start
+    const bool litMaterial = set.material == MaterialKind::Lit, hashed = set.alpha == ShellAlpha::Hashed;
     if (surface) {
-        co = detail::encodeCore(*core, *lit);
+        co = detail::encodeCore(*core, *lit, !litMaterial);
         for (const detail::CoreOut::Run& r : co.runs) runs.push_back({r.p, r.n, 0, 0});
         const size_t vertexRuns = co.uvs ? 4 : 3;
         const int strides[4] = {12, 12, 8, 4};
@@ -139,7 +144,12 @@ GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::s
     j.beginObject();
     j.key("asset").beginObject().field("version", "2.0").field("generator", std::string("felt ") + kVersion);
     j.key("extras").beginObject().field("source", sourceName).field("geometry", "shells").endObject().endObject();
-    j.key("extensionsUsed").beginArray().string("KHR_materials_unlit").endArray();
+    // Unlit: the baked shells and core, and an image's base quad (the preview's background, not felt).
+    const bool anyUnlit = !litMaterial || (!surface && base);
+    j.key("extensionsUsed").beginArray();
+    if (anyUnlit) j.string("KHR_materials_unlit");
+    if (litMaterial) j.string("KHR_materials_sheen");
+    j.endArray();
     j.field("scene", 0);
     const size_t first = base ? 1 : 0, root = first + ns;
     j.key("scenes").beginArray().beginObject().field("name", sourceName);
@@ -239,7 +249,10 @@ GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::s
     // Samplers: 0 the shells' (an image's and an atlas's clamped at its edges, a sculpture's repeating over its UVs),
     // then the core textures' own. Images and textures: the shells', then the core's.
     const size_t coreImages = surface ? co.images : 0;
-    j.key("samplers").beginArray().beginObject().field("magFilter", kLinear).field("minFilter", kLinearMipmapLinear);
+    // Hashed shells are sampled without mipmaps: a mip level's texel is the mean of 0s and 1s, which the
+    // cutoff would turn back into 0 or 1 by majority, thinning sparse strands and filling dense ones from
+    // afar; the level-0 texels keep each its own coverage at any distance (at the cost of shimmer).
+    j.key("samplers").beginArray().beginObject().field("magFilter", kLinear).field("minFilter", hashed ? kLinear : kLinearMipmapLinear);
     if (!surface || atlas) j.field("wrapS", kClampToEdge).field("wrapT", kClampToEdge);
     j.endObject();
     if (surface) detail::coreSamplers(j, *core);
@@ -256,7 +269,7 @@ GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::s
 
     j.key("materials").beginArray();
     if (surface) {
-        detail::coreMaterials(j, *core, ns);  // the core's textures follow the shells'
+        detail::coreMaterials(j, *core, ns, litMaterial ? &set.sheen : nullptr);  // the core's textures follow the shells'
     } else if (base) {
         j.beginObject().field("name", "felt base").key("pbrMetallicRoughness").beginObject().key("baseColorFactor").beginArray();
         for (int k = 0; k < 4; ++k) j.number(double(set.base[k]));
@@ -270,8 +283,13 @@ GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::s
         j.beginObject().field("name", shellName(set.shells[i], i)).key("pbrMetallicRoughness").beginObject();
         j.key("baseColorTexture").beginObject().field("index", i).endObject();
         j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
-        j.field("alphaMode", "BLEND").field("doubleSided", true);
-        j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
+        if (hashed) j.field("alphaMode", "MASK").field("alphaCutoff", 0.5);  // every texel's alpha is 0 or 1
+        else j.field("alphaMode", "BLEND");
+        j.field("doubleSided", true);
+        j.key("extensions").beginObject();
+        if (litMaterial) detail::sheenExtension(j, set.sheen);
+        else j.key("KHR_materials_unlit").beginObject().endObject();
+        j.endObject();
         j.endObject();
     }
     j.endArray();

@@ -190,6 +190,18 @@ inline ColorFormat resolvedColors(ColorFormat f, Compression c) {
 // Shells: the felt as a stack of textured layers (Lengyel et al. 2001), drawn by felt's own rasteriser.
 enum class Geometry : int { Lines, Ribbons, Shells };
 enum class ShellUVs : int { Auto, Model, Atlas };
+// How a shell's texture covers what lies under it. Blend: its alpha as drawn, alphaMode BLEND, right only
+// when a client draws the shells bottom to top (each client's object sort decides). Hashed: each texel
+// kept (alpha 1) where its alpha passes a threshold hashed from the texel and the shell, else dropped
+// (alpha 0), alphaMode MASK: opaque fragments, depth-tested, so any draw order gives the same picture, and
+// with independent thresholds per shell the expected colour of a pixel is the blended one (Enderton et
+// al. 2010's stochastic transparency; Wyman and McGuire 2017's hashed alpha, here baked).
+enum class ShellAlpha : int { Blend, Hashed };
+// The shells' and the core's material. Baked: Eq. 5's light in the colours, unlit (KHR_materials_unlit),
+// so every client shows the preview's light. Lit: the wool's own colour as base colour (no light baked),
+// lit by the client's lights, with KHR_materials_sheen for the felt's velvet (its colour and roughness
+// from the style's sheen: silk and mohair shinier), for engines that relight.
+enum class MaterialKind : int { Baked, Lit };
 
 // --target: a client's preset of geometry, compression and COLOR_0 encoding, from what each was measured
 // to draw (docs/clients.md): three.js Draco lines; Babylon.js and Godot 3 shells (Babylon
@@ -225,6 +237,8 @@ struct ExportSettings {
     // maps no two parts of the surface to one texel. Auto: the atlas where the model's UVs overlap
     // (uvOverlap above kAtlasOverlap), the model's own layout elsewhere.
     ShellUVs shellUVs = ShellUVs::Auto;
+    ShellAlpha shellAlpha = ShellAlpha::Blend;
+    MaterialKind material = MaterialKind::Baked;
     // What the .glb's strands leave out (visibility.cpp; the preview, .vdb and shadow keep every strand):
     // keepHidden off, a flat piece's segments no front view can see (under the picture style's opaque
     // base); simplify > 0, a strand's vertices where it is straight to within that many output pixels.
@@ -673,6 +687,19 @@ UvAtlas buildAtlas(const Model& m, int size, int gutter);
 // of UVs that do not overlap reads 0 (every sample model's, to 1e-3), so this is any real overlap.
 inline constexpr double kAtlasOverlap = 0.005;
 
+// KHR_materials_sheen's factors for --material lit (sheenOf): wool's own fuzz, a dim sheen of broad lobe
+// (kFeltSheen, kFeltSheenRoughness), plus the style's Kajiya-Kay sheen (--sheen, silk 0.5, mohair 0.15) in
+// colour and its exponent P as roughness sqrt(2 / (P + 2)) (Walter et al. 2007's Phong-to-Beckmann
+// match): silk's 150 gives 0.115 (narrow, bright), mohair's 4 gives 0.58 (a halo); both shinier than wool.
+struct SheenFactors { glm::vec3 color{0.0f}; float roughness = 1.0f; };
+inline constexpr float kFeltSheen = 0.15f, kFeltSheenRoughness = 0.8f;
+inline SheenFactors sheenOf(const LightSettings& l) {
+    SheenFactors f;
+    f.color = glm::vec3(std::min(1.0f, kFeltSheen + l.sheen));
+    f.roughness = l.sheen > 0.0f ? std::clamp(std::sqrt(2.0f / (l.sheenExponent + 2.0f)), 0.05f, 1.0f) : kFeltSheenRoughness;
+    return f;
+}
+
 struct Shell {
     Picture image;               // linear RGBA, straight alpha, texture size
     uint32_t firstLayer = 0, endLayer = 0;  // layers [firstLayer, endLayer)
@@ -690,7 +717,17 @@ struct ShellSet {
     // The shells' own UVs (ExportSettings::shellUVs): the textures lie in this atlas, not in the model's
     // UV space, and the shells' vertices are the atlas's. Empty: the model's UVs.
     UvAtlas atlas;
+    // How the textures were baked (ExportSettings::shellAlpha, material), so the writer's materials say
+    // the same: Hashed, every texel's alpha 0 or 1 (alphaMode MASK); Lit, the wool's own colours, and the
+    // sheen its materials carry (sheenOf the style's light).
+    ShellAlpha alpha = ShellAlpha::Blend;
+    MaterialKind material = MaterialKind::Baked;
+    SheenFactors sheen;
 };
+// Hashed shells: texel (x, y) of shell i is kept where its alpha is above this threshold in (0, 1), a hash
+// of (x, y, i): uniform, and independent from texel to texel and shell to shell, so a texel is kept with
+// the probability its alpha is, and the shells' expected "over" is the blended one.
+float shellThreshold(uint32_t x, uint32_t y, uint32_t shell);
 // An image's felt (a flat piece seen along its stack normal). s.shells groups, textures s.shellSize.
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
                       glm::vec4 background);

@@ -465,6 +465,50 @@ static void bleedColours(Picture& pic) {
         if (!(pic.pixels[i].a > 0.0f)) pic.pixels[i] = glm::vec4(glm::vec3(L[0].c[i]), 0.0f);
 }
 
+float shellThreshold(uint32_t x, uint32_t y, uint32_t shell) {
+    // splitmix64's finaliser of the texel's and the shell's key: 24 bits, centred in their step.
+    uint64_t z = (uint64_t(shell) << 48) ^ (uint64_t(y) << 24) ^ uint64_t(x);
+    z += 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return (float(z >> 40) + 0.5f) / 16777216.0f;
+}
+
+// A shell's texture as its writer takes it: colours bled into the empty texels (for filtering), and with
+// hashed alpha each texel kept whole or dropped (shellThreshold).
+static void finishShell(Picture& pic, uint32_t shell, const ExportSettings& s) {
+    bleedColours(pic);
+    if (s.shellAlpha != ShellAlpha::Hashed) return;
+    for (int y = 0; y < pic.height; ++y)
+        for (int x = 0; x < pic.width; ++x) {
+            float& a = pic.pixels[size_t(y) * pic.width + x].a;
+            a = a > shellThreshold(uint32_t(x), uint32_t(y), shell) ? 1.0f : 0.0f;
+        }
+}
+
+// --material lit: the strands in their wool's own colour c, no light baked. Eq. 5 with ambient 1,
+// diffuse 0 and the linear response is c exactly (LitFibers::colorOf); the alphas are the strands'.
+static LitFibers woolColours(const LitFibers& lit) {
+    LitFibers w;
+    w.light = lit.light;
+    w.layerOpacity = lit.layerOpacity;
+    w.alpha = lit.alpha;
+    w.color = lit.color;  // hand-made sets keep their colours
+    w.settings.ambient = glm::vec3(1.0f);
+    w.settings.diffuse = glm::vec3(0.0f);
+    w.settings.response = Response::Linear;
+    w.coreLight.assign(lit.coreLight.size(), glm::vec3(1.0f));
+    return w;
+}
+
+// The shells' material, as the textures were baked.
+static void shellMaterial(ShellSet& set, const LitFibers& lit, const ExportSettings& s) {
+    set.alpha = s.shellAlpha;
+    set.material = s.material;
+    set.sheen = sheenOf(lit.settings);
+}
+
 // The layer groups of --shells N: the layers split as evenly as they go, the lower groups taking the
 // remainder (0: one per layer).
 static std::vector<std::pair<uint32_t, uint32_t>> shellGroups(size_t nl, int shells) {
@@ -478,9 +522,12 @@ static std::vector<std::pair<uint32_t, uint32_t>> shellGroups(size_t nl, int she
     return g;
 }
 
-ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
+ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Framing& frame, const ExportSettings& s,
                       glm::vec4 background) {
     ShellSet set;
+    shellMaterial(set, baked, s);
+    const LitFibers wool = s.material == MaterialKind::Lit ? woolColours(baked) : LitFibers();
+    const LitFibers& lit = s.material == MaterialKind::Lit ? wool : baked;
     const size_t nl = fibers.layerCount();
     const glm::vec3 n = glm::normalize(frame.stackNormal);
     if (frame.depthSort || !(std::fabs(n.z) > 0.999f))
@@ -515,7 +562,7 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framin
         }
         sh.height = v1 > v0 ? float(sum / double(v1 - v0)) : (set.shells.empty() ? 0.0f : set.shells.back().height);
         sh.image = downsample(render(fibers, lit, frame, ps, nullptr, sh.firstLayer, sh.endLayer, "shells"), tw, th);
-        bleedColours(sh.image);
+        finishShell(sh.image, uint32_t(set.shells.size()), s);
         set.shells.push_back(std::move(sh));
     }
     // The base lies a strand's width under the lowest vertex: under everything, from any side.
@@ -526,9 +573,12 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framin
 // A sculpture's shells. Each group's strands become polylines in texel space (x = u T, y = v T: glTF's v
 // runs down the image, as a picture's rows do), drawn by render() over nothing as a front view of the
 // plane z = 0 whose box is the texture: so the shells get the preview's lines, painter's order and bands.
-ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSurface& surface, const Model& model,
+ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const MeshSurface& surface, const Model& model,
                       const ExportSettings& s) {
     ShellSet set;
+    shellMaterial(set, baked, s);
+    const LitFibers wool = s.material == MaterialKind::Lit ? woolColours(baked) : LitFibers();
+    const LitFibers& lit = s.material == MaterialKind::Lit ? wool : baked;
     const int T = s.shellSize > 0 ? s.shellSize : 1024;
     const float Tf = float(T);
     const bool atlas = s.shellUVs == ShellUVs::Atlas || (s.shellUVs == ShellUVs::Auto && uvOverlap(model) > kAtlasOverlap);
@@ -719,7 +769,7 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
         sh.endLayer = end;
         sh.height = hn ? float(hs / double(hn)) : (set.shells.empty() ? 0.0f : set.shells.back().height);
         sh.image = render(uv, ul, frame, ps, nullptr, 0, SIZE_MAX, "shells");
-        bleedColours(sh.image);
+        finishShell(sh.image, uint32_t(set.shells.size()), s);
         set.shells.push_back(std::move(sh));
     }
     return set;

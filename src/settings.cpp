@@ -234,6 +234,8 @@ const std::vector<Option>& optionTable() {
         {"shells", "N", "--geometry shells: the layers in N groups, one texture each (0: one per layer)", Kind::Int, FIELD(s.exporter.shells)},
         {"shell-size", "PX", "--geometry shells: a texture's longer side in pixels (0: the output raster; a model's textures are square, in its UV space, 1024 at 0)", Kind::Int, FIELD(s.exporter.shellSize)},
         {"shell-uvs", "KIND", "--geometry shells on a model: its shells' UVs (model: the model's own; atlas: an atlas felt makes, no two parts on one texel; auto: the atlas where the model's UVs overlap)", Kind::Choice, FIELD(s.exporter.shellUVs), {"auto", "model", "atlas"}},
+        {"shell-alpha", "KIND", "--geometry shells: blend (alphaMode BLEND, right when a client draws the shells bottom to top) or hashed (each texel kept or dropped by a hashed threshold, alphaMode MASK: any draw order gives the same picture)", Kind::Choice, FIELD(s.exporter.shellAlpha), {"blend", "hashed"}},
+        {"material", "KIND", "--geometry shells: baked (the preview's light in the colours, unlit) or lit (the wool's own colour, lit by the client, KHR_materials_sheen from the style: for engines that relight)", Kind::Choice, FIELD(s.exporter.material), {"baked", "lit"}},
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
         {"keep-hidden", "", "write every strand to the .glb, also those no front view of a flat piece can see (under the picture style's opaque base)", Kind::Flag, FIELD(s.exporter.keepHidden), {}, true},
@@ -532,6 +534,11 @@ std::string validate(const Settings& s) {
     if (s.exporter.shells < 0 || s.exporter.shells > 2000) return "--shells must be 0..2000 (0: one per layer)";
     if (s.exporter.shellSize != 0 && (s.exporter.shellSize < 16 || s.exporter.shellSize > 16384))
         return "--shell-size must be 0 (the output raster) or 16..16384 pixels";
+    if (s.exporter.geometry != Geometry::Shells) {
+        // Lines and ribbons have no texture to hash and no surface to light (a line has no normal).
+        if (s.exporter.shellAlpha != ShellAlpha::Blend) return "--shell-alpha hashed needs --geometry shells (lines and ribbons have no texture to hash)";
+        if (s.exporter.material != MaterialKind::Baked) return "--material lit needs --geometry shells (lines and ribbons have no surface to light)";
+    }
     if (s.exporter.nanovdb && !s.exporter.vdb) return "--nanovdb converts the .vdb: it cannot go with --no-vdb";
     for (int k = 0; k < 4; ++k)
         if (!(s.preview.background[k] >= 0)) return "--background components must be >= 0";

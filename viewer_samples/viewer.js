@@ -121,6 +121,12 @@ function describe(obj, order) {
     depthWrite: !!obj.material.depthWrite,
     doubleSided: obj.material.side === THREE.DoubleSide,
     renderOrder: obj.renderOrder,
+    // Hashed shells (alphaMode MASK): alpha-tested, opaque. Lit ones (--material lit): their sheen.
+    alphaTest: obj.material.alphaTest || 0,
+    sheen: obj.material.sheen || 0,
+    sheenRoughness: obj.material.sheenRoughness ?? null,
+    sheenColor: obj.material.sheenColor ? obj.material.sheenColor.toArray() : null,
+    color: obj.material.color ? obj.material.color.toArray() : null,
     // Shells (--geometry shells): the layer group's texture.
     map: obj.material.map ? [obj.material.map.image.width, obj.material.map.image.height] : null,
     mapColorSpace: obj.material.map ? obj.material.map.colorSpace : '',
@@ -287,10 +293,27 @@ document.getElementById('file').addEventListener('change', (e) => { if (e.target
 // fitted to a width x height canvas as felt's preview fits it, with only the objects whose indices (in
 // feltViewer.objects order) are in `only` visible (null: all). The canvas keeps the frame. box: the world
 // box to fit, [[x, y, z], [x, y, z]] (felt's report's view_box: its preview's), else the scene's.
-window.feltRender = ({ az = 0, el = 0, width, height, only = null, box: given = null }) => {
+// reverse: the objects drawn in the opposite order (renderOrder top to bottom), to show that hashed
+// shells (alphaMode MASK) need no order. light: { dir: [x, y, z] toward the light, ambient: [r, g, b],
+// diffuse: [r, g, b] } lights the scene as felt's Eq. 5 (lit materials, --material lit): three.js's
+// Lambert BRDF is albedo / pi, so intensities pi x ambient and pi x diffuse give c (A + D cos).
+let lights = null;
+window.feltRender = ({ az = 0, el = 0, width, height, only = null, box: given = null, reverse = false, light = null }) => {
   const objs = [];
   current.traverse((o) => { if (o.geometry) objs.push(o); });
   objs.forEach((o, i) => { o.visible = !only || only.includes(i); });
+  const orders = objs.map((o) => o.renderOrder);
+  if (reverse) objs.forEach((o, i) => { o.renderOrder = orders[objs.length - 1 - i]; });
+  if (lights) { scene.remove(lights); lights = null; }
+  if (light) {
+    lights = new THREE.Group();
+    const c = (v) => new THREE.Color().setRGB(v[0], v[1], v[2], THREE.LinearSRGBColorSpace);
+    lights.add(new THREE.AmbientLight(c(light.ambient), Math.PI));
+    const d = new THREE.DirectionalLight(c(light.diffuse), Math.PI);
+    d.position.set(...light.dir).normalize();
+    lights.add(d, d.target);
+    scene.add(lights);
+  }
   renderer.setSize(width, height, false);
   renderer.domElement.style.width = width + 'px';
   renderer.domElement.style.height = height + 'px';
@@ -314,7 +337,7 @@ window.feltRender = ({ az = 0, el = 0, width, height, only = null, box: given = 
   cam.bottom = cy - height / (2 * k); cam.top = cy + height / (2 * k);
   cam.updateProjectionMatrix();
   draw(cam);
-  objs.forEach((o) => { o.visible = true; });
+  objs.forEach((o, i) => { o.visible = true; o.renderOrder = orders[i]; });
   return { pixelsPerMetre: k };
 };
 

@@ -65,3 +65,53 @@ add_test(NAME shells_paper_budget
   COMMAND python3 -c "import json, os, sys; r = json.load(open(sys.argv[1])); g = r['glb']; s = g['shells']; b = os.path.getsize(sys.argv[2]); print('shells at the paper size: %d textures %dx%d, %.1f MB GPU, .glb %.2f MB' % (s['textures'], s['width'], s['height'], s['gpu_bytes'] / 1e6, b / 1e6)); sys.exit(0 if s['gpu_bytes'] <= 32e6 and b <= 8e6 and b == g['bytes'] and s['width'] * s['height'] * 4 * 4 / 3 * s['textures'] <= s['gpu_bytes'] + 1 else 1)"
     ${SHELLS_DIR}/s256/photo256.json ${SHELLS_DIR}/s256/photo256.glb)
 set_tests_properties(shells_paper_budget PROPERTIES FIXTURES_REQUIRED shells_paper LABELS shells)
+
+# Shells that need no sorting and a lit felt (issue 30; docs/engines.md). --shell-alpha hashed: each
+# texel kept or dropped by a hashed threshold, alphaMode MASK. three.js: every shell alpha-tested and
+# depth-written, the front render with the shells in reversed order the same picture pixel for pixel,
+# and it correlates >= 0.97 per channel with felt's preview and with the blended shells' render
+# (shells_three_linear's screenshot, same size and view); Babylon.js alpha-tests them; model-viewer
+# loads and draws them (>= 0.97 with the preview); glTF-Validator: no error.
+#   ctest --test-dir build -R 'shells_(hashed|lit)'
+set_tests_properties(shells_three_linear PROPERTIES FIXTURES_SETUP shells_linear_shot)
+felt_add_run(shells_felt_hashed ${SHELLS_DIR}/photo24.png ${SHELLS_DIR}/h24 --geometry shells --shell-alpha hashed --no-vdb --quiet)
+set_tests_properties(shells_felt_hashed PROPERTIES FIXTURES_REQUIRED shells_image FIXTURES_SETUP shells_hashed LABELS shells)
+macro(shells_client_of name fixture)
+  set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED "${fixture}" LABELS "shells;clients" SKIP_RETURN_CODE 77 TIMEOUT 300)
+endmacro()
+add_test(NAME shells_hashed_validator
+  COMMAND sh -c "${SHELLS_NEED_NODE}; [ -d '${PROJECT_SOURCE_DIR}/node_modules/gltf-validator' ] || { echo 'SKIP: node_modules/gltf-validator missing (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${SHELLS_DIR}/h24/photo24.glb)
+shells_client_of(shells_hashed_validator shells_hashed)
+add_test(NAME shells_hashed_three
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+    ${SHELLS_DIR}/h24/photo24.glb --min-r 0.97 --compare-shot ${SHELLS_DIR}/s24/three-linear.png --compare-shot-min-r 0.97
+    --screenshot ${SHELLS_DIR}/h24/three.png)
+shells_client_of(shells_hashed_three "shells_hashed;shells_linear_shot")
+add_test(NAME shells_hashed_babylon
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/babylon_check.mjs
+    ${SHELLS_DIR}/h24/photo24.glb --screenshot ${SHELLS_DIR}/h24/babylon.png)
+shells_client_of(shells_hashed_babylon shells_hashed)
+add_test(NAME shells_hashed_modelviewer
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/model_viewer_check.mjs
+    ${SHELLS_DIR}/h24/photo24.glb --screenshot ${SHELLS_DIR}/h24/model-viewer.png)
+shells_client_of(shells_hashed_modelviewer shells_hashed)
+
+# --material lit: the wool's own colour, lit, KHR_materials_sheen from the style (--style silk here: its
+# sheen is the shiniest). glTF-Validator: no error; three.js: every shell a MeshPhysicalMaterial with sheen
+# > 0 and the file's factors, and its render under felt's light (the report's --light, --ambient,
+# --diffuse) correlating >= 0.9 with felt's preview; Babylon.js: sheen.isEnabled, the file's roughness.
+felt_add_run(shells_felt_lit ${SHELLS_DIR}/photo24.png ${SHELLS_DIR}/l24 --geometry shells --material lit --style silk --no-vdb --quiet)
+set_tests_properties(shells_felt_lit PROPERTIES FIXTURES_REQUIRED shells_image FIXTURES_SETUP shells_lit LABELS shells)
+add_test(NAME shells_lit_validator
+  COMMAND sh -c "${SHELLS_NEED_NODE}; [ -d '${PROJECT_SOURCE_DIR}/node_modules/gltf-validator' ] || { echo 'SKIP: node_modules/gltf-validator missing (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${SHELLS_DIR}/l24/photo24.glb)
+shells_client_of(shells_lit_validator shells_lit)
+add_test(NAME shells_lit_three
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+    ${SHELLS_DIR}/l24/photo24.glb --linear --min-r 0.9 --screenshot ${SHELLS_DIR}/l24/three.png)
+shells_client_of(shells_lit_three shells_lit)
+add_test(NAME shells_lit_babylon
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/babylon_check.mjs
+    ${SHELLS_DIR}/l24/photo24.glb --screenshot ${SHELLS_DIR}/l24/babylon.png)
+shells_client_of(shells_lit_babylon shells_lit)

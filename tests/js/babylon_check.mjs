@@ -133,18 +133,36 @@ if (report.settings.geometry === 'shells') {
   if (modes.length !== 1 || modes[0] !== 'triangles') fail(`draw mode ${modes.join('/')}, expected triangles`);
   const shells = b.objects.filter((o) => o.texture && !/^core/.test(o.name || ''));
   if (shells.length !== sh.textures) fail(`${shells.length} textured meshes, report ${sh.textures} shells`);
+  // --shell-alpha hashed: alphaMode MASK, alpha-tested (not blended) at the file's cutoff. --material lit:
+  // the shells and a sculpture's core lit, with the file's KHR_materials_sheen on (an image's base quad,
+  // the preview's background, stays unlit).
+  const hashed = report.settings['shell-alpha'] === 'hashed', lit = report.settings.material === 'lit';
+  const { readGlb } = await import('./glb_facts.mjs');
+  const fileSheen = new Set(((readGlb(new Uint8Array(fs.readFileSync(glbPath))).json.materials) || [])
+    .map((m) => (m.extensions || {}).KHR_materials_sheen).filter(Boolean).map((e) => e.sheenRoughnessFactor));
   for (const o of b.objects) {
-    if (!o.unlit) fail(`mesh '${o.name}' is not unlit (KHR_materials_unlit)`);
+    const feltPart = o.texture || /^core/.test(o.name || '');
+    if (lit && feltPart) {
+      if (o.unlit) fail(`mesh '${o.name}' is unlit, the report says --material lit`);
+      if (!(o.sheen && o.sheen.isEnabled)) fail(`mesh '${o.name}': Babylon's sheen is not enabled (KHR_materials_sheen)`);
+      if (![...fileSheen].some((r) => Math.abs(r - o.sheen.roughness) <= 1e-6))
+        fail(`mesh '${o.name}': Babylon's sheen roughness ${o.sheen.roughness}, none of the file's [${[...fileSheen].join(', ')}]`);
+    } else if (!o.unlit) fail(`mesh '${o.name}' is not unlit (KHR_materials_unlit)`);
     if (o.backFaceCulling) fail(`mesh '${o.name}' culls its back faces (the file asks for double-sided)`);
   }
   for (const o of shells) {
     if (o.texture.width !== sh.width || o.texture.height !== sh.height) fail(`mesh '${o.name}' texture ${o.texture.width}x${o.texture.height}, report ${sh.width}x${sh.height}`);
-    if (!o.blends || !o.textureHasAlpha) fail(`shell '${o.name}' is not alpha-blended with its texture's alpha`);
+    if (hashed) {
+      if (o.blends || !o.alphaTests || !o.textureHasAlpha || o.alphaCutOff !== 0.5)
+        fail(`shell '${o.name}' is not alpha-tested at 0.5 with its texture's alpha (blends ${o.blends}, alpha test ${o.alphaTests}, cutoff ${o.alphaCutOff})`);
+    } else if (!o.blends || !o.textureHasAlpha) fail(`shell '${o.name}' is not alpha-blended with its texture's alpha`);
   }
+  const sheens = shells.filter((o) => o.sheen && o.sheen.isEnabled).map((o) => `${o.sheen.color.map((x) => x.toFixed(3)).join(',')}/${o.sheen.roughness}`);
   if (b.shot.lit < 0.05) fail(`screenshot nearly blank: ${(100 * b.shot.lit).toFixed(2)}% of pixels lit (need >= 5%)`);
   if (Math.abs(b.shot.cx - 0.5) > 0.1 || Math.abs(b.shot.cy - 0.5) > 0.1)
     fail(`felt not centred: lit centroid at (${b.shot.cx.toFixed(2)}, ${b.shot.cy.toFixed(2)})`);
-  console.log(`babylon_check: ok ${label}: ${shells.length} shells ${sh.width}x${sh.height} + ${report.glb.core ? 'core' : 'base'}, blended, unlit, double-sided` +
+  console.log(`babylon_check: ok ${label}: ${shells.length} shells ${sh.width}x${sh.height} + ${report.glb.core ? 'core' : 'base'}, ` +
+    `${hashed ? 'alpha-tested (MASK)' : 'blended'}, ${lit ? `lit with sheen (colour/roughness ${[...new Set(sheens)].join(' ')})` : 'unlit'}, double-sided` +
     ` (texture gammaSpace ${shells.map((o) => o.textureGamma).join(',')})`);
   process.exit(0);
 }

@@ -104,7 +104,7 @@ async function inspectShells(sculpture) {
     const m = o.material;
     o.updateMatrixWorld();
     o.onBeforeRender = () => drawn.push(o.name);
-    objects.push({ o, name: o.name, type: o.type, material: m.type, materialName: m.name, transparent: m.transparent, depthWrite: m.depthWrite,
+    objects.push({ o, name: o.name, type: o.type, material: m.type, materialName: m.name, transparent: m.transparent, depthWrite: m.depthWrite, alphaTest: m.alphaTest,
       doubleSided: m.side === 2, renderOrder: o.renderOrder, userRenderOrder: o.userData.renderOrder, vertexColors: !!m.vertexColors,
       core: sculpture && inCore(o),
       map: m.map ? { width: m.map.image.width, height: m.map.image.height, colorSpace: m.map.colorSpace } : null,
@@ -304,15 +304,18 @@ function checkShellsHere() {
     (stats ? `front screenshot on [${rect.map((x) => x.toFixed(1)).join(',')}] against felt's preview on ${G}x${G} blocks: ` +
       `r ${stats.map((x) => x.r.toFixed(4)).join(',')}, mean difference ${stats.map((x) => x.dm.toFixed(2)).join(',')} of 255` : 'no screenshot comparison'));
   const got = { primitives: m.meshes, vertices: m.vertices, indices: m.indices,
-    objects: drawn.map((o) => ({ name: o.name, texture: o.map, blend: o.transparent && !o.depthWrite, doubleSided: o.doubleSided,
+    objects: drawn.map((o) => ({ name: o.name, texture: o.map, blend: o.transparent && !o.depthWrite, alphaTest: o.alphaTest, doubleSided: o.doubleSided,
       unlit: o.material === 'MeshBasicMaterial', height: o.height })) };
   checkDrawnShells(s, got, shells);
   if (!stats) fail('no PNG preview beside the .glb to compare the screenshot with');
+  // Hashed shells (alphaMode MASK) are dithered: 0.97 (issue 30's bar), where blended ones hold 0.98.
+  const need = shells.nodes.some((n) => n.material.alphaMode === 'MASK') ? 0.97 : 0.98;
   for (let k = 0; k < 3; k++) {
-    if (!(stats[k].r >= 0.98)) fail(`front screenshot correlates ${stats[k].r.toFixed(4)} with felt's preview in channel ${'rgb'[k]} (need >= 0.98)`);
+    if (!(stats[k].r >= need)) fail(`front screenshot correlates ${stats[k].r.toFixed(4)} with felt's preview in channel ${'rgb'[k]} (need >= ${need})`);
     if (!(Math.abs(stats[k].dm) <= 8)) fail(`front screenshot's mean differs from felt's preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`);
   }
-  console.log(`model_viewer_check: ok ${label}: ${m.meshes} meshes (${sh.textures} shells + base) textured, blended, double-sided, unlit, drawn bottom to top`);
+  console.log(`model_viewer_check: ok ${label}: ${m.meshes} meshes (${sh.textures} shells + base) textured, ` +
+    `${need < 0.98 ? 'alpha-tested (MASK, any order)' : 'blended'}, double-sided, unlit, drawn bottom to top`);
   process.exit(0);
 }
 

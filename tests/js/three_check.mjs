@@ -4,6 +4,7 @@
 //
 //   node tests/js/three_check.mjs GLB [--report JSON] [--screenshot PNG] [--timeout SECONDS] [--linear]
 //        [--min-r R] [--crop X0,Y0,X1,Y1 [--crop-min-r R]] [--max-r R] [--compare-preview MIN_R]
+//        [--compare-shot PNG --compare-shot-min-r R]
 //
 // --linear: the viewer blends in linear light (?linear=1), as felt's preview composites.
 // --compare-preview MIN_R: lines and ribbons too are drawn from the preview's view and compared with felt's
@@ -13,6 +14,13 @@
 // least --crop-min-r (default --min-r); --max-r: the opposite assertion, that the render does NOT match
 // (some channel of the whole, or of the crop, below R): the check of a path known wrong, so that the
 // correlation is shown to tell a wrong texture from a right one.
+// Hashed shells (--shell-alpha hashed, alphaMode MASK): each shell must be alpha-tested at the file's
+// alphaCutoff, opaque and depth-written, and the front render with the shells drawn in reversed order must
+// be the same picture, pixel for pixel. Lit shells (--material lit): each a MeshPhysicalMaterial whose sheen
+// is on (> 0) with the file's KHR_materials_sheen factors, rendered under felt's light (the report's
+// --light, --ambient, --diffuse as three.js lights). --compare-shot PNG: the front render also correlates
+// with that screenshot (another run's --screenshot, of the same size: e.g. the blended shells') on the
+// same blocks, each channel >= --compare-shot-min-r (default --min-r).
 // JSON defaults to <stem>.json next to GLB. Exit 0: every check passed; 1: a check failed (one line
 // "three_check: FAIL <file>: <what>" on stderr); 77: cannot run here (no Chromium / node_modules).
 import http from 'node:http';
@@ -31,7 +39,7 @@ function usage() {
 
 const args = process.argv.slice(2);
 let glbPath = null, reportPath = null, shotPath = null, timeoutS = 180, linearBlend = false;
-let minR = 0.95, crop = null, cropMinR = null, maxR = null, comparePreview = null;
+let minR = 0.95, crop = null, cropMinR = null, maxR = null, comparePreview = null, compareShot = null, compareShotMinR = null;
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
   if (a === '--report') reportPath = args[++i];
@@ -42,6 +50,8 @@ for (let i = 0; i < args.length; i++) {
   else if (a === '--compare-preview') comparePreview = Number(args[++i]);
   else if (a === '--crop-min-r') cropMinR = Number(args[++i]);
   else if (a === '--max-r') maxR = Number(args[++i]);
+  else if (a === '--compare-shot') compareShot = path.resolve(args[++i]);
+  else if (a === '--compare-shot-min-r') compareShotMinR = Number(args[++i]);
   else if (a === '--crop') {
     crop = String(args[++i]).split(',').map(Number);
     if (crop.length !== 4 || crop.some((x) => !(x >= 0 && x <= 1)) || !(crop[0] < crop[2] && crop[1] < crop[3])) usage();
@@ -70,6 +80,14 @@ try { ({ chromium } = await import('playwright-core')); } catch (e) {
 if (!fs.existsSync(glbPath)) fail(`no such file ${glbPath}`);
 if (!fs.existsSync(reportPath)) fail(`no report ${reportPath}`);
 const report = JSON.parse(fs.readFileSync(reportPath, 'utf8'));
+// Hashed and lit shells (the report's settings; the file's own materials say the same, checked below).
+const settings = report.settings || {};
+const hashedShells = settings.geometry === 'shells' && settings['shell-alpha'] === 'hashed';
+const litShells = settings.geometry === 'shells' && settings.material === 'lit';
+const vec = (t) => String(t).split(',').map(Number);
+const feltLight = litShells ? { dir: vec(settings.light), ambient: vec(settings.ambient), diffuse: vec(settings.diffuse) } : null;
+const { readGlb } = await import('./glb_facts.mjs');
+const fileJson = fs.existsSync(glbPath) ? readGlb(new Uint8Array(fs.readFileSync(glbPath))).json : null;
 // Shells are compared with felt's own preview, beside the .glb.
 const previewFile = (report.files || []).find((f) => f.kind === 'preview' && /\.png$/.test(f.path));
 const previewPath = previewFile ? path.join(path.dirname(glbPath), path.basename(previewFile.path)) : null;
@@ -112,8 +130,31 @@ async function compareWithPreview(page) {
   const sculpture = report.kind === 'sculpture';
   const [az, el] = sculpture ? report.view : [0, 0];
   const box = sculpture ? report.view_box : null;
-  await page.evaluate(([w, h, a, e, b]) => window.feltRender({ az: a, el: e, width: w, height: h, box: b }), [W, H, az, el, box]);
+  await page.evaluate(([w, h, a, e, b, l]) => window.feltRender({ az: a, el: e, width: w, height: h, box: b, light: l }), [W, H, az, el, box, feltLight]);
   const shot = await page.locator('canvas').screenshot({ timeout: timeoutS * 1000, ...(shotPath ? { path: shotPath } : {}) });
+  // Hashed shells: the same view with the shells drawn in reversed order, compared pixel for pixel.
+  let reversed = null;
+  if (hashedShells) {
+    await page.evaluate(([w, h, a, e, b, l]) => window.feltRender({ az: a, el: e, width: w, height: h, box: b, light: l, reverse: true }), [W, H, az, el, box, feltLight]);
+    const back = await page.locator('canvas').screenshot({ timeout: timeoutS * 1000 });
+    reversed = await page.evaluate(async ([p, q]) => {
+      const px = async (data) => {
+        const bmp = await createImageBitmap(await (await fetch(data)).blob());
+        const c = new OffscreenCanvas(bmp.width, bmp.height);
+        const x2 = c.getContext('2d');
+        x2.drawImage(bmp, 0, 0);
+        return x2.getImageData(0, 0, bmp.width, bmp.height).data;
+      };
+      const a = await px(p), b = await px(q);
+      let differ = 0, max = 0;
+      for (let i = 0; i < a.length; i += 4) {
+        const d = Math.max(Math.abs(a[i] - b[i]), Math.abs(a[i + 1] - b[i + 1]), Math.abs(a[i + 2] - b[i + 2]));
+        if (d) differ++;
+        max = Math.max(max, d);
+      }
+      return { pixels: a.length / 4, differ, max };
+    }, ['data:image/png;base64,' + shot.toString('base64'), 'data:image/png;base64,' + back.toString('base64')]);
+  }
   const previewB64 = 'data:image/png;base64,' + fs.readFileSync(previewPath).toString('base64'), shotB64 = 'data:image/png;base64,' + shot.toString('base64');
   const a = await blocks(previewB64);
   const b = await blocks(shotB64);
@@ -123,10 +164,18 @@ async function compareWithPreview(page) {
     const ca = await blocks(previewB64, 16, crop), cb = await blocks(shotB64, 16, crop);
     cropStats = [0, 1, 2].map((k) => pearson(ca[k], cb[k]));
   }
-  const compared = `${sculpture ? `view ${az},${el}` : 'front'} render against felt's preview on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, ` +
+  let shotStats = null;
+  if (compareShot) {
+    if (!fs.existsSync(compareShot)) return { error: `no screenshot ${compareShot} to compare with (--compare-shot)` };
+    const c = await blocks('data:image/png;base64,' + fs.readFileSync(compareShot).toString('base64'));
+    shotStats = [0, 1, 2].map((k) => pearson(c[k], b[k]));
+  }
+  const compared = `${sculpture ? `view ${az},${el}` : 'front'} render${feltLight ? " under felt's light" : ''} against felt's preview on ${G}x${G} blocks: r ${stats.map((s) => s.r.toFixed(4)).join(',')}, ` +
     `mean difference ${stats.map((s) => s.dm.toFixed(2)).join(',')} of 255` +
-    (cropStats ? `; on the crop ${crop.join(',')} (16x16 blocks): r ${cropStats.map((s) => s.r.toFixed(4)).join(',')}` : '');
-  return { stats, cropStats, compared, sculpture, W, H };
+    (cropStats ? `; on the crop ${crop.join(',')} (16x16 blocks): r ${cropStats.map((s) => s.r.toFixed(4)).join(',')}` : '') +
+    (shotStats ? `; against ${path.basename(path.dirname(compareShot))}/${path.basename(compareShot)}: r ${shotStats.map((s) => s.r.toFixed(4)).join(',')}` : '') +
+    (reversed ? `; the shells drawn in reversed order: ${reversed.differ} of ${reversed.pixels} pixels differ (max ${reversed.max})` : '');
+  return { stats, cropStats, shotStats, reversed, compared, sculpture, W, H };
 }
 
 // --geometry shells: one textured quad per shell over a base, drawn bottom to top. Checks the counts
@@ -147,12 +196,27 @@ async function checkShells(page, v, eq) {
     if (!(o.renderOrder > last)) return `object '${o.name}' is drawn out of order (renderOrder ${o.renderOrder} after ${last})`;
     last = o.renderOrder;
   }
+  // The file's shell materials, by name (three.js writes the spaces of "shell 00 layers 0-2" as '_').
+  const fileMaterial = (o) => (fileJson.materials || []).find((m) => m.name === o.name.replace(/_/g, ' '));
   for (const o of shells) {
     if (!o.map) return `shell '${o.name}' has no texture`;
     if (o.map[0] !== sh.width || o.map[1] !== sh.height) return `shell '${o.name}' texture ${o.map.join('x')}, report ${sh.width}x${sh.height}`;
     if (o.mapColorSpace !== 'srgb') return `shell '${o.name}' texture colour space '${o.mapColorSpace}', expected srgb`;
-    if (!o.transparent || o.depthWrite) return `shell '${o.name}' is not alpha-blended without depth writes`;
-    if (o.material !== 'MeshBasicMaterial') return `shell '${o.name}' material ${o.material}, expected unlit (MeshBasicMaterial)`;
+    const fm = fileMaterial(o);
+    if (!fm) return `shell '${o.name}': no material of that name in the file`;
+    if (hashedShells) {
+      if (fm.alphaMode !== 'MASK') return `shell '${o.name}': the report says --shell-alpha hashed, the file's alphaMode is ${fm.alphaMode}`;
+      if (o.transparent || !o.depthWrite || o.alphaTest !== fm.alphaCutoff)
+        return `shell '${o.name}' is not alpha-tested at the file's cutoff ${fm.alphaCutoff}, opaque, with depth writes (transparent ${o.transparent}, depthWrite ${o.depthWrite}, alphaTest ${o.alphaTest})`;
+    } else if (!o.transparent || o.depthWrite) return `shell '${o.name}' is not alpha-blended without depth writes`;
+    if (litShells) {
+      const ext = (fm.extensions || {}).KHR_materials_sheen;
+      if (!ext) return `shell '${o.name}': the report says --material lit, the file's material has no KHR_materials_sheen`;
+      if (o.material !== 'MeshPhysicalMaterial') return `shell '${o.name}' material ${o.material}, expected lit with sheen (MeshPhysicalMaterial)`;
+      if (!(o.sheen > 0)) return `shell '${o.name}': three.js's sheen is ${o.sheen}, expected > 0 (KHR_materials_sheen)`;
+      if (!(Math.abs(o.sheenRoughness - ext.sheenRoughnessFactor) <= 1e-6) || o.sheenColor.some((c, k) => !(Math.abs(c - ext.sheenColorFactor[k]) <= 1e-6)))
+        return `shell '${o.name}': three.js's sheen colour ${o.sheenColor} roughness ${o.sheenRoughness}, the file's ${ext.sheenColorFactor} ${ext.sheenRoughnessFactor}`;
+    } else if (o.material !== 'MeshBasicMaterial') return `shell '${o.name}' material ${o.material}, expected unlit (MeshBasicMaterial)`;
   }
   const cmp = await compareWithPreview(page);
   if (cmp.error) return cmp.error;
@@ -175,8 +239,15 @@ async function checkShells(page, v, eq) {
       if (!(stats[k].r >= minR)) return `${sculpture ? 'the view' : 'front'} render correlates ${stats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= ${minR})`;
       if (cropStats && !(cropStats[k].r >= cropNeed)) return `on the crop ${crop.join(',')} the render correlates ${cropStats[k].r.toFixed(4)} with the preview in channel ${'rgb'[k]} (need >= ${cropNeed})`;
       // Three.js's default blends in sRGB values (darker over black); --linear blends as felt does.
-      if (linearBlend && !(Math.abs(stats[k].dm) <= 8)) return `the render's mean differs from the preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`;
+      // A lit felt's light is the client's (no exposure, a surface's cosine): its lightness is not the preview's.
+      if (linearBlend && !litShells && !(Math.abs(stats[k].dm) <= 8)) return `the render's mean differs from the preview's by ${stats[k].dm.toFixed(2)}/255 in channel ${'rgb'[k]} (need <= 8)`;
+      const shotNeed = compareShotMinR ?? minR;
+      if (cmp.shotStats && !(cmp.shotStats[k].r >= shotNeed))
+        return `the render correlates ${cmp.shotStats[k].r.toFixed(4)} with ${compareShot} in channel ${'rgb'[k]} (need >= ${shotNeed})`;
     }
+    // Hashed shells need no order: reversed, the same picture.
+    if (cmp.reversed && cmp.reversed.differ !== 0)
+      return `hashed shells drawn in reversed order change ${cmp.reversed.differ} of ${cmp.reversed.pixels} pixels (max ${cmp.reversed.max}/255): the picture depends on the draw order`;
     return '';
   };
   if (sculpture) {
@@ -190,7 +261,7 @@ async function checkShells(page, v, eq) {
   // From 35 degrees: the top and the bottom shell alone, their centroids' shift along the screen's x.
   const idx = (o) => v.objects.indexOf(o);
   const centroid = async (only, az) => {
-    const r = await page.evaluate(([w, h, o, a]) => window.feltRender({ az: a, el: 0, width: w, height: h, only: o }), [W, H, only, az]);
+    const r = await page.evaluate(([w, h, o, a, l]) => window.feltRender({ az: a, el: 0, width: w, height: h, only: o, light: l }), [W, H, only, az, feltLight]);
     const png = await page.locator('canvas').screenshot({ timeout: timeoutS * 1000 });
     const c = await page.evaluate(async ([data, bg]) => {
       const bmp = await createImageBitmap(await (await fetch(data)).blob());

@@ -144,7 +144,11 @@ export function sculptureMeasures(objects, coreBox, heights) {
 
 // What a client built, against felt's report and the file. got:
 //   { primitives, vertices?, indices?, objects: [{ name, texture: { width, height } | null, blend, doubleSided,
-//     unlit? (undefined: the client does not say), height? (m along the felt's normal, any origin) }] }
+//     unlit? (undefined: the client does not say), height? (m along the felt's normal, any origin),
+//     alphaTest? (the cutoff the client tests alpha against; undefined: it does not say) }] }
+// Shells whose file material is alphaMode MASK (--shell-alpha hashed) must be alpha-tested, not blended,
+// and may be drawn in any order (each texel is opaque or empty, depth-tested); lit ones (no
+// KHR_materials_unlit in the file, --material lit) must be lit in the client.
 // with objects in the order the client draws them (or, for a client that sorts by depth, the order of
 // their heights). A sculpture's (report kind "sculpture"): objects are the shells alone, their counts
 // the report's glb.primitives, vertices and indices, and got also holds
@@ -175,7 +179,8 @@ export function checkShells(got, report, file) {
   for (const o of got.objects) {
     const f = file.nodes.find((n) => n.name === plainName(o.name)), what = `'${f.name}'`;
     if (!o.doubleSided) return `${what} is not double-sided`;
-    if (o.unlit === false) return `${what} is lit (felt writes KHR_materials_unlit)`;
+    if (f.material.unlit && o.unlit === false) return `${what} is lit (felt writes KHR_materials_unlit)`;
+    if (!f.material.unlit && o.unlit === true) return `${what} is unlit (the file's material is lit: --material lit)`;
     if (!f.image) {
       if (o.texture) return `${what}: the base has a texture in the client`;
       if (o.blend) return `${what}: the base is alpha-blended (felt writes it OPAQUE)`;
@@ -184,10 +189,15 @@ export function checkShells(got, report, file) {
     if (!o.texture) return `${what} has no texture`;
     if (o.texture.width !== sh.width || o.texture.height !== sh.height)
       return `${what}: texture ${o.texture.width}x${o.texture.height}, report ${sh.width}x${sh.height}`;
-    if (!o.blend) return `${what} is not alpha-blended`;
+    if (f.material.alphaMode === 'MASK') {
+      if (o.blend) return `${what} is alpha-blended, the file's alphaMode is MASK (hashed: alpha-tested)`;
+      if (o.alphaTest !== undefined && !(o.alphaTest > 0)) return `${what} is not alpha-tested (alphaTest ${o.alphaTest}), the file's alphaMode is MASK`;
+    } else if (!o.blend) return `${what} is not alpha-blended`;
   }
   if (sculpture) return checkSculpture(got, report, file);
-  if (names.join('|') !== want.join('|'))
+  // Hashed shells need no draw order; blended ones must be drawn bottom to top.
+  const orderFree = file.nodes.every((n) => !n.image || n.material.alphaMode === 'MASK');
+  if (!orderFree && names.join('|') !== want.join('|'))
     return `draw order: the client draws [${names.join(', ')}], the file's renderOrder (bottom to top) is [${want.join(', ')}]`;
   // Heights: the shells' spacing as the report's heights_m (to 1 um), the base below the bottom shell.
   if (got.objects.every((o) => typeof o.height === 'number')) {
