@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 using namespace felt;
 using namespace felt::test;
@@ -212,4 +213,175 @@ TEST(Targets, EachPresetChoosesWhatItsClientDrawsAndLaterOptionsWin) {
     EXPECT_EQ(s.exporter.compress, Compression::Meshopt);
     EXPECT_EQ(s.exporter.geometry, Geometry::Ribbons);
     EXPECT_NE(setOption(s, *target, "unreal"), "");
+}
+
+// --shell-alpha hashed (issue 30): every texel kept whole or dropped, a texel kept with the probability its
+// blended alpha is (so the texture's mean alpha is the blended one's, to a few standard errors), the kept
+// texels' colours the blended ones', and the thresholds of two shells independent.
+TEST(ShellsHashed, EveryTexelIsWholeOrEmptyAndTheCoverageHoldsInTheMean) {
+    const Image img = photoLike(32, 32);
+    const Felt f = feltOf(img, shellSettings(), 3);
+    ExportSettings e;
+    e.shells = 4;
+    e.shellSize = 0;
+    const ShellSet blend = renderShells(f.fibers, f.lit, f.frame(), e, glm::vec4(0, 0, 0, 1));
+    e.shellAlpha = ShellAlpha::Hashed;
+    const ShellSet hashed = renderShells(f.fibers, f.lit, f.frame(), e, glm::vec4(0, 0, 0, 1));
+    EXPECT_EQ(blend.alpha, ShellAlpha::Blend);
+    EXPECT_EQ(hashed.alpha, ShellAlpha::Hashed);
+    ASSERT_EQ(hashed.shells.size(), blend.shells.size());
+    for (size_t i = 0; i < hashed.shells.size(); ++i) {
+        const Picture &h = hashed.shells[i].image, &b = blend.shells[i].image;
+        ASSERT_EQ(h.pixels.size(), b.pixels.size());
+        double sumH = 0.0, sumB = 0.0, var = 0.0;
+        for (size_t p = 0; p < h.pixels.size(); ++p) {
+            const float a = h.pixels[p].a;
+            ASSERT_TRUE(a == 0.0f || a == 1.0f) << "shell " << i << " texel " << p << " alpha " << a;
+            if (b.pixels[p].a == 0.0f) {
+                EXPECT_EQ(a, 0.0f);
+            }
+            if (a == 1.0f) {
+                for (int k = 0; k < 3; ++k) EXPECT_EQ(h.pixels[p][k], b.pixels[p][k]);
+            }
+            sumH += a;
+            sumB += b.pixels[p].a;
+            var += b.pixels[p].a * (1.0 - b.pixels[p].a);
+        }
+        // The sum of independent Bernoulli(alpha) texels: its mean the blended sum, its variance sum a(1 - a).
+        EXPECT_LE(std::fabs(sumH - sumB), 4.0 * std::sqrt(var) + 1.0) << "shell " << i << ": " << sumH << " kept, blended alpha sums to " << sumB;
+    }
+    // The thresholds: uniform in (0, 1), and two shells' uncorrelated over the texels.
+    std::vector<double> t0, t1;
+    double mean = 0.0;
+    for (uint32_t y = 0; y < 64; ++y)
+        for (uint32_t x = 0; x < 64; ++x) {
+            t0.push_back(shellThreshold(x, y, 0));
+            t1.push_back(shellThreshold(x, y, 1));
+            ASSERT_GT(t0.back(), 0.0);
+            ASSERT_LT(t0.back(), 1.0);
+            mean += t0.back();
+        }
+    EXPECT_NEAR(mean / double(t0.size()), 0.5, 4.0 * std::sqrt(1.0 / 12.0 / double(t0.size())));
+    EXPECT_LT(std::fabs(correlation(t0, t1)), 4.0 / std::sqrt(double(t0.size())));
+}
+
+namespace {
+
+// The .glb of these shells, read back with tinygltf.
+tinygltf::Model writtenShells(const ShellSet& set, TempDir& dir) {
+    const std::string path = dir.file("s.glb");
+    writeShellsGlb(path, set, "in.png");
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    EXPECT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, path)) << err;
+    return m;
+}
+
+bool uses(const tinygltf::Model& m, const std::string& ext) {
+    return std::find(m.extensionsUsed.begin(), m.extensionsUsed.end(), ext) != m.extensionsUsed.end();
+}
+
+}  // namespace
+
+TEST(ShellsHashed, TheGlbMasksEachShellAtHalfWithoutMipmaps) {
+    const Felt f = feltOf(photoLike(24, 20), shellSettings(), 1);
+    ExportSettings e;
+    e.shells = 3;
+    e.shellAlpha = ShellAlpha::Hashed;
+    TempDir dir;
+    const tinygltf::Model m = writtenShells(renderShells(f.fibers, f.lit, f.frame(), e, glm::vec4(0, 0, 0, 1)), dir);
+    ASSERT_EQ(m.materials.size(), 4u);  // the base, then one per shell
+    EXPECT_EQ(m.materials[0].alphaMode, "OPAQUE");
+    for (size_t i = 1; i < 4; ++i) {
+        EXPECT_EQ(m.materials[i].alphaMode, "MASK") << i;
+        EXPECT_EQ(m.materials[i].alphaCutoff, 0.5) << i;
+        EXPECT_TRUE(m.materials[i].extensions.count("KHR_materials_unlit")) << i;
+        // Its texture: every alpha 0 or 255 in the PNG too.
+        const tinygltf::Image& im = m.images[size_t(m.textures[size_t(m.materials[i].pbrMetallicRoughness.baseColorTexture.index)].source)];
+        for (size_t p = 3; p < im.image.size(); p += 4) ASSERT_TRUE(im.image[p] == 0 || im.image[p] == 255) << "material " << i;
+    }
+    EXPECT_EQ(m.extensionsUsed, std::vector<std::string>{"KHR_materials_unlit"});
+    ASSERT_GE(m.samplers.size(), 1u);
+    EXPECT_EQ(m.samplers[0].minFilter, 9729);  // LINEAR: a mip level's mean of 0s and 1s would be cut by majority
+}
+
+// --material lit: the shells hold the wool's own colour (a uniform picture's colour, no shadow or light in
+// it), their materials are lit with KHR_materials_sheen of the style's factors, silk and mohair shinier than
+// wool; the baked shells of the same felt are darker (self-shadowed) and unlit.
+TEST(ShellsLit, TheTexturesHoldTheWoolsColourAndTheMaterialsTheStylesSheen) {
+    const glm::vec3 wool(0.45f, 0.3f, 0.15f);
+    Image img;
+    img.width = img.height = 16;
+    img.pixels.assign(256, glm::vec4(wool, 1.0f));
+    const Felt f = feltOf(img, shellSettings(), 2);
+    ExportSettings e;
+    e.shells = 2;
+    e.shellSize = 0;
+    const ShellSet baked = renderShells(f.fibers, f.lit, f.frame(), e, glm::vec4(0, 0, 0, 1));
+    e.material = MaterialKind::Lit;
+    const ShellSet lit = renderShells(f.fibers, f.lit, f.frame(), e, glm::vec4(0, 0, 0, 1));
+    EXPECT_EQ(lit.material, MaterialKind::Lit);
+    double worst = 0.0, bakedMean = 0.0;
+    size_t n = 0;
+    for (size_t i = 0; i < lit.shells.size(); ++i)
+        for (size_t p = 0; p < lit.shells[i].image.pixels.size(); ++p) {
+            const glm::vec4 c = lit.shells[i].image.pixels[p], b = baked.shells[i].image.pixels[p];
+            if (c.a < 0.05f) continue;
+            for (int k = 0; k < 3; ++k) worst = std::max(worst, double(std::fabs(c[k] - wool[k])));
+            bakedMean += b.r / wool.r;
+            ++n;
+        }
+    ASSERT_GT(n, 100u);
+    EXPECT_LT(worst, 1e-4);               // the wool's colour, up to the rasteriser's blending of equal colours
+    EXPECT_LT(bakedMean / double(n), 0.95);  // the baked ones hold Eq. 5's light: the felt's self-shadow
+
+    TempDir dir;
+    const tinygltf::Model m = writtenShells(lit, dir);
+    EXPECT_TRUE(uses(m, "KHR_materials_sheen"));
+    EXPECT_TRUE(uses(m, "KHR_materials_unlit"));  // the image's base quad: the background, not felt
+    ASSERT_EQ(m.materials.size(), 3u);
+    EXPECT_TRUE(m.materials[0].extensions.count("KHR_materials_unlit"));
+    const SheenFactors want = sheenOf(f.lit.settings);
+    for (size_t i = 1; i < 3; ++i) {
+        const tinygltf::Material& mat = m.materials[i];
+        EXPECT_FALSE(mat.extensions.count("KHR_materials_unlit")) << i;
+        EXPECT_EQ(mat.alphaMode, "BLEND");
+        ASSERT_TRUE(mat.extensions.count("KHR_materials_sheen")) << i;
+        const tinygltf::Value& sh = mat.extensions.at("KHR_materials_sheen");
+        ASSERT_TRUE(sh.Has("sheenColorFactor") && sh.Has("sheenRoughnessFactor"));
+        for (int k = 0; k < 3; ++k) EXPECT_NEAR(sh.Get("sheenColorFactor").Get(k).GetNumberAsDouble(), want.color[k], 1e-6);
+        EXPECT_NEAR(sh.Get("sheenRoughnessFactor").GetNumberAsDouble(), want.roughness, 1e-6);
+    }
+    // The styles' sheen: silk and mohair shinier (a brighter sheen colour) than wool, silk the narrowest.
+    auto styleSheen = [](const char* style) {
+        Settings s;
+        EXPECT_EQ(applyStyle(s, style), "");
+        return sheenOf(s.light);
+    };
+    const SheenFactors picture = styleSheen("picture"), silk = styleSheen("silk"), mohair = styleSheen("mohair");
+    EXPECT_GT(silk.color.r, mohair.color.r);
+    EXPECT_GT(mohair.color.r, picture.color.r);
+    EXPECT_LT(silk.roughness, mohair.roughness);
+    EXPECT_LT(mohair.roughness, picture.roughness);
+    EXPECT_NEAR(silk.roughness, std::sqrt(2.0f / 152.0f), 1e-6);  // Walter et al.'s match of the exponent 150
+}
+
+// Conflicting options: one error line, exit 2, nothing written; the report names the choices.
+TEST(ShellsOptions, HashedOrLitNeedShellsAndTheReportSaysWhichWasWritten) {
+    TempDir dir;
+    writePng(dir.file("in.png"), photoLike(16, 16));
+    for (const char* bad : {"--shell-alpha hashed", "--material lit", "--geometry ribbons --material lit", "--target three --shell-alpha hashed"}) {
+        std::string err;
+        EXPECT_EQ(runTool("'" + dir.file("in.png") + "' -o '" + dir.file("bad") + "' " + bad, &err), 2) << bad;
+        EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+        EXPECT_EQ(err.rfind("felt: error: ", 0), 0u) << err;
+        EXPECT_NE(err.find("--geometry shells"), std::string::npos) << err;
+        EXPECT_FALSE(std::filesystem::exists(dir.file("bad"))) << bad;
+    }
+    std::string err;
+    ASSERT_EQ(runTool("'" + dir.file("in.png") + "' -o '" + dir.file("out") + "' --geometry shells --shell-alpha hashed --material lit --no-vdb --quiet", &err), 0) << err;
+    const std::string report = readFile(dir.file("out/in.json"));
+    EXPECT_NE(report.find("\"shell-alpha\": \"hashed\""), std::string::npos) << report;
+    EXPECT_NE(report.find("\"material\": \"lit\""), std::string::npos) << report;
 }
