@@ -119,6 +119,12 @@ std::string helpText() {
         "  <stem>.vdb   the shadow grid: 'density' and 'transmittance' OpenVDB float grids\n"
         "  <stem>.png   a preview of the felt at the output resolution, framing the part that grew\n"
         "  <stem>.json  a report of what was made\n\n"
+        "which .glb for which client (docs/engines.md; unity and unreal from their documentation, not tested here):\n"
+        "  web viewers (three.js, model-viewer)       --target web: Draco lines, the preview's light baked\n"
+        "  game engines (Babylon.js, Godot 3, Unity    --target engine (or babylon, godot, unity, unreal): shells,\n"
+        "  glTFast, Unreal's triangles-only importer)  hashed (alphaMode MASK: any draw order), the light baked\n"
+        "  engines that relight                       add --material lit: the wool's colour, KHR_materials_sheen\n"
+        "  Blender; archives                          --target blender: ribbons; --target archive: float lines\n\n"
         "options (default in brackets):\n"
         "  -i, --input FILE       the input image (or give it without -i)\n"
         "  -o, --out DIR          output folder, or NAME.glb: the glb's path, the other outputs beside it [.]\n";

@@ -196,7 +196,9 @@ enum class ShellUVs : int { Auto, Model, Atlas };
 // (alpha 0), alphaMode MASK: opaque fragments, depth-tested, so any draw order gives the same picture, and
 // with independent thresholds per shell the expected colour of a pixel is the blended one (Enderton et
 // al. 2010's stochastic transparency; Wyman and McGuire 2017's hashed alpha, here baked).
-enum class ShellAlpha : int { Blend, Hashed };
+// Auto: hashed under the engine targets (--target babylon, godot, engine, unity, unreal: it holds the look,
+// r >= 0.99 with the preview, docs/engines.md), blend elsewhere.
+enum class ShellAlpha : int { Auto, Blend, Hashed };
 // The shells' and the core's material. Baked: Eq. 5's light in the colours, unlit (KHR_materials_unlit),
 // so every client shows the preview's light. Lit: the wool's own colour as base colour (no light baked),
 // lit by the client's lights, with KHR_materials_sheen for the felt's velvet (its colour and roughness
@@ -208,7 +210,10 @@ enum class MaterialKind : int { Baked, Lit };
 // draws Draco lines not at all, Godot no compressed file and no vertex colours); Blender plain ribbons.
 // The family names of issue 12 are aliases: web = three, engine = shells (Babylon's and Godot's), archive
 // = plain lines with float colours (positions and colours as 32-bit floats, nothing quantised to integers).
-enum class Target : int { Any, Three, Babylon, Godot, Blender, Web, Engine, Archive };
+// Unity (glTFast) and Unreal (its glTF importer) take shells from what their documentation says, not tested
+// here: glTFast draws lines too but sorts transparent objects per object, Unreal's importer takes
+// triangles only (GLTFCore's FPrimitive::EMode: "Triangles: Initially supported").
+enum class Target : int { Any, Three, Babylon, Godot, Blender, Web, Engine, Archive, Unity, Unreal };
 
 struct ExportSettings {
     Target target = Target::Any;  // the preset last applied (applyTarget, settings.cpp)
@@ -237,7 +242,7 @@ struct ExportSettings {
     // maps no two parts of the surface to one texel. Auto: the atlas where the model's UVs overlap
     // (uvOverlap above kAtlasOverlap), the model's own layout elsewhere.
     ShellUVs shellUVs = ShellUVs::Auto;
-    ShellAlpha shellAlpha = ShellAlpha::Blend;
+    ShellAlpha shellAlpha = ShellAlpha::Auto;
     MaterialKind material = MaterialKind::Baked;
     // What the .glb's strands leave out (visibility.cpp; the preview, .vdb and shadow keep every strand):
     // keepHidden off, a flat piece's segments no front view can see (under the picture style's opaque
@@ -245,6 +250,13 @@ struct ExportSettings {
     bool keepHidden = false;
     float simplify = 0.0f;
 };
+
+inline ShellAlpha resolvedShellAlpha(const ExportSettings& e) {
+    if (e.shellAlpha != ShellAlpha::Auto) return e.shellAlpha;
+    const bool engine = e.target == Target::Babylon || e.target == Target::Godot || e.target == Target::Engine ||
+                        e.target == Target::Unity || e.target == Target::Unreal;
+    return engine ? ShellAlpha::Hashed : ShellAlpha::Blend;
+}
 
 struct PreviewSettings {
     bool enabled = true;
@@ -720,7 +732,7 @@ struct ShellSet {
     // How the textures were baked (ExportSettings::shellAlpha, material), so the writer's materials say
     // the same: Hashed, every texel's alpha 0 or 1 (alphaMode MASK); Lit, the wool's own colours, and the
     // sheen its materials carry (sheenOf the style's light).
-    ShellAlpha alpha = ShellAlpha::Blend;
+    ShellAlpha alpha = ShellAlpha::Blend;   // resolved: Blend or Hashed
     MaterialKind material = MaterialKind::Baked;
     SheenFactors sheen;
 };

@@ -479,7 +479,7 @@ float shellThreshold(uint32_t x, uint32_t y, uint32_t shell) {
 // hashed alpha each texel kept whole or dropped (shellThreshold).
 static void finishShell(Picture& pic, uint32_t shell, const ExportSettings& s) {
     bleedColours(pic);
-    if (s.shellAlpha != ShellAlpha::Hashed) return;
+    if (resolvedShellAlpha(s) != ShellAlpha::Hashed) return;
     for (int y = 0; y < pic.height; ++y)
         for (int x = 0; x < pic.width; ++x) {
             float& a = pic.pixels[size_t(y) * pic.width + x].a;
@@ -504,7 +504,7 @@ static LitFibers woolColours(const LitFibers& lit) {
 
 // The shells' material, as the textures were baked.
 static void shellMaterial(ShellSet& set, const LitFibers& lit, const ExportSettings& s) {
-    set.alpha = s.shellAlpha;
+    set.alpha = resolvedShellAlpha(s);
     set.material = s.material;
     set.sheen = sheenOf(lit.settings);
 }

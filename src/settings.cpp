@@ -172,7 +172,9 @@ void applyTarget(ExportSettings& e) {
     case Target::Web: e.geometry = Geometry::Lines; e.compress = Compression::Draco; e.colors = ColorFormat::Auto; break;
     case Target::Babylon:
     case Target::Godot:
-    case Target::Engine: e.geometry = Geometry::Shells; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
+    case Target::Engine:
+    case Target::Unity:
+    case Target::Unreal: e.geometry = Geometry::Shells; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
     case Target::Blender: e.geometry = Geometry::Ribbons; e.compress = Compression::None; e.colors = ColorFormat::Auto; break;
     case Target::Archive: e.geometry = Geometry::Lines; e.compress = Compression::None; e.colors = ColorFormat::Float; break;
     }
@@ -227,14 +229,14 @@ const std::vector<Option>& optionTable() {
         {"voxel", "X", "shadow grid cell size, in output pixels", Kind::Float, FIELD(s.shadow.voxelSize)},
         {"density-scale", "X", "f of Eq. 1: a strand's absorbing width, in output pixels", Kind::Float, FIELD(s.shadow.fiberWidth)},
         {"no-shadow", "", "no self-shadowing, T = 1 (the paper's Fig. 14 comparison)", Kind::Flag, FIELD(s.shadow.enabled), {}, false},
-        {"target", "CLIENT", "a client's preset of --geometry, --compress and --colors (three, web: draco lines; babylon, godot, engine: shells; blender: none ribbons; archive: none lines, float colours); options after it change them", Kind::Choice, FIELD(s.exporter.target), {"any", "three", "babylon", "godot", "blender", "web", "engine", "archive"}},
+        {"target", "CLIENT", "a client's preset of --geometry, --compress and --colors (three, web: draco lines; babylon, godot, engine: shells, hashed; blender: none ribbons; archive: none lines, float colours; unity (glTFast), unreal (triangles only): shells, hashed, from their documentation, not tested here); options after it change them", Kind::Choice, FIELD(s.exporter.target), {"any", "three", "babylon", "godot", "blender", "web", "engine", "archive", "unity", "unreal"}},
         {"compress", "MODE", "glTF compression", Kind::Choice, FIELD(s.exporter.compress), {"draco", "meshopt", "none"}},
         {"geometry", "KIND", "glTF geometry (ribbons: flat triangle strips, for engines that draw no lines; shells: textured layers, for game engines)", Kind::Choice, FIELD(s.exporter.geometry), {"lines", "ribbons", "shells"}},
         {"colors", "KIND", "COLOR_0 encoding (auto: float for none, which Godot 3 reads right, u8 for meshopt; draco: always u8)", Kind::Choice, FIELD(s.exporter.colors), {"auto", "u8", "u16", "float"}},
         {"shells", "N", "--geometry shells: the layers in N groups, one texture each (0: one per layer)", Kind::Int, FIELD(s.exporter.shells)},
         {"shell-size", "PX", "--geometry shells: a texture's longer side in pixels (0: the output raster; a model's textures are square, in its UV space, 1024 at 0)", Kind::Int, FIELD(s.exporter.shellSize)},
         {"shell-uvs", "KIND", "--geometry shells on a model: its shells' UVs (model: the model's own; atlas: an atlas felt makes, no two parts on one texel; auto: the atlas where the model's UVs overlap)", Kind::Choice, FIELD(s.exporter.shellUVs), {"auto", "model", "atlas"}},
-        {"shell-alpha", "KIND", "--geometry shells: blend (alphaMode BLEND, right when a client draws the shells bottom to top) or hashed (each texel kept or dropped by a hashed threshold, alphaMode MASK: any draw order gives the same picture)", Kind::Choice, FIELD(s.exporter.shellAlpha), {"blend", "hashed"}},
+        {"shell-alpha", "KIND", "--geometry shells: blend (alphaMode BLEND, right when a client draws the shells bottom to top) or hashed (each texel kept or dropped by a hashed threshold, alphaMode MASK: any draw order gives the same picture); auto: hashed under the engine targets (babylon, godot, engine, unity, unreal), else blend", Kind::Choice, FIELD(s.exporter.shellAlpha), {"auto", "blend", "hashed"}},
         {"material", "KIND", "--geometry shells: baked (the preview's light in the colours, unlit) or lit (the wool's own colour, lit by the client, KHR_materials_sheen from the style: for engines that relight)", Kind::Choice, FIELD(s.exporter.material), {"baked", "lit"}},
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
@@ -536,7 +538,7 @@ std::string validate(const Settings& s) {
         return "--shell-size must be 0 (the output raster) or 16..16384 pixels";
     if (s.exporter.geometry != Geometry::Shells) {
         // Lines and ribbons have no texture to hash and no surface to light (a line has no normal).
-        if (s.exporter.shellAlpha != ShellAlpha::Blend) return "--shell-alpha hashed needs --geometry shells (lines and ribbons have no texture to hash)";
+        if (s.exporter.shellAlpha == ShellAlpha::Hashed) return "--shell-alpha hashed needs --geometry shells (lines and ribbons have no texture to hash)";
         if (s.exporter.material != MaterialKind::Baked) return "--material lit needs --geometry shells (lines and ribbons have no surface to light)";
     }
     if (s.exporter.nanovdb && !s.exporter.vdb) return "--nanovdb converts the .vdb: it cannot go with --no-vdb";

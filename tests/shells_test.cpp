@@ -212,7 +212,7 @@ TEST(Targets, EachPresetChoosesWhatItsClientDrawsAndLaterOptionsWin) {
     ASSERT_EQ(setOption(s, *compress, "meshopt"), "");
     EXPECT_EQ(s.exporter.compress, Compression::Meshopt);
     EXPECT_EQ(s.exporter.geometry, Geometry::Ribbons);
-    EXPECT_NE(setOption(s, *target, "unreal"), "");
+    EXPECT_NE(setOption(s, *target, "unigine"), "");  // no such target (unreal is one since issue 30)
 }
 
 // --shell-alpha hashed (issue 30): every texel kept whole or dropped, a texel kept with the probability its
@@ -384,4 +384,38 @@ TEST(ShellsOptions, HashedOrLitNeedShellsAndTheReportSaysWhichWasWritten) {
     const std::string report = readFile(dir.file("out/in.json"));
     EXPECT_NE(report.find("\"shell-alpha\": \"hashed\""), std::string::npos) << report;
     EXPECT_NE(report.find("\"material\": \"lit\""), std::string::npos) << report;
+}
+
+// The engine targets take hashed shells (they hold the look: docs/engines.md); --shell-alpha after the
+// target wins; auto is never an error, also when a later --geometry leaves shells.
+TEST(Targets, EngineTargetsTakeHashedShellsAndLaterOptionsWin) {
+    auto option = [](const char* name) {
+        for (const Option& o : optionTable())
+            if (std::string(o.name) == name) return &o;
+        return static_cast<const Option*>(nullptr);
+    };
+    const Option *target = option("target"), *alpha = option("shell-alpha"), *geometry = option("geometry");
+    ASSERT_TRUE(target && alpha && geometry);
+    for (const char* t : {"babylon", "godot", "engine", "unity", "unreal"}) {
+        Settings s;
+        ASSERT_EQ(setOption(s, *target, t), "");
+        EXPECT_EQ(s.exporter.geometry, Geometry::Shells) << t;
+        EXPECT_EQ(s.exporter.compress, Compression::None) << t;
+        EXPECT_EQ(resolvedShellAlpha(s.exporter), ShellAlpha::Hashed) << t;
+        EXPECT_EQ(validate(s), "") << t;
+        ASSERT_EQ(setOption(s, *geometry, "lines"), "");
+        EXPECT_EQ(validate(s), "") << t << " then --geometry lines";
+        ASSERT_EQ(setOption(s, *geometry, "shells"), "");
+        ASSERT_EQ(setOption(s, *alpha, "blend"), "");
+        EXPECT_EQ(resolvedShellAlpha(s.exporter), ShellAlpha::Blend) << t << " then --shell-alpha blend";
+    }
+    for (const char* t : {"any", "three", "web", "blender", "archive"}) {
+        Settings s;
+        ASSERT_EQ(setOption(s, *target, t), "");
+        ASSERT_EQ(setOption(s, *geometry, "shells"), "");
+        EXPECT_EQ(resolvedShellAlpha(s.exporter), ShellAlpha::Blend) << t;
+    }
+    // The defaults: blended, baked shells, as before issue 30.
+    EXPECT_EQ(resolvedShellAlpha(ExportSettings{}), ShellAlpha::Blend);
+    EXPECT_EQ(ExportSettings{}.material, MaterialKind::Baked);
 }

@@ -29,6 +29,7 @@ import json
 import os
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -231,15 +232,26 @@ def main():
         textured = [s for s in surfaces if "albedo_texture" in s and not str(s["node"]).startswith("core")]
         if len(textured) != sh["textures"]:
             fail("%d surfaces with an albedo texture, report %d shells" % (len(textured), sh["textures"]))
+        # Hashed shells (the file's shell materials alphaMode MASK, --shell-alpha hashed): alpha scissor at
+        # the file's cutoff, not transparent (opaque and depth-tested, so no sort is needed).
+        with open(glb, "rb") as fh:
+            data = fh.read()
+        jlen = struct.unpack_from("<I", data, 12)[0]
+        masked = any(m.get("alphaMode") == "MASK" for m in json.loads(data[20:20 + jlen]).get("materials", []))
         for s in textured:
             if s["albedo_texture"] != [sh["width"], sh["height"]]:
                 fail("surface %s texture %s, report %dx%d" % (s["node"], s["albedo_texture"], sh["width"], sh["height"]))
-            if not s.get("transparent"):
+            if masked:
+                if s.get("transparent") or not s.get("alpha_scissor") or abs(s.get("alpha_scissor_threshold", 0) - 0.5) > 1e-6:
+                    fail("shell surface %s is not alpha-scissored at 0.5 without transparency (transparent %s, scissor %s at %s)" % (
+                        s["node"], s.get("transparent"), s.get("alpha_scissor"), s.get("alpha_scissor_threshold")))
+            elif not s.get("transparent"):
                 fail("shell surface %s is not transparent" % s["node"])
         if any(s.get("cull_mode") != 2 for s in surfaces):
             fail("a material culls faces (the file asks for double-sided): %s" % [s.get("cull_mode") for s in surfaces])
-        print("godot_check: ok %s: %d shells %dx%d + %s, transparent, double-sided (unshaded: %s)" % (
+        print("godot_check: ok %s: %d shells %dx%d + %s, %s, double-sided (unshaded: %s)" % (
             label, len(textured), sh["width"], sh["height"], "core" if report["glb"].get("core") else "base",
+            "alpha scissor 0.5 (MASK)" if masked else "transparent",
             ",".join(str(s.get("unshaded")) for s in surfaces)))
         return
 

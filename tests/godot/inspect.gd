@@ -55,6 +55,8 @@ func _surface(node, m, s):
 			out["vertex_color_use_as_albedo"] = mat.vertex_color_use_as_albedo
 			out["unshaded"] = mat.flags_unshaded
 			out["transparent"] = mat.flags_transparent
+			out["alpha_scissor"] = mat.params_use_alpha_scissor
+			out["alpha_scissor_threshold"] = mat.params_alpha_scissor_threshold
 			out["cull_mode"] = mat.params_cull_mode
 			var tex = mat.albedo_texture
 			if tex:
