@@ -115,3 +115,15 @@ add_test(NAME shells_lit_babylon
   COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/babylon_check.mjs
     ${SHELLS_DIR}/l24/photo24.glb --screenshot ${SHELLS_DIR}/l24/babylon.png)
 shells_client_of(shells_lit_babylon shells_lit)
+
+# --target engine: hashed shells by default (--shell-alpha auto), so any draw order gives the same picture.
+felt_add_run(shells_felt_engine ${SHELLS_DIR}/photo24.png ${SHELLS_DIR}/e24 --target engine --no-vdb --quiet)
+set_tests_properties(shells_felt_engine PROPERTIES FIXTURES_REQUIRED shells_image FIXTURES_SETUP shells_engine LABELS shells)
+add_test(NAME shells_engine_three
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+    ${SHELLS_DIR}/e24/photo24.glb --min-r 0.97 --screenshot ${SHELLS_DIR}/e24/three.png)
+shells_client_of(shells_engine_three shells_engine)
+add_test(NAME shells_engine_is_hashed
+  COMMAND python3 -c "import json, struct, sys; d = open(sys.argv[1], 'rb').read(); n = struct.unpack_from('<I', d, 12)[0]; m = [x for x in json.loads(d[20:20 + n])['materials'] if x['name'].startswith('shell')]; print('--target engine: shell materials', sorted({x.get('alphaMode') for x in m})); sys.exit(0 if m and all(x.get('alphaMode') == 'MASK' and x.get('alphaCutoff') == 0.5 for x in m) else 1)"
+    ${SHELLS_DIR}/e24/photo24.glb)
+set_tests_properties(shells_engine_is_hashed PROPERTIES FIXTURES_REQUIRED shells_engine LABELS shells)

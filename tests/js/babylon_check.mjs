@@ -136,10 +136,12 @@ if (report.settings.geometry === 'shells') {
   // --shell-alpha hashed: alphaMode MASK, alpha-tested (not blended) at the file's cutoff. --material lit:
   // the shells and a sculpture's core lit, with the file's KHR_materials_sheen on (an image's base quad,
   // the preview's background, stays unlit).
-  const hashed = report.settings['shell-alpha'] === 'hashed', lit = report.settings.material === 'lit';
   const { readGlb } = await import('./glb_facts.mjs');
-  const fileSheen = new Set(((readGlb(new Uint8Array(fs.readFileSync(glbPath))).json.materials) || [])
-    .map((m) => (m.extensions || {}).KHR_materials_sheen).filter(Boolean).map((e) => e.sheenRoughnessFactor));
+  const fileMaterials = readGlb(new Uint8Array(fs.readFileSync(glbPath))).json.materials || [];
+  const fileSheen = new Set(fileMaterials.map((m) => (m.extensions || {}).KHR_materials_sheen).filter(Boolean).map((e) => e.sheenRoughnessFactor));
+  // Hashed: the file's shells are MASK (--shell-alpha hashed, or auto under an engine target).
+  const hashed = fileMaterials.some((m) => m.alphaMode === 'MASK'), lit = report.settings.material === 'lit';
+  if (report.settings['shell-alpha'] === 'hashed' && !hashed) fail("the report says --shell-alpha hashed, the file has no MASK material");
   for (const o of b.objects) {
     const feltPart = o.texture || /^core/.test(o.name || '');
     if (lit && feltPart) {

@@ -81,13 +81,15 @@ if (!fs.existsSync(glbPath)) fail(`no such file ${glbPath}`);
 if (!fs.existsSync(reportPath)) fail(`no report ${reportPath}`);
 const report = JSON.parse(fs.readFileSync(reportPath, 'utf8'));
 // Hashed and lit shells (the report's settings; the file's own materials say the same, checked below).
+// Hashed: the file's shell materials are MASK (--shell-alpha hashed, or auto under an engine target).
 const settings = report.settings || {};
-const hashedShells = settings.geometry === 'shells' && settings['shell-alpha'] === 'hashed';
+const { readGlb } = await import('./glb_facts.mjs');
+const fileJson = fs.existsSync(glbPath) ? readGlb(new Uint8Array(fs.readFileSync(glbPath))).json : null;
+const hashedShells = settings.geometry === 'shells' && !!fileJson && (fileJson.materials || []).some((m) => m.alphaMode === 'MASK');
+if (settings['shell-alpha'] === 'hashed' && !hashedShells) fail("the report says --shell-alpha hashed, the file has no MASK material");
 const litShells = settings.geometry === 'shells' && settings.material === 'lit';
 const vec = (t) => String(t).split(',').map(Number);
 const feltLight = litShells ? { dir: vec(settings.light), ambient: vec(settings.ambient), diffuse: vec(settings.diffuse) } : null;
-const { readGlb } = await import('./glb_facts.mjs');
-const fileJson = fs.existsSync(glbPath) ? readGlb(new Uint8Array(fs.readFileSync(glbPath))).json : null;
 // Shells are compared with felt's own preview, beside the .glb.
 const previewFile = (report.files || []).find((f) => f.kind === 'preview' && /\.png$/.test(f.path));
 const previewPath = previewFile ? path.join(path.dirname(glbPath), path.basename(previewFile.path)) : null;
