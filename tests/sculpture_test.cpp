@@ -880,3 +880,63 @@ TEST(SculptureShells, TheAtlassGlbGivesTheShellsTheirOwnVerticesUvsAndIndicesOve
         EXPECT_EQ(g.samplers[size_t(tex.sampler)].wrapT, 33071);
     }
 }
+
+// --material lit and --shell-alpha hashed on a model (issue 30): the core and the shells lit with
+// KHR_materials_sheen (no KHR_materials_unlit anywhere), the core's COLOR_0 the model's own colour (the
+// baked core's holds Eq. 5's light, darker where the felt shadows it), the shells MASK at 0.5 over an
+// opaque core.
+TEST(SculptureShells, LitAndHashedTheCoreAndShellsCarryTheSheenAndTheModelsOwnColour) {
+    TempDir d;
+    Settings s;
+    s.fibers.roots = 3000;
+    const Sculpture sc = sculpt(loadedSample("cube", 8, d), s);
+    ExportSettings e;
+    e.shells = 2;
+    e.shellSize = 64;
+    e.shellUVs = ShellUVs::Model;
+    auto written = [&](const ShellSet& set, const std::string& name) {
+        const std::string path = d.file(name);
+        writeShellsGlb(path, set, "cube.glb", &sc.model, &sc.lit);
+        tinygltf::Model m;
+        tinygltf::TinyGLTF loader;
+        std::string err, warn;
+        EXPECT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, path)) << err;
+        return m;
+    };
+    auto coreColours = [](const tinygltf::Model& m) {
+        const tinygltf::Primitive& core = m.meshes[size_t(m.nodes[0].mesh)].primitives[0];
+        const tinygltf::Accessor& a = m.accessors[size_t(core.attributes.at("COLOR_0"))];
+        EXPECT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE);
+        const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
+        const unsigned char* p = &m.buffers[0].data[v.byteOffset + a.byteOffset];
+        return std::vector<unsigned char>(p, p + 4 * a.count);
+    };
+    const tinygltf::Model baked = written(renderShells(sc.fibers, sc.lit, *sc.surface, sc.model, e), "baked.glb");
+    e.material = MaterialKind::Lit;
+    e.shellAlpha = ShellAlpha::Hashed;
+    const tinygltf::Model lit = written(renderShells(sc.fibers, sc.lit, *sc.surface, sc.model, e), "lit.glb");
+    EXPECT_EQ(lit.extensionsUsed, std::vector<std::string>{"KHR_materials_sheen"});
+    const SheenFactors want = sheenOf(sc.lit.settings);
+    for (const tinygltf::Material& mat : lit.materials) {
+        EXPECT_FALSE(mat.extensions.count("KHR_materials_unlit")) << mat.name;
+        ASSERT_TRUE(mat.extensions.count("KHR_materials_sheen")) << mat.name;
+        EXPECT_NEAR(mat.extensions.at("KHR_materials_sheen").Get("sheenRoughnessFactor").GetNumberAsDouble(), want.roughness, 1e-6);
+        const bool core = mat.name.rfind("core ", 0) == 0;
+        EXPECT_EQ(mat.alphaMode, core ? "OPAQUE" : "MASK") << mat.name;
+        if (!core) {
+            EXPECT_EQ(mat.alphaCutoff, 0.5) << mat.name;
+        }
+    }
+    const std::vector<unsigned char> bc = coreColours(baked), lc = coreColours(lit);
+    ASSERT_EQ(bc.size(), 4 * sc.model.positions.size());
+    ASSERT_EQ(lc.size(), bc.size());
+    size_t darker = 0;
+    for (size_t v = 0; v < sc.model.positions.size(); ++v) {
+        const glm::vec4 c = sc.model.colors.size() == sc.model.positions.size() ? sc.model.colors[v] : glm::vec4(1.0f);
+        for (int k = 0; k < 3; ++k) {
+            EXPECT_NEAR(lc[4 * v + k], std::lround(255.0f * std::clamp(c[k], 0.0f, 1.0f)), 1) << "vertex " << v;  // linear, as glTF
+            darker += bc[4 * v + k] + 2 < lc[4 * v + k];
+        }
+    }
+    EXPECT_GT(darker, 0u);  // the baked core holds the felt's shadow: the comparison can tell
+}
