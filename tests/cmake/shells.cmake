@@ -71,7 +71,7 @@ set_tests_properties(shells_paper_budget PROPERTIES FIXTURES_REQUIRED shells_pap
 # depth-written, the front render with the shells in reversed order the same picture pixel for pixel,
 # and it correlates >= 0.97 per channel with felt's preview and with the blended shells' render
 # (shells_three_linear's screenshot, same size and view); Babylon.js alpha-tests them; model-viewer
-# loads and draws them (>= 0.97 with the preview); glTF-Validator: no error.
+# loads and draws them (>= 0.97 with the preview); Godot 3 alpha-scissors them; glTF-Validator: no error.
 #   ctest --test-dir build -R 'shells_(hashed|lit)'
 set_tests_properties(shells_three_linear PROPERTIES FIXTURES_SETUP shells_linear_shot)
 felt_add_run(shells_felt_hashed ${SHELLS_DIR}/photo24.png ${SHELLS_DIR}/h24 --geometry shells --shell-alpha hashed --no-vdb --quiet)
@@ -96,6 +96,11 @@ add_test(NAME shells_hashed_modelviewer
   COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/model_viewer_check.mjs
     ${SHELLS_DIR}/h24/photo24.glb --screenshot ${SHELLS_DIR}/h24/model-viewer.png)
 shells_client_of(shells_hashed_modelviewer shells_hashed)
+# Godot 3: MASK imported as alpha scissor at 0.5, not transparent (tests/godot/godot_check.py).
+add_test(NAME shells_hashed_godot
+  COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${SHELLS_DIR}/h24/photo24.glb --work ${SHELLS_DIR}/h24/godot)
+shells_client_of(shells_hashed_godot shells_hashed)
 
 # --material lit: the wool's own colour, lit, KHR_materials_sheen from the style (--style silk here: its
 # sheen is the shiniest). glTF-Validator: no error; three.js: every shell a MeshPhysicalMaterial with sheen
