@@ -101,6 +101,16 @@ add_test(NAME shells_hashed_godot
   COMMAND sh -c "command -v python3 >/dev/null || { echo 'SKIP: python3 not on PATH (scripts/setup --test)'; exit 77; }; exec python3 \"$0\" \"$@\""
     ${PROJECT_SOURCE_DIR}/tests/godot/godot_check.py ${SHELLS_DIR}/h24/photo24.glb --work ${SHELLS_DIR}/h24/godot)
 shells_client_of(shells_hashed_godot shells_hashed)
+# glTF-Transform and Blender's own importer: alpha-tested (not blended), each texture the file's PNG, the
+# textures composited by height the preview on block means (lib/shells.mjs, checkShellPixels).
+add_test(NAME shells_hashed_gltftransform
+  COMMAND sh -c "${SHELLS_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/gltftransform_check.mjs
+    ${SHELLS_DIR}/h24/photo24.glb)
+shells_client_of(shells_hashed_gltftransform shells_hashed)
+add_test(NAME shells_hashed_blender
+  COMMAND sh -c "command -v blender >/dev/null || { echo 'SKIP: blender not on PATH (apt-get install blender python3-numpy)'; exit 77; }; exec blender -b --factory-startup --python-exit-code 1 --python \"$0\" -- \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/blender/blender_facts.py ${SHELLS_DIR}/h24/photo24.glb)
+shells_client_of(shells_hashed_blender shells_hashed)
 
 # --material lit: the wool's own colour, lit, KHR_materials_sheen from the style (--style silk here: its
 # sheen is the shiniest). glTF-Validator: no error; three.js: every shell a MeshPhysicalMaterial with sheen

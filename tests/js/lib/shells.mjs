@@ -384,6 +384,26 @@ export function checkShellPixels(got, file) {
   }
   if (!file.preview) return { err: 'no PNG preview beside the .glb to compare with' };
   if (!Array.isArray(got.base) || got.base.length < 3) return { err: "no base colour from the client" };
+  if (want.every((n) => n.material.alphaMode === 'MASK')) {
+    // Hashed shells (every texel's alpha 0 or 1): a renderer's depth test shows the highest kept texel
+    // whatever the draw order, so they are composited by the file's heights (renderOrder), not in the
+    // client's order; dithered, they are the preview only on block means (r >= 0.97 per channel, mean
+    // absolute difference within 8/255, three_check's bound on means; the 24x24 test input's 96 px raster
+    // on 16x16 blocks: r 0.9974-0.9977, 4.18, part of it the sRGB means of dithered pixels, which are not
+    // the sRGB of their mean).
+    const byHeight = want.map((n) => shells.find((o) => plainName(o.name) === n.name));
+    const comp = compositeOver(byHeight.map((o) => o.image), got.base.slice(0, 3));
+    const g = Math.min(16, Math.floor(Math.min(comp.width, comp.height) / 4));
+    const st = compareBlocks(file.preview, comp, g);
+    const mean = blockMeans(file.preview, g), mc = blockMeans(comp, g);
+    let d = 0;
+    for (let k = 0; k < 3; k++) for (let j = 0; j < mean[k].length; j++) d += Math.abs(mean[k][j] - mc[k][j]);
+    d /= 3 * mean[0].length;
+    const what = `textures the file's PNGs exactly (${parts.join('; ')}); hashed: composited by height over its base against felt's preview on ` +
+      `${g}x${g} blocks: r ${st.map((x) => x.r.toFixed(4)).join(',')}, mean difference ${d.toFixed(2)} of 255`;
+    if (st.some((x) => !(x.r >= 0.97)) || !(d <= 8)) return { err: `hashed shells composited by height are not felt's preview: ${what} (need r >= 0.97, mean <= 8)`, what };
+    return { err: '', what, composite: what };
+  }
   const c = compareImages(file.preview, compositeOver(shells.map((o) => o.image), got.base.slice(0, 3)));
   const what = `textures the file's PNGs exactly (${parts.join('; ')}); composited in the client's order over its base against felt's preview: ${c.what}`;
   if (c.resampled ? !(c.mean <= 4) : !(c.max <= 2 && c.mean <= 0.5))
