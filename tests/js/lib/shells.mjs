@@ -144,7 +144,11 @@ export function sculptureMeasures(objects, coreBox, heights) {
 
 // What a client built, against felt's report and the file. got:
 //   { primitives, vertices?, indices?, objects: [{ name, texture: { width, height } | null, blend, doubleSided,
-//     unlit? (undefined: the client does not say), height? (m along the felt's normal, any origin) }] }
+//     unlit? (undefined: the client does not say), height? (m along the felt's normal, any origin),
+//     alphaTest? (the cutoff the client tests alpha against; undefined: it does not say) }] }
+// Shells whose file material is alphaMode MASK (--shell-alpha hashed) must be alpha-tested, not blended,
+// and may be drawn in any order (each texel is opaque or empty, depth-tested); lit ones (no
+// KHR_materials_unlit in the file, --material lit) must be lit in the client.
 // with objects in the order the client draws them (or, for a client that sorts by depth, the order of
 // their heights). A sculpture's (report kind "sculpture"): objects are the shells alone, their counts
 // the report's glb.primitives, vertices and indices, and got also holds
@@ -175,7 +179,8 @@ export function checkShells(got, report, file) {
   for (const o of got.objects) {
     const f = file.nodes.find((n) => n.name === plainName(o.name)), what = `'${f.name}'`;
     if (!o.doubleSided) return `${what} is not double-sided`;
-    if (o.unlit === false) return `${what} is lit (felt writes KHR_materials_unlit)`;
+    if (f.material.unlit && o.unlit === false) return `${what} is lit (felt writes KHR_materials_unlit)`;
+    if (!f.material.unlit && o.unlit === true) return `${what} is unlit (the file's material is lit: --material lit)`;
     if (!f.image) {
       if (o.texture) return `${what}: the base has a texture in the client`;
       if (o.blend) return `${what}: the base is alpha-blended (felt writes it OPAQUE)`;
@@ -184,10 +189,15 @@ export function checkShells(got, report, file) {
     if (!o.texture) return `${what} has no texture`;
     if (o.texture.width !== sh.width || o.texture.height !== sh.height)
       return `${what}: texture ${o.texture.width}x${o.texture.height}, report ${sh.width}x${sh.height}`;
-    if (!o.blend) return `${what} is not alpha-blended`;
+    if (f.material.alphaMode === 'MASK') {
+      if (o.blend) return `${what} is alpha-blended, the file's alphaMode is MASK (hashed: alpha-tested)`;
+      if (o.alphaTest !== undefined && !(o.alphaTest > 0)) return `${what} is not alpha-tested (alphaTest ${o.alphaTest}), the file's alphaMode is MASK`;
+    } else if (!o.blend) return `${what} is not alpha-blended`;
   }
   if (sculpture) return checkSculpture(got, report, file);
-  if (names.join('|') !== want.join('|'))
+  // Hashed shells need no draw order; blended ones must be drawn bottom to top.
+  const orderFree = file.nodes.every((n) => !n.image || n.material.alphaMode === 'MASK');
+  if (!orderFree && names.join('|') !== want.join('|'))
     return `draw order: the client draws [${names.join(', ')}], the file's renderOrder (bottom to top) is [${want.join(', ')}]`;
   // Heights: the shells' spacing as the report's heights_m (to 1 um), the base below the bottom shell.
   if (got.objects.every((o) => typeof o.height === 'number')) {
@@ -374,6 +384,26 @@ export function checkShellPixels(got, file) {
   }
   if (!file.preview) return { err: 'no PNG preview beside the .glb to compare with' };
   if (!Array.isArray(got.base) || got.base.length < 3) return { err: "no base colour from the client" };
+  if (want.every((n) => n.material.alphaMode === 'MASK')) {
+    // Hashed shells (every texel's alpha 0 or 1): a renderer's depth test shows the highest kept texel
+    // whatever the draw order, so they are composited by the file's heights (renderOrder), not in the
+    // client's order; dithered, they are the preview only on block means (r >= 0.97 per channel, mean
+    // absolute difference within 8/255, three_check's bound on means; the 24x24 test input's 96 px raster
+    // on 16x16 blocks: r 0.9974-0.9977, 4.18, part of it the sRGB means of dithered pixels, which are not
+    // the sRGB of their mean).
+    const byHeight = want.map((n) => shells.find((o) => plainName(o.name) === n.name));
+    const comp = compositeOver(byHeight.map((o) => o.image), got.base.slice(0, 3));
+    const g = Math.min(16, Math.floor(Math.min(comp.width, comp.height) / 4));
+    const st = compareBlocks(file.preview, comp, g);
+    const mean = blockMeans(file.preview, g), mc = blockMeans(comp, g);
+    let d = 0;
+    for (let k = 0; k < 3; k++) for (let j = 0; j < mean[k].length; j++) d += Math.abs(mean[k][j] - mc[k][j]);
+    d /= 3 * mean[0].length;
+    const what = `textures the file's PNGs exactly (${parts.join('; ')}); hashed: composited by height over its base against felt's preview on ` +
+      `${g}x${g} blocks: r ${st.map((x) => x.r.toFixed(4)).join(',')}, mean difference ${d.toFixed(2)} of 255`;
+    if (st.some((x) => !(x.r >= 0.97)) || !(d <= 8)) return { err: `hashed shells composited by height are not felt's preview: ${what} (need r >= 0.97, mean <= 8)`, what };
+    return { err: '', what, composite: what };
+  }
   const c = compareImages(file.preview, compositeOver(shells.map((o) => o.image), got.base.slice(0, 3)));
   const what = `textures the file's PNGs exactly (${parts.join('; ')}); composited in the client's order over its base against felt's preview: ${c.what}`;
   if (c.resampled ? !(c.mean <= 4) : !(c.max <= 2 && c.mean <= 0.5))
