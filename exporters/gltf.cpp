@@ -811,6 +811,7 @@ void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture) {
         if (m.texture >= 0) j.key("baseColorTexture").beginObject().field("index", firstTexture + size_t(m.texture)).endObject();
         j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
         j.field("doubleSided", true);
+        if (m.mask) j.field("alphaMode", "MASK").field("alphaCutoff", 0.5);
         j.key("extensions").beginObject().key("KHR_materials_unlit").beginObject().endObject().endObject();
         j.endObject();
     }

@@ -602,10 +602,10 @@ RunReport runFelt(const Settings& given, const RunHooks& hooks) {
         Timer t(r, hooks, "glb");
         // The .glb's strands alone leave out what the front cannot see and where a strand is straight
         // (visibility.cpp); the preview below draws every one.
-        const GlbSelection sel = simplifyStrands(fibers, lit, s.exporter.keepHidden ? BigArray<uint8_t>() : cullHidden(fibers, lit),
-                                                 s.exporter.simplify);
+        const GlbPlan plan = planGlb(fibers, lit, frame, s.exporter);
         r.glb = out.write(stem + ".glb", [&](const OutputPath& path) {
-            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(), core, &sel);
+            return writeGlb(path, fibers, lit, s.exporter, fs::path(s.input).filename().string(),
+                            plan.base.positions.empty() ? core : &plan.base, &plan.sel);
         });
     }
     // The glb's chunks are freed: their heap goes back to the kernel, so that the preview's picture does

@@ -230,6 +230,9 @@ struct ExportSettings {
     // base); simplify > 0, a strand's vertices where it is straight to within that many output pixels.
     bool keepHidden = false;
     float simplify = 0.0f;
+    // strandBase off (and keepHidden off): a flat piece's bottom run of opaque layers is one textured quad
+    // (planGlb), not strands.
+    bool strandBase = false;
 };
 
 struct PreviewSettings {
@@ -421,6 +424,7 @@ struct Material {
     glm::vec4 baseColor{1.0f};     // baseColorFactor, linear
     int texture = -1;              // baseColorTexture: index into Model::textures, or -1
     std::string name;
+    bool mask = false;             // alphaMode MASK (cutoff 0.5): a flat piece's base (planGlb), open where no strand lies
 };
 struct Model {
     std::vector<glm::vec3> positions;
@@ -722,6 +726,18 @@ struct GlbSelection {
 inline constexpr float kParallaxMargin = 1.0f;
 BigArray<uint8_t> cullHidden(const FiberSet& fibers, const LitFibers& lit, float margin = kParallaxMargin);
 GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const BigArray<uint8_t>& seen, float tolerance);
+// What writeGlb is given for a flat piece or a sculpture (visibility.cpp): the selection above, and for a
+// flat piece whose bottom layers are all opaque (the picture style's dense base) those layers drawn once,
+// as three.js draws lines (one pixel wide, aliased, in file order), into a texture over the frame at the
+// output raster, written as one quad under the strands (`base`, a core mesh; no positions: none) and left
+// out of the strands. A client that draws the strands as lines sees the same front picture from far
+// fewer primitives; what it loses is the base's relief seen from off the front.
+struct GlbPlan {
+    GlbSelection sel;
+    Model base;
+    size_t baseLayers = 0;   // the bottom layers the base holds
+};
+GlbPlan planGlb(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s);
 
 // Exporters (exporters/): each writes `path` directly; the caller hands them a temporary path.
 struct GlbStats {

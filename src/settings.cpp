@@ -237,6 +237,7 @@ const std::vector<Option>& optionTable() {
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
         {"keep-hidden", "", "write every strand to the .glb, also those no front view of a flat piece can see (under the picture style's opaque base)", Kind::Flag, FIELD(s.exporter.keepHidden), {}, true},
+        {"strand-base", "", "write a flat piece's opaque bottom layers to the .glb as strands (culled), not as one textured quad under the rest", Kind::Flag, FIELD(s.exporter.strandBase), {}, true},
         {"simplify", "X", ".glb lines and ribbons: drop a strand's vertices where it is straight to within X output pixels and X x 4/255 of colour (0: keep every vertex)", Kind::Float, FIELD(s.exporter.simplify)},
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},
         {"no-glb", "", "do not write <stem>.glb", Kind::Flag, FIELD(s.exporter.glb), {}, false},

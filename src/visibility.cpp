@@ -21,6 +21,7 @@
 #include "felt.h"
 
 #include <atomic>
+#include <cfloat>
 #include <cmath>
 
 namespace felt {
@@ -32,6 +33,10 @@ const double kHiddenDepth = std::log(255.0);    // T < 1/255
 constexpr float kMaxCover = 0.9999f;            // a tent's peak: T never exactly 0 (finite depth)
 // Colour tolerance per output pixel of position tolerance, linear RGB per channel (--simplify 0.25: 1/255).
 constexpr float kColorPerPixel = 4.0f / 255.0f;
+// A translucent layer's simplification tolerance: X / its opacity, at most this many times X (2: the
+// baboon_256x300's front render r 0.989, 0.983, 0.991 against 0.992, 0.987, 0.993 at 1, and 0.986, 0.977,
+// 0.988 at 4; docs/glb-size.md).
+constexpr float kMaxTranslucentScale = 2.0f;
 
 // The raster over the fibres' box, in output pixels, one optical-depth counter per pixel.
 struct Raster {
@@ -132,11 +137,19 @@ GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const
     if (!(tolerance > 0.0f) && allSeen()) return sel;
     sel.flags.assign(nv, 0);
     sel.fiberVertices.assign(nf, 0);
-    const float tol = tolerance * fibers.pitch, ctol = tolerance * kColorPerPixel;
+    // A translucent layer's strand moved by X pixels changes a pixel by its alpha times what an opaque one
+    // would: its tolerance is X / alpha, at most kMaxTranslucentScale times X.
+    std::vector<float> scale(fibers.layerCount(), 1.0f);
+    for (size_t L = 0; L < scale.size(); ++L) {
+        const float op = L < lit.layerOpacity.size() ? lit.layerOpacity[L] : fibers.layerOpacity[L];
+        if (lit.alpha.empty() && op > 0.0f && op < 1.0f) scale[L] = std::min(kMaxTranslucentScale, 1.0f / op);
+    }
     const bool colours = lit.vertexCount() == nv;
     parallelFor(0, nf, [&](size_t b, size_t e) {
         std::vector<glm::vec3> cols;
         for (size_t f = b; f < e; ++f) {
+            const float k = scale[fibers.layerOf(f)];
+            const float tol = k * tolerance * fibers.pitch, ctol = k * tolerance * kColorPerPixel;
             const uint32_t a = fibers.fiberStart[f], z = fibers.fiberStart[f + 1];
             if (colours && tol > 0.0f) {
                 cols.resize(z - a);
@@ -186,6 +199,139 @@ GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const
         }
     }, 1024);
     return sel;
+}
+
+namespace {
+
+// The bottom run of layers whose every strand is opaque (the picture style's dense base), at most all but
+// the top layer.
+size_t opaqueBase(const FiberSet& fibers, const LitFibers& lit) {
+    const size_t nl = fibers.layerCount();
+    size_t n = 0;
+    while (n + 1 < nl) {
+        const float op = n < lit.layerOpacity.size() ? lit.layerOpacity[n] : fibers.layerOpacity[n];
+        bool opaque = op >= 1.0f;
+        if (opaque && !lit.alpha.empty())
+            for (uint32_t v = fibers.fiberStart[fibers.layerStart[n]]; v < fibers.fiberStart[fibers.layerStart[n + 1]] && opaque; ++v)
+                opaque = lit.alpha[v] >= 1.0f;
+        if (!opaque) break;
+        ++n;
+    }
+    return n;
+}
+
+// COLOR_0 as the .glb holds it: 8-bit linear (gltf.cpp's packColor).
+glm::vec3 asWritten(glm::vec3 c) {
+    auto q = [](float v) { return std::floor(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f) / 255.0f; };
+    return {q(c.r), q(c.g), q(c.b)};
+}
+
+// A line one pixel wide as a rasteriser draws it without antialiasing: along its major axis, each pixel
+// column (row) whose centre lies in [a, b) gets the pixel its centre's point on the line falls in, with
+// the colour interpolated there (as Bresenham's algorithm; of the rules tried, the one whose base matched
+// SwiftShader's render of the same strands best, docs/glb-size.md).
+// Pixels (x, y) count from the raster's top-left corner, y down (of the two, the closer match: 95.6% of
+// pixels against 95.3%). kSubpixel: window coordinates snapped (to 1/16 px, SwiftShader's
+// 4 subpixel bits: 95.6% within 2/255, against 94.6% unsnapped, 94.6% at 1/256 and 89.9% at 1/8).
+constexpr float kSubpixel = 16.0f;
+template <class F>
+void drawLine(glm::vec2 a, glm::vec2 b, F&& plot) {
+    a = glm::round(a * kSubpixel) / kSubpixel;
+    b = glm::round(b * kSubpixel) / kSubpixel;
+    const glm::vec2 d = b - a;
+    const bool xMajor = std::fabs(d.x) >= std::fabs(d.y);
+    const float da = xMajor ? d.x : d.y;
+    if (!(std::fabs(da) > 0.0f)) return;
+    const float s = xMajor ? a.x : a.y, e = xMajor ? b.x : b.y;
+    // Centres c = i + 0.5 with s <= c < e (forward) or e < c <= s (backward).
+    const int i0 = da > 0 ? int(std::ceil(s - 0.5f)) : int(std::floor(e - 0.5f)) + 1;
+    const int i1 = da > 0 ? int(std::ceil(e - 0.5f)) - 1 : int(std::floor(s - 0.5f));
+    for (int i = i0; i <= i1; ++i) {
+        const float t = (float(i) + 0.5f - s) / da;
+        const float m = xMajor ? a.y + t * d.y : a.x + t * d.x;
+        const int j = int(std::floor(m));
+        if (xMajor) plot(i, j, t); else plot(j, i, t);
+    }
+}
+
+// The base layers' strands, every segment, bottom to top and in file order (a later one over an earlier
+// one, as a client draws one primitive), into a picture over the frame: linear RGB of the colours as
+// written, alpha 1 where a strand lies and 0 (the clients' background) where none does.
+// Positions as a client decodes them: Draco's and meshopt's grid (gltf.cpp's quantisationGrid) over every
+// vertex of the lines (the full file's), s.positionBits a coordinate; --compress none keeps floats.
+Picture drawBase(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, size_t layers, const ExportSettings& s) {
+    const bool quantised = s.compress != Compression::None;
+    const glm::dvec3 origin(fibers.boundsMin), ext = glm::dvec3(fibers.boundsMax) - origin;
+    const float range = float(std::max({ext.x, ext.y, ext.z})) * (1.0f + 4.0f * FLT_EPSILON);
+    const double step = double(range > 0.0f ? range : 1.0f) / double((1 << s.positionBits) - 1), inv = 1.0 / step;
+    auto decoded = [&](glm::vec3 p) {
+        if (!quantised) return p;
+        glm::vec3 q;
+        for (int k = 0; k < 3; ++k) q[k] = float(origin[k] + std::floor((double(p[k]) - origin[k]) * inv + 0.5) * step);
+        return q;
+    };
+    Picture pic;
+    pic.width = frame.width;
+    pic.height = frame.height;
+    pic.pixels.assign(size_t(pic.width) * size_t(pic.height), glm::vec4(0.0f));
+    const float kx = float(frame.width) / (frame.hi.x - frame.lo.x), ky = float(frame.height) / (frame.hi.y - frame.lo.y);
+    auto at = [&](glm::vec3 p) { return glm::vec2((p.x - frame.lo.x) * kx, (frame.hi.y - p.y) * ky); };
+    for (size_t L = 0; L < layers; ++L)
+        for (uint32_t f = fibers.layerStart[L]; f < fibers.layerStart[L + 1]; ++f) {
+            const uint32_t a = fibers.fiberStart[f], z = fibers.fiberStart[f + 1];
+            if (z <= a) continue;
+            glm::vec3 ca = asWritten(lit.colorOf(fibers, a, f));
+            for (uint32_t v = a; v + 1 < z; ++v) {
+                const glm::vec3 cb = asWritten(lit.colorOf(fibers, v + 1, f));
+                drawLine(at(decoded(fibers.positions[v])), at(decoded(fibers.positions[v + 1])), [&](int x, int y, float t) {
+                    if (x < 0 || y < 0 || x >= pic.width || y >= pic.height) return;
+                    pic.pixels[size_t(y) * size_t(pic.width) + size_t(x)] = glm::vec4(ca + t * (cb - ca), 1.0f);
+                });
+                ca = cb;
+            }
+        }
+    return pic;
+}
+
+}  // namespace
+
+GlbPlan planGlb(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s) {
+    GlbPlan plan;
+    if (s.keepHidden) {
+        plan.sel = simplifyStrands(fibers, lit, BigArray<uint8_t>(), s.simplify);
+        return plan;
+    }
+    BigArray<uint8_t> seen = cullHidden(fibers, lit);
+    // A flat piece only (cullHidden's test), seen as lines or ribbons, over a frame of its own raster.
+    const bool flat = !seen.empty() && frame.width > 0 && frame.height > 0 && frame.hi.x > frame.lo.x && frame.hi.y > frame.lo.y;
+    const size_t base = flat && !s.strandBase ? opaqueBase(fibers, lit) : 0;
+    if (base > 0 && fibers.layerStart[base] > 0) {
+        plan.baseLayers = base;
+        for (uint32_t v = 0; v < fibers.fiberStart[fibers.layerStart[base]]; ++v) seen[v] = 0;
+        Model& m = plan.base;
+        const float z = frame.lo.z;
+        // Top-left, top-right, bottom-right, bottom-left; UV (0, 0) at the image's top-left, as glTF has it.
+        m.positions = {{frame.lo.x, frame.hi.y, z}, {frame.hi.x, frame.hi.y, z}, {frame.hi.x, frame.lo.y, z}, {frame.lo.x, frame.lo.y, z}};
+        m.normals.assign(4, glm::vec3(0, 0, 1));
+        m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+        m.triangles = {{0, 3, 2}, {0, 2, 1}};
+        m.triangleMaterial = {0, 0};
+        Texture t;
+        t.image = drawBase(fibers, lit, frame, base, s);
+        t.name = "base";
+        t.wrapU = t.wrapV = Texture::Clamp;
+        m.textures.push_back(std::move(t));
+        Material mat;
+        mat.texture = 0;
+        mat.name = "base";
+        mat.mask = true;
+        m.materials.push_back(mat);
+        m.boundsMin = {frame.lo.x, frame.lo.y, z};
+        m.boundsMax = {frame.hi.x, frame.hi.y, z};
+        m.area = double(frame.hi.x - frame.lo.x) * double(frame.hi.y - frame.lo.y);
+    }
+    plan.sel = simplifyStrands(fibers, lit, seen, s.simplify);
+    return plan;
 }
 
 }  // namespace felt

@@ -1,6 +1,6 @@
 // What the .glb leaves out (src/visibility.cpp): a strand under an opaque stack is culled, a strand on
 // top never is, nor one beside the stack; a straight strand keeps its ends, a crooked one every vertex;
-// the mask never depends on the threads.
+// the mask never depends on the threads; an opaque bottom run of layers is one textured quad (planGlb).
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -149,6 +149,89 @@ TEST(Visibility, StraightStrandKeepsItsEndsCrookedOneEveryVertex) {
     EXPECT_GT(simplifyStrands(f, p.lit, {}, 0.25f).fiberVertices[0], 2u);
     // Nothing to leave out: every vertex, as writeGlb writes them without a selection.
     EXPECT_TRUE(simplifyStrands(f, p.lit, {}, 0.0f).all());
+}
+
+// The frame of a handMade piece: its W x H output raster, pixel (x, y) over the piece's (x, y).
+Framing frameOf(const FiberSet& f, int W, int H) {
+    Framing fr;
+    fr.width = W;
+    fr.height = H;
+    fr.lo = {-0.5f * W * f.pitch, -0.5f * H * f.pitch, f.boundsMin.z};
+    fr.hi = {0.5f * W * f.pitch, 0.5f * H * f.pitch, f.boundsMax.z};
+    return fr;
+}
+
+TEST(Visibility, OpaqueBaseIsOneTexturedQuadUnderTheStrands) {
+    // Layers 0, 1 opaque, layer 2 translucent: the base is layers 0 and 1, drawn into the texture (a
+    // later strand over an earlier one where they cross), and only layer 2 is left as strands.
+    std::vector<Line> lines = {{0, {2.0f, 10.3f}, {30.0f, 10.3f}, 28}, {1, {20.0f, 2.0f}, {20.0f, 18.0f}, 16},
+                               {2, {4.0f, 15.0f}, {28.0f, 15.0f}, 24}};
+    Piece p = handMade(32, 20, 3, {1.0f, 1.0f, 0.1f}, lines);
+    const FiberSet& f = p.fibers;
+    for (uint32_t v = f.fiberStart[1]; v < f.fiberStart[2]; ++v) p.lit.color[v] = glm::vec3(0.2f, 0.4f, 0.6f);
+    ExportSettings s;
+    s.compress = Compression::None;  // positions as given (Draco's grid would move them a little)
+    const Framing fr = frameOf(f, 32, 20);
+    const GlbPlan plan = planGlb(f, p.lit, fr, s);
+    EXPECT_EQ(plan.baseLayers, 2u);
+    ASSERT_EQ(plan.base.positions.size(), 4u);
+    ASSERT_EQ(plan.base.textures.size(), 1u);
+    ASSERT_EQ(plan.base.materials.size(), 1u);
+    EXPECT_TRUE(plan.base.materials[0].mask);
+    const Image& t = plan.base.textures[0].image;
+    ASSERT_EQ(t.width, 32);
+    ASSERT_EQ(t.height, 20);
+    // Layer 0 runs along row 10 (y = 10.3), layer 1 down column 20, over it where they cross.
+    EXPECT_EQ(t.at(5, 10), glm::vec4(glm::vec3(128.0f / 255.0f), 1.0f));  // 0.5 as COLOR_0 holds it
+    EXPECT_EQ(t.at(20, 10).b, 153.0f / 255.0f);
+    EXPECT_EQ(t.at(20, 4).b, 153.0f / 255.0f);
+    EXPECT_EQ(t.at(5, 11).a, 0.0f) << "no strand there: open";
+    EXPECT_EQ(t.at(5, 9).a, 0.0f);
+    EXPECT_EQ(t.at(5, 15).a, 0.0f) << "the translucent layer is not in the base";
+    // The base layers' strands are not written, the translucent one is.
+    ASSERT_FALSE(plan.sel.all());
+    EXPECT_EQ(plan.sel.fiberVertices[0], 0u);
+    EXPECT_EQ(plan.sel.fiberVertices[1], 0u);
+    EXPECT_GE(plan.sel.fiberVertices[2], 2u);
+    // The quad spans the frame at the bottom of the felt, UV (0, 0) at its top-left.
+    EXPECT_EQ(plan.base.positions[0], glm::vec3(fr.lo.x, fr.hi.y, f.boundsMin.z));
+    EXPECT_EQ(plan.base.uvs[0], glm::vec2(0.0f, 0.0f));
+    EXPECT_EQ(plan.base.positions[2], glm::vec3(fr.hi.x, fr.lo.y, f.boundsMin.z));
+    EXPECT_EQ(plan.base.uvs[2], glm::vec2(1.0f, 1.0f));
+}
+
+TEST(Visibility, NoBaseWithoutAnOpaqueBottomOrWhenStrandsAreAskedFor) {
+    std::vector<Line> lines = {{0, {2.0f, 10.3f}, {30.0f, 10.3f}, 28}, {1, {4.0f, 15.0f}, {28.0f, 15.0f}, 24}};
+    const Piece paper = handMade(32, 20, 2, {0.1f, 0.1f}, lines);  // the paper's style: nothing opaque
+    ExportSettings s;
+    EXPECT_TRUE(planGlb(paper.fibers, paper.lit, frameOf(paper.fibers, 32, 20), s).base.positions.empty());
+    const Piece picture = handMade(32, 20, 2, {1.0f, 0.1f}, lines);
+    const Framing fr = frameOf(picture.fibers, 32, 20);
+    EXPECT_EQ(planGlb(picture.fibers, picture.lit, fr, s).baseLayers, 1u);
+    s.strandBase = true;
+    EXPECT_TRUE(planGlb(picture.fibers, picture.lit, fr, s).base.positions.empty());
+    s.strandBase = false;
+    s.keepHidden = true;
+    const GlbPlan all = planGlb(picture.fibers, picture.lit, fr, s);
+    EXPECT_TRUE(all.base.positions.empty());
+    EXPECT_TRUE(all.sel.all()) << "--keep-hidden --simplify 0: every strand, every vertex";
+    // A piece whose every layer is opaque keeps its top layer as strands.
+    const Piece solid = handMade(32, 20, 2, {1.0f, 1.0f}, lines);
+    s.keepHidden = false;
+    EXPECT_EQ(planGlb(solid.fibers, solid.lit, frameOf(solid.fibers, 32, 20), s).baseLayers, 1u);
+}
+
+TEST(Visibility, TranslucentStrandTakesAWiderTolerance) {
+    // The same strand, zigzagging by 0.4 output pixels, in an opaque layer and in one of opacity 0.1: at
+    // --simplify 0.25 the opaque one keeps every vertex, the translucent one (tolerance 0.25 / 0.1, at most
+    // kMaxTranslucentScale x 0.25) its ends.
+    std::vector<Line> lines = {{0, {5.0f, 5.0f}, {15.0f, 5.0f}}, {1, {5.0f, 5.0f}, {15.0f, 5.0f}}};
+    Piece p = handMade(30, 30, 2, {1.0f, 0.1f}, lines);
+    FiberSet& f = p.fibers;
+    for (uint32_t v = f.fiberStart[0]; v < f.fiberStart[2]; ++v) f.positions[v].y += ((v % 2) ? 0.4f : 0.0f) * f.pitch;
+    const GlbSelection sel = simplifyStrands(f, p.lit, {}, 0.25f);
+    EXPECT_EQ(sel.fiberVertices[0], 11u);
+    EXPECT_EQ(sel.fiberVertices[1], 2u);
 }
 
 }  // namespace

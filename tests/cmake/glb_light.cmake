@@ -1,8 +1,10 @@
-# The default .glb leaves out what cannot be seen and simplifies straight strands (src/visibility.cpp), at
-# an equal look: on a 96 px `felt-sample photo` (picture style, Draco lines), three.js's front render of
-# the default .glb must correlate >= 0.98 per channel, per pixel, with that of the .glb with every strand
-# and every vertex (--keep-hidden --simplify 0), and hold fewer segments (tests/js/three_time.mjs;
-# docs/clients.md, docs/glb-size.md).
+# The default .glb writes the picture style's opaque base layers as one textured quad, leaves out what
+# cannot be seen and simplifies straight strands (src/visibility.cpp, planGlb), at an equal look: on a
+# 96 px `felt-sample photo` (picture style, Draco lines), three.js's front render of the default .glb must
+# correlate >= 0.98 per channel, per pixel, with that of the .glb with every strand and every vertex
+# (--keep-hidden --simplify 0), hold under 30% of its segments and 45% of its bytes, and carry the base:
+# a 'core' node whose material is the masked, textured base (tests/js/three_time.mjs; docs/glb-size.md).
+# The time to the first frame is not asserted (the machine is shared; docs/glb-size.md has it measured).
 #   ctest --test-dir build -L glb_light
 set(GLB_LIGHT_DIR ${CMAKE_CURRENT_BINARY_DIR}/glb_light)
 set(GLB_LIGHT_NEED_NODE "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }")
@@ -23,6 +25,7 @@ add_test(NAME glb_light_three_look
 node \"$t\" \"$d/full/photo96.glb\" --screenshot \"$d/full/three.png\" && \
 node \"$t\" \"$d/light/photo96.glb\" --screenshot \"$d/light/three.png\" && \
 cmp \"$d/full/photo96.png\" \"$d/light/photo96.png\" && \
-node -e 'const f=require(process.argv[1]),l=require(process.argv[2]); console.log(\"glb_light: \"+l.glb.segments+\" of \"+f.glb.segments+\" segments, \"+l.glb.bytes+\" of \"+f.glb.bytes+\" bytes\"); if(!(l.glb.segments<0.75*f.glb.segments)) process.exit(1)' \"$d/full/photo96.json\" \"$d/light/photo96.json\" && \
+node -e 'const f=require(process.argv[1]),l=require(process.argv[2]); console.log(\"glb_light: \"+l.glb.segments+\" of \"+f.glb.segments+\" segments, \"+l.glb.bytes+\" of \"+f.glb.bytes+\" bytes\"); if(!(l.glb.segments<0.3*f.glb.segments&&l.glb.bytes<0.45*f.glb.bytes)) process.exit(1)' \"$d/full/photo96.json\" \"$d/light/photo96.json\" && \
+node -e 'const b=require(\"fs\").readFileSync(process.argv[1]),j=JSON.parse(b.subarray(20,20+b.readUInt32LE(12)));const n=j.nodes.find(x=>x.name===\"core\"),m=n&&j.meshes[n.mesh].primitives[0],mat=m&&j.materials[m.material];console.log(\"glb_light: base \"+JSON.stringify(mat));if(!(mat&&mat.alphaMode===\"MASK\"&&mat.pbrMetallicRoughness.baseColorTexture&&j.images.length===1))process.exit(1)' \"$d/light/photo96.glb\" && \
 exec node \"$t\" --compare \"$d/full/three.png\" \"$d/light/three.png\" --min 0.98")
 set_tests_properties(glb_light_three_look PROPERTIES FIXTURES_REQUIRED glb_light_glb LABELS "glb_light;browser" SKIP_RETURN_CODE 77 TIMEOUT 600)

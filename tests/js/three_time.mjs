@@ -131,9 +131,12 @@ try {
     const [pw, ph] = report ? report.output_size : [width || 640, width || 640];
     const W = width || pw, H = Math.round(W * ph / pw);
     const box = report && report.view_box ? report.view_box : null;
+    // The page first grows to hold the render: resizing it redraws the viewer's own (perspective) view on
+    // its resize event, which must come before the orthographic render, not over it.
+    await page.setViewportSize({ width: Math.max(640, W), height: Math.max(640, H) });
+    await page.evaluate(() => new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok))));
     await page.evaluate(([w, h, b]) => window.feltRender({ az: 0, el: 0, width: w, height: h, box: b }), [W, H, box]);
     const clip = await page.evaluate(() => { const r = document.querySelector('canvas').getBoundingClientRect(); return { x: r.x, y: r.y, width: r.width, height: r.height }; });
-    await page.setViewportSize({ width: Math.max(640, Math.ceil(clip.x + clip.width)), height: Math.max(640, Math.ceil(clip.y + clip.height)) });
     await page.screenshot({ path: shotPath, clip, timeout: timeoutS * 1000 });
   }
 } catch (e) {
