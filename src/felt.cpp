@@ -101,6 +101,7 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
     // then PNG). A sculpture's textures are shellSize square; a group's strands are copied into texel
     // space twice (its chunks' pieces, then one list: 28 + 44 bytes a vertex, with seam and tile cuts),
     // and every shell's moved positions are written.
+    const bool opaqueBase = !s.exporter.keepHidden && !s.exporter.strandBase && f.denseLayers > 0 && f.denseOpacity >= 1.0f;
     const double shellSide = s.exporter.shellSize > 0 ? s.exporter.shellSize : 1024;
     const double shellBytes = x.coreTriangles > 0 ? shellSide * shellSide * (16 * 2 + groups * 24) + vertices / groups * 1.1 * 72 +
                                                         x.coreVertices * 12 * groups
@@ -111,8 +112,10 @@ MemoryEstimate estimate(const Extent& x, const Settings& s) {
                                    : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
                                          x.coreVertices * 4 + x.coreTriangles * 24 +  // the core's packed colours and its indices per material (grown)
                                          // the selection (visibility.cpp): per vertex seen and written, per
-                                         // fiber its count; an image's cull raster, 4 bytes an output pixel
-                                         vertices * 2 + strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * 4.4);
+                                         // fiber its count; an image's cull raster, 4 bytes an output pixel,
+                                         // then its opaque base's picture (16), its 8-bit copies and PNG
+                                         // (planGlb; 25 in all was 0.99 of bench_memory_estimate's 512 peak)
+                                         vertices * 2 + strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * (opaqueBase ? 32.0 : 4.4));
     // The picture and its straight-alpha copy; a model's also a depth buffer, and the strands' order (a
     // depth key and an index, 16 bytes with padding).
     const double preview = !s.preview.enabled ? 0 : x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) +
