@@ -774,7 +774,7 @@ std::string reportJson(const Settings& s, const RunReport& r) {
                  std::to_string(sh.imageBytes) + ", \"gpu_bytes\": " + buf + ", \"layers\": [" + layers +
                  "], \"heights_m\": [" + heights + "]}";
         }
-        if (r.sculpture)
+        if (r.sculpture || r.glb.core.primitives > 0)  // an image's: its opaque base's quad (planGlb)
             o += ", \"core\": {\"primitives\": " + std::to_string(r.glb.core.primitives) + ", \"vertices\": " +
                  std::to_string(r.glb.core.vertices) + ", \"triangles\": " + std::to_string(r.glb.core.triangles) + "}";
         o += "},\n";

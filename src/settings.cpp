@@ -44,6 +44,9 @@ static void pictureStyle(Settings& s) {
     // Its .glb: a strand's vertices where it is straight to within 0.25 output pixels (and 1/255 of
     // colour) dropped (visibility.cpp; docs/glb-size.md: 0.4 lost the look's per-pixel r >= 0.98).
     s.exporter.simplify = 0.25f;
+    // Its opaque base stays strands unless --base-quad (visibility.cpp, planGlb): the client checks
+    // (Babylon.js, model-viewer, glTF-Transform, Godot, Blender) do not yet count an image's core.
+    s.exporter.strandBase = true;
 }
 
 // The styles. Each starts from the paper's settings (Settings{}) and changes what makes it.
@@ -142,6 +145,7 @@ std::string applyStyle(Settings& s, const std::string& name) {
             s.shadow.fiberWidth = preset.shadow.fiberWidth;
             s.light = preset.light;
             s.exporter.simplify = preset.exporter.simplify;
+            s.exporter.strandBase = preset.exporter.strandBase;
             s.style = name;
             return "";
         }
@@ -237,8 +241,8 @@ const std::vector<Option>& optionTable() {
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
         {"keep-hidden", "", "write every strand to the .glb, also those no front view of a flat piece can see (under the picture style's opaque base)", Kind::Flag, FIELD(s.exporter.keepHidden), {}, true},
-        {"strand-base", "", "write a flat piece's opaque bottom layers to the .glb as strands (culled), not as one textured quad under the rest", Kind::Flag, FIELD(s.exporter.strandBase), {}, true},
-        {"simplify", "X", ".glb lines and ribbons: drop a strand's vertices where it is straight to within X output pixels and X x 4/255 of colour (0: keep every vertex)", Kind::Float, FIELD(s.exporter.simplify)},
+        {"base-quad", "", "write a flat piece's opaque bottom layers (the picture style's base) to the .glb as one textured quad under the other strands, drawn as a client draws them from the front, not as strands", Kind::Flag, FIELD(s.exporter.strandBase), {}, false},
+        {"simplify", "X", ".glb lines and ribbons: drop a strand's vertices where it is straight to within X output pixels and X x 4/255 of colour (a translucent layer's: X / its opacity, at most 2X; 0: keep every vertex)", Kind::Float, FIELD(s.exporter.simplify)},
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},
         {"no-glb", "", "do not write <stem>.glb", Kind::Flag, FIELD(s.exporter.glb), {}, false},
         {"no-vdb", "", "do not write <stem>.vdb", Kind::Flag, FIELD(s.exporter.vdb), {}, false},
