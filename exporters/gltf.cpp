@@ -824,6 +824,7 @@ void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture, const 
         if (m.texture >= 0) j.key("baseColorTexture").beginObject().field("index", firstTexture + size_t(m.texture)).endObject();
         j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
         j.field("doubleSided", true);
+        if (m.mask) j.field("alphaMode", "MASK").field("alphaCutoff", 0.5);  // an image's base quad (planGlb)
         j.key("extensions").beginObject();
         if (sheen) sheenExtension(j, *sheen);
         else j.key("KHR_materials_unlit").beginObject().endObject();

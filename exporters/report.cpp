@@ -96,7 +96,7 @@ void writeGlbStats(JsonWriter& j, const Settings& s, const RunReport& r) {
         for (float h : sh.heights) j.format("%.6g", double(h));
         j.endArray().endObject();
     }
-    if (r.sculpture)
+    if (r.sculpture || r.glb.core.primitives > 0)  // an image's: its opaque base's quad (planGlb)
         j.key("core").beginObject().field("primitives", r.glb.core.primitives).field("vertices", r.glb.core.vertices)
             .field("triangles", r.glb.core.triangles).endObject();
     j.endObject();

@@ -31,9 +31,10 @@ void writeGlbOutput(const OutputPath& path, RunState& run) {
     }
     // The .glb's strands alone leave out what the front cannot see and where a strand is straight
     // (visibility.cpp); the preview draws every one.
-    const GlbSelection sel = simplifyStrands(run.fibers, run.lit, s.exporter.keepHidden ? BigArray<uint8_t>() : cullHidden(run.fibers, run.lit),
-                                             s.exporter.simplify);
-    run.report.glb = writeGlb(path, run.fibers, run.lit, s.exporter, sourceName(run), run.core(), &sel);
+    // A flat piece's opaque base may be one textured quad (--base-quad, planGlb), written as its core.
+    const GlbPlan plan = planGlb(run.fibers, run.lit, run.frame, s.exporter);
+    run.report.glb = writeGlb(path, run.fibers, run.lit, s.exporter, sourceName(run),
+                              plan.base.positions.empty() ? run.core() : &plan.base, &plan.sel);
 }
 
 // glTF: each worker's chunk being built, encoded and checked (the encoded chunks wait in a spool file,
@@ -48,6 +49,8 @@ double glbMemory(const RunSize& x, const Settings& s) {
     // then PNG). A sculpture's textures are shellSize square; a group's strands are copied into texel
     // space twice (its chunks' pieces, then one list: 28 + 44 bytes a vertex, with seam and tile cuts),
     // and every shell's moved positions are written.
+    const FiberSettings& f = s.fibers;
+    const bool opaqueBase = !s.exporter.keepHidden && !s.exporter.strandBase && f.denseLayers > 0 && f.denseOpacity >= 1.0f;
     const double shellSide = s.exporter.shellSize > 0 ? s.exporter.shellSize : 1024;
     const double shellBytes = x.coreTriangles > 0 ? shellSide * shellSide * (16 * 2 + groups * 24) + vertices / groups * 1.1 * 72 +
                                                         x.coreVertices * 12 * groups
@@ -57,8 +60,10 @@ double glbMemory(const RunSize& x, const Settings& s) {
                : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
                      x.coreVertices * 4 + x.coreTriangles * 24 +  // the core's packed colours and its indices per material (grown)
                      // the selection (visibility.cpp): per vertex seen and written, per fiber its count;
-                     // an image's cull raster, 4 bytes an output pixel
-                     vertices * 2 + strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * 4.4);
+                     // an image's cull raster, 4 bytes an output pixel, then its opaque base's picture
+                     // (16), its 8-bit copies and PNG (planGlb; 25 in all was 0.99 of
+                     // bench_memory_estimate's 512 peak)
+                     vertices * 2 + strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * (opaqueBase ? 32.0 : 4.4));
 }
 
 // .vdb: the shadow grid's density and T (vdb.cpp).
