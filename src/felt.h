@@ -790,7 +790,8 @@ struct GlbSelection {
 // hides in a view at that angle from the front: 1 holds 45 degrees for the next layer's cover.
 inline constexpr float kParallaxMargin = 1.0f;
 BigArray<uint8_t> cullHidden(const FiberSet& fibers, const LitFibers& lit, float margin = kParallaxMargin);
-GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const BigArray<uint8_t>& seen, float tolerance);
+GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const BigArray<uint8_t>& seen, float tolerance,
+                             float maxTranslucentScale = 1.0f);
 // What writeGlb is given for a flat piece or a sculpture (visibility.cpp): the selection above, and for a
 // flat piece whose bottom layers are all opaque (the picture style's dense base) those layers drawn once,
 // as three.js draws lines (one pixel wide, aliased, in file order), into a texture over the frame at the

@@ -422,7 +422,7 @@ std::string setOption(Settings& s, const Option& o, const std::string& v) {
             };
             if (number(los) && number(his))
                 for (const std::string& t : {los, his})
-                    if (double v; !parseDouble(t, v))
+                    if (double num; !parseDouble(t, num))
                         return "--map " + name + ": '" + t + "' is not a finite number (expected NAME=FILE[:LO:HI])";
         }
         if (c1 != std::string::npos && parseDouble(m.file.substr(c1 + 1, c2 - c1 - 1), lo) && parseDouble(m.file.substr(c2 + 1), hi)) {

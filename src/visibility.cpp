@@ -124,7 +124,8 @@ BigArray<uint8_t> cullHidden(const FiberSet& fibers, const LitFibers& lit, float
     return seen;
 }
 
-GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const BigArray<uint8_t>& seen, float tolerance) {
+GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const BigArray<uint8_t>& seen, float tolerance,
+                             float maxTranslucentScale) {
     GlbSelection sel;
     const size_t nf = fibers.fiberCount(), nv = fibers.vertexCount();
     // Nothing to leave out: everything, as writeGlb writes it without a selection (the same bytes).
@@ -138,18 +139,18 @@ GlbSelection simplifyStrands(const FiberSet& fibers, const LitFibers& lit, const
     sel.flags.assign(nv, 0);
     sel.fiberVertices.assign(nf, 0);
     // A translucent layer's strand moved by X pixels changes a pixel by its alpha times what an opaque one
-    // would: its tolerance is X / alpha, at most kMaxTranslucentScale times X.
+    // would: its tolerance is X / alpha, at most maxTranslucentScale times X.
     std::vector<float> scale(fibers.layerCount(), 1.0f);
     for (size_t L = 0; L < scale.size(); ++L) {
         const float op = L < lit.layerOpacity.size() ? lit.layerOpacity[L] : fibers.layerOpacity[L];
-        if (lit.alpha.empty() && op > 0.0f && op < 1.0f) scale[L] = std::min(kMaxTranslucentScale, 1.0f / op);
+        if (lit.alpha.empty() && op > 0.0f && op < 1.0f) scale[L] = std::clamp(1.0f / op, 1.0f, maxTranslucentScale);
     }
     const bool colours = lit.vertexCount() == nv;
     parallelFor(0, nf, [&](size_t b, size_t e) {
         std::vector<glm::vec3> cols;
         for (size_t f = b; f < e; ++f) {
-            const float k = scale[fibers.layerOf(f)];
-            const float tol = k * tolerance * fibers.pitch, ctol = k * tolerance * kColorPerPixel;
+            const float widen = scale[fibers.layerOf(f)];
+            const float tol = widen * tolerance * fibers.pitch, ctol = widen * tolerance * kColorPerPixel;
             const uint32_t a = fibers.fiberStart[f], z = fibers.fiberStart[f + 1];
             if (colours && tol > 0.0f) {
                 cols.resize(z - a);
@@ -298,7 +299,7 @@ Picture drawBase(const FiberSet& fibers, const LitFibers& lit, const Framing& fr
 GlbPlan planGlb(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s) {
     GlbPlan plan;
     if (s.keepHidden) {
-        plan.sel = simplifyStrands(fibers, lit, BigArray<uint8_t>(), s.simplify);
+        plan.sel = simplifyStrands(fibers, lit, BigArray<uint8_t>(), s.simplify, 1.0f);
         return plan;
     }
     BigArray<uint8_t> seen = cullHidden(fibers, lit);
@@ -330,7 +331,9 @@ GlbPlan planGlb(const FiberSet& fibers, const LitFibers& lit, const Framing& fra
         m.boundsMax = {frame.hi.x, frame.hi.y, z};
         m.area = double(frame.hi.x - frame.lo.x) * double(frame.hi.y - frame.lo.y);
     }
-    plan.sel = simplifyStrands(fibers, lit, seen, s.simplify);
+    // The wider tolerance in translucent layers only over a base quad: without one, the strands-only
+    // file's front render fell from r 0.974 to 0.969 in green on the baboon (docs/glb-size.md).
+    plan.sel = simplifyStrands(fibers, lit, seen, s.simplify, plan.baseLayers > 0 ? kMaxTranslucentScale : 1.0f);
     return plan;
 }
 

@@ -229,9 +229,13 @@ TEST(Visibility, TranslucentStrandTakesAWiderTolerance) {
     Piece p = handMade(30, 30, 2, {1.0f, 0.1f}, lines);
     FiberSet& f = p.fibers;
     for (uint32_t v = f.fiberStart[0]; v < f.fiberStart[2]; ++v) f.positions[v].y += ((v % 2) ? 0.4f : 0.0f) * f.pitch;
-    const GlbSelection sel = simplifyStrands(f, p.lit, {}, 0.25f);
+    const GlbSelection sel = simplifyStrands(f, p.lit, {}, 0.25f, 2.0f);  // planGlb's scale over a base quad
     EXPECT_EQ(sel.fiberVertices[0], 11u);
     EXPECT_EQ(sel.fiberVertices[1], 2u);
+    // Without a base quad (the strands-only default) the translucent strand keeps its tolerance too.
+    const GlbSelection plain = simplifyStrands(f, p.lit, {}, 0.25f);
+    EXPECT_EQ(plain.fiberVertices[0], 11u);
+    EXPECT_EQ(plain.fiberVertices[1], 11u);
 }
 
 }  // namespace
