@@ -676,7 +676,9 @@ inline constexpr double kAtlasOverlap = 0.005;
 struct Shell {
     Picture image;               // linear RGBA, straight alpha, texture size
     uint32_t firstLayer = 0, endLayer = 0;  // layers [firstLayer, endLayer)
-    float height = 0.0f;         // metres along the stack normal: the mean of the group's vertices
+    float height = 0.0f;         // metres along the stack normal: an image's the mean of the group's
+                                 // vertices, a sculpture's their 99th percentile (its felt's top, which
+                                 // an oblique view shows)
 };
 struct ShellSet {
     std::vector<Shell> shells;   // bottom to top

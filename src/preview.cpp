@@ -595,10 +595,12 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
         std::vector<glm::vec3> pos;
         std::vector<glm::vec4> rgba;
         std::vector<uint32_t> start;  // per piece, into pos
-        double heightSum = 0.0;
-        size_t heightCount = 0;
+        std::vector<float> heights;   // per fibre vertex: its height above the surface (locate)
     };
     const float pitch = fibers.pitch;
+    // Per fibre, its root's height above the surface (its layer's start; a root off a vertex sits a
+    // little above a curved surface, one in a crease is held at 0, so a layer's is its roots' median).
+    std::vector<float> rootHeight(fibers.fiberCount(), 0.0f);
     for (const auto& [first, end] : shellGroups(fibers.layerCount(), s.shells)) {
         const uint32_t f0 = fibers.layerStart[first], f1 = fibers.layerStart[end];
         const size_t nChunks = (size_t(f1 - f0) + kChunkFibers - 1) / kChunkFibers;
@@ -617,8 +619,8 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
                     const size_t L = fibers.layerOf(f);
                     sp.resize(n);
                     surface.locate(fibers.root[f], &fibers.positions[v0], n, sp.data());
-                    for (size_t k = 0; k < n; ++k) P.heightSum += double(sp[k].height);
-                    P.heightCount += n;
+                    for (size_t k = 0; k < n; ++k) P.heights.push_back(sp[k].height);
+                    rootHeight[f] = sp[0].height;
                     // The strand is an output pixel wide: a texel of side texel metres holds w of it across.
                     const float scale = uvScale(sp[0].tri);
                     if (!(scale > 0.0f)) continue;  // no UV mapping here: nowhere to draw it
@@ -687,12 +689,10 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
         FiberSet uv;
         LitFibers ul;
         size_t nv = 0, np = 0, hn = 0;
-        double hs = 0.0;
         for (const Pieces& P : chunk) {
             nv += P.pos.size();
             np += P.start.size();
-            hs += P.heightSum;
-            hn += P.heightCount;
+            hn += P.heights.size();
         }
         uv.positions.resize(nv);
         ul.color.resize(nv);
@@ -717,7 +717,30 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
         Shell sh;
         sh.firstLayer = first;
         sh.endLayer = end;
-        sh.height = hn ? float(hs / double(hn)) : (set.shells.empty() ? 0.0f : set.shells.back().height);
+        // The shell stands at its group's upper envelope, the 99th percentile of its vertices' heights
+        // (the highest would follow one stray strand), at most its band's top, not at their mean: seen
+        // obliquely, felt shows its outermost strands (its outline; at a grazing angle the long path
+        // through the felt is opaque near its top), and a shell at the mean height drew it lower. Measured
+        // in three.js against the preview (docs/sculptures.md): felt-sample eyes from 20,10, r 0.9921,
+        // 0.9926, 0.9888 at the mean, 0.999 here; the duck 0.9947, 0.9943, 0.9932 and 0.999.
+        // The group's band ends half a layer spacing over its top layer's start: layer L starts L
+        // spacings up (FiberSettings::layerSpacing), so that is (end - 1/2) / (end - 1) of it.
+        float bandTop = INFINITY;
+        if (end >= 2 && fibers.layerStart[end] > fibers.layerStart[end - 1]) {
+            std::vector<float> r(rootHeight.begin() + fibers.layerStart[end - 1], rootHeight.begin() + fibers.layerStart[end]);
+            std::nth_element(r.begin(), r.begin() + std::ptrdiff_t(r.size() / 2), r.end());
+            bandTop = r[r.size() / 2] * (float(end) - 0.5f) / float(end - 1);
+        }
+        if (hn) {
+            std::vector<float> h;
+            h.reserve(hn);
+            for (const Pieces& P : chunk) h.insert(h.end(), P.heights.begin(), P.heights.end());
+            const size_t q = size_t(0.99 * double(hn - 1));
+            std::nth_element(h.begin(), h.begin() + std::ptrdiff_t(q), h.end());
+            sh.height = std::min(h[q], bandTop);
+        } else {
+            sh.height = set.shells.empty() ? 0.0f : set.shells.back().height;
+        }
         sh.image = render(uv, ul, frame, ps, nullptr, 0, SIZE_MAX, "shells");
         bleedColours(sh.image);
         set.shells.push_back(std::move(sh));

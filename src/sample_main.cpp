@@ -1,7 +1,7 @@
 // felt-sample: writes a synthetic input, so felt can be tried on a fresh machine without pictures or
 // models, and the repository ships no binaries.
 //   felt-sample photo|checker|flat|cutout|halves|disc|swirl OUT.png [SIZE=256]
-//   felt-sample sphere|torus|cube|mirrored OUT.glb|OUT.obj|OUT.ply [SEGMENTS=64]
+//   felt-sample sphere|torus|cube|mirrored|eyes OUT.glb|OUT.obj|OUT.ply [SEGMENTS=64]
 #include "samples.h"
 
 #include <cstdio>
@@ -10,7 +10,7 @@
 int main(int argc, char** argv) {
     if (argc < 3 || argc > 4) {
         std::fprintf(stderr, "usage: felt-sample photo|checker|flat|cutout|halves|disc|swirl OUT.png [SIZE=256]\n"
-                             "       felt-sample sphere|torus|cube|mirrored OUT.glb|OUT.obj|OUT.ply [SEGMENTS=64]\n");
+                             "       felt-sample sphere|torus|cube|mirrored|eyes OUT.glb|OUT.obj|OUT.ply [SEGMENTS=64]\n");
         return 2;
     }
     try {

@@ -218,15 +218,42 @@ Model mirrored(int rings, int segments, float radius) {
     return m;
 }
 
-bool isModelName(const std::string& name) { return name == "sphere" || name == "torus" || name == "cube" || name == "mirrored"; }
+Model eyes(int rings, int segments, float radius) {
+    // felt-sample mirrored's fold (u' = |2u - 1|) over a yellow texture with one small eye at u' = 0.5,
+    // v = 0.4: the halves x > 0 and x < 0 share it, so the sphere has an eye on each side, 9 mm across on
+    // the 0.1 m sphere (the duck's shape of problem: a small, dark, high-contrast detail on mirrored UVs).
+    // A black pupil in a white ring, a white highlight in the pupil; u' and v span the same length (half
+    // the circumference), so the eye is round on the surface.
+    constexpr int T = 512;
+    Image tex = flatImage(T, T, glm::vec3(srgbToLinear(0.98f), srgbToLinear(0.80f), srgbToLinear(0.05f)));
+    const glm::vec2 c(0.5f, 0.4f);
+    const float R = 0.015f;  // the white ring's outer radius, in UV
+    for (int y = 0; y < T; ++y)
+        for (int x = 0; x < T; ++x) {
+            const glm::vec2 p((float(x) + 0.5f) / T, (float(y) + 0.5f) / T);
+            const float d = glm::length(p - c), dh = glm::length(p - c - glm::vec2(0.3f * R, -0.3f * R));
+            if (d > R) continue;
+            const float v = d > 0.72f * R ? 1.0f : dh < 0.25f * R ? 1.0f : 0.0f;
+            tex.at(x, y) = glm::vec4(glm::vec3(v), 1.0f);
+        }
+    Model m = sphere(rings, segments, radius, tex);
+    for (glm::vec2& uv : m.uvs) uv.x = std::fabs(2.0f * uv.x - 1.0f);
+    m.textures[0].name = m.materials[0].name = "eyes";
+    return m;
+}
+
+bool isModelName(const std::string& name) {
+    return name == "sphere" || name == "torus" || name == "cube" || name == "mirrored" || name == "eyes";
+}
 
 Model modelByName(const std::string& name, int detail) {
     const int n = std::max(detail, 4);
     if (name == "sphere") return sphere(n / 2, n, 0.1f, stripes(512, 256, 12));
     if (name == "torus") return torus(n / 2, n, 0.08f, 0.03f, patches(512, 256, 12, 4));
     if (name == "mirrored") return mirrored(n / 2, n, 0.1f);
+    if (name == "eyes") return eyes(n / 2, n, 0.1f);
     if (name == "cube") return cube(0.15f, checkerboard(256, 256, 32, glm::vec3(0.6f, 0.05f, 0.04f), glm::vec3(0.9f, 0.75f, 0.3f)));
-    throw Error(Phase::Usage, "unknown sample model '" + name + "' (expected sphere, torus, cube or mirrored)");
+    throw Error(Phase::Usage, "unknown sample model '" + name + "' (expected sphere, torus, cube, mirrored or eyes)");
 }
 
 std::string modelFile(const Model& m, const std::string& format, const std::string& mtl) {

@@ -39,7 +39,10 @@ Model cube(float side, const Image& texture);
 // A UV sphere whose halves x > 0 and x < 0 share their UVs, mirrored (a grey checkerboard), their felt
 // told apart by COLOR_0 (warm on x > 0, cool on x < 0): the shells' atlas test (buildAtlas).
 Model mirrored(int rings, int segments, float radius);
-// "sphere" (stripes), "torus" (patches of colour), "cube" (a checkerboard), "mirrored"; detail: segments.
+// mirrored's fold over a yellow texture with one small eye (black pupil, white ring and highlight), so the
+// sphere has an eye on each side sharing its texels: the shells' test of a small detail on mirrored UVs.
+Model eyes(int rings, int segments, float radius);
+// "sphere" (stripes), "torus" (patches of colour), "cube" (a checkerboard), "mirrored", "eyes"; detail: segments.
 Model modelByName(const std::string& name, int detail);
 bool isModelName(const std::string& name);
 // A model's positions, UVs (v up, as these formats have it), normals and triangles as the bytes of one

@@ -161,6 +161,25 @@ add_test(NAME sculpture_shells_mirrored_model_uvs_three
     ${SCULPT_DIR}/shells_mirrored_model/mirrored.glb --max-r 0.97 --crop 0.3,0.3,0.7,0.7 --screenshot ${SCULPT_DIR}/shells_mirrored_model/three.png)
 set_tests_properties(sculpture_shells_mirrored_model_uvs_three PROPERTIES FIXTURES_REQUIRED sculpture_shells_mirrored_model
   LABELS "sculpture;shells;clients" SKIP_RETURN_CODE 77 TIMEOUT 300)
+# A small detail on mirrored UVs near the outline (issue 25 goal 3, the duck's eye): felt-sample eyes, a
+# sphere whose halves share one texture with one 9 mm eye (black pupil, white ring), so it has an eye on
+# each side; from 20,10 one lies about 70 degrees from the view, near the left outline. three.js against
+# felt's preview: >= 0.994 per channel on the whole view (measured 0.9965, 0.9965, 0.9961) and >= 0.97 on
+# a crop around that eye and the outline beside it (0.9854, 0.9843, 0.9964). Shells at their group's mean
+# height (before they stood at its band's top) measured 0.9921, 0.9926, 0.9888 whole and 0.9653, 0.9645,
+# 0.9786 on the crop: both checks fail there.
+add_test(NAME sculpture_eyes_model
+  COMMAND sh -c "mkdir -p '${SCULPT_DIR}' && exec \"$0\" eyes '${SCULPT_DIR}/eyes.glb' 64" $<TARGET_FILE:felt-sample>)
+set_tests_properties(sculpture_eyes_model PROPERTIES FIXTURES_SETUP sculpture_eyes LABELS "sculpture;shells")
+felt_add_run(sculpture_felt_shells_eyes ${SCULPT_DIR}/eyes.glb ${SCULPT_DIR}/shells_eyes --geometry shells
+  --preview-size 768 --background ${SCULPT_SHELLS_BG} --view 20,10 --no-vdb --quiet)
+set_tests_properties(sculpture_felt_shells_eyes PROPERTIES FIXTURES_REQUIRED sculpture_eyes
+  FIXTURES_SETUP sculpture_shells_eyes LABELS "sculpture;shells")
+add_test(NAME sculpture_shells_eyes_three
+  COMMAND sh -c "${SCULPT_NEED_NODE}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs
+    ${SCULPT_DIR}/shells_eyes/eyes.glb --min-r 0.994 --crop 0.09,0.34,0.25,0.50 --crop-min-r 0.97 --screenshot ${SCULPT_DIR}/shells_eyes/three.png)
+set_tests_properties(sculpture_shells_eyes_three PROPERTIES FIXTURES_REQUIRED sculpture_shells_eyes
+  LABELS "sculpture;shells;clients" SKIP_RETURN_CODE 77 TIMEOUT 300)
 add_test(NAME sculpture_shells_mirrored_threads_identical
   COMMAND sh -c "rm -rf '${SCULPT_DIR}/sm1' '${SCULPT_DIR}/sm2' && mkdir -p '${SCULPT_DIR}/sm1' '${SCULPT_DIR}/sm2' && \"$0\" '${SCULPT_DIR}/mirrored.glb' -o '${SCULPT_DIR}/sm1' --geometry shells --roots 3000 --no-vdb --no-preview --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/mirrored.glb' -o '${SCULPT_DIR}/sm2' --geometry shells --roots 3000 --no-vdb --no-preview --threads 2 --quiet && cmp '${SCULPT_DIR}/sm1/mirrored.glb' '${SCULPT_DIR}/sm2/mirrored.glb'" $<TARGET_FILE:felt>)
 set_tests_properties(sculpture_shells_mirrored_threads_identical PROPERTIES FIXTURES_REQUIRED sculpture_mirrored LABELS "sculpture;shells")
