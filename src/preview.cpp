@@ -722,7 +722,8 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const MeshSu
         // obliquely, felt shows its outermost strands (its outline; at a grazing angle the long path
         // through the felt is opaque near its top), and a shell at the mean height drew it lower. Measured
         // in three.js against the preview (docs/sculptures.md): felt-sample eyes from 20,10, r 0.9921,
-        // 0.9926, 0.9888 at the mean, 0.999 here; the duck 0.9947, 0.9943, 0.9932 and 0.999.
+        // 0.9926, 0.9888 at the mean, 0.9965, 0.9965, 0.9961 here; the duck 0.9947, 0.9943, 0.9932 and
+        // 0.9980, 0.9974, 0.9959.
         // The group's band ends half a layer spacing over its top layer's start: layer L starts L
         // spacings up (FiberSettings::layerSpacing), so that is (end - 1/2) / (end - 1) of it.
         float bandTop = INFINITY;
