@@ -10,10 +10,15 @@
 //   |cos|   directed strands rooted on the top 10% of the input's gradient where wool grows (coverage > 0):
 //           mean |cos| of their chord to the edge's direction (the gradient turned 90 degrees)
 //   spill   on the synthetic checkerboard: the 10-90% width of the step across a cell border, output px
+//   glint   the sheen follows the strands: of the brightest 1% of pixels (each over its 9 x 9 mean, over the
+//           input's own such ratio), the share whose main strand (the one giving it most of its colour) lies within 20 degrees of the highlight's
+//           direction (the front view's in-plane direction across Kajiya-Kay's half vector H); (all) that
+//           share over every pixel a strand lies on, 0.22 for directions that ignore H
 //   heather colour variation at 4-16 output pixels inside flat patches (ratio to the input's), and the
 //           patches' mean colour difference (CIE76 dE) from the input
 //
-//   felt_look [--style NAME] [--seed N] [--OPTION VALUE]... IMAGE... [--synthetic]
+//   felt_look [--style NAME] [--seed N] [--compare STYLE] [--OPTION VALUE]... IMAGE... [--synthetic]
+// (--compare STYLE: each input's dL* and channel means against STYLE's on the same input)
 // (any of felt's options that take a value, applied after the style). In the environment:
 // FELT_LOOK_BANDS=1 also prints the fine texture by the input's luminance (its 4 x 4 blocks' own, at
 // the output's resolution); FELT_LOOK_LAYERS=1 each layer's shading; FELT_LOOK_PATCHES=1 (with
@@ -48,6 +53,10 @@ struct Metrics {
     std::vector<glm::vec3> patchIn;   // its input's (Lab)
     std::vector<double> patchHeather; // its heather
     double fineBand[5] = {}, bandShare[5] = {};  // fine texture by the input's luminance (kBandEdges), and each band's share
+    // The sheen's direction (front view): of the brightest 1% of pixels (by their brightness over their 9 x 9
+    // mean, over the input's own there), the share whose main strand (the one giving it most of its colour) lies within 20 degrees of the highlight's
+    // direction, and that share over every pixel a strand lies on (a control: 40/180 for any direction).
+    double glintShare = NAN, glintAll = NAN;
 };
 
 // Input luminance bands for fine texture by lightness (FELT_LOOK_BANDS): [edge i, edge i + 1).
@@ -55,6 +64,8 @@ constexpr double kBandEdges[6] = {0.0, 0.1, 0.3, 0.5, 0.8, 1.01};
 
 Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, const FiberSet& f, const Picture& p, int cell) {
     Metrics m{};
+    const Framing frame = plane.framing(f);
+    const glm::vec3 half = glm::normalize(glm::normalize(s.shadow.lightDir) + glm::normalize(s.light.toViewer));  // Kajiya-Kay's H
     const int k = s.fibers.scale, w = in.width, h = in.height;
     // 1. Lightness and channel means, at the input's resolution, over the input's opaque pixels.
     double Lin = 0, Lout = 0, cin[3] = {0, 0, 0}, cout[3] = {0, 0, 0};
@@ -143,6 +154,80 @@ Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, con
     for (int b = 0; b < 5; ++b) {
         m.fineBand[b] = bandBlocks[b] ? bandFine[b] / double(bandBlocks[b]) : NAN;
         m.bandShare[b] = blocks ? double(bandBlocks[b]) / double(blocks) : 0.0;
+    }
+    // 5. The sheen follows the strands: Kajiya and Kay's highlight peaks on strands across the half vector
+    // H of the light and the viewer (sin(t, H)^p), so in the front view on strands along the picture's
+    // direction perpendicular to H's in-plane part. Each pixel takes the segment direction of the strand
+    // that gives it most of its colour (the fibre array is the painter's order; a segment is sampled
+    // every quarter pixel along it).
+    if (frame.width > 0 && glm::length(glm::vec2(half)) > 1e-3f) {
+        std::vector<float> ang(size_t(W) * H, NAN), weight(size_t(W) * H, 0.0f), theta(size_t(W) * H, 0.0f);
+        std::vector<uint32_t> seen(size_t(W) * H, UINT32_MAX);  // the last strand that touched the pixel
+        std::vector<size_t> touched;
+        const glm::vec3 lo = frame.lo, hi = frame.hi;
+        const float sx = float(W) / std::max(hi.x - lo.x, 1e-12f), sy = float(H) / std::max(hi.y - lo.y, 1e-12f);
+        size_t layer = 0;
+        for (size_t fi = 0; fi < f.fiberCount(); ++fi) {
+            while (fi >= f.layerStart[layer + 1]) ++layer;
+            const float alpha = f.opacity.empty() ? f.layerOpacity[layer] : f.opacity[fi];
+            touched.clear();
+            for (uint32_t v = f.fiberStart[fi]; v + 1 < f.fiberStart[fi + 1]; ++v) {
+                const glm::vec3 a = f.positions[v], b = f.positions[v + 1];
+                const glm::vec2 pa((a.x - lo.x) * sx, (hi.y - a.y) * sy), pb((b.x - lo.x) * sx, (hi.y - b.y) * sy);
+                const float len = glm::length(pb - pa);
+                if (!(len > 1e-6f)) continue;
+                const float th = std::atan2(b.y - a.y, b.x - a.x);  // in the world's plane
+                const int n = std::max(1, int(std::ceil(len * 4.0f)));
+                for (int j = 0; j <= n; ++j) {
+                    const glm::vec2 q = pa + (pb - pa) * (float(j) / float(n));
+                    const int x = int(std::floor(q.x)), y = int(std::floor(q.y));
+                    if (x < 0 || y < 0 || x >= W || y >= H) continue;
+                    const size_t i = size_t(y) * W + x;
+                    if (seen[i] != uint32_t(fi)) seen[i] = uint32_t(fi), touched.push_back(i);
+                    theta[i] = th;
+                }
+            }
+            // Composited "over", a strand drawn later takes alpha of a pixel and leaves 1 - alpha of what
+            // was there: the pixel's largest contribution stays the largest of those before, or is this one.
+            for (size_t i : touched) {
+                weight[i] *= 1.0f - alpha;
+                if (alpha >= weight[i]) weight[i] = alpha, ang[i] = theta[i];
+            }
+        }
+        const float want = std::atan2(half.x, -half.y);  // the in-plane direction perpendicular to H's
+        auto near = [&](float a) {
+            float d = std::fmod(std::fabs(a - want), float(M_PI));  // undirected: modulo 180 degrees
+            d = std::min(d, float(M_PI) - d);
+            return d <= glm::radians(20.0f);
+        };
+        std::vector<std::pair<float, size_t>> bright;
+        size_t all = 0, allNear = 0;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const size_t i = size_t(y) * W + x;
+                if (!inside[i] || std::isnan(ang[i]) || !(lum[i] > 0.0f)) continue;
+                ++all;
+                allNear += near(ang[i]);
+                const double ref = std::getenv("FELT_LOOK_GLINT_ABS") ? boxMeanOf(integralIn, x - 4, y - 4, x + 5, y + 5) : boxMean(x - 4, y - 4, x + 5, y + 5) * lumIn[i] / std::max(boxMeanOf(integralIn, x - 4, y - 4, x + 5, y + 5), 1e-6);
+                bright.push_back({float(lum[i] / std::max(ref, 1e-6)), i});
+            }
+        if (!bright.empty()) {
+            const size_t top = std::max<size_t>(1, bright.size() / 100);
+            std::nth_element(bright.begin(), bright.begin() + top, bright.end(), [](const auto& u, const auto& w2) { return u.first > w2.first; });
+            size_t n = 0;
+            for (size_t j = 0; j < top; ++j) n += near(ang[bright[j].second]);
+            m.glintShare = double(n) / double(top);
+            if (std::getenv("FELT_LOOK_GLINT")) {  // the brightest 1% and all pixels by their strand's angle from the highlight's
+                int hb[9] = {}, ha[9] = {};
+                auto bin = [&](float a) { float d = std::fmod(std::fabs(a - want), float(M_PI)); d = std::min(d, float(M_PI) - d); return std::min(8, int(d / glm::radians(10.0f))); };
+                for (size_t j = 0; j < top; ++j) ++hb[bin(ang[bright[j].second])];
+                for (const auto& q : bright) ++ha[bin(ang[q.second])];
+                std::printf("  glint by 10-degree bins from the highlight's direction (brightest 1%% / all):");
+                for (int j = 0; j < 9; ++j) std::printf(" %.3f/%.3f", hb[j] / double(top), ha[j] / double(bright.size()));
+                std::printf("\n");
+            }
+            m.glintAll = double(allNear) / double(all);
+        }
     }
     // 4. Edge following: the input's Sobel gradient (display luminance times coverage, as Eq. 4 has it
     // in felt: a cut-out's visible edge is its alpha's).
@@ -285,11 +370,13 @@ int main(int argc, char** argv) {
     uint64_t seed = 1;
     std::vector<std::string> inputs;
     bool synthetic = false;
+    std::string compare;  // --compare STYLE: also each input's lightness and channels against that style's
     std::vector<std::pair<std::string, std::string>> options;  // any of felt's options, after the style
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--style") && i + 1 < argc) style = argv[++i];
         else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
         else if (!std::strcmp(argv[i], "--synthetic")) synthetic = true;
+        else if (!std::strcmp(argv[i], "--compare") && i + 1 < argc) compare = argv[++i];
         else if (!std::strncmp(argv[i], "--", 2) && i + 1 < argc) options.push_back({argv[i] + 2, argv[i + 1]}), ++i;
         else inputs.push_back(argv[i]);
     }
@@ -311,7 +398,7 @@ int main(int argc, char** argv) {
         s.fibers.paletteResponse = paletteResponse(s.light);  // as runFelt does
         s.preview.background = glm::vec4(0.0f);  // transparent: its alpha is the strands' coverage; measured over black
         std::printf("felt_look: style %s, seed %llu\n", style.empty() ? "(library defaults: paper)" : style.c_str(), (unsigned long long)seed);
-        std::printf("%-22s %7s %6s %6s %6s %6s %7s %6s %6s %8s %6s %5s %11s\n", "input", "dL*", "R", "G", "B", "cover", "specks", "fine", "|cos|", "heather", "dE", "n", "spill px");
+        std::printf("%-22s %7s %6s %6s %6s %6s %7s %6s %6s %8s %6s %5s %11s %6s %6s\n", "input", "dL*", "R", "G", "B", "cover", "specks", "fine", "|cos|", "heather", "dE", "n", "spill px", "glint", "(all)");
         std::vector<std::pair<std::string, Image>> images;
         for (const std::string& path : inputs) images.push_back({fs::path(path).filename().string(), readImage(path)});
         if (synthetic)
@@ -339,6 +426,22 @@ int main(int argc, char** argv) {
                 const Felt run0 = feltOf(plane, s0);
                 m0 = measure(img, s0, plane, run0.f, run0.p, 0);
             }
+            if (std::getenv("FELT_LOOK_GLINT") && !lit.highlight.empty()) {  // the sheen's gain by the strand's angle from the highlight's
+                const glm::vec3 Hh = glm::normalize(glm::normalize(s.shadow.lightDir) + glm::normalize(s.light.toViewer));
+                const float want = std::atan2(Hh.x, -Hh.y);
+                double g[9] = {}, n[9] = {};
+                for (size_t fi = 0; fi < f.fiberCount(); ++fi)
+                    for (uint32_t v = f.fiberStart[fi]; v + 1 < f.fiberStart[fi + 1]; ++v) {
+                        const glm::vec3 d = f.positions[v + 1] - f.positions[v];
+                        float a = std::fmod(std::fabs(std::atan2(d.y, d.x) - want), float(M_PI));
+                        a = std::min(a, float(M_PI) - a);
+                        const int b = std::min(8, int(a / glm::radians(10.0f)));
+                        g[b] += lit.highlight[v], n[b] += 1;
+                    }
+                std::printf("  sheen gain by 10-degree bins:");
+                for (int b = 0; b < 9; ++b) std::printf(" %.2f (%.0f%%)", g[b] / std::max(n[b], 1.0), 100.0 * n[b] / double(f.vertexCount()));
+                std::printf("\n");
+            }
             if (std::getenv("FELT_LOOK_LAYERS")) {  // each layer's mean shading: lit over strand luminance
                 for (size_t L = 0; L < f.layerCount(); ++L) {
                     double sh = 0, lo = INFINITY, hi = 0;
@@ -357,8 +460,20 @@ int main(int argc, char** argv) {
             const Metrics m = measure(img, s, plane, f, p, name == "(checker)" ? std::max(1, img.width / 8) : 0);
             char spill[32] = "-";
             if (std::isfinite(m.spill)) std::snprintf(spill, sizeof spill, "%.1f +- %.1f", m.spill, m.spillStd);
-            std::printf("%-22s %+7.2f %6.3f %6.3f %6.3f %6.3f %6.3f%% %6.3f %6.3f %8.3f %6.2f %5zu %11s\n", name.c_str(), m.dL, m.ratio[0], m.ratio[1],
-                        m.ratio[2], m.cover, 100.0 * m.specks, m.fine, m.cosTop, m.heather, m.patchDE, m.patches, spill);
+            std::printf("%-22s %+7.2f %6.3f %6.3f %6.3f %6.3f %6.3f%% %6.3f %6.3f %8.3f %6.2f %5zu %11s %6.3f %6.3f\n", name.c_str(), m.dL, m.ratio[0], m.ratio[1],
+                        m.ratio[2], m.cover, 100.0 * m.specks, m.fine, m.cosTop, m.heather, m.patchDE, m.patches, spill, m.glintShare, m.glintAll);
+            if (!compare.empty()) {  // the same input in another style (goal: silk within +3 L* and 10% of the picture style)
+                Settings sc;
+                if (std::string err = applyStyle(sc, compare); !err.empty()) throw Error(Phase::Usage, err);
+                sc.seed = s.seed;
+                sc.fibers.paletteResponse = paletteResponse(sc.light);
+                sc.preview.background = s.preview.background;
+                const ImagePlane planeC(img, {}, sc.fibers);
+                const Felt runC = feltOf(planeC, sc);
+                const Metrics mc = measure(img, sc, planeC, runC.f, runC.p, 0);
+                std::printf("%-22s against --style %s: dL* %+.2f  R %.3f  G %.3f  B %.3f  (its glint %.3f)\n", "", compare.c_str(), m.dL - mc.dL,
+                            m.ratio[0] / mc.ratio[0], m.ratio[1] / mc.ratio[1], m.ratio[2] / mc.ratio[2], mc.glintShare);
+            }
             if (std::getenv("FELT_LOOK_BANDS")) {  // fine texture by the input's luminance Y: band share, fine
                 std::printf("%-22s fine by input Y:", "");
                 for (int b = 0; b < 5; ++b)

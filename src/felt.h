@@ -157,11 +157,11 @@ struct LightSettings {
     float fiberShading = 0.0f;
     Response response = Response::Linear;
     // Sheen (silk, mohair): Kajiya and Kay's specular term of a thin cylinder, sin(tangent, H)^sheenExponent
-    // with H the half vector of the light and the viewer, times sheen, Eq. 5's diffuse light, T and the
-    // mean of white and the strand's colour (a dyed fibre's highlight keeps some hue), added to the baked
-    // colour. It peaks on strands across H: a narrow bright highlight for a
-    // large exponent (silk), a soft wide halo for a small one (mohair). Baked for one viewer: toViewer,
-    // which runFelt sets from the preview's --view, so every client shows the preview's highlight. 0: off.
+    // with H the half vector of the light and the viewer, over its mean q on these strands: the lit colour
+    // times 1 + sheen (q - 1) (LitFibers::sheenGain), so the highlight lies on strands across H, in the
+    // fibre's own colour, and the mean light is the matte felt's (the colour and lightness kept). A narrow highlight for a large exponent (silk), a soft wide halo for a small
+    // one (mohair). Baked for one viewer: toViewer, which runFelt sets from the preview's --view, so every
+    // client shows the preview's highlight. 0: off; at most 1 moves all of the direct light.
     float sheen = 0.0f;
     float sheenExponent = 40.0f;
     glm::vec3 toViewer{0.0f, 0.0f, 1.0f};  // unit; not an option (the preview's view)
@@ -603,7 +603,7 @@ double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, floa
 // 1.66 GB at a 1024 x 1024 input, beside as much of positions.
 struct LitFibers {
     BigArray<float> light;              // per vertex: Eq. 1's T, times the fibre shading's factor
-    BigArray<float> highlight;          // per vertex, with the sheen: its strength (exposure x sheen x T x lobe)
+    BigArray<float> highlight;          // per vertex, with the sheen: its Kajiya-Kay lobe over the lobe's mean
     BigArray<glm::vec3> logAbsorb;      // per fiber, the wool response only: log2 of what it absorbs, 1 - c
     LightSettings settings;             // what bakeLighting was given
     BigArray<glm::vec3> color;          // per vertex, given as is (hand-made sets, tests); empty: made from light
@@ -623,18 +623,29 @@ struct LitFibers {
         const bool wool = L.response == Response::Wool, sheen = L.sheen > 0.0f;
         if (L.exposure == 1.0f && L.fiberShading == 0.0f && !wool && !sheen)
             return c * L.ambient + T * (c * L.diffuse);  // Eq. 5: phi_P = phi_strand phi_Ambient + phi_strand Trans(P) phi_Diffuse
-        // The sheen's highlight: half white, half the fibre's own colour (a dyed silk's keeps some hue).
-        const glm::vec3 spec = sheen ? highlight[v] * L.diffuse * (0.5f + 0.5f * glm::clamp(c, 0.0f, 1.0f)) : glm::vec3(0.0f);
+        // The sheen: the direct light T D, redistributed by Kajiya-Kay's lobe (bakeLighting), so the
+        // highlight has the fibre's own colour (a dyed silk's) and the mean light is the matte felt's.
         if (wool) {
             // Eq. 5's light k = X (A + T D) as the wool's response: 1 - (1 - c)^k, per channel.
             const glm::vec3 k = L.exposure * (L.ambient + T * L.diffuse), a = logAbsorb[f];
             const glm::vec3 w = 1.0f - glm::vec3(std::exp2(k.r * a.r), std::exp2(k.g * a.g), std::exp2(k.b * a.b));
-            return sheen ? glm::min(w + spec, 1.0f) : w;
+            return sheen ? glm::min(w * sheenGain(highlight[v], std::max({w.r, w.g, w.b})), 1.0f) : w;
         }
-        glm::vec3 o = L.exposure * (c * L.ambient + T * (c * L.diffuse)) + spec;  // Eq. 5 under the exposed light, and the sheen
+        glm::vec3 o = L.exposure * (c * L.ambient + T * (c * L.diffuse));  // Eq. 5 under the exposed light
+        if (sheen) o *= sheenGain(highlight[v], std::max({o.r, o.g, o.b}));
         const float m = std::max({o.r, o.g, o.b});
         if (m > 1.0f) o /= m;  // past white: scaled down whole, its hue kept
         return o;
+    }
+    // The sheen's gain on a matte colour whose largest channel is m, for a vertex whose Kajiya-Kay lobe is
+    // q times its mean: 1 + X (q - 1), mean 1 over the strands, so the highlight moves light along the
+    // strands and adds none. X is the sheen, less where the colour has no room for a highlight kSheenRoom
+    // times the mean below white (a light colour cannot shine brighter; clipped, its mean would fall).
+    static constexpr float kSheenRoom = 3.0f;
+    float sheenGain(float q, float m) const {
+        const float room = m > 0.0f ? (1.0f - m) / (m * (kSheenRoom - 1.0f)) : 1.0f;
+        const float X = settings.sheen * std::clamp(room, 0.0f, 1.0f);
+        return std::max(0.0f, 1.0f + X * (q - 1.0f));
     }
     glm::vec4 rgba(const FiberSet& fibers, size_t v, size_t f, size_t layer) const {
         return glm::vec4(colorOf(fibers, v, f), alpha.empty() ? layerOpacity[layer] : alpha[v]);

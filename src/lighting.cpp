@@ -69,13 +69,39 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
         for (size_t f = 0; f < nf; ++f) tileOrder[fill[tileOf[f]]++] = uint32_t(f);
     }
     const uint32_t* order = tileOrder.data();
+    // The sheen (Kajiya and Kay 1989, the specular term of a thin cylinder): sin(tangent, H)^p, H the half
+    // vector of the light and the viewer. A shiny fibre does not reflect more light than a matte one, it
+    // sends more of it toward the viewer where its tangent lies across H and less elsewhere: the lobe is
+    // normalised by its mean over these strands' own tangents (every stride-th strand, in order: the same
+    // at any thread count), and the lit colour takes a gain 1 - X + X lobe / mean (LitFibers::sheenGain).
+    // The mean light, so the picture's colour and lightness, stays the matte felt's; the highlight is where
+    // the strands run across H, and follows them.
+    const glm::vec3 toLightU = -grid.axisW;  // unit
+    const glm::vec3 halfU = glm::normalize(toLightU + glm::normalize(light.toViewer));  // Kajiya-Kay's H
+    auto lobeAt = [halfU, sheenExp = light.sheenExponent](const glm::vec3& t) {  // sin(t, H)^p; -1: no tangent
+        const float tt = glm::dot(t, t);
+        if (!(tt > 0.0f)) return -1.0f;
+        const float th = glm::dot(t, halfU);
+        return std::pow(std::max(0.0f, 1.0f - th * th / tt), 0.5f * sheenExp);
+    };
+    float lobeMean = 1.0f;
+    if (sheen) {
+        double sum = 0.0;
+        size_t n = 0;
+        const size_t nf = fibers.fiberCount(), stride = nf / 8192 + 1;
+        for (size_t f = 0; f < nf; f += stride)
+            for (uint32_t v = fibers.fiberStart[f], v0 = v, v1 = fibers.fiberStart[f + 1]; v < v1; ++v) {
+                const float l = lobeAt(P[std::min(v + 1, v1 - 1)] - P[v > v0 ? v - 1 : v0]);
+                if (l >= 0.0f) sum += l, ++n;
+            }
+        lobeMean = n && sum > 0.0 ? float(sum / double(n)) : 1.0f;
+    }
     const detail::TransmittanceLookup lookup(grid);
     const uint32_t* start = fibers.fiberStart.data();
-    parallelFor(0, fibers.fiberCount(), [&, useGrid, ordered, order, start, P, Tv, Hv, logAbs](size_t b, size_t e) {
+    parallelFor(0, fibers.fiberCount(), [&, useGrid, ordered, order, start, P, Tv, Hv, logAbs, lobeMean](size_t b, size_t e) {
         const detail::TransmittanceLookup L = lookup;  // by value, like the pointers: the stores cannot alias them
-        const float X = light.exposure, kk = light.fiberShading, sheenK = light.sheen, sheenExp = light.sheenExponent;
-        const glm::vec3 toLight = -grid.axisW;  // unit
-        const glm::vec3 half = glm::normalize(toLight + glm::normalize(light.toViewer));  // Kajiya-Kay's H
+        const float kk = light.fiberShading, sheenK = light.sheen;
+        const glm::vec3 toLight = toLightU;
         for (size_t o = b; o < e; ++o) {
             const size_t f = ordered ? order[o] : o;
             const uint32_t v0 = start[f], v1 = start[f + 1];
@@ -91,7 +117,6 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
             }
             for (uint32_t v = v0; v < v1; ++v) {
                 float T = useGrid ? L(P[v]) : 1.0f;
-                const float shadowT = T;
                 // The strand's tangent here (a central difference), for the fibre terms only.
                 const glm::vec3 t = P[std::min(v + 1, v1 - 1)] - P[v > v0 ? v - 1 : v0];
                 const float tt = glm::dot(t, t);
@@ -102,16 +127,10 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
                     T *= (1.0f - kk) + kk * std::sqrt(sin2);
                 }
                 Tv[v] = T;
-                // Kajiya-Kay specular (the sheen): sin(tangent, H)^p, white light under the shadow
-                // (LitFibers::colorOf gives it its colour).
+                // Kajiya-Kay specular (the sheen): the lobe over its mean (LitFibers::sheenGain makes the gain).
                 if (sheenK > 0.0f) {
-                    float h = 0.0f;
-                    if (tt > 0.0f) {
-                        const float th = glm::dot(t, half);
-                        const float sin2 = std::max(0.0f, 1.0f - th * th / tt);
-                        h = X * sheenK * shadowT * std::pow(sin2, 0.5f * sheenExp);
-                    }
-                    Hv[v] = h;
+                    const float l = lobeAt(t);
+                    Hv[v] = l < 0.0f ? 1.0f : l / lobeMean;
                 }
             }
         }

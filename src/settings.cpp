@@ -101,8 +101,9 @@ const std::vector<StyleDef>& styles() {
              pictureStyle(s);
              s.fibers.segments = 16;
              s.fibers.sigma = 0.35f;
-             s.light.sheen = 0.15f;
-             s.light.sheenExponent = 4.0f;
+             // A wider Kajiya-Kay lobe than silk's (its highlight moves 0.4 of the light, over 0.5 silk's).
+             s.light.sheen = 0.4f;
+             s.light.sheenExponent = 30.0f;
          }},
         {"moss", "the picture's felt with 4 upright layers on top (the paper's future work, Fig. 11): 24-segment strands rising out of it, curled",
          [](Settings& s) {
@@ -219,7 +220,7 @@ const std::vector<Option>& optionTable() {
         {"light", "X,Y,Z", "direction toward the light (world: +Y up, +Z toward the viewer)", Kind::Vec3, FIELD(s.shadow.lightDir)},
         {"ambient", "R,G,B", "ambient light colour, Eq. 5", Kind::Vec3, FIELD(s.light.ambient)},
         {"diffuse", "R,G,B", "diffuse light colour, Eq. 5", Kind::Vec3, FIELD(s.light.diffuse)},
-        {"sheen", "X", "silk's sheen: a Kajiya-Kay highlight along the strands, baked for the preview's --view (0: off)", Kind::Float, FIELD(s.light.sheen)},
+        {"sheen", "X", "silk's sheen, 0..1: the share of the direct light a Kajiya-Kay highlight moves onto the strands across the light and the preview's --view (0: off)", Kind::Float, FIELD(s.light.sheen)},
         {"sheen-exponent", "P", "the sheen's sharpness: large for a narrow highlight (silk), small for a halo (mohair)", Kind::Float, FIELD(s.light.sheenExponent)},
         {"fiber-shading", "X", "Kajiya-Kay fibre shading, 0..1: diffuse light times sin(strand, light) (0: the paper's)", Kind::Float, FIELD(s.light.fiberShading)},
         {"response", "KIND", "how Eq. 5's light acts on a colour c (wool: 1 - (1 - c)^light, never past white)", Kind::Choice, FIELD(s.light.response), {"linear", "wool"}},
@@ -502,7 +503,7 @@ std::string validate(const Settings& s) {
     if (!finite(s.light.exposure) || s.light.exposure <= 0 || s.light.exposure > 100) return "--exposure must be in (0, 100]";
     if (!finite(f.variation) || f.variation < 0 || f.variation > 2) return "--variation must be 0..2";
     if (!finite(s.light.fiberShading) || s.light.fiberShading < 0 || s.light.fiberShading > 1) return "--fiber-shading must be 0..1";
-    if (!finite(s.light.sheen) || s.light.sheen < 0 || s.light.sheen > 4) return "--sheen must be 0..4";
+    if (!finite(s.light.sheen) || s.light.sheen < 0 || s.light.sheen > 1) return "--sheen must be 0..1";
     if (!finite(s.light.sheenExponent) || s.light.sheenExponent < 1 || s.light.sheenExponent > 1000) return "--sheen-exponent must be 1..1000";
     if (f.palette < 0 || f.palette > 64) return "--palette must be 0..64 colours";
     if (!finite(f.paletteSpread) || f.paletteSpread < 0.01f || f.paletteSpread > 2.0f) return "--palette-spread must be 0.01..2";

@@ -114,10 +114,12 @@ TEST(Lighting, SameColoursAtAnyThreadCount) {
     EXPECT_EQ(0, std::memcmp(a.color.data(), b.color.data(), a.color.size() * sizeof(glm::vec3)));
 }
 
-TEST(Lighting, SheenPeaksOnStrandsAcrossTheHalfVector) {
-    // Silk's sheen (Kajiya-Kay specular): for a fixed light and viewer, the highlight it adds to a vertex
-    // is strongest where the strand's tangent is perpendicular to the half vector H, and falls off as
-    // sin(t, H)^p; a small exponent spreads it (mohair's halo), a large one narrows it (silk).
+TEST(Lighting, SheenPeaksOnStrandsAcrossTheHalfVectorAndAddsNoLight) {
+    // Silk's sheen (Kajiya and Kay 1989, the specular term of a thin cylinder): for a fixed light and
+    // viewer, a vertex's colour is the matte one times 1 + X (q - 1), q = sin(t, H)^p over its mean on the
+    // strands: strongest where the tangent is perpendicular to the half vector H, falling off as sin^p;
+    // a small exponent spreads it (mohair's halo), a large one narrows it (silk); and the mean colour is
+    // the matte felt's, so the sheen changes where the light is, not the picture's colour.
     Settings s;
     s.shadow.enabled = false;  // T = 1: the highlight alone
     s.fibers.isotropic = true;
@@ -132,30 +134,32 @@ TEST(Lighting, SheenPeaksOnStrandsAcrossTheHalfVector) {
         sheen.toViewer = viewerDirection(30.0f, 20.0f);
         const glm::vec3 H = glm::normalize(toLight + sheen.toViewer);
         const LitFibers a = bakeLighting(w.fibers, w.grid, sheen);
-        // Bin the added light by |cos(t, H)|.
-        double add[10] = {}, n[10] = {}, worstModel = 0;
+        // Bin the gain (sheen over matte, green) by |cos(t, H)|, and the lobe's own mean over the vertices.
+        double gain[10] = {}, n[10] = {}, lobe = 0, nl = 0, sumSheen = 0, sumMatte = 0;
         const FiberSet& f = w.fibers;
         for (size_t fi = 0; fi < f.fiberCount(); ++fi)
-            for (uint32_t v = f.fiberStart[fi] + 1; v + 1 < f.fiberStart[fi + 1]; ++v) {
+            for (uint32_t v = f.fiberStart[fi]; v < f.fiberStart[fi + 1]; ++v) {
+                sumSheen += a.colorOf(f, v, fi).g, sumMatte += w.lit.colorOf(f, v, fi).g;
+                if (v == f.fiberStart[fi] || v + 1 >= f.fiberStart[fi + 1]) continue;
                 const glm::vec3 t = glm::normalize(f.positions[v + 1] - f.positions[v - 1]);
                 const float c = std::fabs(glm::dot(t, H));
-                const double d = double(a.colorOf(f, v, fi).g - w.lit.colorOf(f, v, fi).g);
                 const int b = std::min(9, int(c * 10.0f));
-                add[b] += d, n[b] += 1;
-                // The model: 0.5 x the diffuse light (0.7) x sin^p x (white + colour) / 2.
-                const double want = 0.5 * 0.7 * std::pow(std::max(0.0, 1.0 - double(c) * c), 0.5 * exponent) * (0.5 + 0.5 * 0.2);
-                worstModel = std::max(worstModel, std::fabs(d - want));
+                gain[b] += double(a.colorOf(f, v, fi).g / w.lit.colorOf(f, v, fi).g), n[b] += 1;
+                lobe += std::pow(std::max(0.0, 1.0 - double(c) * c), 0.5 * exponent), nl += 1;
             }
         for (int b = 0; b < 10; ++b) ASSERT_GT(n[b], 0) << "no strand with |cos(t, H)| in bin " << b;
-        std::printf("[ sheen p=%g ] added light by |cos(t,H)| bin: %.4f (0-0.1) %.4f (0.3-0.4) %.4f (0.9-1); model off by %.2g\n",
-                    exponent, add[0] / n[0], add[3] / n[3], add[9] / n[9], worstModel);
-        for (int b = 0; b + 1 < 10; ++b) EXPECT_GE(add[b] / n[b], add[b + 1] / n[b + 1]) << "bin " << b;
-        EXPECT_GT(add[0] / n[0], add[1] / n[1]);
-        at35[exponent > 10.0f] = add[3] / n[3];
-        EXPECT_GT(add[0] / n[0], 0.1);
-        EXPECT_LT(add[9] / n[9], 0.01);
-        EXPECT_LT(worstModel, 0.02);  // the tangent here is the chord of v-1..v+1, as bakeLighting takes it
+        // The model at |cos| 0.05, the first bin's middle: 1 + 0.5 (sin^p / mean - 1).
+        const double want0 = 1.0 + 0.5 * (std::pow(1.0 - 0.05 * 0.05, 0.5 * exponent) / (lobe / nl) - 1.0);
+        std::printf("[ sheen p=%g ] gain by |cos(t,H)| bin: %.3f (0-0.1, model %.3f) %.3f (0.3-0.4) %.3f (0.9-1); mean colour %.4f of the matte's\n",
+                    exponent, gain[0] / n[0], want0, gain[3] / n[3], gain[9] / n[9], sumSheen / sumMatte);
+        for (int b = 0; b + 1 < 10; ++b) EXPECT_GE(gain[b] / n[b], gain[b + 1] / n[b + 1]) << "bin " << b;
+        EXPECT_GT(gain[0] / n[0], 1.2) << "a highlight across H";
+        EXPECT_NEAR(gain[0] / n[0], want0, 0.15 * want0);
+        EXPECT_LT(gain[9] / n[9], 0.9) << "the light it takes from strands along H";
+        EXPECT_NEAR(sumSheen / sumMatte, 1.0, 0.02) << "the sheen moves light, it adds none";
+        at35[exponent > 10.0f] = gain[3] / n[3];
     }
-    // The exponent narrows it: at |cos| 0.3-0.4 silk's highlight is a small part of mohair's.
-    EXPECT_LT(at35[1], 0.05 * at35[0]);
+    // The exponent narrows it: at |cos| 0.3-0.4 silk's strands are below the mean light, mohair's near it.
+    EXPECT_LT(at35[1], 0.7);
+    EXPECT_GT(at35[0], 0.9);
 }

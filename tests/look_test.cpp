@@ -417,6 +417,72 @@ TEST(Look, EveryStyleRunsOnAnImageAndAModelAndSaysSo) {
     EXPECT_TRUE(has("hat", "\"segments\": 5")) << reports["hat"];
     EXPECT_TRUE(has("loose", "\"segments\": 28"));
     EXPECT_TRUE(has("silk", "\"sheen\": 0.5"));
-    EXPECT_TRUE(has("mohair", "\"sheen-exponent\": 4"));
+    EXPECT_TRUE(has("mohair", "\"sheen-exponent\": 30"));
     EXPECT_TRUE(has("paper", "\"sheen\": 0"));
+}
+
+namespace {
+
+// The mean linear colour of a preview over black (its alpha is the felt's coverage).
+glm::dvec3 meanOverBlack(const Picture& p) {
+    glm::dvec3 m(0.0);
+    for (const glm::vec4& c : p.pixels) m += glm::dvec3(glm::vec3(c) * c.a);
+    return m / double(p.pixels.size());
+}
+
+double lstarOf(glm::dvec3 c) {
+    const double Y = 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b;
+    return Y > 0.008856 ? 116.0 * std::cbrt(Y) - 16.0 : 903.3 * Y;
+}
+
+}  // namespace
+
+TEST(Look, SilkAndMohairKeepThePicturesColourAndShineAcrossTheHalfVector) {
+    // Issue 28, goal 4: a sheen is a narrow highlight along the strands (Kajiya and Kay's lobe about the
+    // half vector H), not a colour added: silk and mohair within +3 L* and every channel within 10% of the
+    // picture style on the same input, and their lightest strands those across H.
+    const Image img = photoLike(64, 64);
+    std::map<std::string, glm::dvec3> mean;
+    for (const char* style : {"picture", "silk", "mohair"}) {
+        Settings s;
+        ASSERT_EQ(applyStyle(s, style), "");
+        s.fibers.paletteResponse = paletteResponse(s.light);
+        s.preview.background = glm::vec4(0.0f);
+        const Felt w = feltOf(img, s, 5);
+        mean[style] = meanOverBlack(renderPreview(w.fibers, w.lit, w.frame(), s.preview));
+    }
+    for (const char* style : {"silk", "mohair"}) {
+        const glm::dvec3 r = mean[style] / mean["picture"];
+        std::printf("[ %s ] against the picture style: dL* %+.2f, R %.3f G %.3f B %.3f\n", style, lstarOf(mean[style]) - lstarOf(mean["picture"]), r.r, r.g, r.b);
+        EXPECT_LE(lstarOf(mean[style]) - lstarOf(mean["picture"]), 3.0) << style;
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(r[c], 1.0, 0.10) << style << " channel " << c;
+    }
+    // On a flat grey, silk's strands across H (within 20 degrees of the in-plane direction perpendicular
+    // to H's, the front view) against those along it (beyond 45 degrees): the highlight is on the first.
+    // The picture style's fibre shading favours them a little too (sin(t, light)); the sheen far more.
+    auto acrossOverAlong = [](const char* style) {
+        Settings s;
+        EXPECT_EQ(applyStyle(s, style), "");
+        s.fibers.paletteResponse = paletteResponse(s.light);
+        const Felt w = feltOf(flatImage(40, 40, glm::vec3(0.25f)), s, 2);
+        const glm::vec3 H = glm::normalize(glm::normalize(s.shadow.lightDir) + s.light.toViewer);
+        const double want = std::atan2(double(H.x), double(-H.y));
+        double lum[2] = {0, 0}, n[2] = {0, 0};
+        const FiberSet& f = w.fibers;
+        for (size_t fi = 0; fi < f.fiberCount(); ++fi)
+            for (uint32_t v = f.fiberStart[fi]; v + 1 < f.fiberStart[fi + 1]; ++v) {
+                const glm::vec3 d = f.positions[v + 1] - f.positions[v];
+                double a = std::fmod(std::fabs(std::atan2(double(d.y), double(d.x)) - want), std::numbers::pi);
+                a = std::min(a, std::numbers::pi - a) * 180.0 / std::numbers::pi;
+                const int b = a <= 20.0 ? 0 : a >= 45.0 ? 1 : -1;
+                if (b < 0) continue;
+                const glm::vec3 c = w.lit.colorOf(f, v, fi);
+                lum[b] += 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b, n[b] += 1;
+            }
+        return (lum[0] / n[0]) / (lum[1] / n[1]);
+    };
+    const double picture = acrossOverAlong("picture"), silk = acrossOverAlong("silk"), mohair = acrossOverAlong("mohair");
+    std::printf("[ across H / along it ] picture %.3f, silk %.3f, mohair %.3f\n", picture, silk, mohair);
+    EXPECT_GT(silk, 1.8 * picture);
+    EXPECT_GT(mohair, 1.1 * picture);
 }
