@@ -18,7 +18,8 @@
 //           patches' mean colour difference (CIE76 dE) from the input
 //
 //   felt_look [--style NAME] [--seed N] [--compare STYLE] [--OPTION VALUE]... IMAGE... [--synthetic]
-// (--compare STYLE: each input's dL* and channel means against STYLE's on the same input)
+// (--compare STYLE: each input's dL* and channel means against STYLE's on the same input; --model
+// cube|white-cube|yellow-sphere|PATH, repeatable: a sculpture's figures, measureSculpture)
 // (any of felt's options that take a value, applied after the style). In the environment:
 // FELT_LOOK_BANDS=1 also prints the fine texture by the input's luminance (its 4 x 4 blocks' own, at
 // the output's resolution); FELT_LOOK_LAYERS=1 each layer's shading; FELT_LOOK_PATCHES=1 (with
@@ -35,6 +36,8 @@
 #include <filesystem>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 using namespace felt;
@@ -363,6 +366,106 @@ Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, con
     return m;
 }
 
+// Sculptures (issue 28, goal 5): a model lit from one side. Each face-on view (the cube's six faces at
+// azimuths 0, 90, 180, -90 and elevations +-90) gives the mean linear luminance of the middle of the
+// preview, over the brightest; the default three-quarter view gives the hue (CIE Lab) of its darkest and
+// lightest 10% of model pixels, the strands' median length in preview pixels and the fine texture (4 x 4
+// blocks inside the model).
+void measureSculpture(const std::string& name, const Model& model, const Settings& s) {
+    const MeshSurface surface(model, s.fibers, s.seed);
+    const FiberSet f = growFibers(surface, planStrands(surface, s.fibers, s.seed), s.fibers, s.seed);
+    const ShadowGrid grid = buildShadowGrid(f, s.shadow, &model);
+    LightSettings light = s.light;
+    light.toViewer = viewerDirection(kModelAzimuth, kModelElevation);
+    const LitFibers lit = bakeLighting(f, grid, light, &model);
+    auto preview = [&](float az, float el, int size) {
+        PreviewSettings p = s.preview;
+        p.autoView = false;
+        p.azimuth = az, p.elevation = el;
+        p.size = {size, size};
+        p.background = glm::vec4(0.0f);
+        return std::make_pair(renderPreview(f, lit, surface.framing(f, p), p, &model), surface.framing(f, p));
+    };
+    std::printf("%s: %zu strands, light %.2f,%.2f,%.2f\n", name.c_str(), f.fiberCount(), s.shadow.lightDir.x, s.shadow.lightDir.y, s.shadow.lightDir.z);
+    const glm::vec2 views[6] = {{0, 0}, {90, 0}, {180, 0}, {-90, 0}, {0, 89.9f}, {0, -89.9f}};
+    const char* faces[6] = {"+z", "-x", "-z", "+x", "+y", "-y"};
+    double Y[6], hi = 0;
+    for (int i = 0; i < 6; ++i) {
+        const Picture p = preview(views[i].x, views[i].y, 256).first;
+        double sum = 0;
+        size_t n = 0;
+        for (int y = p.height * 3 / 8; y < p.height * 5 / 8; ++y)
+            for (int x = p.width * 3 / 8; x < p.width * 5 / 8; ++x) {
+                const glm::vec4 c = p.at(x, y);
+                if (c.a < 0.5f) continue;
+                sum += luminance(glm::vec3(c) * c.a), ++n;
+            }
+        Y[i] = n ? sum / double(n) : 0.0;
+        hi = std::max(hi, Y[i]);
+    }
+    std::printf("  face luminance (linear, over the brightest):");
+    for (int i = 0; i < 6; ++i) std::printf("  %s %.4f (%.2f)", faces[i], Y[i], Y[i] / std::max(hi, 1e-12));
+    std::printf("\n");
+    // The three-quarter view at the default preview size.
+    const auto [p, fr] = preview(kModelAzimuth, kModelElevation, 1024);
+    std::vector<std::pair<float, glm::vec3>> px;
+    for (const glm::vec4& c : p.pixels)
+        if (c.a > 0.99f) px.push_back({luminance(glm::vec3(c)), glm::vec3(c)});
+    std::sort(px.begin(), px.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    auto hueOf = [&](size_t b, size_t e) {
+        glm::vec3 m(0.0f);
+        for (size_t i = b; i < e; ++i) m += px[i].second;
+        const glm::vec3 q = lab(m / float(std::max<size_t>(e - b, 1)));
+        return std::make_pair(glm::degrees(std::atan2(q.z, q.y)), std::hypot(q.y, q.z));
+    };
+    const size_t tenth = px.size() / 10;
+    const auto [hueDark, chromaDark] = hueOf(0, tenth);
+    const auto [hueLight, chromaLight] = hueOf(px.size() - tenth, px.size());
+    float dh = std::fabs(hueLight - hueDark);
+    dh = std::min(dh, 360.0f - dh);
+    if (chromaDark < 2.0f || chromaLight < 2.0f) dh = NAN;  // grey: no hue
+    // Strand lengths on screen: the preview's rotation (preview.cpp, makeView) and its pixels per metre.
+    const float az = glm::radians(kModelAzimuth), el = glm::radians(kModelElevation);
+    const glm::vec3 r0(std::cos(az), 0.0f, std::sin(az)), r1(std::sin(az) * std::sin(el), std::cos(el), -std::cos(az) * std::sin(el));
+    float lox = INFINITY, hix = -INFINITY, loy = INFINITY, hiy = -INFINITY;
+    for (int c = 0; c < 8; ++c) {
+        const glm::vec3 q(c & 1 ? fr.hi.x : fr.lo.x, c & 2 ? fr.hi.y : fr.lo.y, c & 4 ? fr.hi.z : fr.lo.z);
+        lox = std::min(lox, glm::dot(r0, q)), hix = std::max(hix, glm::dot(r0, q));
+        loy = std::min(loy, glm::dot(r1, q)), hiy = std::max(hiy, glm::dot(r1, q));
+    }
+    const float k = std::min(float(p.width) / (hix - lox), float(p.height) / (hiy - loy));
+    std::vector<float> len;
+    for (size_t i = 0; i < f.fiberCount(); i += 7) {
+        float l = 0.0f;
+        for (uint32_t v = f.fiberStart[i]; v + 1 < f.fiberStart[i + 1]; ++v) {
+            const glm::vec3 d = f.positions[v + 1] - f.positions[v];
+            l += k * std::hypot(glm::dot(r0, d), glm::dot(r1, d));
+        }
+        len.push_back(l);
+    }
+    std::sort(len.begin(), len.end());
+    double fine = 0;
+    size_t blocks = 0;
+    for (int y = 0; y + 4 <= p.height; y += 4)
+        for (int x = 0; x + 4 <= p.width; x += 4) {
+            double mean = 0, sq = 0;
+            bool in = true;
+            for (int dy = 0; dy < 4 && in; ++dy)
+                for (int dx = 0; dx < 4; ++dx) {
+                    const glm::vec4 c = p.at(x + dx, y + dy);
+                    if (c.a < 0.99f) { in = false; break; }
+                    const double l = luminance(glm::vec3(c));
+                    mean += l, sq += l * l;
+                }
+            if (!in || !(mean > 1e-4)) continue;
+            mean /= 16.0;
+            fine += std::sqrt(std::max(0.0, sq / 16.0 - mean * mean)) / mean, ++blocks;
+        }
+    std::printf("  view %g,%g at %dx%d: hue darkest 10%% %.1f (C* %.1f), lightest 10%% %.1f (C* %.1f): %.1f degrees apart; strands %.1f px long (median; 10%%: %.1f), fine %.3f\n",
+                double(kModelAzimuth), double(kModelElevation), p.width, p.height, hueDark, chromaDark, hueLight, chromaLight, dh,
+                len.empty() ? 0.0 : len[len.size() / 2], len.empty() ? 0.0 : len[len.size() / 10], blocks ? fine / double(blocks) : 0.0);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -370,6 +473,7 @@ int main(int argc, char** argv) {
     uint64_t seed = 1;
     std::vector<std::string> inputs;
     bool synthetic = false;
+    std::vector<std::string> models;  // --model cube|white-cube|yellow-sphere|PATH: the sculpture figures
     std::string compare;  // --compare STYLE: also each input's lightness and channels against that style's
     std::vector<std::pair<std::string, std::string>> options;  // any of felt's options, after the style
     for (int i = 1; i < argc; ++i) {
@@ -377,6 +481,7 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
         else if (!std::strcmp(argv[i], "--synthetic")) synthetic = true;
         else if (!std::strcmp(argv[i], "--compare") && i + 1 < argc) compare = argv[++i];
+        else if (!std::strcmp(argv[i], "--model") && i + 1 < argc) models.push_back(argv[++i]);
         else if (!std::strncmp(argv[i], "--", 2) && i + 1 < argc) options.push_back({argv[i] + 2, argv[i + 1]}), ++i;
         else inputs.push_back(argv[i]);
     }
@@ -398,6 +503,21 @@ int main(int argc, char** argv) {
         s.fibers.paletteResponse = paletteResponse(s.light);  // as runFelt does
         s.preview.background = glm::vec4(0.0f);  // transparent: its alpha is the strands' coverage; measured over black
         std::printf("felt_look: style %s, seed %llu\n", style.empty() ? "(library defaults: paper)" : style.c_str(), (unsigned long long)seed);
+        for (const std::string& mname : models) {
+            Model model;
+            if (mname == "cube" || mname == "white-cube" || mname == "yellow-sphere") {
+                const fs::path tmp = fs::temp_directory_path() / ("felt_look_" + std::to_string(::getpid()) + ".glb");
+                writeModel(tmp.string(), mname == "cube" ? samples::modelByName("cube", 8)
+                                         : mname == "white-cube" ? samples::cube(0.15f, samples::flatImage(64, 64, glm::vec3(0.9f)))
+                                                                 : samples::sphere(24, 48, 0.1f, samples::flatImage(64, 64, glm::vec3(0.9f, 0.65f, 0.05f))));
+                model = readModel(tmp.string());
+                fs::remove(tmp);
+            } else {
+                model = readModel(mname);
+            }
+            measureSculpture(mname, model, s);
+        }
+        if (inputs.empty() && !synthetic) return 0;
         std::printf("%-22s %7s %6s %6s %6s %6s %7s %6s %6s %8s %6s %5s %11s %6s %6s\n", "input", "dL*", "R", "G", "B", "cover", "specks", "fine", "|cos|", "heather", "dE", "n", "spill px", "glint", "(all)");
         std::vector<std::pair<std::string, Image>> images;
         for (const std::string& path : inputs) images.push_back({fs::path(path).filename().string(), readImage(path)});

@@ -612,6 +612,9 @@ struct LitFibers {
     // A sculpture's core: per model vertex the light of Eq. 5 (ambient + T x diffuse, T just outside the
     // surface), which multiplies its own colour.
     std::vector<glm::vec3> coreLight;
+    // A sculpture's (bakeLighting was given its core): the wool response at the full light, times the
+    // light's ratio to it (colorOf), so its faces show their light.
+    bool sculpture = false;
 
     size_t vertexCount() const { return color.empty() ? light.size() : color.size(); }
     // Vertex v of fiber f of the fibers that were lit.
@@ -625,6 +628,19 @@ struct LitFibers {
             return c * L.ambient + T * (c * L.diffuse);  // Eq. 5: phi_P = phi_strand phi_Ambient + phi_strand Trans(P) phi_Diffuse
         // The sheen: the direct light T D, redistributed by Kajiya-Kay's lobe (bakeLighting), so the
         // highlight has the fibre's own colour (a dyed silk's) and the mean light is the matte felt's.
+        if (wool && sculpture) {
+            // A sculpture shows where its light is: the wool's response at the full light (T 1), times the
+            // light's own ratio to it, A + T D over A + D, as light acts on a matte surface (never past
+            // white, so a white face keeps its fibres' shading). A white face turned away keeps the ambient's share, not 0.7 of its white
+            // (1 - (1 - c)^k flattens every light colour), and a yellow stays yellow in its shadow (per
+            // channel the response turned it orange). Past white the colour is scaled down whole.
+            const glm::vec3 k0 = L.exposure * (L.ambient + L.diffuse), a = logAbsorb[f];
+            const glm::vec3 w0 = 1.0f - glm::vec3(std::exp2(k0.r * a.r), std::exp2(k0.g * a.g), std::exp2(k0.b * a.b));
+            glm::vec3 o = w0 * (L.ambient + T * L.diffuse) / (L.ambient + L.diffuse);
+            if (sheen) o *= sheenGain(highlight[v], std::max({o.r, o.g, o.b}));
+            const float m = std::max({o.r, o.g, o.b});
+            return m > 1.0f ? o / m : o;
+        }
         if (wool) {
             // Eq. 5's light k = X (A + T D) as the wool's response: 1 - (1 - c)^k, per channel.
             const glm::vec3 k = L.exposure * (L.ambient + T * L.diffuse), a = logAbsorb[f];

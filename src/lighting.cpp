@@ -19,6 +19,7 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
     LitFibers lit;
     const size_t nv = fibers.vertexCount();
     lit.settings = light;
+    lit.sculpture = core != nullptr;
     lit.light.resize(nv);           // BigArray: left untouched here, first touched by the parallel loop
     const bool wool = light.response == Response::Wool, sheen = light.sheen > 0.0f;
     if (sheen) lit.highlight.resize(nv);

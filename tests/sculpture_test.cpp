@@ -2,6 +2,7 @@
 // future work. Properties of the roots, the strands on the surface, the core's shadow, the preview, and
 // reading models in every form felt's users feed it.
 #include "model_internal.h"
+#include "settings.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -879,4 +880,78 @@ TEST(SculptureShells, TheAtlassGlbGivesTheShellsTheirOwnVerticesUvsAndIndicesOve
         EXPECT_EQ(g.samplers[size_t(tex.sampler)].wrapS, 33071);  // clamped: the atlas lies inside the texture
         EXPECT_EQ(g.samplers[size_t(tex.sampler)].wrapT, 33071);
     }
+}
+
+namespace {
+
+// The mean linear luminance of the middle quarter of a face-on preview of a sculpture, and its pixels.
+Picture faceOn(const Sculpture& sc, float az, float el, int size) {
+    PreviewSettings p;
+    p.autoView = false;
+    p.azimuth = az;
+    p.elevation = el;
+    p.size = {size, size};
+    p.background = glm::vec4(0.0f);
+    return renderPreview(sc.fibers, sc.lit, sc.surface->framing(sc.fibers, p), p, &sc.model);
+}
+
+double middleLuminance(const Picture& p) {
+    double sum = 0;
+    size_t n = 0;
+    for (int y = p.height * 3 / 8; y < p.height * 5 / 8; ++y)
+        for (int x = p.width * 3 / 8; x < p.width * 5 / 8; ++x) {
+            const glm::vec4 c = p.at(x, y);
+            if (c.a < 0.5f) continue;
+            sum += 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b, ++n;
+        }
+    return n ? sum / double(n) : 0.0;
+}
+
+Settings pictureSculpture() {
+    Settings s;
+    EXPECT_EQ(applyStyle(s, "picture"), "");
+    s.fibers.paletteResponse = paletteResponse(s.light);
+    s.fibers.roots = 6000;
+    s.shadow.lightDir = {-1.0f, 0.2f, 0.4f};  // from the left side (-x), a little from the front
+    return s;
+}
+
+}  // namespace
+
+TEST(Sculpture, FacesShowWhereTheLightIsAndAYellowStaysYellowInItsShadow) {
+    // Issue 28, goal 5. A white cube lit from its -x side: the face turned away (+x, in the core's shadow)
+    // at most 0.6 of the lit face's linear luminance, and the front (+z, the light at 66 degrees from its
+    // normal) at least 10% darker than the -x face (the wool response alone, 1 - (1 - c)^k, kept a white at
+    // 0.95-1.0 from every side); a yellow sphere's darkest and lightest 10% within 8 degrees of hue.
+    TempDir d;
+    const Settings s = pictureSculpture();
+    const std::string cubePath = d.file("white.glb");
+    writeModel(cubePath, samples::cube(0.15f, flatImage(32, 32, glm::vec3(0.9f))));
+    const Sculpture cube = sculpt(readModel(cubePath), s, 4);
+    const double lit = middleLuminance(faceOn(cube, 90.0f, 0.0f, 128));    // the -x face
+    const double away = middleLuminance(faceOn(cube, -90.0f, 0.0f, 128));  // the +x face
+    const double front = middleLuminance(faceOn(cube, 0.0f, 0.0f, 128));   // the +z face
+    std::printf("[ white cube ] -x %.3f, +z %.3f (%.2f), +x %.3f (%.2f)\n", lit, front, front / lit, away, away / lit);
+    EXPECT_GT(lit, 0.3);
+    EXPECT_LE(away, 0.6 * lit);
+    EXPECT_LE(front, 0.9 * lit);
+    const std::string spherePath = d.file("yellow.glb");
+    writeModel(spherePath, samples::sphere(16, 32, 0.1f, flatImage(32, 32, glm::vec3(0.9f, 0.65f, 0.05f))));
+    const Sculpture sphere = sculpt(readModel(spherePath), s, 4);
+    const Picture p = faceOn(sphere, kModelAzimuth, kModelElevation, 192);
+    std::vector<std::pair<float, glm::vec3>> px;
+    for (const glm::vec4& c : p.pixels)
+        if (c.a > 0.99f) px.push_back({0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b, glm::vec3(c)});
+    ASSERT_GT(px.size(), 1000u);
+    std::sort(px.begin(), px.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    auto hue = [&](size_t b, size_t e) {
+        glm::vec3 m(0.0f);
+        for (size_t i = b; i < e; ++i) m += px[i].second;
+        const glm::vec3 q = linearToLab(m / float(e - b));
+        return glm::degrees(std::atan2(q.z, q.y));
+    };
+    const float dark = hue(0, px.size() / 10), light = hue(px.size() - px.size() / 10, px.size());
+    std::printf("[ yellow sphere ] hue of the darkest 10%% %.1f, of the lightest %.1f\n", dark, light);
+    EXPECT_LE(std::fabs(light - dark), 8.0f);
+    EXPECT_LT(px.front().first, 0.6f * px.back().first) << "and it is shaded";
 }
