@@ -116,6 +116,9 @@ const std::vector<StyleDef>& styles() {
              f.curl = 0.6f;
              f.curlPeriod = 8.0f;
              f.lean = 0.0f;
+             // The upright layers shadow the felt under them: 1.38 left every channel at 0.94-0.97 of the
+             // input's (felt_look --style moss, docs/look.md); 1.46 gives 0.98-0.99.
+             s.light.exposure = 1.46f;
          }},
         {"fur", "the picture's felt with 4 upright layers of 30-segment strands leaning along its edges (a direction map combs them)",
          [](Settings& s) {
@@ -128,6 +131,7 @@ const std::vector<StyleDef>& styles() {
              f.curl = 0.15f;
              f.curlPeriod = 10.0f;
              f.lean = 2.0f;
+             s.light.exposure = 1.46f;  // as moss's: 0.94-0.98 at 1.38, 0.98-1.00 at 1.46
          }},
     };
     return t;
