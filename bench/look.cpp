@@ -10,10 +10,16 @@
 //   |cos|   directed strands rooted on the top 10% of the input's gradient where wool grows (coverage > 0):
 //           mean |cos| of their chord to the edge's direction (the gradient turned 90 degrees)
 //   spill   on the synthetic checkerboard: the 10-90% width of the step across a cell border, output px
+//   glint   the sheen follows the strands: of the brightest 1% of pixels (each over its 9 x 9 mean, over the
+//           input's own such ratio), the share whose main strand (the one giving it most of its colour) lies within 20 degrees of the highlight's
+//           direction (the front view's in-plane direction across Kajiya-Kay's half vector H); (all) that
+//           share over every pixel a strand lies on, 0.22 for directions that ignore H
 //   heather colour variation at 4-16 output pixels inside flat patches (ratio to the input's), and the
 //           patches' mean colour difference (CIE76 dE) from the input
 //
-//   felt_look [--style NAME] [--seed N] [--OPTION VALUE]... IMAGE... [--synthetic]
+//   felt_look [--style NAME] [--seed N] [--compare STYLE] [--OPTION VALUE]... IMAGE... [--synthetic]
+// (--compare STYLE: each input's dL* and channel means against STYLE's on the same input; --model
+// cube|white-cube|yellow-sphere|PATH, repeatable: a sculpture's figures, measureSculpture)
 // (any of felt's options that take a value, applied after the style). In the environment:
 // FELT_LOOK_BANDS=1 also prints the fine texture by the input's luminance (its 4 x 4 blocks' own, at
 // the output's resolution); FELT_LOOK_LAYERS=1 each layer's shading; FELT_LOOK_PATCHES=1 (with
@@ -30,6 +36,8 @@
 #include <filesystem>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 using namespace felt;
@@ -48,6 +56,10 @@ struct Metrics {
     std::vector<glm::vec3> patchIn;   // its input's (Lab)
     std::vector<double> patchHeather; // its heather
     double fineBand[5] = {}, bandShare[5] = {};  // fine texture by the input's luminance (kBandEdges), and each band's share
+    // The sheen's direction (front view): of the brightest 1% of pixels (by their brightness over their 9 x 9
+    // mean, over the input's own there), the share whose main strand (the one giving it most of its colour) lies within 20 degrees of the highlight's
+    // direction, and that share over every pixel a strand lies on (a control: 40/180 for any direction).
+    double glintShare = NAN, glintAll = NAN;
 };
 
 // Input luminance bands for fine texture by lightness (FELT_LOOK_BANDS): [edge i, edge i + 1).
@@ -55,6 +67,8 @@ constexpr double kBandEdges[6] = {0.0, 0.1, 0.3, 0.5, 0.8, 1.01};
 
 Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, const FiberSet& f, const Picture& p, int cell) {
     Metrics m{};
+    const Framing frame = plane.framing(f);
+    const glm::vec3 half = glm::normalize(glm::normalize(s.shadow.lightDir) + glm::normalize(s.light.toViewer));  // Kajiya-Kay's H
     const int k = s.fibers.scale, w = in.width, h = in.height;
     // 1. Lightness and channel means, at the input's resolution, over the input's opaque pixels.
     double Lin = 0, Lout = 0, cin[3] = {0, 0, 0}, cout[3] = {0, 0, 0};
@@ -143,6 +157,80 @@ Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, con
     for (int b = 0; b < 5; ++b) {
         m.fineBand[b] = bandBlocks[b] ? bandFine[b] / double(bandBlocks[b]) : NAN;
         m.bandShare[b] = blocks ? double(bandBlocks[b]) / double(blocks) : 0.0;
+    }
+    // 5. The sheen follows the strands: Kajiya and Kay's highlight peaks on strands across the half vector
+    // H of the light and the viewer (sin(t, H)^p), so in the front view on strands along the picture's
+    // direction perpendicular to H's in-plane part. Each pixel takes the segment direction of the strand
+    // that gives it most of its colour (the fibre array is the painter's order; a segment is sampled
+    // every quarter pixel along it).
+    if (frame.width > 0 && glm::length(glm::vec2(half)) > 1e-3f) {
+        std::vector<float> ang(size_t(W) * H, NAN), weight(size_t(W) * H, 0.0f), theta(size_t(W) * H, 0.0f);
+        std::vector<uint32_t> seen(size_t(W) * H, UINT32_MAX);  // the last strand that touched the pixel
+        std::vector<size_t> touched;
+        const glm::vec3 lo = frame.lo, hi = frame.hi;
+        const float sx = float(W) / std::max(hi.x - lo.x, 1e-12f), sy = float(H) / std::max(hi.y - lo.y, 1e-12f);
+        size_t layer = 0;
+        for (size_t fi = 0; fi < f.fiberCount(); ++fi) {
+            while (fi >= f.layerStart[layer + 1]) ++layer;
+            const float alpha = f.opacity.empty() ? f.layerOpacity[layer] : f.opacity[fi];
+            touched.clear();
+            for (uint32_t v = f.fiberStart[fi]; v + 1 < f.fiberStart[fi + 1]; ++v) {
+                const glm::vec3 a = f.positions[v], b = f.positions[v + 1];
+                const glm::vec2 pa((a.x - lo.x) * sx, (hi.y - a.y) * sy), pb((b.x - lo.x) * sx, (hi.y - b.y) * sy);
+                const float len = glm::length(pb - pa);
+                if (!(len > 1e-6f)) continue;
+                const float th = std::atan2(b.y - a.y, b.x - a.x);  // in the world's plane
+                const int n = std::max(1, int(std::ceil(len * 4.0f)));
+                for (int j = 0; j <= n; ++j) {
+                    const glm::vec2 q = pa + (pb - pa) * (float(j) / float(n));
+                    const int x = int(std::floor(q.x)), y = int(std::floor(q.y));
+                    if (x < 0 || y < 0 || x >= W || y >= H) continue;
+                    const size_t i = size_t(y) * W + x;
+                    if (seen[i] != uint32_t(fi)) seen[i] = uint32_t(fi), touched.push_back(i);
+                    theta[i] = th;
+                }
+            }
+            // Composited "over", a strand drawn later takes alpha of a pixel and leaves 1 - alpha of what
+            // was there: the pixel's largest contribution stays the largest of those before, or is this one.
+            for (size_t i : touched) {
+                weight[i] *= 1.0f - alpha;
+                if (alpha >= weight[i]) weight[i] = alpha, ang[i] = theta[i];
+            }
+        }
+        const float want = std::atan2(half.x, -half.y);  // the in-plane direction perpendicular to H's
+        auto near = [&](float a) {
+            float d = std::fmod(std::fabs(a - want), float(M_PI));  // undirected: modulo 180 degrees
+            d = std::min(d, float(M_PI) - d);
+            return d <= glm::radians(20.0f);
+        };
+        std::vector<std::pair<float, size_t>> bright;
+        size_t all = 0, allNear = 0;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const size_t i = size_t(y) * W + x;
+                if (!inside[i] || std::isnan(ang[i]) || !(lum[i] > 0.0f)) continue;
+                ++all;
+                allNear += near(ang[i]);
+                const double ref = std::getenv("FELT_LOOK_GLINT_ABS") ? boxMeanOf(integralIn, x - 4, y - 4, x + 5, y + 5) : boxMean(x - 4, y - 4, x + 5, y + 5) * lumIn[i] / std::max(boxMeanOf(integralIn, x - 4, y - 4, x + 5, y + 5), 1e-6);
+                bright.push_back({float(lum[i] / std::max(ref, 1e-6)), i});
+            }
+        if (!bright.empty()) {
+            const size_t top = std::max<size_t>(1, bright.size() / 100);
+            std::nth_element(bright.begin(), bright.begin() + top, bright.end(), [](const auto& u, const auto& w2) { return u.first > w2.first; });
+            size_t n = 0;
+            for (size_t j = 0; j < top; ++j) n += near(ang[bright[j].second]);
+            m.glintShare = double(n) / double(top);
+            if (std::getenv("FELT_LOOK_GLINT")) {  // the brightest 1% and all pixels by their strand's angle from the highlight's
+                int hb[9] = {}, ha[9] = {};
+                auto bin = [&](float a) { float d = std::fmod(std::fabs(a - want), float(M_PI)); d = std::min(d, float(M_PI) - d); return std::min(8, int(d / glm::radians(10.0f))); };
+                for (size_t j = 0; j < top; ++j) ++hb[bin(ang[bright[j].second])];
+                for (const auto& q : bright) ++ha[bin(ang[q.second])];
+                std::printf("  glint by 10-degree bins from the highlight's direction (brightest 1%% / all):");
+                for (int j = 0; j < 9; ++j) std::printf(" %.3f/%.3f", hb[j] / double(top), ha[j] / double(bright.size()));
+                std::printf("\n");
+            }
+            m.glintAll = double(allNear) / double(all);
+        }
     }
     // 4. Edge following: the input's Sobel gradient (display luminance times coverage, as Eq. 4 has it
     // in felt: a cut-out's visible edge is its alpha's).
@@ -278,6 +366,106 @@ Metrics measure(const Image& in, const Settings& s, const ImagePlane& plane, con
     return m;
 }
 
+// Sculptures (issue 28, goal 5): a model lit from one side. Each face-on view (the cube's six faces at
+// azimuths 0, 90, 180, -90 and elevations +-90) gives the mean linear luminance of the middle of the
+// preview, over the brightest; the default three-quarter view gives the hue (CIE Lab) of its darkest and
+// lightest 10% of model pixels, the strands' median length in preview pixels and the fine texture (4 x 4
+// blocks inside the model).
+void measureSculpture(const std::string& name, const Model& model, const Settings& s) {
+    const MeshSurface surface(model, s.fibers, s.seed);
+    const FiberSet f = growFibers(surface, planStrands(surface, s.fibers, s.seed), s.fibers, s.seed);
+    const ShadowGrid grid = buildShadowGrid(f, s.shadow, &model);
+    LightSettings light = s.light;
+    light.toViewer = viewerDirection(kModelAzimuth, kModelElevation);
+    const LitFibers lit = bakeLighting(f, grid, light, &model);
+    auto preview = [&](float az, float el, int size) {
+        PreviewSettings p = s.preview;
+        p.autoView = false;
+        p.azimuth = az, p.elevation = el;
+        p.size = {size, size};
+        p.background = glm::vec4(0.0f);
+        return std::make_pair(renderPreview(f, lit, surface.framing(f, p), p, &model), surface.framing(f, p));
+    };
+    std::printf("%s: %zu strands, light %.2f,%.2f,%.2f\n", name.c_str(), f.fiberCount(), s.shadow.lightDir.x, s.shadow.lightDir.y, s.shadow.lightDir.z);
+    const glm::vec2 views[6] = {{0, 0}, {90, 0}, {180, 0}, {-90, 0}, {0, 89.9f}, {0, -89.9f}};
+    const char* faces[6] = {"+z", "-x", "-z", "+x", "+y", "-y"};
+    double Y[6], hi = 0;
+    for (int i = 0; i < 6; ++i) {
+        const Picture p = preview(views[i].x, views[i].y, 256).first;
+        double sum = 0;
+        size_t n = 0;
+        for (int y = p.height * 3 / 8; y < p.height * 5 / 8; ++y)
+            for (int x = p.width * 3 / 8; x < p.width * 5 / 8; ++x) {
+                const glm::vec4 c = p.at(x, y);
+                if (c.a < 0.5f) continue;
+                sum += luminance(glm::vec3(c) * c.a), ++n;
+            }
+        Y[i] = n ? sum / double(n) : 0.0;
+        hi = std::max(hi, Y[i]);
+    }
+    std::printf("  face luminance (linear, over the brightest):");
+    for (int i = 0; i < 6; ++i) std::printf("  %s %.4f (%.2f)", faces[i], Y[i], Y[i] / std::max(hi, 1e-12));
+    std::printf("\n");
+    // The three-quarter view at the default preview size.
+    const auto [p, fr] = preview(kModelAzimuth, kModelElevation, 1024);
+    std::vector<std::pair<float, glm::vec3>> px;
+    for (const glm::vec4& c : p.pixels)
+        if (c.a > 0.99f) px.push_back({luminance(glm::vec3(c)), glm::vec3(c)});
+    std::sort(px.begin(), px.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    auto hueOf = [&](size_t b, size_t e) {
+        glm::vec3 m(0.0f);
+        for (size_t i = b; i < e; ++i) m += px[i].second;
+        const glm::vec3 q = lab(m / float(std::max<size_t>(e - b, 1)));
+        return std::make_pair(glm::degrees(std::atan2(q.z, q.y)), std::hypot(q.y, q.z));
+    };
+    const size_t tenth = px.size() / 10;
+    const auto [hueDark, chromaDark] = hueOf(0, tenth);
+    const auto [hueLight, chromaLight] = hueOf(px.size() - tenth, px.size());
+    float dh = std::fabs(hueLight - hueDark);
+    dh = std::min(dh, 360.0f - dh);
+    if (chromaDark < 2.0f || chromaLight < 2.0f) dh = NAN;  // grey: no hue
+    // Strand lengths on screen: the preview's rotation (preview.cpp, makeView) and its pixels per metre.
+    const float az = glm::radians(kModelAzimuth), el = glm::radians(kModelElevation);
+    const glm::vec3 r0(std::cos(az), 0.0f, std::sin(az)), r1(std::sin(az) * std::sin(el), std::cos(el), -std::cos(az) * std::sin(el));
+    float lox = INFINITY, hix = -INFINITY, loy = INFINITY, hiy = -INFINITY;
+    for (int c = 0; c < 8; ++c) {
+        const glm::vec3 q(c & 1 ? fr.hi.x : fr.lo.x, c & 2 ? fr.hi.y : fr.lo.y, c & 4 ? fr.hi.z : fr.lo.z);
+        lox = std::min(lox, glm::dot(r0, q)), hix = std::max(hix, glm::dot(r0, q));
+        loy = std::min(loy, glm::dot(r1, q)), hiy = std::max(hiy, glm::dot(r1, q));
+    }
+    const float k = std::min(float(p.width) / (hix - lox), float(p.height) / (hiy - loy));
+    std::vector<float> len;
+    for (size_t i = 0; i < f.fiberCount(); i += 7) {
+        float l = 0.0f;
+        for (uint32_t v = f.fiberStart[i]; v + 1 < f.fiberStart[i + 1]; ++v) {
+            const glm::vec3 d = f.positions[v + 1] - f.positions[v];
+            l += k * std::hypot(glm::dot(r0, d), glm::dot(r1, d));
+        }
+        len.push_back(l);
+    }
+    std::sort(len.begin(), len.end());
+    double fine = 0;
+    size_t blocks = 0;
+    for (int y = 0; y + 4 <= p.height; y += 4)
+        for (int x = 0; x + 4 <= p.width; x += 4) {
+            double mean = 0, sq = 0;
+            bool in = true;
+            for (int dy = 0; dy < 4 && in; ++dy)
+                for (int dx = 0; dx < 4; ++dx) {
+                    const glm::vec4 c = p.at(x + dx, y + dy);
+                    if (c.a < 0.99f) { in = false; break; }
+                    const double l = luminance(glm::vec3(c));
+                    mean += l, sq += l * l;
+                }
+            if (!in || !(mean > 1e-4)) continue;
+            mean /= 16.0;
+            fine += std::sqrt(std::max(0.0, sq / 16.0 - mean * mean)) / mean, ++blocks;
+        }
+    std::printf("  view %g,%g at %dx%d: hue darkest 10%% %.1f (C* %.1f), lightest 10%% %.1f (C* %.1f): %.1f degrees apart; strands %.1f px long (median; 10%%: %.1f), fine %.3f\n",
+                double(kModelAzimuth), double(kModelElevation), p.width, p.height, hueDark, chromaDark, hueLight, chromaLight, dh,
+                len.empty() ? 0.0 : len[len.size() / 2], len.empty() ? 0.0 : len[len.size() / 10], blocks ? fine / double(blocks) : 0.0);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -285,11 +473,15 @@ int main(int argc, char** argv) {
     uint64_t seed = 1;
     std::vector<std::string> inputs;
     bool synthetic = false;
+    std::vector<std::string> models;  // --model cube|white-cube|yellow-sphere|PATH: the sculpture figures
+    std::string compare;  // --compare STYLE: also each input's lightness and channels against that style's
     std::vector<std::pair<std::string, std::string>> options;  // any of felt's options, after the style
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--style") && i + 1 < argc) style = argv[++i];
         else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
         else if (!std::strcmp(argv[i], "--synthetic")) synthetic = true;
+        else if (!std::strcmp(argv[i], "--compare") && i + 1 < argc) compare = argv[++i];
+        else if (!std::strcmp(argv[i], "--model") && i + 1 < argc) models.push_back(argv[++i]);
         else if (!std::strncmp(argv[i], "--", 2) && i + 1 < argc) options.push_back({argv[i] + 2, argv[i + 1]}), ++i;
         else inputs.push_back(argv[i]);
     }
@@ -311,7 +503,22 @@ int main(int argc, char** argv) {
         s.fibers.paletteResponse = paletteResponse(s.light);  // as runFelt does
         s.preview.background = glm::vec4(0.0f);  // transparent: its alpha is the strands' coverage; measured over black
         std::printf("felt_look: style %s, seed %llu\n", style.empty() ? "(library defaults: paper)" : style.c_str(), (unsigned long long)seed);
-        std::printf("%-22s %7s %6s %6s %6s %6s %7s %6s %6s %8s %6s %5s %11s\n", "input", "dL*", "R", "G", "B", "cover", "specks", "fine", "|cos|", "heather", "dE", "n", "spill px");
+        for (const std::string& mname : models) {
+            Model model;
+            if (mname == "cube" || mname == "white-cube" || mname == "yellow-sphere") {
+                const fs::path tmp = fs::temp_directory_path() / ("felt_look_" + std::to_string(::getpid()) + ".glb");
+                writeModel(tmp.string(), mname == "cube" ? samples::modelByName("cube", 8)
+                                         : mname == "white-cube" ? samples::cube(0.15f, samples::flatImage(64, 64, glm::vec3(0.9f)))
+                                                                 : samples::sphere(24, 48, 0.1f, samples::flatImage(64, 64, glm::vec3(0.9f, 0.65f, 0.05f))));
+                model = readModel(tmp.string());
+                fs::remove(tmp);
+            } else {
+                model = readModel(mname);
+            }
+            measureSculpture(mname, model, s);
+        }
+        if (inputs.empty() && !synthetic) return 0;
+        std::printf("%-22s %7s %6s %6s %6s %6s %7s %6s %6s %8s %6s %5s %11s %6s %6s\n", "input", "dL*", "R", "G", "B", "cover", "specks", "fine", "|cos|", "heather", "dE", "n", "spill px", "glint", "(all)");
         std::vector<std::pair<std::string, Image>> images;
         for (const std::string& path : inputs) images.push_back({fs::path(path).filename().string(), readImage(path)});
         if (synthetic)
@@ -339,6 +546,22 @@ int main(int argc, char** argv) {
                 const Felt run0 = feltOf(plane, s0);
                 m0 = measure(img, s0, plane, run0.f, run0.p, 0);
             }
+            if (std::getenv("FELT_LOOK_GLINT") && !lit.highlight.empty()) {  // the sheen's gain by the strand's angle from the highlight's
+                const glm::vec3 Hh = glm::normalize(glm::normalize(s.shadow.lightDir) + glm::normalize(s.light.toViewer));
+                const float want = std::atan2(Hh.x, -Hh.y);
+                double g[9] = {}, n[9] = {};
+                for (size_t fi = 0; fi < f.fiberCount(); ++fi)
+                    for (uint32_t v = f.fiberStart[fi]; v + 1 < f.fiberStart[fi + 1]; ++v) {
+                        const glm::vec3 d = f.positions[v + 1] - f.positions[v];
+                        float a = std::fmod(std::fabs(std::atan2(d.y, d.x) - want), float(M_PI));
+                        a = std::min(a, float(M_PI) - a);
+                        const int b = std::min(8, int(a / glm::radians(10.0f)));
+                        g[b] += lit.highlight[v], n[b] += 1;
+                    }
+                std::printf("  sheen gain by 10-degree bins:");
+                for (int b = 0; b < 9; ++b) std::printf(" %.2f (%.0f%%)", g[b] / std::max(n[b], 1.0), 100.0 * n[b] / double(f.vertexCount()));
+                std::printf("\n");
+            }
             if (std::getenv("FELT_LOOK_LAYERS")) {  // each layer's mean shading: lit over strand luminance
                 for (size_t L = 0; L < f.layerCount(); ++L) {
                     double sh = 0, lo = INFINITY, hi = 0;
@@ -357,8 +580,20 @@ int main(int argc, char** argv) {
             const Metrics m = measure(img, s, plane, f, p, name == "(checker)" ? std::max(1, img.width / 8) : 0);
             char spill[32] = "-";
             if (std::isfinite(m.spill)) std::snprintf(spill, sizeof spill, "%.1f +- %.1f", m.spill, m.spillStd);
-            std::printf("%-22s %+7.2f %6.3f %6.3f %6.3f %6.3f %6.3f%% %6.3f %6.3f %8.3f %6.2f %5zu %11s\n", name.c_str(), m.dL, m.ratio[0], m.ratio[1],
-                        m.ratio[2], m.cover, 100.0 * m.specks, m.fine, m.cosTop, m.heather, m.patchDE, m.patches, spill);
+            std::printf("%-22s %+7.2f %6.3f %6.3f %6.3f %6.3f %6.3f%% %6.3f %6.3f %8.3f %6.2f %5zu %11s %6.3f %6.3f\n", name.c_str(), m.dL, m.ratio[0], m.ratio[1],
+                        m.ratio[2], m.cover, 100.0 * m.specks, m.fine, m.cosTop, m.heather, m.patchDE, m.patches, spill, m.glintShare, m.glintAll);
+            if (!compare.empty()) {  // the same input in another style (goal: silk within +3 L* and 10% of the picture style)
+                Settings sc;
+                if (std::string err = applyStyle(sc, compare); !err.empty()) throw Error(Phase::Usage, err);
+                sc.seed = s.seed;
+                sc.fibers.paletteResponse = paletteResponse(sc.light);
+                sc.preview.background = s.preview.background;
+                const ImagePlane planeC(img, {}, sc.fibers);
+                const Felt runC = feltOf(planeC, sc);
+                const Metrics mc = measure(img, sc, planeC, runC.f, runC.p, 0);
+                std::printf("%-22s against --style %s: dL* %+.2f  R %.3f  G %.3f  B %.3f  (its glint %.3f)\n", "", compare.c_str(), m.dL - mc.dL,
+                            m.ratio[0] / mc.ratio[0], m.ratio[1] / mc.ratio[1], m.ratio[2] / mc.ratio[2], mc.glintShare);
+            }
             if (std::getenv("FELT_LOOK_BANDS")) {  // fine texture by the input's luminance Y: band share, fine
                 std::printf("%-22s fine by input Y:", "");
                 for (int b = 0; b < 5; ++b)
