@@ -574,7 +574,12 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Fram
 // runs down the image, as a picture's rows do), drawn by render() over nothing as a front view of the
 // plane z = 0 whose box is the texture: so the shells get the preview's lines, painter's order and bands.
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const MeshSurface& surface, const Model& model,
-                      const ExportSettings& s) {
+                      const ExportSettings& given) {
+    // --shell-alpha auto on a sculpture is hashed: no one order of blended shells is right from every
+    // view of a model (a beak's upper shells painted over the duck's eye beside it, issue 25: its eye
+    // crop r 0.62 in blue blended, 0.91 hashed, docs/sculptures.md); a flat piece's, bottom to top, is.
+    ExportSettings s = given;
+    if (s.shellAlpha == ShellAlpha::Auto) s.shellAlpha = ShellAlpha::Hashed;
     ShellSet set;
     shellMaterial(set, baked, s);
     const LitFibers wool = s.material == MaterialKind::Lit ? woolColours(baked) : LitFibers();

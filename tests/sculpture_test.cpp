@@ -595,6 +595,7 @@ TEST(SculptureShells, EachTexelShowsTheWoolGrownOverItsPlaceInTheModelsTexture) 
     const Settings s = flatLight();
     const Sculpture sc = sculpt(loadedSample("torus", 48, d), s);
     ExportSettings e;
+    e.shellAlpha = ShellAlpha::Blend;  // the blended texture's colours (a sculpture's auto is hashed)
     e.shellSize = 256;
     const ShellSet set = renderShells(sc.fibers, sc.lit, *sc.surface, sc.model, e);
     ASSERT_EQ(set.shells.size(), 4u);
@@ -646,6 +647,7 @@ TEST(SculptureShells, TheGlbMovesTheSurfaceAlongItsWeldedNormalsOverTheCoreAndSt
     e.shells = 3;
     e.shellSize = 64;
     e.shellUVs = ShellUVs::Model;  // the model's own UVs (the cube's overlap: auto takes an atlas, next tests)
+    e.shellAlpha = ShellAlpha::Blend;  // BLEND materials (a sculpture's auto is hashed: the Lit/Hashed test below)
     const ShellSet set = renderShells(sc.fibers, sc.lit, *sc.surface, sc.model, e);
     const std::string path = d.file("c.glb");
     const GlbStats st = writeShellsGlb(path, set, "cube.glb", &sc.model, &sc.lit);

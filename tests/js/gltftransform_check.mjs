@@ -168,7 +168,16 @@ console.log(`gltftransform_check: ${label}: glTF-Transform ${version}: ${meshes.
 const feltMeshes = meshes.filter((m) => !isCore(m));
 const primitives = feltMeshes.reduce((s, m) => s + Number(m.meshPrimitives), 0);
 // The file's facts without the core, as the report's glb counts are.
-const feltFile = core ? { ...file, perPrimitive: feltPrims, vertices: file.vertices - core.vertices, indices: file.indices - 3 * core.triangles } : file;
+// Its COLOR_0 range too: over the felt's primitives, as the client's above (a core lit at full light
+// reaches 1.0 where no strand does).
+function colorOver(prims) {
+  const c = prims.find((p) => p.color).color;
+  const min = c.min.map((_, k) => Math.min(...prims.filter((p) => p.color).map((p) => p.color.min[k])));
+  const max = c.max.map((_, k) => Math.max(...prims.filter((p) => p.color).map((p) => p.color.max[k])));
+  return { ...file.color, min, max };
+}
+const feltFile = core ? { ...file, perPrimitive: feltPrims, vertices: file.vertices - core.vertices, indices: file.indices - 3 * core.triangles,
+  color: colorOver(feltPrims) } : file;
 const err = checkAgainstFile({ meshes: feltMeshes.length, primitives, vertices, indices, colorMin: lo, colorMax: hi, alpha }, report, feltFile);
 if (err) fail(err);
 console.log(`gltftransform_check: ok ${label}`);
