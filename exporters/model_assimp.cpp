@@ -27,9 +27,15 @@ namespace {
 // Assimp's file access, guarded: what the model names (an OBJ's mtllib) is read only from the allowed
 // folders and only as a regular file (a FIFO would block Assimp's fopen). The first refusal is kept, to
 // be the run's one error line: Assimp itself only warns about a material file it cannot open.
+std::string lowerExtension(const fs::path& p) {
+    std::string e = p.extension().string();
+    for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return e;
+}
+
 class GuardedIO : public Assimp::DefaultIOSystem {
 public:
-    GuardedIO(const ModelFolders& f, std::string& refused) : folders_(f), refused_(refused) {}
+    GuardedIO(const ModelFolders& f, std::string& refused, bool objLike) : folders_(f), refused_(refused), objLike_(objLike) {}
     bool Exists(const char* file) const override { return allowed(file) && DefaultIOSystem::Exists(file); }
     Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
         if (!allowed(file)) return nullptr;
@@ -45,17 +51,11 @@ public:
 
 private:
     // A file the model names, read by Assimp's OBJ importer as its material library: any file ending .mtl,
-    // and any other file when the model is an OBJ (or of a name Assimp will sniff by content).
+    // and any other file when the model is an OBJ (or of a name Assimp will sniff by content: objLike_).
     bool sideFile(const char* file) const {
         std::error_code ec;
         if (fs::equivalent(file, folders_.model, ec)) return false;
-        auto ext = [](const fs::path& p) {
-            std::string e = p.extension().string();
-            for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
-            return e;
-        };
-        const std::string model = ext(folders_.model);
-        return ext(file) == ".mtl" || model == ".obj" || !Assimp::Importer().IsExtensionSupported(model);
+        return objLike_ || lowerExtension(file) == ".mtl";
     }
 
     // Assimp 5.2's MTL reader dereferences its current material, null until a material is made, on
@@ -94,6 +94,7 @@ private:
     }
     const ModelFolders& folders_;
     std::string& refused_;
+    const bool objLike_;
 };
 
 // Assimp's PLY reader trusts the header: a file cut short crashed it (reading past its buffer), tripped
@@ -109,8 +110,7 @@ void checkPly(const std::string& path) {
     // Assimp's PLY reader takes any first line that begins "ply" in either case ("plyt ..." too: felt_fuzz
     // model found one that reached the triangulation's assertion). By that test for a .ply file, by an
     // exact "ply" line for a file of another name that Assimp may still read as PLY.
-    std::string ext = fs::path(path).extension().string();
-    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    const std::string ext = lowerExtension(path);
     auto lower = [](char c) { return char(std::tolower(static_cast<unsigned char>(c))); };
     const bool plyMagic = lower(magic[0]) == 'p' && lower(magic[1]) == 'l' && lower(magic[2]) == 'y';
     const bool exact = std::memcmp(magic, "ply", 3) == 0 && (magic[3] == '\n' || magic[3] == '\r');
@@ -269,7 +269,8 @@ Model readAssimp(const std::string& path, const ModelFolders& folders, double li
     checkPly(path);
     Assimp::Importer imp;
     std::string refused;
-    imp.SetIOHandler(new GuardedIO(folders, refused));  // the importer owns it
+    const std::string ext = lowerExtension(path);
+    imp.SetIOHandler(new GuardedIO(folders, refused, ext == ".obj" || !imp.IsExtensionSupported(ext)));  // the importer owns it
     // Triangles only, every node's transform baked in, UVs with v down the image as glTF has them. The
     // importer's scene is validated (indices within the vertices, no empty face, ...) before any step
     // runs on it: a bad file is an error, not an assertion inside the triangulation (issue 26).
