@@ -50,18 +50,24 @@ const std::vector<std::string>& imageExtensions() {
     return e;
 }
 
+// A run small enough to try thousands of times: one layer of each kind, two segments a strand.
+static Settings smallRun(const std::string& input) {
+    Settings s;
+    s.input = input;
+    s.maxMemoryGiB = kMaxMemoryGiB;
+    s.fibers.undirectedLayers = 1;
+    s.fibers.directedLayers = 1;
+    s.fibers.segments = 2;
+    return s;
+}
+
 int image(const uint8_t* data, size_t size) {
     if (size < 1) return 0;
     const auto& ext = imageExtensions();
     const std::string path = gDir + "/input." + ext[data[0] % ext.size()];
     writeFileBytes(path, data + 1, size - 1);
     try {
-        Settings s;
-        s.input = path;
-        s.maxMemoryGiB = kMaxMemoryGiB;
-        s.fibers.undirectedLayers = 1;
-        s.fibers.directedLayers = 1;
-        s.fibers.segments = 2;
+        Settings s = smallRun(path);
         s.fibers.scale = 1;
         const ImageInfo info = probeImage(path);
         checkMemory(info, s);
@@ -193,12 +199,7 @@ int model(const uint8_t* data, size_t size) {
     }
     if (parts.size() > 2) writeFileBytes(dir + "/t.png", parts[2].data(), parts[2].size());
     try {
-        Settings s;
-        s.input = path;
-        s.maxMemoryGiB = kMaxMemoryGiB;
-        s.fibers.undirectedLayers = 1;
-        s.fibers.directedLayers = 1;
-        s.fibers.segments = 2;
+        Settings s = smallRun(path);
         s.fibers.roots = 40;
         const Model m = readModel(path, "", kMaxMemoryGiB * 1073741824.0);
         ++gReach.models;
