@@ -83,14 +83,24 @@ target_link_libraries(felt_fuzz PRIVATE felt_core draco::draco meshoptimizer::me
 set(FELT_FUZZ_IMAGE_RUNS 400 CACHE STRING "Runs of the image fuzz target in the 'fuzz' test label")
 set(FELT_FUZZ_OPTIONS_RUNS 5000 CACHE STRING "Runs of the option fuzz target in the 'fuzz' test label")
 set(FELT_FUZZ_MODEL_RUNS 2800 CACHE STRING "Runs of the model fuzz target in the 'fuzz' test label")
+# The label runs in a sanitized build's own ctest, or, with FELT_FUZZ_EXECUTABLE naming such a build's
+# felt_fuzz, in this build's ctest beside every other entry (scripts/test: one ctest run, so the fuzz
+# shares its two slots with the rest instead of running after them).
+set(FELT_FUZZ_EXECUTABLE "" CACHE FILEPATH "A sanitized build's felt_fuzz, run by this build's 'fuzz' label")
+set(fuzz_exe "")
 if(FELT_SANITIZE)
+  set(fuzz_exe $<TARGET_FILE:felt_fuzz>)
+elseif(FELT_FUZZ_EXECUTABLE)
+  set(fuzz_exe ${FELT_FUZZ_EXECUTABLE})
+endif()
+if(fuzz_exe)
   foreach(target image options model)
     string(TOUPPER ${target} upper)
     set(cost 20)
     if(target STREQUAL model)
       set(cost 45)
     endif()
-    add_test(NAME fuzz_${target} COMMAND felt_fuzz ${target} --runs ${FELT_FUZZ_${upper}_RUNS} --seed 1
+    add_test(NAME fuzz_${target} COMMAND ${fuzz_exe} ${target} --runs ${FELT_FUZZ_${upper}_RUNS} --seed 1
       --regressions ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions)
     # LeakSanitizer: one third-party leak suppressed, with its reason (fuzz/lsan.supp).
     set_tests_properties(fuzz_${target} PROPERTIES LABELS fuzz TIMEOUT 600 COST ${cost}
