@@ -69,8 +69,8 @@ constexpr int kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125, 
 
 // One chunk's geometry as written: vertices local to the chunk, indices into them. Built, encoded and
 // freed chunk by chunk in plain (malloc) vectors, so that the next chunk on the same thread reuses the
-// pages (the CLI keeps freed memory in the heap: keepFreedMemory, util.h): on this kind of VM a
-// first-touch page fault costs more than the encoding work per vertex.
+// pages (the CLI keeps freed memory in the heap: keepFreedMemory, util.h): a first-touch page fault can
+// cost more than the encoding work per vertex (felt_touch, bench/touch.cpp, measures both on a machine).
 struct LayerGeom {
     int layer = 0;
     StrandKind kind = StrandKind::Undirected;

@@ -132,14 +132,15 @@ struct ShadowSettings {
     glm::vec3 lightDir = {-0.5f, 0.6f, 0.6f};
     // Shadow grid cell, in output pixels. 3 (0.9 mm at the paper's size; the felt is ~33 px thick with its
     // outlying strands, ~18 cells along the light): the baked shading looks the same as with 2 on the
-    // preview, for 1/3.4 of the cells (3.9 M instead of 11.7 M at the paper's size; on this kind of VM
-    // the page faults of fresh grid memory cost as much as the splat).
+    // preview, for 1/3.4 of the cells (3.9 M instead of 11.7 M at the paper's size; the page faults of
+    // fresh grid memory can cost as much as the splat: bench/touch.cpp measures them on a machine).
     float voxelSize = 3.0f;
     // f of Eq. 1, in output pixels: the absorbing width of one strand. 0.07 output pixels (20 um at the
     // paper's 0.3 m / 1024 px, a fine wool fibre's diameter) leaves the bottom layer of the paper's
     // 12-layer felt at a mean T of about 0.45 under the default light (the top layer at about 0.9): a
-    // visible self-shadow, not a black one. (Its option is --density-scale.)
-    float fiberWidth = 0.07f;
+    // visible self-shadow, not a black one. One name from option to file: --extinction, this, ShadowGrid::
+    // extinction (in metres) and the .vdb's extinction_f.
+    float extinction = 0.07f;
 };
 
 // How Eq. 5's light acts on a strand's colour c: Linear, the paper's c x light; Wool, 1 - (1 - c)^light,

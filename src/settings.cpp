@@ -147,7 +147,7 @@ std::string applyStyle(Settings& s, const std::string& name) {
             d.set(preset);
             s.fibers = preset.fibers;
             s.shadow.voxelSize = preset.shadow.voxelSize;
-            s.shadow.fiberWidth = preset.shadow.fiberWidth;
+            s.shadow.extinction = preset.shadow.extinction;
             s.light = preset.light;
             s.exporter.simplify = preset.exporter.simplify;
             s.exporter.strandBase = preset.exporter.strandBase;
@@ -236,7 +236,7 @@ const std::vector<Option>& optionTable() {
         {"response", "KIND", "how Eq. 5's light acts on a colour c (wool: 1 - (1 - c)^light, never past white)", Kind::Choice, FIELD(s.light.response), {"linear", "wool"}},
         {"exposure", "X", "Eq. 5's light times X, to bring back the picture's lightness (1: the paper's); a colour past white keeps its hue", Kind::Float, FIELD(s.light.exposure)},
         {"voxel", "X", "shadow grid cell size, in output pixels", Kind::Float, FIELD(s.shadow.voxelSize)},
-        {"density-scale", "X", "f of Eq. 1: a strand's absorbing width, in output pixels", Kind::Float, FIELD(s.shadow.fiberWidth)},
+        {"extinction", "F", "f of Eq. 1: a strand's absorbing width, in output pixels (the .vdb's extinction_f, in metres)", Kind::Float, FIELD(s.shadow.extinction)},
         {"no-shadow", "", "no self-shadowing, T = 1 (the paper's Fig. 14 comparison)", Kind::Flag, FIELD(s.shadow.enabled), {}, false},
         {"target", "CLIENT", "a client's preset of --geometry, --compress and --colors (three, web: draco lines; babylon, godot, engine: shells, hashed; blender: none ribbons; archive: none lines, float colours; unity (glTFast), unreal (triangles only): shells, hashed, from their documentation, not tested here); options after it change them", Kind::Choice, FIELD(s.exporter.target), {"any", "three", "babylon", "godot", "blender", "web", "engine", "archive", "unity", "unreal"}},
         {"compress", "MODE", "glTF compression", Kind::Choice, FIELD(s.exporter.compress), {"draco", "meshopt", "none"}},
@@ -539,7 +539,7 @@ std::string validate(const Settings& s) {
         if (!(s.light.diffuse[k] >= 0)) return "--diffuse components must be >= 0";
     }
     if (!finite(s.shadow.voxelSize) || s.shadow.voxelSize <= 0) return "--voxel must be > 0";
-    if (!finite(s.shadow.fiberWidth) || s.shadow.fiberWidth < 0) return "--density-scale must be >= 0";
+    if (!finite(s.shadow.extinction) || s.shadow.extinction < 0) return "--extinction must be >= 0";
     if (s.exporter.positionBits < 8 || s.exporter.positionBits > 16) return "--position-bits must be 8..16";
     if (!finite(s.exporter.ribbonWidth) || s.exporter.ribbonWidth <= 0) return "--ribbon-width must be > 0";
     if (!finite(s.exporter.simplify) || s.exporter.simplify < 0 || s.exporter.simplify > 4) return "--simplify must be in [0, 4] output pixels";

@@ -687,7 +687,7 @@ ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, cons
     g.voxel = s.voxelSize * fibers.pitch;
     // f is given in output pixels (an absorbing strand width); the grid keeps it in metres. Without
     // self-shadowing it is 0: the density is still there (the VDB shows the felt) and T = 1 everywhere.
-    g.extinction = s.enabled ? s.fiberWidth * fibers.pitch : 0.0f;
+    g.extinction = s.enabled ? s.extinction * fibers.pitch : 0.0f;
     if (fibers.segmentCount() == 0 || !(g.voxel > 0.0f)) {
         setFrame(g, s.lightDir, fallbackReference(s.lightDir));
         return g;

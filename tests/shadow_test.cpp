@@ -58,11 +58,11 @@ void expectSlabBeerLambert(glm::vec3 lightDir) {
     ShadowSettings s;
     s.lightDir = lightDir;
     s.voxelSize = 2.0f;           // 2 cm cells
-    s.fiberWidth = 0.0125f;     // f = 1.25e-4 m: f rho ds = 0.1 per cell, lookup error (0.1)^2 / 8
+    s.extinction = 0.0125f;     // f = 1.25e-4 m: f rho ds = 0.1 per cell, lookup error (0.1)^2 / 8
     const ShadowGrid g = buildShadowGrid(slab, s);
     ASSERT_GT(g.dims.x * g.dims.y * g.dims.z, 0);
     const float rho = 1.0f / (kH * kH);
-    const float f = s.fiberWidth * kPitch;
+    const float f = s.extinction * kPitch;
     const float cosine = std::fabs(glm::normalize(lightDir).z);  // path length = vertical depth / cosine
     for (float depth : {0.05f, 0.1f, 0.2f, 0.3f}) {
         const glm::vec3 p(0.0f, 0.0f, kTop - depth);
@@ -139,7 +139,7 @@ TEST(ShadowGrid, DensePatchShadowsWhatIsBehindItNotBeside) {
         }
     ShadowSettings s;
     s.voxelSize = 2.0f;       // 1 cm cells
-    s.fiberWidth = 0.1f;    // f = 5e-4 m; patch rho = 4e4 / m^2: optical depth ~ 1.6 across the patch
+    s.extinction = 0.1f;    // f = 5e-4 m; patch rho = 4e4 / m^2: optical depth ~ 1.6 across the patch
     const ShadowGrid g = buildShadowGrid(b.done(), s);
     const glm::vec3 L = glm::normalize(s.lightDir);
     const glm::vec3 centre(0.0f, 0.0f, 0.025f);

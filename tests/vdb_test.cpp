@@ -96,7 +96,7 @@ TEST(Vdb, MetadataDescribesTheRun) {
         EXPECT_NEAR(g->metaValue<openvdb::Vec3d>("ambient").x(), w.s.light.ambient.x, 1e-6);
         EXPECT_NEAR(g->metaValue<openvdb::Vec3d>("diffuse").y(), w.s.light.diffuse.y, 1e-6);
         EXPECT_GT(g->metaValue<double>("density_scale"), 0.0);
-        EXPECT_NEAR(g->metaValue<double>("extinction_f"), w.s.shadow.fiberWidth * w.fibers.pitch, 1e-12);
+        EXPECT_NEAR(g->metaValue<double>("extinction_f"), w.s.shadow.extinction * w.fibers.pitch, 1e-12);
     }
 }
 

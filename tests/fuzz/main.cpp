@@ -88,7 +88,7 @@ std::vector<Input> optionSeeds() {
         {"-i", "in.png", "-o", "out/model.glb", "--compress", "meshopt", "--geometry", "ribbons"},
         {"in.png", "--seed", "7", "--light", "1,2,3", "--no-shadow", "--compress", "none"},
         {"in.png", "--preview-format", "exr", "--background", "0,0,0,0", "--view", "35,25", "--half"},
-        {"in.png", "--mask", "m.png", "--voxel", "2", "--density-scale", "0.2", "--no-vdb"},
+        {"in.png", "--mask", "m.png", "--voxel", "2", "--extinction", "0.2", "--no-vdb"},
         {"in.png", "--undirected", "2", "--directed", "1", "--segments", "3", "--scale", "2", "--sigma=0.5"},
         {"in.png", "--size", "0.01", "--segment-length", "2", "--layer-spacing", "0", "--ribbon-width", "1"},
         {"in.png", "--ambient", "0.5,0.4,0.3", "--diffuse", "1,1,1", "--opacity", "1", "--alpha", "2", "--beta", "0"},
