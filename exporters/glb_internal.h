@@ -36,6 +36,6 @@ void coreSamplers(JsonWriter& j, const Model& core);
 // sheen (--material lit): lit materials with KHR_materials_sheen of these factors instead of unlit ones.
 void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture, const SheenFactors* sheen = nullptr);
 // KHR_materials_sheen's object of a material's "extensions", with these factors.
-void sheenExtension(JsonWriter& j, const SheenFactors& sheen);
+void sheenExtension(JsonWriter& j, const SheenFactors& sheen, long colourTexture = -1);  // colourTexture: sheenColorTexture (-1: none)
 
 }  // namespace felt::detail

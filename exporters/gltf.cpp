@@ -802,7 +802,7 @@ void coreSamplers(JsonWriter& j, const Model& core) {
     }
 }
 
-void sheenExtension(JsonWriter& j, const SheenFactors& sheen) {
+void sheenExtension(JsonWriter& j, const SheenFactors& sheen, long colourTexture) {
     // The floats as their shortest decimal (0.15, not 0.15000000596...): what the style says.
     auto shortest = [](float v) {
         char b[32];
@@ -811,6 +811,10 @@ void sheenExtension(JsonWriter& j, const SheenFactors& sheen) {
     };
     const double c[3] = {shortest(sheen.color.r), shortest(sheen.color.g), shortest(sheen.color.b)};
     j.key("KHR_materials_sheen").beginObject().key("sheenColorFactor").vec3(c);
+    // The sheen takes the fibre's own colour (the texture that holds it, sRGB RGB), as felt's baked sheen
+    // does: a white sheen over yellow wool was a grey-blue haze on the duck (its blue channel against
+    // felt's preview r -0.93 in three.js).
+    if (colourTexture >= 0) j.key("sheenColorTexture").beginObject().field("index", size_t(colourTexture)).endObject();
     j.field("sheenRoughnessFactor", shortest(sheen.roughness)).endObject();
 }
 
@@ -826,7 +830,7 @@ void coreMaterials(JsonWriter& j, const Model& core, size_t firstTexture, const 
         j.field("doubleSided", true);
         if (m.mask) j.field("alphaMode", "MASK").field("alphaCutoff", 0.5);  // an image's base quad (planGlb)
         j.key("extensions").beginObject();
-        if (sheen) sheenExtension(j, *sheen);
+        if (sheen) sheenExtension(j, *sheen, m.texture >= 0 ? long(firstTexture) + m.texture : -1);
         else j.key("KHR_materials_unlit").beginObject().endObject();
         j.endObject();
         j.endObject();

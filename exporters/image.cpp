@@ -57,6 +57,29 @@ std::string encodePng(const Picture& pic) {
     return std::string(bytes.begin(), bytes.end());
 }
 
+// A data texture (a normal map): RGB, each channel in [0, 1] stored linearly, as glTF reads a
+// normalTexture (never sRGB-decoded).
+std::string encodeDataPng(const Picture& pic) {
+    if (pic.width <= 0 || pic.height <= 0 || pic.pixels.size() != size_t(pic.width) * pic.height)
+        throw Error(Phase::Internal, "cannot encode an empty or malformed picture");
+    std::vector<uint8_t> px(pic.pixels.size() * 3);
+    for (size_t i = 0; i < pic.pixels.size(); ++i)
+        for (int k = 0; k < 3; ++k) {
+            const float v = pic.pixels[i][k];
+            px[i * 3 + size_t(k)] = uint8_t(std::lround(std::clamp(std::isfinite(v) ? v : 0.0f, 0.0f, 1.0f) * 255.0f));
+        }
+    OIIO::ImageSpec spec(pic.width, pic.height, 3, OIIO::TypeDesc::UINT8);
+    spec.attribute("Software", std::string("felt ") + kVersion);
+    spec.attribute("png:compressionLevel", 1);
+    std::vector<unsigned char> bytes;
+    OIIO::Filesystem::IOVecOutput vec(bytes);
+    auto out = OIIO::ImageOutput::create("memory.png");
+    if (!out || !out->set_ioproxy(&vec) || !out->open("memory.png", spec) ||
+        !out->write_image(OIIO::TypeDesc::UINT8, px.data()) || !out->close())
+        throw Error(Phase::Internal, "cannot encode a PNG: " + (out ? out->geterror() : OIIO::geterror()));
+    return std::string(bytes.begin(), bytes.end());
+}
+
 void writeImage(const OutputPath& target, const Picture& pic) {
     const std::string& path = target.path;
     std::string ext = std::filesystem::path(path).extension().string();

@@ -17,6 +17,8 @@
 //              so any draw order gives the same picture. Lit (--material lit: the wool's own colours
 //              baked): no unlit, KHR_materials_sheen (ShellSet::sheen), on the shells and a sculpture's
 //              core (its COLOR_0 then the model's colour alone); an image's base quad stays unlit.
+//              A lit shell also has a normalTexture, its felt's relief (Shell::normal: tangent space,
+//              an RGB PNG read as data), so an engine's light shows the strands' texture.
 //
 // A sculpture (ShellSet::offsetNormals): node "core" first, the model as writeGlb writes it (opaque, its
 // baked light in COLOR_0, its own textures), then one node per shell: the model's triangles, its NORMAL
@@ -66,9 +68,14 @@ GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::s
     if (atlas && (set.atlas.triangles.size() != core->triangles.size() || set.atlas.uv.size() != set.atlas.vertex.size()))
         throw Error(Phase::Internal, "cannot write '" + path + "': the shells' atlas is not of this model");
     // The textures, encoded in parallel (each PNG is independent).
-    std::vector<std::string> png(ns);
-    parallelFor(0, ns, [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) png[i] = encodePng(set.shells[i].image);
+    // --material lit: the shells' normal maps after them (data PNGs, RGB as is).
+    size_t nn = 0;
+    for (const Shell& sh : set.shells) nn += !sh.normal.pixels.empty();
+    if (nn && (nn != ns || set.material != MaterialKind::Lit))
+        throw Error(Phase::Internal, "cannot write '" + path + "': normal maps are for every shell of a lit set or none");
+    std::vector<std::string> png(ns + nn);
+    parallelFor(0, ns + nn, [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) png[i] = i < ns ? encodePng(set.shells[i].image) : encodeDataPng(set.shells[i - ns].normal);
     }, 1);
 
     // The BIN: runs, each a bufferView. An image's: the quad at height 0, its corners counter-clockwise
@@ -261,10 +268,12 @@ GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::s
     for (size_t i = 0; i < ns; ++i) j.beginObject().field("bufferView", firstPng + i).field("mimeType", "image/png").endObject();
     for (size_t i = 0; i < coreImages; ++i)
         j.beginObject().field("bufferView", shellRun - coreImages + i).field("mimeType", co.mime[i]).endObject();
+    for (size_t i = 0; i < nn; ++i) j.beginObject().field("bufferView", firstPng + ns + i).field("mimeType", "image/png").endObject();
     j.endArray();
     j.key("textures").beginArray();
     for (size_t i = 0; i < ns; ++i) j.beginObject().field("sampler", 0).field("source", i).endObject();
     for (size_t i = 0; i < coreImages; ++i) j.beginObject().field("sampler", 1 + i).field("source", ns + i).endObject();
+    for (size_t i = 0; i < nn; ++i) j.beginObject().field("sampler", 0).field("source", ns + coreImages + i).endObject();
     j.endArray();
 
     j.key("materials").beginArray();
@@ -283,11 +292,12 @@ GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::s
         j.beginObject().field("name", shellName(set.shells[i], i)).key("pbrMetallicRoughness").beginObject();
         j.key("baseColorTexture").beginObject().field("index", i).endObject();
         j.field("metallicFactor", 0).field("roughnessFactor", 1).endObject();
+        if (nn) j.key("normalTexture").beginObject().field("index", ns + coreImages + i).endObject();
         if (hashed) j.field("alphaMode", "MASK").field("alphaCutoff", 0.5);  // every texel's alpha is 0 or 1
         else j.field("alphaMode", "BLEND");
         j.field("doubleSided", true);
         j.key("extensions").beginObject();
-        if (litMaterial) detail::sheenExtension(j, set.sheen);
+        if (litMaterial) detail::sheenExtension(j, set.sheen, long(i));
         else j.key("KHR_materials_unlit").beginObject().endObject();
         j.endObject();
         j.endObject();
@@ -339,8 +349,8 @@ GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& set, const std::s
     st.shells.height = size_t(set.shells[0].image.height);
     for (size_t i = 0; i < ns; ++i) {
         const Shell& s = set.shells[i];
-        st.shells.imageBytes += png[i].size();
-        st.shells.gpuBytes += 4.0 * s.image.width * s.image.height * 4.0 / 3.0;
+        st.shells.imageBytes += png[i].size() + (nn ? png[ns + i].size() : 0);
+        st.shells.gpuBytes += (nn ? 2.0 : 1.0) * 4.0 * s.image.width * s.image.height * 4.0 / 3.0;
         st.shells.layers.push_back({s.firstLayer, s.endLayer});
         st.shells.heights.push_back(s.height);
     }

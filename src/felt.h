@@ -762,6 +762,9 @@ inline SheenFactors sheenOf(const LightSettings& l) {
 
 struct Shell {
     Picture image;               // linear RGBA, straight alpha, texture size
+    // --material lit: the felt's relief as a tangent-space normal map, (n + 1) / 2 in RGB (reliefNormals,
+    // src/preview.cpp), the texture's size; empty otherwise (a baked shell's light already has it).
+    Picture normal;
     uint32_t firstLayer = 0, endLayer = 0;  // layers [firstLayer, endLayer)
     float height = 0.0f;         // metres along the stack normal: an image's the mean of the group's
                                  // vertices, a sculpture's their 99th percentile (its felt's top, which
@@ -790,6 +793,9 @@ struct ShellSet {
 // of (x, y, i): uniform, and independent from texel to texel and shell to shell, so a texel is kept with
 // the probability its alpha is, and the shells' expected "over" is the blended one.
 float shellThreshold(uint32_t x, uint32_t y, uint32_t shell);
+// --material lit: a tangent-space normal map of a shell's relief, from a picture of its strands' heights
+// (r x hScale metres), metres per texel (g x mScale) and coverage (a). src/preview.cpp.
+Picture reliefNormals(const Picture& hs, float hScale, float mScale);
 // An image's felt (a flat piece seen along its stack normal). s.shells groups, textures s.shellSize.
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
                       glm::vec4 background);
@@ -867,6 +873,7 @@ void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fib
 void writeNanoVdb(const OutputPath& out, const OutputPath& vdb);  // the .vdb written to vdb, read back, converted
 void writeImage(const OutputPath& out, const Picture& pic);       // png: sRGB 8-bit; exr: linear half
 std::string encodePng(const Picture& pic);                       // the same PNG, in memory
+std::string encodeDataPng(const Picture& pic);                   // RGB 8-bit, values as they are (no sRGB): a normal map
 // A model as a .glb (tinygltf): felt-sample's test models.
 void writeModel(const std::string& path, const Model& m);
 

@@ -55,8 +55,14 @@ double glbMemory(const RunSize& x, const Settings& s) {
     const double shellBytes = x.coreTriangles > 0 ? shellSide * shellSide * (16 * 2 + groups * 24) + vertices / groups * 1.1 * 72 +
                                                         x.coreVertices * 12 * groups
                                                   : x.previewPixels * (16 * 2 + groups * 24);
+    // --material lit: the wool's colours (a copy of the per-vertex light, 4 bytes a vertex) and the relief
+    // (reliefNormals): an image's per-vertex heights (12), a sculpture's per piece vertex (8 + 12, as the
+    // pieces), its render (16 x 2 a texel at a time) and every shell's normal map kept (16 a texel).
+    const double litBytes = s.exporter.material != MaterialKind::Lit ? 0.0
+                            : x.coreTriangles > 0 ? vertices * 4 + vertices / groups * 1.1 * 20 + shellSide * shellSide * (16 * 2 + groups * 16)
+                                                  : vertices * (4 + 12) + x.previewPixels * (16 * 2 + groups * 16);
     return s.exporter.geometry == Geometry::Shells
-               ? shellBytes
+               ? shellBytes + litBytes
                : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
                      x.coreVertices * 4 + x.coreTriangles * 24 +  // the core's packed colours and its indices per material (grown)
                      // the selection (visibility.cpp): per vertex seen and written, per fiber its count;

@@ -487,6 +487,44 @@ static void finishShell(Picture& pic, uint32_t shell, const ExportSettings& s) {
         }
 }
 
+// --material lit: a shell's normal map, the relief of its felt. hs holds per texel r, the height its
+// strands are seen at over the surface (their heights composited as their colours are, so a texel's is
+// what its light came from) over hScale metres; g, metres per texel over mScale (a sculpture's varies
+// over its UVs; a flat piece's is 1); a, their coverage. The slope by central differences where both
+// neighbours hold felt (one-sided where one does, flat where none or the texel itself is bare), in
+// tangent space as glTF's normalTexture has it: +X along the texture's columns, +Y up its rows (v runs
+// down the image), +Z off the surface; stored (n + 1) / 2.
+Picture reliefNormals(const Picture& hs, float hScale, float mScale) {
+    constexpr float kBare = 1.0f / 255.0f;  // coverage below this holds no felt
+    Picture n;
+    n.width = hs.width;
+    n.height = hs.height;
+    n.pixels.assign(hs.pixels.size(), glm::vec4(0.5f, 0.5f, 1.0f, 1.0f));
+    const int W = hs.width, H = hs.height;
+    auto held = [&](int x, int y) { return x >= 0 && y >= 0 && x < W && y < H && hs.pixels[size_t(y) * W + x].a > kBare; };
+    auto height = [&](int x, int y) { return hs.pixels[size_t(y) * W + x].r * hScale; };
+    // dh per texel along one axis at (x, y), from the neighbours (x - dx, y - dy) and (x + dx, y + dy).
+    auto slope = [&](int x, int y, int dx, int dy) {
+        const bool lo = held(x - dx, y - dy), hi = held(x + dx, y + dy);
+        if (lo && hi) return 0.5f * (height(x + dx, y + dy) - height(x - dx, y - dy));
+        if (hi) return height(x + dx, y + dy) - height(x, y);
+        if (lo) return height(x, y) - height(x - dx, y - dy);
+        return 0.0f;
+    };
+    parallelFor(0, size_t(H), [&](size_t yb, size_t ye) {
+        for (int y = int(yb); y < int(ye); ++y)
+            for (int x = 0; x < W; ++x) {
+                const glm::vec4 c = hs.pixels[size_t(y) * W + x];
+                const float m = c.g * mScale;  // metres per texel
+                if (!(c.a > kBare) || !(m > 0.0f)) continue;
+                const float sx = slope(x, y, 1, 0) / m, sup = -slope(x, y, 0, 1) / m;  // rows run down
+                const glm::vec3 v = glm::normalize(glm::vec3(-sx, -sup, 1.0f));
+                n.pixels[size_t(y) * W + x] = glm::vec4(0.5f * v + 0.5f, 1.0f);
+            }
+    }, 64);
+    return n;
+}
+
 // --material lit: the strands in their wool's own colour c, no light baked. Eq. 5 with ambient 1,
 // diffuse 0 and the linear response is c exactly (LitFibers::colorOf); the alphas are the strands'.
 static LitFibers woolColours(const LitFibers& lit) {
@@ -549,6 +587,20 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Fram
     set.lo = c - 0.5f * glm::vec2(float(W), float(H)) / k;
     set.hi = c + 0.5f * glm::vec2(float(W), float(H)) / k;
     set.base = background;
+    // --material lit: every vertex's height over the lowest, for the shells' relief (reliefNormals).
+    LitFibers relief;
+    float zLo = INFINITY, zHi = -INFINITY;
+    if (s.material == MaterialKind::Lit) {
+        for (size_t v = 0; v < fibers.vertexCount(); ++v) {
+            zLo = std::min(zLo, fibers.positions[v].z);
+            zHi = std::max(zHi, fibers.positions[v].z);
+        }
+        const float range = zHi > zLo ? zHi - zLo : 1.0f;
+        relief.layerOpacity = lit.layerOpacity;
+        relief.alpha = lit.alpha;
+        relief.color.resize(fibers.vertexCount());
+        for (size_t v = 0; v < fibers.vertexCount(); ++v) relief.color[v] = glm::vec3((fibers.positions[v].z - zLo) / range, 1.0f, 0.0f);
+    }
     float lowest = INFINITY;
     for (const auto& [first, end] : shellGroups(nl, s.shells)) {
         Shell sh;
@@ -562,6 +614,9 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Fram
         }
         sh.height = v1 > v0 ? float(sum / double(v1 - v0)) : (set.shells.empty() ? 0.0f : set.shells.back().height);
         sh.image = downsample(render(fibers, lit, frame, ps, nullptr, sh.firstLayer, sh.endLayer, "shells"), tw, th);
+        if (!relief.color.empty())
+            sh.normal = reliefNormals(downsample(render(fibers, relief, frame, ps, nullptr, sh.firstLayer, sh.endLayer, "shells"), tw, th),
+                                      zHi > zLo ? zHi - zLo : 1.0f, (set.hi.x - set.lo.x) / float(tw));
         finishShell(sh.image, uint32_t(set.shells.size()), s);
         set.shells.push_back(std::move(sh));
     }
@@ -651,7 +706,9 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Mesh
         std::vector<glm::vec4> rgba;
         std::vector<uint32_t> start;  // per piece, into pos
         std::vector<float> heights;   // per fibre vertex: its height above the surface (locate)
+        std::vector<glm::vec2> relief;  // --material lit, per piece vertex: its height, metres per UV unit
     };
+    const bool wantRelief = s.material == MaterialKind::Lit;
     const float pitch = fibers.pitch;
     // Per fibre, its root's height above the surface (its layer's start; a root off a vertex sits a
     // little above a curved surface, one in a crease is held at 0, so a layer's is its roots' median).
@@ -664,6 +721,7 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Mesh
             std::vector<MeshSurface::SurfacePoint> sp;
             std::vector<glm::vec3> line;
             std::vector<glm::vec4> col;
+            std::vector<glm::vec2> rel;
             for (size_t c = cb; c < ce; ++c) {
                 Pieces& P = chunk[c];
                 const uint32_t fa = f0 + uint32_t(c * kChunkFibers), fb = std::min<uint32_t>(f1, fa + uint32_t(kChunkFibers));
@@ -686,10 +744,14 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Mesh
                         return q;
                     };
                     auto texel = [&](glm::vec2 uv) { return glm::vec2(uv.x * Tf, uv.y * Tf); };
+                    auto vertexColour = [&](size_t k) {
+                        col.push_back(rgba(k));
+                        if (wantRelief) rel.push_back(glm::vec2(sp[k].height, scale));
+                    };
                     // Cut into pieces at UV seams: where the next foot is not where this triangle's UV mapping
                     // carries the step (by more than a texel), each side gets the segment in its own chart.
                     auto emit = [&]() {
-                        if (line.size() < 2) { line.clear(); col.clear(); return; }
+                        if (line.size() < 2) { line.clear(); col.clear(); rel.clear(); return; }
                         // Into the texture's tile of the piece's first vertex, then copies for the tiles its
                         // box reaches into (repeat wrap; an atlas lies inside the texture, its gutters too).
                         const glm::vec2 tile = glm::floor(glm::vec2(line[0]) / Tf);
@@ -709,10 +771,12 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Mesh
                                 for (size_t k = 0; k < line.size(); ++k) {
                                     P.pos.push_back(glm::vec3(line[k].x + o.x, -(line[k].y + o.y), 0.0f));
                                     P.rgba.push_back(col[k]);
+                                    if (wantRelief) P.relief.push_back(rel[k]);
                                 }
                             }
                         line.clear();
                         col.clear();
+                        rel.clear();
                     };
                     // A step past a chart's border, drawn into its gutter: at most overshoot texels.
                     auto past = [&](glm::vec2 step) {
@@ -720,21 +784,21 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Mesh
                         return l > overshoot ? step * (overshoot / l) : step;
                     };
                     line.push_back(glm::vec3(texel(footUV(sp[0])), 0.0f));
-                    col.push_back(rgba(0));
+                    vertexColour(0);
                     for (size_t k = 1; k < n; ++k) {
                         const glm::vec3 d = fibers.positions[v0 + k] - fibers.positions[v0 + k - 1];
                         const glm::vec2 here = texel(footUV(sp[k]));
                         const glm::vec2 carried = glm::vec2(line.back()) + texel(uvStep(sp[k - 1].tri, d));
                         if (sp[k].tri != sp[k - 1].tri && glm::length(here - carried) > 1.0f) {
                             line.push_back(glm::vec3(atlas ? glm::vec2(line.back()) + past(carried - glm::vec2(line.back())) : carried, 0.0f));
-                            col.push_back(rgba(k));
+                            vertexColour(k);
                             emit();
                             const glm::vec2 back = texel(uvStep(sp[k].tri, d));
                             line.push_back(glm::vec3(here - (atlas ? past(back) : back), 0.0f));
-                            col.push_back(rgba(k - 1));
+                            vertexColour(k - 1);
                         }
                         line.push_back(glm::vec3(here, 0.0f));
-                        col.push_back(rgba(k));
+                        vertexColour(k);
                     }
                     emit();
                 }
@@ -798,6 +862,24 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Mesh
             sh.height = set.shells.empty() ? 0.0f : set.shells.back().height;
         }
         sh.image = render(uv, ul, frame, ps, nullptr, 0, SIZE_MAX, "shells");
+        if (wantRelief && nv) {
+            // The relief: each piece vertex's height and metres per UV unit, over their ranges, as colours.
+            glm::vec2 lo(INFINITY), hi(-INFINITY);
+            for (const Pieces& P : chunk)
+                for (const glm::vec2& r : P.relief) {
+                    lo = glm::min(lo, r);
+                    hi = glm::max(hi, r);
+                }
+            const float hRange = hi.x > lo.x ? hi.x - lo.x : 1.0f, mMax = hi.y > 0.0f ? hi.y : 1.0f;
+            LitFibers ur;
+            ur.layerOpacity = ul.layerOpacity;
+            ur.alpha = ul.alpha;
+            ur.color.resize(nv);
+            size_t i = 0;
+            for (const Pieces& P : chunk)
+                for (const glm::vec2& r : P.relief) ur.color[i++] = glm::vec3((r.x - lo.x) / hRange, r.y / mMax, 0.0f);
+            sh.normal = reliefNormals(render(uv, ur, frame, ps, nullptr, 0, SIZE_MAX, "shells"), hRange, mMax / Tf);
+        }
         finishShell(sh.image, uint32_t(set.shells.size()), s);
         set.shells.push_back(std::move(sh));
     }

@@ -367,6 +367,102 @@ TEST(ShellsLit, TheTexturesHoldTheWoolsColourAndTheMaterialsTheStylesSheen) {
     EXPECT_NEAR(silk.roughness, std::sqrt(2.0f / 152.0f), 1e-6);  // Walter et al.'s match of the exponent 150
 }
 
+// The relief of lit shells (reliefNormals): a height ramp's normal is its slope's, in glTF's tangent
+// space (+X along the columns, +Y up the rows, which run down the image), one-sided beside bare texels
+// and flat on them.
+TEST(ShellsLit, ReliefNormalsOfARampAreItsSlope) {
+    const int W = 12, H = 8;
+    const float m = 2e-4f, hScale = 0.01f, s = 0.3f;  // metres per texel, the heights' range, the slope
+    auto ramp = [&](bool alongRows) {
+        Picture hs;
+        hs.width = W;
+        hs.height = H;
+        hs.pixels.resize(size_t(W) * H);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) hs.at(x, y) = glm::vec4(s * float(alongRows ? y : x) * m / hScale, 1.0f, 0.0f, 1.0f);
+        return hs;
+    };
+    auto decoded = [](const Picture& n, int x, int y) { return 2.0f * glm::vec3(n.at(x, y)) - 1.0f; };
+    // Rising along +X: the normal leans back along -X.
+    Picture hx = ramp(false);
+    hx.at(0, 3).a = 0.0f;  // a bare texel: flat, and its neighbour's slope one-sided
+    const Picture nx = reliefNormals(hx, hScale, m);
+    const glm::vec3 wantX = glm::normalize(glm::vec3(-s, 0.0f, 1.0f));
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            if (x == 0 && y == 3) continue;
+            const glm::vec3 n = decoded(nx, x, y);
+            for (int k = 0; k < 3; ++k) ASSERT_NEAR(n[k], wantX[k], 1e-5) << x << "," << y;
+        }
+    EXPECT_EQ(nx.at(0, 3), glm::vec4(0.5f, 0.5f, 1.0f, 1.0f));
+    // Rising down the rows (toward -Y on the texture): the normal leans up, +Y.
+    const Picture ny = reliefNormals(ramp(true), hScale, m);
+    const glm::vec3 wantY = glm::normalize(glm::vec3(0.0f, s, 1.0f));
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const glm::vec3 n = decoded(ny, x, y);
+            for (int k = 0; k < 3; ++k) ASSERT_NEAR(n[k], wantY[k], 1e-5) << x << "," << y;
+        }
+    // Metres per texel from the picture's g (a sculpture's varies): twice the texel, half the slope.
+    Picture hg = ramp(false);
+    for (glm::vec4& p : hg.pixels) p.g = 0.5f;
+    const glm::vec3 half = decoded(reliefNormals(hg, hScale, 4.0f * m), 5, 4);
+    const glm::vec3 wantHalf = glm::normalize(glm::vec3(-0.5f * s, 0.0f, 1.0f));
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(half[k], wantHalf[k], 1e-5);
+}
+
+// Lit shells carry their felt's relief: a normal map of the texture's size per shell, not flat where
+// strands lie, written as each shell material's normalTexture (an RGB PNG, the map's bytes as they are).
+// Baked shells have none (their light already holds it).
+TEST(ShellsLit, EachShellCarriesItsFeltsReliefAsANormalTexture) {
+    Image img;
+    img.width = img.height = 16;
+    img.pixels.assign(256, glm::vec4(0.6f, 0.5f, 0.3f, 1.0f));
+    const Felt f = feltOf(img, shellSettings(), 2);
+    ExportSettings e;
+    e.shells = 2;
+    e.shellSize = 0;
+    for (const Shell& sh : renderShells(f.fibers, f.lit, f.frame(), e, glm::vec4(0, 0, 0, 1)).shells) EXPECT_TRUE(sh.normal.pixels.empty());
+    e.material = MaterialKind::Lit;
+    const ShellSet lit = renderShells(f.fibers, f.lit, f.frame(), e, glm::vec4(0, 0, 0, 1));
+    for (size_t i = 0; i < lit.shells.size(); ++i) {
+        const Shell& sh = lit.shells[i];
+        ASSERT_EQ(sh.normal.width, sh.image.width);
+        ASSERT_EQ(sh.normal.height, sh.image.height);
+        double sx = 0.0, sxx = 0.0, nz = 0.0;
+        size_t n = 0;
+        for (size_t p = 0; p < sh.normal.pixels.size(); ++p) {
+            const glm::vec3 v = 2.0f * glm::vec3(sh.normal.pixels[p]) - 1.0f;
+            ASSERT_NEAR(glm::length(v), 1.0f, 1e-4);
+            if (sh.image.pixels[p].a < 0.2f) continue;
+            sx += v.x;
+            sxx += double(v.x) * v.x;
+            nz += v.z;
+            ++n;
+        }
+        ASSERT_GT(n, 100u) << i;
+        const double mean = sx / double(n), sd = std::sqrt(std::max(0.0, sxx / double(n) - mean * mean));
+        EXPECT_GT(sd, 0.05) << "shell " << i << ": the strands' relief shows";
+        EXPECT_GT(nz / double(n), 0.7) << "shell " << i << ": the felt still faces out";
+    }
+    TempDir dir;
+    const tinygltf::Model m = writtenShells(lit, dir);
+    ASSERT_EQ(m.materials.size(), 3u);
+    for (size_t i = 1; i < 3; ++i) {
+        const tinygltf::Material& mat = m.materials[i];
+        ASSERT_GE(mat.normalTexture.index, 0) << i;
+        const tinygltf::Image& im = m.images[size_t(m.textures[size_t(mat.normalTexture.index)].source)];
+        const Picture& want = lit.shells[i - 1].normal;
+        ASSERT_EQ(im.width, want.width);
+        ASSERT_EQ(im.height, want.height);
+        const size_t c = size_t(im.component);  // tinygltf expands the RGB PNG to RGBA
+        ASSERT_GE(c, 3u);
+        for (size_t p = 0; p < want.pixels.size(); ++p)
+            for (size_t k = 0; k < 3; ++k)
+                ASSERT_NEAR(im.image[p * c + k] / 255.0, want.pixels[p][int(k)], 0.5 / 255.0 + 1e-6) << "texel " << p;
+    }
+}
+
 // Conflicting options: one error line, exit 2, nothing written; the report names the choices.
 TEST(ShellsOptions, HashedOrLitNeedShellsAndTheReportSaysWhichWasWritten) {
     TempDir dir;

@@ -126,10 +126,14 @@ function describe(obj, order) {
     sheen: obj.material.sheen || 0,
     sheenRoughness: obj.material.sheenRoughness ?? null,
     sheenColor: obj.material.sheenColor ? obj.material.sheenColor.toArray() : null,
+    sheenColorMap: !!obj.material.sheenColorMap,
     color: obj.material.color ? obj.material.color.toArray() : null,
     // Shells (--geometry shells): the layer group's texture.
     map: obj.material.map ? [obj.material.map.image.width, obj.material.map.image.height] : null,
     mapColorSpace: obj.material.map ? obj.material.map.colorSpace : '',
+    // Lit shells' relief (normalTexture): its size and colour space (data, not sRGB).
+    normalMap: obj.material.normalMap ? [obj.material.normalMap.image.width, obj.material.normalMap.image.height] : null,
+    normalMapColorSpace: obj.material.normalMap ? obj.material.normalMap.colorSpace : '',
   };
   if (obj.isLineSegments) {
     for (let i = 0; i + 1 < n; i += 2) {

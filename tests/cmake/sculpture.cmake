@@ -116,10 +116,27 @@ foreach(t validator three three_linear babylon godot modelviewer gltftransform b
   set_tests_properties(sculpture_shells_${t} PROPERTIES FIXTURES_REQUIRED sculpture_shells_torus LABELS "sculpture;shells;clients"
     SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
+# --material lit on a sculpture (issue 30): the shells and the core in their wool's own colour, lit, with
+# the style's sheen and each shell's relief as its normalTexture; glTF-Validator, and three.js under felt's
+# light against felt's preview from the report's view (>= 0.95 per channel on 64x64 blocks; the normal
+# maps and the sheen read by three.js: three_check.mjs).
+felt_add_run(sculpture_felt_shells_lit ${SCULPT_DIR}/torus.glb ${SCULPT_DIR}/shells_lit --geometry shells --material lit --roots 6000
+  --preview-size 768 --background ${SCULPT_SHELLS_BG} --no-vdb --quiet)
+set_tests_properties(sculpture_felt_shells_lit PROPERTIES FIXTURES_REQUIRED sculpture_models FIXTURES_SETUP sculpture_shells_lit
+  LABELS "sculpture;shells")
+add_test(NAME sculpture_shells_lit_validator
+  COMMAND sh -c "${GLTF_NEED_VALIDATOR}; exec node \"$0\" \"$@\"" ${PROJECT_SOURCE_DIR}/tests/js/validate.mjs ${SCULPT_DIR}/shells_lit/torus.glb)
+add_test(NAME sculpture_shells_lit_three
+  COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node not on PATH (scripts/setup --test)'; exit 77; }; exec node \"$0\" \"$@\""
+    ${PROJECT_SOURCE_DIR}/tests/js/three_check.mjs ${SCULPT_DIR}/shells_lit/torus.glb --min-r 0.95 --screenshot ${SCULPT_DIR}/shells_lit/three.png)
+foreach(t validator three)
+  set_tests_properties(sculpture_shells_lit_${t} PROPERTIES FIXTURES_REQUIRED sculpture_shells_lit LABELS "sculpture;shells;clients"
+    SKIP_RETURN_CODE 77 TIMEOUT 300)
+endforeach()
 # The same shells, texels and bytes at any thread count (the strands are cut into pieces per chunk of
-# fibres, and the chunks joined in order).
+# fibres, and the chunks joined in order), lit (the relief's render too).
 add_test(NAME sculpture_shells_threads_identical
-  COMMAND sh -c "rm -rf '${SCULPT_DIR}/st1' '${SCULPT_DIR}/st2' && mkdir -p '${SCULPT_DIR}/st1' '${SCULPT_DIR}/st2' && \"$0\" '${SCULPT_DIR}/torus.glb' -o '${SCULPT_DIR}/st1' --geometry shells --roots 3000 --no-vdb --no-preview --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/torus.glb' -o '${SCULPT_DIR}/st2' --geometry shells --roots 3000 --no-vdb --no-preview --threads 2 --quiet && cmp '${SCULPT_DIR}/st1/torus.glb' '${SCULPT_DIR}/st2/torus.glb'" $<TARGET_FILE:felt>)
+  COMMAND sh -c "rm -rf '${SCULPT_DIR}/st1' '${SCULPT_DIR}/st2' && mkdir -p '${SCULPT_DIR}/st1' '${SCULPT_DIR}/st2' && \"$0\" '${SCULPT_DIR}/torus.glb' -o '${SCULPT_DIR}/st1' --geometry shells --material lit --roots 3000 --no-vdb --no-preview --threads 1 --quiet && \"$0\" '${SCULPT_DIR}/torus.glb' -o '${SCULPT_DIR}/st2' --geometry shells --material lit --roots 3000 --no-vdb --no-preview --threads 2 --quiet && cmp '${SCULPT_DIR}/st1/torus.glb' '${SCULPT_DIR}/st2/torus.glb'" $<TARGET_FILE:felt>)
 set_tests_properties(sculpture_shells_threads_identical PROPERTIES FIXTURES_REQUIRED sculpture_models LABELS "sculpture;shells")
 
 # Shells on a model whose UVs overlap: felt-sample mirrored, a sphere whose halves x > 0 and x < 0 share

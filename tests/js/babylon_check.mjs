@@ -158,13 +158,22 @@ if (report.settings.geometry === 'shells') {
       if (o.blends || !o.alphaTests || !o.textureHasAlpha || o.alphaCutOff !== 0.5)
         fail(`shell '${o.name}' is not alpha-tested at 0.5 with its texture's alpha (blends ${o.blends}, alpha test ${o.alphaTests}, cutoff ${o.alphaCutOff})`);
     } else if (!o.blends || !o.textureHasAlpha) fail(`shell '${o.name}' is not alpha-blended with its texture's alpha`);
+    // Lit: the felt's relief as its bump (normal) texture, the shell's size (Babylon's bump shader reads
+    // its texels as data whatever the texture's gammaSpace flag).
+    const fm = fileMaterials.find((m) => m.name === o.materialName);
+    if (lit && !(fm && fm.normalTexture)) fail(`shell '${o.name}': the report says --material lit, the file's material has no normalTexture`);
+    if (fm && fm.normalTexture) {
+      if (!o.bump) fail(`shell '${o.name}': the file has a normalTexture, Babylon's material has no bumpTexture`);
+      else if (o.bump.size.width !== sh.width || o.bump.size.height !== sh.height)
+        fail(`shell '${o.name}': bump texture ${o.bump.size.width}x${o.bump.size.height}, expected ${sh.width}x${sh.height}`);
+    }
   }
   const sheens = shells.filter((o) => o.sheen && o.sheen.isEnabled).map((o) => `${o.sheen.color.map((x) => x.toFixed(3)).join(',')}/${o.sheen.roughness}`);
   if (b.shot.lit < 0.05) fail(`screenshot nearly blank: ${(100 * b.shot.lit).toFixed(2)}% of pixels lit (need >= 5%)`);
   if (Math.abs(b.shot.cx - 0.5) > 0.1 || Math.abs(b.shot.cy - 0.5) > 0.1)
     fail(`felt not centred: lit centroid at (${b.shot.cx.toFixed(2)}, ${b.shot.cy.toFixed(2)})`);
   console.log(`babylon_check: ok ${label}: ${shells.length} shells ${sh.width}x${sh.height} + ${report.glb.core ? 'core' : 'base'}, ` +
-    `${hashed ? 'alpha-tested (MASK)' : 'blended'}, ${lit ? `lit with sheen (colour/roughness ${[...new Set(sheens)].join(' ')})` : 'unlit'}, double-sided` +
+    `${hashed ? 'alpha-tested (MASK)' : 'blended'}, ${lit ? `lit with sheen (colour/roughness ${[...new Set(sheens)].join(' ')}) and a bump texture on ${shells.filter((o) => o.bump).length}` : 'unlit'}, double-sided` +
     ` (texture gammaSpace ${shells.map((o) => o.textureGamma).join(',')})`);
   process.exit(0);
 }

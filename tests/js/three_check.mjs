@@ -216,6 +216,12 @@ async function checkShells(page, v, eq) {
       if (!(o.sheen > 0)) return `shell '${o.name}': three.js's sheen is ${o.sheen}, expected > 0 (KHR_materials_sheen)`;
       if (!(Math.abs(o.sheenRoughness - ext.sheenRoughnessFactor) <= 1e-6) || o.sheenColor.some((c, k) => !(Math.abs(c - ext.sheenColorFactor[k]) <= 1e-6)))
         return `shell '${o.name}': three.js's sheen colour ${o.sheenColor} roughness ${o.sheenRoughness}, the file's ${ext.sheenColorFactor} ${ext.sheenRoughnessFactor}`;
+      // The sheen in the fibre's own colour: the shell's texture as its sheenColorTexture.
+      if (ext.sheenColorTexture && !o.sheenColorMap) return `shell '${o.name}': the file's sheen has a sheenColorTexture, three.js's material no sheenColorMap`;
+      // The felt's relief: a normal map of the texture's size, read as data.
+      if (!fm.normalTexture) return `shell '${o.name}': the report says --material lit, the file's material has no normalTexture`;
+      if (!o.normalMap || o.normalMap[0] !== sh.width || o.normalMap[1] !== sh.height || o.normalMapColorSpace === 'srgb')
+        return `shell '${o.name}': three.js's normal map ${o.normalMap ? o.normalMap.join('x') + ' ' + o.normalMapColorSpace : 'missing'}, expected ${sh.width}x${sh.height}, not sRGB`;
     } else if (o.material !== 'MeshBasicMaterial') return `shell '${o.name}' material ${o.material}, expected unlit (MeshBasicMaterial)`;
   }
   const cmp = await compareWithPreview(page);
