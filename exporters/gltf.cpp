@@ -847,30 +847,47 @@ using detail::CoreOut;
 // all layers, bottom first) with accessors 3c (POSITION), 3c+1 (COLOR_0), 3c+2 (indices) and bufferView
 // c (Draco) or 3c+k (run k); the root node, last, holds the layer nodes. A sculpture's core follows the
 // layers: mesh and node nl (the root's first child), its accessors and bufferViews after the chunks',
-// its materials after the strands' (one, or with alphaInMaterial one per distinct opacity).
-std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, const ExportSettings& s,
-                    const std::string& sourceName, const Model* core = nullptr, const CoreOut* co = nullptr, size_t coreAt = 0) {
-    const size_t nl = enc.layers(), nc = enc.out.size();
-    const size_t root = core ? nl + 1 : nl;
-    const bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
-    const StrandMaterials sm = strandMaterials(enc, s);
-    const size_t coreMaterial0 = sm.alpha.size();  // the core's materials follow the strands'
-    JsonWriter j;
-    j.beginObject();
+// its materials after the strands' (one, or with alphaInMaterial one per distinct opacity). Written one
+// glTF object at a time (GlbDoc's members), in the order glTF lists them.
+struct GlbDoc {
+    const Encoded& enc;
+    const Layout& lay;
+    const Grid& grid;
+    const ExportSettings& s;
+    const Model* core;
+    const CoreOut* co;
+    size_t coreAt;  // the core's runs' offset in the BIN
+    size_t nl = enc.layers(), nc = enc.out.size();
+    bool meshopt = s.compress == Compression::Meshopt, draco = s.compress == Compression::Draco;
+    StrandMaterials sm = strandMaterials(enc, s);
+    // The core's accessors and bufferViews are numbered after the layers'; its materials after the strands'.
+    size_t layerViews = draco ? nc : 3 * nc, layerAccessors = 3 * nc, coreMaterial0 = sm.alpha.size();
+
+    void header(JsonWriter& j, const std::string& sourceName) const;
+    void nodes(JsonWriter& j) const;
+    void meshes(JsonWriter& j) const;
+    void accessors(JsonWriter& j) const;
+    void bufferViews(JsonWriter& j) const;
+    void coreTextures(JsonWriter& j) const;
+    void materials(JsonWriter& j) const;
+    void buffers(JsonWriter& j) const;
+};
+
+void GlbDoc::header(JsonWriter& j, const std::string& sourceName) const {
     j.key("asset").beginObject().field("version", "2.0").field("generator", std::string("felt ") + kVersion);
     j.key("extras").beginObject().field("source", sourceName).endObject().endObject();
-
     j.key("extensionsUsed").beginArray().string("KHR_materials_unlit");
     if (draco) j.string("KHR_draco_mesh_compression");
     if (meshopt) j.string("EXT_meshopt_compression").string("KHR_mesh_quantization");
     j.endArray();
     if (draco) j.key("extensionsRequired").beginArray().string("KHR_draco_mesh_compression").endArray();
     if (meshopt) j.key("extensionsRequired").beginArray().string("EXT_meshopt_compression").string("KHR_mesh_quantization").endArray();
-
     j.field("scene", 0);
     j.key("scenes").beginArray().beginObject().field("name", sourceName);
-    j.key("nodes").beginArray().number(root).endArray().endObject().endArray();
+    j.key("nodes").beginArray().number(core ? nl + 1 : nl).endArray().endObject().endArray();
+}
 
+void GlbDoc::nodes(JsonWriter& j) const {
     j.key("nodes").beginArray();
     for (size_t i = 0; i < nl; ++i) {
         const LayerGeom& g = enc.geom[enc.layerFirst[i]];
@@ -891,122 +908,126 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
     if (core) j.number(nl);
     for (size_t i = 0; i < nl; ++i) j.number(i);
     j.endArray().endObject().endArray();
+}
 
-    // The core's accessors and bufferViews are numbered after the layers'.
-    const size_t layerViews = draco ? nc : 3 * nc, layerAccessors = 3 * nc;
-    if (nl || core) {
-        j.key("meshes").beginArray();
-        for (size_t i = 0; i < nl; ++i) {
-            j.beginObject().field("name", layerName(enc.geom[enc.layerFirst[i]])).key("primitives").beginArray();
-            for (size_t c = enc.layerFirst[i]; c < enc.layerFirst[i + 1]; ++c) {
-                const LayerOut& o = enc.out[c];
-                j.beginObject();
-                j.key("attributes").beginObject().field("POSITION", 3 * c).field("COLOR_0", 3 * c + 1).endObject();
-                j.field("indices", 3 * c + 2).field("material", sm.ofLayer[i]).field("mode", enc.geom[c].mode);
-                if (draco) {
-                    j.key("extensions").beginObject().key("KHR_draco_mesh_compression").beginObject().field("bufferView", c);
-                    j.key("attributes").beginObject().field("POSITION", size_t(o.dracoPosId)).field("COLOR_0", size_t(o.dracoColId));
-                    j.endObject().endObject().endObject();
-                }
-                j.endObject();
-            }
-            j.endArray().endObject();
-        }
-        if (core) {
-            // Accessors: POSITION, NORMAL, TEXCOORD_0?, COLOR_0, then one index list per material used.
-            const size_t a0 = layerAccessors, colorAcc = a0 + (co->uvs ? 3 : 2);
-            j.beginObject().field("name", "core").key("primitives").beginArray();
-            size_t idxAcc = colorAcc + 1;
-            for (size_t mat = 0; mat < co->indices.size(); ++mat) {
-                if (co->indices[mat].empty()) continue;
-                j.beginObject().key("attributes").beginObject().field("POSITION", a0).field("NORMAL", a0 + 1);
-                if (co->uvs) j.field("TEXCOORD_0", a0 + 2);
-                j.field("COLOR_0", colorAcc).endObject();
-                j.field("indices", idxAcc++).field("material", coreMaterial0 + mat).field("mode", kModeTriangles).endObject();
-            }
-            j.endArray().endObject();
-        }
-        j.endArray();
-
-        j.key("accessors").beginArray();
-        for (size_t i = 0; i < nc; ++i) {
-            const LayerOut& o = enc.out[i];
+void GlbDoc::meshes(JsonWriter& j) const {
+    j.key("meshes").beginArray();
+    for (size_t i = 0; i < nl; ++i) {
+        j.beginObject().field("name", layerName(enc.geom[enc.layerFirst[i]])).key("primitives").beginArray();
+        for (size_t c = enc.layerFirst[i]; c < enc.layerFirst[i + 1]; ++c) {
+            const LayerOut& o = enc.out[c];
             j.beginObject();
-            if (!draco) j.field("bufferView", 3 * i);
-            j.field("componentType", meshopt ? kUnsignedShort : kFloat).field("count", o.vertices).field("type", "VEC3");
-            j.key("min").vec3(o.lo).key("max").vec3(o.hi).endObject();
-            j.beginObject();
-            if (!draco) j.field("bufferView", 3 * i + 1);
-            if (!wideColors(s)) j.field("componentType", kUnsignedByte).field("normalized", true);
-            else if (colorStrideOf(s) == 8) j.field("componentType", kUnsignedShort).field("normalized", true);
-            else j.field("componentType", kFloat);
-            j.field("count", o.vertices).field("type", enc.rgb ? "VEC3" : "VEC4");
-            j.endObject();
-            j.beginObject();
-            if (!draco) j.field("bufferView", 3 * i + 2);
-            j.field("componentType", o.indexType).field("count", o.indices).field("type", "SCALAR").endObject();
-        }
-        if (core) detail::coreAccessors(j, *core, *co, layerViews);
-        j.endArray();
-
-        j.key("bufferViews").beginArray();
-        const int targets[3] = {34962, 34962, 34963};
-        const int plainStride[2] = {12, 4};
-        for (size_t i = 0; i < nc; ++i) {
-            const LayerOut& o = enc.out[i];
+            j.key("attributes").beginObject().field("POSITION", 3 * c).field("COLOR_0", 3 * c + 1).endObject();
+            j.field("indices", 3 * c + 2).field("material", sm.ofLayer[i]).field("mode", enc.geom[c].mode);
             if (draco) {
-                j.beginObject().field("buffer", 0).field("byteOffset", lay.at[i][0]).field("byteLength", o.length[0]).endObject();
-                continue;
+                j.key("extensions").beginObject().key("KHR_draco_mesh_compression").beginObject().field("bufferView", c);
+                j.key("attributes").beginObject().field("POSITION", size_t(o.dracoPosId)).field("COLOR_0", size_t(o.dracoColId));
+                j.endObject().endObject().endObject();
             }
-            for (int k = 0; k < 3; ++k) {
-                j.beginObject();
-                if (meshopt) {
-                    j.field("buffer", 1).field("byteOffset", lay.fallbackAt[i][k]).field("byteLength", o.rawLength[k]);
-                    if (k < 2) j.field("byteStride", o.rawStride[k]);
-                    j.field("target", targets[k]);
-                    j.key("extensions").beginObject().key("EXT_meshopt_compression").beginObject();
-                    j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
-                    j.field("byteStride", o.rawStride[k]).field("mode", k < 2 ? "ATTRIBUTES" : enc.geom[i].mode == kModeTriangles ? "TRIANGLES" : "INDICES");
-                    j.field("count", k < 2 ? o.vertices : o.indices).endObject().endObject();
-                } else {
-                    j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
-                    if (k < 2) j.field("byteStride", k == 1 ? colorStrideOf(s) : plainStride[k]);
-                    j.field("target", targets[k]);
-                }
-                j.endObject();
-            }
+            j.endObject();
         }
-        if (core) {
-            // Vertex runs (stride given), index runs, then the images; in the BIN after the layers'.
-            size_t at = coreAt;
-            const size_t vertexRuns = co->uvs ? 4 : 3;
-            const int strides[4] = {12, 12, co->uvs ? 8 : 4, 4};
-            for (size_t r = 0; r < co->runs.size(); ++r) {
-                const bool vertex = r < vertexRuns, image = r >= co->runs.size() - co->images;
-                j.beginObject().field("buffer", 0).field("byteOffset", at).field("byteLength", co->runs[r].n);
-                if (vertex) j.field("byteStride", strides[r]).field("target", 34962);
-                else if (!image) j.field("target", 34963);
-                j.endObject();
-                at += padded(co->runs[r].n);
-            }
+        j.endArray().endObject();
+    }
+    if (core) {
+        // Accessors: POSITION, NORMAL, TEXCOORD_0?, COLOR_0, then one index list per material used.
+        const size_t a0 = layerAccessors, colorAcc = a0 + (co->uvs ? 3 : 2);
+        j.beginObject().field("name", "core").key("primitives").beginArray();
+        size_t idxAcc = colorAcc + 1;
+        for (size_t mat = 0; mat < co->indices.size(); ++mat) {
+            if (co->indices[mat].empty()) continue;
+            j.beginObject().key("attributes").beginObject().field("POSITION", a0).field("NORMAL", a0 + 1);
+            if (co->uvs) j.field("TEXCOORD_0", a0 + 2);
+            j.field("COLOR_0", colorAcc).endObject();
+            j.field("indices", idxAcc++).field("material", coreMaterial0 + mat).field("mode", kModeTriangles).endObject();
         }
-        j.endArray();
+        j.endArray().endObject();
     }
+    j.endArray();
+}
 
-    if (core && co->images) {
-        const size_t firstImageView = layerViews + co->runs.size() - co->images;
-        j.key("images").beginArray();
-        for (size_t i = 0; i < core->textures.size(); ++i)
-            j.beginObject().field("bufferView", firstImageView + i).field("mimeType", co->mime[i]).endObject();
-        j.endArray();
-        j.key("samplers").beginArray();
-        detail::coreSamplers(j, *core);
-        j.endArray();
-        j.key("textures").beginArray();
-        for (size_t i = 0; i < core->textures.size(); ++i) j.beginObject().field("sampler", i).field("source", i).endObject();
-        j.endArray();
+void GlbDoc::accessors(JsonWriter& j) const {
+    j.key("accessors").beginArray();
+    for (size_t i = 0; i < nc; ++i) {
+        const LayerOut& o = enc.out[i];
+        j.beginObject();
+        if (!draco) j.field("bufferView", 3 * i);
+        j.field("componentType", meshopt ? kUnsignedShort : kFloat).field("count", o.vertices).field("type", "VEC3");
+        j.key("min").vec3(o.lo).key("max").vec3(o.hi).endObject();
+        j.beginObject();
+        if (!draco) j.field("bufferView", 3 * i + 1);
+        if (!wideColors(s)) j.field("componentType", kUnsignedByte).field("normalized", true);
+        else if (colorStrideOf(s) == 8) j.field("componentType", kUnsignedShort).field("normalized", true);
+        else j.field("componentType", kFloat);
+        j.field("count", o.vertices).field("type", enc.rgb ? "VEC3" : "VEC4");
+        j.endObject();
+        j.beginObject();
+        if (!draco) j.field("bufferView", 3 * i + 2);
+        j.field("componentType", o.indexType).field("count", o.indices).field("type", "SCALAR").endObject();
     }
+    if (core) detail::coreAccessors(j, *core, *co, layerViews);
+    j.endArray();
+}
 
+void GlbDoc::bufferViews(JsonWriter& j) const {
+    j.key("bufferViews").beginArray();
+    const int targets[3] = {34962, 34962, 34963};
+    const int plainStride[2] = {12, 4};
+    for (size_t i = 0; i < nc; ++i) {
+        const LayerOut& o = enc.out[i];
+        if (draco) {
+            j.beginObject().field("buffer", 0).field("byteOffset", lay.at[i][0]).field("byteLength", o.length[0]).endObject();
+            continue;
+        }
+        for (int k = 0; k < 3; ++k) {
+            j.beginObject();
+            if (meshopt) {
+                j.field("buffer", 1).field("byteOffset", lay.fallbackAt[i][k]).field("byteLength", o.rawLength[k]);
+                if (k < 2) j.field("byteStride", o.rawStride[k]);
+                j.field("target", targets[k]);
+                j.key("extensions").beginObject().key("EXT_meshopt_compression").beginObject();
+                j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
+                j.field("byteStride", o.rawStride[k]).field("mode", k < 2 ? "ATTRIBUTES" : enc.geom[i].mode == kModeTriangles ? "TRIANGLES" : "INDICES");
+                j.field("count", k < 2 ? o.vertices : o.indices).endObject().endObject();
+            } else {
+                j.field("buffer", 0).field("byteOffset", lay.at[i][k]).field("byteLength", o.length[k]);
+                if (k < 2) j.field("byteStride", k == 1 ? colorStrideOf(s) : plainStride[k]);
+                j.field("target", targets[k]);
+            }
+            j.endObject();
+        }
+    }
+    if (core) {
+        // Vertex runs (stride given), index runs, then the images; in the BIN after the layers'.
+        size_t at = coreAt;
+        const size_t vertexRuns = co->uvs ? 4 : 3;
+        const int strides[4] = {12, 12, co->uvs ? 8 : 4, 4};
+        for (size_t r = 0; r < co->runs.size(); ++r) {
+            const bool vertex = r < vertexRuns, image = r >= co->runs.size() - co->images;
+            j.beginObject().field("buffer", 0).field("byteOffset", at).field("byteLength", co->runs[r].n);
+            if (vertex) j.field("byteStride", strides[r]).field("target", 34962);
+            else if (!image) j.field("target", 34963);
+            j.endObject();
+            at += padded(co->runs[r].n);
+        }
+    }
+    j.endArray();
+}
+
+void GlbDoc::coreTextures(JsonWriter& j) const {
+    const size_t firstImageView = layerViews + co->runs.size() - co->images;
+    j.key("images").beginArray();
+    for (size_t i = 0; i < core->textures.size(); ++i)
+        j.beginObject().field("bufferView", firstImageView + i).field("mimeType", co->mime[i]).endObject();
+    j.endArray();
+    j.key("samplers").beginArray();
+    detail::coreSamplers(j, *core);
+    j.endArray();
+    j.key("textures").beginArray();
+    for (size_t i = 0; i < core->textures.size(); ++i) j.beginObject().field("sampler", i).field("source", i).endObject();
+    j.endArray();
+}
+
+void GlbDoc::materials(JsonWriter& j) const {
     j.key("materials").beginArray();
     for (float a : sm.alpha) {
         j.beginObject().field("name", "felt strands");
@@ -1021,16 +1042,38 @@ std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, con
     }
     if (core) detail::coreMaterials(j, *core, 0);
     j.endArray();
+}
 
-    const size_t binLength = core ? coreAt + [&] { size_t n = 0; for (const CoreOut::Run& r : co->runs) n += padded(r.n); return n; }() : lay.bin;
-    if (binLength) {
-        j.key("buffers").beginArray().beginObject().field("byteLength", binLength).endObject();
-        if (meshopt) {
-            j.beginObject().field("byteLength", lay.fallback).key("extensions").beginObject();
-            j.key("EXT_meshopt_compression").beginObject().field("fallback", true).endObject().endObject().endObject();
-        }
-        j.endArray();
+void GlbDoc::buffers(JsonWriter& j) const {
+    size_t binLength = lay.bin;
+    if (core) {
+        binLength = coreAt;
+        for (const CoreOut::Run& r : co->runs) binLength += padded(r.n);
     }
+    if (!binLength) return;
+    j.key("buffers").beginArray().beginObject().field("byteLength", binLength).endObject();
+    if (meshopt) {
+        j.beginObject().field("byteLength", lay.fallback).key("extensions").beginObject();
+        j.key("EXT_meshopt_compression").beginObject().field("fallback", true).endObject().endObject().endObject();
+    }
+    j.endArray();
+}
+
+std::string glbJson(const Encoded& enc, const Layout& lay, const Grid& grid, const ExportSettings& s,
+                    const std::string& sourceName, const Model* core = nullptr, const CoreOut* co = nullptr, size_t coreAt = 0) {
+    const GlbDoc doc{enc, lay, grid, s, core, co, coreAt};
+    JsonWriter j;
+    j.beginObject();
+    doc.header(j, sourceName);
+    doc.nodes(j);
+    if (doc.nl || core) {
+        doc.meshes(j);
+        doc.accessors(j);
+        doc.bufferViews(j);
+    }
+    if (core && co->images) doc.coreTextures(j);
+    doc.materials(j);
+    doc.buffers(j);
     j.endObject();
     return j.str();
 }
