@@ -416,15 +416,12 @@ StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t 
     return plan;
 }
 
-FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberSettings& s, uint64_t seed) {
-    const size_t strands = plan.strands.size();
-    FiberSet f;
-    f.layerOpacity = plan.layerOpacity;
-    f.pitch = surface.pitch;
-    f.layerStart = plan.layerStart;
-    f.layerKind = plan.layerKind;
+namespace {
 
-    // The counting pass: every strand's vertex range before any vertex exists.
+// The counting pass: every strand's vertex range before any vertex exists. Returns the most segments a
+// strand has.
+int allocateStrands(FiberSet& f, const StrandPlan& plan) {
+    const size_t strands = plan.strands.size();
     f.fiberStart.resize(strands + 1);
     size_t vertices = 0;
     int maxSegments = 0;
@@ -437,112 +434,292 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
     f.positions.resize(vertices);
     f.color.resize(strands);
     f.root.resize(strands);
-    // A flat surface has one normal for all; any other, one per fiber.
-    const bool flat = surface.flat();
-    f.normal.resize(flat ? 1 : strands, surface.rootCount() ? surface.root(0).N : glm::vec3(0, 0, 1));
+    return maxSegments;
+}
 
-    // Heathered colour: each root's palette shares, and per strand its colour's index.
-    f.palette = plan.palette;
-    const size_t nPal = f.palette.size(), layers = plan.layerStart.size() - 1;
-    std::vector<float> shares(nPal ? surface.rootCount() * nPal : 0);
-    std::vector<glm::vec3> residual(nPal ? surface.rootCount() : 0);
-    std::vector<uint8_t> colourOf(nPal ? strands : 0);
-    // Mixed as shown (Shown): the wools' mean is then the root's colour where the felt is seen. The
-    // residual (outside the hull of the wools near it) is added there too. A wool farther than
-    // kPaletteReach spreads takes no share: a purple mixed exactly from a blue, a white and an orange
-    // would lay tufts of orange in it, which no felter would.
+// Tufts (paletteTuft > 0): a root's tuft is the nearest of one jittered centre per cell of a lattice with
+// paletteTuft root spacings (a Worley partition, so tufts are irregular; in the plane of a flat surface,
+// in 3D on a model). Each tuft draws one quantile of its roots' shares for all their layers, stratified
+// over the 4 x 4 (x 4 on a model) cells of its block: every block's tufts then take its wools in their
+// shares, to 1/16 (1/64), and the felt keeps its colour at the block's scale. Per root, its quantile.
+std::vector<float> tuftQuantiles(const Surface& surface, const FiberSettings& s, uint64_t seed) {
+    std::vector<float> tuftQuantile(surface.rootCount());
+    const bool flat = surface.flat();
+    const float cell = s.paletteTuft * float(surface.footprint) * surface.pitch;
+    const int depth = flat ? 0 : 1;
+    auto cellKey = [](glm::ivec3 c) {
+        return uint64_t(uint32_t(c.x) & 0x1fffff) << 42 | uint64_t(uint32_t(c.y) & 0x1fffff) << 21 | uint64_t(uint32_t(c.z) & 0x1fffff);
+    };
+    // A flat surface's plane: its first root's tangents (ImagePlane: x, y).
+    const Root r0 = surface.rootCount() ? surface.root(0) : Root{};
+    auto coords = [&](glm::vec3 q) { return flat ? glm::vec3(glm::dot(q, r0.T), glm::dot(q, r0.B), 0.0f) : q; };
+    auto centre = [&](glm::ivec3 c) {
+        Rng r(seed, kPaletteTufts, cellKey(c));
+        const float x = r.uniform(), y = r.uniform(), z = flat ? 0.0f : r.uniform();
+        return (glm::vec3(c) + glm::vec3(x, y, z)) * cell;
+    };
+    parallelFor(0, surface.rootCount(), [&](size_t b, size_t e) {
+        for (size_t r = b; r < e; ++r) {
+            const glm::vec3 q = coords(surface.start(r, {0.5f, 0.5f}));
+            const glm::ivec3 c0 = glm::ivec3(glm::floor(q / cell));
+            float best = INFINITY;
+            glm::ivec3 tuft = c0;
+            for (int dz = -depth; dz <= depth; ++dz)
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx) {
+                        const glm::ivec3 c = c0 + glm::ivec3(dx, dy, dz);
+                        const glm::vec3 d = centre(c) - q;
+                        const float d2 = glm::dot(d, d);
+                        if (d2 < best) best = d2, tuft = c;
+                    }
+            // Nested strata (as Owen's scrambling nests them): in each 2 x 2 (x 2) sub-block of the
+            // tufts' 4 x 4 (x 4) block, every tuft takes a different coarse stratum, in a random order
+            // per sub-block; tufts of one coarse stratum take different fine strata, in a random order
+            // per block and stratum. The block holds every one of its 16 (64) strata, and every sub-block
+            // its 4 (8) coarse ones: the wools' shares hold at 2 tufts' scale, with no lattice pattern.
+            const glm::ivec3 block(tuft.x >> 2, tuft.y >> 2, tuft.z >> 2), in = tuft & 3;
+            const uint32_t m = flat ? 4 : 8;
+            const uint32_t fine = uint32_t((in.x & 1) + 2 * (in.y & 1) + 4 * (in.z & 1)), sub = uint32_t((in.x >> 1) + 2 * (in.y >> 1) + 4 * (in.z >> 1));
+            const uint64_t key = cellKey(block) | uint64_t(1) << 63;
+            const uint32_t coarse = permutationElement(fine, m, uint32_t(Rng(seed, kPaletteNest + sub, key).next()));
+            const uint32_t within = permutationElement(sub, m, uint32_t(Rng(seed, kPaletteNest + 8 + coarse, key).next()));
+            tuftQuantile[r] = (float(coarse * m + within) + Rng(seed, kPaletteStream, cellKey(tuft) | uint64_t(1) << 63).uniform()) / float(m * m);
+        }
+    }, 1024);
+    return tuftQuantile;
+}
+
+// The wool each strand's colour is drawn from: without a palette its root's colour, dyed (--variation's
+// table inverted, once per root); heathered (--palette), each root's shares of the wools near it and
+// what lies outside their hull, and with tufts its tuft's quantile.
+struct WoolDraw {
+    WoolDraw(const Surface& surface, const StrandPlan& plan, const FiberSettings& s, uint64_t seed);
+    // Strand colour before --variation: root p's wool, or the wool drawn for its layer L (its index in *wool).
+    glm::vec3 colour(const Root& root, size_t p, int L, uint64_t key, uint64_t seed, uint8_t* wool) const;
+
+    const std::vector<glm::vec3>& palette;
+    size_t n, layers;
+    // Mixed as shown (Shown): the wools' mean is then the root's colour where the felt is seen.
+    Shown shownBy, dye;
+    std::vector<glm::vec3> woolOf, shown, residual;
+    std::vector<float> shares, tuftQuantile;
+};
+
+WoolDraw::WoolDraw(const Surface& surface, const StrandPlan& plan, const FiberSettings& s, uint64_t seed)
+    : palette(plan.palette), n(plan.palette.size()), layers(plan.layerStart.size() - 1),
+      shownBy(n ? Shown(s.paletteResponse, s.variation) : Shown(1.0f, 0.0f)),  // no table without a palette
+      dye(1.0f, s.variation) {
+    const size_t nr = surface.rootCount();
+    // A wool farther than kPaletteReach spreads takes no share: a purple mixed exactly from a blue, a white
+    // and an orange would lay tufts of orange in it, which no felter would.
     constexpr float kPaletteReach = 2.5f;
-    const Shown shownBy = nPal ? Shown(s.paletteResponse, s.variation) : Shown(1.0f, 0.0f);  // no table without a palette
-    const Shown dye(1.0f, s.variation);
     // Each root's dyed wool, once (a table inversion per channel; a root has a strand in every layer).
-    std::vector<glm::vec3> woolOf(!dye.identity && !nPal ? surface.rootCount() : 0);
-    if (!woolOf.empty())
-        parallelFor(0, woolOf.size(), [&](size_t b, size_t e) {
+    if (!dye.identity && !n) {
+        woolOf.resize(nr);
+        parallelFor(0, nr, [&](size_t b, size_t e) {
             for (size_t r = b; r < e; ++r) woolOf[r] = dyed(dye, surface.root(r).color);
         }, 4096);
-    std::vector<glm::vec3> shown(nPal);
-    for (size_t k = 0; k < nPal; ++k) shown[k] = shownBy.to(f.palette[k]);
-    if (nPal)
-        parallelFor(0, surface.rootCount(), [&](size_t b, size_t e) {
-            for (size_t r = b; r < e; ++r)
-                residual[r] = paletteShares(shown, shownBy.to(dyed(dye, surface.root(r).color)), s.paletteSpread, &shares[r * nPal], kPaletteReach * s.paletteSpread);
-        }, 1024);
-    // Tufts (paletteTuft > 0): a root's tuft is the nearest of one jittered centre per cell of a lattice
-    // with paletteTuft root spacings (a Worley partition, so tufts are irregular; in the plane of a flat
-    // surface, in 3D on a model). Each tuft draws one quantile of its roots' shares for all their layers,
-    // stratified over the 4 x 4 (x 4 on a model) cells of its block: every block's tufts then take its
-    // wools in their shares, to 1/16 (1/64), and the felt keeps its colour at the block's scale.
-    std::vector<float> tuftQuantile;
-    if (nPal && s.paletteTuft > 0.0f) {
-        tuftQuantile.resize(surface.rootCount());
-        const float cell = s.paletteTuft * float(surface.footprint) * surface.pitch;
-        const int depth = flat ? 0 : 1;
-        auto cellKey = [](glm::ivec3 c) {
-            return uint64_t(uint32_t(c.x) & 0x1fffff) << 42 | uint64_t(uint32_t(c.y) & 0x1fffff) << 21 | uint64_t(uint32_t(c.z) & 0x1fffff);
-        };
-        // A flat surface's plane: its first root's tangents (ImagePlane: x, y).
-        const Root r0 = surface.rootCount() ? surface.root(0) : Root{};
-        auto coords = [&](glm::vec3 q) { return flat ? glm::vec3(glm::dot(q, r0.T), glm::dot(q, r0.B), 0.0f) : q; };
-        auto centre = [&](glm::ivec3 c) {
-            Rng r(seed, kPaletteTufts, cellKey(c));
-            const float x = r.uniform(), y = r.uniform(), z = flat ? 0.0f : r.uniform();
-            return (glm::vec3(c) + glm::vec3(x, y, z)) * cell;
-        };
-        parallelFor(0, surface.rootCount(), [&](size_t b, size_t e) {
-            for (size_t r = b; r < e; ++r) {
-                const glm::vec3 q = coords(surface.start(r, {0.5f, 0.5f}));
-                const glm::ivec3 c0 = glm::ivec3(glm::floor(q / cell));
-                float best = INFINITY;
-                glm::ivec3 tuft = c0;
-                for (int dz = -depth; dz <= depth; ++dz)
-                    for (int dy = -1; dy <= 1; ++dy)
-                        for (int dx = -1; dx <= 1; ++dx) {
-                            const glm::ivec3 c = c0 + glm::ivec3(dx, dy, dz);
-                            const glm::vec3 d = centre(c) - q;
-                            const float d2 = glm::dot(d, d);
-                            if (d2 < best) best = d2, tuft = c;
-                        }
-                // Nested strata (as Owen's scrambling nests them): in each 2 x 2 (x 2) sub-block of the
-                // tufts' 4 x 4 (x 4) block, every tuft takes a different coarse stratum, in a random order
-                // per sub-block; tufts of one coarse stratum take different fine strata, in a random order
-                // per block and stratum. The block holds every one of its 16 (64) strata, and every sub-block
-                // its 4 (8) coarse ones: the wools' shares hold at 2 tufts' scale, with no lattice pattern.
-                const glm::ivec3 block(tuft.x >> 2, tuft.y >> 2, tuft.z >> 2), in = tuft & 3;
-                const uint32_t m = flat ? 4 : 8;
-                const uint32_t fine = uint32_t((in.x & 1) + 2 * (in.y & 1) + 4 * (in.z & 1)), sub = uint32_t((in.x >> 1) + 2 * (in.y >> 1) + 4 * (in.z >> 1));
-                const uint64_t key = cellKey(block) | uint64_t(1) << 63;
-                const uint32_t coarse = permutationElement(fine, m, uint32_t(Rng(seed, kPaletteNest + sub, key).next()));
-                const uint32_t within = permutationElement(sub, m, uint32_t(Rng(seed, kPaletteNest + 8 + coarse, key).next()));
-                tuftQuantile[r] = (float(coarse * m + within) + Rng(seed, kPaletteStream, cellKey(tuft) | uint64_t(1) << 63).uniform()) / float(m * m);
-            }
-        }, 1024);
     }
+    if (!n) return;
+    shares.resize(nr * n);
+    residual.resize(nr);
+    shown.resize(n);
+    for (size_t k = 0; k < n; ++k) shown[k] = shownBy.to(palette[k]);
+    parallelFor(0, nr, [&](size_t b, size_t e) {
+        for (size_t r = b; r < e; ++r)
+            residual[r] = paletteShares(shown, shownBy.to(dyed(dye, surface.root(r).color)), s.paletteSpread, &shares[r * n], kPaletteReach * s.paletteSpread);
+    }, 1024);
+    if (s.paletteTuft > 0.0f) tuftQuantile = tuftQuantiles(surface, s, seed);
+}
 
-    // Per-root values of the maps growFibers reads (sigma, height, direction, opacity); empty: none.
+glm::vec3 WoolDraw::colour(const Root& root, size_t p, int L, uint64_t key, uint64_t seed, uint8_t* wool) const {
+    if (!n) return woolOf.empty() ? root.color : woolOf[p];  // the strand keeps its root's colour along its length
+    // The root's layers draw its shares stratified: layer L takes the (perm(L) + u) / layers quantile, so
+    // over a root's layers each colour's count is its share, rounded. With tufts, every layer of a tuft's
+    // roots takes the tuft's one quantile: a tuft of one wool where the shares agree, each wool's share kept
+    // over the tufts.
+    float u;
+    if (tuftQuantile.empty()) {
+        const uint32_t order = permutationElement(uint32_t(L), uint32_t(layers), uint32_t(Rng(seed, kPaletteOrder, key).next()));
+        u = (float(order) + Rng(seed, kPaletteStream + uint64_t(L), key).uniform()) / float(layers);
+    } else {
+        u = tuftQuantile[p];
+    }
+    const float* cdf = &shares[p * n];
+    const size_t k = std::min(n - 1, size_t(std::upper_bound(cdf, cdf + n, u) - cdf));
+    *wool = uint8_t(k);
+    return shownBy.from(shown[k] + residual[p]);
+}
+
+// Per-root values of the maps growFibers reads (sigma, height, direction, opacity); empty: none.
+struct RootMaps {
+    std::vector<float> sigma, rise, opacity;
+    std::vector<glm::vec3> flow;  // (direction in T, B; weight)
+};
+
+RootMaps sampleRootMaps(const Surface& surface) {
     const ParamMap* sigmaMap = surface.map(MapName::Sigma);
     const ParamMap* heightMap = surface.map(MapName::Height);
     const ParamMap* flowMap = surface.map(MapName::Direction);
     const ParamMap* opacityMap = surface.map(MapName::Opacity);
     const size_t nr = surface.rootCount();
-    std::vector<float> sigmaAt(sigmaMap ? nr : 0), riseAt(heightMap ? nr : 0), opacityAt(opacityMap ? nr : 0);
-    std::vector<glm::vec3> flowAt(flowMap ? nr : 0);  // (direction in T, B; weight)
+    RootMaps m;
+    m.sigma.resize(sigmaMap ? nr : 0);
+    m.rise.resize(heightMap ? nr : 0);
+    m.opacity.resize(opacityMap ? nr : 0);
+    m.flow.resize(flowMap ? nr : 0);
     if (sigmaMap || heightMap || flowMap || opacityMap)
         parallelFor(0, nr, [&](size_t b, size_t e) {
             for (size_t r = b; r < e; ++r) {
                 const glm::vec2 uv = surface.mapUV(r);
-                if (sigmaMap) sigmaAt[r] = std::max(0.0f, sigmaMap->value(uv));
-                if (heightMap) riseAt[r] = std::clamp(heightMap->value(uv), 0.0f, 1.0f);
-                if (opacityMap) opacityAt[r] = std::clamp(opacityMap->value(uv), 0.0f, 1.0f);
+                if (sigmaMap) m.sigma[r] = std::max(0.0f, sigmaMap->value(uv));
+                if (heightMap) m.rise[r] = std::clamp(heightMap->value(uv), 0.0f, 1.0f);
+                if (opacityMap) m.opacity[r] = std::clamp(opacityMap->value(uv), 0.0f, 1.0f);
                 if (flowMap) {
                     // R, G in [-1, 1]: the flow's (T, B) direction; alpha, or B without one, its weight.
                     const glm::vec4 c = flowMap->sample(uv);
                     const float w = flowMap->hasAlpha ? c.a : c.b;
-                    const MapSpec& m = flowMap->spec;
-                    flowAt[r] = {2.0f * c.r - 1.0f, 2.0f * c.g - 1.0f, std::clamp(m.lo + (m.hi - m.lo) * w, 0.0f, 1.0f)};
+                    const MapSpec& spec = flowMap->spec;
+                    m.flow[r] = {2.0f * c.r - 1.0f, 2.0f * c.g - 1.0f, std::clamp(spec.lo + (spec.hi - spec.lo) * w, 0.0f, 1.0f)};
                 }
             }
         }, 4096);
-    if (opacityMap) f.opacity.resize(strands);
+    return m;
+}
+
+// The overall strand direction (Eq. 3, Eq. 4, upright strands' lean), lifted by the rise out of the
+// surface, normalised so strand length does not depend on edge strength, in world axes.
+glm::vec3 strandDirection(const Root& root, StrandKind kind, const FiberSettings& s, const RootMaps& maps, size_t p, Rng& rng) {
+    // Eq. 4's edge term: the gradient rotated 90 degrees (along the edge) times |G|; a direction map
+    // replaces it by its flow times 4 (a full-contrast step's |G|) by its weight.
+    auto edgeTerm = [&] {
+        const glm::vec2 g = root.gradient;
+        const glm::vec2 t(-g.y, g.x);
+        const glm::vec2 edge = t * glm::length(g);
+        if (maps.flow.empty()) return edge;
+        const glm::vec3 fl = maps.flow[p];
+        return edge * (1.0f - fl.z) + glm::vec2(fl.x, fl.y) * (4.0f * fl.z);
+    };
+    // Eq. 3 and 4's in-plane uniform term: (alpha U, alpha U), or with isotropic, alpha times a direction
+    // uniform on the circle (the square's corners favour the diagonals by 1.4x).
+    auto uniformTerm = [&] {
+        const float u0 = rng.uniformSigned(), u1 = rng.uniformSigned();
+        if (!s.isotropic) return glm::vec2(s.alpha * u0, s.alpha * u1);
+        const float th = glm::pi<float>() * u0;
+        return glm::vec2(s.alpha * std::cos(th), s.alpha * std::sin(th));
+    };
+    glm::vec3 D;
+    if (kind == StrandKind::Undirected) {
+        const glm::vec2 u = uniformTerm();
+        D = {u.x, u.y, s.beta * rng.uniformSigned()};  // Eq. 3
+    } else if (kind == StrandKind::Upright) {
+        // Eq. 3's terms plus lean times Eq. 4's edge term: fur lies along the edges, or as a direction map
+        // combs it; moss (lean 0) every way.
+        const glm::vec2 u = uniformTerm();
+        const glm::vec2 comb = s.lean > 0.0f ? edgeTerm() * s.lean : glm::vec2(0.0f);
+        D = {u.x + comb.x, u.y + comb.y, s.beta * rng.uniformSigned()};
+    } else if (!maps.flow.empty()) {
+        const glm::vec2 edge = edgeTerm(), u = uniformTerm();
+        D = {edge.x + u.x, edge.y + u.y, s.beta * rng.uniformSigned()};  // Eq. 4, its edge from the map
+    } else {
+        const glm::vec2 g = root.gradient;
+        const glm::vec2 t(-g.y, g.x);       // the gradient rotated 90 degrees: along the edge
+        const float mag = glm::length(g);   // |G|
+        const glm::vec2 u = uniformTerm();
+        D = {t.x * mag + u.x, t.y * mag + u.y, s.beta * rng.uniformSigned()};  // Eq. 4
+    }
+    const float len = glm::length(D);
+    D = len > 1e-12f ? D / len : glm::vec3(1, 0, 0);
+    // Out of the surface: rise is the share of the normal in the direction (upright strands, or a height
+    // map at any strand). 0 leaves the paper's direction as it is.
+    const float rise = !maps.rise.empty() ? maps.rise[p] : kind == StrandKind::Upright ? s.rise : 0.0f;
+    if (rise > 0.0f) {
+        const glm::vec3 Dr = D * (1.0f - rise) + glm::vec3(0.0f, 0.0f, rise);
+        const float lr = glm::length(Dr);
+        D = lr > 1e-12f ? Dr / lr : glm::vec3(0, 0, 1);
+    }
+    // To the world. Eq. 2's noise is isotropic, so it is drawn in world axes: the same distribution as in
+    // the root's frame, for no work per segment.
+    return root.T * D.x + root.B * D.y + root.N * D.z;
+}
+
+// Eq. 2: each segment's direction is (N(Dx, sigma), N(Dy, sigma), N(Dz, sigma)) around the strand's mean
+// direction, which curl (upright strands) or crimp (the others) turn segment by segment. out[0] = pos.
+void walkSegments(glm::vec3 pos, glm::vec3 D, float sigma, int segs, StrandKind kind, const FiberSettings& s, const Root& root,
+                  float segLen, Rng& rng, std::vector<glm::vec2>& noise, glm::vec3* out) {
+    for (size_t k = 0; k < size_t(segs) * 3 / 2 + 1; ++k) noise[k] = rng.normal2();
+    const float* n = &noise[0].x;
+    out[0] = pos;
+    if (kind == StrandKind::Upright && s.curl > 0.0f) {
+        // Curl: segment i's mean direction circles D by curl, a helix of curlPeriod segments a turn from a
+        // random phase, so an upright strand twists up as moss and fur do.
+        const glm::vec3 ref = std::fabs(D.z) < 0.9f ? glm::vec3(0, 0, 1) : glm::vec3(1, 0, 0);
+        const glm::vec3 P = glm::normalize(glm::cross(D, ref)), Q = glm::cross(D, P);
+        const float phase = 2.0f * glm::pi<float>() * rng.uniform(), a = 2.0f * glm::pi<float>() / s.curlPeriod;
+        for (int i = 0; i < segs; ++i) {
+            const float th = phase + a * (float(i) + 0.5f);
+            const glm::vec3 Di = D + s.curl * (std::cos(th) * P + std::sin(th) * Q);
+            const glm::vec3 d(Di.x + sigma * n[3 * i], Di.y + sigma * n[3 * i + 1], Di.z + sigma * n[3 * i + 2]);
+            pos += d * segLen;
+            out[i + 1] = pos;
+        }
+    } else if (s.crimp > 0.0f && kind != StrandKind::Upright) {
+        // Crimp: segment i's mean direction is D turned about the root's normal by
+        // crimp sin(2 pi (i + 1/2) / period + phase); the sine by its recurrence, the small turn's cosine
+        // and sine by their series (|angle| <= 0.6 rad: error under 1e-4).
+        const float phase = 2.0f * glm::pi<float>() * rng.uniform(), a = 2.0f * glm::pi<float>() / s.crimpPeriod;
+        const glm::vec3 N = root.N, ND = glm::cross(N, D), NN = N * glm::dot(N, D);
+        float sPrev = std::sin(phase - 0.5f * a), sCur = std::sin(phase + 0.5f * a);
+        const float twoCos = 2.0f * std::cos(a);
+        for (int i = 0; i < segs; ++i) {
+            const float x = s.crimp * sCur, x2 = x * x;
+            const float c = 1.0f - x2 * (0.5f - x2 * (1.0f / 24.0f)), sn = x * (1.0f - x2 * (1.0f / 6.0f - x2 * (1.0f / 120.0f)));
+            const glm::vec3 Di = D * c + ND * sn + NN * (1.0f - c);
+            const glm::vec3 d(Di.x + sigma * n[3 * i], Di.y + sigma * n[3 * i + 1], Di.z + sigma * n[3 * i + 2]);
+            pos += d * segLen;
+            out[i + 1] = pos;
+            const float sNext = twoCos * sCur - sPrev;
+            sPrev = sCur;
+            sCur = sNext;
+        }
+    } else {
+        for (int i = 0; i < segs; ++i) {
+            glm::vec3 d(D.x + sigma * n[3 * i], D.y + sigma * n[3 * i + 1], D.z + sigma * n[3 * i + 2]);
+            pos += d * segLen;
+            out[i + 1] = pos;
+        }
+    }
+}
+
+// --variation: V lognormal, mean 1: exp(v N - v^2 / 2); c -> 1 - (1 - c)^V. Its own stream: the shape does
+// not depend on it.
+glm::vec3 varied(glm::vec3 colour, float variation, int L, uint64_t key, uint64_t seed) {
+    const float z = Rng(seed, kVariationStream + uint64_t(L), key).normal2().x;
+    const float V = std::exp(variation * z - 0.5f * variation * variation);
+    const glm::vec3 c = glm::clamp(colour, 0.0f, 1.0f);
+    return 1.0f - glm::vec3(std::pow(1.0f - c.r, V), std::pow(1.0f - c.g, V), std::pow(1.0f - c.b, V));
+}
+
+}  // namespace
+
+// Every planned strand, grown: its start (Section 3), its direction (Eq. 3, 4), its segments (Eq. 2), then
+// the look's additions (the wool drawn, its variation), each step a function above.
+FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberSettings& s, uint64_t seed) {
+    const size_t strands = plan.strands.size();
+    FiberSet f;
+    f.layerOpacity = plan.layerOpacity;
+    f.pitch = surface.pitch;
+    f.layerStart = plan.layerStart;
+    f.layerKind = plan.layerKind;
+    const int maxSegments = allocateStrands(f, plan);
+    // A flat surface has one normal for all; any other, one per fiber.
+    const bool flat = surface.flat();
+    f.normal.resize(flat ? 1 : strands, surface.rootCount() ? surface.root(0).N : glm::vec3(0, 0, 1));
+    f.palette = plan.palette;
+    const WoolDraw wool(surface, plan, s, seed);
+    std::vector<uint8_t> colourOf(wool.n ? strands : 0);  // per strand, its wool's index
+    const RootMaps maps = sampleRootMaps(surface);
+    if (!maps.opacity.empty()) f.opacity.resize(strands);
 
     const float segLen = s.segmentLength * surface.pitch;
     const uint32_t side = uint32_t(surface.footprint), strata = side * side;
@@ -576,142 +753,22 @@ FiberSet growFibers(const Surface& surface, const StrandPlan& plan, const FiberS
                                                      uint32_t(Rng(seed, kFootprintStream, key).next()));
             const float sx = (float(cell % side) + rng.uniform()) / float(side);
             const float sy = (float(cell / side) + rng.uniform()) / float(side);
-            glm::vec3 pos = surface.start(p, {sx, sy}) + root.N * plan.layerHeight[L];
-
-            // Overall strand direction in the root's frame (T, B, N), normalised so strand length does
-            // not depend on edge strength.
-            glm::vec3 D;
+            const glm::vec3 pos = surface.start(p, {sx, sy}) + root.N * plan.layerHeight[L];
             const StrandKind kind = plan.layerKind[L];
-            // Eq. 4's edge term: the gradient rotated 90 degrees (along the edge) times |G|; a direction map
-            // replaces it by its flow times 4 (a full-contrast step's |G|) by its weight.
-            auto edgeTerm = [&] {
-                const glm::vec2 g = root.gradient;
-                const glm::vec2 t(-g.y, g.x);
-                const glm::vec2 edge = t * glm::length(g);
-                if (flowAt.empty()) return edge;
-                const glm::vec3 fl = flowAt[p];
-                return edge * (1.0f - fl.z) + glm::vec2(fl.x, fl.y) * (4.0f * fl.z);
-            };
-            // Eq. 3 and 4's in-plane uniform term: (alpha U, alpha U), or with isotropic, alpha times a
-            // direction uniform on the circle (the square's corners favour the diagonals by 1.4x).
-            auto uniformTerm = [&] {
-                const float u0 = rng.uniformSigned(), u1 = rng.uniformSigned();
-                if (!s.isotropic) return glm::vec2(s.alpha * u0, s.alpha * u1);
-                const float th = glm::pi<float>() * u0;
-                return glm::vec2(s.alpha * std::cos(th), s.alpha * std::sin(th));
-            };
-            if (kind == StrandKind::Undirected) {
-                const glm::vec2 u = uniformTerm();
-                D = {u.x, u.y, s.beta * rng.uniformSigned()};  // Eq. 3
-            } else if (kind == StrandKind::Upright) {
-                // Eq. 3's terms plus lean times Eq. 4's edge term: fur lies along the edges, or as a
-                // direction map combs it; moss (lean 0) every way.
-                const glm::vec2 u = uniformTerm();
-                const glm::vec2 comb = s.lean > 0.0f ? edgeTerm() * s.lean : glm::vec2(0.0f);
-                D = {u.x + comb.x, u.y + comb.y, s.beta * rng.uniformSigned()};
-            } else if (!flowAt.empty()) {
-                const glm::vec2 edge = edgeTerm(), u = uniformTerm();
-                D = {edge.x + u.x, edge.y + u.y, s.beta * rng.uniformSigned()};  // Eq. 4, its edge from the map
-            } else {
-                const glm::vec2 g = root.gradient;
-                const glm::vec2 t(-g.y, g.x);       // the gradient rotated 90 degrees: along the edge
-                const float mag = glm::length(g);   // |G|
-                const glm::vec2 u = uniformTerm();
-                D = {t.x * mag + u.x, t.y * mag + u.y, s.beta * rng.uniformSigned()};  // Eq. 4
-            }
-            const float len = glm::length(D);
-            D = len > 1e-12f ? D / len : glm::vec3(1, 0, 0);
-            // Out of the surface: rise is the share of the normal in the direction (upright strands, or a
-            // height map at any strand). 0 leaves the paper's direction as it is.
-            const float rise = !riseAt.empty() ? riseAt[p] : kind == StrandKind::Upright ? s.rise : 0.0f;
-            if (rise > 0.0f) {
-                const glm::vec3 Dr = D * (1.0f - rise) + glm::vec3(0.0f, 0.0f, rise);
-                const float lr = glm::length(Dr);
-                D = lr > 1e-12f ? Dr / lr : glm::vec3(0, 0, 1);
-            }
-            const float sigma = sigmaAt.empty() ? s.sigma : sigmaAt[p];
-            // To the world. Eq. 2's noise is isotropic, so it is drawn in world axes: the same
-            // distribution as in the root's frame, for no work per segment.
-            D = root.T * D.x + root.B * D.y + root.N * D.z;
-
-            // Eq. 2: each segment's direction is (N(Dx, sigma), N(Dy, sigma), N(Dz, sigma)).
-            const int segs = ps.segments;
-            for (size_t k = 0; k < size_t(segs) * 3 / 2 + 1; ++k) noise[k] = rng.normal2();
-            const float* n = &noise[0].x;
+            const glm::vec3 D = strandDirection(root, kind, s, maps, p, rng);
+            const float sigma = maps.sigma.empty() ? s.sigma : maps.sigma[p];
             glm::vec3* out = &f.positions[f.fiberStart[fi]];
-            out[0] = pos;
-            if (kind == StrandKind::Upright && s.curl > 0.0f) {
-                // Curl: segment i's mean direction circles D by curl, a helix of curlPeriod segments a
-                // turn from a random phase, so an upright strand twists up as moss and fur do.
-                const glm::vec3 ref = std::fabs(D.z) < 0.9f ? glm::vec3(0, 0, 1) : glm::vec3(1, 0, 0);
-                const glm::vec3 P = glm::normalize(glm::cross(D, ref)), Q = glm::cross(D, P);
-                const float phase = 2.0f * glm::pi<float>() * rng.uniform(), a = 2.0f * glm::pi<float>() / s.curlPeriod;
-                for (int i = 0; i < segs; ++i) {
-                    const float th = phase + a * (float(i) + 0.5f);
-                    const glm::vec3 Di = D + s.curl * (std::cos(th) * P + std::sin(th) * Q);
-                    const glm::vec3 d(Di.x + sigma * n[3 * i], Di.y + sigma * n[3 * i + 1], Di.z + sigma * n[3 * i + 2]);
-                    pos += d * segLen;
-                    out[i + 1] = pos;
-                }
-            } else if (s.crimp > 0.0f && kind != StrandKind::Upright) {
-                // Crimp: segment i's mean direction is D turned about the root's normal by
-                // crimp sin(2 pi (i + 1/2) / period + phase); the sine by its recurrence, the small turn's
-                // cosine and sine by their series (|angle| <= 0.6 rad: error under 1e-4).
-                const float phase = 2.0f * glm::pi<float>() * rng.uniform(), a = 2.0f * glm::pi<float>() / s.crimpPeriod;
-                const glm::vec3 N = root.N, ND = glm::cross(N, D), NN = N * glm::dot(N, D);
-                float sPrev = std::sin(phase - 0.5f * a), sCur = std::sin(phase + 0.5f * a);
-                const float twoCos = 2.0f * std::cos(a);
-                for (int i = 0; i < segs; ++i) {
-                    const float x = s.crimp * sCur, x2 = x * x;
-                    const float c = 1.0f - x2 * (0.5f - x2 * (1.0f / 24.0f)), sn = x * (1.0f - x2 * (1.0f / 6.0f - x2 * (1.0f / 120.0f)));
-                    const glm::vec3 Di = D * c + ND * sn + NN * (1.0f - c);
-                    const glm::vec3 d(Di.x + sigma * n[3 * i], Di.y + sigma * n[3 * i + 1], Di.z + sigma * n[3 * i + 2]);
-                    pos += d * segLen;
-                    out[i + 1] = pos;
-                    const float sNext = twoCos * sCur - sPrev;
-                    sPrev = sCur;
-                    sCur = sNext;
-                }
-            } else {
-                for (int i = 0; i < segs; ++i) {
-                    glm::vec3 d(D.x + sigma * n[3 * i], D.y + sigma * n[3 * i + 1], D.z + sigma * n[3 * i + 2]);
-                    pos += d * segLen;
-                    out[i + 1] = pos;
-                }
-            }
-            if (!flat) surface.conform(p, out, size_t(segs) + 1);  // onto a curved surface
-            f.color[fi] = woolOf.empty() ? root.color : woolOf[p];  // the strand keeps its root's colour along its length
-            if (nPal) {
-                // The root's layers draw its shares stratified: layer L takes the (perm(L) + u) / layers
-                // quantile, so over a root's layers each colour's count is its share, rounded. With tufts,
-                // every layer of a tuft's roots takes the tuft's one quantile: a tuft of one wool where
-                // the shares agree, each wool's share kept over the tufts.
-                float u;
-                if (tuftQuantile.empty()) {
-                    const uint32_t order = permutationElement(uint32_t(L), uint32_t(layers), uint32_t(Rng(seed, kPaletteOrder, key).next()));
-                    u = (float(order) + Rng(seed, kPaletteStream + uint64_t(L), key).uniform()) / float(layers);
-                } else {
-                    u = tuftQuantile[p];
-                }
-                const float* cdf = &shares[p * nPal];
-                const size_t k = std::min(nPal - 1, size_t(std::upper_bound(cdf, cdf + nPal, u) - cdf));
-                colourOf[fi] = uint8_t(k);
-                f.color[fi] = shownBy.from(shown[k] + residual[p]);
-            }
-            if (s.variation > 0.0f) {
-                // V lognormal, mean 1: exp(v N - v^2 / 2); c -> 1 - (1 - c)^V. Its own stream: the shape
-                // does not depend on it.
-                const float z = Rng(seed, kVariationStream + uint64_t(L), key).normal2().x;
-                const float V = std::exp(s.variation * z - 0.5f * s.variation * s.variation);
-                const glm::vec3 c = glm::clamp(f.color[fi], 0.0f, 1.0f);
-                f.color[fi] = 1.0f - glm::vec3(std::pow(1.0f - c.r, V), std::pow(1.0f - c.g, V), std::pow(1.0f - c.b, V));
-            }
+            walkSegments(pos, D, sigma, ps.segments, kind, s, root, segLen, rng, noise, out);
+            if (!flat) surface.conform(p, out, size_t(ps.segments) + 1);  // onto a curved surface
+
+            f.color[fi] = wool.colour(root, p, L, key, seed, wool.n ? &colourOf[fi] : nullptr);
+            if (s.variation > 0.0f) f.color[fi] = varied(f.color[fi], s.variation, L, key, seed);
             f.root[fi] = uint32_t(p);
             if (!flat) f.normal[fi] = root.N;
-            if (opacityMap) f.opacity[fi] = opacityAt[p];
+            if (!maps.opacity.empty()) f.opacity[fi] = maps.opacity[p];
         }
     }, 256);
-    f.paletteCount.assign(nPal, 0);
+    f.paletteCount.assign(wool.n, 0);
     for (const uint8_t k : colourOf) ++f.paletteCount[k];
 
     positionBounds(f, f.boundsMin, f.boundsMax);
