@@ -628,6 +628,291 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Fram
 // A sculpture's shells. Each group's strands become polylines in texel space (x = u T, y = v T: glTF's v
 // runs down the image, as a picture's rows do), drawn by render() over nothing as a front view of the
 // plane z = 0 whose box is the texture: so the shells get the preview's lines, painter's order and bands.
+// The steps: the shells' UVs (the model's, or an atlas of their own where they overlap), then per layer
+// group its strands cut into texel pieces, joined, drawn, stood at their height, and (lit) their relief.
+class SculptureShells {
+public:
+    SculptureShells(const FiberSet& fibers, const LitFibers& lit, const MeshSurface& surface, const Model& model,
+                    const ExportSettings& s, ShellSet& set)
+        : fibers_(fibers), lit_(lit), surface_(surface), model_(model), s_(s), set_(set),
+          T_(s.shellSize > 0 ? s.shellSize : 1024), Tf_(float(T_)),
+          atlas_(s.shellUVs == ShellUVs::Atlas || (s.shellUVs == ShellUVs::Auto && uvOverlap(model) > kAtlasOverlap)),
+          relief_(s.material == MaterialKind::Lit), rootHeight_(fibers.fiberCount(), 0.0f) {
+        if (!atlas_ && model.uvs.size() != model.positions.size()) throw Error(Phase::Internal, "shells: the model has no UVs");
+        if (atlas_) buildShellAtlas();
+        ps_.autoView = false;
+        ps_.background = glm::vec4(0.0f);
+        frame_.width = frame_.height = T_;
+        frame_.lo = glm::vec3(0.0f, -Tf_, 0.0f);
+        frame_.hi = glm::vec3(Tf_, 0.0f, 0.0f);
+    }
+    Shell shell(uint32_t first, uint32_t end);
+
+private:
+    // Polylines of one chunk of fibres, in fibre order: texel positions (x, -y, 0), RGBA per vertex.
+    struct Pieces {
+        std::vector<glm::vec3> pos;
+        std::vector<glm::vec4> rgba;
+        std::vector<uint32_t> start;    // per piece, into pos
+        std::vector<float> heights;     // per fibre vertex: its height above the surface (locate)
+        std::vector<glm::vec2> relief;  // --material lit, per piece vertex: its height, metres per UV unit
+    };
+    // One fibre's polyline under construction (per thread).
+    struct Scratch {
+        std::vector<MeshSurface::SurfacePoint> sp;
+        std::vector<glm::vec3> line;
+        std::vector<glm::vec4> col;
+        std::vector<glm::vec2> rel;
+    };
+    void buildShellAtlas();
+    // Where a foot lies in the texture, what a step moves it by, metres per UV unit: the atlas's, or the
+    // model's own UVs.
+    glm::vec2 footUV(const MeshSurface::SurfacePoint& p) const;
+    glm::vec2 uvStep(uint32_t tri, glm::vec3 d) const;
+    float uvScale(uint32_t tri) const { return atlas_ ? atlasScale_[tri] : surface_.uvScale(tri); }
+    void cutFibre(uint32_t f, Pieces& P, Scratch& w);
+    void emit(Pieces& P, Scratch& w) const;
+    float height(const std::vector<Pieces>& chunk, uint32_t end, size_t hn) const;
+    Picture reliefOf(const std::vector<Pieces>& chunk, const FiberSet& uv, const LitFibers& ul, size_t nv) const;
+
+    const FiberSet& fibers_;
+    const LitFibers& lit_;
+    const MeshSurface& surface_;
+    const Model& model_;
+    const ExportSettings& s_;
+    ShellSet& set_;
+    const int T_;
+    const float Tf_;
+    const bool atlas_, relief_;
+    // The atlas's maps per triangle: UV per metre along the surface (gU, gV: a step d moves the UV by
+    // (gU . d, gV . d), its part along the normal dropped) and metres per UV unit, as the model's
+    // (MeshSurface::uvStep, uvScale).
+    std::vector<std::array<glm::vec3, 2>> atlasGrad_;
+    std::vector<float> atlasScale_;
+    float overshoot_ = 0.0f;  // texels a strand may run past a chart's border (into its gutter)
+    PreviewSettings ps_;
+    Framing frame_;
+    // Per fibre, its root's height above the surface (its layer's start; a root off a vertex sits a
+    // little above a curved surface, one in a crease is held at 0, so a layer's is its roots' median).
+    std::vector<float> rootHeight_;
+};
+
+void SculptureShells::buildShellAtlas() {
+    // The gutter holds the step a strand is drawn past a chart's border (a segment, emit): a few texels,
+    // more where a segment is longer, then the atlas again at that gutter.
+    float seg = 0.0f;
+    for (size_t f = 0; f < fibers_.fiberCount(); ++f)
+        for (uint32_t v = fibers_.fiberStart[f] + 1; v < fibers_.fiberStart[f + 1]; ++v)
+            seg = std::max(seg, glm::length(fibers_.positions[v] - fibers_.positions[v - 1]));
+    int gutter = 4;
+    set_.atlas = buildAtlas(model_, T_, gutter);
+    const int need = int(std::ceil(seg * set_.atlas.texelsPerMetre)) + 3;
+    if (need > set_.atlas.gutter && set_.atlas.gutter == gutter) set_.atlas = buildAtlas(model_, T_, gutter = std::min(need, 16));
+    overshoot_ = float(std::max(set_.atlas.gutter - 2, 1));
+    const UvAtlas& A = set_.atlas;
+    atlasGrad_.resize(model_.triangles.size());
+    atlasScale_.resize(model_.triangles.size());
+    for (size_t t = 0; t < model_.triangles.size(); ++t) {
+        const glm::uvec3 M = model_.triangles[t], Q = A.triangles[t];
+        const glm::vec3 e1 = model_.positions[M.y] - model_.positions[M.x], e2 = model_.positions[M.z] - model_.positions[M.x];
+        const glm::vec2 t1 = A.uv[Q.y] - A.uv[Q.x], t2 = A.uv[Q.z] - A.uv[Q.x];
+        // d = a e1 + b e2 in the plane: (a, b) from the Gram matrix of e1, e2.
+        const float g11 = glm::dot(e1, e1), g12 = glm::dot(e1, e2), g22 = glm::dot(e2, e2), det = g11 * g22 - g12 * g12;
+        const float uvArea = std::fabs(t1.x * t2.y - t1.y * t2.x);
+        if (!(det > 0.0f) || !(uvArea > 0.0f)) { atlasGrad_[t] = {glm::vec3(0.0f), glm::vec3(0.0f)}; atlasScale_[t] = 0.0f; continue; }
+        const glm::vec3 ga = (g22 * e1 - g12 * e2) / det, gb = (g11 * e2 - g12 * e1) / det;
+        atlasGrad_[t] = {t1.x * ga + t2.x * gb, t1.y * ga + t2.y * gb};
+        atlasScale_[t] = std::sqrt(std::sqrt(det) / uvArea);  // |e1 x e2| = sqrt(det)
+    }
+}
+
+glm::vec2 SculptureShells::footUV(const MeshSurface::SurfacePoint& p) const {
+    if (!atlas_) return p.uv;
+    const glm::uvec3 Q = set_.atlas.triangles[p.tri];
+    return set_.atlas.uv[Q.x] * p.bary.x + set_.atlas.uv[Q.y] * p.bary.y + set_.atlas.uv[Q.z] * p.bary.z;
+}
+
+glm::vec2 SculptureShells::uvStep(uint32_t tri, glm::vec3 d) const {
+    if (!atlas_) return surface_.uvStep(tri, d);
+    return glm::vec2(glm::dot(atlasGrad_[tri][0], d), glm::dot(atlasGrad_[tri][1], d));
+}
+
+// A finished piece into the texture's tile of its first vertex, then copies for the tiles its box reaches
+// into (repeat wrap; an atlas lies inside the texture, its gutters too).
+void SculptureShells::emit(Pieces& P, Scratch& w) const {
+    if (w.line.size() < 2) { w.line.clear(); w.col.clear(); w.rel.clear(); return; }
+    const glm::vec2 tile = glm::floor(glm::vec2(w.line[0]) / Tf_);
+    glm::vec2 lo(INFINITY), hi(-INFINITY);
+    for (glm::vec3& q : w.line) {
+        q.x -= tile.x * Tf_;
+        q.y -= tile.y * Tf_;
+        lo = glm::min(lo, glm::vec2(q));
+        hi = glm::max(hi, glm::vec2(q));
+    }
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+            const glm::vec2 o(float(dx) * Tf_, float(dy) * Tf_);
+            if (atlas_ && (dx || dy)) continue;
+            if (hi.x + o.x < -2.0f || lo.x + o.x > Tf_ + 2.0f || hi.y + o.y < -2.0f || lo.y + o.y > Tf_ + 2.0f) continue;
+            P.start.push_back(uint32_t(P.pos.size()));
+            for (size_t k = 0; k < w.line.size(); ++k) {
+                P.pos.push_back(glm::vec3(w.line[k].x + o.x, -(w.line[k].y + o.y), 0.0f));
+                P.rgba.push_back(w.col[k]);
+                if (relief_) P.relief.push_back(w.rel[k]);
+            }
+        }
+    w.line.clear();
+    w.col.clear();
+    w.rel.clear();
+}
+
+// Fibre f as texel polylines, cut into pieces at UV seams: where the next foot is not where this
+// triangle's UV mapping carries the step (by more than a texel), each side gets the segment in its own
+// chart.
+void SculptureShells::cutFibre(uint32_t f, Pieces& P, Scratch& w) {
+    const uint32_t v0 = fibers_.fiberStart[f], v1 = fibers_.fiberStart[f + 1];
+    const size_t n = v1 - v0;
+    if (n < 2) return;
+    const size_t L = fibers_.layerOf(f);
+    std::vector<MeshSurface::SurfacePoint>& sp = w.sp;
+    sp.resize(n);
+    surface_.locate(fibers_.root[f], &fibers_.positions[v0], n, sp.data());
+    for (size_t k = 0; k < n; ++k) P.heights.push_back(sp[k].height);
+    rootHeight_[f] = sp[0].height;
+    // The strand is an output pixel wide: a texel of side texel metres holds w of it across.
+    const float scale = uvScale(sp[0].tri);
+    if (!(scale > 0.0f)) return;  // no UV mapping here: nowhere to draw it
+    const float width = fibers_.pitch * Tf_ / scale;
+    auto rgba = [&](size_t k) {
+        glm::vec4 q = lit_.rgba(fibers_, v0 + k, f, L);
+        q.a = width <= 1.0f ? q.a * width : 1.0f - std::pow(1.0f - q.a, width);
+        return q;
+    };
+    auto texel = [&](glm::vec2 uv) { return glm::vec2(uv.x * Tf_, uv.y * Tf_); };
+    auto vertexColour = [&](size_t k) {
+        w.col.push_back(rgba(k));
+        if (relief_) w.rel.push_back(glm::vec2(sp[k].height, scale));
+    };
+    // A step past a chart's border, drawn into its gutter: at most overshoot texels.
+    auto past = [&](glm::vec2 step) {
+        const float l = glm::length(step);
+        return l > overshoot_ ? step * (overshoot_ / l) : step;
+    };
+    w.line.push_back(glm::vec3(texel(footUV(sp[0])), 0.0f));
+    vertexColour(0);
+    for (size_t k = 1; k < n; ++k) {
+        const glm::vec3 d = fibers_.positions[v0 + k] - fibers_.positions[v0 + k - 1];
+        const glm::vec2 here = texel(footUV(sp[k]));
+        const glm::vec2 carried = glm::vec2(w.line.back()) + texel(uvStep(sp[k - 1].tri, d));
+        if (sp[k].tri != sp[k - 1].tri && glm::length(here - carried) > 1.0f) {
+            w.line.push_back(glm::vec3(atlas_ ? glm::vec2(w.line.back()) + past(carried - glm::vec2(w.line.back())) : carried, 0.0f));
+            vertexColour(k);
+            emit(P, w);
+            const glm::vec2 back = texel(uvStep(sp[k].tri, d));
+            w.line.push_back(glm::vec3(here - (atlas_ ? past(back) : back), 0.0f));
+            vertexColour(k - 1);
+        }
+        w.line.push_back(glm::vec3(here, 0.0f));
+        vertexColour(k);
+    }
+    emit(P, w);
+}
+
+// The shell stands at its group's upper envelope, the 99th percentile of its vertices' heights (the
+// highest would follow one stray strand), at most its band's top, not at their mean: seen obliquely,
+// felt shows its outermost strands (its outline; at a grazing angle the long path through the felt is
+// opaque near its top), and a shell at the mean height drew it lower. Measured in three.js against the
+// preview (docs/sculptures.md): felt-sample eyes from 20,10, r 0.9921, 0.9926, 0.9888 at the mean, 0.9965,
+// 0.9965, 0.9961 here; the duck 0.9947, 0.9943, 0.9932 and 0.9980, 0.9974, 0.9959.
+// The group's band ends half a layer spacing over its top layer's start: layer L starts L spacings up
+// (FiberSettings::layerSpacing), so that is (end - 1/2) / (end - 1) of it.
+float SculptureShells::height(const std::vector<Pieces>& chunk, uint32_t end, size_t hn) const {
+    float bandTop = INFINITY;
+    if (end >= 2 && fibers_.layerStart[end] > fibers_.layerStart[end - 1]) {
+        std::vector<float> r(rootHeight_.begin() + fibers_.layerStart[end - 1], rootHeight_.begin() + fibers_.layerStart[end]);
+        std::nth_element(r.begin(), r.begin() + std::ptrdiff_t(r.size() / 2), r.end());
+        bandTop = r[r.size() / 2] * (float(end) - 0.5f) / float(end - 1);
+    }
+    if (!hn) return set_.shells.empty() ? 0.0f : set_.shells.back().height;
+    std::vector<float> h;
+    h.reserve(hn);
+    for (const Pieces& P : chunk) h.insert(h.end(), P.heights.begin(), P.heights.end());
+    const size_t q = size_t(0.99 * double(hn - 1));
+    std::nth_element(h.begin(), h.begin() + std::ptrdiff_t(q), h.end());
+    return std::min(h[q], bandTop);
+}
+
+// The relief (--material lit): each piece vertex's height and metres per UV unit, over their ranges, as
+// colours, drawn as the shell's colours are (reliefNormals).
+Picture SculptureShells::reliefOf(const std::vector<Pieces>& chunk, const FiberSet& uv, const LitFibers& ul, size_t nv) const {
+    glm::vec2 lo(INFINITY), hi(-INFINITY);
+    for (const Pieces& P : chunk)
+        for (const glm::vec2& r : P.relief) {
+            lo = glm::min(lo, r);
+            hi = glm::max(hi, r);
+        }
+    const float hRange = hi.x > lo.x ? hi.x - lo.x : 1.0f, mMax = hi.y > 0.0f ? hi.y : 1.0f;
+    LitFibers ur;
+    ur.layerOpacity = ul.layerOpacity;
+    ur.alpha = ul.alpha;
+    ur.color.resize(nv);
+    size_t i = 0;
+    for (const Pieces& P : chunk)
+        for (const glm::vec2& r : P.relief) ur.color[i++] = glm::vec3((r.x - lo.x) / hRange, r.y / mMax, 0.0f);
+    return reliefNormals(render(uv, ur, frame_, ps_, nullptr, 0, SIZE_MAX, "shells"), hRange, mMax / Tf_);
+}
+
+// The shell of layers [first, end): its strands cut into texel pieces chunk by chunk of fibres (in
+// parallel), joined in order as one FiberSet of one layer and its colours, and drawn.
+Shell SculptureShells::shell(uint32_t first, uint32_t end) {
+    const uint32_t f0 = fibers_.layerStart[first], f1 = fibers_.layerStart[end];
+    const size_t nChunks = (size_t(f1 - f0) + kChunkFibers - 1) / kChunkFibers;
+    std::vector<Pieces> chunk(nChunks);
+    parallelFor(0, nChunks, [&](size_t cb, size_t ce) {
+        Scratch w;
+        for (size_t c = cb; c < ce; ++c) {
+            const uint32_t fa = f0 + uint32_t(c * kChunkFibers), fb = std::min<uint32_t>(f1, fa + uint32_t(kChunkFibers));
+            for (uint32_t f = fa; f < fb; ++f) cutFibre(f, chunk[c], w);
+        }
+    }, 1);
+    FiberSet uv;
+    LitFibers ul;
+    size_t nv = 0, np = 0, hn = 0;
+    for (const Pieces& P : chunk) {
+        nv += P.pos.size();
+        np += P.start.size();
+        hn += P.heights.size();
+    }
+    uv.positions.resize(nv);
+    ul.color.resize(nv);
+    ul.alpha.resize(nv);
+    uv.fiberStart.reserve(np + 1);
+    size_t at = 0;
+    for (const Pieces& P : chunk) {
+        for (uint32_t st : P.start) uv.fiberStart.push_back(uint32_t(at + st));
+        for (size_t k = 0; k < P.pos.size(); ++k, ++at) {
+            uv.positions[at] = P.pos[k];
+            ul.color[at] = glm::vec3(P.rgba[k]);
+            ul.alpha[at] = P.rgba[k].a;
+        }
+    }
+    uv.fiberStart.push_back(uint32_t(nv));
+    uv.color.assign(np, glm::vec3(0.0f));
+    uv.layerStart = {0u, uint32_t(np)};
+    uv.layerKind = {StrandKind::Undirected};
+    uv.layerOpacity = {1.0f};
+    ul.layerOpacity = {1.0f};
+    uv.pitch = 1.0f;
+    Shell sh;
+    sh.firstLayer = first;
+    sh.endLayer = end;
+    sh.height = height(chunk, end, hn);
+    sh.image = render(uv, ul, frame_, ps_, nullptr, 0, SIZE_MAX, "shells");
+    if (relief_ && nv) sh.normal = reliefOf(chunk, uv, ul, nv);
+    finishShell(sh.image, uint32_t(set_.shells.size()), s_);
+    return sh;
+}
+
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const MeshSurface& surface, const Model& model,
                       const ExportSettings& given) {
     // --shell-alpha auto on a sculpture is hashed: no one order of blended shells is right from every
@@ -638,251 +923,11 @@ ShellSet renderShells(const FiberSet& fibers, const LitFibers& baked, const Mesh
     ShellSet set;
     shellMaterial(set, baked, s);
     const LitFibers wool = s.material == MaterialKind::Lit ? woolColours(baked) : LitFibers();
-    const LitFibers& lit = s.material == MaterialKind::Lit ? wool : baked;
-    const int T = s.shellSize > 0 ? s.shellSize : 1024;
-    const float Tf = float(T);
-    const bool atlas = s.shellUVs == ShellUVs::Atlas || (s.shellUVs == ShellUVs::Auto && uvOverlap(model) > kAtlasOverlap);
-    if (!atlas && model.uvs.size() != model.positions.size()) throw Error(Phase::Internal, "shells: the model has no UVs");
     set.base = glm::vec4(0.0f);  // the core is the base
     set.offsetNormals.resize(model.positions.size());
     for (size_t v = 0; v < model.positions.size(); ++v) set.offsetNormals[v] = surface.offsetNormal(uint32_t(v));
-    // The atlas's maps per triangle: UV per metre along the surface (gU, gV: a step d moves the UV by
-    // (gU . d, gV . d), its part along the normal dropped) and metres per UV unit, as the model's
-    // (MeshSurface::uvStep, uvScale).
-    std::vector<std::array<glm::vec3, 2>> atlasGrad;
-    std::vector<float> atlasScale;
-    float overshoot = 0.0f;  // texels a strand may run past a chart's border (into its gutter)
-    if (atlas) {
-        // The gutter holds the step a strand is drawn past a chart's border (a segment, emit below): a
-        // few texels, more where a segment is longer, then the atlas again at that gutter.
-        float seg = 0.0f;
-        for (size_t f = 0; f < fibers.fiberCount(); ++f)
-            for (uint32_t v = fibers.fiberStart[f] + 1; v < fibers.fiberStart[f + 1]; ++v)
-                seg = std::max(seg, glm::length(fibers.positions[v] - fibers.positions[v - 1]));
-        int gutter = 4;
-        set.atlas = buildAtlas(model, T, gutter);
-        const int need = int(std::ceil(seg * set.atlas.texelsPerMetre)) + 3;
-        if (need > set.atlas.gutter && set.atlas.gutter == gutter) set.atlas = buildAtlas(model, T, gutter = std::min(need, 16));
-        overshoot = float(std::max(set.atlas.gutter - 2, 1));
-        const UvAtlas& A = set.atlas;
-        atlasGrad.resize(model.triangles.size());
-        atlasScale.resize(model.triangles.size());
-        for (size_t t = 0; t < model.triangles.size(); ++t) {
-            const glm::uvec3 M = model.triangles[t], Q = A.triangles[t];
-            const glm::vec3 e1 = model.positions[M.y] - model.positions[M.x], e2 = model.positions[M.z] - model.positions[M.x];
-            const glm::vec2 t1 = A.uv[Q.y] - A.uv[Q.x], t2 = A.uv[Q.z] - A.uv[Q.x];
-            // d = a e1 + b e2 in the plane: (a, b) from the Gram matrix of e1, e2.
-            const float g11 = glm::dot(e1, e1), g12 = glm::dot(e1, e2), g22 = glm::dot(e2, e2), det = g11 * g22 - g12 * g12;
-            const float uvArea = std::fabs(t1.x * t2.y - t1.y * t2.x);
-            if (!(det > 0.0f) || !(uvArea > 0.0f)) { atlasGrad[t] = {glm::vec3(0.0f), glm::vec3(0.0f)}; atlasScale[t] = 0.0f; continue; }
-            const glm::vec3 ga = (g22 * e1 - g12 * e2) / det, gb = (g11 * e2 - g12 * e1) / det;
-            atlasGrad[t] = {t1.x * ga + t2.x * gb, t1.y * ga + t2.y * gb};
-            atlasScale[t] = std::sqrt(std::sqrt(det) / uvArea);  // |e1 x e2| = sqrt(det)
-        }
-    }
-    // Where a foot lies in the texture, what a step moves it by, metres per UV unit: the atlas's, or the
-    // model's own UVs.
-    auto footUV = [&](const MeshSurface::SurfacePoint& p) {
-        if (!atlas) return p.uv;
-        const glm::uvec3 Q = set.atlas.triangles[p.tri];
-        return set.atlas.uv[Q.x] * p.bary.x + set.atlas.uv[Q.y] * p.bary.y + set.atlas.uv[Q.z] * p.bary.z;
-    };
-    auto uvStep = [&](uint32_t tri, glm::vec3 d) {
-        if (!atlas) return surface.uvStep(tri, d);
-        return glm::vec2(glm::dot(atlasGrad[tri][0], d), glm::dot(atlasGrad[tri][1], d));
-    };
-    auto uvScale = [&](uint32_t tri) { return atlas ? atlasScale[tri] : surface.uvScale(tri); };
-    PreviewSettings ps;
-    ps.autoView = false;
-    ps.background = glm::vec4(0.0f);
-    Framing frame;
-    frame.width = frame.height = T;
-    frame.lo = glm::vec3(0.0f, -Tf, 0.0f);
-    frame.hi = glm::vec3(Tf, 0.0f, 0.0f);
-
-    // Polylines of one chunk of fibres, in fibre order: texel positions (x, -y, 0), RGBA per vertex.
-    struct Pieces {
-        std::vector<glm::vec3> pos;
-        std::vector<glm::vec4> rgba;
-        std::vector<uint32_t> start;  // per piece, into pos
-        std::vector<float> heights;   // per fibre vertex: its height above the surface (locate)
-        std::vector<glm::vec2> relief;  // --material lit, per piece vertex: its height, metres per UV unit
-    };
-    const bool wantRelief = s.material == MaterialKind::Lit;
-    const float pitch = fibers.pitch;
-    // Per fibre, its root's height above the surface (its layer's start; a root off a vertex sits a
-    // little above a curved surface, one in a crease is held at 0, so a layer's is its roots' median).
-    std::vector<float> rootHeight(fibers.fiberCount(), 0.0f);
-    for (const auto& [first, end] : shellGroups(fibers.layerCount(), s.shells)) {
-        const uint32_t f0 = fibers.layerStart[first], f1 = fibers.layerStart[end];
-        const size_t nChunks = (size_t(f1 - f0) + kChunkFibers - 1) / kChunkFibers;
-        std::vector<Pieces> chunk(nChunks);
-        parallelFor(0, nChunks, [&](size_t cb, size_t ce) {
-            std::vector<MeshSurface::SurfacePoint> sp;
-            std::vector<glm::vec3> line;
-            std::vector<glm::vec4> col;
-            std::vector<glm::vec2> rel;
-            for (size_t c = cb; c < ce; ++c) {
-                Pieces& P = chunk[c];
-                const uint32_t fa = f0 + uint32_t(c * kChunkFibers), fb = std::min<uint32_t>(f1, fa + uint32_t(kChunkFibers));
-                for (uint32_t f = fa; f < fb; ++f) {
-                    const uint32_t v0 = fibers.fiberStart[f], v1 = fibers.fiberStart[f + 1];
-                    const size_t n = v1 - v0;
-                    if (n < 2) continue;
-                    const size_t L = fibers.layerOf(f);
-                    sp.resize(n);
-                    surface.locate(fibers.root[f], &fibers.positions[v0], n, sp.data());
-                    for (size_t k = 0; k < n; ++k) P.heights.push_back(sp[k].height);
-                    rootHeight[f] = sp[0].height;
-                    // The strand is an output pixel wide: a texel of side texel metres holds w of it across.
-                    const float scale = uvScale(sp[0].tri);
-                    if (!(scale > 0.0f)) continue;  // no UV mapping here: nowhere to draw it
-                    const float w = pitch * Tf / scale;
-                    auto rgba = [&](size_t k) {
-                        glm::vec4 q = lit.rgba(fibers, v0 + k, f, L);
-                        q.a = w <= 1.0f ? q.a * w : 1.0f - std::pow(1.0f - q.a, w);
-                        return q;
-                    };
-                    auto texel = [&](glm::vec2 uv) { return glm::vec2(uv.x * Tf, uv.y * Tf); };
-                    auto vertexColour = [&](size_t k) {
-                        col.push_back(rgba(k));
-                        if (wantRelief) rel.push_back(glm::vec2(sp[k].height, scale));
-                    };
-                    // Cut into pieces at UV seams: where the next foot is not where this triangle's UV mapping
-                    // carries the step (by more than a texel), each side gets the segment in its own chart.
-                    auto emit = [&]() {
-                        if (line.size() < 2) { line.clear(); col.clear(); rel.clear(); return; }
-                        // Into the texture's tile of the piece's first vertex, then copies for the tiles its
-                        // box reaches into (repeat wrap; an atlas lies inside the texture, its gutters too).
-                        const glm::vec2 tile = glm::floor(glm::vec2(line[0]) / Tf);
-                        glm::vec2 lo(INFINITY), hi(-INFINITY);
-                        for (glm::vec3& q : line) {
-                            q.x -= tile.x * Tf;
-                            q.y -= tile.y * Tf;
-                            lo = glm::min(lo, glm::vec2(q));
-                            hi = glm::max(hi, glm::vec2(q));
-                        }
-                        for (int dy = -1; dy <= 1; ++dy)
-                            for (int dx = -1; dx <= 1; ++dx) {
-                                const glm::vec2 o(float(dx) * Tf, float(dy) * Tf);
-                                if (atlas && (dx || dy)) continue;
-                                if (hi.x + o.x < -2.0f || lo.x + o.x > Tf + 2.0f || hi.y + o.y < -2.0f || lo.y + o.y > Tf + 2.0f) continue;
-                                P.start.push_back(uint32_t(P.pos.size()));
-                                for (size_t k = 0; k < line.size(); ++k) {
-                                    P.pos.push_back(glm::vec3(line[k].x + o.x, -(line[k].y + o.y), 0.0f));
-                                    P.rgba.push_back(col[k]);
-                                    if (wantRelief) P.relief.push_back(rel[k]);
-                                }
-                            }
-                        line.clear();
-                        col.clear();
-                        rel.clear();
-                    };
-                    // A step past a chart's border, drawn into its gutter: at most overshoot texels.
-                    auto past = [&](glm::vec2 step) {
-                        const float l = glm::length(step);
-                        return l > overshoot ? step * (overshoot / l) : step;
-                    };
-                    line.push_back(glm::vec3(texel(footUV(sp[0])), 0.0f));
-                    vertexColour(0);
-                    for (size_t k = 1; k < n; ++k) {
-                        const glm::vec3 d = fibers.positions[v0 + k] - fibers.positions[v0 + k - 1];
-                        const glm::vec2 here = texel(footUV(sp[k]));
-                        const glm::vec2 carried = glm::vec2(line.back()) + texel(uvStep(sp[k - 1].tri, d));
-                        if (sp[k].tri != sp[k - 1].tri && glm::length(here - carried) > 1.0f) {
-                            line.push_back(glm::vec3(atlas ? glm::vec2(line.back()) + past(carried - glm::vec2(line.back())) : carried, 0.0f));
-                            vertexColour(k);
-                            emit();
-                            const glm::vec2 back = texel(uvStep(sp[k].tri, d));
-                            line.push_back(glm::vec3(here - (atlas ? past(back) : back), 0.0f));
-                            vertexColour(k - 1);
-                        }
-                        line.push_back(glm::vec3(here, 0.0f));
-                        vertexColour(k);
-                    }
-                    emit();
-                }
-            }
-        }, 1);
-        // The chunks' pieces, in order, as one FiberSet of one layer and its colours.
-        FiberSet uv;
-        LitFibers ul;
-        size_t nv = 0, np = 0, hn = 0;
-        for (const Pieces& P : chunk) {
-            nv += P.pos.size();
-            np += P.start.size();
-            hn += P.heights.size();
-        }
-        uv.positions.resize(nv);
-        ul.color.resize(nv);
-        ul.alpha.resize(nv);
-        uv.fiberStart.reserve(np + 1);
-        size_t at = 0;
-        for (const Pieces& P : chunk) {
-            for (uint32_t st : P.start) uv.fiberStart.push_back(uint32_t(at + st));
-            for (size_t k = 0; k < P.pos.size(); ++k, ++at) {
-                uv.positions[at] = P.pos[k];
-                ul.color[at] = glm::vec3(P.rgba[k]);
-                ul.alpha[at] = P.rgba[k].a;
-            }
-        }
-        uv.fiberStart.push_back(uint32_t(nv));
-        uv.color.assign(np, glm::vec3(0.0f));
-        uv.layerStart = {0u, uint32_t(np)};
-        uv.layerKind = {StrandKind::Undirected};
-        uv.layerOpacity = {1.0f};
-        ul.layerOpacity = {1.0f};
-        uv.pitch = 1.0f;
-        Shell sh;
-        sh.firstLayer = first;
-        sh.endLayer = end;
-        // The shell stands at its group's upper envelope, the 99th percentile of its vertices' heights
-        // (the highest would follow one stray strand), at most its band's top, not at their mean: seen
-        // obliquely, felt shows its outermost strands (its outline; at a grazing angle the long path
-        // through the felt is opaque near its top), and a shell at the mean height drew it lower. Measured
-        // in three.js against the preview (docs/sculptures.md): felt-sample eyes from 20,10, r 0.9921,
-        // 0.9926, 0.9888 at the mean, 0.9965, 0.9965, 0.9961 here; the duck 0.9947, 0.9943, 0.9932 and
-        // 0.9980, 0.9974, 0.9959.
-        // The group's band ends half a layer spacing over its top layer's start: layer L starts L
-        // spacings up (FiberSettings::layerSpacing), so that is (end - 1/2) / (end - 1) of it.
-        float bandTop = INFINITY;
-        if (end >= 2 && fibers.layerStart[end] > fibers.layerStart[end - 1]) {
-            std::vector<float> r(rootHeight.begin() + fibers.layerStart[end - 1], rootHeight.begin() + fibers.layerStart[end]);
-            std::nth_element(r.begin(), r.begin() + std::ptrdiff_t(r.size() / 2), r.end());
-            bandTop = r[r.size() / 2] * (float(end) - 0.5f) / float(end - 1);
-        }
-        if (hn) {
-            std::vector<float> h;
-            h.reserve(hn);
-            for (const Pieces& P : chunk) h.insert(h.end(), P.heights.begin(), P.heights.end());
-            const size_t q = size_t(0.99 * double(hn - 1));
-            std::nth_element(h.begin(), h.begin() + std::ptrdiff_t(q), h.end());
-            sh.height = std::min(h[q], bandTop);
-        } else {
-            sh.height = set.shells.empty() ? 0.0f : set.shells.back().height;
-        }
-        sh.image = render(uv, ul, frame, ps, nullptr, 0, SIZE_MAX, "shells");
-        if (wantRelief && nv) {
-            // The relief: each piece vertex's height and metres per UV unit, over their ranges, as colours.
-            glm::vec2 lo(INFINITY), hi(-INFINITY);
-            for (const Pieces& P : chunk)
-                for (const glm::vec2& r : P.relief) {
-                    lo = glm::min(lo, r);
-                    hi = glm::max(hi, r);
-                }
-            const float hRange = hi.x > lo.x ? hi.x - lo.x : 1.0f, mMax = hi.y > 0.0f ? hi.y : 1.0f;
-            LitFibers ur;
-            ur.layerOpacity = ul.layerOpacity;
-            ur.alpha = ul.alpha;
-            ur.color.resize(nv);
-            size_t i = 0;
-            for (const Pieces& P : chunk)
-                for (const glm::vec2& r : P.relief) ur.color[i++] = glm::vec3((r.x - lo.x) / hRange, r.y / mMax, 0.0f);
-            sh.normal = reliefNormals(render(uv, ur, frame, ps, nullptr, 0, SIZE_MAX, "shells"), hRange, mMax / Tf);
-        }
-        finishShell(sh.image, uint32_t(set.shells.size()), s);
-        set.shells.push_back(std::move(sh));
-    }
+    SculptureShells shells(fibers, s.material == MaterialKind::Lit ? wool : baked, surface, model, s, set);
+    for (const auto& [first, end] : shellGroups(fibers.layerCount(), s.shells)) set.shells.push_back(shells.shell(first, end));
     return set;
 }
 
