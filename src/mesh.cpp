@@ -318,6 +318,13 @@ struct MeshSurface::Impl {
 
     explicit Impl(const Model& m) : model(m) {}
 
+    // The constructor's steps, in order.
+    void buildTriangles();
+    void buildHot();
+    void loadTextures(const FiberSettings& s);
+    void placeRoots(const FiberSettings& s, uint64_t seed);
+    void frameRoots();
+
     glm::vec3 position(uint32_t t, glm::vec3 b) const {
         const HotTri& H = hot[t];
         return H.p0 * b.x + H.p1 * b.y + H.p2 * b.z;
@@ -468,30 +475,25 @@ uint32_t MeshSurface::rootTriangle(size_t id) const { return impl_->roots[id].tr
 float MeshSurface::rootPitch() const { return impl_->spacing; }
 bool MeshSurface::directedEdges() const { return impl_->directed; }
 
-MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) : impl_(std::make_unique<Impl>(m)) {
-    Impl& I = *impl_;
-    // The lengths' unit follows the model's size (modelPitch), so the felt scales with the model.
-    pitch = modelPitch(m.area, s);
-    footprint = s.scale;
+// Shell normals over welded positions (so strands cross UV seams and hard edges without a crack), and
+// triangle adjacency over welded edges (manifold edges only: a border or an edge of 3+ triangles stops a
+// walk); per triangle its barycentric basis and, with UVs, its UV Jacobian.
+void MeshSurface::Impl::buildTriangles() {
+    const Model& m = model;
     const size_t nt = m.triangles.size();
     const bool uvs = m.uvs.size() == m.positions.size();
-
-    // Shell normals over welded positions (so strands cross UV seams and hard edges without a crack), and
-    // triangle adjacency over welded edges (manifold edges only: a border or an edge of 3+ triangles
-    // stops a walk).
     uint32_t groups = 0;
-    I.weld = detail::weldPositions(m.positions, groups);
-    const std::vector<uint32_t>& weld = I.weld;
+    weld = detail::weldPositions(m.positions, groups);
     std::vector<glm::vec3> acc(groups, glm::vec3(0.0f));
     for (size_t v = 0; v < m.positions.size(); ++v) acc[weld[v]] += m.normals[v];
-    I.shellN.resize(groups);
-    for (uint32_t g = 0; g < groups; ++g) I.shellN[g] = glm::length(acc[g]) > 1e-12f ? glm::normalize(acc[g]) : glm::vec3(0, 0, 1);
-    I.tris.resize(nt);
+    shellN.resize(groups);
+    for (uint32_t g = 0; g < groups; ++g) shellN[g] = glm::length(acc[g]) > 1e-12f ? glm::normalize(acc[g]) : glm::vec3(0, 0, 1);
+    tris.resize(nt);
     struct Edge { uint32_t a, b, tri, k; };
     std::vector<Edge> edges;
     edges.reserve(nt * 3);
     for (size_t t = 0; t < nt; ++t) {
-        Tri& T = I.tris[t];
+        Tri& T = tris[t];
         const glm::uvec3 tv = m.triangles[t];
         T.v[0] = tv.x; T.v[1] = tv.y; T.v[2] = tv.z;
         for (int k = 0; k < 3; ++k) T.w[k] = weld[T.v[k]];
@@ -532,37 +534,47 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
         size_t j = i;
         while (j < edges.size() && edges[j].a == edges[i].a && edges[j].b == edges[i].b) ++j;
         if (j - i == 2) {
-            I.tris[edges[i].tri].nb[edges[i].k] = int32_t(edges[i + 1].tri);
-            I.tris[edges[i + 1].tri].nb[edges[i + 1].k] = int32_t(edges[i].tri);
+            tris[edges[i].tri].nb[edges[i].k] = int32_t(edges[i + 1].tri);
+            tris[edges[i + 1].tri].nb[edges[i + 1].k] = int32_t(edges[i].tri);
         }
         i = j;
     }
+}
 
-    I.hot.resize(nt);
-    for (size_t t = 0; t < nt; ++t) {
-        const Tri& T = I.tris[t];
-        HotTri& H = I.hot[t];
+// The walks' compact copy of every triangle (HotTri).
+void MeshSurface::Impl::buildHot() {
+    hot.resize(tris.size());
+    for (size_t t = 0; t < tris.size(); ++t) {
+        const Tri& T = tris[t];
+        HotTri& H = hot[t];
         H.p0 = T.p0;
         H.b1 = T.b1;
         H.b2 = T.b2;
-        H.p1 = m.positions[T.v[1]];
-        H.p2 = m.positions[T.v[2]];
-        H.n0 = I.shellN[T.w[0]];
-        H.n1 = I.shellN[T.w[1]];
-        H.n2 = I.shellN[T.w[2]];
+        H.p1 = model.positions[T.v[1]];
+        H.p2 = model.positions[T.v[2]];
+        H.n0 = shellN[T.w[0]];
+        H.n1 = shellN[T.w[1]];
+        H.n2 = shellN[T.w[2]];
         for (int k = 0; k < 3; ++k) H.nb[k] = T.nb[k];
     }
+}
 
-    // Textures, with their gradients where directed layers will use them.
+// Textures, with their gradients where directed layers will use them.
+void MeshSurface::Impl::loadTextures(const FiberSettings& s) {
+    const Model& m = model;
     bool anyTexture = false;
-    for (uint32_t t = 0; t < nt && !anyTexture; ++t) anyTexture = m.materials[m.triangleMaterial[t]].texture >= 0;
-    I.directed = uvs && anyTexture;
-    for (const Texture& t : m.textures) I.mips.push_back(buildMip(t, I.directed && (s.directedLayers > 0 || (s.uprightLayers > 0 && s.lean > 0.0f))));
+    for (uint32_t t = 0; t < m.triangles.size() && !anyTexture; ++t) anyTexture = m.materials[m.triangleMaterial[t]].texture >= 0;
+    directed = m.uvs.size() == m.positions.size() && anyTexture;
+    for (const Texture& t : m.textures) mips.push_back(buildMip(t, directed && (s.directedLayers > 0 || (s.uprightLayers > 0 && s.lean > 0.0f))));
+}
 
-    // Roots per triangle by systematic sampling of the cumulative area: each triangle gets the floor or
-    // the ceiling of its expected share, whatever its size.
+// Roots per triangle by systematic sampling of the cumulative area: each triangle gets the floor or the
+// ceiling of its expected share, whatever its size; then each triangle's texture level, and its roots.
+void MeshSurface::Impl::placeRoots(const FiberSettings& s, uint64_t seed) {
+    const Model& m = model;
+    const size_t nt = m.triangles.size();
     const double total = modelRoots(s);
-    I.spacing = float(std::sqrt(m.area / std::max(total, 1.0)));
+    spacing = float(std::sqrt(m.area / std::max(total, 1.0)));
     const double density = total / m.area;
     std::vector<uint32_t> first(nt + 1, 0);
     {
@@ -578,16 +590,16 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
             prev = std::max(prev, upto);
         }
     }
-    I.roots.resize(first[nt]);
+    roots.resize(first[nt]);
     // Texture level per triangle: the one whose texel on the surface is about a root's spacing.
     for (size_t t = 0; t < nt; ++t) {
-        Tri& T = I.tris[t];
+        Tri& T = tris[t];
         const Material& mat = m.materials[m.triangleMaterial[t]];
         if (!T.uvOk || mat.texture < 0) continue;
-        const Level& L0 = I.mips[size_t(mat.texture)].levels[0];
+        const Level& L0 = mips[size_t(mat.texture)].levels[0];
         const float texel = std::sqrt(glm::length(glm::cross(T.dPdu, T.dPdv)) / (float(L0.w) * float(L0.h)));
-        const float levels = float(I.mips[size_t(mat.texture)].levels.size() - 1);
-        T.lod = texel > 0.0f ? std::clamp(std::log2(I.spacing / texel), 0.0f, levels) : 0.0f;
+        const float levels = float(mips[size_t(mat.texture)].levels.size() - 1);
+        T.lod = texel > 0.0f ? std::clamp(std::log2(spacing / texel), 0.0f, levels) : 0.0f;
     }
     // Inside a triangle: the R2 sequence (Roberts 2018, the plastic number) from a random offset, mapped
     // by area (Osada et al. 2002: distance sqrt(u) from corner A, v across) with A the corner opposite the
@@ -616,61 +628,78 @@ MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) 
                 bary[A] = float(1.0 - su);
                 bary[(A + 1) % 3] = float(su * (1.0 - v));
                 bary[(A + 2) % 3] = float(su * v);
-                RootData& r = I.roots[first[t] + k];
+                RootData& r = roots[first[t] + k];
                 r.tri = uint32_t(t);
                 r.bary = bary;
-                r.pos = I.position(r.tri, r.bary);
+                r.pos = position(r.tri, r.bary);
             }
         }
     }, 64);
+}
+
+// Each root's frame (N the shell normal, T along +U where there is a UV mapping), colour (the material's,
+// the vertex colours', the texture's at a root's footprint) and Eq. 4's gradient on the surface.
+void MeshSurface::Impl::frameRoots() {
+    const Model& m = model;
+    const bool uvs = m.uvs.size() == m.positions.size();
+    parallelFor(0, roots.size(), [&](size_t b, size_t e) {
+        for (size_t id = b; id < e; ++id) {
+            RootData& r = roots[id];
+            const Tri& T = tris[r.tri];
+            const Material& mat = m.materials[m.triangleMaterial[r.tri]];
+            Root& R = r.root;
+            R.N = normal(r.tri, r.bary);
+            // T along +U where there is a UV mapping; else any tangent.
+            glm::vec3 t0 = T.uvOk ? T.dPdu : glm::vec3(0.0f);
+            t0 -= R.N * glm::dot(R.N, t0);
+            if (!(glm::length(t0) > 1e-12f)) {
+                const glm::vec3 ref = std::fabs(R.N.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+                t0 = glm::cross(ref, R.N);
+            }
+            R.T = glm::normalize(t0);
+            R.B = glm::cross(R.N, R.T);
+            glm::vec4 c = mat.baseColor;
+            if (!m.colors.empty())
+                c *= m.colors[T.v[0]] * r.bary.x + m.colors[T.v[1]] * r.bary.y + m.colors[T.v[2]] * r.bary.z;
+            if (mat.texture >= 0 && uvs) {
+                // Trilinear: the two levels around the one whose texel is a root's spacing, so a strand
+                // takes the colour of its footprint, as it takes its pixel's on an image.
+                const glm::vec2 uv = m.uvs[T.v[0]] * r.bary.x + m.uvs[T.v[1]] * r.bary.y + m.uvs[T.v[2]] * r.bary.z;
+                const Mip& mip = mips[size_t(mat.texture)];
+                const size_t l0 = size_t(T.lod), l1 = std::min(l0 + 1, mip.levels.size() - 1);
+                const float t = T.lod - float(l0);
+                const Level &L0 = mip.levels[l0], &L1 = mip.levels[l1];
+                c *= bilinear(L0, L0.rgba, uv, mip) * (1.0f - t) + bilinear(L1, L1.rgba, uv, mip) * t;
+                if (T.uvOk && !L0.grad.empty()) {
+                    // Eq. 4's gradient on the surface: the texture's (per texel of a level, Sobel scaled)
+                    // to per uv, through the UV Jacobian to per metre, then per root spacing, so a
+                    // full-contrast edge gives |G| = 4 as on an image.
+                    const glm::vec2 g0 = bilinear(L0, L0.grad, uv, mip) * glm::vec2(float(L0.w), float(L0.h));
+                    const glm::vec2 g1 = bilinear(L1, L1.grad, uv, mip) * glm::vec2(float(L1.w), float(L1.h));
+                    const glm::vec2 gt = g0 * (1.0f - t) + g1 * t;
+                    const glm::vec3 g3 = (T.gU * gt.x + T.gV * gt.y) * spacing;
+                    R.gradient = glm::vec2(glm::dot(g3, R.T), glm::dot(g3, R.B));
+                }
+            }
+            R.color = glm::vec3(c);
+            R.coverage = std::clamp(c.a, 0.0f, 1.0f);
+        }
+    }, 1024);
+}
+
+MeshSurface::MeshSurface(const Model& m, const FiberSettings& s, uint64_t seed) : impl_(std::make_unique<Impl>(m)) {
+    // The lengths' unit follows the model's size (modelPitch), so the felt scales with the model.
+    pitch = modelPitch(m.area, s);
+    footprint = s.scale;
+    Impl& I = *impl_;
+    I.buildTriangles();
+    I.buildHot();
+    I.loadTextures(s);
+    I.placeRoots(s, seed);
     // Across triangles the sequences know nothing of each other: where small or thin triangles meet, roots
     // can gather or leave gaps. A few steps of repulsion over the surface even them out.
     I.relax();
-    parallelFor(0, I.roots.size(), [&](size_t b, size_t e) {
-        for (size_t id = b; id < e; ++id) {
-            {
-                RootData& r = I.roots[id];
-                const Tri& T = I.tris[r.tri];
-                const Material& mat = m.materials[m.triangleMaterial[r.tri]];
-                Root& R = r.root;
-                R.N = I.normal(r.tri, r.bary);
-                // T along +U where there is a UV mapping; else any tangent.
-                glm::vec3 t0 = T.uvOk ? T.dPdu : glm::vec3(0.0f);
-                t0 -= R.N * glm::dot(R.N, t0);
-                if (!(glm::length(t0) > 1e-12f)) {
-                    const glm::vec3 ref = std::fabs(R.N.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
-                    t0 = glm::cross(ref, R.N);
-                }
-                R.T = glm::normalize(t0);
-                R.B = glm::cross(R.N, R.T);
-                glm::vec4 c = mat.baseColor;
-                if (!m.colors.empty())
-                    c *= m.colors[T.v[0]] * r.bary.x + m.colors[T.v[1]] * r.bary.y + m.colors[T.v[2]] * r.bary.z;
-                if (mat.texture >= 0 && uvs) {
-                    // Trilinear: the two levels around the one whose texel is a root's spacing, so a
-                    // strand takes the colour of its footprint, as it takes its pixel's on an image.
-                    const glm::vec2 uv = m.uvs[T.v[0]] * r.bary.x + m.uvs[T.v[1]] * r.bary.y + m.uvs[T.v[2]] * r.bary.z;
-                    const Mip& mip = I.mips[size_t(mat.texture)];
-                    const size_t l0 = size_t(T.lod), l1 = std::min(l0 + 1, mip.levels.size() - 1);
-                    const float t = T.lod - float(l0);
-                    const Level &L0 = mip.levels[l0], &L1 = mip.levels[l1];
-                    c *= bilinear(L0, L0.rgba, uv, mip) * (1.0f - t) + bilinear(L1, L1.rgba, uv, mip) * t;
-                    if (T.uvOk && !L0.grad.empty()) {
-                        // Eq. 4's gradient on the surface: the texture's (per texel of a level, Sobel
-                        // scaled) to per uv, through the UV Jacobian to per metre, then per root spacing,
-                        // so a full-contrast edge gives |G| = 4 as on an image.
-                        const glm::vec2 g0 = bilinear(L0, L0.grad, uv, mip) * glm::vec2(float(L0.w), float(L0.h));
-                        const glm::vec2 g1 = bilinear(L1, L1.grad, uv, mip) * glm::vec2(float(L1.w), float(L1.h));
-                        const glm::vec2 gt = g0 * (1.0f - t) + g1 * t;
-                        const glm::vec3 g3 = (T.gU * gt.x + T.gV * gt.y) * I.spacing;
-                        R.gradient = glm::vec2(glm::dot(g3, R.T), glm::dot(g3, R.B));
-                    }
-                }
-                R.color = glm::vec3(c);
-                R.coverage = std::clamp(c.a, 0.0f, 1.0f);
-            }
-        }
-    }, 1024);
+    I.frameRoots();
 }
 
 glm::vec3 MeshSurface::start(size_t id, glm::vec2 j) const {
