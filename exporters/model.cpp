@@ -679,7 +679,9 @@ bool unitFactor(double given, float& to) {
     return v != given;
 }
 
-Model readGltf(const std::string& path, const detail::ModelFolders& folders, double limitBytes) {
+// The file through felt's own decoding (Draco, meshopt, the URIs checked) into tinygltf, which reads
+// buffers and images only through the guarded callbacks. Returns the folder URIs resolve against.
+std::string loadGltf(const std::string& path, const detail::ModelFolders& folders, tinygltf::Model& m, std::set<std::string>& skipped) {
     const std::string bytes = detail::readRegularFile(path, path);
     Glb g = splitContainer(bytes, path);
     Decompressor decompress(g, path, folders);
@@ -694,6 +696,7 @@ Model readGltf(const std::string& path, const detail::ModelFolders& folders, dou
         // decodes itself: the file's error.
         throw Error(Phase::Input, "cannot read '" + path + "': not valid glTF (" + std::string(e.what()) + ")");
     }
+    skipped = decompress.skipped;
     const std::string& given = decoded ? doc : bytes;
     if (given.size() > UINT32_MAX) throw Error(Phase::Input, "cannot read '" + path + "': its decoded glTF is past 4 GiB");
     tinygltf::TinyGLTF loader;
@@ -703,7 +706,6 @@ Model readGltf(const std::string& path, const detail::ModelFolders& folders, dou
     guard.folders = &folders;
     guard.base = fs::path(path).parent_path().string();
     loader.SetFsCallbacks(tinygltf::FsCallbacks{guardedExists, guardedExpand, guardedRead, guardedWrite, &guard});
-    tinygltf::Model m;
     std::string err, warn;
     const std::string& base = guard.base;
     const bool ok = g.binary ? loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(given.data()), unsigned(given.size()), base)
@@ -714,160 +716,210 @@ Model readGltf(const std::string& path, const detail::ModelFolders& folders, dou
         return e;
     };
     if (!ok) throw Error(Phase::Input, "cannot read '" + path + "': " + (err.empty() ? std::string("not a readable glTF file") : firstLine(err)));
+    return base;
+}
 
-    Model out;
-    // Textures: one per glTF image that a material's baseColorTexture names.
-    std::vector<int> textureOfImage(m.images.size(), -1);
-    auto texture = [&](int texIndex) -> int {
-        if (texIndex < 0 || size_t(texIndex) >= m.textures.size()) return -1;
-        const tinygltf::Texture& t = m.textures[size_t(texIndex)];
-        const int src = t.source;
-        if (src < 0 || size_t(src) >= m.images.size()) return -1;
-        if (textureOfImage[size_t(src)] >= 0) return textureOfImage[size_t(src)];
-        const tinygltf::Image& im = m.images[size_t(src)];
-        Texture tex;
-        tex.name = !im.uri.empty() && im.uri.rfind("data:", 0) != 0 ? im.uri : (im.name.empty() ? "image " + std::to_string(src) : im.name);
-        if (im.image.empty()) {
-            const std::string file = im.uri.empty() ? tex.name : (fs::path(base) / im.uri).string();
-            throw Error(Phase::Input, "cannot read '" + path + "': its texture '" + file + "' is missing or empty");
-        }
-        tex.bytes.assign(im.image.begin(), im.image.end());
-        tex.mimeType = im.mimeType.empty() ? (mimeExtension("", im.uri) == ".jpg" ? "image/jpeg" : "image/png") : im.mimeType;
-        tex.image = decodeImage(tex.name + mimeExtension(im.mimeType, im.uri), tex.bytes, limitBytes);
-        if (t.sampler >= 0 && size_t(t.sampler) < m.samplers.size()) {
-            auto wrap = [](int w) { return w == TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE ? Texture::Clamp : w == TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT ? Texture::Mirror : Texture::Repeat; };
-            tex.wrapU = wrap(m.samplers[size_t(t.sampler)].wrapS);
-            tex.wrapV = wrap(m.samplers[size_t(t.sampler)].wrapT);
-        }
-        out.textures.push_back(std::move(tex));
-        return textureOfImage[size_t(src)] = int(out.textures.size() - 1);
-    };
-    std::vector<glm::dmat3> uvTransform;
-    for (const tinygltf::Material& mat : m.materials) {
+// A loaded glTF into felt's Model: its materials and their base colour textures, then every triangle
+// primitive of the scene's meshes in world space, joined.
+class GltfToModel {
+public:
+    GltfToModel(const tinygltf::Model& m, const std::string& path, const std::string& base, double limitBytes, std::set<std::string> skipped)
+        : m_(m), path_(path), base_(base), limitBytes_(limitBytes), skipped_(std::move(skipped)), textureOfImage_(m.images.size(), -1) {}
+    Model run();
+
+private:
+    int texture(int texIndex);
+    void materials();
+    void primitive(const tinygltf::Primitive& p, const glm::dmat4& M, const glm::dmat3& normalM, bool flip);
+    void mesh(int meshIndex, const glm::dmat4& M);
+    void scene();
+    void join();
+
+    const tinygltf::Model& m_;
+    const std::string& path_;
+    const std::string& base_;
+    const double limitBytes_;
+    std::set<std::string> skipped_;     // primitive kinds left out, for one warning each
+    Model out_;
+    std::vector<int> textureOfImage_;   // per glTF image, its texture in out_ (-1: none yet)
+    std::vector<glm::dmat3> uvTransform_;  // per material (KHR_texture_transform)
+    uint32_t defaultMaterial_ = 0;
+    bool anyUv_ = false, anyColor_ = false;
+    std::vector<Prim> prims_;
+    std::vector<uint32_t> primMaterial_;
+};
+
+// Textures: one per glTF image that a material's baseColorTexture names.
+int GltfToModel::texture(int texIndex) {
+    if (texIndex < 0 || size_t(texIndex) >= m_.textures.size()) return -1;
+    const tinygltf::Texture& t = m_.textures[size_t(texIndex)];
+    const int src = t.source;
+    if (src < 0 || size_t(src) >= m_.images.size()) return -1;
+    if (textureOfImage_[size_t(src)] >= 0) return textureOfImage_[size_t(src)];
+    const tinygltf::Image& im = m_.images[size_t(src)];
+    Texture tex;
+    tex.name = !im.uri.empty() && im.uri.rfind("data:", 0) != 0 ? im.uri : (im.name.empty() ? "image " + std::to_string(src) : im.name);
+    if (im.image.empty()) {
+        const std::string file = im.uri.empty() ? tex.name : (fs::path(base_) / im.uri).string();
+        throw Error(Phase::Input, "cannot read '" + path_ + "': its texture '" + file + "' is missing or empty");
+    }
+    tex.bytes.assign(im.image.begin(), im.image.end());
+    tex.mimeType = im.mimeType.empty() ? (mimeExtension("", im.uri) == ".jpg" ? "image/jpeg" : "image/png") : im.mimeType;
+    tex.image = decodeImage(tex.name + mimeExtension(im.mimeType, im.uri), tex.bytes, limitBytes_);
+    if (t.sampler >= 0 && size_t(t.sampler) < m_.samplers.size()) {
+        auto wrap = [](int w) { return w == TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE ? Texture::Clamp : w == TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT ? Texture::Mirror : Texture::Repeat; };
+        tex.wrapU = wrap(m_.samplers[size_t(t.sampler)].wrapS);
+        tex.wrapV = wrap(m_.samplers[size_t(t.sampler)].wrapT);
+    }
+    out_.textures.push_back(std::move(tex));
+    return textureOfImage_[size_t(src)] = int(out_.textures.size() - 1);
+}
+
+void GltfToModel::materials() {
+    for (const tinygltf::Material& mat : m_.materials) {
         Material mm;
         mm.name = mat.name;
         const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
         if (f.size() == 4) {
             bool changed = false;
             for (int k = 0; k < 4; ++k) changed |= unitFactor(f[size_t(k)], mm.baseColor[k]);
-            if (changed) out.warnings.push_back("material '" + mat.name + "': its baseColorFactor is past [0, 1] (glTF's range), clamped");
+            if (changed) out_.warnings.push_back("material '" + mat.name + "': its baseColorFactor is past [0, 1] (glTF's range), clamped");
         }
         mm.texture = texture(mat.pbrMetallicRoughness.baseColorTexture.index);
         if (mat.pbrMetallicRoughness.baseColorTexture.texCoord != 0 && mm.texture >= 0)
-            out.warnings.push_back("material '" + mat.name + "' maps its texture with TEXCOORD_" +
-                                   std::to_string(mat.pbrMetallicRoughness.baseColorTexture.texCoord) + "; felt reads TEXCOORD_0");
-        uvTransform.push_back(textureTransform(mat.pbrMetallicRoughness.baseColorTexture.extensions));
-        out.materials.push_back(mm);
+            out_.warnings.push_back("material '" + mat.name + "' maps its texture with TEXCOORD_" +
+                                    std::to_string(mat.pbrMetallicRoughness.baseColorTexture.texCoord) + "; felt reads TEXCOORD_0");
+        uvTransform_.push_back(textureTransform(mat.pbrMetallicRoughness.baseColorTexture.extensions));
+        out_.materials.push_back(mm);
     }
-    const uint32_t defaultMaterial = uint32_t(out.materials.size());
-    out.materials.push_back(Material{glm::vec4(1.0f), -1, "default"});
-    uvTransform.push_back(glm::dmat3(1.0));
+    defaultMaterial_ = uint32_t(out_.materials.size());
+    out_.materials.push_back(Material{glm::vec4(1.0f), -1, "default"});
+    uvTransform_.push_back(glm::dmat3(1.0));
+}
 
-    bool anyUv = false, anyColor = false;
-    std::set<std::string> skipped = decompress.skipped;
-    std::vector<Prim> prims;
-    std::vector<uint32_t> primMaterial;
-    auto addMesh = [&](int meshIndex, const glm::dmat4& M) {
-        if (meshIndex < 0 || size_t(meshIndex) >= m.meshes.size()) return;
-        const glm::dmat3 normalM = glm::transpose(glm::inverse(glm::dmat3(M)));
-        const bool flip = glm::determinant(glm::dmat3(M)) < 0.0;
-        for (const tinygltf::Primitive& p : m.meshes[size_t(meshIndex)].primitives) {
-            const int mode = p.mode < 0 ? TINYGLTF_MODE_TRIANGLES : p.mode;
-            if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP && mode != TINYGLTF_MODE_TRIANGLE_FAN) {
-                skipped.insert(mode == TINYGLTF_MODE_POINTS ? "points" : "lines");
-                continue;
-            }
-            Prim q;
-            auto attr = [&](const char* name) { auto it = p.attributes.find(name); return it == p.attributes.end() ? -1 : it->second; };
-            if (attr("POSITION") < 0) throw Error(Phase::Input, "cannot read '" + path + "': a primitive has no POSITION");
-            q.pos = readVec<3>(access(m, attr("POSITION"), path));
-            if (attr("NORMAL") >= 0) q.nrm = readVec<3>(access(m, attr("NORMAL"), path));
-            if (attr("TEXCOORD_0") >= 0) q.uv = readVec<2>(access(m, attr("TEXCOORD_0"), path));
-            if (attr("COLOR_0") >= 0) q.col = readVec<4>(access(m, attr("COLOR_0"), path), 1.0f);
-            if (p.indices >= 0) {
-                const Accessed ia = access(m, p.indices, path);
-                // glTF's index types; a signed byte or short would be read as 4 bytes, past the buffer's end.
-                if ((ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-                     ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT) || ia.components != 1)
-                    throw Error(Phase::Input, "cannot read '" + path + "': accessor " + std::to_string(p.indices) +
-                                                  ": indices must be unsigned bytes, shorts or ints (SCALAR)");
-                q.idx = readIndices(ia);
-                q.hasIdx = true;
-            }
-            if (!q.hasIdx) {
-                q.idx.resize(q.pos.size());
-                for (size_t i = 0; i < q.idx.size(); ++i) q.idx[i] = uint32_t(i);
-            }
-            // Strips and fans to lists (every other strip triangle flips its winding back).
-            if (mode == TINYGLTF_MODE_TRIANGLE_STRIP || mode == TINYGLTF_MODE_TRIANGLE_FAN) {
-                std::vector<uint32_t> list;
-                for (size_t i = 2; i < q.idx.size(); ++i) {
-                    if (mode == TINYGLTF_MODE_TRIANGLE_FAN) list.insert(list.end(), {q.idx[0], q.idx[i - 1], q.idx[i]});
-                    else if (i % 2 == 0) list.insert(list.end(), {q.idx[i - 2], q.idx[i - 1], q.idx[i]});
-                    else list.insert(list.end(), {q.idx[i - 1], q.idx[i - 2], q.idx[i]});
-                }
-                q.idx = std::move(list);
-            }
-            for (uint32_t i : q.idx)
-                if (i >= q.pos.size()) throw Error(Phase::Input, "cannot read '" + path + "': an index points past the vertices");
-            for (glm::vec3& v : q.pos) v = glm::vec3(M * glm::dvec4(v, 1.0));
-            for (glm::vec3& n : q.nrm) {
-                const glm::dvec3 t = normalM * glm::dvec3(n);
-                n = glm::length(t) > 0 ? glm::vec3(glm::normalize(t)) : glm::vec3(0.0f);
-            }
-            if (flip)
-                for (size_t t = 0; t + 2 < q.idx.size(); t += 3) std::swap(q.idx[t + 1], q.idx[t + 2]);
-            const uint32_t mat = p.material >= 0 && size_t(p.material) < m.materials.size() ? uint32_t(p.material) : defaultMaterial;
-            if (!q.uv.empty()) {
-                const glm::dmat3& T = uvTransform[mat];
-                for (glm::vec2& uv : q.uv) uv = glm::vec2(T * glm::dvec3(uv, 1.0));
-            }
-            anyUv |= !q.uv.empty();
-            anyColor |= !q.col.empty();
-            prims.push_back(std::move(q));
-            primMaterial.push_back(mat);
+// One primitive's triangles (strips and fans as lists), its attributes, in world space by M.
+void GltfToModel::primitive(const tinygltf::Primitive& p, const glm::dmat4& M, const glm::dmat3& normalM, bool flip) {
+    const int mode = p.mode < 0 ? TINYGLTF_MODE_TRIANGLES : p.mode;
+    if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP && mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+        skipped_.insert(mode == TINYGLTF_MODE_POINTS ? "points" : "lines");
+        return;
+    }
+    Prim q;
+    auto attr = [&](const char* name) { auto it = p.attributes.find(name); return it == p.attributes.end() ? -1 : it->second; };
+    if (attr("POSITION") < 0) throw Error(Phase::Input, "cannot read '" + path_ + "': a primitive has no POSITION");
+    q.pos = readVec<3>(access(m_, attr("POSITION"), path_));
+    if (attr("NORMAL") >= 0) q.nrm = readVec<3>(access(m_, attr("NORMAL"), path_));
+    if (attr("TEXCOORD_0") >= 0) q.uv = readVec<2>(access(m_, attr("TEXCOORD_0"), path_));
+    if (attr("COLOR_0") >= 0) q.col = readVec<4>(access(m_, attr("COLOR_0"), path_), 1.0f);
+    if (p.indices >= 0) {
+        const Accessed ia = access(m_, p.indices, path_);
+        // glTF's index types; a signed byte or short would be read as 4 bytes, past the buffer's end.
+        if ((ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+             ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT) || ia.components != 1)
+            throw Error(Phase::Input, "cannot read '" + path_ + "': accessor " + std::to_string(p.indices) +
+                                          ": indices must be unsigned bytes, shorts or ints (SCALAR)");
+        q.idx = readIndices(ia);
+        q.hasIdx = true;
+    }
+    if (!q.hasIdx) {
+        q.idx.resize(q.pos.size());
+        for (size_t i = 0; i < q.idx.size(); ++i) q.idx[i] = uint32_t(i);
+    }
+    // Strips and fans to lists (every other strip triangle flips its winding back).
+    if (mode == TINYGLTF_MODE_TRIANGLE_STRIP || mode == TINYGLTF_MODE_TRIANGLE_FAN) {
+        std::vector<uint32_t> list;
+        for (size_t i = 2; i < q.idx.size(); ++i) {
+            if (mode == TINYGLTF_MODE_TRIANGLE_FAN) list.insert(list.end(), {q.idx[0], q.idx[i - 1], q.idx[i]});
+            else if (i % 2 == 0) list.insert(list.end(), {q.idx[i - 2], q.idx[i - 1], q.idx[i]});
+            else list.insert(list.end(), {q.idx[i - 1], q.idx[i - 2], q.idx[i]});
         }
-    };
-    // The default scene (or the first, or every root node when there is no scene), depth first.
+        q.idx = std::move(list);
+    }
+    for (uint32_t i : q.idx)
+        if (i >= q.pos.size()) throw Error(Phase::Input, "cannot read '" + path_ + "': an index points past the vertices");
+    for (glm::vec3& v : q.pos) v = glm::vec3(M * glm::dvec4(v, 1.0));
+    for (glm::vec3& n : q.nrm) {
+        const glm::dvec3 t = normalM * glm::dvec3(n);
+        n = glm::length(t) > 0 ? glm::vec3(glm::normalize(t)) : glm::vec3(0.0f);
+    }
+    if (flip)
+        for (size_t t = 0; t + 2 < q.idx.size(); t += 3) std::swap(q.idx[t + 1], q.idx[t + 2]);
+    const uint32_t mat = p.material >= 0 && size_t(p.material) < m_.materials.size() ? uint32_t(p.material) : defaultMaterial_;
+    if (!q.uv.empty()) {
+        const glm::dmat3& T = uvTransform_[mat];
+        for (glm::vec2& uv : q.uv) uv = glm::vec2(T * glm::dvec3(uv, 1.0));
+    }
+    anyUv_ |= !q.uv.empty();
+    anyColor_ |= !q.col.empty();
+    prims_.push_back(std::move(q));
+    primMaterial_.push_back(mat);
+}
+
+void GltfToModel::mesh(int meshIndex, const glm::dmat4& M) {
+    if (meshIndex < 0 || size_t(meshIndex) >= m_.meshes.size()) return;
+    const glm::dmat3 normalM = glm::transpose(glm::inverse(glm::dmat3(M)));
+    const bool flip = glm::determinant(glm::dmat3(M)) < 0.0;
+    for (const tinygltf::Primitive& p : m_.meshes[size_t(meshIndex)].primitives) primitive(p, M, normalM, flip);
+}
+
+// The default scene (or the first, or every root node when there is no scene), depth first.
+void GltfToModel::scene() {
     std::function<void(int, const glm::dmat4&, int)> visit = [&](int node, const glm::dmat4& parent, int depth) {
-        if (node < 0 || size_t(node) >= m.nodes.size() || depth > 256) return;
-        const glm::dmat4 M = parent * localMatrix(m.nodes[size_t(node)]);
-        addMesh(m.nodes[size_t(node)].mesh, M);
-        for (int c : m.nodes[size_t(node)].children) visit(c, M, depth + 1);
+        if (node < 0 || size_t(node) >= m_.nodes.size() || depth > 256) return;
+        const glm::dmat4 M = parent * localMatrix(m_.nodes[size_t(node)]);
+        mesh(m_.nodes[size_t(node)].mesh, M);
+        for (int c : m_.nodes[size_t(node)].children) visit(c, M, depth + 1);
     };
-    const int scene = m.defaultScene >= 0 ? m.defaultScene : (m.scenes.empty() ? -1 : 0);
-    if (scene >= 0 && size_t(scene) < m.scenes.size()) {
-        for (int n : m.scenes[size_t(scene)].nodes) visit(n, glm::dmat4(1.0), 0);
+    const int scene = m_.defaultScene >= 0 ? m_.defaultScene : (m_.scenes.empty() ? -1 : 0);
+    if (scene >= 0 && size_t(scene) < m_.scenes.size()) {
+        for (int n : m_.scenes[size_t(scene)].nodes) visit(n, glm::dmat4(1.0), 0);
     } else {
-        std::vector<bool> isChild(m.nodes.size(), false);
-        for (const tinygltf::Node& n : m.nodes)
+        std::vector<bool> isChild(m_.nodes.size(), false);
+        for (const tinygltf::Node& n : m_.nodes)
             for (int c : n.children)
                 if (c >= 0 && size_t(c) < isChild.size()) isChild[size_t(c)] = true;
-        for (size_t n = 0; n < m.nodes.size(); ++n)
+        for (size_t n = 0; n < m_.nodes.size(); ++n)
             if (!isChild[n]) visit(int(n), glm::dmat4(1.0), 0);
     }
-    for (const std::string& k : skipped) out.warnings.push_back("skipped the " + k + " primitives: felt grows on triangles");
+    for (const std::string& k : skipped_) out_.warnings.push_back("skipped the " + k + " primitives: felt grows on triangles");
+}
 
-    for (size_t i = 0; i < prims.size(); ++i) {
-        Prim& q = prims[i];
-        const uint32_t base0 = uint32_t(out.positions.size());
-        out.positions.insert(out.positions.end(), q.pos.begin(), q.pos.end());
+// The primitives as one vertex list (missing normals computed later, missing UVs and colours filled when
+// any primitive has them) and one triangle list with each triangle's material.
+void GltfToModel::join() {
+    for (size_t i = 0; i < prims_.size(); ++i) {
+        Prim& q = prims_[i];
+        const uint32_t base0 = uint32_t(out_.positions.size());
+        out_.positions.insert(out_.positions.end(), q.pos.begin(), q.pos.end());
         if (q.nrm.size() != q.pos.size()) q.nrm.assign(q.pos.size(), glm::vec3(0.0f));  // computed below
-        out.normals.insert(out.normals.end(), q.nrm.begin(), q.nrm.end());
-        if (anyUv) {
+        out_.normals.insert(out_.normals.end(), q.nrm.begin(), q.nrm.end());
+        if (anyUv_) {
             if (q.uv.size() != q.pos.size()) q.uv.assign(q.pos.size(), glm::vec2(0.0f));
-            out.uvs.insert(out.uvs.end(), q.uv.begin(), q.uv.end());
+            out_.uvs.insert(out_.uvs.end(), q.uv.begin(), q.uv.end());
         }
-        if (anyColor) {
+        if (anyColor_) {
             if (q.col.size() != q.pos.size()) q.col.assign(q.pos.size(), glm::vec4(1.0f));
-            out.colors.insert(out.colors.end(), q.col.begin(), q.col.end());
+            out_.colors.insert(out_.colors.end(), q.col.begin(), q.col.end());
         }
         for (size_t t = 0; t + 2 < q.idx.size(); t += 3) {
-            out.triangles.push_back({base0 + q.idx[t], base0 + q.idx[t + 1], base0 + q.idx[t + 2]});
-            out.triangleMaterial.push_back(primMaterial[i]);
+            out_.triangles.push_back({base0 + q.idx[t], base0 + q.idx[t + 1], base0 + q.idx[t + 2]});
+            out_.triangleMaterial.push_back(primMaterial_[i]);
         }
     }
-    return out;
+}
+
+Model GltfToModel::run() {
+    materials();
+    scene();
+    join();
+    return std::move(out_);
+}
+
+Model readGltf(const std::string& path, const detail::ModelFolders& folders, double limitBytes) {
+    tinygltf::Model m;
+    std::set<std::string> skipped;
+    const std::string base = loadGltf(path, folders, m, skipped);
+    return GltfToModel(m, path, base, limitBytes, std::move(skipped)).run();
 }
 
 }  // namespace
