@@ -193,7 +193,11 @@ Glb splitContainer(const std::string& bytes, const std::string& path) {
     auto bad = [&](const std::string& what) { return Error(Phase::Input, "cannot read '" + path + "': " + what); };
     if (bytes.size() >= 12 && bytes.compare(0, 4, "glTF") == 0) {
         g.binary = true;
-        uint32_t len = 0, jlen = 0, jtype = 0;
+        uint32_t version = 0, len = 0, jlen = 0, jtype = 0;
+        std::memcpy(&version, bytes.data() + 4, 4);
+        // A glTF 1.0 binary (KHR_binary_glTF, version 1) has another layout: say so, not "truncated".
+        if (version != 2)
+            throw bad("a GLB of version " + std::to_string(version) + "; felt reads glTF 2.0 (convert a glTF 1.0 file first, e.g. with Blender or gltf-pipeline)");
         std::memcpy(&len, bytes.data() + 8, 4);
         if (len > bytes.size() || bytes.size() < 20) throw bad("truncated GLB");
         std::memcpy(&jlen, bytes.data() + 12, 4);

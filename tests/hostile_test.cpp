@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -357,4 +358,23 @@ TEST(Hostile, NanAndHugeCoordinatesConvertToTexelsSafely) {
         const float T = sampleTransmittance(g, p);
         EXPECT_TRUE(T >= 0.0f && T <= 1.0f) << T;
     }
+}
+
+// A GLB of another version (glTF 1.0's binary, version 1): one line naming the version and what felt
+// reads, exit 3, nothing written; not "truncated".
+TEST(Hostile, AGlbOfVersionOneSaysSoInOneLine) {
+    TempDir d;
+    fs::create_directory(d.file("out"));
+    samples::writeModelAs(d.file("v2.glb"), samples::modelByName("cube", 4));
+    std::ifstream in(d.file("v2.glb"), std::ios::binary);
+    std::string glb((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_GE(glb.size(), 12u);
+    const uint32_t one = 1;
+    std::memcpy(glb.data() + 4, &one, 4);
+    writeBytes(d.file("v1.glb"), glb);
+    std::string err;
+    EXPECT_EQ(runTool(d.file("v1.glb") + " -o " + d.file("out") + " --max-memory 4", &err), 3) << err;
+    expectOneErrorLine(err);
+    EXPECT_NE(err.find("a GLB of version 1; felt reads glTF 2.0"), std::string::npos) << err;
+    EXPECT_EQ(filesIn(d.file("out")), 0u);
 }
