@@ -15,6 +15,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string_view>
 
@@ -103,6 +104,156 @@ private:
 // first: its header parsed, and every element it declares walked over the bytes after it. Binary: the
 // exact bytes its properties take, a list by its own count; ASCII: one token per value (a cheap bound,
 // the numbers themselves are Assimp's to parse). Throws Error(Input), one line.
+struct PlyProp { int size = 0, countSize = 0; bool list = false, signedCount = false, corners = false; };
+struct PlyElement { std::string name; uint64_t count = 0; std::vector<PlyProp> props; };
+enum class PlyFormat { None, Ascii, Little, Big };
+struct PlyHeader {
+    PlyFormat format = PlyFormat::None;
+    std::vector<PlyElement> elements;
+    size_t dataStart = 0;  // the first byte after end_header's line
+};
+using Refuse = std::function<void(const std::string&)>;  // throws: one line naming the file
+
+int plyTypeSize(const std::string& t) {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" || t == "float32") return 4;
+    if (t == "double" || t == "float64") return 8;
+    return 0;
+}
+
+// A "property" line of the last element: a scalar's size, or a list's count and item sizes.
+PlyProp plyProperty(std::istringstream& ls, const PlyElement& element, const Refuse& refuse) {
+    std::string type, countType, itemType;
+    ls >> type;
+    PlyProp p;
+    if (type == "list") {
+        ls >> countType >> itemType;
+        p.list = true;
+        p.countSize = plyTypeSize(countType);
+        p.size = plyTypeSize(itemType);
+        p.signedCount = countType == "char" || countType == "short" || countType == "int" || countType.rfind("int", 0) == 0;
+        // A face's corners: fewer than 3 is no face (Assimp's PLY reader passed empty ones on, and its
+        // triangulation died in an assertion on them: tests/fuzz/regressions/model).
+        std::string name;
+        ls >> name;
+        p.corners = element.name == "face" && (name == "vertex_indices" || name == "vertex_index");
+        if (p.countSize == 0 || countType.find("float") != std::string::npos || countType == "double")
+            refuse("its PLY list count type '" + countType + "' is not an integer type");
+    } else {
+        p.size = plyTypeSize(type);
+    }
+    if (p.size == 0) refuse("its PLY property type '" + (p.list ? itemType : type) + "' is not a PLY type");
+    return p;
+}
+
+PlyHeader parsePlyHeader(const std::string& d, const Refuse& refuse) {
+    PlyHeader h;
+    size_t at = 0;
+    for (bool ended = false; !ended;) {
+        const size_t nl = d.find('\n', at);
+        if (nl == std::string::npos) refuse("its PLY header has no end_header line");
+        std::string line = d.substr(at, nl - at);
+        at = nl + 1;
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        std::istringstream ls(line);
+        std::string word;
+        ls >> word;
+        if (word == "format") {
+            std::string kind;
+            ls >> kind;
+            h.format = kind == "ascii" ? PlyFormat::Ascii : kind == "binary_little_endian" ? PlyFormat::Little
+                     : kind == "binary_big_endian" ? PlyFormat::Big : PlyFormat::None;
+            if (h.format == PlyFormat::None) refuse("its PLY format '" + kind + "' is none of ascii, binary_little_endian, binary_big_endian");
+        } else if (word == "element") {
+            PlyElement e;
+            std::string count;
+            ls >> e.name >> count;
+            char* end = nullptr;
+            errno = 0;
+            e.count = std::strtoull(count.c_str(), &end, 10);
+            if (count.empty() || count[0] == '-' || *end != '\0' || errno == ERANGE) refuse("its PLY element '" + e.name + "' has a bad count '" + count + "'");
+            h.elements.push_back(e);
+        } else if (word == "property") {
+            if (h.elements.empty()) refuse("its PLY header has a property before any element");
+            h.elements.back().props.push_back(plyProperty(ls, h.elements.back(), refuse));
+        } else if (word == "end_header") {
+            ended = true;
+        } else if (word != "ply" && word != "comment" && word != "obj_info" && !word.empty()) {
+            refuse("its PLY header has an unknown line '" + printable(line.substr(0, 40)) + "'");
+        }
+    }
+    if (h.format == PlyFormat::None) refuse("its PLY header has no format line");
+    h.dataStart = at;
+    return h;
+}
+
+// Element e's items over the bytes from at (moved past them): each takes at least one byte (a list's
+// count) or one token, so the walk ends within the file's size whatever the count says; fixed-size binary
+// items by one multiplication (no loop over a count the file may not hold).
+void walkPlyElement(const std::string& d, size_t& at, const PlyElement& e, PlyFormat format, const Refuse& refuse) {
+    auto cut = [&](uint64_t item) {
+        refuse("it ends inside PLY element '" + e.name + "' " + std::to_string(item) + " of the " + std::to_string(e.count) +
+               " its header declares (a cut file)");
+    };
+    if (e.count == 0) return;
+    if (e.props.empty()) refuse("its PLY element '" + e.name + "' declares " + std::to_string(e.count) + " items without properties");
+    bool lists = false;
+    uint64_t fixed = 0;
+    for (const PlyProp& p : e.props) lists |= p.list, fixed += uint64_t(p.size);
+    if (format != PlyFormat::Ascii && !lists) {
+        const uint64_t left = d.size() - at;
+        if (e.count > left / fixed) cut(left / fixed);
+        at += size_t(e.count * fixed);
+        return;
+    }
+    for (uint64_t i = 0; i < e.count; ++i) {
+        for (const PlyProp& p : e.props) {
+            if (format == PlyFormat::Ascii) {
+                auto token = [&]() -> std::string_view {
+                    while (at < d.size() && std::isspace(static_cast<unsigned char>(d[at]))) ++at;
+                    const size_t t0 = at;
+                    while (at < d.size() && !std::isspace(static_cast<unsigned char>(d[at]))) ++at;
+                    if (at == t0) cut(i);
+                    return std::string_view(d).substr(t0, at - t0);
+                };
+                const std::string_view t = token();
+                if (!p.list) continue;
+                uint64_t n = 0;
+                for (char c : t) {
+                    if (c < '0' || c > '9' || n > (uint64_t(1) << 40)) refuse("its PLY element '" + e.name + "' " + std::to_string(i) +
+                                                                         " has a list count '" + printable(std::string(t.substr(0, 20))) + "'");
+                    n = n * 10 + uint64_t(c - '0');
+                }
+                if (p.corners && n < 3) refuse("its PLY face " + std::to_string(i) + " has " + std::to_string(n) + " corners (a face has 3 or more)");
+                for (uint64_t k = 0; k < n; ++k) token();
+            } else if (!p.list) {
+                if (d.size() - at < size_t(p.size)) cut(i);
+                at += size_t(p.size);
+            } else {
+                if (d.size() - at < size_t(p.countSize)) cut(i);
+                uint64_t n = 0;
+                for (int k = 0; k < p.countSize; ++k) {
+                    const uint64_t b = static_cast<unsigned char>(d[at + size_t(format == PlyFormat::Big ? k : p.countSize - 1 - k)]);
+                    n = n << 8 | b;
+                }
+                at += size_t(p.countSize);
+                if (p.signedCount && (n >> (8 * p.countSize - 1)) != 0)
+                    refuse("its PLY element '" + e.name + "' " + std::to_string(i) + " has a negative list count");
+                if (p.corners && n < 3) refuse("its PLY face " + std::to_string(i) + " has " + std::to_string(n) + " corners (a face has 3 or more)");
+                if (n > (d.size() - at) / uint64_t(p.size)) cut(i);
+                at += size_t(n * uint64_t(p.size));
+            }
+        }
+    }
+}
+
+// Assimp's PLY reader trusts the header: a file cut short crashed it (reading past its buffer), tripped
+// an assertion in its triangulation or looped for minutes over counts it had no data for (issue 26). So
+// a PLY file (by its magic, whatever its name: Assimp picks a reader by content too) is checked here
+// first: its header parsed, and every element it declares walked over the bytes after it. Binary: the
+// exact bytes its properties take, a list by its own count; ASCII: one token per value (a cheap bound,
+// the numbers themselves are Assimp's to parse). Throws Error(Input), one line.
 void checkPly(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
     char magic[4] = {};
@@ -117,74 +268,10 @@ void checkPly(const std::string& path) {
     if (!(exact || (plyMagic && ext == ".ply"))) return;
     f.seekg(0);
     const std::string d((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    auto refuse = [&](const std::string& why) { throw Error(Phase::Input, "cannot read '" + path + "': " + why); };
-
-    struct Prop { int size = 0, countSize = 0; bool list = false, signedCount = false, corners = false; };
-    struct Element { std::string name; uint64_t count = 0; std::vector<Prop> props; };
-    std::vector<Element> elements;
-    enum { None, Ascii, Little, Big } format = None;
-    auto typeSize = [](const std::string& t) {
-        if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-        if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-        if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" || t == "float32") return 4;
-        if (t == "double" || t == "float64") return 8;
-        return 0;
-    };
-    size_t at = 0;
-    for (bool ended = false; !ended;) {
-        const size_t nl = d.find('\n', at);
-        if (nl == std::string::npos) refuse("its PLY header has no end_header line");
-        std::string line = d.substr(at, nl - at);
-        at = nl + 1;
-        if (!line.empty() && line.back() == '\r') line.pop_back();
-        std::istringstream ls(line);
-        std::string word;
-        ls >> word;
-        if (word == "format") {
-            std::string kind;
-            ls >> kind;
-            format = kind == "ascii" ? Ascii : kind == "binary_little_endian" ? Little : kind == "binary_big_endian" ? Big : None;
-            if (format == None) refuse("its PLY format '" + kind + "' is none of ascii, binary_little_endian, binary_big_endian");
-        } else if (word == "element") {
-            Element e;
-            std::string count;
-            ls >> e.name >> count;
-            char* end = nullptr;
-            errno = 0;
-            e.count = std::strtoull(count.c_str(), &end, 10);
-            if (count.empty() || count[0] == '-' || *end != '\0' || errno == ERANGE) refuse("its PLY element '" + e.name + "' has a bad count '" + count + "'");
-            elements.push_back(e);
-        } else if (word == "property") {
-            if (elements.empty()) refuse("its PLY header has a property before any element");
-            std::string type, countType, itemType;
-            ls >> type;
-            Prop p;
-            if (type == "list") {
-                ls >> countType >> itemType;
-                p.list = true;
-                p.countSize = typeSize(countType);
-                p.size = typeSize(itemType);
-                p.signedCount = countType == "char" || countType == "short" || countType == "int" || countType.rfind("int", 0) == 0;
-                // A face's corners: fewer than 3 is no face (Assimp's PLY reader passed empty ones on, and its
-                // triangulation died in an assertion on them: tests/fuzz/regressions/model).
-                std::string name;
-                ls >> name;
-                p.corners = elements.back().name == "face" && (name == "vertex_indices" || name == "vertex_index");
-                if (p.countSize == 0 || countType.find("float") != std::string::npos || countType == "double")
-                    refuse("its PLY list count type '" + countType + "' is not an integer type");
-            } else {
-                p.size = typeSize(type);
-            }
-            if (p.size == 0) refuse("its PLY property type '" + (p.list ? itemType : type) + "' is not a PLY type");
-            elements.back().props.push_back(p);
-        } else if (word == "end_header") {
-            ended = true;
-        } else if (word != "ply" && word != "comment" && word != "obj_info" && !word.empty()) {
-            refuse("its PLY header has an unknown line '" + printable(line.substr(0, 40)) + "'");
-        }
-    }
-    if (format == None) refuse("its PLY header has no format line");
-    if (format == Ascii) {
+    const Refuse refuse = [&](const std::string& why) { throw Error(Phase::Input, "cannot read '" + path + "': " + why); };
+    const PlyHeader h = parsePlyHeader(d, refuse);
+    size_t at = h.dataStart;
+    if (h.format == PlyFormat::Ascii) {
         // Text only: Assimp's ASCII reader ends a line at a NUL, and the items after it were read out of
         // step (a face of no corners reached the triangulation's assertion: felt_fuzz model --seed 2).
         for (size_t i = at; i < d.size(); ++i) {
@@ -193,66 +280,7 @@ void checkPly(const std::string& path) {
                 refuse("its ASCII PLY data has a byte " + std::to_string(c) + " that is not text, at offset " + std::to_string(i));
         }
     }
-
-    auto cut = [&](const Element& e, uint64_t item) {
-        refuse("it ends inside PLY element '" + e.name + "' " + std::to_string(item) + " of the " + std::to_string(e.count) +
-               " its header declares (a cut file)");
-    };
-    for (const Element& e : elements) {
-        if (e.count == 0) continue;
-        if (e.props.empty()) refuse("its PLY element '" + e.name + "' declares " + std::to_string(e.count) + " items without properties");
-        bool lists = false;
-        uint64_t fixed = 0;
-        for (const Prop& p : e.props) lists |= p.list, fixed += uint64_t(p.size);
-        if (format != Ascii && !lists) {
-            // Fixed-size items: one multiplication (no loop over a count the file may not hold).
-            const uint64_t left = d.size() - at;
-            if (e.count > left / fixed) cut(e, left / fixed);
-            at += size_t(e.count * fixed);
-            continue;
-        }
-        // Item by item: each takes at least one byte (a list's count) or one token, so the walk ends
-        // within the file's size whatever the count says.
-        for (uint64_t i = 0; i < e.count; ++i) {
-            for (const Prop& p : e.props) {
-                if (format == Ascii) {
-                    auto token = [&]() -> std::string_view {
-                        while (at < d.size() && std::isspace(static_cast<unsigned char>(d[at]))) ++at;
-                        const size_t t0 = at;
-                        while (at < d.size() && !std::isspace(static_cast<unsigned char>(d[at]))) ++at;
-                        if (at == t0) cut(e, i);
-                        return std::string_view(d).substr(t0, at - t0);
-                    };
-                    const std::string_view t = token();
-                    if (!p.list) continue;
-                    uint64_t n = 0;
-                    for (char c : t) {
-                        if (c < '0' || c > '9' || n > (uint64_t(1) << 40)) refuse("its PLY element '" + e.name + "' " + std::to_string(i) +
-                                                                             " has a list count '" + printable(std::string(t.substr(0, 20))) + "'");
-                        n = n * 10 + uint64_t(c - '0');
-                    }
-                    if (p.corners && n < 3) refuse("its PLY face " + std::to_string(i) + " has " + std::to_string(n) + " corners (a face has 3 or more)");
-                    for (uint64_t k = 0; k < n; ++k) token();
-                } else if (!p.list) {
-                    if (d.size() - at < size_t(p.size)) cut(e, i);
-                    at += size_t(p.size);
-                } else {
-                    if (d.size() - at < size_t(p.countSize)) cut(e, i);
-                    uint64_t n = 0;
-                    for (int k = 0; k < p.countSize; ++k) {
-                        const uint64_t b = static_cast<unsigned char>(d[at + size_t(format == Big ? k : p.countSize - 1 - k)]);
-                        n = n << 8 | b;
-                    }
-                    at += size_t(p.countSize);
-                    if (p.signedCount && (n >> (8 * p.countSize - 1)) != 0)
-                        refuse("its PLY element '" + e.name + "' " + std::to_string(i) + " has a negative list count");
-                    if (p.corners && n < 3) refuse("its PLY face " + std::to_string(i) + " has " + std::to_string(n) + " corners (a face has 3 or more)");
-                    if (n > (d.size() - at) / uint64_t(p.size)) cut(e, i);
-                    at += size_t(n * uint64_t(p.size));
-                }
-            }
-        }
-    }
+    for (const PlyElement& e : h.elements) walkPlyElement(d, at, e, h.format, refuse);
 }
 
 // A texture file's format by its first bytes: glTF embeds PNG and JPEG only, so a core's texture of any
