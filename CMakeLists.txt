@@ -54,15 +54,16 @@ if(FELT_SANITIZE)
   add_link_options(${FELT_SANITIZE_FLAGS})
 endif()
 
-# The felt model and its stages (src/), and the exporters, the only code that includes Draco,
-# meshoptimizer, OpenVDB and Assimp headers (exporters/; the GLB is written by hand; tinygltf reads
-# models, exporters/model.cpp, and the tests read the GLB back with it).
+# The felt model and its stages (src/), the model readers (src/readers/: tinygltf and Assimp, the only
+# code that includes their headers, the tests aside), and the exporters, the only code that includes
+# Draco, meshoptimizer and OpenVDB headers (exporters/; the GLB is written by hand, and the tests read it
+# back with tinygltf).
 add_library(felt_core STATIC
   src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/mesh.cpp
   src/fibers.cpp src/shadow.cpp src/lighting.cpp src/visibility.cpp src/preview.cpp src/atlas.cpp src/samples.cpp src/outputs.cpp
-  exporters/gltf.cpp exporters/shells.cpp exporters/vdb.cpp exporters/nanovdb.cpp exporters/image.cpp exporters/model.cpp
-  exporters/model_assimp.cpp exporters/report.cpp)
-target_include_directories(felt_core PUBLIC src exporters)
+  src/readers/model.cpp src/readers/model_assimp.cpp
+  exporters/gltf.cpp exporters/shells.cpp exporters/vdb.cpp exporters/nanovdb.cpp exporters/image.cpp exporters/report.cpp)
+target_include_directories(felt_core PUBLIC src src/readers exporters)
 target_link_libraries(felt_core PUBLIC glm::glm TBB::tbb PkgConfig::OIIO
   PRIVATE OpenVDB::openvdb TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer assimp::assimp
   nlohmann_json::nlohmann_json)

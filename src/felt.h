@@ -4,7 +4,7 @@
 //
 //   Image      img    = readImage(path)                           image.cpp    colours to linear, straight alpha
 //   ImagePlane plane(img, mask, s.fibers)                         surface.cpp  the Surface the felt grows on
-//     or: Model model = readModel(path); MeshSurface(model, ...)  exporters/model*.cpp, mesh.cpp: a sculpture
+//     or: Model model = readModel(path); MeshSurface(model, ...)  src/readers/, mesh.cpp: a sculpture
 //   StrandPlan plan   = planStrands(plane, s.fibers, seed)        fibers.cpp   which strands grow where
 //   FiberSet   fibers = growFibers(plane, plan, s.fibers, seed)   fibers.cpp   Section 3, Eq. 2-4
 //   ShadowGrid grid   = buildShadowGrid(fibers, s.shadow, core)   shadow.cpp   Eq. 1 (corrected), Bertails 2005
@@ -482,7 +482,7 @@ struct Model {
     double area = 0.0;                  // of all triangles
 };
 bool isModelFile(const std::string& path);             // by extension: glb, gltf, obj, fbx, dae, ply, stl
-// Throws Error(Input); exporters/model.cpp. A model reads the files it names (buffers, images, MTL
+// Throws Error(Input); src/readers/model.cpp. A model reads the files it names (buffers, images, MTL
 // textures) only from its own folder and allowDir (--allow-dir), and only regular files. limitBytes: each
 // texture's decode (checkDecodedSize), --max-memory in bytes.
 Model readModel(const std::string& path, const std::string& allowDir = "", double limitBytes = kNoLimit);

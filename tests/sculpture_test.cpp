@@ -1,4 +1,4 @@
-// Felt sculptures (src/mesh.cpp, exporters/model*.cpp): felt grown on a textured 3D model, the paper's
+// Felt sculptures (src/mesh.cpp, src/readers/model*.cpp): felt grown on a textured 3D model, the paper's
 // future work. Properties of the roots, the strands on the surface, the core's shadow, the preview, and
 // reading models in every form felt's users feed it.
 #include "model_internal.h"

@@ -1,4 +1,4 @@
-// Between the model readers (exporters/model*.cpp) and the mesh code (src/mesh.cpp).
+// Between the model readers (src/readers/model*.cpp) and the mesh code (src/mesh.cpp).
 #pragma once
 #include "felt.h"
 
