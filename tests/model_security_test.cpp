@@ -335,6 +335,36 @@ TEST(ModelSecurity, ObjTexturesAndMaterialFilesOutsideTheFolderAreRefused) {
     EXPECT_EQ(readModel(d.file("model/r.obj"), d.path).materials.size(), 1u);
 }
 
+// A texture an MTL names that the model's folder does not hold (the public spider.obj names five JPEGs,
+// with Windows paths, and ships one): the material's own colour and one warning naming it, the run
+// goes on. One outside the folder is still refused, and one that is there but will not decode is an
+// error (Units.*'s broken.png).
+TEST(ModelSecurity, AnMtlTextureMissingFromTheFolderIsTheMaterialsColourWithAWarning) {
+    TempDir d;
+    fs::create_directory(d.file("model"));
+    fs::create_directory(d.file("out"));
+    const std::string obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl m\nf 1/1 2/2 3/3\n";
+    { std::ofstream(d.file("model/q.obj")) << obj; }
+    auto mtl = [&](const std::string& map) { std::ofstream(d.file("model/m.mtl")) << "newmtl m\nKd 0.8 0.2 0.1\nmap_Kd " << map << "\n"; };
+    mtl(".\\absent.png");
+    const Model m = readModel(d.file("model/q.obj"));
+    EXPECT_TRUE(m.textures.empty());
+    ASSERT_FALSE(m.materials.empty());
+    EXPECT_NEAR(m.materials[0].baseColor.r, 0.8f, 1e-6);
+    EXPECT_NEAR(m.materials[0].baseColor.g, 0.2f, 1e-6);
+    EXPECT_NEAR(m.materials[0].baseColor.b, 0.1f, 1e-6);
+    ASSERT_EQ(m.warnings.size(), 1u);
+    EXPECT_NE(m.warnings[0].find("its texture '.\\absent.png' is missing; its colour is used"), std::string::npos) << m.warnings[0];
+    std::string err;
+    EXPECT_EQ(runTool(d.file("model/q.obj") + " -o " + d.file("out") + " --roots 500 --no-vdb", &err), 0) << err;
+    EXPECT_NE(err.find("felt: warning: "), std::string::npos) << err;
+    EXPECT_NE(err.find("absent.png' is missing"), std::string::npos) << err;
+    EXPECT_TRUE(fs::exists(d.file("out/q.glb")));
+    // Outside the folder: refused, whether it exists or not.
+    mtl("../nothere.png");
+    expectRefused(d.file("model/q.obj"), "nothere.png");
+}
+
 // Item 7: a NaN or infinite vertex drops its triangles and is itself dropped, so that no NaN reaches
 // the core's POSITION accessor (glTF, OBJ, PLY).
 TEST(ModelSecurity, NonFiniteVerticesAreDroppedNotCarried) {

@@ -544,11 +544,9 @@ TEST(SculptureTool, BadModelsEndWithOneLineAndNoFileOrRunWithOneWarning) {
         std::ofstream(d.file("cut.glb"), std::ios::binary) << whole.substr(0, whole.size() * 2 / 3);
     }
     { std::ofstream(d.file("nan.obj")) << "v nan 0 0\nv 1 nan 0\nv 0 1 nan\nf 1 2 3\n"; }
-    { std::ofstream(d.file("notex.obj")) << "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl m\nf 1/1 2/2 3/3\n"; }
-    { std::ofstream(d.file("m.mtl")) << "newmtl m\nmap_Kd absent.png\n"; }
     struct Bad { std::string args, mention; };
     for (const Bad& b : {Bad{d.file("lines.glb"), "no triangles"}, Bad{d.file("cut.glb"), "cut.glb"}, Bad{d.file("nan.obj"), "no triangles"},
-                         Bad{d.file("notex.obj"), "absent.png"}, Bad{d.file("cube.glb") + " --roots 2000000000 --max-memory 1", "--max-memory"}}) {
+                         Bad{d.file("cube.glb") + " --roots 2000000000 --max-memory 1", "--max-memory"}}) {
         std::string err;
         EXPECT_EQ(runTool(b.args + " -o " + d.file("out") + " -q", &err), 3) << b.args << ": " << err;
         EXPECT_EQ(err.rfind("felt: error: ", 0), 0u) << err;

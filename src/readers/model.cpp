@@ -124,6 +124,15 @@ std::string ModelFolders::refusal(const std::string& file, const std::string& re
     return "";
 }
 
+bool ModelFolders::insideAllowed(const std::string& file) const {
+    std::error_code ec;
+    const fs::path real = fs::weakly_canonical(file, ec);
+    if (ec) return false;
+    for (const std::string& d : allowed)
+        if (inside(real, d)) return true;
+    return false;
+}
+
 std::string ModelFolders::read(const std::string& file, const std::string& ref, const std::string& what) const {
     if (std::string why = refusal(file, ref, what); !why.empty()) throw Error(Phase::Input, "cannot read '" + model + "': " + why);
     std::error_code ec;

@@ -350,6 +350,17 @@ Model readAssimp(const std::string& path, const ModelFolders& folders, double li
                 std::string file = p;
                 for (char& ch : file) if (ch == '\\') ch = '/';
                 const fs::path f = fs::path(file).is_absolute() ? fs::path(file) : dir / file;
+                // A texture the material file names but the model's folder does not hold (an MTL names
+                // its author's files: the public spider.obj names five JPEGs and ships one): the
+                // material's own colour, with a warning, as Blender's and three.js's OBJ readers do. Only
+                // for a path inside the folder that names nothing at all: one outside it is refused
+                // below, whether it exists or not, and one that exists but will not decode is an error.
+                std::error_code ec;
+                if (fs::symlink_status(f, ec).type() == fs::file_type::not_found && folders.insideAllowed(f)) {
+                    out.warnings.push_back("material '" + mm.name + "': its texture '" + p + "' is missing; its colour is used");
+                    out.materials.push_back(mm);
+                    continue;
+                }
                 // Only beside the model, and only a regular file: "map_Kd /dev/zero" read for 100 s to 8 GB.
                 tex.bytes = folders.read(f.string(), p, "texture");
                 tex.mimeType = sniffMime(tex.bytes);

@@ -20,6 +20,8 @@ struct ModelFolders {
     std::string read(const std::string& file, const std::string& ref, const std::string& what) const;
     // "" when file may be read, else why not (the same checks, without reading).
     std::string refusal(const std::string& file, const std::string& ref, const std::string& what) const;
+    // Whether a path, as far as it exists resolved (links, ".."), lies inside an allowed folder.
+    bool insideAllowed(const std::string& file) const;
 };
 // The whole of a regular file, opened without blocking (a FIFO would wait for a writer) and checked
 // with fstat before a byte is read. Throws Error(Input) "cannot open 'label': why".
