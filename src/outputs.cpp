@@ -38,7 +38,9 @@ void writeGlbOutput(const OutputPath& path, RunState& run) {
 }
 
 // glTF: each worker's chunk being built, encoded and checked (the encoded chunks wait in a spool file,
-// not in memory), and the core's geometry.
+// not in memory), and the core's geometry. Ribbons' chunks (two vertices a fibre vertex) take 1.7 times a
+// line chunk's: by felt_bench, a 316-triangle sphere's ribbons 0.44 GB at peak for 0.49 estimated, a 512 px
+// image's 0.97 for 1.00 (twice a line chunk's had put the sphere 16% over, past the bound's 15%).
 double glbMemory(const RunSize& x, const Settings& s) {
     const double vertices = x.vertices, strands = x.strands;
     const int layers = x.layers;
@@ -63,7 +65,7 @@ double glbMemory(const RunSize& x, const Settings& s) {
                                                   : vertices * (4 + 12) + x.previewPixels * (16 * 2 + groups * 16);
     return s.exporter.geometry == Geometry::Shells
                ? shellBytes + litBytes
-               : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 2 : 1) +
+               : double(std::max(threadCount(), 1)) * chunk * kGlbBytesPerChunkVertex * (s.exporter.geometry == Geometry::Ribbons ? 1.7 : 1) +
                      x.coreVertices * 4 + x.coreTriangles * 24 +  // the core's packed colours and its indices per material (grown)
                      // the selection (visibility.cpp): per vertex seen and written, per fiber its count;
                      // an image's cull raster, 4 bytes an output pixel, then its opaque base's picture
