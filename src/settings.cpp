@@ -44,9 +44,9 @@ static void pictureStyle(Settings& s) {
     // Its .glb: a strand's vertices where it is straight to within 0.25 output pixels (and 1/255 of
     // colour) dropped (visibility.cpp; docs/glb-size.md: 0.4 lost the look's per-pixel r >= 0.98).
     s.exporter.simplify = 0.25f;
-    // Its opaque base stays strands unless --base-quad (visibility.cpp, planGlb): the client checks
-    // (Babylon.js, model-viewer, glTF-Transform, Godot, Blender) do not yet count an image's core.
-    s.exporter.strandBase = true;
+    // Its opaque base is one textured quad in the .glb (visibility.cpp, planGlb; docs/glb-size.md: the
+    // same front view from a fifth of the segments); --no-base-quad keeps it as strands.
+    s.exporter.strandBase = false;
 }
 
 // The styles. Each starts from the paper's settings (Settings{}) and changes what makes it.
@@ -250,7 +250,8 @@ const std::vector<Option>& optionTable() {
         {"position-bits", "N", "position quantisation bits (draco, meshopt)", Kind::Int, FIELD(s.exporter.positionBits)},
         {"ribbon-width", "X", "ribbon width, in output pixels", Kind::Float, FIELD(s.exporter.ribbonWidth)},
         {"keep-hidden", "", "write every strand to the .glb, also those no front view of a flat piece can see (under the picture style's opaque base)", Kind::Flag, FIELD(s.exporter.keepHidden), {}, true},
-        {"base-quad", "", "write a flat piece's opaque bottom layers (the picture style's base) to the .glb as one textured quad under the other strands, drawn as a client draws them from the front, not as strands", Kind::Flag, FIELD(s.exporter.strandBase), {}, false},
+        {"base-quad", "", "write a flat piece's opaque bottom layers (the picture style's base) to the .glb as one textured quad under the other strands, drawn as a client draws them from the front, not as strands [default]", Kind::Flag, FIELD(s.exporter.strandBase), {}, false},
+        {"no-base-quad", "", "write a flat piece's opaque base to the .glb as strands, as every other layer (a base with relief seen from off the front, at about 5x the segments)", Kind::Flag, FIELD(s.exporter.strandBase), {}, true},
         {"simplify", "X", ".glb lines and ribbons: drop a strand's vertices where it is straight to within X output pixels and X x 4/255 of colour (a translucent layer's: X / its opacity, at most 2X; 0: keep every vertex)", Kind::Float, FIELD(s.exporter.simplify)},
         {"half", "", "store the VDB grids as half floats", Kind::Flag, FIELD(s.exporter.halfFloat), {}, true},
         {"no-glb", "", "do not write <stem>.glb", Kind::Flag, FIELD(s.exporter.glb), {}, false},

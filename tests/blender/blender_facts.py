@@ -259,13 +259,14 @@ def main():
     faces = sum(len(o.data.polygons) for o in objs)
     corners = sum(len(o.data.loops) for o in objs)
     attrs = sorted({(a.name, a.domain, a.data_type) for o in objs for a in o.data.color_attributes})
-    values = []
+    values, coloured = [], []  # each colour attribute's values, and its object
     for o in objs:
         for a in o.data.color_attributes:
             if len(a.data):
                 c = np.empty(len(a.data) * 4, np.float32)
                 a.data.foreach_get("color_srgb" if a.data_type == "BYTE_COLOR" else "color", c)
                 values.append(c.reshape(-1, 4))
+                coloured.append(o)
     version = bpy.app.version_string
     # The importer's traceback can leave Blender's log mid-line: start ours on a fresh one.
     sys.stdout.write("\n")
@@ -289,8 +290,10 @@ def main():
             fail("expected the known failure /%s/ but Blender imported the file: its behaviour changed, update docs/clients.md's client table and this test" % known)
         if not re.search(known, error):
             fail('expected the known failure /%s/, Blender said "%s"' % (known, error))
-        if objs:
-            fail("the import failed but left %d mesh objects" % len(objs))
+        # What is left is the core alone (an image's base quad is not compressed, and is built first).
+        want = report["glb"].get("core", {}).get("primitives", 0)
+        if len(objs) != want or any(not o.name.startswith("core") for o in objs):
+            fail("the import failed but left %d mesh objects (%s; the report's core has %d)" % (len(objs), ", ".join(o.name for o in objs), want))
         print('blender_facts: KNOWN FAILURE (documented in docs/clients.md): %s does not import in Blender %s: "%s"' % (label, version, error))
         return
     if error:
@@ -298,6 +301,29 @@ def main():
     if report.get("settings", {}).get("geometry") == "shells":
         check_shells(glb, report_path, report, objs)
         return
+    # The core (objects "core...": an image's opaque base layers drawn as one textured quad, alpha-clipped;
+    # a sculpture's model) is counted apart from the strands, as felt's report counts glb (glb.core apart)
+    # and glb_facts.mjs's "felt" facts do.
+    core = report["glb"].get("core")
+    cores = [o for o in objs if o.name.startswith("core")]
+    objs = [o for o in objs if not o.name.startswith("core")]
+    want_core = (core["primitives"], core["vertices"], core["triangles"]) if core else (0, 0, 0)
+    got_core = (len(cores), sum(len(o.data.vertices) for o in cores), sum(sum(len(p.vertices) - 2 for p in o.data.polygons) for o in cores))
+    if got_core != want_core:
+        fail("core: %d mesh objects, %d vertices, %d triangles; the report's core %d, %d, %d" % (got_core + want_core))
+    if core and report.get("kind") == "image":
+        for o in cores:
+            mat = o.active_material
+            unlit, image, _, _ = unlit_texture(mat)
+            if not unlit or not image or list(image.size) != list(report["output_size"]) or mat.blend_method != "CLIP":
+                fail("base quad %s: unlit %s, texture %s (expected the output raster %s), blend %s (expected CLIP, the file's MASK)" % (
+                    o.name, unlit, list(image.size) if image else None, report["output_size"], mat.blend_method if mat else None))
+    verts = sum(len(o.data.vertices) for o in objs)
+    edges = sum(len(o.data.edges) for o in objs)
+    faces = sum(len(o.data.polygons) for o in objs)
+    corners = sum(len(o.data.loops) for o in objs)
+    values = [v for o, v in zip(coloured, values) if not o.name.startswith("core")]
+    facts = dict(facts, **facts["felt"])
     lines = facts["modes"] == ["lines"]
     if len(objs) != report["glb"]["primitives"]:
         fail("%d mesh objects, report glb.primitives %d" % (len(objs), report["glb"]["primitives"]))

@@ -255,33 +255,70 @@ def main():
             ",".join(str(s.get("unshaded")) for s in surfaces)))
         return
 
-    want_prim = {"lines": "lines", "triangles": "triangles"}[facts["modes"][0]]
+    # The core (node "core": an image's opaque base layers drawn as one textured quad, alpha-scissored;
+    # a sculpture's model) is counted apart from the strands, as felt's report counts glb (glb.core
+    # apart) and glb_facts.mjs's "felt" facts do: its surfaces against the report's glb.core.
+    core = report["glb"].get("core")
+    is_core = lambda o: str(o["node"]).startswith("core")
+    core_nodes, core_surfaces = [o for o in nodes if is_core(o)], [s for s in surfaces if is_core(s)]
+    nodes, surfaces = [o for o in nodes if not is_core(o)], [s for s in surfaces if not is_core(s)]
+    ffacts = facts["felt"]
+
+    def check_core():
+        want = (core["primitives"], core["vertices"], 3 * core["triangles"]) if core else (0, 0, 0)
+        got = (len(core_surfaces), sum(s["vertices"] for s in core_surfaces), sum(s["indices"] for s in core_surfaces))
+        if len(core_nodes) != want[0] or got != want:
+            fail("core: %d mesh nodes, %d surfaces, %d vertices, %d indices; the report's core %d primitives, %d vertices, %d indices" % (
+                (len(core_nodes),) + got + want))
+        if any(PRIMITIVE.get(s["primitive"]) != "triangles" for s in core_surfaces):
+            fail("a core surface is not triangles")
+        if core and report.get("kind") == "image":
+            for s in core_surfaces:
+                if s.get("albedo_texture") != list(report["output_size"]) or s.get("transparent") or not s.get("alpha_scissor") \
+                        or abs(s.get("alpha_scissor_threshold", 0) - 0.5) > 1e-6:
+                    fail("base quad surface %s: texture %s (expected the output raster %s), transparent %s, alpha scissor %s at %s "
+                         "(expected alpha-scissored at 0.5, MASK)" % (s["node"], s.get("albedo_texture"), report["output_size"],
+                                                                        s.get("transparent"), s.get("alpha_scissor"), s.get("alpha_scissor_threshold")))
+
+    # Recomputed over the strands' surfaces alone.
+    verts = sum(s["vertices"] for s in surfaces)
+    idx = sum(s["indices"] for s in surfaces)
+    prims = sorted({PRIMITIVE.get(s["primitive"], str(s["primitive"])) for s in surfaces})
+    lo = [min(s["color_min"][k] for s in surfaces if "color_min" in s) for k in range(4)] if any("color_min" in s for s in surfaces) else None
+    hi = [max(s["color_max"][k] for s in surfaces if "color_max" in s) for k in range(4)] if lo else None
+    between = [sum(s.get("color_between_0_and_1", [0] * 4)[k] for s in surfaces) for k in range(4)]
+    mats = sorted({(s.get("material"), s.get("vertex_color_use_as_albedo"), s.get("unshaded"), s.get("transparent")) for s in surfaces})
+
+    want_prim = {"lines": "lines", "triangles": "triangles"}[ffacts["modes"][0]]
     if known == "empty-scene":
+        # The core (not compressed) is built; no strand surface.
         if surfaces:
             fail("expected the known failure 'empty scene' but Godot built %d surfaces: its behaviour changed, update docs/clients.md's client table and this test" % len(surfaces))
+        check_core()
         if len(nodes) != report["glb"]["primitives"]:
             fail("%d mesh nodes, expected one per layer (%d)" % (len(nodes), report["glb"]["primitives"]))
         if not import_errors:
             fail("no glTF import error in Godot's log")
-        print("godot_check: KNOWN FAILURE (documented in docs/clients.md): %s imports in Godot %s as %d mesh nodes with no surfaces; "
-              "the only sign is its log: %s" % (label, version, len(nodes), import_errors[0]))
+        print("godot_check: KNOWN FAILURE (documented in docs/clients.md): %s imports in Godot %s as %d mesh nodes with no strand surfaces%s; "
+              "the only sign is its log: %s" % (label, version, len(nodes), " (the core's %d built)" % len(core_surfaces) if core else "", import_errors[0]))
         return
     if import_errors:
         fail("glTF import errors in Godot's log: " + import_errors[0])
     # Counts: what Godot built must be what felt wrote.
+    check_core()
     if len(nodes) != report["glb"]["primitives"] or len(surfaces) != report["glb"]["primitives"]:
         fail("%d mesh nodes, %d surfaces; report glb.primitives %d" % (len(nodes), len(surfaces), report["glb"]["primitives"]))
-    if verts != report["glb"]["vertices"] or verts != facts["vertices"]:
-        fail("vertices: Godot %d, report %d, file %d" % (verts, report["glb"]["vertices"], facts["vertices"]))
-    if idx != report["glb"]["indices"] or idx != facts["indices"]:
-        fail("indices: Godot %d, report %d, file %d" % (idx, report["glb"]["indices"], facts["indices"]))
+    if verts != report["glb"]["vertices"] or verts != ffacts["vertices"]:
+        fail("vertices: Godot %d, report %d, file %d" % (verts, report["glb"]["vertices"], ffacts["vertices"]))
+    if idx != report["glb"]["indices"] or idx != ffacts["indices"]:
+        fail("indices: Godot %d, report %d, file %d" % (idx, report["glb"]["indices"], ffacts["indices"]))
     if prims != [want_prim]:
         fail("primitive types %s, expected %s" % (prims, want_prim))
     if not lo or any(s["colors"] != s["vertices"] for s in surfaces):
         fail("COLOR_0 missing on some surface")
-    fmin, fmax = facts["color"]["min"], facts["color"]["max"]
+    fmin, fmax = ffacts["color"]["min"], ffacts["color"]["max"]
     # Godot stores vertex colours in 8 bits, truncating: a float file's values come back up to 1/255 lower.
-    if facts["color"].get("componentType") == 5126:
+    if ffacts["color"].get("componentType") == 5126:
         right = all(-1.0 / 255 - 1e-6 <= lo[k] - fmin[k] <= 1e-6 and -1.0 / 255 - 1e-6 <= hi[k] - fmax[k] <= 1e-6 for k in range(4))
     else:
         right = all(abs(lo[k] - fmin[k]) <= TOL and abs(hi[k] - fmax[k]) <= TOL for k in range(4))

@@ -95,7 +95,10 @@ const drawnAlpha = (o) => {
   const m = o.materialAlpha ?? 1;
   return o.hasVertexAlpha && o.vertexAlpha ? [m * o.vertexAlpha[0], m * o.vertexAlpha[1]] : [m, m];
 };
-const strands = (b.objects || []).filter((o) => !/^core/.test(o.name || ''));  // a sculpture's core is opaque
+// The core (node "core": a sculpture's model, opaque; an image's opaque base drawn as one textured quad,
+// alpha-tested) is counted apart from the strands, as felt's report counts glb (glb.core apart).
+const isCore = (o) => /^core/.test(o.name || '');
+const strands = (b.objects || []).filter((o) => !isCore(o));
 const alphaRange = strands.reduce(([lo, hi], o) => { const [a, c] = drawnAlpha(o); return [Math.min(lo, a), Math.max(hi, c)]; },
   [Infinity, -Infinity]);
 const modeName = { 0: 'triangles', 1: 'wireframe', 2: 'points', 3: 'points', 4: 'lines', 5: 'line_loop', 6: 'line_strip', 7: 'triangle_strip', 8: 'triangle_fan' };
@@ -114,7 +117,10 @@ console.log(`babylon_check: ${label}: Babylon.js ${b.version}: ${facts}; ${shot}
 if (knownFailure) {
   if (!b.error) fail(`expected the known failure /${knownFailure.source}/ but Babylon loaded the file: Babylon's behaviour changed, update docs/clients.md's client table and this test`);
   if (!knownFailure.test(b.error)) fail(`expected the known failure /${knownFailure.source}/, Babylon said "${b.error}"`);
-  if (b.meshes !== 0) fail(`failed to load but left ${b.meshes} meshes with vertices`);
+  // What is left is the core alone: an image's base quad is not Draco-compressed, and Babylon builds it
+  // before it refuses the Draco lines.
+  const left = (b.objects || []).filter((o) => !isCore(o)).length, want = report.glb.core ? report.glb.core.primitives : 0;
+  if (b.meshes !== want || left !== 0) fail(`failed to load but left ${b.meshes} meshes with vertices (${left} not the core; the report's core has ${want})`);
   console.log(`babylon_check: KNOWN FAILURE (documented in docs/clients.md): ${label} does not load in Babylon.js ${b.version}: "${b.error}"`);
   process.exit(0);
 }
@@ -178,15 +184,36 @@ if (report.settings.geometry === 'shells') {
   process.exit(0);
 }
 
-// Counts and colours: what Babylon built must be what felt wrote.
+// Counts and colours: what Babylon built must be what felt wrote. The core's meshes as the report's
+// glb.core says (two triangles a quad); an image's base quad unlit, alpha-tested at 0.5 with its texture's
+// alpha (MASK), not blended, its texture one texel per output pixel. The strands against glb and the
+// file's facts without the core.
 const ribbons = report.settings.geometry === 'ribbons';
-const err = checkAgainstFile({ meshes: b.meshes, vertices: b.vertices, indices: b.indices, colorMin: b.colorMin, colorMax: b.colorMax,
-  alpha: alphaRange }, report, file);
+const core = report.glb.core || null, cores = b.objects.filter(isCore);
+const sumOf = (os, k) => os.reduce((s, o) => s + o[k], 0);
+if (core) {
+  if (cores.length !== core.primitives || sumOf(cores, 'vertices') !== core.vertices || sumOf(cores, 'indices') !== 3 * core.triangles)
+    fail(`core: Babylon ${cores.length} meshes, ${sumOf(cores, 'vertices')} vertices, ${sumOf(cores, 'indices')} indices; ` +
+      `the report's core ${core.primitives}, ${core.vertices}, ${3 * core.triangles} indices`);
+  if (cores.some((o) => modeName[o.fillMode] !== 'triangles')) fail('a core mesh is not drawn as triangles');
+  if (report.kind === 'image')
+    for (const o of cores) {
+      if (!o.unlit) fail(`base quad '${o.name}' is not unlit (KHR_materials_unlit)`);
+      if (!o.texture || o.texture.width !== report.output_size[0] || o.texture.height !== report.output_size[1])
+        fail(`base quad '${o.name}' texture ${JSON.stringify(o.texture)}, expected the output raster ${report.output_size.join('x')}`);
+      if (o.blends || !o.alphaTests || !o.textureHasAlpha || o.alphaCutOff !== 0.5)
+        fail(`base quad '${o.name}' is not alpha-tested at 0.5 with its texture's alpha (blends ${o.blends}, alpha test ${o.alphaTests}, cutoff ${o.alphaCutOff})`);
+    }
+} else if (cores.length) fail(`${cores.length} core meshes but the report has no core`);
+const range = (os, k, pick) => { const w = (os.find((o) => o[k]) || {})[k]; return w ? w.map((_, i) => pick(...os.filter((o) => o[k]).map((o) => o[k][i]))) : undefined; };
+const err = checkAgainstFile({ meshes: strands.length, vertices: sumOf(strands, 'vertices'), indices: sumOf(strands, 'indices'),
+  colorMin: range(strands, 'colorMin', Math.min), colorMax: range(strands, 'colorMax', Math.max), alpha: alphaRange }, report, { ...file, ...file.felt });
 if (err) fail(err);
 const wantMode = ribbons ? 'triangles' : 'lines';
-if (modes.length !== 1 || modes[0] !== wantMode) fail(`draw mode ${modes.join('/')}, expected ${wantMode}`);
-if (!b.objects.every((o) => o.unlit)) fail('a material is not unlit (KHR_materials_unlit)');
-if (!b.objects.every((o) => o.blends)) fail('strands are not alpha-blended (needAlphaBlending off)');
+const strandModes = [...new Set(strands.map((o) => modeName[o.fillMode] ?? `fillMode ${o.fillMode}`))];
+if (strandModes.length !== 1 || strandModes[0] !== wantMode) fail(`strands' draw mode ${strandModes.join('/')}, expected ${wantMode}`);
+if (!strands.every((o) => o.unlit)) fail('a material is not unlit (KHR_materials_unlit)');
+if (!strands.every((o) => o.blends)) fail('strands are not alpha-blended (needAlphaBlending off)');
 // Each mesh draws with its layer's strand opacity ("layer NN kind": the report lists them bottom first),
 // within half an 8-bit step: a COLOR_0 alpha Babylon ignores (hasVertexAlpha off) shows here as 1.
 for (const o of strands) {
@@ -202,4 +229,5 @@ for (const o of strands) {
 if (b.shot.lit < 0.05) fail(`screenshot nearly blank: ${(100 * b.shot.lit).toFixed(2)}% of pixels lit (need >= 5%)`);
 if (Math.abs(b.shot.cx - 0.5) > 0.1 || Math.abs(b.shot.cy - 0.5) > 0.1)
   fail(`felt not centred: lit centroid at (${b.shot.cx.toFixed(2)}, ${b.shot.cy.toFixed(2)})`);
-console.log(`babylon_check: ok ${label}: every mesh blended with its layer's strand alpha`);
+console.log(`babylon_check: ok ${label}: every strand mesh blended with its layer's strand alpha` +
+  (core ? `; the core ${cores.length} mesh(es), ${sumOf(cores, 'vertices')} vertices${report.kind === 'image' ? ', the base quad textured, alpha-tested' : ''}` : ''));

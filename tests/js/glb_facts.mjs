@@ -10,6 +10,9 @@
 // maximum); totals over the file; `levels`, the number of distinct values per channel (a client that
 // reads each channel as 0 or 1 shows 2 where the file has many); and `alpha`, the strand alpha a client
 // draws: the material's baseColorFactor alpha times COLOR_0's (1 for an RGB COLOR_0), min and max.
+// `felt`: the same totals, modes, COLOR_0 and alpha over every primitive but the core's (mesh "core": an
+// image's opaque base drawn as one textured quad, or a sculpture's model), as felt's report counts glb
+// (its glb.core apart); `core`: the core's primitives, vertices and indices (0 when there is none).
 import fs from 'node:fs';
 import path from 'node:path';
 import { createRequire } from 'node:module';
@@ -138,7 +141,7 @@ export async function glbFacts(file) {
   const bytes = new Uint8Array(fs.readFileSync(file));
   const { json: doc, bin } = readGlb(bytes);
   const prims = [];
-  const all = { values: [], width: 0 };
+  const all = { values: [], width: 0 }, strands = { values: [], width: 0 };
   for (const [mi, mesh] of (doc.meshes || []).entries()) {
     for (const [pi, p] of mesh.primitives.entries()) {
       const mode = p.mode === undefined ? 4 : p.mode;
@@ -158,14 +161,16 @@ export async function glbFacts(file) {
       if (color) {
         f.color = { components: color.width, componentType: color.componentType, normalized: color.normalized, ...channelStats(color) };
         f.alpha = color.width === 4 ? { min: factor * f.color.min[3], max: factor * f.color.max[3] } : { min: factor, max: factor };
-        all.width = color.width;
-        all.componentType = color.componentType;
-        all.values.push(color.values);
+        for (const acc of f.name === 'core' ? [all] : [all, strands]) {
+          acc.width = color.width;
+          acc.componentType = color.componentType;
+          acc.values.push(color.values);
+        }
       }
       prims.push(f);
     }
   }
-  const sum = (k) => prims.reduce((s, p) => s + p[k], 0);
+  const sum = (k, ps = prims) => ps.reduce((s, p) => s + p[k], 0);
   const facts = {
     file: path.basename(file), bytes: bytes.length,
     extensionsUsed: doc.extensionsUsed || [], extensionsRequired: doc.extensionsRequired || [],
@@ -175,14 +180,23 @@ export async function glbFacts(file) {
       unlit: !!(m.extensions && m.extensions.KHR_materials_unlit) })),
     perPrimitive: prims,
   };
-  const alphas = prims.filter((p) => p.alpha);
-  if (alphas.length) facts.alpha = { min: Math.min(...alphas.map((p) => p.alpha.min)), max: Math.max(...alphas.map((p) => p.alpha.max)) };
-  if (all.width) {
-    const flat = new Float64Array(all.values.reduce((s, v) => s + v.length, 0));
-    let o = 0;
-    for (const v of all.values) { flat.set(v, o); o += v.length; }
-    facts.color = { components: all.width, componentType: all.componentType, ...channelStats({ values: flat, width: all.width }) };
-  }
+  const summary = (ps, acc) => {
+    const s = {};
+    const alphas = ps.filter((p) => p.alpha);
+    if (alphas.length) s.alpha = { min: Math.min(...alphas.map((p) => p.alpha.min)), max: Math.max(...alphas.map((p) => p.alpha.max)) };
+    if (acc.width) {
+      const flat = new Float64Array(acc.values.reduce((n, v) => n + v.length, 0));
+      let o = 0;
+      for (const v of acc.values) { flat.set(v, o); o += v.length; }
+      s.color = { components: acc.width, componentType: acc.componentType, ...channelStats({ values: flat, width: acc.width }) };
+    }
+    return s;
+  };
+  Object.assign(facts, summary(prims, all));
+  const feltPrims = prims.filter((p) => p.name !== 'core'), corePrims = prims.filter((p) => p.name === 'core');
+  facts.felt = { primitives: feltPrims.length, vertices: sum('vertices', feltPrims), indices: sum('indices', feltPrims),
+    modes: [...new Set(feltPrims.map((p) => p.modeName))], ...summary(feltPrims, strands) };
+  facts.core = { primitives: corePrims.length, vertices: sum('vertices', corePrims), indices: sum('indices', corePrims) };
   return facts;
 }
 

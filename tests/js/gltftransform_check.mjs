@@ -86,9 +86,10 @@ if (!meshes.length) fail(`inspect printed no MESHES table:\n${text}`);
 if (isShells(report)) await checkShellsHere();
 
 const perIndex = { LINES: 2, TRIANGLES: 3 };
-// A sculpture's lines or ribbons: its core (the mesh felt names "core", opaque triangles with the model's
-// texture) is counted apart, against the report's glb.core; the felt's meshes against glb.
-const core = report.kind === 'sculpture' && report.glb.core ? report.glb.core : null;
+// The core (the mesh felt names "core": a sculpture's, opaque triangles with the model's texture; an
+// image's opaque base layers drawn as one textured quad, alpha-tested) is counted apart, against the
+// report's glb.core; the felt's meshes against glb.
+const core = report.glb.core ? report.glb.core : null;
 const isCore = (m) => core !== null && m.name === 'core';
 const modes = [...new Set(meshes.filter((m) => !isCore(m)).map((m) => m.mode))];
 let vertices = 0, indices = 0;
@@ -129,8 +130,9 @@ const wantMaterials = new Set(feltPrims.map((p) => p.material)).size;
 const blended = materials.filter((x) => !/^core /.test(x.name || ''));
 if (blended.length !== wantMaterials || !blended.every((x) => x.alphaMode === 'BLEND'))
   fail(`materials ${JSON.stringify(materials)}: expected ${wantMaterials} BLEND material(s), as the file's primitives use`);
-if (core && !materials.filter((x) => /^core /.test(x.name || '')).every((x) => x.alphaMode === 'OPAQUE'))
-  fail(`materials ${JSON.stringify(materials)}: the core's are not all OPAQUE`);
+const coreAlpha = report.kind === 'image' ? 'MASK' : 'OPAQUE';  // an image's base quad: open where no strand lies
+if (core && !materials.filter((x) => /^core /.test(x.name || '')).every((x) => x.alphaMode === coreAlpha))
+  fail(`materials ${JSON.stringify(materials)}: the core's are not all ${coreAlpha}`);
 
 // COLOR_0 through glTF-Transform's reader, decoders registered as its documentation shows.
 const { NodeIO } = await import(require.resolve('@gltf-transform/core'));
@@ -167,17 +169,11 @@ console.log(`gltftransform_check: ${label}: glTF-Transform ${version}: ${meshes.
   `${vertices} vertices, ${indices} indices, attributes ${meshes[0].attributes}, COLOR_0 min ${f3(lo)} max ${f3(hi)}`);
 const feltMeshes = meshes.filter((m) => !isCore(m));
 const primitives = feltMeshes.reduce((s, m) => s + Number(m.meshPrimitives), 0);
-// The file's facts without the core, as the report's glb counts are.
-// Its COLOR_0 range too: over the felt's primitives, as the client's above (a core lit at full light
-// reaches 1.0 where no strand does).
-function colorOver(prims) {
-  const c = prims.find((p) => p.color).color;
-  const min = c.min.map((_, k) => Math.min(...prims.filter((p) => p.color).map((p) => p.color.min[k])));
-  const max = c.max.map((_, k) => Math.max(...prims.filter((p) => p.color).map((p) => p.color.max[k])));
-  return { ...file.color, min, max };
-}
+// The file's facts without the core, as the report's glb counts are (glb_facts's felt). Its COLOR_0
+// range too: over the felt's primitives, as the client's above (a core lit at full light reaches 1.0
+// where no strand does; an image's base quad is white, RGBA, where Draco ribbons' COLOR_0 is RGB).
 const feltFile = core ? { ...file, perPrimitive: feltPrims, vertices: file.vertices - core.vertices, indices: file.indices - 3 * core.triangles,
-  color: colorOver(feltPrims) } : file;
+  color: file.felt.color, alpha: file.felt.alpha } : file;
 const err = checkAgainstFile({ meshes: feltMeshes.length, primitives, vertices, indices, colorMin: lo, colorMax: hi, alpha }, report, feltFile);
 if (err) fail(err);
 console.log(`gltftransform_check: ok ${label}`);

@@ -250,22 +250,30 @@ if (!m.loaded) fail('the element does not report loaded');
 if (!m.sceneFound) fail("model-viewer's scene symbol not found: cannot count what it built");
 if (shells) checkShellsHere();
 const ribbons = report.settings.geometry === 'ribbons';
-// A sculpture's lines or ribbons: its core (opaque triangles) counted apart, against the report's glb.core;
-// the felt's objects against glb, and the file's facts without the core's (as the report's glb counts are).
-const core = report.kind === 'sculpture' && report.glb.core ? report.glb.core : null;
+// The core (node "core": a sculpture's model, opaque triangles; an image's opaque base layers drawn as one
+// textured quad, alpha-tested) counted apart, against the report's glb.core; the felt's objects against
+// glb, and the file's facts without the core's (as the report's glb counts are).
+const core = report.glb.core ? report.glb.core : null, image = report.kind === 'image';
 const coreObjects = m.objects.filter((o) => o.core), felt = m.objects.filter((o) => !o.core);
 if (core) {
   const v = coreObjects.reduce((a, o) => a + o.vertices, 0), t = coreObjects.reduce((a, o) => a + o.indices, 0) / 3;
-  if (coreObjects.length !== core.primitives || t !== core.triangles || !(v >= core.vertices))
+  if (coreObjects.length !== core.primitives || t !== core.triangles || !(image ? v === core.vertices : v >= core.vertices))
     fail(`core: model-viewer ${coreObjects.length} meshes, ${v} vertices, ${t} triangles; the report's core ${core.primitives}, ${core.vertices}, ${core.triangles}`);
   if (coreObjects.some((o) => o.transparent)) fail('a core mesh is blended, expected opaque');
+  if (image)
+    for (const o of coreObjects)
+      if (o.type !== 'Mesh' || o.alphaTest !== 0.5 || !o.map || o.map[0] !== report.output_size[0] || o.map[1] !== report.output_size[1])
+        fail(`base quad '${o.name}': ${o.type}, alphaTest ${o.alphaTest}, texture ${JSON.stringify(o.map)}; expected a Mesh alpha-tested at 0.5 (MASK) ` +
+          `textured at the output raster ${report.output_size.join('x')}`);
 } else if (coreObjects.length) fail(`${coreObjects.length} core meshes but the report has no core`);
 const sum = (k) => felt.reduce((a, o) => a + o[k], 0);
 const coreFile = core ? file.perPrimitive.filter((p) => p.name === 'core') : [];
+// An image's base quad is white (COLOR_0 1): its colours are the strands' alone, against the file's.
 const feltFile = core ? { ...file, vertices: file.vertices - coreFile.reduce((a, p) => a + p.vertices, 0),
-  indices: file.indices - coreFile.reduce((a, p) => a + p.indices, 0) } : file;
-const err = checkAgainstFile({ meshes: felt.length, vertices: sum('vertices'), indices: sum('indices'), colorMin: m.colorMin, colorMax: m.colorMax,
-  alpha: m.alpha }, report, feltFile);
+  indices: file.indices - coreFile.reduce((a, p) => a + p.indices, 0), ...(image ? { color: file.felt.color, alpha: file.felt.alpha } : {}) } : file;
+const err = checkAgainstFile({ meshes: felt.length, vertices: sum('vertices'), indices: sum('indices'),
+  colorMin: core && image ? m.feltColorMin : m.colorMin, colorMax: core && image ? m.feltColorMax : m.colorMax,
+  alpha: core && image ? m.feltAlpha : m.alpha }, report, feltFile);
 if (err) fail(err);
 const wantType = ribbons ? 'Mesh' : 'LineSegments';
 const feltTypes = [...new Set(felt.map((o) => o.type))];

@@ -31,10 +31,17 @@ export function checkAgainstFile(got, report, file) {
     if (!(Math.abs(lo - file.color.min[k]) <= COLOR_TOLERANCE && Math.abs(hi - file.color.max[k]) <= COLOR_TOLERANCE))
       return `COLOR_0 channel ${'rgba'[k]}: client ${lo.toFixed(4)}..${hi.toFixed(4)}, file ${file.color.min[k].toFixed(4)}..${file.color.max[k].toFixed(4)}`;
   }
-  // Alpha over the whole file: from the lowest to the highest of the layers' strand opacities.
+  // Alpha over the whole file: from the lowest to the highest strand opacity of the layers it writes as
+  // strands (its primitives are named "layer NN kind"; an image's opaque base layers, drawn as the core's
+  // textured quad, are not among them), as many layers as the report's glb.layers.
   const opacity = report.layers && report.layers.opacity;
   if (!Array.isArray(opacity) || !opacity.length) return 'the report lists no layer opacities';
-  const aLo = Math.min(...opacity), aHi = Math.max(...opacity);
+  const written = [...new Set(file.perPrimitive.filter((p) => p.name !== 'core').map((p) => /^layer[ _](\d+)/.exec(p.name || ''))
+    .filter(Boolean).map((m) => Number(m[1])))];
+  if (written.length && report.glb.layers !== undefined && written.length !== report.glb.layers)
+    return `the file's strands are named after ${written.length} layers, report glb.layers ${report.glb.layers}`;
+  const ops = written.length ? written.map((i) => opacity[i]) : opacity;
+  const aLo = Math.min(...ops), aHi = Math.max(...ops);
   const [gLo, gHi] = got.alpha || [got.colorMin[3], got.colorMax[3]];
   if (!(Math.abs(gLo - aLo) <= COLOR_TOLERANCE && Math.abs(gHi - aHi) <= COLOR_TOLERANCE))
     return `alpha ${gLo.toFixed(4)}..${gHi.toFixed(4)}, expected the layers' strand opacities ${aLo}..${aHi}`;
