@@ -16,7 +16,8 @@
 #     .glb itself, primitive by primitive, stores it per vertex, and a Curves object (hair curves) per
 #     layer draws its edge chains as strands one segment (one output pixel) wide, through a Geometry Nodes
 #     modifier (Mesh to Curve, Set Curve Radius). Ribbons are triangles and render as imported. Other
-#     objects (a sculpture's core) keep the importer's own material (its texture times COLOR_0, unlit).
+#     objects (a sculpture's core, an image's base quad) keep the importer's own material (its texture times
+#     COLOR_0, unlit; the base quad alpha-clipped).
 #   - the strands are unlit (KHR_materials_unlit, lighting baked into COLOR_0): emission of the vertex
 #     colour, mixed with transparency by the strand opacity (COLOR_0 alpha).
 #   - imports the .vdb as a volume object. The VDB importer does not convert axes, and felt's VDB is in
@@ -204,8 +205,8 @@ def layer_colours(doc, binary, mesh_index, name):
 def import_fibers(glb_path):
     """Imports the .glb. Returns the objects that draw the strands (a Curves object per LINES layer, the
     imported mesh per ribbon layer), the layers' imported meshes with their per-primitive vertex counts,
-    the other objects as imported (a sculpture's core: the importer's own textured, unlit material), and
-    the file's JSON."""
+    the other objects as imported (a sculpture's core, an image's base quad: the importer's own textured,
+    unlit material), and the file's JSON."""
     doc, binary = read_glb(glb_path)
     for ext in doc.get("extensionsRequired", []):
         if ext in ("KHR_draco_mesh_compression", "EXT_meshopt_compression"):
@@ -223,7 +224,7 @@ def import_fibers(glb_path):
         if obj is None:
             fail("imported scene has no object named '%s'" % node.get("name", ""))
         if "layer" not in node.get("extras", {}):
-            others.append(obj)   # not a felt layer (a sculpture's core): left as the importer made it
+            others.append(obj)   # not a felt layer (a sculpture's core, an image's base quad): as imported
             continue
         col, counts, modes = layer_colours(doc, binary, node["mesh"], obj.name)
         mesh = obj.data

@@ -290,8 +290,11 @@ def main():
             fail("expected the known failure /%s/ but Blender imported the file: its behaviour changed, update docs/clients.md's client table and this test" % known)
         if not re.search(known, error):
             fail('expected the known failure /%s/, Blender said "%s"' % (known, error))
-        # What is left is the core alone (an image's base quad is not compressed, and is built first).
-        want = report["glb"].get("core", {}).get("primitives", 0)
+        # What is left: nothing where the importer refuses a required extension before it builds anything
+        # (meshopt); the core alone where it fails on the first compressed mesh (Draco's missing library):
+        # an image's base quad is not compressed, and its node comes first.
+        refused = "is not available on this addon version" in error
+        want = 0 if refused else report["glb"].get("core", {}).get("primitives", 0)
         if len(objs) != want or any(not o.name.startswith("core") for o in objs):
             fail("the import failed but left %d mesh objects (%s; the report's core has %d)" % (len(objs), ", ".join(o.name for o in objs), want))
         print('blender_facts: KNOWN FAILURE (documented in docs/clients.md): %s does not import in Blender %s: "%s"' % (label, version, error))

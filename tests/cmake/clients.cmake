@@ -19,7 +19,9 @@ add_test(NAME clients_sample_image
   COMMAND sh -c "mkdir -p '${CLIENTS_DIR}' && exec \"$0\" photo '${CLIENTS_DIR}/photo24.png' 24" $<TARGET_FILE:felt-sample>)
 set_tests_properties(clients_sample_image PROPERTIES FIXTURES_SETUP clients_image LABELS clients)
 
-# 24x24 input: 12 layers; lines 76032 vertices, 138240 indices; ribbons 152064 vertices, 414720 indices.
+# 24x24 input: 12 layers; the bottom 8 (opaque) are the core's textured quad (4 vertices, 2 triangles;
+# --no-base-quad keeps them strands), the top 4 hold 14471 line vertices, 24334 indices (ribbons 28942,
+# 73002; Draco's lines 24342 indices) as each report's glb says, which every check asserts.
 foreach(mode ${CLIENTS_MODES})
   string(REGEX MATCH "^[a-z]+" compress ${mode})
   set(flags --compress ${compress})

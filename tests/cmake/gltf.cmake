@@ -13,7 +13,7 @@ add_test(NAME gltf_sample_image
   COMMAND sh -c "mkdir -p '${GLTF_DIR}' && exec \"$0\" photo '${GLTF_DIR}/photo24.png' 24" $<TARGET_FILE:felt-sample>)
 set_tests_properties(gltf_sample_image PROPERTIES FIXTURES_SETUP gltf_image LABELS gltf)
 
-# 24x24 input: 12 layers x 576 strands x 11 vertices = 76032 vertices. The files are clients.cmake's (one
+# 24x24 input: 12 layers x 576 strands x 11 vertices grown, the bottom 8 written as the base quad. The files are clients.cmake's (one
 # felt run per mode feeds glTF-Validator and every client: clients_felt_<mode>).
 foreach(mode ${CLIENTS_MODES})
   add_test(NAME gltf_validator_${mode}
