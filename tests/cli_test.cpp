@@ -89,6 +89,23 @@ TEST(Options, TheDefaultStyleIsPictureAndOptionsChangeItWhereverTheStyleStands) 
     EXPECT_EQ(crimped.fibers.denseLayers, 0);
 }
 
+TEST(Options, AFlatPiecesOpaqueBaseIsAQuadUnlessNoBaseQuad) {
+    // planGlb draws the picture style's opaque base into one textured quad by default (docs/glb-size.md);
+    // --no-base-quad keeps it strands, wherever the style stands, and the echo reproduces either.
+    EXPECT_FALSE(parse({"in.png"}).exporter.strandBase);
+    EXPECT_FALSE(parse({"in.png", "--base-quad"}).exporter.strandBase);
+    const Settings strands = parse({"in.png", "--no-base-quad", "--style", "hat"});
+    EXPECT_TRUE(strands.exporter.strandBase);
+    const std::string echo = commandLine(strands);
+    EXPECT_NE(echo.find(" --no-base-quad"), std::string::npos) << echo;
+    EXPECT_EQ(echo.find(" --base-quad"), std::string::npos) << echo;
+    std::vector<std::string> words;
+    std::stringstream ss(echo);
+    for (std::string w; ss >> w;) words.push_back(w);
+    EXPECT_TRUE(parse(std::vector<std::string>(words.begin() + 1, words.end())).exporter.strandBase);
+    EXPECT_EQ(commandLine(parse({"in.png"})).find(" --no-base-quad"), std::string::npos);
+}
+
 TEST(Options, ParsesEveryKind) {
     Settings s = parse({"in.png", "-o", "out", "--seed", "7", "--sigma=0.5", "--light", "1,2,3", "--no-shadow",
                         "--compress", "meshopt", "--geometry", "ribbons", "--background", "0.1,0.2,0.3,0", "--view", "30,20"});

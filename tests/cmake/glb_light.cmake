@@ -1,4 +1,4 @@
-# --base-quad writes the picture style's opaque base layers as one textured quad, and the .glb leaves out
+# The default .glb writes the picture style's opaque base layers as one textured quad, and leaves out
 # what cannot be seen and simplifies straight strands (src/visibility.cpp, planGlb), at an equal look: on a
 # 96 px `felt-sample photo` (picture style, Draco lines), three.js's front render of that .glb must
 # correlate >= 0.98 per channel, per pixel, with that of the .glb with every strand and every vertex
@@ -13,7 +13,7 @@ add_test(NAME glb_light_sample_image
   COMMAND sh -c "mkdir -p '${GLB_LIGHT_DIR}' && exec \"$0\" photo '${GLB_LIGHT_DIR}/photo96.png' 96" $<TARGET_FILE:felt-sample>)
 set_tests_properties(glb_light_sample_image PROPERTIES FIXTURES_SETUP glb_light_image LABELS "glb_light;browser")
 
-felt_add_run(glb_light_felt_default ${GLB_LIGHT_DIR}/photo96.png ${GLB_LIGHT_DIR}/light --base-quad --no-vdb --quiet)
+felt_add_run(glb_light_felt_default ${GLB_LIGHT_DIR}/photo96.png ${GLB_LIGHT_DIR}/light --no-vdb --quiet)
 felt_add_run(glb_light_felt_full ${GLB_LIGHT_DIR}/photo96.png ${GLB_LIGHT_DIR}/full --keep-hidden --simplify 0 --no-vdb --quiet)
 set_tests_properties(glb_light_felt_default glb_light_felt_full PROPERTIES
   FIXTURES_REQUIRED glb_light_image FIXTURES_SETUP glb_light_glb LABELS "glb_light;browser")
