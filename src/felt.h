@@ -796,6 +796,10 @@ float shellThreshold(uint32_t x, uint32_t y, uint32_t shell);
 // --material lit: a tangent-space normal map of a shell's relief, from a picture of its strands' heights
 // (r x hScale metres), metres per texel (g x mScale) and coverage (a). src/preview.cpp.
 Picture reliefNormals(const Picture& hs, float hScale, float mScale);
+// A straight-alpha texture's texels of alpha 0 given the colour around them (pull-push): a client's
+// bilinear and mipmap filters average a texel's colour with its neighbours' whatever their alpha (the
+// shells' textures, and an image's base quad, planGlb). Alpha and every other texel stay as they are.
+void bleedColours(Picture& pic);
 // An image's felt (a flat piece seen along its stack normal). s.shells groups, textures s.shellSize.
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
                       glm::vec4 background);

@@ -434,7 +434,7 @@ static Picture downsample(const Picture& src, int w, int h) {
 // its neighbours' whatever their alpha, and black there would darken every strand's edge and every
 // minified shell. Only texels of alpha 0 change (so the shells still composite to the preview exactly);
 // alpha never does.
-static void bleedColours(Picture& pic) {
+void bleedColours(Picture& pic) {
     struct Level { int w, h; std::vector<glm::vec4> c; };  // pulled: alpha-weighted RGB sum, weight
     std::vector<Level> L;
     L.push_back({pic.width, pic.height, std::vector<glm::vec4>(pic.pixels.size())});

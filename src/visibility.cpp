@@ -319,6 +319,11 @@ GlbPlan planGlb(const FiberSet& fibers, const LitFibers& lit, const Framing& fra
         m.triangleMaterial = {0, 0};
         Texture t;
         t.image = drawBase(fibers, lit, frame, base, s);
+        // Open texels (alpha 0, masked out) take the colour around them: black there was filtered into
+        // the base's colour wherever a client samples between texels or from a mipmap, a view not one
+        // screen pixel per output pixel (the 256 px photo's base drawn 640 px wide correlated 0.957-0.973
+        // with the preview, 2.5-3.4/255 dark, on 64 x 64 blocks; docs/glb-size.md).
+        bleedColours(t.image);
         t.name = "base";
         t.wrapU = t.wrapV = Texture::Clamp;
         m.textures.push_back(std::move(t));
