@@ -86,7 +86,7 @@ public:
 
 }  // namespace
 
-void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s) {
+void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s, const CellBox* own) {
     const std::string& path = out.path;
     static std::once_flag once;
     try {
@@ -105,8 +105,24 @@ void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fib
         // Fog volumes hold values in [0, 1]: density is divided by its maximum, which the metadata keeps as
         // density_scale (density = stored value x density_scale).
         const size_t cells = grid.density.size();
+        // A tile's (own): only the cells whose centres lie in its box, in the whole lattice's coordinates
+        // (ShadowGrid::offset), so that the tiles' files together are the whole piece's cells.
+        auto owned = [&](int i, int j, int K) {
+            if (!own) return true;
+            const glm::vec3 c = grid.origin + grid.voxel * ((float(i + grid.offset.x) + 0.5f) * grid.axisU +
+                                                            (float(j + grid.offset.y) + 0.5f) * grid.axisV + (float(K) + 0.5f) * grid.axisW);
+            return c.x >= own->lo.x && c.x < own->hi.x && c.y >= own->lo.y && c.y < own->hi.y;
+        };
         float densityMax = 0.0f;
-        for (size_t c = 0; c < cells; ++c) densityMax = std::max(densityMax, grid.density[c]);
+        if (!own)
+            for (size_t c = 0; c < cells; ++c) densityMax = std::max(densityMax, grid.density[c]);
+        else
+            for (int j = 0; j < grid.dims.y; ++j)
+                for (int i = 0; i < grid.dims.x; ++i) {
+                    const ShadowGrid::Column& col = grid.columns[grid.column(i, j)];
+                    for (int K = col.lo; K <= col.hi; ++K)
+                        if (owned(i, j, K)) densityMax = std::max(densityMax, grid.density[size_t(col.base + K)]);
+                }
         const float inv = densityMax > 0.0f ? 1.0f / densityMax : 0.0f;
 
         // Sparse: only cells that differ from the background become active voxels. Transmittance is stored
@@ -122,7 +138,8 @@ void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fib
                 for (int i = 0; i < grid.dims.x; ++i) {
                     const ShadowGrid::Column& col = grid.columns[grid.column(i, j)];
                     for (int K = col.lo; K <= col.hi; ++K) {
-                        const openvdb::Coord ijk(i, j, K);
+                        if (own && !owned(i, j, K)) continue;
+                        const openvdb::Coord ijk(i + grid.offset.x, j + grid.offset.y, K);
                         const size_t cell = size_t(col.base + K);
                         const float d = grid.density[cell];
                         // Below 1e-6 of the maximum is the trilinear kernel's rounding dust: background.
@@ -169,6 +186,72 @@ void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fib
         throw;
     } catch (const std::exception& e) {  // OpenVDB's exceptions too
         throw Error(Phase::Output, "cannot write '" + path + "': " + e.what());
+    }
+}
+
+}  // namespace felt
+
+namespace felt {
+
+// The tiles' .vdb files (each its own cells of the whole lattice, on the whole lattice's transform) as one:
+// their voxels copied, the density brought to the whole piece's maximum (each tile's is stored over its
+// own, density_scale).
+void mergeVdb(const OutputPath& out, const std::vector<std::string>& tiles, int64_t strands) {
+    static std::once_flag once;
+    try {
+        std::call_once(once, [] { openvdb::initialize(); });
+        struct Tile { openvdb::FloatGrid::Ptr density, trans; double scale = 0.0; };
+        std::vector<Tile> in;
+        double scale = 0.0;
+        for (const std::string& path : tiles) {
+            openvdb::io::File f(path);
+            f.open(false);
+            Tile t;
+            t.density = openvdb::gridPtrCast<openvdb::FloatGrid>(f.readGrid("density"));
+            t.trans = openvdb::gridPtrCast<openvdb::FloatGrid>(f.readGrid("transmittance"));
+            f.close();
+            if (!t.density || !t.trans) throw Error(Phase::Input, "'" + path + "' has no float density and transmittance grids");
+            t.scale = t.density->metaValue<double>("density_scale");
+            scale = std::max(scale, t.scale);
+            in.push_back(std::move(t));
+        }
+        if (in.empty()) throw Error(Phase::Internal, "no tiles to merge");
+        openvdb::FloatGrid::Ptr density = openvdb::FloatGrid::create(0.0f), trans = openvdb::FloatGrid::create(1.0f);
+        density->setTransform(in[0].density->transformPtr());
+        trans->setTransform(in[0].density->transformPtr());
+        for (const Tile& t : in) {
+            auto da = density->getAccessor();
+            auto ta = trans->getAccessor();
+            const float k = scale > 0.0 ? float(t.scale / scale) : 0.0f;
+            for (auto it = t.density->cbeginValueOn(); it; ++it)
+                if (it.isVoxelValue()) da.setValue(it.getCoord(), std::min(*it * k, 1.0f));
+            for (auto it = t.trans->cbeginValueOn(); it; ++it)
+                if (it.isVoxelValue()) ta.setValue(it.getCoord(), *it);
+        }
+        constexpr float kTransTolerance = 1e-5f;
+        openvdb::tools::prune(density->tree(), 0.0f);
+        openvdb::tools::prune(trans->tree(), kTransTolerance);
+        // The tiles' metadata (the first's: every tile's light, units and source are the same), with the
+        // whole piece's density scale and strands.
+        for (auto [g, from] : {std::pair{density, in[0].density}, std::pair{trans, in[0].trans}}) {
+            for (auto m = from->beginMeta(); m != from->endMeta(); ++m) g->insertMeta(m->first, *m->second);
+            g->setName(from->getName());
+            g->setGridClass(from->getGridClass());
+            g->insertMeta("density_scale", openvdb::DoubleMetadata(scale));
+            g->insertMeta("strand_count", openvdb::Int64Metadata(strands));
+            g->setSaveFloatAsHalf(from->saveFloatAsHalf());
+        }
+        VdbFile file(out.path);
+        uint32_t compression = openvdb::io::COMPRESS_ACTIVE_MASK;
+        compression |= openvdb::io::Archive::hasBloscCompression() ? openvdb::io::COMPRESS_BLOSC : openvdb::io::COMPRESS_ZIP;
+        file.setCompression(compression);
+        std::string bytes = file.encode({density, trans});
+        makeUuidDeterministic(bytes);
+        writeFileBytes(out, bytes.data(), bytes.size());
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw Error(Phase::Input, "cannot merge the tiles' .vdb files: " + std::string(e.what()));
     }
 }
 

@@ -101,7 +101,8 @@ Settings parseArgs(int argc, char** argv, bool& wantHelp, bool& wantVersion) {
         }
         setInput(a);
     }
-    if (!haveInput) throw Error(Phase::Usage, "no input image (usage: felt INPUT -o DIR [options]; see felt --help)");
+    if (!haveInput && s.tiles.merge.empty()) throw Error(Phase::Usage, "no input image (usage: felt INPUT -o DIR [options]; see felt --help)");
+    if (haveInput && !s.tiles.merge.empty()) throw Error(Phase::Usage, "--merge DIR takes no input: it merges the tiles DIR's plan names");
     return s;
 }
 
@@ -166,6 +167,8 @@ std::string commandLine(const Settings& s) {
     // An input that looks like an option is given with -i.
     std::string out = "felt " + std::string(s.input.rfind('-', 0) == 0 ? "-i " : "") + s.input + " -o " + out0;
     for (const Option& o : optionTable()) {
+        if (isTileOption(o) && ((std::string(o.name) == "tiles" && s.tiles.grid.x == 0) || (std::string(o.name) == "tile" && s.tiles.index < 0)))
+            continue;  // not cut into tiles
         if (o.kind == Kind::Flag) {
             if (optionValue(s, o) == "on" && std::string(o.name) != "verbose")
                 out += std::string(" --") + o.name;

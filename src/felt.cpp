@@ -516,6 +516,10 @@ void buildSurface(RunState& run, std::vector<ParamMap> maps) {
         if (!run.mesh->directedEdges() && s.fibers.directedLayers > 0)
             warn(run, "'" + s.input + "' has no " + (run.model.uvs.empty() ? "UVs" : "texture") + ": its directed layers grow undirected (Eq. 3)");
         surface = run.mesh.get();
+    } else if (run.piece) {
+        // A tile: its own pixels and its halo's, in the whole image's frame, at the whole picture's edge gain.
+        run.plane = std::make_unique<ImagePlane>(run.image, run.mask, s.fibers, run.piece->window(run.tile), run.piece->edgeGain);
+        surface = run.plane.get();
     } else {
         run.plane = std::make_unique<ImagePlane>(run.image, run.mask, s.fibers);
         if (!(run.plane->coverageSum() > 0.0))
@@ -566,7 +570,8 @@ void prepare(RunState& run) {
 void grow(RunState& run) {
     const Settings& s = run.s;
     Timer t(run, "fibers");
-    const StrandPlan plan = planStrands(run.surface(), s.fibers, s.seed);
+    // A tile's wools are the whole picture's (the plan's).
+    const StrandPlan plan = planStrands(run.surface(), s.fibers, s.seed, run.piece ? &run.piece->palette : nullptr);
     if (plan.strands.empty())
         throw Error(Phase::Input, "nothing to grow: no strand of '" + s.input + "' grew (its alpha" +
                                       (run.sculpture ? std::string(" is") : std::string(" or mask is")) + " nearly 0 everywhere" +
@@ -582,7 +587,10 @@ void grow(RunState& run) {
 // the fibers, the colours and its own memory (the estimate's phases).
 void shade(RunState& run) {
     Timer t(run, "shadow");
-    run.grid = buildShadowGrid(run.fibers, run.s.shadow, run.core());
+    run.grid = buildShadowGrid(run.fibers, run.s.shadow, run.core(), run.piece ? &run.piece->bounds : nullptr);
+    // From here a tile's fibres carry the whole piece's box: the .glb's quantisation grid is the whole
+    // run's, so its positions are too.
+    if (run.piece) run.fibers.boundsMin = run.piece->bounds.lo, run.fibers.boundsMax = run.piece->bounds.hi;
 }
 
 void light(RunState& run) {
@@ -603,9 +611,26 @@ void light(RunState& run) {
     run.report.gridDims = run.grid.dims;
     run.grid = ShadowGrid{};
     run.frame = run.plane ? run.plane->framing(run.fibers) : run.mesh->framing(run.fibers, s.preview);
+    if (run.piece) {
+        // A tile's preview: its own pixels of the whole preview, in the whole preview's view.
+        run.frame = run.piece->frame;
+        const glm::ivec4 own = run.piece->tile(run.tile);
+        const int f = run.plane->footprint;
+        const int x0 = std::clamp(own.x * f - run.frame.origin.x, 0, run.frame.width), x1 = std::clamp((own.x + own.z) * f - run.frame.origin.x, 0, run.frame.width);
+        const int y0 = std::clamp(own.y * f - run.frame.origin.y, 0, run.frame.height), y1 = std::clamp((own.y + own.w) * f - run.frame.origin.y, 0, run.frame.height);
+        run.frame.crop = {x0, y0, std::max(x1 - x0, 1), std::max(y1 - y0, 1)};
+        // Its own strands: those the .glb holds.
+        size_t own_ = 0;
+        for (uint32_t r : run.fibers.root) {
+            const glm::ivec2 p = run.plane->pixelOf(r);
+            own_ += p.x >= own.x && p.x < own.x + own.z && p.y >= own.y && p.y < own.y + own.w;
+        }
+        run.ownStrands = own_;
+    }
     // Past the framing, the strands' roots only a sculpture's shells look up (their colours stay: a
     // vertex's lit colour is its strand's under its light, LitFibers::colorOf).
-    if (!(run.sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells)) run.fibers.root = BigArray<uint32_t>();
+    // A tile's .glb looks them up too: it holds its own strands.
+    if (!(run.sculpture && s.exporter.glb && s.exporter.geometry == Geometry::Shells) && !run.piece) run.fibers.root = BigArray<uint32_t>();
     releaseFreedMemory();  // the grid, and the lighting's tiles
 }
 

@@ -308,6 +308,15 @@ struct Settings {
     LightSettings light;
     ExportSettings exporter;
     PreviewSettings preview;
+    // --tiles NxM, --tile K, --plan-only, --merge DIR (tiles.cpp, docs/tiles.md): a flat piece cut into
+    // tiles with halos, each its own run, and their outputs merged. Not settings of the felt: the report's
+    // settings list and the plan's options hash leave them out.
+    struct {
+        glm::ivec2 grid{0};      // columns x rows; 0: one piece
+        int index = -1;          // --tile K: only tile K (row-major); -1: the plan and every tile
+        bool planOnly = false;   // --plan-only: only the plan
+        std::string merge;       // --merge DIR: merge the tiles of DIR (no input)
+    } tiles;
 };
 
 // Returns "" when the settings are usable, else what is wrong (names the option). No heavy work.
@@ -418,6 +427,10 @@ struct Framing {
     glm::vec3 stackNormal{0, 0, 1};
     bool depthSort = false;
     glm::ivec2 origin{0};      // an image's: the picture's top-left pixel in the whole output raster
+    // A tile's (tiles.cpp): the picture is the part x, y, width z, height w (pixels) of this framing's
+    // raster, drawn in the whole raster's own view (the same projection to the bit, then shifted by whole
+    // pixels); z == 0: the whole raster.
+    glm::ivec4 crop{0};
 };
 
 struct FiberSet;
@@ -429,24 +442,36 @@ public:
     // mask: empty, or one coverage factor per pixel (readMask). The Sobel gradient is computed only
     // when directed layers will use it.
     ImagePlane(const Image& img, const std::vector<float>& mask, const FiberSettings& s);
+    // A tile's plane: the roots of the input pixels [x0, x1) x [y0, y1) of img (and of mask) alone, in
+    // the whole image's frame and keys (start, mapUV and rootKey are the whole plane's for the same
+    // pixel); the gradient is the whole image's there (a one-pixel ring is read around the window).
+    // edgeGain: the whole picture's (the plan's; FiberSettings::edgeContrast), not this window's.
+    ImagePlane(const Image& img, const std::vector<float>& mask, const FiberSettings& s, glm::ivec4 window, float edgeGain);
     size_t rootCount() const override { return color_.size(); }
     Root root(size_t id) const override;
     glm::vec3 start(size_t id, glm::vec2 j) const override;
     bool flat() const override { return true; }
     glm::vec2 mapUV(size_t id) const override {
-        return {(float(id % size_t(width)) + 0.5f) / float(width), (float(id / size_t(width)) + 0.5f) / float(height)};
+        const glm::ivec2 p = pixelOf(id);
+        return {(float(p.x) + 0.5f) / float(width), (float(p.y) + 0.5f) / float(height)};
     }
-    glm::ivec2 pixelOf(size_t root) const { return {int(root % size_t(width)), int(root / size_t(width))}; }
-    uint64_t rootKey(size_t id) const override {  // the pixel's index in the whole input (this plane is all of it)
+    glm::ivec2 pixelOf(size_t root) const {
+        return {window.x + int(root % size_t(window.z)), window.y + int(root / size_t(window.z))};
+    }
+    uint64_t rootKey(size_t id) const override {  // the pixel's index in the whole input
         const glm::ivec2 p = pixelOf(id);
         return uint64_t(p.y) * uint64_t(width) + uint64_t(p.x);
     }
     // The output raster over the pixels whose roots grew strands.
     Framing framing(const FiberSet& fibers) const;
+    // The same over the input pixels [x0, x1] x [y0, y1] (r: x0, y0, x1, y1), the fibres' depth z0..z1.
+    Framing framingOf(glm::ivec4 r, float z0, float z1) const;
     double coverageSum() const;  // sum of the roots' coverage (the expected strands per layer)
 
-    int width = 0, height = 0;  // input pixels
+    int width = 0, height = 0;  // input pixels, the whole image's
     float pitchIn = 0.0f;       // metres per input pixel
+    glm::ivec4 window{0};       // the pixels whose roots this plane holds: x, y, width, height (all: the image)
+    float edgeGain = 1.0f;      // the gain edgeContrast put on the gradient (1: none)
 private:
     std::vector<glm::vec3> color_;
     std::vector<glm::vec2> gradient_;  // empty without directed layers
@@ -560,7 +585,11 @@ struct StrandPlan {
     size_t candidates = 0;                // strands that could grow (layers x roots)
 };
 // Partial coverage c grows each of a root's strands with probability c, drawn from (seed, layer, root).
-StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed);
+// palette: the wool palette to use (a tile's: the plan's, of the whole picture); null: made here (woolPalette).
+StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed,
+                       const std::vector<glm::vec3>* palette = nullptr);
+// The wool palette (FiberSettings::palette colours, k-means of the surface's root colours; empty when 0).
+std::vector<glm::vec3> woolPalette(const Surface& surface, const FiberSettings& s, uint64_t seed);
 // A root of colour c's shares of the palette P (FiberSettings::palette), as |P| cumulative weights;
 // returns what the mix's mean lacks of c (outside the palette's hull). Colours farther than reach from c
 // take no share (unless none is nearer): the mix is of the wools near c, the residual the rest.
@@ -609,6 +638,10 @@ void positionBounds(const FiberSet& f, glm::vec3& lo, glm::vec3& hi);
 // made the column opaque, since nothing after can be lit. The index formula is written once, below.
 struct ShadowGrid {
     glm::ivec3 dims{0};                 // (nx, ny) light columns; dims.z: the longest window, in cells
+    // A tile's grid is a window of the whole piece's lattice: its column (i, j) is the lattice's
+    // (i + offset.x, j + offset.y), on the whole lattice's origin (0 for a whole piece). Lattice
+    // coordinates are taken on that origin and offset subtracted after: whole cells, exact in float.
+    glm::ivec2 offset{0};
     glm::vec3 origin{0.0f};             // world position of the corner of lattice cell (0,0,0)
     glm::vec3 axisU{1, 0, 0}, axisV{0, 1, 0}, axisW{0, 0, 1}; // orthonormal, right-handed; axisW = -lightDir
     float voxel = 0.0f;                 // cell width ds, metres
@@ -636,7 +669,19 @@ struct ShadowGrid {
 // sweepTransmittance. Without self-shadowing the density is still splatted (the VDB shows it) and
 // extinction is 0, so T = 1 everywhere.
 // core: a sculpture's model, opaque to the light (its inside, or a layer under an open surface).
-ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, const Model* core = nullptr);
+// piece: a tile's (tiles.cpp), the whole piece's fibre bounds: the lattice is the one a run of the whole
+// piece builds (its frame, origin and cells), cut to the columns these fibers reach (ShadowGrid::offset).
+// Its splat's bands (splatDensity: bands of world y, from the lowest first vertex, as tall as the fibres'
+// reach) are the whole run's too, so a cell's deposits come in the whole run's order: the same float sums.
+struct PieceBounds {
+    glm::vec3 lo{0.0f}, hi{0.0f};
+    float firstY = 0.0f, reachDown = 0.0f, reachUp = 0.0f;  // the lowest first vertex's y; how far fibres reach from it
+};
+// The fibres' box and their band measures (min and max: any order, any split into tiles gives the same).
+PieceBounds pieceBounds(const FiberSet& fibers);
+void include(PieceBounds& into, const PieceBounds& b);
+ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, const Model* core = nullptr,
+                           const PieceBounds* piece = nullptr);
 void sweepTransmittance(ShadowGrid& grid);
 float sampleTransmittance(const ShadowGrid& grid, glm::vec3 world);            // trilinear
 // Cells of the grid buildShadowGrid makes for fibers within the box [lo, hi] (no pass over any vertex).
@@ -862,7 +907,12 @@ GlbStats writeGlb(const OutputPath& out, const FiberSet& fibers, const LitFibers
 // sculpture: its core, lit as writeGlb's). exporters/shells.cpp.
 GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& shells, const std::string& sourceName,
                         const Model* core = nullptr, const LitFibers* lit = nullptr);
-void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
+// own: a tile's (tiles.cpp), the world x, y box whose cells it writes (a cell by its centre); null: all.
+struct CellBox { glm::vec2 lo{-INFINITY}, hi{INFINITY}; };
+void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s,
+              const CellBox* own = nullptr);
+// The tiles' .vdb files as one (merge.cpp's): every voxel each holds, the density on the whole piece's scale.
+void mergeVdb(const OutputPath& out, const std::vector<std::string>& tiles, int64_t strands);
 void writeNanoVdb(const OutputPath& out, const OutputPath& vdb);  // the .vdb written to vdb, read back, converted
 void writeImage(const OutputPath& out, const Picture& pic);       // png: sRGB 8-bit; exr: linear half
 std::string encodePng(const Picture& pic);                       // the same PNG, in memory
@@ -951,6 +1001,7 @@ RunReport runFelt(const Settings& s, const RunHooks& hooks = {});
 // the list of every file written before (tally).
 enum class Stage : uint8_t { Shadow, Lighting, Report };
 
+struct PiecePlan;
 // The run as it passes the phases: the input, its surface, and what each phase made.
 struct RunState {
     RunState(const Settings& given, const RunHooks& hooks);
@@ -973,10 +1024,59 @@ struct RunState {
     OutputSet out;
     std::vector<std::pair<std::string, OutputPath>> written;  // per output kind written: its temporary
     std::chrono::steady_clock::time_point t0;
+    // A tile of a piece (tiles.cpp; null: the whole input): the plan every tile reads, and this tile's.
+    const PiecePlan* piece = nullptr;
+    int tile = -1;
+    size_t ownStrands = 0;       // strands whose root is this tile's
     const Surface& surface() const;
     const Model* core() const { return sculpture ? &model : nullptr; }
     const OutputPath* writtenAs(const std::string& kind) const;
 };
+
+// ---------------------------------------------------------------------------------------------
+// Tiles (tiles.cpp, docs/tiles.md): a flat piece cut into --tiles NxM, each tile its own run. A tile grows
+// its own roots' strands and a halo's around them (the strands whose shadow or preview pixels reach into
+// it), with every statistic of the whole picture taken from the plan, so its strands are the whole run's
+// strands (keyed by Surface::rootKey); its .glb holds its own strands, its preview its own pixels, its
+// .vdb its own cells.
+struct PiecePlan {
+    std::string input;                  // the input's file name, for messages
+    uint64_t inputHash = 0, optionsHash = 0;
+    int width = 0, height = 0;          // the whole input
+    glm::ivec2 tiles{0};                // columns, rows
+    int halo = 0;                       // input pixels a tile grows around its own
+    float pitchIn = 0.0f;               // metres per input pixel (ImagePlane::pitchIn)
+    float edgeGain = 1.0f;              // ImagePlane::edgeGain of the whole picture
+    std::vector<glm::vec3> palette;     // the whole picture's wools (woolPalette)
+    PieceBounds bounds;                 // the whole piece's fibres (the shadow lattice's, the framing's)
+    Framing frame;                      // the whole preview's
+    size_t strands = 0;                 // the whole piece's
+    int count() const { return tiles.x * tiles.y; }
+    glm::ivec4 tile(int k) const;       // tile k's own pixels: x, y, width, height
+    glm::ivec4 window(int k) const;     // with its halo, inside the image
+    std::string id() const;             // the input's and options' hashes, as the tiles' files carry them
+};
+// The plan's file in a tiled run's folder, and tile k's folder.
+std::string planPath(const std::string& dir);
+std::string tileDir(const std::string& dir, int k);
+// The plan of s.input cut into s.tiles.grid: reads the input, grows every tile's own strands once (their
+// bounds and framing) and keeps none. Throws Error(Usage) when the counts do not divide the input sensibly.
+PiecePlan makePlan(const Settings& s, const RunHooks& hooks = {});
+void writePlan(const std::string& path, const PiecePlan& plan);
+// Throws Error(Input) naming the file when it is not a plan, or is one of another input or other options
+// than s's (the hashes), or of another tile count.
+PiecePlan readPlan(const std::string& path, const Settings& s);
+uint64_t optionsHash(const Settings& s);  // every setting of the felt (not the run's: threads, outputs, tiles)
+uint64_t fileHash(const std::string& path);
+// Tile k of the plan, written into tileDir(s.outDir, k): its .glb, .vdb, preview, report and <stem>.tile.json.
+RunReport runTile(const Settings& s, const PiecePlan& plan, int k, const RunHooks& hooks = {});
+// felt INPUT --tiles NxM [--tile K | --plan-only]: the plan (written, or read for --tile), then the tiles asked.
+RunReport runTiles(const Settings& s, const RunHooks& hooks = {});
+// felt --merge DIR: the tiles of DIR's plan into one .vdb, one preview and a 3D Tiles tileset.json (merge.cpp).
+// Throws Error(Input) naming the tile that is missing, half-written or of another plan.
+RunReport mergeTiles(const Settings& s, const RunHooks& hooks = {});
+PiecePlan readPlanForMerge(const std::string& path);   // the plan as it is (the merge has no input to check)
+std::string tileRecord(const RunState& run);           // <stem>.tile.json: the tile's plan id, pixels, strands
 
 // The phases, in runFelt's order.
 void prepare(RunState& run);  // validate; read the input and check it (memory, geometry, outputs); build its surface

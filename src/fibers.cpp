@@ -330,7 +330,12 @@ glm::vec3 paletteShares(const std::vector<glm::vec3>& P, glm::vec3 c, float spre
     return c - glm::vec3(m / acc);
 }
 
-StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed) {
+std::vector<glm::vec3> woolPalette(const Surface& surface, const FiberSettings& s, uint64_t seed) {
+    if (s.palette <= 0) return {};
+    return kMeansPalette(surface, s.palette, Shown(s.paletteResponse, s.variation), Shown(1.0f, s.variation), seed);
+}
+
+StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t seed, const std::vector<glm::vec3>* palette) {
     const int flatLayers = s.undirectedLayers + s.directedLayers, layers = flatLayers + s.uprightLayers;
     const size_t roots = surface.rootCount();
     StrandPlan plan;
@@ -411,8 +416,7 @@ StrandPlan planStrands(const Surface& surface, const FiberSettings& s, uint64_t 
     }, 1);
     plan.layerStart.resize(size_t(layers) + 1);
     for (int L = 0; L <= layers; ++L) plan.layerStart[L] = uint32_t(count[size_t(L) * chunksPerLayer]);
-    if (s.palette > 0)
-        plan.palette = kMeansPalette(surface, s.palette, Shown(s.paletteResponse, s.variation), Shown(1.0f, s.variation), seed);
+    plan.palette = palette ? *palette : woolPalette(surface, s, seed);
     return plan;
 }
 

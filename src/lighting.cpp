@@ -58,8 +58,8 @@ LitFibers bakeLighting(const FiberSet& fibers, const ShadowGrid& grid, const Lig
         parallelFor(0, nf, [&](size_t b, size_t e) {
             for (size_t f = b; f < e; ++f) {
                 const glm::vec3 d = fibers.positions[fibers.fiberStart[f]] - grid.origin;
-                const int i = std::clamp(int(std::floor(glm::dot(d, grid.axisU) / grid.voxel)), 0, grid.dims.x - 1) / kTile;
-                const int j = std::clamp(int(std::floor(glm::dot(d, grid.axisV) / grid.voxel)), 0, grid.dims.y - 1) / kTile;
+                const int i = std::clamp(int(std::floor(glm::dot(d, grid.axisU) / grid.voxel)) - grid.offset.x, 0, grid.dims.x - 1) / kTile;
+                const int j = std::clamp(int(std::floor(glm::dot(d, grid.axisV) / grid.voxel)) - grid.offset.y, 0, grid.dims.y - 1) / kTile;
                 tileOf[f] = uint32_t(j * tx + i);
             }
         }, 4096);

@@ -42,7 +42,8 @@ int main(int argc, char** argv) {
             if (live) std::fprintf(stderr, "\r\033[K");
             std::fprintf(stderr, "felt: %s\n", n.c_str());
         };
-        RunReport r = runFelt(s, hooks);
+        // A piece in tiles (tiles.cpp), the tiles merged (merge.cpp), or the one piece.
+        RunReport r = !s.tiles.merge.empty() ? mergeTiles(s, hooks) : s.tiles.grid.x > 0 ? runTiles(s, hooks) : runFelt(s, hooks);
         if (!s.quiet) {
             double total = r.seconds.empty() ? 0.0 : r.seconds.back().seconds;
             std::fprintf(stderr, "felt: %zu strands, %zu vertices in %.2f s\n", r.strands, r.vertices, total);

@@ -19,6 +19,31 @@ constexpr double kVdbBytesPerCell = 10.0, kGlbBytesPerChunkVertex = 200.0;
 
 std::string sourceName(const RunState& run) { return fs::path(run.s.input).filename().string(); }
 
+// A tile's .glb: of the selection (what the front sees, simplified), only the strands whose root is the
+// tile's own; the halo's are its neighbours'.
+void ownStrandsOnly(GlbSelection& sel, const RunState& run) {
+    const FiberSet& f = run.fibers;
+    const glm::ivec4 own = run.piece->tile(run.tile);
+    const size_t nf = f.fiberCount();
+    if (sel.all()) {
+        sel.flags.assign(f.vertexCount(), 0);
+        sel.fiberVertices.assign(nf, 0);
+        for (size_t i = 0; i < nf; ++i) {
+            const uint32_t a = f.fiberStart[i], z = f.fiberStart[i + 1];
+            for (uint32_t v = a; v < z; ++v) sel.flags[v] = uint8_t(GlbSelection::kWritten | (v + 1 < z ? GlbSelection::kJoined : 0));
+            sel.fiberVertices[i] = z - a;
+        }
+    }
+    parallelFor(0, nf, [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) {
+            const glm::ivec2 p = run.plane->pixelOf(f.root[i]);
+            if (p.x >= own.x && p.x < own.x + own.z && p.y >= own.y && p.y < own.y + own.w) continue;
+            for (uint32_t v = f.fiberStart[i]; v < f.fiberStart[i + 1]; ++v) sel.flags[v] = 0;
+            sel.fiberVertices[i] = 0;
+        }
+    }, 4096);
+}
+
 // .glb: the strands as lines or ribbons (gltf.cpp), or the shells (shells.cpp).
 void writeGlbOutput(const OutputPath& path, RunState& run) {
     const Settings& s = run.s;
@@ -32,7 +57,8 @@ void writeGlbOutput(const OutputPath& path, RunState& run) {
     // The .glb's strands alone leave out what the front cannot see and where a strand is straight
     // (visibility.cpp); the preview draws every one.
     // A flat piece's opaque base may be one textured quad (--base-quad, planGlb), written as its core.
-    const GlbPlan plan = planGlb(run.fibers, run.lit, run.frame, s.exporter);
+    GlbPlan plan = planGlb(run.fibers, run.lit, run.frame, s.exporter);
+    if (run.piece) ownStrandsOnly(plan.sel, run);
     run.report.glb = writeGlb(path, run.fibers, run.lit, s.exporter, sourceName(run),
                               plan.base.positions.empty() ? run.core() : &plan.base, &plan.sel);
 }
@@ -67,7 +93,19 @@ double glbMemory(const RunSize& x, const Settings& s) {
 }
 
 // .vdb: the shadow grid's density and T (vdb.cpp).
-void writeVdbOutput(const OutputPath& path, RunState& run) { writeVdb(path, run.grid, run.fibers, run.s); }
+void writeVdbOutput(const OutputPath& path, RunState& run) {
+    if (!run.piece) return writeVdb(path, run.grid, run.fibers, run.s);
+    // A tile's: the cells whose centres lie over its own pixels (the border tiles' reach past the image).
+    const PiecePlan& p = *run.piece;
+    const glm::ivec4 own = p.tile(run.tile);
+    const float pitchIn = run.plane->pitchIn, w = float(p.width), h = float(p.height);
+    CellBox box;
+    if (own.x > 0) box.lo.x = (float(own.x) - 0.5f * w) * pitchIn;
+    if (own.x + own.z < p.width) box.hi.x = (float(own.x + own.z) - 0.5f * w) * pitchIn;
+    if (own.y + own.w < p.height) box.lo.y = (0.5f * h - float(own.y + own.w)) * pitchIn;
+    if (own.y > 0) box.hi.y = (0.5f * h - float(own.y)) * pitchIn;
+    writeVdb(path, run.grid, run.fibers, run.s, &box);
+}
 
 // OpenVDB's float trees of density and T over the grid's cells, and its write buffers.
 double vdbMemory(const RunSize& x, const Settings&) { return x.cells * kVdbBytesPerCell; }
@@ -88,6 +126,13 @@ void writePreviewOutput(const OutputPath& path, RunState& run) {
 // key and an index, 16 bytes with padding).
 double previewMemory(const RunSize& x, const Settings&) {
     return x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) + (x.coreTriangles > 0 ? x.strands * 16 : 0);
+}
+
+// A tile's record (tiles.cpp): its plan, its own pixels and strands; written with the rest, so a tile
+// folder with one is a whole tile.
+void writeTileOutput(const OutputPath& path, RunState& run) {
+    const std::string json = tileRecord(run);
+    writeFileBytes(path, json.data(), json.size());
 }
 
 // The report (report.cpp), last: it lists every file with its size, itself included, and its own size is
@@ -116,6 +161,7 @@ const std::vector<OutputKind>& outputKinds() {
         {"nvdb",     "nvdb",     nullptr,   [](const Settings& s) { return s.exporter.nanovdb; }, Stage::Lighting, "nanovdb", writeNanoVdbOutput,  nullptr},
         {"preview",  "png exr",  [](const Settings& s) { return s.preview.format; },
                                             [](const Settings& s) { return s.preview.enabled; },  Stage::Lighting, "preview", writePreviewOutput,  previewMemory},
+        {"tile",     "tile.json", nullptr, [](const Settings& s) { return s.tiles.index >= 0; }, Stage::Report,  nullptr,   writeTileOutput,     nullptr},
         {"report",   "json",     nullptr,   [](const Settings&) { return true; },                 Stage::Report,   nullptr,   writeReportOutput,   nullptr},
     };
     return kOutputs;

@@ -32,8 +32,11 @@ struct View {
     glm::vec3 az{0.0f};             // toward the viewer: depth(p) grows as p comes nearer
     float ox = 0.0f, oy = 0.0f;
     bool reverseLayers = false;     // seen from behind: the top layer is the farthest
+    // A crop's top-left pixel (Framing::crop), subtracted after the whole raster's projection: whole
+    // pixels, so inside the crop the same bits as the whole picture's, shifted (0: no crop).
+    float sx = 0.0f, sy = 0.0f;
     glm::vec2 project(const glm::vec3& p) const {
-        return {ax.x * p.x + ax.y * p.y + ax.z * p.z + ox, ay.x * p.x + ay.y * p.y + ay.z * p.z + oy};
+        return {ax.x * p.x + ax.y * p.y + ax.z * p.z + ox - sx, ay.x * p.x + ay.y * p.y + ay.z * p.z + oy - sy};
     }
     float depth(const glm::vec3& p) const { return glm::dot(az, p); }
 };
@@ -251,7 +254,8 @@ namespace {
 Picture render(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const PreviewSettings& s, const Model* core,
                size_t layerLo, size_t layerHi, const char* stage) {
     Picture pic;
-    const int W = frame.width, H = frame.height;
+    const bool crop = frame.crop.z > 0;
+    const int W = crop ? frame.crop.z : frame.width, H = crop ? frame.crop.w : frame.height;
     pic.width = W;
     pic.height = H;
     if (W <= 0 || H <= 0) return pic;
@@ -260,7 +264,8 @@ Picture render(const FiberSet& fibers, const LitFibers& lit, const Framing& fram
     if (core && lit.coreLight.size() != core->positions.size())
         throw Error(Phase::Internal, "preview: the core's light does not match its vertices");
     pic.pixels.resize(size_t(W) * H);
-    const View view = makeView(frame, s);
+    View view = makeView(frame, s);
+    if (crop) view.sx = float(frame.crop.x), view.sy = float(frame.crop.y);
 
     // The strands in the order they are composited, back to front. A flat piece: layers in depth order
     // (reversed when seen from behind), fibers in order within one. A sculpture: every strand by the view

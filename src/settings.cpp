@@ -261,6 +261,10 @@ const std::vector<Option>& optionTable() {
         {"background", "R,G,B[,A]", "preview background, linear (alpha 0: transparent)", Kind::Color, FIELD(s.preview.background)},
         {"view", "AZ,EL", "preview view angles in degrees (auto: 0,0 for an image, 35,25 for a model)", Kind::Angles, nullptr},
         {"preview-size", "W[xH]", "preview size in pixels (0: the output raster of an image, 1024 for a model)", Kind::Size, FIELD(s.preview.size)},
+        {"tiles", "NxM", "cut a flat piece into N columns x M rows of tiles with halos: the plan (DIR/plan.json), then every tile, each in DIR/tile-K (docs/tiles.md)", Kind::Size, FIELD(s.tiles.grid)},
+        {"tile", "K", "with --tiles: only tile K (0..N*M-1, row-major), from the plan in DIR: one tile a process", Kind::Int, FIELD(s.tiles.index)},
+        {"plan-only", "", "with --tiles: only the plan (DIR/plan.json), for --tile runs elsewhere", Kind::Flag, FIELD(s.tiles.planOnly), {}, true},
+        {"merge", "DIR", "merge the tiles in DIR (no input): one .vdb, the whole preview and a 3D Tiles tileset.json", Kind::Path, FIELD(s.tiles.merge)},
         {"max-memory", "GIB", "refuse runs estimated to need more memory than this (0: 75% of this machine's memory, or of its cgroup's memory.max if less)", Kind::Double, FIELD(s.maxMemoryGiB)},
         {"verbose", "", "print the effective options as a reproducing command line", Kind::Flag, FIELD(s.verbose), {}, true},
         {"quiet", "", "no progress lines", Kind::Flag, FIELD(s.quiet), {}, true},
@@ -561,16 +565,30 @@ std::string validate(const Settings& s) {
     if (!std::isfinite(s.preview.azimuth) || !std::isfinite(s.preview.elevation) || std::fabs(s.preview.elevation) > 90)
         return "--view elevation must be -90..90 degrees";
     if (!(s.maxMemoryGiB >= 0) || !std::isfinite(s.maxMemoryGiB)) return "--max-memory must be >= 0 (0: 75% of this machine's memory)";
+    if (s.tiles.grid.x < 0 || s.tiles.grid.y < 0 || (s.tiles.grid.x == 0) != (s.tiles.grid.y == 0))
+        return "--tiles must be NxM with N, M >= 1";
+    if (s.tiles.grid.x > 4096 || s.tiles.grid.y > 4096) return "--tiles must be at most 4096x4096";
+    if (s.tiles.index < -1) return "--tile must be >= 0";
+    if (s.tiles.index >= 0 && s.tiles.grid.x == 0) return "--tile K needs --tiles NxM (and the plan in -o DIR)";
+    if (s.tiles.planOnly && s.tiles.grid.x == 0) return "--plan-only needs --tiles NxM";
+    if (s.tiles.planOnly && s.tiles.index >= 0) return "--plan-only and --tile K: give one (the plan, or one tile of it)";
+    if (!s.tiles.merge.empty() && s.tiles.grid.x > 0) return "--merge DIR takes no --tiles: the plan in DIR says them";
     if (std::error_code ec; !s.allowDir.empty() && !std::filesystem::is_directory(s.allowDir, ec))
         return "--allow-dir: '" + s.allowDir + "' is not a folder";
     return "";
+}
+
+// How a run is cut into tiles, not what it makes: left out of the report's settings and the plan's hash.
+bool isTileOption(const Option& o) {
+    const std::string n = o.name;
+    return n == "tiles" || n == "tile" || n == "plan-only" || n == "merge";
 }
 
 std::vector<std::pair<std::string, std::string>> settingsList(const Settings& s) {
     std::vector<std::pair<std::string, std::string>> out;
     // The maps are listed apart in the report (felt.cpp: "maps"), with their ranges resolved.
     for (const Option& o : optionTable())
-        if (std::string(o.name) != "verbose" && std::string(o.name) != "quiet" && o.kind != Kind::Maps)
+        if (std::string(o.name) != "verbose" && std::string(o.name) != "quiet" && o.kind != Kind::Maps && !isTileOption(o))
             out.emplace_back(o.name, optionValue(s, o));
     return out;
 }

@@ -34,6 +34,7 @@ std::string styleHelp(const std::string& name);  // one line: what the style is
 std::string optionValue(const Settings& s, const Option& o);                       // as the CLI takes it
 std::string setOption(Settings& s, const Option& o, const std::string& value);     // "" or what is wrong
 std::vector<std::pair<std::string, std::string>> settingsList(const Settings& s);  // option name -> value
+bool isTileOption(const Option& o);  // --tiles, --tile, --plan-only, --merge
 std::string mapText(const MapSpec& m);  // NAME=FILE[:LO:HI], as --map takes it
 
 }  // namespace felt

@@ -116,7 +116,7 @@ RowWindows rowWindows(const ShadowGrid& g, glm::vec3 lo, glm::vec3 hi) {
     const int ny = g.dims.y;
     std::vector<int> kmin(size_t(std::max(ny, 0)), INT_MAX), kmax(size_t(std::max(ny, 0)), INT_MIN);
     for (int j = 0; j < ny; ++j) {
-        const float y0 = float(j) - 1.0f, y1 = float(j) + 1.0f;
+        const float y0 = float(j + g.offset.y) - 1.0f, y1 = float(j + g.offset.y) + 1.0f;  // the whole lattice's row
         float zlo = INFINITY, zhi = -INFINITY;
         auto take = [&](float z) { zlo = std::min(zlo, z); zhi = std::max(zhi, z); };
         for (int c = 0; c < 8; ++c)
@@ -179,11 +179,12 @@ struct Splatter {
     float* D;
     const ShadowGrid::Column* col;
     int nx, ny;
+    int ox, oy;  // a tile's offset in the whole lattice: subtracted from whole cell numbers, never from coordinates
     float invVoxel2;
     bool checked;
 
     Splatter(ShadowGrid& g, bool check)
-        : m(g), D(g.density.data()), col(g.columns.data()), nx(g.dims.x), ny(g.dims.y),
+        : m(g), D(g.density.data()), col(g.columns.data()), nx(g.dims.x), ny(g.dims.y), ox(g.offset.x), oy(g.offset.y),
           invVoxel2(1.0f / (g.voxel * g.voxel)), checked(check) {}
 
     float* at(size_t c, int K) const { return D + col[c].base + K; }
@@ -193,7 +194,7 @@ struct Splatter {
 
     // The cache lines point(q) will write (a hint: prefetching never faults).
     void prefetch(glm::vec3 q) const {
-        const size_t c0 = size_t(int(q.x)) + size_t(nx) * size_t(int(q.y));
+        const size_t c0 = size_t(int(q.x) - ox) + size_t(nx) * size_t(int(q.y) - oy);
         const int K = int(q.z);
         __builtin_prefetch(D + col[c0].base + K, 1);
         __builtin_prefetch(D + col[c0 + 1].base + K, 1);
@@ -208,7 +209,7 @@ struct Splatter {
         const float fx = q.x - float(i), fy = q.y - float(j), fz = q.z - float(K);
         const float w00 = w * (1 - fy) * (1 - fz), w01 = w * (1 - fy) * fz;
         const float w10 = w * fy * (1 - fz), w11 = w * fy * fz;
-        const size_t c0 = size_t(i) + size_t(nx) * size_t(j), c1 = c0 + size_t(nx);
+        const size_t c0 = size_t(i - ox) + size_t(nx) * size_t(j - oy), c1 = c0 + size_t(nx);
         if (checked) {
             deposit(c0, K, w00 * (1 - fx)); deposit(c0 + 1, K, w00 * fx); deposit(c0, K + 1, w01 * (1 - fx)); deposit(c0 + 1, K + 1, w01 * fx);
             deposit(c1, K, w10 * (1 - fx)); deposit(c1 + 1, K, w10 * fx); deposit(c1, K + 1, w11 * (1 - fx)); deposit(c1 + 1, K + 1, w11 * fx);
@@ -251,7 +252,7 @@ struct Splatter {
         for (int r = 0; r < 2; ++r) {
             // The clamps never bind for fibers inside the bounds the windows came from; they only keep a
             // wrong caller in memory.
-            const int ii = std::min(i, nx - 2), jj = std::min(j + r, ny - 1);
+            const int ii = std::min(i - ox, nx - 2), jj = std::min(j - oy + r, ny - 1);
             const size_t c = size_t(ii) + size_t(nx) * size_t(jj);
             if (checked) {
                 deposit(c, K, W[4 * r + 0]); deposit(c + 1, K, W[4 * r + 1]); deposit(c, K + 1, W[4 * r + 2]); deposit(c + 1, K + 1, W[4 * r + 3]);
@@ -310,7 +311,7 @@ struct Splatter {
 // cells that stay in cache), tall enough that no cell is reachable from two bands of the same parity;
 // even bands run in parallel, then odd bands. Each cell therefore receives its additions in one fixed
 // order (band, then fiber index, then position along the fiber): the same float sums on 1 thread or 64.
-void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan, bool checked) {
+void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan, bool checked, const PieceBounds* piece = nullptr) {
     const size_t cells = windowCells(g);
     g.density.resize(cells);
     // Zeroed by one thread, which is also the first touch of the fresh pages (with 4 KB pages, faults
@@ -326,12 +327,16 @@ void splatDensity(const FiberSet& fibers, ShadowGrid& g, const RowScan& scan, bo
     // band height exceeds reachDown + reachUp + 2 * that (1% margin for rounding in the lattice map).
     const size_t nf = fibers.fiberCount();
     const float spread = g.voxel * (std::fabs(g.axisU.y) + std::fabs(g.axisV.y) + std::fabs(g.axisW.y));
-    const float bandH = (scan.reachDown + scan.reachUp + 2.0f * spread) * 1.01f + 1e-9f;
+    // A tile's bands are the whole piece's (PieceBounds): the same partition, so every cell's deposits
+    // come in the same order.
+    const float reachDown = piece ? piece->reachDown : scan.reachDown, reachUp = piece ? piece->reachUp : scan.reachUp;
+    const float bandH = (reachDown + reachUp + 2.0f * spread) * 1.01f + 1e-9f;
     float ylo = INFINITY, yhi = -INFINITY;
     for (size_t f = 0; f < nf; ++f) {
         ylo = std::min(ylo, scan.fiberY[f]);
         yhi = std::max(yhi, scan.fiberY[f]);
     }
+    if (piece) ylo = std::min(ylo, piece->firstY);
     const int nb = nf ? std::min(int((yhi - ylo) / bandH) + 1, 1 << 20) : 0;
     BigArray<uint32_t> bandOf(nf);
     parallelFor(0, nf, [&](size_t b, size_t e) {
@@ -682,7 +687,27 @@ glm::mat4 ShadowGrid::worldFromIndex() const {
     return M;
 }
 
-ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, const Model* core) {
+// A tile's grid: the whole lattice's columns that these fibers' box [lo, hi] reaches (a point touches
+// the cells of floor(c) and floor(c) + 1; two more of margin, empty, so T = 1 there as at the lattice's
+// border), and their row windows. A column's T is its own cells' (it runs along the light), so the cut
+// changes no cell it keeps.
+void cropLattice(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, RowWindows& rows) {
+    const LatticeMap m(g);
+    glm::vec3 cmin(INFINITY), cmax(-INFINITY);
+    for (int c = 0; c < 8; ++c) {
+        const glm::vec3 q = m(glm::vec3((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z));
+        cmin = glm::min(cmin, q);
+        cmax = glm::max(cmax, q);
+    }
+    const int i0 = std::clamp(int(std::floor(cmin.x)) - 2, 0, g.dims.x), i1 = std::clamp(int(std::floor(cmax.x)) + 4, i0, g.dims.x);
+    const int j0 = std::clamp(int(std::floor(cmin.y)) - 2, 0, g.dims.y), j1 = std::clamp(int(std::floor(cmax.y)) + 4, j0, g.dims.y);
+    g.offset = {i0, j0};
+    g.dims.x = i1 - i0;
+    g.dims.y = j1 - j0;
+    rows = rowWindows(g, lo, hi);
+}
+
+ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, const Model* core, const PieceBounds* piece) {
     ShadowGrid g;
     g.voxel = s.voxelSize * fibers.pitch;
     // f is given in output pixels (an absorbing strand width); the grid keeps it in metres. Without
@@ -706,13 +731,19 @@ ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, cons
         hi = glm::max(hi, core->boundsMax);
     }
     RowWindows rows;
-    const double cells = chooseFrame(g, lo, hi, s.lightDir, &rows);
+    // A tile: the whole piece's frame and lattice (chosen on its bounds, as its own run does), cut to this
+    // tile's fibers.
+    double cells = chooseFrame(g, piece ? piece->lo : lo, piece ? piece->hi : hi, s.lightDir, &rows);
+    if (piece && !core && cells <= kMaxCells) {
+        cropLattice(g, lo, hi, rows);
+        cells = double(g.dims.x) * double(g.dims.y) * double(rows.depth);
+    }
     if (!(cells <= kMaxCells))
         throw Error(Phase::Input, "the shadow grid at --voxel " + std::to_string(s.voxelSize) +
                                       " would have more than 2^36 cells: use a larger --voxel");
     if (!core) {
         setRowColumns(g, rows);
-        splatDensity(fibers, g, scan, false);
+        splatDensity(fibers, g, scan, false, piece);
     } else {
         const CoreRows spans = coreSpans(g, *core);
         setColumnWindows(g, fibers, spans);
@@ -721,6 +752,25 @@ ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, cons
     }
     sweepTransmittance(g);
     return g;
+}
+
+PieceBounds pieceBounds(const FiberSet& fibers) {
+    PieceBounds b;
+    positionBounds(fibers, b.lo, b.hi);
+    const RowScan scan = scanRows(fibers, b.lo, b.hi);
+    b.firstY = INFINITY;
+    for (size_t f = 0; f < fibers.fiberCount(); ++f) b.firstY = std::min(b.firstY, scan.fiberY[f]);
+    b.reachDown = scan.reachDown;
+    b.reachUp = scan.reachUp;
+    return b;
+}
+
+void include(PieceBounds& into, const PieceBounds& b) {
+    into.lo = glm::min(into.lo, b.lo);
+    into.hi = glm::max(into.hi, b.hi);
+    into.firstY = std::min(into.firstY, b.firstY);
+    into.reachDown = std::max(into.reachDown, b.reachDown);
+    into.reachUp = std::max(into.reachUp, b.reachUp);
 }
 
 double shadowGridCells(glm::vec3 lo, glm::vec3 hi, const ShadowSettings& s, float pitch) {

@@ -10,6 +10,8 @@
 namespace felt::detail {
 
 // World -> lattice coordinates in cell-centre units: cell (i, j, K) has its centre at integer (i, j, K).
+// A tile's grid (ShadowGrid::offset) takes the whole lattice's coordinates, the same bits as the whole
+// run's, and subtracts its offset only from the whole cell numbers (floor), never from a coordinate.
 struct LatticeMap {
     // Columns: the lattice coordinates of world x, y and z, i.e. (u.x, v.x, w.x, 0) ... for the axes u,
     // v, w divided by the voxel size; and the world position of the centre of lattice cell (0, 0, 0).
@@ -43,10 +45,10 @@ struct LatticeMap {
     for (int k = 0; k < 3; ++k) c[k] = std::fmin(std::fmax(c[k], -1e7f), 1e7f);
     const float fi = std::floor(c.x), fj = std::floor(c.y), fk = std::floor(c.z);
     const float ax = c.x - fi, ay = c.y - fj, az = c.z - fk;
-    const int nx = g.dims.x, ny = g.dims.y;
+    const int nx = g.dims.x, ny = g.dims.y, ox = g.offset.x, oy = g.offset.y;
     // Lateral clamps: replicating the (empty, T = 1) border cells.
-    const int i0 = std::clamp(int(fi), 0, nx - 1), i1 = std::clamp(int(fi) + 1, 0, nx - 1);
-    const int j0 = std::clamp(int(fj), 0, ny - 1), j1 = std::clamp(int(fj) + 1, 0, ny - 1);
+    const int i0 = std::clamp(int(fi) - ox, 0, nx - 1), i1 = std::clamp(int(fi) - ox + 1, 0, nx - 1);
+    const int j0 = std::clamp(int(fj) - oy, 0, ny - 1), j1 = std::clamp(int(fj) - oy + 1, 0, ny - 1);
     const int K = int(fk);
     const float* T = g.transmittance.data();
     // T at lattice depth k of a column, clamped to its window (an empty window: lit).
@@ -75,17 +77,21 @@ struct TransmittanceLookup {
     const float* T;
     const ShadowGrid::Column* col;
     size_t nx;
-    simd::f4 fastHi;        // (nx - 1, ny - 1, 1e7, 1e7): below it the +1 taps in x, y are inside, int(z) defined
+    simd::f4 fastLo;        // (offset, 0, 0): at or above it the taps are inside (0 for a whole piece)
+    simd::f4 fastHi;        // (nx - 1, ny - 1, 1e7, 1e7) + offset: below it the +1 taps in x, y are inside, int(z) defined
+    int ox, oy;
     explicit TransmittanceLookup(const ShadowGrid& grid)
         : m(grid), g(&grid), T(grid.transmittance.data()), col(grid.columns.data()), nx(size_t(grid.dims.x)),
-          fastHi{float(grid.dims.x - 1), float(grid.dims.y - 1), 1e7f, 1e7f} {}
+          fastLo{float(grid.offset.x), float(grid.offset.y), 0.0f, 0.0f},
+          fastHi{float(grid.dims.x - 1 + grid.offset.x), float(grid.dims.y - 1 + grid.offset.y), 1e7f, 1e7f},
+          ox(grid.offset.x), oy(grid.offset.y) {}
 
     [[gnu::always_inline]] float operator()(simd::f4 p) const {
         using namespace simd;
         const f4 c = m(p);
-        if (all3((c >= splat(0.0f)) & (c < fastHi))) {  // false for NaN too
+        if (all3((c >= fastLo) & (c < fastHi))) {  // false for NaN too
             const i4 ic = toInt(c);
-            const int i = ic[0], j = ic[1], K = ic[2];
+            const int i = ic[0] - ox, j = ic[1] - oy, K = ic[2];
             const size_t c00 = size_t(i) + nx * size_t(j), c01 = c00 + nx;
             const ShadowGrid::Column &a0 = col[c00], &a1 = col[c00 + 1], &b0 = col[c01], &b1 = col[c01 + 1];
             // K and K + 1 inside all four windows.
@@ -102,7 +108,7 @@ struct TransmittanceLookup {
             // i and j only; the same operations as the clamped path, whose K taps are then equal.
             if (K >= std::max(std::max(a0.hi, a1.hi), std::max(b0.hi, b1.hi)) && a0.lo <= a0.hi && a1.lo <= a1.hi &&
                 b0.lo <= b0.hi && b1.lo <= b1.hi) {
-                const float ax = c[0] - float(i), ay = c[1] - float(j), az = c[2] - float(K);
+                const float ax = c[0] - float(ic[0]), ay = c[1] - float(ic[1]), az = c[2] - float(K);
                 float rows[2];
                 const float t00[2] = {T[a0.base + a0.hi], T[b0.base + b0.hi]}, t10[2] = {T[a1.base + a1.hi], T[b1.base + b1.hi]};
                 for (int r = 0; r < 2; ++r) {
