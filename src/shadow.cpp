@@ -689,7 +689,7 @@ glm::mat4 ShadowGrid::worldFromIndex() const {
 
 // A tile's grid: the whole lattice's columns that these fibers' box [lo, hi] reaches (a point touches
 // the cells of floor(c) and floor(c) + 1; two more of margin, empty, so T = 1 there as at the lattice's
-// border), and their row windows. A column's T is its own cells' (it runs along the light), so the cut
+// border), and the whole lattice's row windows over them. A column's T is its own cells' (it runs along the light), so the cut
 // changes no cell it keeps.
 void cropLattice(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, RowWindows& rows) {
     const LatticeMap m(g);
@@ -704,7 +704,9 @@ void cropLattice(ShadowGrid& g, glm::vec3 lo, glm::vec3 hi, RowWindows& rows) {
     g.offset = {i0, j0};
     g.dims.x = i1 - i0;
     g.dims.y = j1 - j0;
-    rows = rowWindows(g, lo, hi);
+    // The whole lattice's row windows (rows: chosen on the whole box), the tile's rows of them: the
+    // same cells per column as the whole run's, so the shadow past the felt is stored as far as there.
+    rows.lo = std::vector<int>(rows.lo.begin() + j0, rows.lo.begin() + j1);
 }
 
 ShadowGrid buildShadowGrid(const FiberSet& fibers, const ShadowSettings& s, const Model* core, const PieceBounds* piece) {

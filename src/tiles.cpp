@@ -84,6 +84,8 @@ void checkTileable(const Settings& s) {
     if (s.exporter.geometry == Geometry::Shells) throw Error(Phase::Usage, "--tiles writes strands (--geometry lines or ribbons), not shells");
     if (!s.exporter.strandBase && s.exporter.glb) throw Error(Phase::Usage, "--tiles does not take --base-quad (a tile's base would be the whole piece's)");
     if (s.tiles.grid.x < 1 || s.tiles.grid.y < 1) throw Error(Phase::Usage, "--tiles must be NxM with N, M >= 1");
+    if (s.light.sheen > 0.0f)
+        throw Error(Phase::Usage, "--tiles does not take a sheen (--sheen, the silk and mohair styles) yet: its lobe is normalised over the whole piece's strands");
 }
 
 }  // namespace

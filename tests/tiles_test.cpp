@@ -182,3 +182,136 @@ TEST(Tiles, FourByFourIsTheOnePieceRun) { expectSamePiece("4x4", 16); }
 
 }  // namespace
 }  // namespace felt
+
+namespace felt {
+namespace {
+
+// Every file under dir, relative: what a refused run must leave as it was.
+std::vector<std::string> filesUnder(const std::string& dir) {
+    std::vector<std::string> out;
+    std::error_code ec;
+    if (fs::exists(dir, ec))
+        for (const auto& e : fs::recursive_directory_iterator(dir, ec)) out.push_back(fs::relative(e.path(), dir).string());
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+// felt with args refused with code, in one `felt: error:` line that contains what; nothing under dir changed.
+void expectRefused(const std::string& args, int code, const std::string& what, const std::string& dir) {
+    const std::vector<std::string> before = filesUnder(dir);
+    std::string err;
+    EXPECT_EQ(test::runTool(args, &err), code) << args << "\n" << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_EQ(err.rfind("felt: error: ", 0), 0u) << err;
+    EXPECT_NE(err.find(what), std::string::npos) << "expected '" << what << "' in: " << err;
+    EXPECT_EQ(filesUnder(dir), before) << args;
+}
+
+TEST(TilesRefuse, BadCountsTilesAndPlansInOneLineWritingNothing) {
+    TempDir d;
+    const std::string a = d.file("a.png"), b = d.file("b.png"), dir = d.file("out");
+    test::writePng(a, test::photoLike(64, 64));
+    test::writePng(b, test::checkerboard(64, 64, 8, glm::vec3(0.1f), glm::vec3(0.8f)));
+    const std::string run = a + " -o " + dir + " -q --no-vdb";
+    // Counts that do not divide the piece sensibly: tiles under their halo, none, or a --tile without them.
+    expectRefused(run + " --tiles 40x2", 2, "at most", dir);
+    expectRefused(run + " --tiles 0x2", 2, "--tiles must be NxM", dir);
+    expectRefused(run + " --tile 1", 2, "--tile K needs --tiles", dir);
+    expectRefused(run + " --tiles 2x2 --tile 0", 3, "no plan", dir);
+    EXPECT_FALSE(fs::exists(dir));
+    std::string err;
+    ASSERT_EQ(test::runTool(run + " --tiles 2x2 --plan-only", &err), 0) << err;
+    ASSERT_TRUE(fs::exists(planPath(dir)));
+    // A tile out of range; a plan of another input, of other options, of another count.
+    expectRefused(run + " --tiles 2x2 --tile 4", 2, "--tile 4 is out of range", dir);
+    expectRefused(b + " -o " + dir + " -q --no-vdb --tiles 2x2 --tile 0", 3, "the plan of another input", dir);
+    expectRefused(run + " --tiles 2x2 --tile 0 --seed 7", 3, "other options", dir);
+    expectRefused(run + " --tiles 1x2 --tile 0", 3, "not --tiles 1x2", dir);
+    // Models are felted whole.
+    expectRefused(d.file("m.glb") + " -o " + dir + " --tiles 2x2", 2, "--tiles is for images", dir);
+}
+
+}  // namespace
+}  // namespace felt
+
+namespace felt {
+namespace {
+
+// Both grids of a .vdb, by name: voxel -> value.
+std::map<std::string, std::map<std::array<int, 3>, float>> vdbVoxels(const std::string& path) {
+    openvdb::initialize();
+    openvdb::io::File f(path);
+    f.open(false);
+    std::map<std::string, std::map<std::array<int, 3>, float>> out;
+    for (const char* name : {"density", "transmittance"}) {
+        auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(f.readGrid(name));
+        EXPECT_TRUE(g) << path << " " << name;
+        if (!g) continue;
+        auto& m = out[name];
+        for (auto it = g->cbeginValueOn(); it; ++it) {
+            openvdb::CoordBBox box;
+            it.getBoundingBox(box);
+            for (auto c = box.begin(); c; ++c) m[{(*c).x(), (*c).y(), (*c).z()}] = *it;
+        }
+    }
+    f.close();
+    return out;
+}
+
+TEST(TilesMerge, TheMergedVdbAndPreviewAreTheOnePiecesAndTheTilesetNamesEveryTile) {
+    Piece& p = piece();
+    const std::string dir = p.dir.file("m2x2");
+    std::string err;
+    ASSERT_EQ(test::runTool(p.input + " -o " + dir + " --tiles 2x2 --compress none -q", &err), 0) << err;
+    ASSERT_EQ(test::runTool("--merge " + dir + " -q", &err), 0) << err;
+    // The .vdb: every voxel of either grid in the other, within 1e-5.
+    const auto one = vdbVoxels(p.one + "/in.vdb"), merged = vdbVoxels(dir + "/in.vdb");
+    for (const char* name : {"density", "transmittance"}) {
+        const auto& a = one.at(name);
+        const auto& b = merged.at(name);
+        const float bg = std::string(name) == "density" ? 0.0f : 1.0f;
+        double worst = 0.0;
+        for (const auto& [c, v] : a) {
+            auto it = b.find(c);
+            worst = std::max(worst, double(std::fabs(v - (it == b.end() ? bg : it->second))));
+        }
+        for (const auto& [c, v] : b)
+            if (!a.count(c)) worst = std::max(worst, double(std::fabs(v - bg)));
+        EXPECT_GT(a.size(), 10000u) << name;
+        EXPECT_LE(worst, 1e-5) << name;
+        std::printf("[ merge 2x2 ] %s: %zu voxels (one piece %zu), at most %.3g apart\n", name, b.size(), a.size(), worst);
+    }
+    // The whole preview.
+    const Image whole = readImage(p.one + "/in.png"), stitchedPreview = readImage(dir + "/in.png");
+    ASSERT_EQ(stitchedPreview.width, whole.width);
+    ASSERT_EQ(stitchedPreview.height, whole.height);
+    EXPECT_LE(maxDiff255(whole, stitchedPreview), 2);
+    // The tileset: 3D Tiles 1.1, a parent with content and an error, one leaf per tile, every file there.
+    const std::string ts = test::readFile(dir + "/tileset.json");
+    EXPECT_NE(ts.find("\"version\": \"1.1\""), std::string::npos) << ts;
+    EXPECT_TRUE(fs::exists(dir + "/in.parent.glb"));
+    for (int k = 0; k < 4; ++k) EXPECT_NE(ts.find("\"tile-" + std::to_string(k) + "/in.glb\""), std::string::npos) << ts;
+}
+
+TEST(TilesMerge, ATileMissingOrOfAnotherPlanIsNamedAndNothingIsMerged) {
+    Piece& p = piece();
+    const std::string dir = p.dir.file("r2x2"), other = p.dir.file("o2x2");
+    std::string err;
+    ASSERT_EQ(test::runTool(p.input + " -o " + dir + " --tiles 2x2 --no-vdb --no-glb -q", &err), 0) << err;
+    ASSERT_EQ(test::runTool(p.input + " -o " + other + " --tiles 2x2 --no-vdb --no-glb -q --seed 9", &err), 0) << err;
+    // Tile 1 from another plan (another seed).
+    fs::remove_all(tileDir(dir, 1));
+    fs::copy(tileDir(other, 1), tileDir(dir, 1), fs::copy_options::recursive);
+    expectRefused("--merge " + dir, 3, "tile 1 (", dir);
+    expectRefused("--merge " + dir, 3, "another plan", dir);
+    // Tile 1 missing (a half-written tile has no record: it is written with the rest, renamed together).
+    fs::remove_all(tileDir(dir, 1));
+    expectRefused("--merge " + dir, 3, "tile 1 is missing", dir);
+    // Re-run alone, the set merges.
+    ASSERT_EQ(test::runTool(p.input + " -o " + dir + " --tiles 2x2 --tile 1 --no-vdb --no-glb -q", &err), 0) << err;
+    ASSERT_EQ(test::runTool("--merge " + dir + " -q", &err), 0) << err;
+    EXPECT_TRUE(fs::exists(dir + "/in.png"));
+}
+
+}  // namespace
+}  // namespace felt
