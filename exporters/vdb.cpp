@@ -223,8 +223,11 @@ void mergeVdb(const OutputPath& out, const std::vector<std::string>& tiles, int6
             auto da = density->getAccessor();
             auto ta = trans->getAccessor();
             const float k = scale > 0.0 ? float(t.scale / scale) : 0.0f;
+            // writeVdb's threshold, on the whole piece's scale: a tile's own maximum is below the whole's,
+            // so its file keeps voxels the whole piece's leaves out.
             for (auto it = t.density->cbeginValueOn(); it; ++it)
-                if (it.isVoxelValue()) da.setValue(it.getCoord(), std::min(*it * k, 1.0f));
+                if (it.isVoxelValue())
+                    if (const float v = std::min(*it * k, 1.0f); v > 1e-6f) da.setValue(it.getCoord(), v);
             for (auto it = t.trans->cbeginValueOn(); it; ++it)
                 if (it.isVoxelValue()) ta.setValue(it.getCoord(), *it);
         }

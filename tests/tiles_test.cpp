@@ -278,6 +278,7 @@ TEST(TilesMerge, TheMergedVdbAndPreviewAreTheOnePiecesAndTheTilesetNamesEveryTil
         for (const auto& [c, v] : b)
             if (!a.count(c)) worst = std::max(worst, double(std::fabs(v - bg)));
         EXPECT_GT(a.size(), 10000u) << name;
+        EXPECT_EQ(b.size(), a.size()) << name;  // the same voxels active (writeVdb's threshold on the whole scale)
         EXPECT_LE(worst, 1e-5) << name;
         std::printf("[ merge 2x2 ] %s: %zu voxels (one piece %zu), at most %.3g apart\n", name, b.size(), a.size(), worst);
     }
