@@ -132,14 +132,15 @@ struct ShadowSettings {
     glm::vec3 lightDir = {-0.5f, 0.6f, 0.6f};
     // Shadow grid cell, in output pixels. 3 (0.9 mm at the paper's size; the felt is ~33 px thick with its
     // outlying strands, ~18 cells along the light): the baked shading looks the same as with 2 on the
-    // preview, for 1/3.4 of the cells (3.9 M instead of 11.7 M at the paper's size; on this kind of VM
-    // the page faults of fresh grid memory cost as much as the splat).
+    // preview, for 1/3.4 of the cells (3.9 M instead of 11.7 M at the paper's size; the page faults of
+    // fresh grid memory can cost as much as the splat: bench/touch.cpp measures them on a machine).
     float voxelSize = 3.0f;
     // f of Eq. 1, in output pixels: the absorbing width of one strand. 0.07 output pixels (20 um at the
     // paper's 0.3 m / 1024 px, a fine wool fibre's diameter) leaves the bottom layer of the paper's
     // 12-layer felt at a mean T of about 0.45 under the default light (the top layer at about 0.9): a
-    // visible self-shadow, not a black one. (Its option is --density-scale.)
-    float fiberWidth = 0.07f;
+    // visible self-shadow, not a black one. One name from option to file: --extinction, this, ShadowGrid::
+    // extinction (in metres) and the .vdb's extinction_f.
+    float extinction = 0.07f;
 };
 
 // How Eq. 5's light acts on a strand's colour c: Linear, the paper's c x light; Wool, 1 - (1 - c)^light,
@@ -806,6 +807,9 @@ inline SheenFactors sheenOf(const LightSettings& l) {
 
 struct Shell {
     Picture image;               // linear RGBA, straight alpha, texture size
+    // --material lit: the felt's relief as a tangent-space normal map, (n + 1) / 2 in RGB (reliefNormals,
+    // src/preview.cpp), the texture's size; empty otherwise (a baked shell's light already has it).
+    Picture normal;
     uint32_t firstLayer = 0, endLayer = 0;  // layers [firstLayer, endLayer)
     float height = 0.0f;         // metres along the stack normal: an image's the mean of the group's
                                  // vertices, a sculpture's their 99th percentile (its felt's top, which
@@ -834,6 +838,9 @@ struct ShellSet {
 // of (x, y, i): uniform, and independent from texel to texel and shell to shell, so a texel is kept with
 // the probability its alpha is, and the shells' expected "over" is the blended one.
 float shellThreshold(uint32_t x, uint32_t y, uint32_t shell);
+// --material lit: a tangent-space normal map of a shell's relief, from a picture of its strands' heights
+// (r x hScale metres), metres per texel (g x mScale) and coverage (a). src/preview.cpp.
+Picture reliefNormals(const Picture& hs, float hScale, float mScale);
 // An image's felt (a flat piece seen along its stack normal). s.shells groups, textures s.shellSize.
 ShellSet renderShells(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s,
                       glm::vec4 background);
@@ -916,6 +923,7 @@ void mergeVdb(const OutputPath& out, const std::vector<std::string>& tiles, int6
 void writeNanoVdb(const OutputPath& out, const OutputPath& vdb);  // the .vdb written to vdb, read back, converted
 void writeImage(const OutputPath& out, const Picture& pic);       // png: sRGB 8-bit; exr: linear half
 std::string encodePng(const Picture& pic);                       // the same PNG, in memory
+std::string encodeDataPng(const Picture& pic);                   // RGB 8-bit, values as they are (no sRGB): a normal map
 // A model as a .glb (tinygltf): felt-sample's test models.
 void writeModel(const std::string& path, const Model& m);
 
