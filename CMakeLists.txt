@@ -62,7 +62,7 @@ add_library(felt_core STATIC
   src/felt.cpp src/settings.cpp src/cli.cpp src/util.cpp src/image.cpp src/surface.cpp src/mesh.cpp
   src/fibers.cpp src/shadow.cpp src/lighting.cpp src/visibility.cpp src/preview.cpp src/atlas.cpp src/samples.cpp src/outputs.cpp
   src/readers/model.cpp src/readers/model_assimp.cpp
-  exporters/gltf.cpp exporters/shells.cpp exporters/vdb.cpp exporters/nanovdb.cpp exporters/image.cpp exporters/report.cpp)
+  exporters/gltf.cpp exporters/shells.cpp exporters/vdb.cpp exporters/nanovdb.cpp exporters/image.cpp exporters/report.cpp exporters/usd.cpp)
 target_include_directories(felt_core PUBLIC src src/readers exporters)
 target_link_libraries(felt_core PUBLIC glm::glm TBB::tbb PkgConfig::OIIO
   PRIVATE OpenVDB::openvdb TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer assimp::assimp

@@ -142,6 +142,9 @@ std::string reportJson(const Settings& s, const RunReport& r) {
         .format("%.0f", r.memoryLimit).endObject();
     j.line(2).key("shadow_grid").beginArray().number(r.gridDims.x).number(r.gridDims.y).number(r.gridDims.z).endArray();
     if (s.exporter.glb) writeGlbStats(j, s, r);
+    if (s.exporter.usd)  // the .usda's curves (exporters/usd.cpp); width_m: every curve's
+        j.line(2).key("usd").beginObject().field("layers", r.usd.layers).field("curves", r.usd.curves).field("points", r.usd.points)
+            .field("segments", r.usd.segments).key("width_m").format("%.9g", double(r.usd.width)).field("bytes", r.usd.bytes).endObject();
     writeRun(j, s, r);
     j.line(0).endObject();
     return j.str() + "\n";

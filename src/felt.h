@@ -210,6 +210,9 @@ enum class ShellAlpha : int { Auto, Blend, Hashed };
 // lit by the client's lights, with KHR_materials_sheen for the felt's velvet (its colour and roughness
 // from the style's sheen: silk and mohair shinier), for engines that relight.
 enum class MaterialKind : int { Baked, Lit };
+// The .usda's strand colours: Baked, Eq. 5's light as the .glb's COLOR_0 has it; Wool, the wool's own
+// colour (the strand's, FiberSet::color), unlit, for a renderer that lights the curves itself.
+enum class UsdColor : int { Baked, Wool };
 
 // --target: a client's preset of geometry, compression and COLOR_0 encoding, from what each was measured
 // to draw (docs/clients.md): three.js Draco lines; Babylon.js and Godot 3 shells (Babylon
@@ -232,6 +235,8 @@ struct ExportSettings {
     float ribbonWidth = 0.5f;    // ribbons: width in output pixels
     bool halfFloat = false;      // VDB grids stored as half floats
     bool nanovdb = false;        // also <stem>.nvdb: the .vdb's grids as NanoVDB
+    bool usd = false;            // also <stem>.usda: the strands as USD BasisCurves (exporters/usd.cpp)
+    UsdColor usdColor = UsdColor::Baked;
     // Not an option: a layer's glTF primitives hold at most this many fibre vertices each (cut between
     // fibers), so every encoder works on a bounded buffer and the file's bytes go to the spool chunk by
     // chunk. 2^17: Draco's encoder and its decode check take about 160 bytes a vertex (int32 copies of
@@ -869,6 +874,14 @@ GlbStats writeGlb(const OutputPath& out, const FiberSet& fibers, const LitFibers
 // sculpture: its core, lit as writeGlb's). exporters/shells.cpp.
 GlbStats writeShellsGlb(const OutputPath& out, const ShellSet& shells, const std::string& sourceName,
                         const Model* core = nullptr, const LitFibers* lit = nullptr);
+// The strands as a text USD layer (exporters/usd.cpp): a linear BasisCurves per layer (what sel writes of
+// it, as the .glb's lines: a curve per run of joined written vertices), under an Xform with Unreal's
+// GroomAPI applied; core as a Mesh whose textures are the files textureFiles names (per Model::textures,
+// beside the .usda); vdbFile (beside it; empty: none) as a Volume's OpenVDBAsset fields. Metres, +Y up.
+struct UsdStats { size_t bytes = 0, curves = 0, points = 0, segments = 0, layers = 0; float width = 0.0f; };
+UsdStats writeUsd(const OutputPath& out, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
+                  const std::string& sourceName, const Model* core, const GlbSelection* sel,
+                  const std::vector<std::string>& textureFiles, const std::string& vdbFile);
 void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fibers, const Settings& s);
 void writeNanoVdb(const OutputPath& out, const OutputPath& vdb);  // the .vdb written to vdb, read back, converted
 void writeImage(const OutputPath& out, const Picture& pic);       // png: sRGB 8-bit; exr: linear half
@@ -935,6 +948,7 @@ struct RunReport {
     std::vector<std::string> warnings;
     glm::ivec3 gridDims{0};
     GlbStats glb;
+    UsdStats usd;
     std::vector<StageTime> seconds;
     std::vector<OutputFile> files;
 };

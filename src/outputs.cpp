@@ -96,6 +96,47 @@ double previewMemory(const RunSize& x, const Settings&) {
     return x.previewPixels * (x.coreTriangles > 0 ? 16 * 2 + 8 : 16 * 2) + (x.coreTriangles > 0 ? x.strands * 16 : 0);
 }
 
+// .usda: the strands as BasisCurves, the core as a Mesh, the .vdb as a Volume (usd.cpp). Of the strands
+// it holds what the .glb's lines hold (planGlb's selection), and a flat piece's base quad, when planGlb
+// makes one, is its core as in the .glb. The core's textures are files beside it, <stem>.usd<i>.png (or
+// .jpg, a model's JPEG as read), written in the same output set (listed in the report as usd-texture).
+void writeUsdOutput(const OutputPath& path, RunState& run) {
+    const Settings& s = run.s;
+    const GlbPlan plan = planGlb(run.fibers, run.lit, run.frame, s.exporter);
+    const Model* core = plan.base.positions.empty() ? run.core() : &plan.base;
+    std::vector<std::string> textures;
+    for (size_t i = 0; core && i < core->textures.size(); ++i) {
+        const Texture& t = core->textures[i];
+        const bool asRead = !t.bytes.empty() && (t.mimeType == "image/png" || t.mimeType == "image/jpeg");
+        const std::string name = run.stem + ".usd" + std::to_string(i) + (asRead && t.mimeType == "image/jpeg" ? ".jpg" : ".png");
+        const fs::path target = fs::path(s.outDir) / name;
+        std::error_code ec;
+        if (fs::is_directory(target, ec)) throw Error(Phase::Output, "cannot write '" + target.string() + "': is a directory");
+        if (fs::weakly_canonical(target, ec) == fs::weakly_canonical(s.input, ec))
+            throw Error(Phase::Output, "output '" + target.string() + "' would overwrite '" + s.input + "'; choose another -o folder or name");
+        run.out.write(name, [&](const OutputPath& p) {
+            run.written.push_back({"usd-texture", p});
+            if (asRead) {
+                writeFileBytes(p, t.bytes.data(), t.bytes.size());
+            } else {
+                const std::string png = encodePng(t.image);
+                writeFileBytes(p, png.data(), png.size());
+            }
+        });
+        textures.push_back(name);
+    }
+    const std::string vdb = s.exporter.vdb ? run.stem + ".vdb" : "";
+    run.report.usd = writeUsd(path, run.fibers, run.lit, s.exporter, sourceName(run), core, &plan.sel, textures, vdb);
+}
+
+// The selection as the .glb's (glbMemory's terms), a layer's curves (its written vertices, their
+// fibers and counts: 12 bytes a vertex), and the text of a few chunks per worker.
+double usdMemory(const RunSize& x, const Settings&) {
+    const double layerVertices = x.vertices / std::max(x.layers, 1);
+    return x.vertices * 2 + x.strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * 4.4) + layerVertices * 12 +
+           double(std::max(threadCount(), 1)) * 4 * 32768 * 64;
+}
+
 // The report (report.cpp), last: it lists every file with its size, itself included, and its own size is
 // known only once written, so it is made until the number is self-consistent.
 void writeReportOutput(const OutputPath& path, RunState& run) {
@@ -122,6 +163,7 @@ const std::vector<OutputKind>& outputKinds() {
         {"nvdb",     "nvdb",     nullptr,   [](const Settings& s) { return s.exporter.nanovdb; }, Stage::Lighting, "nanovdb", writeNanoVdbOutput,  nullptr},
         {"preview",  "png exr",  [](const Settings& s) { return s.preview.format; },
                                             [](const Settings& s) { return s.preview.enabled; },  Stage::Lighting, "preview", writePreviewOutput,  previewMemory},
+        {"usd",      "usda",     nullptr,   [](const Settings& s) { return s.exporter.usd; },     Stage::Lighting, "usd",     writeUsdOutput,      usdMemory},
         {"report",   "json",     nullptr,   [](const Settings&) { return true; },                 Stage::Report,   nullptr,   writeReportOutput,   nullptr},
     };
     return kOutputs;

@@ -256,6 +256,8 @@ const std::vector<Option>& optionTable() {
         {"no-glb", "", "do not write <stem>.glb", Kind::Flag, FIELD(s.exporter.glb), {}, false},
         {"no-vdb", "", "do not write <stem>.vdb", Kind::Flag, FIELD(s.exporter.vdb), {}, false},
         {"nanovdb", "", "also write <stem>.nvdb: the .vdb's grids as NanoVDB, for GPU renderers", Kind::Flag, FIELD(s.exporter.nanovdb), {}, true},
+        {"usd", "", "also write <stem>.usda: the strands as USD BasisCurves with Unreal's GroomAPI (what the .glb's lines hold, --ribbon-width wide), the core as a Mesh, the .vdb as a Volume; for Unreal grooms, Houdini, Omniverse, Blender", Kind::Flag, FIELD(s.exporter.usd), {}, true},
+        {"usd-color", "KIND", "--usd: the curves' displayColor, baked (the preview's light, as the .glb's) or wool (the wool's own colour, unlit, for a renderer that lights them)", Kind::Choice, FIELD(s.exporter.usdColor), {"baked", "wool"}},
         {"no-preview", "", "do not write the preview image", Kind::Flag, FIELD(s.preview.enabled), {}, false},
         {"preview-format", "EXT", "preview file format", Kind::Choice, FIELD(s.preview.format), {"png", "exr"}},
         {"background", "R,G,B[,A]", "preview background, linear (alpha 0: transparent)", Kind::Color, FIELD(s.preview.background)},
@@ -552,6 +554,7 @@ std::string validate(const Settings& s) {
         if (s.exporter.material != MaterialKind::Baked) return "--material lit needs --geometry shells (lines and ribbons have no surface to light)";
     }
     if (s.exporter.nanovdb && !s.exporter.vdb) return "--nanovdb converts the .vdb: it cannot go with --no-vdb";
+    if (!s.exporter.usd && s.exporter.usdColor != UsdColor::Baked) return "--usd-color is the .usda's: it needs --usd";
     for (int k = 0; k < 4; ++k)
         if (!(s.preview.background[k] >= 0)) return "--background components must be >= 0";
     if (s.preview.background.a > 1) return "--background alpha must be <= 1";

@@ -127,10 +127,11 @@ public:
     // not the temporary.
     template <class Writer> auto write(const std::string& name, Writer&& writer) {
         const std::string temp = add(name);
+        const size_t i = files_.size() - 1;  // a writer may add files of its own (the .usda's textures)
         try {
-            return writer(OutputPath(temp, files_.back().fd));
+            return writer(OutputPath(temp, files_[i].fd));
         } catch (const Error& e) {
-            throw Error(e.phase, replaceAll(e.what(), temp, files_.back().final));
+            throw Error(e.phase, replaceAll(e.what(), temp, files_[i].final));
         }
     }
     void commit();                              // renames temp -> final; throws Error(Output) with the cause

@@ -70,7 +70,7 @@ async function viewBytes(doc, bin, vi) {
 }
 
 // An accessor as a flat array of numbers (count x width), normalized integers divided by their maximum.
-async function readAccessor(doc, bin, ai) {
+export async function readAccessor(doc, bin, ai) {
   const a = doc.accessors[ai];
   const T = ARRAY[a.componentType], width = WIDTH[a.type];
   const { bytes, stride } = await viewBytes(doc, bin, a.bufferView);
