@@ -1019,15 +1019,20 @@ struct RunSize {
 };
 
 // The outputs, one row each (outputs.cpp): the overwrite check, the writes, the report's file kinds and
-// the memory estimate all read this table. To add an output (say a .usda):
-//   1. its writer in exporters/, `void writeUsda(const OutputPath&, ...)`, declared above with the others;
+// the memory estimate all read this table. To add an output (as the .usda was):
+//   1. its writer in a new file of exporters/ (`UsdStats writeUsd(const OutputPath&, ...)`), declared above
+//      with the others, the file added to felt_core's sources in CMakeLists.txt;
 //   2. one row in outputs.cpp's outputKinds(): its kind, extension, when it is wanted (an ExportSettings
-//      flag, and its option in settings.cpp's table), the Stage after which its data is complete, a write
-//      function (in outputs.cpp) that picks what the writer needs from the RunState and calls it (and may
-//      fill run.report), and its writer's working memory (or null); its place in the table orders the
-//      writes within a stage (and the overwrite check).
+//      flag, its option in settings.cpp's table, and in validate() what it cannot go with), the Stage after
+//      which its data is complete, a write function (in outputs.cpp) that picks what the writer needs from
+//      the RunState and calls it (and may fill run.report, which report.cpp prints), and its writer's
+//      working memory (or null); its place in the table orders the writes within a stage (and the
+//      overwrite check).
 // Nothing else changes: it is checked against overwriting, written to a temporary, listed in the report
 // under its kind, renamed with the rest, counted in the memory estimate, its time reported under `stage`.
+// Files an output writes beside it (the .usda's textures) its write function makes itself, each through
+// run.out.write and listed in run.written as it is made, and checks their names (the table checks only
+// its own).
 struct OutputKind {
     const char* kind;            // the report's file kind
     const char* extensions;      // the extensions it takes, space-separated; the first unless `extension` picks
