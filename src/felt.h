@@ -992,6 +992,9 @@ struct RunState {
     ShadowGrid grid;
     LitFibers lit;
     Framing frame;               // the preview's, and the shells' of an image
+    // What the .glb's lines wrote of the strands (planGlb), kept by its write for the .usda's, which
+    // holds the same strands, when that is wanted (it is written next, and frees it).
+    std::unique_ptr<GlbPlan> glbPlan;
     OutputSet out;
     std::vector<std::pair<std::string, OutputPath>> written;  // per output kind written: its temporary
     std::chrono::steady_clock::time_point t0;

@@ -32,9 +32,10 @@ void writeGlbOutput(const OutputPath& path, RunState& run) {
     // The .glb's strands alone leave out what the front cannot see and where a strand is straight
     // (visibility.cpp); the preview draws every one.
     // A flat piece's opaque base may be one textured quad (--base-quad, planGlb), written as its core.
-    const GlbPlan plan = planGlb(run.fibers, run.lit, run.frame, s.exporter);
+    auto plan = std::make_unique<GlbPlan>(planGlb(run.fibers, run.lit, run.frame, s.exporter));
     run.report.glb = writeGlb(path, run.fibers, run.lit, s.exporter, sourceName(run),
-                              plan.base.positions.empty() ? run.core() : &plan.base, &plan.sel);
+                              plan->base.positions.empty() ? run.core() : &plan->base, &plan->sel);
+    if (s.exporter.usd) run.glbPlan = std::move(plan);  // the .usda's strands, written next
 }
 
 // glTF: each worker's chunk being built, encoded and checked (the encoded chunks wait in a spool file,
@@ -102,7 +103,10 @@ double previewMemory(const RunSize& x, const Settings&) {
 // .jpg, a model's JPEG as read), written in the same output set (listed in the report as usd-texture).
 void writeUsdOutput(const OutputPath& path, RunState& run) {
     const Settings& s = run.s;
-    const GlbPlan plan = planGlb(run.fibers, run.lit, run.frame, s.exporter);
+    // The .glb's lines' plan when they were written just before (the same selection: planGlb is a function
+    // of the fibers, the light, the framing and the settings), else made here.
+    const std::unique_ptr<GlbPlan> kept = std::move(run.glbPlan);
+    const GlbPlan plan = kept ? std::move(*kept) : planGlb(run.fibers, run.lit, run.frame, s.exporter);
     const Model* core = plan.base.positions.empty() ? run.core() : &plan.base;
     std::vector<std::string> textures;
     for (size_t i = 0; core && i < core->textures.size(); ++i) {
@@ -159,11 +163,11 @@ const std::vector<OutputKind>& outputKinds() {
     static const std::vector<OutputKind> kOutputs = {
         // kind      extensions  extension  wanted                                               after           stage      write                memory
         {"glb",      "glb",      nullptr,   [](const Settings& s) { return s.exporter.glb; },     Stage::Lighting, "glb",     writeGlbOutput,      glbMemory},
+        {"usd",      "usda",     nullptr,   [](const Settings& s) { return s.exporter.usd; },     Stage::Lighting, "usd",     writeUsdOutput,      usdMemory},
         {"vdb",      "vdb",      nullptr,   [](const Settings& s) { return s.exporter.vdb; },     Stage::Shadow,   "vdb",     writeVdbOutput,      vdbMemory},
         {"nvdb",     "nvdb",     nullptr,   [](const Settings& s) { return s.exporter.nanovdb; }, Stage::Lighting, "nanovdb", writeNanoVdbOutput,  nullptr},
         {"preview",  "png exr",  [](const Settings& s) { return s.preview.format; },
                                             [](const Settings& s) { return s.preview.enabled; },  Stage::Lighting, "preview", writePreviewOutput,  previewMemory},
-        {"usd",      "usda",     nullptr,   [](const Settings& s) { return s.exporter.usd; },     Stage::Lighting, "usd",     writeUsdOutput,      usdMemory},
         {"report",   "json",     nullptr,   [](const Settings&) { return true; },                 Stage::Report,   nullptr,   writeReportOutput,   nullptr},
     };
     return kOutputs;
