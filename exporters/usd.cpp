@@ -4,8 +4,8 @@
 // tests (tests/js/usd_check.mjs).
 //
 //   /felt                 Xform, the defaultPrim; metersPerUnit 1, upAxis Y: the .glb's frame and units
-//     strands             Xform with GroomAPI applied (Unreal's USD importer makes a groom of it, each
-//                         BasisCurves child a group)
+//     strands             Xform with GroomAPI applied, for Unreal's USD importer to make a groom of it,
+//                         each BasisCurves child a group (issue 30's schema; no Unreal run here)
 //       layerNN_KIND      BasisCurves per layer written, bottom first: type linear, curveVertexCounts,
 //                         points, widths (constant: --ribbon-width output pixels, the .glb's ribbons'
 //                         width), primvars:displayColor and primvars:displayOpacity per vertex
@@ -28,7 +28,9 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cfloat>
 #include <charconv>
+#include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
