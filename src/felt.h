@@ -210,6 +210,9 @@ enum class ShellAlpha : int { Auto, Blend, Hashed };
 // lit by the client's lights, with KHR_materials_sheen for the felt's velvet (its colour and roughness
 // from the style's sheen: silk and mohair shinier), for engines that relight.
 enum class MaterialKind : int { Baked, Lit };
+// The .usda's strand colours: Baked, Eq. 5's light as the .glb's COLOR_0 has it; Wool, the wool's own
+// colour (the strand's, FiberSet::color), unlit, for a renderer that lights the curves itself.
+enum class UsdColor : int { Baked, Wool };
 
 // --target: a client's preset of geometry, compression and COLOR_0 encoding, from what each was measured
 // to draw (docs/clients.md): three.js Draco lines; Babylon.js and Godot 3 shells (Babylon
@@ -232,6 +235,8 @@ struct ExportSettings {
     float ribbonWidth = 0.5f;    // ribbons: width in output pixels
     bool halfFloat = false;      // VDB grids stored as half floats
     bool nanovdb = false;        // also <stem>.nvdb: the .vdb's grids as NanoVDB
+    bool usd = false;            // also <stem>.usda: the strands as USD BasisCurves (exporters/usd.cpp)
+    UsdColor usdColor = UsdColor::Baked;
     // Not an option: a layer's glTF primitives hold at most this many fibre vertices each (cut between
     // fibers), so every encoder works on a bounded buffer and the file's bytes go to the spool chunk by
     // chunk. 2^17: Draco's encoder and its decode check take about 160 bytes a vertex (int32 copies of
@@ -924,6 +929,14 @@ void writeVdb(const OutputPath& out, const ShadowGrid& grid, const FiberSet& fib
               const CellBox* own = nullptr);
 // The tiles' .vdb files as one (merge.cpp's): every voxel each holds, the density on the whole piece's scale.
 void mergeVdb(const OutputPath& out, const std::vector<std::string>& tiles, int64_t strands);
+// The strands as a text USD layer (exporters/usd.cpp): a linear BasisCurves per layer (what sel writes of
+// it, as the .glb's lines: a curve per run of joined written vertices), under an Xform with Unreal's
+// GroomAPI applied; core as a Mesh whose textures are the files textureFiles names (per Model::textures,
+// beside the .usda); vdbFile (beside it; empty: none) as a Volume's OpenVDBAsset fields. Metres, +Y up.
+struct UsdStats { size_t bytes = 0, curves = 0, points = 0, segments = 0, layers = 0; float width = 0.0f; };
+UsdStats writeUsd(const OutputPath& out, const FiberSet& fibers, const LitFibers& lit, const ExportSettings& s,
+                  const std::string& sourceName, const Model* core, const GlbSelection* sel,
+                  const std::vector<std::string>& textureFiles, const std::string& vdbFile);
 void writeNanoVdb(const OutputPath& out, const OutputPath& vdb);  // the .vdb written to vdb, read back, converted
 void writeImage(const OutputPath& out, const Picture& pic);       // png: sRGB 8-bit; exr: linear half
 std::string encodePng(const Picture& pic);                       // the same PNG, in memory
@@ -989,6 +1002,7 @@ struct RunReport {
     std::vector<std::string> warnings;
     glm::ivec3 gridDims{0};
     GlbStats glb;
+    UsdStats usd;
     std::vector<StageTime> seconds;
     std::vector<OutputFile> files;
 };
@@ -1033,6 +1047,9 @@ struct RunState {
     ShadowGrid grid;
     LitFibers lit;
     Framing frame;               // the preview's, and the shells' of an image
+    // What the .glb's lines wrote of the strands (planGlb), kept by its write for the .usda's, which
+    // holds the same strands, when that is wanted (it is written next, and frees it).
+    std::unique_ptr<GlbPlan> glbPlan;
     OutputSet out;
     std::vector<std::pair<std::string, OutputPath>> written;  // per output kind written: its temporary
     std::chrono::steady_clock::time_point t0;
@@ -1109,15 +1126,20 @@ struct RunSize {
 };
 
 // The outputs, one row each (outputs.cpp): the overwrite check, the writes, the report's file kinds and
-// the memory estimate all read this table. To add an output (say a .usda):
-//   1. its writer in exporters/, `void writeUsda(const OutputPath&, ...)`, declared above with the others;
+// the memory estimate all read this table. To add an output (as the .usda was):
+//   1. its writer in a new file of exporters/ (`UsdStats writeUsd(const OutputPath&, ...)`), declared above
+//      with the others, the file added to felt_core's sources in CMakeLists.txt;
 //   2. one row in outputs.cpp's outputKinds(): its kind, extension, when it is wanted (an ExportSettings
-//      flag, and its option in settings.cpp's table), the Stage after which its data is complete, a write
-//      function (in outputs.cpp) that picks what the writer needs from the RunState and calls it (and may
-//      fill run.report), and its writer's working memory (or null); its place in the table orders the
-//      writes within a stage (and the overwrite check).
+//      flag, its option in settings.cpp's table, and in validate() what it cannot go with), the Stage after
+//      which its data is complete, a write function (in outputs.cpp) that picks what the writer needs from
+//      the RunState and calls it (and may fill run.report, which report.cpp prints), and its writer's
+//      working memory (or null); its place in the table orders the writes within a stage (and the
+//      overwrite check).
 // Nothing else changes: it is checked against overwriting, written to a temporary, listed in the report
 // under its kind, renamed with the rest, counted in the memory estimate, its time reported under `stage`.
+// Files an output writes beside it (the .usda's textures) its write function makes itself, each through
+// run.out.write and listed in run.written as it is made, and checks their names (the table checks only
+// its own).
 struct OutputKind {
     const char* kind;            // the report's file kind
     const char* extensions;      // the extensions it takes, space-separated; the first unless `extension` picks

@@ -57,10 +57,11 @@ void writeGlbOutput(const OutputPath& path, RunState& run) {
     // The .glb's strands alone leave out what the front cannot see and where a strand is straight
     // (visibility.cpp); the preview draws every one.
     // A flat piece's opaque base may be one textured quad (--base-quad, planGlb), written as its core.
-    GlbPlan plan = planGlb(run.fibers, run.lit, run.frame, s.exporter);
-    if (run.piece) ownStrandsOnly(plan.sel, run);
+    auto plan = std::make_unique<GlbPlan>(planGlb(run.fibers, run.lit, run.frame, s.exporter));
+    if (run.piece) ownStrandsOnly(plan->sel, run);
     run.report.glb = writeGlb(path, run.fibers, run.lit, s.exporter, sourceName(run),
-                              plan.base.positions.empty() ? run.core() : &plan.base, &plan.sel);
+                              plan->base.positions.empty() ? run.core() : &plan->base, &plan->sel);
+    if (s.exporter.usd) run.glbPlan = std::move(plan);  // the .usda's strands, written next
 }
 
 // glTF: each worker's chunk being built, encoded and checked (the encoded chunks wait in a spool file,
@@ -143,6 +144,50 @@ void writeTileOutput(const OutputPath& path, RunState& run) {
     writeFileBytes(path, json.data(), json.size());
 }
 
+// .usda: the strands as BasisCurves, the core as a Mesh, the .vdb as a Volume (usd.cpp). Of the strands
+// it holds what the .glb's lines hold (planGlb's selection), and a flat piece's base quad, when planGlb
+// makes one, is its core as in the .glb. The core's textures are files beside it, <stem>.usd<i>.png (or
+// .jpg, a model's JPEG as read), written in the same output set (listed in the report as usd-texture).
+void writeUsdOutput(const OutputPath& path, RunState& run) {
+    const Settings& s = run.s;
+    // The .glb's lines' plan when they were written just before (the same selection: planGlb is a function
+    // of the fibers, the light, the framing and the settings), else made here.
+    const std::unique_ptr<GlbPlan> kept = std::move(run.glbPlan);
+    const GlbPlan plan = kept ? std::move(*kept) : planGlb(run.fibers, run.lit, run.frame, s.exporter);
+    const Model* core = plan.base.positions.empty() ? run.core() : &plan.base;
+    std::vector<std::string> textures;
+    for (size_t i = 0; core && i < core->textures.size(); ++i) {
+        const Texture& t = core->textures[i];
+        const bool asRead = !t.bytes.empty() && (t.mimeType == "image/png" || t.mimeType == "image/jpeg");
+        const std::string name = run.stem + ".usd" + std::to_string(i) + (asRead && t.mimeType == "image/jpeg" ? ".jpg" : ".png");
+        const fs::path target = fs::path(s.outDir) / name;
+        std::error_code ec;
+        if (fs::is_directory(target, ec)) throw Error(Phase::Output, "cannot write '" + target.string() + "': is a directory");
+        if (fs::weakly_canonical(target, ec) == fs::weakly_canonical(s.input, ec))
+            throw Error(Phase::Output, "output '" + target.string() + "' would overwrite '" + s.input + "'; choose another -o folder or name");
+        run.out.write(name, [&](const OutputPath& p) {
+            run.written.push_back({"usd-texture", p});
+            if (asRead) {
+                writeFileBytes(p, t.bytes.data(), t.bytes.size());
+            } else {
+                const std::string png = encodePng(t.image);
+                writeFileBytes(p, png.data(), png.size());
+            }
+        });
+        textures.push_back(name);
+    }
+    const std::string vdb = s.exporter.vdb ? run.stem + ".vdb" : "";
+    run.report.usd = writeUsd(path, run.fibers, run.lit, s.exporter, sourceName(run), core, &plan.sel, textures, vdb);
+}
+
+// The selection as the .glb's (glbMemory's terms), a layer's curves (its written vertices, their
+// fibers and counts: 12 bytes a vertex), and the text of a few chunks per worker.
+double usdMemory(const RunSize& x, const Settings&) {
+    const double layerVertices = x.vertices / std::max(x.layers, 1);
+    return x.vertices * 2 + x.strands * 4 + (x.area > 0.0 ? 0.0 : x.previewPixels * 4.4) + layerVertices * 12 +
+           double(std::max(threadCount(), 1)) * 4 * 32768 * 64;
+}
+
 // The report (report.cpp), last: it lists every file with its size, itself included, and its own size is
 // known only once written, so it is made until the number is self-consistent.
 void writeReportOutput(const OutputPath& path, RunState& run) {
@@ -165,6 +210,7 @@ const std::vector<OutputKind>& outputKinds() {
     static const std::vector<OutputKind> kOutputs = {
         // kind      extensions  extension  wanted                                               after           stage      write                memory
         {"glb",      "glb",      nullptr,   [](const Settings& s) { return s.exporter.glb; },     Stage::Lighting, "glb",     writeGlbOutput,      glbMemory},
+        {"usd",      "usda",     nullptr,   [](const Settings& s) { return s.exporter.usd; },     Stage::Lighting, "usd",     writeUsdOutput,      usdMemory},
         {"vdb",      "vdb",      nullptr,   [](const Settings& s) { return s.exporter.vdb; },     Stage::Shadow,   "vdb",     writeVdbOutput,      vdbMemory},
         {"nvdb",     "nvdb",     nullptr,   [](const Settings& s) { return s.exporter.nanovdb; }, Stage::Lighting, "nanovdb", writeNanoVdbOutput,  nullptr},
         {"preview",  "png exr",  [](const Settings& s) { return s.preview.format; },

@@ -92,6 +92,7 @@ Settings tileSettings(const Settings& given) {
 void checkTileable(const Settings& s) {
     if (isModelFile(s.input)) throw Error(Phase::Usage, "--tiles is for images (a flat piece); a model is felted whole");
     if (s.exporter.geometry == Geometry::Shells) throw Error(Phase::Usage, "--tiles writes strands (--geometry lines or ribbons), not shells");
+    if (s.exporter.usd) throw Error(Phase::Usage, "--tiles does not write a .usda yet (--usd): a tile's would hold its halo's strands too");
     if (s.tiles.grid.x < 1 || s.tiles.grid.y < 1) throw Error(Phase::Usage, "--tiles must be NxM with N, M >= 1");
     if (s.light.sheen > 0.0f)
         throw Error(Phase::Usage, "--tiles does not take a sheen (--sheen, the silk and mohair styles) yet: its lobe is normalised over the whole piece's strands");
