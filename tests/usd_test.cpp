@@ -234,7 +234,12 @@ TEST(Usd, ToolWritesTheUsdaBesideTheOthers) {
     EXPECT_NE(text.find("asset filePath = @./in.vdb@"), std::string::npos);
     const std::string report = readFile(d.file("out/in.json"));
     EXPECT_NE(report.find("\"kind\": \"usd\""), std::string::npos) << report;
-    EXPECT_EQ(filesIn(d.file("out")), 5u) << "glb, vdb, png, json, usda";
+    // The picture style's opaque base is the .glb's textured quad and the .usda's core Mesh, its texture
+    // a file beside it.
+    EXPECT_NE(text.find("def Mesh"), std::string::npos);
+    EXPECT_TRUE(fs::exists(d.file("out/in.usd0.png")));
+    EXPECT_NE(report.find("\"kind\": \"usd-texture\""), std::string::npos) << report;
+    EXPECT_EQ(filesIn(d.file("out")), 6u) << "glb, vdb, png, json, usda, usd0.png";
 }
 
 TEST(Usd, ColorWithoutUsdIsAUsageError) {
