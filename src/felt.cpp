@@ -682,6 +682,10 @@ void tally(RunState& run) {
 
 RunReport runFelt(const Settings& given, const RunHooks& hooks) {
     RunState run(given, hooks);
+    return runPhases(run);
+}
+
+RunReport runPhases(RunState& run) {
     prepare(run);
     grow(run);
     shade(run);

@@ -894,6 +894,10 @@ struct GlbPlan {
     size_t baseLayers = 0;   // the bottom layers the base holds
 };
 GlbPlan planGlb(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s);
+// One quad over [lo, hi] of the image plane at height z, facing +Z, UV (0, 0) at its top-left (as glTF
+// has it), its one material named as its texture and textured by it: a flat piece's base quad (planGlb)
+// and a tileset's parent level (merge.cpp).
+Model texturedQuad(glm::vec2 lo, glm::vec2 hi, float z, Texture texture);
 
 // Exporters (exporters/): each writes `path` directly; the caller hands them a temporary path.
 struct GlbStats {
@@ -1114,6 +1118,9 @@ void shade(RunState& run);    // the shadow grid (Eq. 1)
 void light(RunState& run);    // the grid's density freed, the lighting baked (Eq. 5), the grid freed, the framing
 void tally(RunState& run);    // the report's counts, and every file written so far
 void emit(RunState& run, Stage after);  // each wanted output of that stage, in outputKinds()' order, timed
+// Every phase in order on a set-up RunState, each stage's outputs written after it, then the commit: a
+// whole run (runFelt) or one tile's (runTile, which sets the RunState's piece and tile first).
+RunReport runPhases(RunState& run);
 
 // What a run will grow, counted before it grows (estimateMemory): what an output's memory term reads.
 struct RunSize {

@@ -329,16 +329,7 @@ RunReport runTile(const Settings& given, const PiecePlan& plan, int k, const Run
     RunState run(s, hooks);
     run.piece = &plan;
     run.tile = k;
-    prepare(run);
-    grow(run);
-    shade(run);
-    emit(run, Stage::Shadow);
-    light(run);
-    emit(run, Stage::Lighting);
-    tally(run);
-    emit(run, Stage::Report);
-    run.out.commit();
-    return std::move(run.report);
+    return runPhases(run);
 }
 
 RunReport runTiles(const Settings& given, const RunHooks& hooks) {
