@@ -139,24 +139,12 @@ RunReport mergeTiles(const Settings& s, const RunHooks& hooks) {
         const int longer = std::max(whole.width, whole.height);
         const int tw = std::max(1, int(int64_t(whole.width) * std::min(longer, kParentTexture) / longer));
         const int th = std::max(1, int(int64_t(whole.height) * std::min(longer, kParentTexture) / longer));
-        Model quad;
         const Framing& f = plan.frame;
-        const float z = hi.z;  // the felt's top: what the far view sees first
-        quad.positions = {{f.lo.x, f.hi.y, z}, {f.hi.x, f.hi.y, z}, {f.hi.x, f.lo.y, z}, {f.lo.x, f.lo.y, z}};
-        quad.normals.assign(4, glm::vec3(0, 0, 1));
-        quad.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-        quad.triangles = {{0, 3, 2}, {0, 2, 1}};
-        quad.triangleMaterial = {0, 0};
         Texture tex;
         tex.image = shrink(whole, tw, th);
         tex.name = "preview";
-        quad.textures.push_back(std::move(tex));
-        Material m;
-        m.texture = 0;
-        m.name = "preview";
-        quad.materials.push_back(m);
-        quad.boundsMin = {f.lo.x, f.lo.y, z};
-        quad.boundsMax = {f.hi.x, f.hi.y, z};
+        // At the felt's top: what the far view sees first.
+        const Model quad = texturedQuad(glm::vec2(f.lo), glm::vec2(f.hi), hi.z, std::move(tex));
         out.write(stem + ".parent.glb", [&](const OutputPath& p) { writeModel(p.path, quad); });
         root["content"] = {{"uri", stem + ".parent.glb"}};
         // Its error: two of its texels (what the felt has finer than that, it lacks), so a client loads the

@@ -296,6 +296,24 @@ Picture drawBase(const FiberSet& fibers, const LitFibers& lit, const Framing& fr
 
 }  // namespace
 
+Model texturedQuad(glm::vec2 lo, glm::vec2 hi, float z, Texture texture) {
+    Model m;
+    // Top-left, top-right, bottom-right, bottom-left.
+    m.positions = {{lo.x, hi.y, z}, {hi.x, hi.y, z}, {hi.x, lo.y, z}, {lo.x, lo.y, z}};
+    m.normals.assign(4, glm::vec3(0, 0, 1));
+    m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    m.triangles = {{0, 3, 2}, {0, 2, 1}};
+    m.triangleMaterial = {0, 0};
+    Material mat;
+    mat.texture = 0;
+    mat.name = texture.name;
+    m.textures.push_back(std::move(texture));
+    m.materials.push_back(mat);
+    m.boundsMin = {lo.x, lo.y, z};
+    m.boundsMax = {hi.x, hi.y, z};
+    return m;
+}
+
 GlbPlan planGlb(const FiberSet& fibers, const LitFibers& lit, const Framing& frame, const ExportSettings& s) {
     GlbPlan plan;
     if (s.keepHidden) {
@@ -309,14 +327,6 @@ GlbPlan planGlb(const FiberSet& fibers, const LitFibers& lit, const Framing& fra
     if (base > 0 && fibers.layerStart[base] > 0) {
         plan.baseLayers = base;
         for (uint32_t v = 0; v < fibers.fiberStart[fibers.layerStart[base]]; ++v) seen[v] = 0;
-        Model& m = plan.base;
-        const float z = frame.lo.z;
-        // Top-left, top-right, bottom-right, bottom-left; UV (0, 0) at the image's top-left, as glTF has it.
-        m.positions = {{frame.lo.x, frame.hi.y, z}, {frame.hi.x, frame.hi.y, z}, {frame.hi.x, frame.lo.y, z}, {frame.lo.x, frame.lo.y, z}};
-        m.normals.assign(4, glm::vec3(0, 0, 1));
-        m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-        m.triangles = {{0, 3, 2}, {0, 2, 1}};
-        m.triangleMaterial = {0, 0};
         Texture t;
         t.image = drawBase(fibers, lit, frame, base, s);
         // Open texels (alpha 0, masked out) take the colour around them: black there was filtered into
@@ -326,15 +336,9 @@ GlbPlan planGlb(const FiberSet& fibers, const LitFibers& lit, const Framing& fra
         bleedColours(t.image);
         t.name = "base";
         t.wrapU = t.wrapV = Texture::Clamp;
-        m.textures.push_back(std::move(t));
-        Material mat;
-        mat.texture = 0;
-        mat.name = "base";
-        mat.mask = true;
-        m.materials.push_back(mat);
-        m.boundsMin = {frame.lo.x, frame.lo.y, z};
-        m.boundsMax = {frame.hi.x, frame.hi.y, z};
-        m.area = double(frame.hi.x - frame.lo.x) * double(frame.hi.y - frame.lo.y);
+        plan.base = texturedQuad(glm::vec2(frame.lo), glm::vec2(frame.hi), frame.lo.z, std::move(t));
+        plan.base.materials[0].mask = true;
+        plan.base.area = double(frame.hi.x - frame.lo.x) * double(frame.hi.y - frame.lo.y);
     }
     // The wider tolerance in translucent layers only over a base quad: without one, the strands-only
     // file's front render fell from r 0.974 to 0.969 in green on the baboon (docs/glb-size.md).
