@@ -44,6 +44,19 @@ TOL = 0.5 / 255 + 1e-6
 label = "?"
 
 
+def surface_facts(surfaces):
+    """Totals over Godot's surfaces: vertices, indices, primitive types, COLOR_0's per-channel min and max
+    (None without COLOR_0), its values strictly between 0 and 1 per channel, and the materials' flags."""
+    verts = sum(s["vertices"] for s in surfaces)
+    idx = sum(s["indices"] for s in surfaces)
+    prims = sorted({PRIMITIVE.get(s["primitive"], str(s["primitive"])) for s in surfaces})
+    lo = [min(s["color_min"][k] for s in surfaces if "color_min" in s) for k in range(4)] if any("color_min" in s for s in surfaces) else None
+    hi = [max(s["color_max"][k] for s in surfaces if "color_max" in s) for k in range(4)] if lo else None
+    between = [sum(s.get("color_between_0_and_1", [0] * 4)[k] for s in surfaces) for k in range(4)]
+    mats = sorted({(s.get("material"), s.get("vertex_color_use_as_albedo"), s.get("unshaded"), s.get("transparent")) for s in surfaces})
+    return verts, idx, prims, lo, hi, between, mats
+
+
 def fail(msg):
     print("godot_check: FAIL %s: %s" % (label, msg), file=sys.stderr)
     sys.exit(1)
@@ -197,13 +210,7 @@ def main():
 
     nodes = [o for o in out if "surfaces" in o]
     surfaces = [o for o in out if "surface" in o]
-    verts = sum(s["vertices"] for s in surfaces)
-    idx = sum(s["indices"] for s in surfaces)
-    prims = sorted({PRIMITIVE.get(s["primitive"], str(s["primitive"])) for s in surfaces})
-    lo = [min(s["color_min"][k] for s in surfaces if "color_min" in s) for k in range(4)] if any("color_min" in s for s in surfaces) else None
-    hi = [max(s["color_max"][k] for s in surfaces if "color_max" in s) for k in range(4)] if lo else None
-    between = [sum(s.get("color_between_0_and_1", [0] * 4)[k] for s in surfaces) for k in range(4)]
-    mats = sorted({(s.get("material"), s.get("vertex_color_use_as_albedo"), s.get("unshaded"), s.get("transparent")) for s in surfaces})
+    verts, idx, prims, lo, hi, between, mats = surface_facts(surfaces)
     f3 = lambda v: ",".join("%.3f" % x for x in v)
     line = "%d mesh nodes, %d surfaces" % (len(nodes), len(surfaces))
     if surfaces:
@@ -281,13 +288,7 @@ def main():
                                                                         s.get("transparent"), s.get("alpha_scissor"), s.get("alpha_scissor_threshold")))
 
     # Recomputed over the strands' surfaces alone.
-    verts = sum(s["vertices"] for s in surfaces)
-    idx = sum(s["indices"] for s in surfaces)
-    prims = sorted({PRIMITIVE.get(s["primitive"], str(s["primitive"])) for s in surfaces})
-    lo = [min(s["color_min"][k] for s in surfaces if "color_min" in s) for k in range(4)] if any("color_min" in s for s in surfaces) else None
-    hi = [max(s["color_max"][k] for s in surfaces if "color_max" in s) for k in range(4)] if lo else None
-    between = [sum(s.get("color_between_0_and_1", [0] * 4)[k] for s in surfaces) for k in range(4)]
-    mats = sorted({(s.get("material"), s.get("vertex_color_use_as_albedo"), s.get("unshaded"), s.get("transparent")) for s in surfaces})
+    verts, idx, prims, lo, hi, between, mats = surface_facts(surfaces)
 
     want_prim = {"lines": "lines", "triangles": "triangles"}[ffacts["modes"][0]]
     if known == "empty-scene":
