@@ -56,7 +56,7 @@ void writeGlbOutput(const OutputPath& path, RunState& run) {
     }
     // The .glb's strands alone leave out what the front cannot see and where a strand is straight
     // (visibility.cpp); the preview draws every one.
-    // A flat piece's opaque base may be one textured quad (--base-quad, planGlb), written as its core.
+    // A flat piece's opaque base is one textured quad (planGlb; --no-base-quad keeps its strands), written as its core.
     auto plan = std::make_unique<GlbPlan>(planGlb(run.fibers, run.lit, run.frame, s.exporter));
     if (run.piece) ownStrandsOnly(plan->sel, run);
     run.report.glb = writeGlb(path, run.fibers, run.lit, s.exporter, sourceName(run),
